@@ -1,0 +1,86 @@
+# sphbench: `make test` and `make sweep` set everything up themselves
+# (system check, .venv with the pinned requirements, the C build).
+
+CC ?= gcc
+ifeq ($(origin CC),default)
+CC := gcc
+endif
+PYTHON ?= python3
+CFLAGS_COMMON := -std=c11 -D_DEFAULT_SOURCE -O3 -march=native -fopenmp -Wall -Wextra -Wshadow
+LDLIBS := -lm
+COMPILER_ID := $(CC) $(shell $(CC) -dumpfullversion 2>/dev/null)
+BUILD_DEFINES = -DSPH_COMPILER='"$(COMPILER_ID)"' -DSPH_CFLAGS='"$(CFLAGS_COMMON) $(1)"'
+
+CORE_SOURCES := $(wildcard variants/core/*.c)
+VARIANT_SOURCES := $(filter-out variants/main.c,$(wildcard variants/*.c))
+LIBRARY_SOURCES := $(CORE_SOURCES) $(VARIANT_SOURCES)
+
+float_FLAGS :=
+double_FLAGS := -DSPH_DOUBLE
+
+VENV := .venv
+VENV_STAMP := $(VENV)/.installed
+SWEEP ?= quick
+
+.PHONY: all test sweep clean system venv
+all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double
+
+# One library per precision, so the benchmarks and the tests link exactly the
+# code the driver runs.
+define precision_rules
+build/$(1)/%.o: variants/%.c
+	@mkdir -p $$(dir $$@)
+	$$(CC) $$(CFLAGS_COMMON) $$($(1)_FLAGS) -MMD -MP -c $$< -o $$@
+
+build/$(1)/main.o: variants/main.c
+	@mkdir -p $$(dir $$@)
+	$$(CC) $$(CFLAGS_COMMON) $$($(1)_FLAGS) $$(call BUILD_DEFINES,$$($(1)_FLAGS)) -MMD -MP -c $$< -o $$@
+
+build/$(1)/tests/%.o: tests/c/%.c
+	@mkdir -p $$(dir $$@)
+	$$(CC) $$(CFLAGS_COMMON) $$($(1)_FLAGS) -Ivariants -MMD -MP -c $$< -o $$@
+
+build/$(1)/libsph.a: $(patsubst variants/%.c,build/$(1)/%.o,$(LIBRARY_SOURCES))
+	@rm -f $$@
+	ar rcs $$@ $$^
+endef
+$(eval $(call precision_rules,float))
+$(eval $(call precision_rules,double))
+
+bin/sph: build/float/main.o build/float/libsph.a
+	@mkdir -p bin
+	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
+
+bin/sph-double: build/double/main.o build/double/libsph.a
+	@mkdir -p bin
+	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
+
+build/tests/npy_roundtrip: build/float/tests/npy_roundtrip.o build/float/libsph.a
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
+
+build/tests/npy_roundtrip-double: build/double/tests/npy_roundtrip.o build/double/libsph.a
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
+
+-include $(shell find build -name '*.d' 2>/dev/null)
+
+system:
+	@tools/ensure-system.sh
+
+$(VENV_STAMP): requirements.txt
+	@tools/ensure-system.sh
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r requirements.txt
+	@touch $@
+
+venv: $(VENV_STAMP)
+
+test: $(VENV_STAMP) all
+	$(VENV)/bin/python -m pytest -n 2 tests
+
+sweep: $(VENV_STAMP) all
+	$(VENV)/bin/python -m harness sweep-n --preset $(SWEEP)
+
+clean:
+	rm -rf build bin

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Checks the system tools sphbench needs and installs missing ones with
+# apt-get (Debian) when run as root; otherwise says exactly what to install.
+set -euo pipefail
+
+missing=()
+command -v gcc >/dev/null 2>&1 || missing+=(gcc)
+command -v make >/dev/null 2>&1 || missing+=(make)
+command -v python3 >/dev/null 2>&1 || missing+=(python3)
+if command -v python3 >/dev/null 2>&1 && ! python3 -c 'import venv, ensurepip' >/dev/null 2>&1; then
+  missing+=(python3-venv)
+fi
+if command -v gcc >/dev/null 2>&1 && ! echo 'int main(void){return 0;}' | gcc -fopenmp -x c - -o /dev/null >/dev/null 2>&1; then
+  missing+=(libgomp1)
+fi
+
+if ((${#missing[@]} == 0)); then
+  exit 0
+fi
+if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+  echo "sphbench: installing missing system packages: ${missing[*]}" >&2
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >&2
+else
+  echo "sphbench: missing system packages: ${missing[*]}; install them (Debian: sudo apt-get install ${missing[*]}) and run make again" >&2
+  exit 1
+fi

@@ -1,0 +1,63 @@
+#include "effects.h"
+
+#include <stdio.h>
+#include <string.h>
+
+static const struct {
+    unsigned bit;
+    const char *name;
+} effect_names[] = {
+    {SPH_GRAVITY, "gravity"},
+    {SPH_PRESSURE, "pressure"},
+    {SPH_VISCOSITY, "viscosity"},
+    {SPH_WALLS, "walls"},
+};
+
+const char *sph_effect_name(unsigned bit)
+{
+    for (size_t i = 0; i < sizeof effect_names / sizeof effect_names[0]; ++i)
+        if (effect_names[i].bit == bit)
+            return effect_names[i].name;
+    return NULL;
+}
+
+static int lookup_effect(const char *name, size_t length, unsigned *bit)
+{
+    for (size_t i = 0; i < sizeof effect_names / sizeof effect_names[0]; ++i) {
+        if (strlen(effect_names[i].name) == length &&
+            strncmp(effect_names[i].name, name, length) == 0) {
+            *bit = effect_names[i].bit;
+            return 0;
+        }
+    }
+    return -1;
+}
+
+int sph_parse_effects(const char *list, unsigned *mask, char *bad, unsigned long bad_size)
+{
+    if (strcmp(list, "none") == 0) {
+        *mask = 0;
+        return 0;
+    }
+    if (strcmp(list, "all") == 0) {
+        *mask = SPH_ALL_EFFECTS;
+        return 0;
+    }
+    unsigned result = 0;
+    const char *start = list;
+    for (;;) {
+        const char *end = strchr(start, ',');
+        size_t length = end ? (size_t)(end - start) : strlen(start);
+        unsigned bit = 0;
+        if (lookup_effect(start, length, &bit) != 0) {
+            snprintf(bad, bad_size, "%.*s", (int)length, start);
+            return -1;
+        }
+        result |= bit;
+        if (!end)
+            break;
+        start = end + 1;
+    }
+    *mask = result;
+    return 0;
+}

@@ -1,0 +1,111 @@
+#include "init.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+
+sph_region sph_reference_dam_break(void)
+{
+    sph_region box = {.kind = SPH_REGION_BOX, .a = {0, 0}, .b = {0.5, 0.5}};
+    return box;
+}
+
+static int region_holds(const sph_region *r, double x, double y)
+{
+    if (r->kind == SPH_REGION_BOX)
+        return x >= r->a[0] && x < r->b[0] && y >= r->a[1] && y < r->b[1];
+    const double dx = x - r->a[0];
+    const double dy = y - r->a[1];
+    return dx * dx + dy * dy < r->b[0] * r->b[0];
+}
+
+static int union_holds(const sph_region *regions, size_t count, double x, double y)
+{
+    for (size_t i = 0; i < count; ++i)
+        if (region_holds(&regions[i], x, y))
+            return 1;
+    return 0;
+}
+
+static void region_bounds(const sph_region *r, double low[2], double high[2])
+{
+    for (int axis = 0; axis < 2; ++axis) {
+        if (r->kind == SPH_REGION_BOX) {
+            low[axis] = r->a[axis];
+            high[axis] = r->b[axis];
+        } else {
+            low[axis] = r->a[axis] - r->b[0];
+            high[axis] = r->a[axis] + r->b[0];
+        }
+    }
+}
+
+/* Visits the grid over the union's bounding box; with store == NULL it only
+ * counts the points inside. */
+static size_t visit_grid(const sph_region *regions, size_t count, double hh, sph_particle *store)
+{
+    double low[2] = {INFINITY, INFINITY}, high[2] = {-INFINITY, -INFINITY};
+    for (size_t r = 0; r < count; ++r) {
+        double lo[2], hi[2];
+        region_bounds(&regions[r], lo, hi);
+        for (int axis = 0; axis < 2; ++axis) {
+            low[axis] = fmin(low[axis], lo[axis]);
+            high[axis] = fmax(high[axis], hi[axis]);
+        }
+    }
+    const long long i0 = (long long)floor(low[0] / hh) - 1, i1 = (long long)ceil(high[0] / hh) + 1;
+    const long long j0 = (long long)floor(low[1] / hh) - 1, j1 = (long long)ceil(high[1] / hh) + 1;
+    size_t found = 0;
+    for (long long i = i0; i <= i1; ++i) {
+        for (long long j = j0; j <= j1; ++j) {
+            const double x = (double)i * hh, y = (double)j * hh;
+            if (!union_holds(regions, count, x, y))
+                continue;
+            if (store) {
+                store[found].x = (real)x;
+                store[found].y = (real)y;
+            }
+            ++found;
+        }
+    }
+    return found;
+}
+
+sph_state *sph_fill_regions(const sph_region *regions, size_t count, double spacing_factor,
+                            sph_params params, unsigned effects, size_t *n)
+{
+    const double hh = params.h / spacing_factor;
+    *n = visit_grid(regions, count, hh, NULL);
+    if (*n == 0)
+        return NULL;
+    sph_state *s = sph_state_create(*n, params, effects);
+    if (!s) {
+        *n = SIZE_MAX;
+        return NULL;
+    }
+    visit_grid(regions, count, hh, s->particles);
+    return s;
+}
+
+void sph_compute_forces(sph_state *s, const sph_variant *variant, void *workspace)
+{
+    if (variant->prepare)
+        variant->prepare(s, workspace);
+    variant->density(s, workspace);
+    variant->accel(s, workspace);
+}
+
+void sph_normalize_mass(sph_state *s, const sph_variant *variant, void *workspace)
+{
+    s->mass = 1;
+    if (variant->prepare)
+        variant->prepare(s, workspace);
+    variant->density(s, workspace);
+    double rho_sum = 0, rho2_sum = 0;
+    for (size_t i = 0; i < s->n; ++i) {
+        const double rho = s->particles[i].rho;
+        rho_sum += rho;
+        rho2_sum += rho * rho;
+    }
+    s->mass = (real)(s->params.rho0 * rho_sum / rho2_sum);
+}

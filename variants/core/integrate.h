@@ -1,0 +1,19 @@
+/* Leapfrog time integration and the damped-reflection walls. */
+#ifndef SPH_INTEGRATE_H
+#define SPH_INTEGRATE_H
+
+#include "state.h"
+
+/* First step, from full-step velocities:
+ *   vh = v + a dt/2;  v += a dt;  x += vh dt;  then the walls. */
+void sph_leapfrog_start(sph_state *s);
+
+/* Every later step:
+ *   vh += a dt;  v = vh + a dt/2;  x += vh dt;  then the walls. */
+void sph_leapfrog_step(sph_state *s);
+
+/* Damped reflection off the box [SPH_BOX_MIN, SPH_BOX_MAX]^2, per axis and
+ * per wall crossed. Does nothing unless the walls effect is on. */
+void sph_apply_walls(sph_state *s);
+
+#endif

@@ -1,0 +1,40 @@
+/* NPY files of our particle records (numpy's own format, version 1.0):
+ *   id <u4, x, y, vx, vy, rho  as <f4 (float build) or <f8 (double build).
+ * Every file is written in id order, to a temporary name that is renamed
+ * into place only when complete, so a failed run leaves nothing half-written. */
+#ifndef SPH_NPY_H
+#define SPH_NPY_H
+
+#include <stdio.h>
+
+#include "state.h"
+
+#define SPH_ERROR_SIZE 512
+
+/* Reads a 1-D particle file (either float width is accepted and converted
+ * to real). Ids must be a permutation of 0..n-1; the particles are placed in
+ * id order. Returns NULL and a one-line message in err on any problem. */
+sph_state *sph_read_particles(const char *path, sph_params params, unsigned effects,
+                              char err[SPH_ERROR_SIZE]);
+
+/* Writes the state's particles, in id order. Returns 0, or -1 with err. */
+int sph_write_particles(const char *path, const sph_state *s, char err[SPH_ERROR_SIZE]);
+
+/* Writes the last computed forces: records id <u4, rho, ax, ay (real). */
+int sph_write_forces(const char *path, const sph_state *s, char err[SPH_ERROR_SIZE]);
+
+/* A frames file of shape (frames, n), one frame appended at a time. */
+typedef struct sph_frames_writer sph_frames_writer;
+sph_frames_writer *sph_frames_open(const char *path, size_t n, size_t frames,
+                                   char err[SPH_ERROR_SIZE]);
+int sph_frames_append(sph_frames_writer *w, const sph_state *s, char err[SPH_ERROR_SIZE]);
+/* Renames the file into place once all frames are written. */
+int sph_frames_commit(sph_frames_writer *w, char err[SPH_ERROR_SIZE]);
+/* Removes the temporary file (for a run that failed). */
+void sph_frames_abort(sph_frames_writer *w);
+
+/* Whether a file could be created at path (its folder exists and is
+ * writable); checked before a run so that it does not fail at the end. */
+int sph_check_writable(const char *path, char err[SPH_ERROR_SIZE]);
+
+#endif

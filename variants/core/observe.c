@@ -1,0 +1,73 @@
+#include "observe.h"
+
+#include <math.h>
+
+#include "effects.h"
+
+sph_observables sph_observe(const sph_state *s)
+{
+    sph_observables o = {0};
+    const double m = s->mass;
+    const double g = (s->effects & SPH_GRAVITY) ? s->params.g : 0;
+    for (size_t i = 0; i < s->n; ++i) {
+        const sph_particle *p = &s->particles[i];
+        o.kinetic_energy += 0.5 * m * ((double)p->vx * p->vx + (double)p->vy * p->vy);
+        o.potential_energy += m * g * p->y;
+        o.momentum[0] += m * p->vx;
+        o.momentum[1] += m * p->vy;
+        o.centre_of_mass[0] += p->x;
+        o.centre_of_mass[1] += p->y;
+        const double deviation = fabs(p->rho - s->params.rho0) / s->params.rho0;
+        if (deviation > o.max_abs_density_deviation || isnan(deviation))
+            o.max_abs_density_deviation = deviation;
+    }
+    if (s->n) {
+        o.centre_of_mass[0] /= (double)s->n;
+        o.centre_of_mass[1] /= (double)s->n;
+    }
+    return o;
+}
+
+/* How far outside the box a particle may be after the walls have acted.
+ * A particle that crosses two walls in one step (a corner) is mirrored in the
+ * first and then pulled back along its path by v (1 - DAMP) tb for the
+ * second, which can leave it just across the first wall again, by at most
+ * about |v| dt / 3; the next step's walls bring it back. Anything beyond
+ * min(|v| dt, h) is a lost particle. */
+static int outside_box(const sph_particle *p, double dt, double h)
+{
+    const double slack = fmin((fabs((double)p->vx) + fabs((double)p->vy)) * dt, h);
+    return p->x < SPH_BOX_MIN - slack || p->x > SPH_BOX_MAX + slack ||
+           p->y < SPH_BOX_MIN - slack || p->y > SPH_BOX_MAX + slack;
+}
+
+sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id)
+{
+    const int walls = (s->effects & SPH_WALLS) != 0;
+    for (size_t i = 0; i < s->n; ++i) {
+        const sph_particle *p = &s->particles[i];
+        if (!isfinite(p->x) || !isfinite(p->y) || !isfinite(p->vx) || !isfinite(p->vy) ||
+            !isfinite(p->rho)) {
+            *particle_id = p->id;
+            return SPH_NON_FINITE;
+        }
+        if (walls && outside_box(p, s->params.dt, s->params.h)) {
+            *particle_id = p->id;
+            return SPH_ESCAPED;
+        }
+    }
+    return SPH_STABLE;
+}
+
+const char *sph_stability_name(sph_stability stability)
+{
+    switch (stability) {
+    case SPH_STABLE:
+        return "ok";
+    case SPH_NON_FINITE:
+        return "non_finite";
+    case SPH_ESCAPED:
+        return "escaped";
+    }
+    return "unknown";
+}

@@ -1,0 +1,27 @@
+/* Observables of a state (the driver's self-check) and the stability check. */
+#ifndef SPH_OBSERVE_H
+#define SPH_OBSERVE_H
+
+#include "state.h"
+
+typedef struct sph_observables {
+    double kinetic_energy;            /* sum m |v|^2 / 2 */
+    double potential_energy;          /* sum m g y (0 with gravity off) */
+    double momentum[2];               /* sum m v */
+    double centre_of_mass[2];         /* sum x / n (equal masses) */
+    double max_abs_density_deviation; /* max |rho - rho0| / rho0 */
+} sph_observables;
+
+sph_observables sph_observe(const sph_state *s);
+
+typedef enum { SPH_STABLE = 0, SPH_NON_FINITE, SPH_ESCAPED } sph_stability;
+
+/* A particle with a non-finite position, velocity or density, or, with the
+ * walls on, one still outside the box after the walls have acted (beyond the
+ * slack a corner bounce leaves, see observe.c). Returns
+ * SPH_STABLE, or the problem and the first offending particle's id. */
+sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id);
+
+const char *sph_stability_name(sph_stability stability);
+
+#endif

@@ -1,0 +1,7 @@
+#include "params.h"
+
+sph_params sph_default_params(void)
+{
+    sph_params p = {.h = 5e-2, .dt = 1e-4, .rho0 = 1000, .k = 1e3, .mu = 0.1, .g = 9.8};
+    return p;
+}

@@ -1,0 +1,31 @@
+#include <string.h>
+
+#include "variant.h"
+
+#define SPH_VARIANT(name) extern const sph_variant sph_variant_##name;
+#include "../registry.def"
+#undef SPH_VARIANT
+
+static const sph_variant *const registry[] = {
+#define SPH_VARIANT(name) &sph_variant_##name,
+#include "../registry.def"
+#undef SPH_VARIANT
+};
+
+size_t sph_variant_count(void)
+{
+    return sizeof registry / sizeof registry[0];
+}
+
+const sph_variant *sph_variant_at(size_t index)
+{
+    return index < sph_variant_count() ? registry[index] : NULL;
+}
+
+const sph_variant *sph_variant_find(const char *name)
+{
+    for (size_t i = 0; i < sph_variant_count(); ++i)
+        if (strcmp(registry[i]->name, name) == 0)
+            return registry[i];
+    return NULL;
+}

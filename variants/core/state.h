@@ -1,0 +1,40 @@
+/* The shared simulation state every variant reads and writes: an array of
+ * particle records with stable ids, the mass, the clock, the parameters and
+ * the effects mask. A variant may reorder the records (ids stay with them)
+ * and keep private helpers, but its result lives here. */
+#ifndef SPH_STATE_H
+#define SPH_STATE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "params.h"
+#include "real.h"
+
+typedef struct sph_particle {
+    real x, y;     /* position */
+    real vx, vy;   /* velocity at the full step */
+    real vhx, vhy; /* velocity at the half step (leapfrog) */
+    real ax, ay;   /* acceleration */
+    real rho;      /* density */
+    uint32_t id;   /* stable identity: index in every file */
+} sph_particle;
+
+typedef struct sph_state {
+    size_t n;
+    sph_particle *particles;
+    real mass;
+    double time;
+    sph_params params;
+    unsigned effects;
+    int threads;
+    /* Pair evaluations whose pressure term was dropped because the two
+     * particles (nearly) coincide; summed over the run. */
+    long long coincident_pairs;
+} sph_state;
+
+/* Allocates n zeroed particles with ids 0..n-1; NULL when out of memory. */
+sph_state *sph_state_create(size_t n, sph_params params, unsigned effects);
+void sph_state_free(sph_state *s);
+
+#endif

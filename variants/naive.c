@@ -1,0 +1,73 @@
+/* naive: the O(n^2) reference and oracle. Every pair i < j is visited once
+ * and applied to both particles, exactly as in Bindel's reference code. */
+#include "core/kernel.h"
+#include "core/variant.h"
+
+/* rho_i = 4m/(pi h^2) + sum_{j != i, r < h} 4m/(pi h^8) (h^2 - r^2)^3 */
+static void naive_density(sph_state *s, void *workspace)
+{
+    (void)workspace;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_particle *p = s->particles;
+    const size_t n = s->n;
+    for (size_t i = 0; i < n; ++i)
+        p[i].rho = c.density_self;
+    for (size_t i = 0; i < n; ++i) {
+        const real xi = p[i].x, yi = p[i].y;
+        real rho_i = 0;
+        for (size_t j = i + 1; j < n; ++j) {
+            const real dx = xi - p[j].x, dy = yi - p[j].y;
+            const real r2 = dx * dx + dy * dy;
+            if (r2 < c.h2) {
+                const real rho_ij = sph_density_pair(&c, r2);
+                rho_i += rho_ij;
+                p[j].rho += rho_ij;
+            }
+        }
+        p[i].rho += rho_i;
+    }
+}
+
+/* a_i = g + sum_{j != i, r < h} f_ij, with f_ji = -f_ij (see core/kernel.h). */
+SPH_INLINE void naive_accel_pairs(const unsigned effects, sph_state *s,
+                                  const sph_kernel_constants *c)
+{
+    sph_particle *p = s->particles;
+    const size_t n = s->n;
+    long long coincident = 0;
+    for (size_t i = 0; i < n; ++i) {
+        const real xi = p[i].x, yi = p[i].y, vxi = p[i].vx, vyi = p[i].vy, rho_i = p[i].rho;
+        real ax = 0, ay = 0;
+        for (size_t j = i + 1; j < n; ++j) {
+            const real dx = xi - p[j].x, dy = yi - p[j].y;
+            const real r2 = dx * dx + dy * dy;
+            if (r2 < c->h2) {
+                real fx = 0, fy = 0;
+                sph_accel_pair(effects, c, dx, dy, vxi - p[j].vx, vyi - p[j].vy, r2, rho_i,
+                               p[j].rho, &fx, &fy, &coincident);
+                ax += fx;
+                ay += fy;
+                p[j].ax -= fx;
+                p[j].ay -= fy;
+            }
+        }
+        p[i].ax += ax;
+        p[i].ay += ay;
+    }
+    s->coincident_pairs += coincident;
+}
+
+static void naive_accel(sph_state *s, void *workspace)
+{
+    (void)workspace;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_accel_start(s, &c);
+    SPH_DISPATCH_PAIR_EFFECTS(s->effects, naive_accel_pairs, s, &c);
+}
+
+const sph_variant sph_variant_naive = {
+    .name = "naive",
+    .description = "all pairs i<j, each applied to both particles: O(n^2) reference and oracle",
+    .density = naive_density,
+    .accel = naive_accel,
+};
