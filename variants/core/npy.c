@@ -384,14 +384,13 @@ static int read_layout(FILE *fp, const char *path, npy_layout *layout, char err[
     int status = 0;
     strip_spaces(descr ? descr : "", descr ? length : 0, found, sizeof found);
     layout->float_size = 0;
-    strip_spaces(particle_descr("<f4", expected, sizeof expected), strlen(expected), wanted,
-                 sizeof wanted);
-    if (strcmp(found, wanted) == 0)
-        layout->float_size = 4;
-    strip_spaces(particle_descr("<f8", expected, sizeof expected), strlen(expected), wanted,
-                 sizeof wanted);
-    if (strcmp(found, wanted) == 0)
-        layout->float_size = 8;
+    const char *float_types[2] = {"<f4", "<f8"};
+    for (int i = 0; i < 2; ++i) {
+        particle_descr(float_types[i], expected, sizeof expected);
+        strip_spaces(expected, strlen(expected), wanted, sizeof wanted);
+        if (strcmp(found, wanted) == 0)
+            layout->float_size = 4 << i;
+    }
     const char *order = header_value(header, "'fortran_order':", &length);
     const char *shape = header_value(header, "'shape':", &length);
     if (!layout->float_size) {

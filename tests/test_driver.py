@@ -1,0 +1,74 @@
+"""The driver's interface: the default run, --help, --list-variants, the JSON line."""
+
+from __future__ import annotations
+
+import re
+
+from harness.build import REPO_ROOT
+from tests.conftest import registered_variants
+
+REQUIRED_KEYS = {
+    "variant", "precision", "n", "steps", "threads", "dt", "h", "effects", "seconds",
+    "ns_per_particle_step", "kinetic_energy", "potential_energy", "momentum", "centre_of_mass",
+    "max_abs_density_deviation", "coincident_pairs", "status", "failed_step", "failed_particle",
+    "mass", "time", "build",
+}
+
+
+def test_no_arguments_runs_the_reference_dam_break(sph) -> None:
+    run = sph()
+    assert run.returncode == 0, run.stderr
+    assert len(run.stdout.splitlines()) == 1
+    result = run.result
+    assert REQUIRED_KEYS <= set(result)
+    assert result["variant"] == "naive" and result["precision"] == "float"
+    assert result["steps"] == 400 * 100 and result["n"] == 13 * 13
+    assert result["h"] == 0.05 and result["dt"] == 1e-4
+    assert result["effects"] == ["gravity", "pressure", "viscosity", "walls"]
+    assert result["status"] == "ok" and result["failed_step"] is None
+    assert result["seconds"] > 0
+    assert abs(result["ns_per_particle_step"] - 1e9 * result["seconds"] / (result["n"] * result["steps"])) < 1e-6
+    assert abs(result["time"] - 4.0) < 1e-9
+
+
+def test_double_build_reports_double(sph) -> None:
+    run = sph("--steps", "3", precision="double")
+    assert run.returncode == 0 and run.result["precision"] == "double"
+
+
+def test_help_documents_every_flag(sph) -> None:
+    run = sph("--help")
+    assert run.returncode == 0
+    source = (REPO_ROOT / "variants/main.c").read_text()
+    flags = set(re.findall(r'strcmp\(flag, "(-[-a-zA-Z]+)"\)', source))
+    assert len(flags) > 20
+    for flag in flags - {"-h"}:
+        assert re.search(rf"(^|\s){re.escape(flag)}(\s|=|$)", run.stdout, re.M), flag
+
+
+def test_list_variants_matches_the_registry(sph) -> None:
+    run = sph("--list-variants")
+    assert run.returncode == 0
+    rows = [line.split("\t") for line in run.stdout.splitlines()]
+    assert [name for name, _ in rows] == registered_variants()
+    assert all(len(description) > 10 for _, description in rows)
+
+
+def test_threads_and_mass_flags_are_reported(sph) -> None:
+    run = sph("--steps", "2", "--threads", "2", "--mass", "1.5")
+    assert run.returncode == 0, run.stderr
+    assert run.result["threads"] == 2 and run.result["mass"] == 1.5
+
+
+def test_flag_equals_form(sph) -> None:
+    run = sph("--steps=7", "--effects=gravity")
+    assert run.returncode == 0, run.stderr
+    assert run.result["steps"] == 7 and run.result["effects"] == ["gravity"]
+
+
+def test_mass_normalisation_targets_rho0(sph) -> None:
+    """m = rho0 sum(rho) / sum(rho^2) puts the mean density near rho0 on the initial fill."""
+    run = sph("--init-only")
+    assert run.returncode == 0, run.stderr
+    assert run.result["steps"] == 0
+    assert 0 < run.result["max_abs_density_deviation"] < 0.5
