@@ -86,7 +86,11 @@ def test_dam_break_stays_bounded(sph, tmp_path: Path, variant: str, h: str) -> N
     frames = load_particles(frames_path)
     for field in ("x", "y", "vx", "vy", "rho"):
         assert np.all(np.isfinite(frames[field]))
-    assert np.all((frames["x"] >= 0) & (frames["x"] <= 1) & (frames["y"] >= 0) & (frames["y"] <= 1))
+    # Inside the box, up to what a corner bounce leaves for the next step's
+    # walls: at most (|vx| + |vy|) dt (see variants/core/observe.c).
+    slack = (np.abs(frames["vx"]) + np.abs(frames["vy"])).astype(float) * 1e-4
+    for axis in ("x", "y"):
+        assert np.all(frames[axis] >= -slack) and np.all(frames[axis] <= 1 + slack)
     mass = run.result["mass"]
     energy = kinetic_energy(frames, mass) + potential_energy(frames, mass, 9.8)
     assert np.max(energy) <= energy[0] * (1 + ENERGY_MARGIN)

@@ -35,7 +35,7 @@ typedef struct options {
     size_t region_count;
     double spacing_factor, mass;
     unsigned effects;
-    long long threads;
+    long long threads, sort_every;
     int init_only;
 } options;
 
@@ -82,7 +82,9 @@ static void print_help(void)
            "  --init-only        fill, normalise the mass, compute rho, write --out; no steps\n"
            "execution:\n"
            "  --variant NAME     variant to run (naive); see --list-variants\n"
-           "  --threads N        OpenMP threads (1)\n"
+           "  --threads N        OpenMP threads, for the parallel variants (1)\n"
+           "  --sort-every K     steps between re-sorts of the particles by bin, sorted variants "
+           "(200)\n"
            "  --list-variants    print the variants, one per line: name<TAB>description\n"
            "  --help             this text\n\n"
            "Exit status: 0 ok; 1 bad input (one line on stderr); 3 the run went unstable (the JSON\n"
@@ -186,7 +188,7 @@ static void list_variants(void)
 static const char *const valued_flags[] = {
     "-s", "-t", "-F", "-f", "-d", "-k", "-v", "-g", "--variant", "--in", "--box", "--circle",
     "--spacing-factor", "--steps", "--out", "--frames", "--forces-out", "--effects",
-    "--threads", "--mass", NULL};
+    "--threads", "--mass", "--sort-every", NULL};
 
 static int takes_value(const char *flag)
 {
@@ -234,6 +236,8 @@ static void apply_flag(options *o, const char *flag, const char *value)
         o->forces_path = value;
     else if (strcmp(flag, "--threads") == 0)
         o->threads = parse_count(flag, value);
+    else if (strcmp(flag, "--sort-every") == 0)
+        o->sort_every = parse_count(flag, value);
     else if (strcmp(flag, "--mass") == 0)
         o->mass = parse_positive(flag, value);
     else if (strcmp(flag, "--effects") == 0) {
@@ -249,7 +253,7 @@ static options parse_options(int argc, char **argv)
 {
     options o = {.params = sph_default_params(), .frames = 400, .steps_per_frame = 100,
                  .variant = "naive", .spacing_factor = 1.3, .effects = SPH_ALL_EFFECTS,
-                 .threads = 1};
+                 .threads = 1, .sort_every = 200};
     for (int i = 1; i < argc; ++i) {
         char flag[64];
         const char *arg = argv[i];
@@ -511,6 +515,8 @@ int main(int argc, char **argv)
 
     sph_state *s = initial_state(&o);
     s->threads = (int)o.threads;
+    s->parallel_integrator = variant->parallel && o.threads > 1;
+    s->sort_every = o.sort_every;
     check_initial_state(s);
     int ok = 1;
     void *workspace = variant->create ? variant->create(s, &ok) : NULL;

@@ -6,7 +6,9 @@ void sph_leapfrog_start(sph_state *s)
 {
     const real dt = (real)s->params.dt;
     sph_particle *p = s->particles;
-    for (size_t i = 0; i < s->n; ++i) {
+    const long long n = (long long)s->n;
+#pragma omp parallel for schedule(static) if (s->parallel_integrator)
+    for (long long i = 0; i < n; ++i) {
         p[i].vhx = p[i].vx + p[i].ax * dt / 2;
         p[i].vhy = p[i].vy + p[i].ay * dt / 2;
         p[i].vx += p[i].ax * dt;
@@ -22,7 +24,9 @@ void sph_leapfrog_step(sph_state *s)
 {
     const real dt = (real)s->params.dt;
     sph_particle *p = s->particles;
-    for (size_t i = 0; i < s->n; ++i) {
+    const long long n = (long long)s->n;
+#pragma omp parallel for schedule(static) if (s->parallel_integrator)
+    for (long long i = 0; i < n; ++i) {
         p[i].vhx += p[i].ax * dt;
         p[i].vhy += p[i].ay * dt;
         p[i].vx = p[i].vhx + p[i].ax * dt / 2;
@@ -67,7 +71,9 @@ void sph_apply_walls(sph_state *s)
     const real low = (real)SPH_BOX_MIN;
     const real high = (real)SPH_BOX_MAX;
     sph_particle *p = s->particles;
-    for (size_t i = 0; i < s->n; ++i) {
+    const long long n = (long long)s->n;
+#pragma omp parallel for schedule(static) if (s->parallel_integrator)
+    for (long long i = 0; i < n; ++i) {
         if (p[i].x < low)
             damp_reflect(0, low, &p[i]);
         if (p[i].x > high)

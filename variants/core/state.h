@@ -18,6 +18,7 @@ typedef struct sph_particle {
     real ax, ay;   /* acceleration */
     real rho;      /* density */
     uint32_t id;   /* stable identity: index in every file */
+    uint32_t next; /* next particle in the same bin (binned variants only) */
 } sph_particle;
 
 typedef struct sph_state {
@@ -28,6 +29,10 @@ typedef struct sph_state {
     sph_params params;
     unsigned effects;
     int threads;
+    /* The variant runs its integrator loop with OpenMP (parallel variants). */
+    int parallel_integrator;
+    /* Steps between re-sorts of the particle array by bin (sorted variants). */
+    long long sort_every;
     /* Pair evaluations whose pressure term was dropped because the two
      * particles (nearly) coincide; summed over the run. */
     long long coincident_pairs;

@@ -8,6 +8,9 @@
 typedef struct sph_variant {
     const char *name;
     const char *description;
+    /* Runs its loops with OpenMP: the driver's --threads applies, and the
+     * integrator runs as `omp for` too. */
+    int parallel;
     /* Private workspace (bins, sorted copies, ...) for a state of s->n
      * particles; NULL is a valid workspace for a variant that needs none.
      * *ok is set to 0 when allocation fails. */

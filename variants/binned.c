@@ -1,0 +1,77 @@
+/* binned: each particle gathers from the <= 4 bins its h-circle touches.
+ * Every pair is computed from both sides (twice in all); the bins are
+ * rebuilt every step from linked lists threaded through the particles. */
+#include "binned.h"
+
+#include "core/bins.h"
+#include "core/kernel.h"
+#include "core/variant.h"
+
+/* rho_i = 4m/(pi h^2) + sum_{j in nearby bins, j != i, r < h} 4m/(pi h^8) (h^2 - r^2)^3 */
+void sph_binned_density(sph_state *s, void *workspace)
+{
+    const sph_bins *bins = &((sph_cell_workspace *)workspace)->bins;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_particle *p = s->particles;
+    for (size_t i = 0; i < s->n; ++i) {
+        uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
+        const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
+        const real xi = p[i].x, yi = p[i].y;
+        real rho = c.density_self;
+        for (int b = 0; b < count; ++b) {
+            for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
+                const real dx = xi - p[j].x, dy = yi - p[j].y;
+                const real r2 = dx * dx + dy * dy;
+                if (r2 < c.h2 && j != i)
+                    rho += sph_density_pair(&c, r2);
+            }
+        }
+        p[i].rho = rho;
+    }
+}
+
+/* a_i = g + sum_{j in nearby bins, j != i, r < h} f_ij (see core/kernel.h). */
+SPH_INLINE void binned_accel_gather(const unsigned effects, sph_state *s, const sph_bins *bins,
+                                    const sph_kernel_constants *c)
+{
+    sph_particle *p = s->particles;
+    long long coincident = 0;
+    for (size_t i = 0; i < s->n; ++i) {
+        uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
+        const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
+        const real xi = p[i].x, yi = p[i].y, vxi = p[i].vx, vyi = p[i].vy, rho_i = p[i].rho;
+        real ax = 0, ay = 0;
+        for (int b = 0; b < count; ++b) {
+            for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
+                const real dx = xi - p[j].x, dy = yi - p[j].y;
+                const real r2 = dx * dx + dy * dy;
+                if (r2 < c->h2 && j != i)
+                    sph_accel_pair(effects, c, dx, dy, vxi - p[j].vx, vyi - p[j].vy, r2, rho_i,
+                                   p[j].rho, &ax, &ay, &coincident);
+            }
+        }
+        p[i].ax += ax;
+        p[i].ay += ay;
+    }
+    /* Each coincident pair was met from both of its particles. */
+    s->coincident_pairs += coincident / 2;
+}
+
+void sph_binned_accel(sph_state *s, void *workspace)
+{
+    const sph_bins *bins = &((sph_cell_workspace *)workspace)->bins;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_accel_start(s, &c);
+    SPH_DISPATCH_PAIR_EFFECTS(s->effects, binned_accel_gather, s, bins, &c);
+}
+
+const sph_variant sph_variant_binned = {
+    .name = "binned",
+    .description = "bins of width >= 2h as linked lists; each particle gathers from the <= 4 "
+                   "bins its h-circle touches",
+    .create = sph_cell_workspace_create,
+    .destroy = sph_cell_workspace_destroy,
+    .prepare = sph_cell_prepare_rebin,
+    .density = sph_binned_density,
+    .accel = sph_binned_accel,
+};

@@ -1,0 +1,64 @@
+/* Spatial bins (a cell list) shared by the binned variants: square bins of
+ * width at least 2h over the particles' bounding box, as linked lists
+ * threaded through the particles' `next` field. Bins are stored column by
+ * column (bin = bx * ny + by), so a bin column is a contiguous range. */
+#ifndef SPH_BINS_H
+#define SPH_BINS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "state.h"
+
+#define SPH_NO_PARTICLE UINT32_MAX
+#define SPH_MAX_NEIGHBOR_BINS 4
+
+typedef struct sph_bins {
+    double x0, y0;    /* lower-left corner of bin (0, 0) */
+    double width;     /* bin width (square bins) */
+    double inv_width;
+    int nx, ny;       /* bins per row and per column; nx * ny <= n */
+    uint32_t *head;   /* first particle of each bin, or SPH_NO_PARTICLE */
+    uint32_t *bin_of; /* bin of each particle, by array index */
+    size_t capacity;  /* particles (and so bins) the arrays hold */
+} sph_bins;
+
+/* Allocates for n particles; returns 0, or -1 when out of memory. */
+int sph_bins_init(sph_bins *b, size_t n);
+void sph_bins_free(sph_bins *b);
+
+/* Chooses the bins for the current positions and inserts every particle.
+ * Width: max(2h, sqrt(area / n)) -- at least 2h so that an h-circle touches
+ * at most 2 x 2 bins, and about one particle per bin when the particles are
+ * sparse -- widened further until the bins do not outnumber the particles.
+ * Insertion is O(1) per particle: floor((x - x0) / width), clamped. */
+void sph_bins_build(sph_bins *b, sph_state *s);
+
+/* The bins (at most 4) that the circle of radius h around (x, y) touches;
+ * returns how many were written to out. A point inside the grid. */
+int sph_bins_neighbors(const sph_bins *b, real x, real y, double h,
+                       uint32_t out[SPH_MAX_NEIGHBOR_BINS]);
+
+/* Counting sort of the particle array by bin (linear in n + bins), using
+ * spare (n particles) as the target; the two arrays are swapped, so *spare
+ * receives the old array. The bins must be rebuilt afterwards. */
+void sph_bins_sort(sph_bins *b, sph_state *s, sph_particle **spare);
+
+/* Private workspace of the binned variants. */
+typedef struct sph_cell_workspace {
+    sph_bins bins;
+    sph_particle *spare;     /* target of the counting sort */
+    unsigned char *seen;     /* pair-once flags (symmetric variants) */
+    long long prepare_calls; /* steps seen, for the sort schedule */
+} sph_cell_workspace;
+
+void *sph_cell_workspace_create(const sph_state *s, int *ok);
+void sph_cell_workspace_destroy(void *workspace);
+
+/* Rebins every step (binned). */
+void sph_cell_prepare_rebin(sph_state *s, void *workspace);
+/* Rebins every step and re-sorts every s->sort_every calls, first at the first
+ * (sorted, symmetric, parallel3). */
+void sph_cell_prepare_sorted(sph_state *s, void *workspace);
+
+#endif

@@ -1,0 +1,85 @@
+/* parallel3: symmetric with OpenMP. Bin columns are split over threads in
+ * three passes, every third column per pass: a column's particles write to
+ * their own column and the two beside it, so two columns of one pass (three
+ * or more apart) never write the same particle, and the pair loops need no
+ * locks and no atomics. Within a pass each particle is written by one column
+ * only, in a fixed order, so the result does not depend on the thread count.
+ * The integrator loop runs as `omp for` (core/integrate.c). */
+#include <string.h>
+
+#include "core/variant.h"
+#include "symmetric.h"
+
+static void clear_seen(sph_state *s, unsigned char *seen)
+{
+    const long long n = (long long)s->n;
+#pragma omp parallel for schedule(static)
+    for (long long i = 0; i < n; ++i)
+        seen[i] = 0;
+}
+
+/* Calls visit(i) for every particle of bin column `column`, bin by bin. */
+#define FOR_EACH_IN_COLUMN(bins, particles, column, i)                                          \
+    for (uint32_t bin_ = (uint32_t)(column) * (uint32_t)(bins)->ny,                             \
+                  end_ = bin_ + (uint32_t)(bins)->ny;                                           \
+         bin_ < end_; ++bin_)                                                                   \
+        for (uint32_t i = (bins)->head[bin_]; i != SPH_NO_PARTICLE; i = (particles)[i].next)
+
+static void parallel3_density(sph_state *s, void *workspace)
+{
+    sph_cell_workspace *w = workspace;
+    const sph_bins *bins = &w->bins;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    const long long n = (long long)s->n;
+#pragma omp parallel for schedule(static)
+    for (long long i = 0; i < n; ++i)
+        s->particles[i].rho = c.density_self;
+    clear_seen(s, w->seen);
+    for (int pass = 0; pass < 3; ++pass) {
+#pragma omp parallel for schedule(dynamic, 1)
+        for (int column = pass; column < bins->nx; column += 3) {
+            FOR_EACH_IN_COLUMN(bins, s->particles, column, i)
+            sph_symmetric_density_of(s, bins, w->seen, i, &c);
+        }
+    }
+}
+
+SPH_INLINE void parallel3_accel_pairs(const unsigned effects, sph_state *s,
+                                      sph_cell_workspace *w, const sph_kernel_constants *c)
+{
+    const sph_bins *bins = &w->bins;
+    long long coincident = 0;
+    clear_seen(s, w->seen);
+    for (int pass = 0; pass < 3; ++pass) {
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : coincident)
+        for (int column = pass; column < bins->nx; column += 3) {
+            FOR_EACH_IN_COLUMN(bins, s->particles, column, i)
+            sph_symmetric_accel_of(effects, s, bins, w->seen, i, c, &coincident);
+        }
+    }
+    s->coincident_pairs += coincident;
+}
+
+static void parallel3_accel(sph_state *s, void *workspace)
+{
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    const long long n = (long long)s->n;
+#pragma omp parallel for schedule(static)
+    for (long long i = 0; i < n; ++i) {
+        s->particles[i].ax = 0;
+        s->particles[i].ay = c.gravity_y;
+    }
+    SPH_DISPATCH_PAIR_EFFECTS(s->effects, parallel3_accel_pairs, s, workspace, &c);
+}
+
+const sph_variant sph_variant_parallel3 = {
+    .name = "parallel3",
+    .description = "symmetric with OpenMP: bin columns in three passes, every third column per "
+                   "pass, no locks",
+    .parallel = 1,
+    .create = sph_cell_workspace_create,
+    .destroy = sph_cell_workspace_destroy,
+    .prepare = sph_cell_prepare_sorted,
+    .density = parallel3_density,
+    .accel = parallel3_accel,
+};

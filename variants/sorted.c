@@ -1,0 +1,17 @@
+/* sorted: binned plus a linear-time counting sort of the particle array by
+ * bin every --sort-every steps (default 200, as in the seed study), so that a
+ * bin's particles are adjacent in memory. Same gather kernels as binned. */
+#include "binned.h"
+#include "core/bins.h"
+#include "core/variant.h"
+
+const sph_variant sph_variant_sorted = {
+    .name = "sorted",
+    .description = "binned plus a counting sort of the particles by bin every --sort-every "
+                   "steps, for locality",
+    .create = sph_cell_workspace_create,
+    .destroy = sph_cell_workspace_destroy,
+    .prepare = sph_cell_prepare_sorted,
+    .density = sph_binned_density,
+    .accel = sph_binned_accel,
+};

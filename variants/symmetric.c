@@ -1,0 +1,45 @@
+/* symmetric: sorted plus each pair computed once and applied to both
+ * particles (see symmetric.h), halving the pair work. */
+#include <string.h>
+
+#include "core/variant.h"
+#include "symmetric.h"
+
+static void symmetric_density(sph_state *s, void *workspace)
+{
+    sph_cell_workspace *w = workspace;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    for (size_t i = 0; i < s->n; ++i)
+        s->particles[i].rho = c.density_self;
+    memset(w->seen, 0, s->n);
+    for (uint32_t i = 0; i < s->n; ++i)
+        sph_symmetric_density_of(s, &w->bins, w->seen, i, &c);
+}
+
+SPH_INLINE void symmetric_accel_pairs(const unsigned effects, sph_state *s,
+                                      sph_cell_workspace *w, const sph_kernel_constants *c)
+{
+    long long coincident = 0;
+    memset(w->seen, 0, s->n);
+    for (uint32_t i = 0; i < s->n; ++i)
+        sph_symmetric_accel_of(effects, s, &w->bins, w->seen, i, c, &coincident);
+    s->coincident_pairs += coincident;
+}
+
+static void symmetric_accel(sph_state *s, void *workspace)
+{
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_accel_start(s, &c);
+    SPH_DISPATCH_PAIR_EFFECTS(s->effects, symmetric_accel_pairs, s, workspace, &c);
+}
+
+const sph_variant sph_variant_symmetric = {
+    .name = "symmetric",
+    .description = "sorted plus each pair computed once (seen flag) and applied to both "
+                   "particles",
+    .create = sph_cell_workspace_create,
+    .destroy = sph_cell_workspace_destroy,
+    .prepare = sph_cell_prepare_sorted,
+    .density = symmetric_density,
+    .accel = symmetric_accel,
+};

@@ -1,0 +1,76 @@
+/* Pair-once kernels of the symmetric variants (the seed study's "seen"
+ * flag): particle i visits the <= 4 bins its h-circle touches and takes
+ * only the neighbours j not yet seen; each pair found is applied to both
+ * particles. As the bin search is symmetric (if j is within h of i, the
+ * query from i finds j and the query from j finds i), every pair within h is
+ * computed exactly once, by whichever particle comes first.
+ * Why the seen flag rather than a half stencil of bins: it keeps the same
+ * <= 4-bin search as binned and sorted, so this step of the study changes
+ * one thing only, the pair symmetry. Shared by symmetric and parallel3. */
+#ifndef SPH_SYMMETRIC_H
+#define SPH_SYMMETRIC_H
+
+#include "core/bins.h"
+#include "core/kernel.h"
+
+/* Marks i seen, then adds 4m/(pi h^8) (h^2 - r^2)^3 to rho_i and rho_j for
+ * every unseen neighbour j with r < h. */
+SPH_INLINE void sph_symmetric_density_of(sph_state *s, const sph_bins *bins, unsigned char *seen,
+                                         uint32_t i, const sph_kernel_constants *c)
+{
+    sph_particle *p = s->particles;
+    uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
+    const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
+    const real xi = p[i].x, yi = p[i].y;
+    real rho = 0;
+    seen[i] = 1;
+    for (int b = 0; b < count; ++b) {
+        for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
+            if (seen[j])
+                continue;
+            const real dx = xi - p[j].x, dy = yi - p[j].y;
+            const real r2 = dx * dx + dy * dy;
+            if (r2 < c->h2) {
+                const real rho_ij = sph_density_pair(c, r2);
+                rho += rho_ij;
+                p[j].rho += rho_ij;
+            }
+        }
+    }
+    p[i].rho += rho;
+}
+
+/* Marks i seen, then adds f_ij to a_i and -f_ij to a_j for every unseen
+ * neighbour j with r < h (f_ij in core/kernel.h). */
+SPH_INLINE void sph_symmetric_accel_of(const unsigned effects, sph_state *s, const sph_bins *bins,
+                                       unsigned char *seen, uint32_t i,
+                                       const sph_kernel_constants *c, long long *coincident)
+{
+    sph_particle *p = s->particles;
+    uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
+    const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
+    const real xi = p[i].x, yi = p[i].y, vxi = p[i].vx, vyi = p[i].vy, rho_i = p[i].rho;
+    real ax = 0, ay = 0;
+    seen[i] = 1;
+    for (int b = 0; b < count; ++b) {
+        for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
+            if (seen[j])
+                continue;
+            const real dx = xi - p[j].x, dy = yi - p[j].y;
+            const real r2 = dx * dx + dy * dy;
+            if (r2 < c->h2) {
+                real fx = 0, fy = 0;
+                sph_accel_pair(effects, c, dx, dy, vxi - p[j].vx, vyi - p[j].vy, r2, rho_i,
+                               p[j].rho, &fx, &fy, coincident);
+                ax += fx;
+                ay += fy;
+                p[j].ax -= fx;
+                p[j].ay -= fy;
+            }
+        }
+    }
+    p[i].ax += ax;
+    p[i].ay += ay;
+}
+
+#endif
