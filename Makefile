@@ -23,7 +23,8 @@ VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
 
 .PHONY: all test sweep clean system venv
-all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double
+all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
+     build/tests/test_bins build/tests/test_bins-double
 
 # One library per precision, so the benchmarks and the tests link exactly the
 # code the driver runs.
@@ -55,11 +56,12 @@ bin/sph-double: build/double/main.o build/double/libsph.a
 	@mkdir -p bin
 	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
 
-build/tests/npy_roundtrip: build/float/tests/npy_roundtrip.o build/float/libsph.a
+# C test programs, one per precision, run by pytest (tests/test_c_units.py).
+build/tests/%: build/float/tests/%.o build/float/libsph.a
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
 
-build/tests/npy_roundtrip-double: build/double/tests/npy_roundtrip.o build/double/libsph.a
+build/tests/%-double: build/double/tests/%.o build/double/libsph.a
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
 

@@ -1,0 +1,191 @@
+"""Every registered variant against the naive oracle, beyond one force
+evaluation from a fill (test_physics.py): from states mid-flight and off the
+unit box, over short and long runs, in layouts that stress the bins, and the
+thread-count independence of parallel3."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.build import REPO_ROOT
+from harness.particles import load_particles, particle_dtype
+from tests.test_physics import ACCEL_TOLERANCE, RHO_TOLERANCE
+
+
+def save(path: Path, particles: np.ndarray) -> Path:
+    with open(path, "wb") as stream:
+        np.save(stream, particles)
+    return path
+
+
+@pytest.fixture(scope="module")
+def states(tmp_path_factory, sph) -> dict[str, Path]:
+    """Initial states in float, so that both builds start from the same bits."""
+    folder = tmp_path_factory.mktemp("states")
+    drop = folder / "drop_mid_flight.npy"
+    run = sph("--circle", "0.5,0.3,0.25", "--steps", "1500", "--out", drop)
+    assert run.returncode == 0, run.stderr
+    rng = np.random.default_rng(7)
+    cloud = np.zeros(400, dtype=particle_dtype("float"))
+    cloud["id"] = np.arange(400)
+    cloud["x"], cloud["y"] = rng.uniform(-3, -2.5, 400), rng.uniform(5, 5.5, 400)
+    cloud["vx"], cloud["vy"] = rng.normal(0, 0.1, 400), rng.normal(0, 0.1, 400)
+    single = np.zeros(1, dtype=particle_dtype("float"))
+    single["x"], single["y"] = 0.5, 0.5
+    return {"drop_mid_flight": drop, "random_cloud": save(folder / "cloud.npy", cloud),
+            "one_particle": save(folder / "one.npy", single)}
+
+
+def compare_forces(sph, tmp_path: Path, args: list[str], variant: str) -> tuple[float, float]:
+    """Max relative rho error and max-norm relative a error of one force evaluation."""
+    got_path, oracle_path = tmp_path / "got.npy", tmp_path / "oracle.npy"
+    got_run = sph(*args, "--variant", variant, "--steps", "1", "--forces-out", got_path)
+    assert got_run.returncode == 0, got_run.stderr
+    oracle_run = sph(*args, "--steps", "1", "--forces-out", oracle_path, precision="double")
+    assert oracle_run.returncode == 0, oracle_run.stderr
+    assert got_run.result["n"] == oracle_run.result["n"]
+    got, oracle = np.load(got_path), np.load(oracle_path)
+    rho_error = np.max(np.abs(got["rho"] - oracle["rho"]) / oracle["rho"])
+    accel = np.stack([got["ax"], got["ay"]]).astype(float)
+    accel_oracle = np.stack([oracle["ax"], oracle["ay"]])
+    scale = np.max(np.abs(accel_oracle))
+    accel_error = np.max(np.abs(accel - accel_oracle)) / scale if scale > 0 else np.max(np.abs(accel))
+    return rho_error, accel_error
+
+
+# Measured from the same float state (all variants): drop mid-flight rho 1.1e-7,
+# a 2.1e-6; random cloud rho 3.2e-7, a 1.8e-7: well inside the foundation's
+# tolerances, which also cover the rounding of a double fill to float.
+@pytest.mark.parametrize("state", ["drop_mid_flight", "random_cloud"])
+def test_one_step_from_the_same_state(sph, tmp_path: Path, states, variant: str, state: str) -> None:
+    args = ["--in", str(states[state])]
+    if state == "random_cloud":
+        args += ["--effects", "pressure,viscosity"]
+    rho_error, accel_error = compare_forces(sph, tmp_path, args, variant)
+    assert rho_error < RHO_TOLERANCE
+    assert accel_error < ACCEL_TOLERANCE
+
+
+# 50 steps of the dam break, float variant vs the double oracle. Measured max
+# position error 1.7e-7 for every variant, naive included: float round-off
+# (an ulp of x ~ 0.5 is 6e-8) grown over 50 steps. Allowed 1e-6.
+POSITION_TOLERANCE_50_STEPS = 1e-6
+
+
+@pytest.mark.parametrize("h", ["0.05", "0.02"])
+def test_fifty_steps_follow_the_oracle(sph, tmp_path: Path, variant: str, h: str) -> None:
+    got_path, oracle_path = tmp_path / "got.npy", tmp_path / "oracle.npy"
+    assert sph("-s", h, "--variant", variant, "--steps", "50", "--out", got_path).returncode == 0
+    assert sph("-s", h, "--steps", "50", "--out", oracle_path, precision="double").returncode == 0
+    got, oracle = load_particles(got_path), load_particles(oracle_path)
+    error = np.max(np.hypot(got["x"] - oracle["x"], got["y"] - oracle["y"]))
+    assert error < POSITION_TOLERANCE_50_STEPS
+
+
+# 2000 steps: trajectories are chaotic, so compare observables. Measured vs the
+# double oracle, over all variants at h = 0.05 and 0.03: kinetic energy within
+# 6.4% (naive float alone: 4.7%), centre of mass within 0.0020. Allowed 15%
+# and 0.005 (a tenth of h at h = 0.05).
+KINETIC_ENERGY_BAND = 0.15
+CENTRE_OF_MASS_BAND = 0.005
+
+
+@pytest.mark.parametrize("h", ["0.05", "0.03"])
+def test_long_run_observables_agree(sph, variant: str, h: str) -> None:
+    got = sph("-s", h, "--variant", variant, "--steps", "2000")
+    oracle = sph("-s", h, "--steps", "2000", precision="double")
+    assert got.returncode == 0 and oracle.returncode == 0, got.stderr + oracle.stderr
+    ratio = got.result["kinetic_energy"] / oracle.result["kinetic_energy"]
+    assert abs(ratio - 1) < KINETIC_ENERGY_BAND
+    offset = np.subtract(got.result["centre_of_mass"], oracle.result["centre_of_mass"])
+    assert np.max(np.abs(offset)) < CENTRE_OF_MASS_BAND
+
+
+def test_one_particle(sph, tmp_path: Path, states, variant: str) -> None:
+    """Alone, a particle has its own density and falls freely."""
+    path = tmp_path / "forces.npy"
+    run = sph("--in", states["one_particle"], "--variant", variant, "--steps", "3", "--forces-out", path)
+    assert run.returncode == 0, run.stderr
+    assert run.result["n"] == 1
+    forces = np.load(path)
+    mass, h = run.result["mass"], run.result["h"]
+    assert forces["rho"][0] == pytest.approx(4 * mass / (np.pi * h * h), rel=1e-6)
+    assert forces["ax"][0] == 0 and forces["ay"][0] == pytest.approx(-9.8)
+
+
+# (fill flags, physics flags) of layouts that stress the bins. The fill is
+# made once in float and read by both builds, so that both see the same bits
+# (at x = 1000 a float ulp is 6e-5, 1e-3 h: rounding a double fill would
+# swamp the comparison).
+HARD_LAYOUTS = {
+    # 400 particles within one h x h square: one bin holds them all.
+    "all-in-one-bin": (["--box", "0.4,0.4,0.45,0.45", "--spacing-factor", "20"], []),
+    # Far from the unit box, walls off.
+    "far-outside-the-box": (["--circle", "1000,-1000,0.2"], ["--effects", "pressure,viscosity"]),
+    # h larger than the box: every particle sees every other.
+    "h-larger-than-the-box": (["--box", "0,0,1,1", "--spacing-factor", "20"], ["-s", "2"]),
+    # One row of particles: a degenerate bounding box.
+    "one-row": (["--box", "0,0.5,1,0.51"], []),
+}
+
+
+@pytest.mark.parametrize("layout", HARD_LAYOUTS)
+def test_hard_layouts(sph, tmp_path: Path, variant: str, layout: str) -> None:
+    fill, physics = HARD_LAYOUTS[layout]
+    start = tmp_path / "start.npy"
+    made = sph(*fill, *physics, "--init-only", "--out", start)
+    assert made.returncode == 0, made.stderr
+    args = ["--in", str(start), *physics]
+    rho_error, accel_error = compare_forces(sph, tmp_path, args, variant)
+    assert rho_error < RHO_TOLERANCE
+    assert accel_error < ACCEL_TOLERANCE
+    final = tmp_path / "final.npy"
+    run = sph(*args, "--variant", variant, "--steps", "20", "--out", final)
+    assert run.returncode == 0 and run.result["status"] == "ok", run.stderr
+    particles = load_particles(final)
+    assert len(particles) == made.result["n"] == run.result["n"]
+    assert all(np.all(np.isfinite(particles[field])) for field in ("x", "y", "vx", "vy", "rho"))
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["-s", "0.02"], ["--circle", "0.5,0.3,0.25", "-s", "0.03"], ["-s", "0.3", "--box", "0,0,1,1"]],
+    ids=["dam-break", "drop", "fewer-columns-than-threads"],
+)
+def test_parallel3_is_independent_of_thread_count(sph, tmp_path: Path, args: list[str]) -> None:
+    """Within a pass each particle is written by one column in a fixed order,
+    so every thread count gives the same bits (see variants/parallel3.c)."""
+    finals = []
+    for threads in (1, 2, 3, 8):
+        final = tmp_path / f"threads-{threads}.npy"
+        run = sph(*args, "--variant", "parallel3", "--threads", str(threads), "--steps", "300", "--out", final)
+        assert run.returncode == 0, run.stderr
+        assert run.result["threads"] == threads
+        finals.append(final.read_bytes())
+    assert all(final == finals[0] for final in finals[1:])
+
+
+def test_sort_every_changes_only_rounding(sph, tmp_path: Path) -> None:
+    """Sorting moves particles in memory, never their ids or physics."""
+    finals = {}
+    for every in ("1", "200", "100000"):
+        finals[every] = tmp_path / f"sort-{every}.npy"
+        run = sph("-s", "0.03", "--variant", "sorted", "--sort-every", every, "--steps", "50", "--out", finals[every])
+        assert run.returncode == 0, run.stderr
+    reference = load_particles(finals["200"])
+    for every in ("1", "100000"):
+        other = load_particles(finals[every])
+        assert np.array_equal(other["id"], reference["id"])
+        assert np.max(np.abs(other["x"] - reference["x"])) < POSITION_TOLERANCE_50_STEPS
+
+
+@pytest.mark.parametrize("program", ["test_bins", "test_bins-double"])
+def test_cell_list_structure(binaries, program: str) -> None:
+    """The C structure tests of the bins (tests/c/test_bins.c)."""
+    done = subprocess.run([str(REPO_ROOT / "build/tests" / program)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout
+    assert done.stdout.strip().splitlines()[-1].endswith(" 0 failed")
