@@ -1,0 +1,1 @@
+"""sphbench harness: build, run, sweep and fit the C SPH variants."""

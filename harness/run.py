@@ -1,0 +1,143 @@
+"""`python -m harness run`: one scene in one driver process, stored with its provenance.
+
+A run folder holds `run.json` (the driver's JSON line under "result", plus the
+scene file, the exact command, commit, host, CPU and date) and `final.npy`
+(the final state, written by the driver).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from harness.build import REPO_ROOT
+from harness.driver import RunError, check_variants, run_driver
+from harness.errors import HarnessInputError
+from harness.files import check_writable_dir, write_text_atomically
+from harness.provenance import provenance, utc_now
+from harness.scene import driver_command, load_scene
+
+__all__ = ["RunError", "RunRecord", "run_driver", "run_scene", "summarise"]
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """Where a run was stored and what run.json holds."""
+
+    directory: Path
+    record: dict[str, Any]
+
+    @property
+    def ok(self) -> bool:
+        return self.record["result"].get("status") == "ok"
+
+
+def run_scene(
+    scene_path: Path,
+    binary: Path,
+    variant: str = "naive",
+    steps: int | None = None,
+    threads: int = 1,
+    out_dir: Path | None = None,
+    results_dir: Path = REPO_ROOT / "results",
+    timeout: float = 3600.0,
+    repo_root: Path = REPO_ROOT,
+) -> RunRecord:
+    """Run a scene once and store run.json + final.npy.
+
+    An unstable run (NaN, escape) is still a result: its run.json is written and
+    the record says so. Any other failure writes nothing and raises.
+    """
+    scene = load_scene(Path(scene_path))
+    if steps is not None and steps < 1:
+        raise HarnessInputError(f"--steps must be >= 1, got {steps}")
+    if threads < 1:
+        raise HarnessInputError(f"--threads must be >= 1, got {threads}")
+    check_variants(binary, [variant])
+    directory, created = _prepare_directory(out_dir, Path(results_dir), scene.name, variant)
+    command = driver_command(
+        scene, binary, variant, steps=steps, extra=["--threads", str(threads), "--out", str(directory / "final.npy")]
+    )
+    meta = provenance(repo_root)
+    started = time.monotonic()
+    try:
+        result = run_driver(command, timeout)
+    except RunError as exc:
+        if not exc.unstable:
+            if created:
+                _remove_if_empty(directory)
+            raise
+        result = exc.result
+    record = {
+        "scene": scene.name,
+        "scene_file": str(scene_path),
+        "command": command,
+        "wall_seconds": time.monotonic() - started,
+        **meta,
+        "result": result,
+    }
+    write_text_atomically(directory / "run.json", json.dumps(record, indent=2) + "\n")
+    return RunRecord(directory, record)
+
+
+def summarise(run: RunRecord) -> str:
+    """A few human lines about a stored run."""
+    result = run.record["result"]
+    lines = [
+        f"{run.record['scene']} / {result.get('variant')} ({result.get('precision')}, "
+        f"{result.get('threads')} thread(s)): n = {result.get('n')}, {result.get('steps')} steps, "
+        f"{_number(result.get('seconds'))} s = {_number(result.get('ns_per_particle_step'))} ns per particle-step",
+        f"  status {result.get('status')}"
+        + ("" if run.ok else f" at step {result.get('failed_step')}, particle {result.get('failed_particle')}"),
+        f"  kinetic {_number(result.get('kinetic_energy'))}, potential {_number(result.get('potential_energy'))}, "
+        f"momentum {_vector(result.get('momentum'))}, max |rho - rho0|/rho0 "
+        f"{_number(result.get('max_abs_density_deviation'))}",
+        f"  stored in {run.directory}",
+    ]
+    return "\n".join(lines)
+
+
+def _prepare_directory(out_dir: Path | None, results_dir: Path, scene: str, variant: str) -> tuple[Path, bool]:
+    """The run folder (created if needed) and whether this call created it."""
+    try:
+        if out_dir is not None:
+            out_dir = Path(out_dir)
+            created = not out_dir.exists()
+            check_writable_dir(out_dir)
+            return out_dir, created
+        runs = results_dir / "runs"
+        runs.mkdir(parents=True, exist_ok=True)
+        stamp = utc_now().strftime("%Y%m%dT%H%M%SZ")
+        # Two runs in the same second get -2, -3, ...; mkdir without exist_ok
+        # makes the claim atomic even between concurrent harness processes.
+        for attempt in range(1, 1000):
+            suffix = "" if attempt == 1 else f"-{attempt}"
+            directory = runs / f"{scene}-{variant}-{stamp}{suffix}"
+            try:
+                directory.mkdir()
+                return directory, True
+            except FileExistsError:
+                continue
+        raise HarnessInputError(f"too many runs named {scene}-{variant}-{stamp} in {runs}")
+    except OSError as exc:
+        raise HarnessInputError(f"cannot write the run folder: {exc}") from exc
+
+
+def _remove_if_empty(directory: Path) -> None:
+    try:
+        directory.rmdir()
+    except OSError:
+        pass
+
+
+def _number(value: Any) -> str:
+    return f"{value:.4g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+
+
+def _vector(value: Any) -> str:
+    if isinstance(value, list):
+        return "[" + ", ".join(_number(v) for v in value) + "]"
+    return str(value)

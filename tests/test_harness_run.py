@@ -1,0 +1,239 @@
+"""The harness CLI end to end: `run` and a tiny `sweep-n` against the real driver,
+and the particle-file checks the harness relies on."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from harness.particles import (
+    ParticleFileError,
+    kinetic_energy,
+    load_particles,
+    momentum,
+    particle_dtype,
+    potential_energy,
+    save_particles,
+)
+from harness.sweep import LEADING_COLUMNS, flatten_result, steps_for
+
+REPO = Path(__file__).resolve().parents[1]
+BLOB = REPO / "scenes" / "blob.toml"
+
+
+def harness(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "harness", *map(str, args)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def one_error_line(done: subprocess.CompletedProcess[str]) -> str:
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert lines[0].startswith("harness: error: "), lines[0]
+    return lines[0]
+
+
+def test_run_writes_run_json_and_final_state(binaries: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    done = harness("run", BLOB, "--steps", "20", "--out-dir", out, "--binary", binaries["float"])
+    assert done.returncode == 0, done.stderr
+    assert "blob" in done.stdout and "status ok" in done.stdout
+    record = json.loads((out / "run.json").read_text())
+    result = record["result"]
+    assert result["status"] == "ok" and result["steps"] == 20 and result["variant"] == "naive"
+    assert record["scene"] == "blob" and record["scene_file"].endswith("blob.toml")
+    assert record["command"][0] == str(binaries["float"]) and "--circle" in record["command"]
+    for key in ("date", "hostname", "cpu_model", "git_commit", "git_dirty", "wall_seconds"):
+        assert key in record
+    final = load_particles(out / "final.npy")
+    assert final.dtype == particle_dtype("float") and len(final) == result["n"]
+    # The driver's energy and momentum agree with the harness's own from the file.
+    assert kinetic_energy(final, result["mass"]) == pytest.approx(result["kinetic_energy"], rel=1e-4)
+    assert momentum(final, result["mass"]) == pytest.approx(result["momentum"], abs=1e-6)
+
+
+def test_run_double_build_and_default_folder(binaries: dict[str, Path], tmp_path: Path) -> None:
+    done = harness("run", BLOB, "--steps", "5", "--results-dir", tmp_path, "--binary", binaries["double"])
+    assert done.returncode == 0, done.stderr
+    (folder,) = (tmp_path / "runs").iterdir()
+    assert folder.name.startswith("blob-naive-") and folder.name.endswith("Z")
+    assert load_particles(folder / "final.npy").dtype == particle_dtype("double")
+    assert json.loads((folder / "run.json").read_text())["result"]["precision"] == "double"
+
+
+def test_run_unknown_variant_exits_2_and_writes_nothing(binaries: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    done = harness("run", BLOB, "--variant", "no_such_variant", "--out-dir", out, "--binary", binaries["float"])
+    assert done.returncode == 2
+    assert "no_such_variant" in one_error_line(done)
+    assert not out.exists()
+
+
+def test_run_bad_scene_exits_2(binaries: dict[str, Path], tmp_path: Path) -> None:
+    scene = tmp_path / "bad.toml"
+    scene.write_text('name = "bad"\neffects = ["gravity", "magnetism"]\n')
+    done = harness("run", scene, "--out-dir", tmp_path / "run", "--binary", binaries["float"])
+    assert done.returncode == 2
+    assert "effects" in one_error_line(done) and "magnetism" in done.stderr
+    missing = harness("run", tmp_path / "missing.toml", "--binary", binaries["float"])
+    assert missing.returncode == 2 and "cannot read scene file" in one_error_line(missing)
+
+
+def tiny_sweep(binary: Path, tmp_path: Path, *extra: str) -> subprocess.CompletedProcess[str]:
+    return harness(
+        "sweep-n", "--h", "0.05,0.035", "--repetitions", "2", "--steps", "5", "--min-n", "0",
+        "--name", "tiny", "--results-dir", tmp_path / "results", "--reports-dir", tmp_path / "reports",
+        "--binary", binary, "--no-progress", *extra,
+    )
+
+
+def test_tiny_sweep_writes_csv_fit_and_plot(binaries: dict[str, Path], tmp_path: Path) -> None:
+    done = tiny_sweep(binaries["float"], tmp_path)
+    assert done.returncode == 0, done.stderr
+    frame = pd.read_csv(tmp_path / "results" / "tiny.csv")
+    assert len(frame) == 4
+    assert list(frame.columns[: len(LEADING_COLUMNS)]) == list(LEADING_COLUMNS)
+    assert sorted(frame["repetition"]) == [0, 0, 1, 1]
+    assert set(frame["h"]) == {0.05, 0.035}
+    assert (frame["steps"] == 5).all() and (frame["status"] == "ok").all()
+    assert frame.loc[frame["h"] == 0.05, "n"].iloc[0] < frame.loc[frame["h"] == 0.035, "n"].iloc[0]
+    # Repetitions interleave: every h once before any h twice.
+    assert list(frame["repetition"]) == [0, 0, 1, 1]
+    assert frame["seconds_per_step"].to_numpy() == pytest.approx((frame["seconds"] / frame["steps"]).to_numpy())
+    for column in ("build_compiler", "cpu_model", "momentum_x", "effects", "date"):
+        assert column in frame.columns
+    fit = json.loads((tmp_path / "results" / "tiny_fit.json").read_text())
+    assert fit["fits"]["naive"]["points"] == 4 and fit["min_n"] == 0
+    assert "slope" in done.stdout
+    assert (tmp_path / "reports" / "tiny.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    "extra, needle",
+    [
+        (("--variants", "naive,no_such_variant"), "no_such_variant"),
+        (("--h", ""), "h list is empty"),
+        (("--h", "0.05,-0.01"), "params.h"),
+        (("--repetitions", "0"), "--repetitions"),
+        (("--preset", "enormous"), "--preset"),
+    ],
+)
+def test_sweep_bad_input_exits_2(binaries: dict[str, Path], tmp_path: Path, extra: tuple[str, ...], needle: str) -> None:
+    done = tiny_sweep(binaries["float"], tmp_path, *extra)
+    assert done.returncode == 2
+    assert needle in one_error_line(done)
+    assert not (tmp_path / "results" / "tiny.csv").exists()
+
+
+def test_sweep_unwritable_output_exits_2(binaries: dict[str, Path], tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    done = tiny_sweep(binaries["float"], tmp_path, "--results-dir", blocker / "results")
+    assert done.returncode == 2
+    assert "cannot write to" in one_error_line(done)
+
+
+def test_steps_for_clamps_the_pair_budget() -> None:
+    assert steps_for(100, 2e8, 10, 2000) == 2000
+    assert steps_for(1000, 2e8, 10, 2000) == 200
+    assert steps_for(100000, 2e8, 10, 2000) == 10
+
+
+def test_flatten_result() -> None:
+    flat = flatten_result(
+        {"n": 3, "effects": ["gravity", "walls"], "momentum": [1.0, 2.0], "build": {"compiler": "gcc"}, "x": None}
+    )
+    assert flat == {"n": 3, "effects": "gravity,walls", "momentum_x": 1.0, "momentum_y": 2.0,
+                    "build_compiler": "gcc", "x": None}
+
+
+def particles(n: int, precision: str = "float") -> np.ndarray:
+    state = np.zeros(n, dtype=particle_dtype(precision))
+    state["id"] = np.arange(n)
+    state["x"], state["y"] = np.linspace(0, 1, n), 0.5
+    state["vx"], state["vy"] = 1.0, -2.0
+    state["rho"] = 1000.0
+    return state
+
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_particles_round_trip_and_observables(tmp_path: Path, precision: str) -> None:
+    state = particles(4, precision)
+    save_particles(tmp_path / "p.npy", state)
+    loaded = load_particles(tmp_path / "p.npy")
+    assert loaded.dtype == particle_dtype(precision) and np.array_equal(loaded, state)
+    assert kinetic_energy(loaded, 2.0) == pytest.approx(0.5 * 2.0 * 4 * 5.0)
+    assert potential_energy(loaded, 2.0, 9.8) == pytest.approx(2.0 * 9.8 * 4 * 0.5)
+    frames = np.stack([state, state])
+    save_particles(tmp_path / "f.npy", frames)
+    assert kinetic_energy(load_particles(tmp_path / "f.npy"), 2.0).shape == (2,)
+    assert momentum(frames, 1.0).tolist() == [[4.0, -8.0], [4.0, -8.0]]
+
+
+def test_load_particles_rejects_bad_files(tmp_path: Path) -> None:
+    with pytest.raises(ParticleFileError, match="cannot read"):
+        load_particles(tmp_path / "missing.npy")
+    (tmp_path / "junk.npy").write_bytes(b"not an npy file")
+    with pytest.raises(ParticleFileError, match="cannot read"):
+        load_particles(tmp_path / "junk.npy")
+    np.save(tmp_path / "plain.npy", np.zeros(3))
+    with pytest.raises(ParticleFileError, match="wrong dtype"):
+        load_particles(tmp_path / "plain.npy")
+    shuffled = particles(3)[::-1].copy()
+    np.save(tmp_path / "order.npy", shuffled)
+    with pytest.raises(ParticleFileError, match="id order"):
+        load_particles(tmp_path / "order.npy")
+    with pytest.raises(ValueError, match="precision"):
+        particle_dtype("half")
+
+
+UNSTABLE = """
+name = "unstable"
+effects = ["gravity", "pressure", "viscosity", "walls"]
+[params]
+dt = 0.01
+[run]
+steps = 200
+[[fluid]]
+type = "box"
+min = [0.0, 0.0]
+max = [0.5, 0.5]
+"""
+
+
+def test_unstable_run_keeps_run_json_and_exits_1(binaries: dict[str, Path], tmp_path: Path) -> None:
+    # dt = 0.01 is a hundred times the stable step: particles leave the box within a few steps.
+    scene = tmp_path / "unstable.toml"
+    scene.write_text(UNSTABLE)
+    done = harness("run", scene, "--out-dir", tmp_path / "run", "--binary", binaries["float"])
+    assert done.returncode == 1
+    assert "run unstable" in one_error_line(done)
+    result = json.loads((tmp_path / "run" / "run.json").read_text())["result"]
+    assert result["status"] in ("escaped", "non_finite")
+    assert result["failed_step"] is not None and result["failed_particle"] is not None
+
+
+def test_unstable_sweep_points_are_kept_but_not_fitted(binaries: dict[str, Path], tmp_path: Path) -> None:
+    scene = tmp_path / "unstable.toml"
+    scene.write_text(UNSTABLE)
+    done = tiny_sweep(binaries["float"], tmp_path, "--scene", scene, "--steps", "200")
+    assert done.returncode == 1
+    *warnings, last = done.stderr.strip().splitlines()
+    assert last.startswith("harness: error: no fit for naive")
+    assert len(warnings) == 4 and all(line.startswith("warning: ") and "unstable" in line for line in warnings)
+    frame = pd.read_csv(tmp_path / "results" / "tiny.csv")
+    assert len(frame) == 4 and (frame["status"] != "ok").all()
+    assert "too few points" in json.loads((tmp_path / "results" / "tiny_fit.json").read_text())["errors"]["naive"]
+    assert (tmp_path / "reports" / "tiny.png").exists()

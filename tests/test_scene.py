@@ -1,0 +1,265 @@
+"""Scene files: the shipped scenes load, bad ones fail with one error naming the key,
+and the driver command carries every setting."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.particles import load_particles
+from harness.scene import (
+    Box,
+    Circle,
+    SceneError,
+    driver_command,
+    load_scene,
+    with_params,
+    write_initial_state,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+SCENES = sorted((REPO / "scenes").glob("*.toml"))
+SHIPPED = {"dam_break", "drop", "still_tank", "blob"}
+
+HEADER = 'name = "t"\neffects = ["gravity", "pressure", "viscosity", "walls"]\n'
+BOX = '[[fluid]]\ntype = "box"\nmin = [0.0, 0.0]\nmax = [0.5, 0.5]\n'
+VALID = HEADER + BOX
+
+
+def with_table(table: str) -> str:
+    """VALID with a [params] or [run] table inserted (TOML tables must follow the top-level keys)."""
+    return HEADER + table + BOX
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "scene.toml"
+    path.write_text(text)
+    return path
+
+
+def test_all_shipped_scenes_are_present() -> None:
+    assert SHIPPED <= {path.stem for path in SCENES}
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_shipped_scene_loads(path: Path) -> None:
+    scene = load_scene(path)
+    assert scene.name == path.stem
+    assert scene.fluid
+    assert scene.description
+
+
+def test_shipped_scene_contents() -> None:
+    scenes = {path.stem: load_scene(path) for path in SCENES}
+    all_four = ("gravity", "pressure", "viscosity", "walls")
+    assert scenes["dam_break"].fluid == (Box((0.0, 0.0), (0.5, 0.5)),)
+    assert scenes["drop"].fluid == (Circle((0.5, 0.3), 0.25),)
+    assert scenes["still_tank"].fluid[0].lo == (0.0, 0.0) and scenes["still_tank"].fluid[0].hi[0] == 1.0
+    for name in ("dam_break", "drop", "still_tank"):
+        assert set(scenes[name].effects) == set(all_four)
+    assert set(scenes["blob"].effects) == {"pressure", "viscosity"}
+
+
+def test_defaults_are_the_drivers() -> None:
+    scene = load_scene(REPO / "scenes" / "drop.toml")
+    p = scene.params
+    assert (p.h, p.dt, p.rho0, p.k, p.mu, p.g, p.spacing_factor) == (0.05, 1e-4, 1000.0, 1000.0, 0.1, 9.8, 1.3)
+
+
+BAD_SCENES = [
+    # (what to change in VALID, the key the message must name)
+    ("colour = 1\n" + VALID, "colour"),
+    (VALID.replace('name = "t"', ""), "name"),
+    (VALID.replace('name = "t"', 'name = "a b"'), "name"),
+    (VALID.replace('effects = ["gravity", "pressure", "viscosity", "walls"]', ""), "effects"),
+    (VALID.replace('"gravity", ', '"gravity", "surface_tension", '), "effects"),
+    (VALID.replace('"pressure", ', '"pressure", "pressure", '), "effects"),
+    (with_table("[params]\nhh = 0.1\n"), "params.hh"),
+    (with_table("[run]\nstep = 10\n"), "run.step"),
+    (VALID + "centre = [0.1, 0.1]\n", "fluid[0].centre"),
+    (VALID.replace('type = "box"', 'type = "triangle"'), "fluid[0].type"),
+    (VALID.replace("max = [0.5, 0.5]", ""), "fluid[0].max"),
+    (VALID.replace("max = [0.5, 0.5]", "max = [0.5]"), "fluid[0].max"),
+    (VALID.replace("max = [0.5, 0.5]", 'max = [0.5, "x"]'), "fluid[0].max"),
+    (VALID.replace("max = [0.5, 0.5]", "max = [0.5, 0.0]"), "fluid[0].max"),
+    (VALID.replace("max = [0.5, 0.5]", "max = [-0.1, 0.5]"), "fluid[0].max"),
+    ('name = "t"\neffects = []\n', "fluid"),
+    ('name = "t"\neffects = []\nfluid = []\n', "fluid"),
+    ('name = "t"\neffects = []\n[[fluid]]\ntype = "circle"\ncentre = [0.5, 0.5]\nradius = 0.0\n', "fluid[0].radius"),
+    ('name = "t"\neffects = []\n[[fluid]]\ntype = "circle"\ncentre = [0.5, 0.5]\nradius = -1\n', "fluid[0].radius"),
+    ('name = "t"\neffects = []\n[[fluid]]\ntype = "circle"\ncentre = [0.5, 0.5]\n', "fluid[0].radius"),
+    # Regions that hold no fill point at hh = 0.05/1.3 = 0.0385.
+    (VALID.replace("min = [0.0, 0.0]", "min = [0.01, 0.01]").replace("max = [0.5, 0.5]", "max = [0.03, 0.03]"),
+     "fluid[0]"),
+    ('name = "t"\neffects = []\n[[fluid]]\ntype = "circle"\ncentre = [0.019, 0.019]\nradius = 0.01\n', "fluid[0]"),
+    # With walls on, the fluid must start inside the unit box.
+    (VALID.replace("max = [0.5, 0.5]", "max = [1.2, 0.5]"), "fluid[0].max"),
+    (VALID.replace("min = [0.0, 0.0]", "min = [-0.1, 0.0]"), "fluid[0].min"),
+    ('name = "t"\neffects = ["walls"]\n[[fluid]]\ntype = "circle"\ncentre = [0.1, 0.5]\nradius = 0.2\n',
+     "fluid[0].radius"),
+    # The second region is named by its index.
+    (VALID + '[[fluid]]\ntype = "circle"\ncentre = [0.5, 0.5]\nradius = 0\n', "fluid[1].radius"),
+]
+
+
+@pytest.mark.parametrize("text, key", BAD_SCENES)
+def test_bad_scene_names_file_and_key(tmp_path: Path, text: str, key: str) -> None:
+    path = write(tmp_path, text)
+    with pytest.raises(SceneError) as caught:
+        load_scene(path)
+    message = str(caught.value)
+    assert message.startswith(f"{path}: {key}:"), message
+    assert "\n" not in message
+
+
+POSITIVE = ["h", "dt", "rho0", "spacing_factor"]
+NON_NEGATIVE = ["k", "mu", "g"]
+
+
+@pytest.mark.parametrize("key", POSITIVE)
+@pytest.mark.parametrize("value", ["0", "-0.1"])
+def test_non_positive_params_rejected(tmp_path: Path, key: str, value: str) -> None:
+    path = write(tmp_path, with_table(f"[params]\n{key} = {value}\n"))
+    with pytest.raises(SceneError, match=rf"^{path}: params\.{key}: must be > 0"):
+        load_scene(path)
+
+
+@pytest.mark.parametrize("key", NON_NEGATIVE)
+def test_negative_params_rejected_zero_allowed(tmp_path: Path, key: str) -> None:
+    with pytest.raises(SceneError, match=rf"params\.{key}: must be >= 0"):
+        load_scene(write(tmp_path, with_table(f"[params]\n{key} = -1.0\n")))
+    assert getattr(load_scene(write(tmp_path, with_table(f"[params]\n{key} = 0\n"))).params, key) == 0.0
+
+
+@pytest.mark.parametrize("key", ["h", "k"])
+@pytest.mark.parametrize("value", ["true", '"0.05"', "nan", "inf"])
+def test_params_must_be_finite_numbers(tmp_path: Path, key: str, value: str) -> None:
+    with pytest.raises(SceneError, match=rf"params\.{key}: must be a finite number"):
+        load_scene(write(tmp_path, with_table(f"[params]\n{key} = {value}\n")))
+
+
+@pytest.mark.parametrize("key", ["frames", "steps_per_frame", "steps"])
+@pytest.mark.parametrize("value", ["0", "-5", "1.5", "true"])
+def test_bad_run_lengths_rejected(tmp_path: Path, key: str, value: str) -> None:
+    with pytest.raises(SceneError, match=rf"run\.{key}: must be"):
+        load_scene(write(tmp_path, with_table(f"[run]\n{key} = {value}\n")))
+
+
+def test_unreadable_file(tmp_path: Path) -> None:
+    missing = tmp_path / "nope.toml"
+    with pytest.raises(SceneError, match=rf"^{missing}: cannot read scene file"):
+        load_scene(missing)
+    with pytest.raises(SceneError, match="cannot read scene file"):
+        load_scene(tmp_path)
+
+
+def test_bad_toml(tmp_path: Path) -> None:
+    path = write(tmp_path, 'name = "t\neffects = [\n')
+    with pytest.raises(SceneError, match=rf"^{path}: not valid TOML"):
+        load_scene(path)
+
+
+def test_walls_off_allows_regions_anywhere(tmp_path: Path) -> None:
+    text = 'name = "t"\neffects = ["pressure"]\n[[fluid]]\ntype = "box"\nmin = [-3.0, 5.0]\nmax = [-2.5, 5.7]\n'
+    scene = load_scene(write(tmp_path, text))
+    assert scene.fluid == (Box((-3.0, 5.0), (-2.5, 5.7)),)
+    assert scene.effects == ("pressure",)
+
+
+def test_with_params_revalidates() -> None:
+    scene = load_scene(REPO / "scenes" / "dam_break.toml")
+    assert with_params(scene, h=0.02).params.h == 0.02
+    with pytest.raises(SceneError, match=r"params\.h: must be > 0"):
+        with_params(scene, h=-0.02)
+    with pytest.raises(SceneError, match=r"params\.hh: unknown key"):
+        with_params(scene, hh=0.02)
+    # At h = 2 the fill spacing (1.54) is far wider than the drop (r = 0.25), so no
+    # grid point falls inside it: the sweep must refuse such an h up front.
+    drop = load_scene(REPO / "scenes" / "drop.toml")
+    with pytest.raises(SceneError, match=r"fluid\[0\]: holds no fill grid point"):
+        with_params(drop, h=2.0)
+
+
+def parse_command(command: list[str]) -> dict[str, list[str]]:
+    """flag -> every value given for it (region flags repeat)."""
+    flags: dict[str, list[str]] = {}
+    items = iter(command[1:])
+    for flag in items:
+        flags.setdefault(flag, []).append(next(items))
+    return flags
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_driver_command_round_trip(path: Path) -> None:
+    scene = load_scene(path)
+    command = driver_command(scene, Path("bin/sph"), "naive")
+    assert command[0] == "bin/sph"
+    flags = parse_command(command)
+    p = scene.params
+    expected = {"-s": p.h, "-t": p.dt, "-d": p.rho0, "-k": p.k, "-v": p.mu, "-g": p.g, "--spacing-factor": p.spacing_factor}
+    for flag, value in expected.items():
+        assert [float(v) for v in flags[flag]] == [value], flag
+    assert flags["--variant"] == ["naive"]
+    assert flags["--effects"] == [",".join(scene.effects) if scene.effects else "none"]
+    assert flags["-F"] == [str(scene.run.frames)] and flags["-f"] == [str(scene.run.steps_per_frame)]
+    assert ("--steps" in flags) == (scene.run.steps is not None)
+    boxes = [tuple(map(float, v.split(","))) for v in flags.get("--box", [])]
+    circles = [tuple(map(float, v.split(","))) for v in flags.get("--circle", [])]
+    assert boxes == [(*r.lo, *r.hi) for r in scene.fluid if isinstance(r, Box)]
+    assert circles == [(*r.centre, r.radius) for r in scene.fluid if isinstance(r, Circle)]
+
+
+def test_driver_command_steps_extra_and_no_effects(tmp_path: Path) -> None:
+    text = 'name = "t"\neffects = []\n[run]\nsteps = 7\n[[fluid]]\ntype = "circle"\ncentre = [0, 0]\nradius = 0.3\n'
+    scene = load_scene(write(tmp_path, text))
+    flags = parse_command(driver_command(scene, Path("sph"), "naive"))
+    assert flags["--effects"] == ["none"] and flags["--steps"] == ["7"]
+    command = driver_command(scene, Path("sph"), "binned", steps=3, extra=["--threads", "2"])
+    assert parse_command(command)["--steps"] == ["3"] and parse_command(command)["--variant"] == ["binned"]
+    assert command[-2:] == ["--threads", "2"]
+
+
+def test_numbers_round_trip_exactly(tmp_path: Path) -> None:
+    text = with_table("[params]\nh = 0.0123456789012345678\ndt = 3.3e-5\n")
+    scene = load_scene(write(tmp_path, text))
+    flags = parse_command(driver_command(scene, Path("sph"), "naive"))
+    assert float(flags["-s"][0]) == scene.params.h and float(flags["-t"][0]) == 3.3e-5
+
+
+def grid_count(scene) -> int:
+    """Fill points of the union of the scene's regions, in double precision like bin/sph-double."""
+    hh = scene.params.h / scene.params.spacing_factor
+    points = set()
+    for region in scene.fluid:
+        if isinstance(region, Box):
+            (x0, y0), (x1, y1) = region.lo, region.hi
+        else:
+            (cx, cy), r = region.centre, region.radius
+            x0, y0, x1, y1 = cx - r, cy - r, cx + r, cy + r
+        for i in range(math.floor(x0 / hh) - 1, math.ceil(x1 / hh) + 2):
+            for j in range(math.floor(y0 / hh) - 1, math.ceil(y1 / hh) + 2):
+                x, y = i * hh, j * hh
+                if isinstance(region, Box):
+                    inside = x0 <= x < x1 and y0 <= y < y1
+                else:
+                    inside = math.hypot(x - cx, y - cy) < r
+                if inside:
+                    points.add((i, j))
+    return len(points)
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_initial_state_from_driver(binaries: dict[str, Path], tmp_path: Path, path: Path) -> None:
+    scene = load_scene(path)
+    out = tmp_path / "init.npy"
+    result = write_initial_state(scene, binaries["double"], out)
+    particles = load_particles(out)
+    assert len(particles) == result["n"] == grid_count(scene)
+    assert np.all(particles["vx"] == 0) and np.all(particles["vy"] == 0)
+    assert result["mass"] > 0
+    if "walls" in scene.effects:
+        assert np.all((particles["x"] >= 0) & (particles["x"] <= 1))
+        assert np.all((particles["y"] >= 0) & (particles["y"] <= 1))
