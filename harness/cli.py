@@ -23,6 +23,7 @@ from harness.sweep import (
     DEFAULT_MAX_STEPS,
     DEFAULT_MIN_STEPS,
     DEFAULT_PAIR_BUDGET,
+    DEFAULT_TARGET_SECONDS,
     PRESETS,
     SweepConfig,
     describe_outcome,
@@ -71,7 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(handler=_run_command)
 
     sweep = commands.add_parser("sweep-n", help="time per step vs n over several h, fit the log-log slope")
-    sweep.add_argument("--variants", type=_names, default=("naive",), help="comma list (default: naive)")
+    sweep.add_argument("--variants", type=_names, default=(),
+                       help="comma list (default: every registered variant)")
     sweep.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break.toml",
                        help="scene to sweep (default: scenes/dam_break.toml)")
     sweep.add_argument("--preset", choices=sorted(PRESETS), default="quick",
@@ -88,7 +90,13 @@ def build_parser() -> argparse.ArgumentParser:
                        help="for <name>.png (default: reports/)")
     sweep.add_argument("--threads", type=int, default=1, help="threads per run (default: 1)")
     sweep.add_argument("--pair-budget", type=float, default=DEFAULT_PAIR_BUDGET,
-                       help=f"steps per point = clamp(budget / n^2) (default: {DEFAULT_PAIR_BUDGET:g})")
+                       help="steps of a variant's first (smallest) point = clamp(budget / n^2); later points "
+                       f"are predicted from the earlier ones (default: {DEFAULT_PAIR_BUDGET:g})")
+    sweep.add_argument("--point-budget", type=float,
+                       help="skip a point whose predicted timed seconds exceed this, and the larger points "
+                       "of that variant (default: the preset's; quick: 12)")
+    sweep.add_argument("--target-seconds", type=float, default=DEFAULT_TARGET_SECONDS,
+                       help=f"timed seconds each run aims at (default: {DEFAULT_TARGET_SECONDS:g})")
     sweep.add_argument("--min-steps", type=int, default=DEFAULT_MIN_STEPS,
                        help=f"lower clamp on steps (default: {DEFAULT_MIN_STEPS})")
     sweep.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS,
@@ -142,6 +150,8 @@ def _sweep_command(args: argparse.Namespace) -> int:
         variants=args.variants,
         hs=preset.hs if args.hs is None else args.hs,
         repetitions=preset.repetitions if args.repetitions is None else args.repetitions,
+        point_budget=preset.point_budget if args.point_budget is None else args.point_budget,
+        target_seconds=args.target_seconds,
         name=args.name,
         threads=args.threads,
         pair_budget=args.pair_budget,

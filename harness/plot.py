@@ -25,26 +25,22 @@ def plot_n_sweep(
     `frame` needs columns variant, n, seconds_per_step (only rows to show);
     `fits` maps a variant to its fit and may miss variants that could not be fitted.
     """
-    figure = Figure(figsize=(7.0, 5.0), layout="constrained")
+    figure = Figure(figsize=(9.0, 5.0), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.add_subplot()
     palette = [f"C{index}" for index in range(10)]
     for index, (variant, rows) in enumerate(frame.groupby("variant", sort=True)):
         colour = palette[index % len(palette)]
-        axes.scatter(rows["n"], rows["seconds_per_step"], s=14, alpha=0.45, color=colour, label=f"{variant}: runs")
-        median = rows.groupby("n")["seconds_per_step"].median()
-        axes.plot(median.index, median.to_numpy(), color=colour, linewidth=1.5, label=f"{variant}: median")
         fit = fits.get(variant)
+        label = f"{variant}: slope {fit.slope:.2f} [{fit.ci_low:.2f}, {fit.ci_high:.2f}]" if fit else f"{variant}: not fitted"
+        # One legend entry per variant: the points are every repetition, the
+        # solid line their median, the dashed line the fit over its range.
+        axes.scatter(rows["n"], rows["seconds_per_step"], s=14, alpha=0.45, color=colour, label=label)
+        median = rows.groupby("n")["seconds_per_step"].median()
+        axes.plot(median.index, median.to_numpy(), color=colour, linewidth=1.5)
         if fit is not None:
             ns = np.geomspace(fit.n_min, fit.n_max, 50)
-            axes.plot(
-                ns,
-                fit.predict(ns),
-                color=colour,
-                linestyle="--",
-                linewidth=1.2,
-                label=f"{variant}: fit slope {fit.slope:.2f} [{fit.ci_low:.2f}, {fit.ci_high:.2f}]",
-            )
+            axes.plot(ns, fit.predict(ns), color=colour, linestyle="--", linewidth=1.2)
     _guides(axes, frame)
     _unfitted_band(axes, frame, fits)
     axes.set_xscale("log")
@@ -58,7 +54,8 @@ def plot_n_sweep(
     if frame.empty:
         axes.text(0.5, 0.5, "no successful runs to plot", transform=axes.transAxes, ha="center")
     else:
-        axes.legend(fontsize="small")
+        axes.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                    title="points: runs; solid: median;\ndashed: fit (95% interval)", title_fontsize="small")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
 
 

@@ -210,13 +210,16 @@ def driver_command(
     return command + [str(item) for item in extra]
 
 
-def write_initial_state(scene: Scene, binary: Path, path: Path, timeout: float = 600.0) -> dict[str, Any]:
+def write_initial_state(
+    scene: Scene, binary: Path, path: Path, timeout: float = 600.0, variant: str = "naive"
+) -> dict[str, Any]:
     """Have the driver fill the scene's regions and normalise the mass, writing `path`.
 
     Returns the driver's JSON line (n, mass, ...). The driver fills, so Python and
-    C can never disagree on which grid points a region holds.
+    C can never disagree on which grid points a region holds. `variant` computes
+    the densities of the mass normalisation (naive's O(n^2) is slow at large n).
     """
-    command = driver_command(scene, binary, "naive", extra=["--init-only", "--out", str(path)])
+    command = driver_command(scene, binary, variant, extra=["--init-only", "--out", str(path)])
     return run_driver(command, timeout)
 
 

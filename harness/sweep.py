@@ -1,12 +1,16 @@
 """`python -m harness sweep-n`: time per step against particle count.
 
 The scene (the dam break by default) is run at several smoothing lengths h;
-the fill spacing is h/1.3, so n grows like 1/h^2. Every (h, variant,
-repetition) is a fresh driver process, repetitions interleaved (all of rep 0,
-then all of rep 1, ...) so slow drift of the machine spreads over every point
-instead of biasing one. Each point runs enough steps for roughly a fixed
-amount of pair work, so small n are not lost in timer noise and large n do
-not take forever.
+the fill spacing is h/1.3, so n grows like 1/h^2. The time step shrinks with
+h, dt = dt_scene * h / h_scene: at a fixed geometry the pair accelerations
+grow like 1/h, so a fixed dt that is stable at h = 0.05 throws particles
+out of the box at h = 0.002 within tens of steps (measured), while dt ~ h
+keeps a dt^2 / h, the step's displacement in units of h, the same at every
+size. Every (h, variant, repetition) is a fresh driver process, repetitions
+interleaved (all of rep 0, then all of rep 1, ...) so slow drift of the
+machine spreads over every point instead of biasing one. Steps per point are
+chosen per variant (harness/schedule.py) to give each run about the same
+timed work; points over the time budget are skipped and recorded as such.
 """
 
 from __future__ import annotations
@@ -17,26 +21,29 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 import pandas as pd
 from tqdm import tqdm
 
 from harness.build import REPO_ROOT
-from harness.driver import RunError, check_variants, run_driver
+from harness.driver import RunError, check_variants, list_variants, run_driver
 from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, write_atomically, write_text_atomically
 from harness.fit import DEFAULT_MIN_N, FitError, SlopeFit, loglog_slope
 from harness.particles import load_particles
 from harness.plot import plot_n_sweep
 from harness.provenance import provenance, utc_now
+from harness.schedule import StepSchedule
 from harness.scene import NAME_PATTERN, Scene, driver_command, load_scene, with_params, write_initial_state
 
-# n = 169 ... 38809 for the dam break. naive was measured at ~0.7 ns per n^2
-# pair candidate per step (1.4 ns per i<j pair) on the 2-core development
-# Xeon, so the smallest h (10 steps at n = 38809) takes ~11 s and the whole
-# default sweep (3 repetitions) about a minute.
-DEFAULT_HS = (0.05, 0.035, 0.025, 0.018, 0.0125, 0.009, 0.0065, 0.0047, 0.0033)
+# n = 169 ... 165649 for the dam break. naive costs ~0.7 ns per n^2 pair
+# candidate per step on the 2-core development Xeon, so it reaches n = 38809
+# (10 steps, ~9 s) within the quick point budget and is skipped beyond; the
+# binned variants cost ~150 ns per particle-step and run every point.
+DEFAULT_HS = (0.05, 0.035, 0.025, 0.018, 0.0125, 0.009, 0.0065, 0.0047, 0.0033, 0.0023, 0.0016)
+FULL_HS = DEFAULT_HS + (0.0011, 0.00065)
 DEFAULT_REPETITIONS = 3
 
 
@@ -46,17 +53,25 @@ class Preset:
 
     hs: tuple[float, ...]
     repetitions: int
+    point_budget: float
     description: str
 
 
 # `make sweep` runs `--preset $(SWEEP)`, quick by default.
 PRESETS = {
-    "quick": Preset(DEFAULT_HS, DEFAULT_REPETITIONS, "n = 169..38809, 3 repetitions: about a minute"),
-    "full": Preset(DEFAULT_HS + (0.0025,), 5, "n up to 67600, 5 repetitions: about five minutes"),
+    "quick": Preset(DEFAULT_HS, DEFAULT_REPETITIONS, 12.0,
+                    "n = 169..165649, 3 repetitions, 12 s point budget: a few minutes"),
+    "full": Preset(FULL_HS, 5, 60.0, "n up to 1.0e6, 5 repetitions, 60 s point budget: about half an hour"),
 }
+# The first (smallest) point of a variant has no history to predict from:
+# it runs clamp(pair_budget / n^2) steps, safe even for an O(n^2) variant.
 DEFAULT_PAIR_BUDGET = 2e8
 DEFAULT_MIN_STEPS = 10
 DEFAULT_MAX_STEPS = 2000
+DEFAULT_TARGET_SECONDS = 0.4
+# mass normalisation and the --init-only fill use this variant when it is
+# registered: naive's O(n^2) density would dominate set-up at large n.
+INIT_VARIANT = "binned"
 LEADING_COLUMNS = (
     "variant",
     "scene",
@@ -83,9 +98,11 @@ class SweepConfig:
     binary: Path
     results_dir: Path
     reports_dir: Path
-    variants: tuple[str, ...] = ("naive",)
+    variants: tuple[str, ...] = ()
     hs: tuple[float, ...] = DEFAULT_HS
     repetitions: int = DEFAULT_REPETITIONS
+    point_budget: float = 12.0
+    target_seconds: float = DEFAULT_TARGET_SECONDS
     name: str = "n_sweep"
     threads: int = 1
     pair_budget: float = DEFAULT_PAIR_BUDGET
@@ -107,6 +124,15 @@ class SweepConfig:
     @property
     def plot_path(self) -> Path:
         return Path(self.reports_dir) / f"{self.name}.png"
+
+
+@dataclass(frozen=True)
+class SweepSize:
+    """One size of the sweep: the scene at one h, and its particle count."""
+
+    scene: Scene
+    h: float
+    n: int
 
 
 @dataclass(frozen=True)
@@ -135,15 +161,26 @@ def steps_for(n: int, pair_budget: float, min_steps: int, max_steps: int) -> int
 
 def run_n_sweep(config: SweepConfig, progress: bool = True) -> SweepOutcome:
     """Run the sweep, write the CSV, the fit JSON and the plot; return the rows and fits."""
-    scenes = validate_config(config)
-    points = plan_points(config, scenes)
+    scenes, variants = validate_config(config)
+    sizes = measure_sizes(config, scenes, variants)
     meta = provenance(config.repo_root)
+    schedule = StepSchedule(
+        target_seconds=config.target_seconds,
+        point_budget=config.point_budget,
+        min_steps=config.min_steps,
+        max_steps=config.max_steps,
+        first_point_steps=steps_for(sizes[0].n, config.pair_budget, config.min_steps, config.max_steps),
+        fixed_steps=config.steps,
+    )
     rows = []
-    with tqdm(total=len(points), desc=f"sweep {config.name}", unit="run", file=sys.stderr, disable=not progress) as bar:
-        for point in points:
-            bar.set_postfix(variant=point.variant, n=point.n, rep=point.repetition)
-            rows.append(_run_point(point, config, meta, bar))
-            bar.update()
+    total = len(sizes) * len(variants) * config.repetitions
+    with tqdm(total=total, desc=f"sweep {config.name}", unit="run", file=sys.stderr, disable=not progress) as bar:
+        for repetition in range(config.repetitions):
+            for size in sizes:
+                for variant in variants:
+                    bar.set_postfix(variant=variant, n=size.n, rep=repetition)
+                    rows.append(_run_planned(size, variant, repetition, schedule, config, meta, bar))
+                    bar.update()
     frame = results_frame(rows)
     write_atomically(config.csv_path, lambda tmp: frame.to_csv(tmp, index=False))
     outcome = fit_variants(frame, config.min_n)
@@ -153,12 +190,14 @@ def run_n_sweep(config: SweepConfig, progress: bool = True) -> SweepOutcome:
     return outcome
 
 
-def validate_config(config: SweepConfig) -> list[Scene]:
-    """Check everything that can be checked before the first run; one scene per h."""
+def validate_config(config: SweepConfig) -> tuple[list[Scene], tuple[str, ...]]:
+    """Check everything that can be checked before the first run.
+
+    Returns one scene per h (dt scaled with h) and the variants to run: the
+    configured ones, or every registered variant when none are configured.
+    """
     if not config.hs:
         raise HarnessInputError("the h list is empty")
-    if not config.variants:
-        raise HarnessInputError("the variant list is empty")
     for label, value in (("--repetitions", config.repetitions), ("--threads", config.threads),
                          ("--min-steps", config.min_steps), ("--max-steps", config.max_steps)):
         if value < 1:
@@ -167,37 +206,53 @@ def validate_config(config: SweepConfig) -> list[Scene]:
         raise HarnessInputError(f"--min-steps {config.min_steps} exceeds --max-steps {config.max_steps}")
     if config.steps is not None and config.steps < 1:
         raise HarnessInputError(f"--steps must be >= 1, got {config.steps}")
-    if not config.pair_budget > 0:
-        raise HarnessInputError(f"--pair-budget must be > 0, got {config.pair_budget}")
+    for label, value in (("--pair-budget", config.pair_budget), ("--point-budget", config.point_budget),
+                         ("--target-seconds", config.target_seconds)):
+        if not value > 0:
+            raise HarnessInputError(f"{label} must be > 0, got {value}")
     if not NAME_PATTERN.fullmatch(config.name):
         raise HarnessInputError(f"--name must be letters, digits, '_' or '-', got {config.name!r}")
     if len(set(config.hs)) != len(config.hs):
         raise HarnessInputError(f"the h list repeats a value: {list(config.hs)}")
     scene = load_scene(Path(config.scene_path))
-    scenes = [with_params(scene, h=h) for h in config.hs]
+    scenes = [with_params(scene, h=h, dt=scene.params.dt * h / scene.params.h) for h in config.hs]
     for folder in (config.results_dir, config.reports_dir):
         try:
             check_writable_dir(Path(folder))
         except OSError as exc:
             raise HarnessInputError(f"cannot write to {folder}: {exc.strerror or exc}") from exc
-    check_variants(config.binary, config.variants)
-    return scenes
+    registered = tuple(list_variants(config.binary))
+    variants = config.variants or registered
+    check_variants(config.binary, variants)
+    return scenes, variants
 
 
-def plan_points(config: SweepConfig, scenes: list[Scene]) -> list[SweepPoint]:
-    """Learn n at every h from an --init-only run, then list the runs, repetitions outermost."""
+def measure_sizes(config: SweepConfig, scenes: list[Scene], variants: Sequence[str]) -> list[SweepSize]:
+    """n at every h from an --init-only run, smallest n first (the schedule predicts upwards)."""
+    registered = list_variants(config.binary)
+    init_variant = INIT_VARIANT if INIT_VARIANT in registered else variants[0]
     sizes = []
     with tempfile.TemporaryDirectory(prefix="sphbench-init-") as folder:
-        for index, scene in enumerate(scenes):
+        for index, (scene, h) in enumerate(zip(scenes, config.hs)):
             path = Path(folder) / f"init-{index}.npy"
-            write_initial_state(scene, config.binary, path, timeout=config.timeout)
-            sizes.append(len(load_particles(path)))
-    points = []
-    for repetition in range(config.repetitions):
-        for scene, h, n in zip(scenes, config.hs, sizes):
-            steps = config.steps or steps_for(n, config.pair_budget, config.min_steps, config.max_steps)
-            points += [SweepPoint(scene, variant, h, n, steps, repetition) for variant in config.variants]
-    return points
+            write_initial_state(scene, config.binary, path, timeout=config.timeout, variant=init_variant)
+            sizes.append(SweepSize(scene, h, len(load_particles(path))))
+    return sorted(sizes, key=lambda size: size.n)
+
+
+def _run_planned(size: SweepSize, variant: str, repetition: int, schedule: StepSchedule,
+                 config: SweepConfig, meta: dict[str, Any], bar: tqdm) -> dict[str, Any]:
+    """Run one point as the schedule says, or record it as skipped."""
+    plan = schedule.plan(variant, size.n)
+    if plan.skipped:
+        return dict(variant=variant, scene=size.scene.name, h=size.h, n=size.n, steps=0,
+                    threads=config.threads, repetition=repetition, status="skipped",
+                    skip_reason=plan.reason, **meta)
+    point = SweepPoint(size.scene, variant, size.h, size.n, plan.steps, repetition)
+    row = _run_point(point, config, meta, bar)
+    if repetition == 0 and row.get("status") == "ok":
+        schedule.record(variant, size.n, row["seconds_per_step"])
+    return row
 
 
 def results_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:

@@ -93,7 +93,7 @@ def test_run_bad_scene_exits_2(binaries: dict[str, Path], tmp_path: Path) -> Non
 
 def tiny_sweep(binary: Path, tmp_path: Path, *extra: str) -> subprocess.CompletedProcess[str]:
     return harness(
-        "sweep-n", "--h", "0.05,0.035", "--repetitions", "2", "--steps", "5", "--min-n", "0",
+        "sweep-n", "--variants", "naive", "--h", "0.05,0.035", "--repetitions", "2", "--steps", "5", "--min-n", "0",
         "--name", "tiny", "--results-dir", tmp_path / "results", "--reports-dir", tmp_path / "reports",
         "--binary", binary, "--no-progress", *extra,
     )
@@ -237,3 +237,32 @@ def test_unstable_sweep_points_are_kept_but_not_fitted(binaries: dict[str, Path]
     assert len(frame) == 4 and (frame["status"] != "ok").all()
     assert "too few points" in json.loads((tmp_path / "results" / "tiny_fit.json").read_text())["errors"]["naive"]
     assert (tmp_path / "reports" / "tiny.png").exists()
+
+
+def test_sweep_of_two_variants_skips_what_is_over_budget(binaries: dict[str, Path], tmp_path: Path) -> None:
+    """naive is skipped past a tiny point budget; binned, ~n, runs every point; both are plotted."""
+    done = harness(
+        "sweep-n", "--variants", "naive,binned", "--h", "0.05,0.02,0.01", "--repetitions", "2",
+        "--point-budget", "0.05", "--target-seconds", "0.01", "--min-n", "0",
+        "--name", "two", "--results-dir", tmp_path / "results", "--reports-dir", tmp_path / "reports",
+        "--binary", binaries["float"], "--no-progress",
+    )
+    frame = pd.read_csv(tmp_path / "results" / "two.csv")
+    assert len(frame) == 3 * 2 * 2
+    # Interleaved: repetition 0 of every point before any repetition 1.
+    assert list(frame["repetition"]) == [0] * 6 + [1] * 6
+    binned = frame[frame["variant"] == "binned"]
+    assert (binned["status"] == "ok").all()
+    naive = frame[frame["variant"] == "naive"]
+    skipped = naive[naive["status"] == "skipped"]
+    assert len(skipped) >= 2 and skipped["skip_reason"].str.contains("budget").all()
+    # What was skipped once is skipped in every repetition, and larger n stay skipped.
+    assert set(skipped["n"]) == set(naive.loc[naive["n"] >= skipped["n"].min(), "n"])
+    # Every repetition of a point runs the same number of steps.
+    assert (frame[frame["status"] == "ok"].groupby(["variant", "n"])["steps"].nunique() == 1).all()
+    # dt shrinks with h: dt = 1e-4 * h / 0.05.
+    ok = frame[frame["status"] == "ok"]
+    assert ok["dt"].to_numpy() == pytest.approx((1e-4 * ok["h"] / 0.05).to_numpy())
+    fit = json.loads((tmp_path / "results" / "two_fit.json").read_text())
+    assert "binned" in fit["fits"]
+    assert done.returncode in (0, 1), done.stderr
