@@ -23,6 +23,8 @@ VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
 
 .PHONY: all test sweep clean system venv
+# Keep the object files of the C test programs (make would delete them as intermediates).
+.SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
      build/tests/test_bins build/tests/test_bins-double
 
@@ -56,7 +58,7 @@ bin/sph-double: build/double/main.o build/double/libsph.a
 	@mkdir -p bin
 	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
 
-# C test programs, one per precision, run by pytest (tests/test_c_units.py).
+# C test programs, one per precision, run by pytest (tests/test_npy.py, tests/test_variants.py).
 build/tests/%: build/float/tests/%.o build/float/libsph.a
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@

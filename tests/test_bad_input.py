@@ -126,7 +126,8 @@ def test_unknown_effect(sph, tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "flag, value",
     [("-s", "0"), ("-s", "-0.05"), ("-t", "0"), ("-t", "-1e-4"), ("--steps", "0"), ("--steps", "-3"),
-     ("-F", "0"), ("-f", "-1"), ("--threads", "0"), ("-s", "abc"), ("-d", "0"), ("-k", "-1")],
+     ("-F", "0"), ("-f", "-1"), ("--threads", "0"), ("-s", "abc"), ("-d", "0"), ("-k", "-1"),
+     ("--warmup", "-2"), ("--sort-every", "0"), ("--mass", "0")],
 )
 def test_bad_numbers(sph, tmp_path: Path, flag: str, value: str) -> None:
     out = tmp_path / "final.npy"

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import re
 
+import pytest
+
 from harness.build import REPO_ROOT
 from tests.conftest import registered_variants
 
@@ -11,7 +13,7 @@ REQUIRED_KEYS = {
     "variant", "precision", "n", "steps", "threads", "dt", "h", "effects", "seconds",
     "ns_per_particle_step", "kinetic_energy", "potential_energy", "momentum", "centre_of_mass",
     "max_abs_density_deviation", "coincident_pairs", "status", "failed_step", "failed_particle",
-    "mass", "time", "build",
+    "mass", "time", "build", "warmup_steps", "phases",
 }
 
 
@@ -72,3 +74,27 @@ def test_mass_normalisation_targets_rho0(sph) -> None:
     assert run.returncode == 0, run.stderr
     assert run.result["steps"] == 0
     assert 0 < run.result["max_abs_density_deviation"] < 0.5
+
+
+def test_warmup_steps_are_run_but_not_timed(sph) -> None:
+    run = sph("--steps", "30", "--warmup", "10", "--box", "0.1,0.1,0.3,0.3")
+    assert run.returncode == 0, run.stderr
+    result = run.result
+    assert result["steps"] == 30 and result["warmup_steps"] == 10
+    assert abs(result["time"] - 40 * 1e-4) < 1e-12
+    assert result["ns_per_particle_step"] == pytest.approx(1e9 * result["seconds"] / (result["n"] * 30))
+
+
+def test_phases_add_up_to_the_timed_seconds(sph) -> None:
+    run = sph("--steps", "50", "-s", "0.02", "--variant", "sorted")
+    assert run.returncode == 0, run.stderr
+    phases = run.result["phases"]
+    assert set(phases) == {"prepare", "density", "accel", "integrate"}
+    assert all(value >= 0 for value in phases.values())
+    assert phases["density"] > 0 and phases["accel"] > 0 and phases["prepare"] > 0
+    assert sum(phases.values()) == pytest.approx(run.result["seconds"], rel=1e-9)
+
+
+def test_naive_has_no_prepare_phase(sph) -> None:
+    run = sph("--steps", "5")
+    assert run.returncode == 0 and run.result["phases"]["prepare"] < 1e-3

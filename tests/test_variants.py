@@ -189,3 +189,14 @@ def test_cell_list_structure(binaries, program: str) -> None:
     done = subprocess.run([str(REPO_ROOT / "build/tests" / program)], capture_output=True, text=True)
     assert done.returncode == 0, done.stdout
     assert done.stdout.strip().splitlines()[-1].endswith(" 0 failed")
+
+
+@pytest.mark.parametrize("scene", sorted(path.name for path in (REPO_ROOT / "scenes").glob("*.toml")))
+def test_every_variant_runs_every_shipped_scene(binaries, variant: str, scene: str) -> None:
+    from harness.driver import run_driver
+    from harness.scene import driver_command, load_scene
+
+    loaded = load_scene(REPO_ROOT / "scenes" / scene)
+    result = run_driver(driver_command(loaded, binaries["float"], variant, steps=100), timeout=120)
+    assert result["status"] == "ok" and result["variant"] == variant and result["steps"] == 100
+    assert result["effects"] == list(loaded.effects)

@@ -29,7 +29,7 @@ enum { EXIT_BAD_INPUT = 1, EXIT_UNSTABLE = 3 };
 
 typedef struct options {
     sph_params params;
-    long long frames, steps_per_frame, steps;
+    long long frames, steps_per_frame, steps, warmup;
     const char *variant, *in, *out, *frames_path, *forces_path;
     sph_region *regions;
     size_t region_count;
@@ -68,7 +68,8 @@ static void print_help(void)
            "run length:\n"
            "  -F FRAMES          frames (400)\n"
            "  -f STEPS           steps per frame (100)\n"
-           "  --steps N          total steps, overriding FRAMES * STEPS\n"
+           "  --steps N          timed steps, overriding FRAMES * STEPS\n"
+           "  --warmup W         untimed steps before the timed ones (0)\n"
            "initial state (default: the reference dam break, --box 0,0,0.5,0.5):\n"
            "  --in FILE.npy      read particles (id <u4, x y vx vy rho as <f4 or <f8; ids 0..n-1)\n"
            "  --box X0,Y0,X1,Y1  fill grid points with X0 <= x < X1, Y0 <= y < Y1 (repeatable)\n"
@@ -76,8 +77,8 @@ static void print_help(void)
            "  --spacing-factor S grid spacing h/S for the fill, points at (i h/S, j h/S) (1.3)\n"
            "outputs (written to a temporary name, renamed when complete):\n"
            "  --out FILE.npy     final state, in id order\n"
-           "  --frames FILE.npy  initial state and one frame every STEPS steps: shape (1 + "
-           "steps/STEPS, n)\n"
+           "  --frames FILE.npy  initial state and one frame every STEPS steps, warm-up included:\n"
+           "                     shape (1 + (warmup + steps)/STEPS, n)\n"
            "  --forces-out FILE.npy  rho and a of the initial state (id <u4, rho, ax, ay)\n"
            "  --init-only        fill, normalise the mass, compute rho, write --out; no steps\n"
            "execution:\n"
@@ -89,7 +90,8 @@ static void print_help(void)
            "  --help             this text\n\n"
            "Exit status: 0 ok; 1 bad input (one line on stderr); 3 the run went unstable (the JSON\n"
            "line names the problem, the step and the particle id).\n"
-           "JSON keys: variant precision n steps threads dt h rho0 k mu g mass effects seconds\n"
+           "JSON keys: variant precision n steps threads dt h rho0 k mu g mass effects warmup_steps\n"
+           "seconds phases{prepare,density,accel,integrate}\n"
            "ns_per_particle_step kinetic_energy potential_energy momentum centre_of_mass\n"
            "max_abs_density_deviation coincident_pairs status failed_step failed_particle time "
            "build\n",
@@ -122,14 +124,22 @@ static double parse_non_negative(const char *flag, const char *text)
     return value;
 }
 
-static long long parse_count(const char *flag, const char *text)
+static long long parse_non_negative_count(const char *flag, const char *text)
 {
     char *end;
     errno = 0;
     const long long value = strtoll(text, &end, 10);
     if (end == text || *end != '\0' || errno == ERANGE)
         fail("%s expects a whole number, got '%s'", flag, text);
-    if (value <= 0)
+    if (value < 0)
+        fail("%s must not be negative, got %s", flag, text);
+    return value;
+}
+
+static long long parse_count(const char *flag, const char *text)
+{
+    const long long value = parse_non_negative_count(flag, text);
+    if (value == 0)
         fail("%s must be positive, got %s", flag, text);
     return value;
 }
@@ -188,7 +198,7 @@ static void list_variants(void)
 static const char *const valued_flags[] = {
     "-s", "-t", "-F", "-f", "-d", "-k", "-v", "-g", "--variant", "--in", "--box", "--circle",
     "--spacing-factor", "--steps", "--out", "--frames", "--forces-out", "--effects",
-    "--threads", "--mass", "--sort-every", NULL};
+    "--threads", "--mass", "--sort-every", "--warmup", NULL};
 
 static int takes_value(const char *flag)
 {
@@ -228,6 +238,8 @@ static void apply_flag(options *o, const char *flag, const char *value)
         o->spacing_factor = parse_positive(flag, value);
     else if (strcmp(flag, "--steps") == 0)
         o->steps = parse_count(flag, value);
+    else if (strcmp(flag, "--warmup") == 0)
+        o->warmup = parse_non_negative_count(flag, value);
     else if (strcmp(flag, "--out") == 0)
         o->out = value;
     else if (strcmp(flag, "--frames") == 0)
@@ -341,9 +353,19 @@ static void check_initial_state(const sph_state *s)
     }
 }
 
+/* Seconds of the timed steps in each phase of a step. */
+typedef struct phase_seconds {
+    double prepare;   /* binning and sorting (variant->prepare) */
+    double density;   /* variant->density */
+    double accel;     /* variant->accel */
+    double integrate; /* leapfrog, walls and the stability check */
+} phase_seconds;
+
 typedef struct run_result {
-    long long steps_done;
-    double seconds;
+    long long steps_done; /* timed steps done (after the warm-up) */
+    long long warmup_done;
+    double seconds;       /* sum of the phases */
+    phase_seconds phases;
     sph_stability stability;
     long long failed_step;
     uint32_t failed_particle;
@@ -395,8 +417,37 @@ static void report_progress(long long step, long long steps, double *last_report
     fflush(stderr);
 }
 
-/* The timed step loop: forces, leapfrog (start on step 1), walls, the
- * stability check. Frame writing and the force snapshot are not timed. */
+/* One step: forces, leapfrog (the start variant on step 1), walls and the
+ * stability check, each phase timed into *phases. */
+static sph_stability one_step(sph_state *s, const sph_variant *variant, void *workspace,
+                              long long step, force_snapshot *snapshot, phase_seconds *phases,
+                              uint32_t *failed_particle)
+{
+    double t0 = sph_seconds_now();
+    if (variant->prepare)
+        variant->prepare(s, workspace);
+    const double t1 = sph_seconds_now();
+    variant->density(s, workspace);
+    const double t2 = sph_seconds_now();
+    variant->accel(s, workspace);
+    const double t3 = sph_seconds_now();
+    phases->prepare += t1 - t0;
+    phases->density += t2 - t1;
+    phases->accel += t3 - t2;
+    if (step == 1 && snapshot)
+        take_snapshot(snapshot, s);
+    t0 = sph_seconds_now();
+    if (step == 1)
+        sph_leapfrog_start(s);
+    else
+        sph_leapfrog_step(s);
+    const sph_stability stability = sph_check_stability(s, failed_particle);
+    phases->integrate += sph_seconds_now() - t0;
+    return stability;
+}
+
+/* The step loop: o->warmup untimed steps, then o->steps timed ones. Frame
+ * writing and the force snapshot are outside the timers. */
 static run_result run_steps(sph_state *s, const sph_variant *variant, void *workspace,
                             const options *o, sph_frames_writer *frames, force_snapshot *snapshot)
 {
@@ -404,36 +455,28 @@ static run_result run_steps(sph_state *s, const sph_variant *variant, void *work
     const int progress = isatty(STDERR_FILENO);
     double last_report = sph_seconds_now();
     char err[SPH_ERROR_SIZE];
-    double segment_start = sph_seconds_now();
-    for (long long step = 1; step <= o->steps; ++step) {
-        sph_compute_forces(s, variant, workspace);
-        if (step == 1 && snapshot) {
-            r.seconds += sph_seconds_now() - segment_start;
-            take_snapshot(snapshot, s);
-            segment_start = sph_seconds_now();
-        }
-        if (step == 1)
-            sph_leapfrog_start(s);
+    const long long total = o->warmup + o->steps;
+    phase_seconds warmup = {0};
+    for (long long step = 1; step <= total; ++step) {
+        const int timed = step > o->warmup;
+        r.stability = one_step(s, variant, workspace, step, snapshot,
+                               timed ? &r.phases : &warmup, &r.failed_particle);
+        if (timed)
+            ++r.steps_done;
         else
-            sph_leapfrog_step(s);
-        r.steps_done = step;
-        r.stability = sph_check_stability(s, &r.failed_particle);
+            ++r.warmup_done;
         if (r.stability != SPH_STABLE) {
             r.failed_step = step;
             break;
         }
-        if (frames && step % o->steps_per_frame == 0) {
-            r.seconds += sph_seconds_now() - segment_start;
-            if (sph_frames_append(frames, s, err) != 0) {
-                sph_frames_abort(frames);
-                fail("%s", err);
-            }
-            segment_start = sph_seconds_now();
+        if (frames && step % o->steps_per_frame == 0 && sph_frames_append(frames, s, err) != 0) {
+            sph_frames_abort(frames);
+            fail("%s", err);
         }
         if (progress)
-            report_progress(step, o->steps, &last_report);
+            report_progress(step, total, &last_report);
     }
-    r.seconds += sph_seconds_now() - segment_start;
+    r.seconds = r.phases.prepare + r.phases.density + r.phases.accel + r.phases.integrate;
     if (progress)
         fputs("\r\033[K", stderr);
     return r;
@@ -484,7 +527,14 @@ static void print_json(const options *o, const sph_state *s, const run_result *r
         }
     }
     printf("], ");
+    printf("\"warmup_steps\": %lld, ", r->warmup_done);
     json_number("seconds", r->seconds, 0);
+    printf("\"phases\": {");
+    json_number("prepare", r->phases.prepare, 0);
+    json_number("density", r->phases.density, 0);
+    json_number("accel", r->phases.accel, 0);
+    json_number("integrate", r->phases.integrate, 1);
+    printf("}, ");
     json_number("ns_per_particle_step",
                 particle_steps > 0 ? 1e9 * r->seconds / particle_steps : 0, 0);
     json_number("kinetic_energy", obs.kinetic_energy, 0);
@@ -540,7 +590,7 @@ int main(int argc, char **argv)
         sph_frames_writer *frames = NULL;
         if (o.frames_path) {
             frames = sph_frames_open(o.frames_path, s->n,
-                                     1 + (size_t)(o.steps / o.steps_per_frame), err);
+                                     1 + (size_t)((o.warmup + o.steps) / o.steps_per_frame), err);
             if (!frames || sph_frames_append(frames, s, err) != 0) {
                 sph_frames_abort(frames);
                 fail("%s", err);

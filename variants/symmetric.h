@@ -13,44 +13,20 @@
 #include "core/bins.h"
 #include "core/kernel.h"
 
-/* Marks i seen, then adds 4m/(pi h^8) (h^2 - r^2)^3 to rho_i and rho_j for
- * every unseen neighbour j with r < h. */
-SPH_INLINE void sph_symmetric_density_of(sph_state *s, const sph_bins *bins, unsigned char *seen,
-                                         uint32_t i, const sph_kernel_constants *c)
-{
-    sph_particle *p = s->particles;
-    uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
-    const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
-    const real xi = p[i].x, yi = p[i].y;
-    real rho = 0;
-    seen[i] = 1;
-    for (int b = 0; b < count; ++b) {
-        for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
-            if (seen[j])
-                continue;
-            const real dx = xi - p[j].x, dy = yi - p[j].y;
-            const real r2 = dx * dx + dy * dy;
-            if (r2 < c->h2) {
-                const real rho_ij = sph_density_pair(c, r2);
-                rho += rho_ij;
-                p[j].rho += rho_ij;
-            }
-        }
-    }
-    p[i].rho += rho;
-}
-
-/* Marks i seen, then adds f_ij to a_i and -f_ij to a_j for every unseen
- * neighbour j with r < h (f_ij in core/kernel.h). */
-SPH_INLINE void sph_symmetric_accel_of(const unsigned effects, sph_state *s, const sph_bins *bins,
-                                       unsigned char *seen, uint32_t i,
-                                       const sph_kernel_constants *c, long long *coincident)
+/* Marks i seen, then visits every unseen neighbour j of i with r < h:
+ * with accel == 0 it adds 4m/(pi h^8) (h^2 - r^2)^3 to rho_i and rho_j;
+ * with accel == 1 it adds f_ij to a_i and -f_ij to a_j (core/kernel.h).
+ * accel and effects are literal constants at every call, so each call site
+ * compiles to one loop with only its own arithmetic. */
+SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph_state *s,
+                                    const sph_bins *bins, unsigned char *seen, uint32_t i,
+                                    const sph_kernel_constants *c, long long *coincident)
 {
     sph_particle *p = s->particles;
     uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
     const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
     const real xi = p[i].x, yi = p[i].y, vxi = p[i].vx, vyi = p[i].vy, rho_i = p[i].rho;
-    real ax = 0, ay = 0;
+    real rho = 0, ax = 0, ay = 0;
     seen[i] = 1;
     for (int b = 0; b < count; ++b) {
         for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
@@ -58,7 +34,9 @@ SPH_INLINE void sph_symmetric_accel_of(const unsigned effects, sph_state *s, con
                 continue;
             const real dx = xi - p[j].x, dy = yi - p[j].y;
             const real r2 = dx * dx + dy * dy;
-            if (r2 < c->h2) {
+            if (!(r2 < c->h2))
+                continue;
+            if (accel) {
                 real fx = 0, fy = 0;
                 sph_accel_pair(effects, c, dx, dy, vxi - p[j].vx, vyi - p[j].vy, r2, rho_i,
                                p[j].rho, &fx, &fy, coincident);
@@ -66,11 +44,34 @@ SPH_INLINE void sph_symmetric_accel_of(const unsigned effects, sph_state *s, con
                 ay += fy;
                 p[j].ax -= fx;
                 p[j].ay -= fy;
+            } else {
+                const real rho_ij = sph_density_pair(c, r2);
+                rho += rho_ij;
+                p[j].rho += rho_ij;
             }
         }
     }
-    p[i].ax += ax;
-    p[i].ay += ay;
+    if (accel) {
+        p[i].ax += ax;
+        p[i].ay += ay;
+    } else {
+        p[i].rho += rho;
+    }
+}
+
+/* The density half of sph_symmetric_visit. */
+SPH_INLINE void sph_symmetric_density_of(sph_state *s, const sph_bins *bins, unsigned char *seen,
+                                         uint32_t i, const sph_kernel_constants *c)
+{
+    sph_symmetric_visit(0, 0u, s, bins, seen, i, c, NULL);
+}
+
+/* The acceleration half of sph_symmetric_visit. */
+SPH_INLINE void sph_symmetric_accel_of(const unsigned effects, sph_state *s, const sph_bins *bins,
+                                       unsigned char *seen, uint32_t i,
+                                       const sph_kernel_constants *c, long long *coincident)
+{
+    sph_symmetric_visit(1, effects, s, bins, seen, i, c, coincident);
 }
 
 #endif
