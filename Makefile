@@ -22,7 +22,7 @@ VENV := .venv
 VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
 
-.PHONY: all test sweep clean system venv
+.PHONY: all test sweep report clean system venv
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
@@ -83,8 +83,17 @@ venv: $(VENV_STAMP)
 test: $(VENV_STAMP) all
 	$(VENV)/bin/python -m pytest -n 2 tests
 
+# The main job: the n sweep and the thread sweep of every variant, each a new
+# study folder in results/, then the report regenerated from them.
 sweep: $(VENV_STAMP) all
 	$(VENV)/bin/python -m harness sweep-n --preset $(SWEEP)
+	$(VENV)/bin/python -m harness sweep-threads --preset $(SWEEP)
+	$(VENV)/bin/python -m harness report
+
+# reports/ from the newest studies in results/ (the committed reference set
+# on a fresh clone); nothing is rerun.
+report: $(VENV_STAMP)
+	$(VENV)/bin/python -m harness report
 
 clean:
 	rm -rf build bin

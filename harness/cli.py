@@ -1,9 +1,11 @@
 """Command line: `python -m harness SUBCOMMAND ...`.
 
+Subcommands: run, sweep-n, sweep-threads, check, fit, report.
 Exit status: 0 success; 1 the build or a driver run failed, a run went unstable,
-or a sweep could not fit a variant (its outputs are still written);
-2 bad input to the harness (bad scene, unknown variant, empty h list,
-unwritable output, bad option). Every error is one line on stderr.
+a sweep could not fit a variant or was interrupted (its outputs are still
+written), or `check` found a variant outside the tolerances; 2 bad input to the
+harness (bad scene, unknown variant, empty h list, unwritable output, corrupt
+results folder, bad option). Every error is one line on stderr.
 """
 
 from __future__ import annotations
@@ -15,20 +17,27 @@ from pathlib import Path
 from typing import NoReturn
 
 from harness.build import REPO_ROOT, BuildError, ensure_built
+from harness.check import check_scene
 from harness.driver import RunError
 from harness.fit import DEFAULT_MIN_N
+from harness.provenance import physical_cores
+from harness.report import find_studies, thread_report, write_report
 from harness.run import run_scene, summarise
+from harness.study import load_study
 from harness.sweep import (
     DEFAULT_HS,
     DEFAULT_MAX_STEPS,
     DEFAULT_MIN_STEPS,
     DEFAULT_PAIR_BUDGET,
     DEFAULT_TARGET_SECONDS,
+    DEFAULT_WARMUP,
     PRESETS,
     SweepConfig,
     describe_outcome,
+    fit_variants,
     run_n_sweep,
 )
+from harness.threads import THREAD_PRESETS, ThreadSweepConfig, default_thread_counts, run_thread_sweep
 
 BAD_INPUT_EXIT = 2
 FAILED_EXIT = 1
@@ -71,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_driver_options(run)
     run.set_defaults(handler=_run_command)
 
-    sweep = commands.add_parser("sweep-n", help="time per step vs n over several h, fit the log-log slope")
+    sweep = commands.add_parser("sweep-n", help="time per step vs n over several h; a study folder in results/")
     sweep.add_argument("--variants", type=_names, default=(),
                        help="comma list (default: every registered variant)")
     sweep.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break.toml",
@@ -81,32 +90,80 @@ def build_parser() -> argparse.ArgumentParser:
                        + " (default: quick)")
     sweep.add_argument("--h", dest="hs", type=_floats,
                        help=f"comma list of h (default: the preset's; quick: {','.join(map(str, DEFAULT_HS))})")
+    sweep.add_argument("--n", dest="ns", type=_floats,
+                       help="comma list of target particle counts instead of --h (h is chosen to give about n)")
     sweep.add_argument("--repetitions", type=int,
-                       help="fresh processes per point (default: the preset's; quick: 3)")
-    sweep.add_argument("--name", default="n_sweep", help="output name (default: n_sweep)")
+                       help="fresh processes per point (default: the preset's; quick: 5, the fewest that give "
+                       "a median interval)")
+    sweep.add_argument("--name", default="n_sweep", help="study name: results/<name>-<UTC time>/ (default: n_sweep)")
     sweep.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
-                       help="for <name>.csv and <name>_fit.json (default: results/)")
-    sweep.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
-                       help="for <name>.png (default: reports/)")
+                       help="parent of the study folder (default: results/)")
     sweep.add_argument("--threads", type=int, default=1, help="threads per run (default: 1)")
+    sweep.add_argument("--point-budget", type=float,
+                       help="skip a point whose predicted timed seconds exceed this, and the larger points "
+                       "of that variant (default: the preset's; quick: 6)")
+    sweep.add_argument("--target-seconds", type=float, default=DEFAULT_TARGET_SECONDS,
+                       help=f"timed seconds each run aims at (default: {DEFAULT_TARGET_SECONDS:g})")
     sweep.add_argument("--pair-budget", type=float, default=DEFAULT_PAIR_BUDGET,
                        help="steps of a variant's first (smallest) point = clamp(budget / n^2); later points "
                        f"are predicted from the earlier ones (default: {DEFAULT_PAIR_BUDGET:g})")
-    sweep.add_argument("--point-budget", type=float,
-                       help="skip a point whose predicted timed seconds exceed this, and the larger points "
-                       "of that variant (default: the preset's; quick: 12)")
-    sweep.add_argument("--target-seconds", type=float, default=DEFAULT_TARGET_SECONDS,
-                       help=f"timed seconds each run aims at (default: {DEFAULT_TARGET_SECONDS:g})")
     sweep.add_argument("--min-steps", type=int, default=DEFAULT_MIN_STEPS,
                        help=f"lower clamp on steps (default: {DEFAULT_MIN_STEPS})")
     sweep.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS,
                        help=f"upper clamp on steps (default: {DEFAULT_MAX_STEPS})")
-    sweep.add_argument("--steps", type=int, help="fixed steps for every point (overrides the budget)")
+    sweep.add_argument("--steps", type=int, help="fixed timed steps for every point (overrides the schedule)")
+    sweep.add_argument("--warmup", type=int, default=DEFAULT_WARMUP,
+                       help=f"untimed steps before the timed ones (default: {DEFAULT_WARMUP})")
     sweep.add_argument("--min-n", type=float, default=DEFAULT_MIN_N,
                        help=f"fit only n >= this (default: {DEFAULT_MIN_N})")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_driver_options(sweep)
     sweep.set_defaults(handler=_sweep_command)
+
+    threads = commands.add_parser("sweep-threads", help="time per step vs threads at one n; a study folder")
+    threads.add_argument("--variants", type=_names, default=(),
+                         help="comma list (default: every registered variant but naive)")
+    threads.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break.toml",
+                         help="scene (default: scenes/dam_break.toml)")
+    threads.add_argument("--preset", choices=sorted(THREAD_PRESETS), default="quick",
+                         help="; ".join(f"{name}: {p.description}" for name, p in THREAD_PRESETS.items())
+                         + " (default: quick)")
+    threads.add_argument("--h", type=float, help="h of the scene (default: the preset's)")
+    threads.add_argument("--threads", dest="thread_counts", type=_ints,
+                         help="comma list of thread counts, including 1 (default: 1, 2, 3, the cores, powers "
+                         "of two up to twice the cores)")
+    threads.add_argument("--repetitions", type=int, help="fresh processes per point (default: the preset's)")
+    threads.add_argument("--steps", type=int, help="timed steps per run (default: from a pilot run per variant)")
+    threads.add_argument("--target-seconds", type=float, default=0.3, help="timed seconds per run (default: 0.3)")
+    threads.add_argument("--warmup", type=int, default=DEFAULT_WARMUP,
+                         help=f"untimed steps before the timed ones (default: {DEFAULT_WARMUP})")
+    threads.add_argument("--name", default="threads", help="study name (default: threads)")
+    threads.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
+                         help="parent of the study folder (default: results/)")
+    threads.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_driver_options(threads)
+    threads.set_defaults(handler=_threads_command)
+
+    check = commands.add_parser("check", help="every variant vs the double naive oracle on a scene")
+    check.add_argument("scene", type=Path, help="scene file (TOML)")
+    check.add_argument("--variants", type=_names, default=(), help="comma list (default: all)")
+    check.add_argument("--steps", type=int, default=50, help="steps of the short run (default: 50)")
+    check.add_argument("--timeout", type=float, default=3600.0, help="seconds per driver run (default: 3600)")
+    check.set_defaults(handler=_check_command)
+
+    fit = commands.add_parser("fit", help="print the fits of a results folder")
+    fit.add_argument("folder", type=Path, help="a study folder results/<name>-<time>/")
+    fit.add_argument("--min-n", type=float, help="fit only n >= this (default: the study's)")
+    fit.set_defaults(handler=_fit_command)
+
+    report = commands.add_parser("report", help="regenerate reports/ from results (no reruns)")
+    report.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
+                        help="where to find the newest studies (default: results/)")
+    report.add_argument("--n-sweep", type=Path, help="n-sweep study folder (default: the newest)")
+    report.add_argument("--thread-sweep", type=Path, help="thread-sweep study folder (default: the newest)")
+    report.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
+                        help="output folder (default: reports/)")
+    report.set_defaults(handler=_report_command)
     return parser
 
 
@@ -146,9 +203,9 @@ def _sweep_command(args: argparse.Namespace) -> int:
         scene_path=args.scene,
         binary=_binary(args),
         results_dir=args.results_dir,
-        reports_dir=args.reports_dir,
         variants=args.variants,
         hs=preset.hs if args.hs is None else args.hs,
+        ns=args.ns or (),
         repetitions=preset.repetitions if args.repetitions is None else args.repetitions,
         point_budget=preset.point_budget if args.point_budget is None else args.point_budget,
         target_seconds=args.target_seconds,
@@ -158,15 +215,75 @@ def _sweep_command(args: argparse.Namespace) -> int:
         min_steps=args.min_steps,
         max_steps=args.max_steps,
         steps=args.steps,
+        warmup=args.warmup,
         min_n=args.min_n,
         timeout=args.timeout,
     )
     outcome = run_n_sweep(config, progress=not args.no_progress)
     print(describe_outcome(outcome))
-    print(f"wrote {config.csv_path}, {config.fit_path}, {config.plot_path}")
+    print(f"wrote {outcome.folder}/runs.csv and meta.json")
+    if outcome.interrupted:
+        return _fail("interrupted", FAILED_EXIT)
     if outcome.fit_errors:
-        # The outputs are written either way; a sweep without its slope has still failed.
-        return _fail(f"no fit for {', '.join(outcome.fit_errors)}: see {config.fit_path}", FAILED_EXIT)
+        # The results are written either way; a sweep without its slope has still failed.
+        return _fail(f"no fit for {', '.join(outcome.fit_errors)}: see {outcome.folder}/meta.json", FAILED_EXIT)
+    return 0
+
+
+def _threads_command(args: argparse.Namespace) -> int:
+    preset = THREAD_PRESETS[args.preset]
+    config = ThreadSweepConfig(
+        scene_path=args.scene,
+        binary=_binary(args),
+        results_dir=args.results_dir,
+        h=preset.h if args.h is None else args.h,
+        thread_counts=default_thread_counts(physical_cores()) if args.thread_counts is None else args.thread_counts,
+        variants=args.variants,
+        repetitions=preset.repetitions if args.repetitions is None else args.repetitions,
+        steps=args.steps,
+        target_seconds=args.target_seconds,
+        warmup=args.warmup,
+        name=args.name,
+        timeout=args.timeout,
+    )
+    folder, _, interrupted = run_thread_sweep(config, progress=not args.no_progress)
+    study = load_study(folder)
+    if study.ok_runs.empty:
+        return _fail(f"no successful runs: see {folder}/runs.csv", FAILED_EXIT)
+    result = thread_report(study)
+    columns = ["variant", "threads", "median", "speedup_vs_best_serial", "speedup_vs_own", "efficiency_vs_own",
+               "karp_flatt", "oversubscribed"]
+    print(result.summary[columns].to_string(index=False))
+    for variant, fit in result.amdahl.items():
+        print(f"{variant}: Amdahl serial fraction {fit.serial_fraction:.3f} [{fit.ci_low:.3f}, {fit.ci_high:.3f}]")
+    print(f"wrote {folder}/runs.csv and meta.json")
+    return _fail("interrupted", FAILED_EXIT) if interrupted else 0
+
+
+def _check_command(args: argparse.Namespace) -> int:
+    table = check_scene(args.scene, ensure_built(REPO_ROOT), args.variants, args.steps, args.timeout)
+    print(table.to_string(index=False, float_format=lambda value: f"{value:.3g}"))
+    return 0 if table["forces_within_tolerance"].all() else FAILED_EXIT
+
+
+def _fit_command(args: argparse.Namespace) -> int:
+    study = load_study(args.folder)
+    if study.kind == "n_sweep":
+        min_n = args.min_n if args.min_n is not None else study.meta.get("settings", {}).get("min_n", DEFAULT_MIN_N)
+        outcome = fit_variants(study.folder, study.runs, float(min_n))
+        print(describe_outcome(outcome))
+        return 0
+    result = thread_report(study)
+    print(result.summary[["variant", "threads", "median", "speedup_vs_own", "karp_flatt"]].to_string(index=False))
+    for variant, fit in result.amdahl.items():
+        print(f"{variant}: Amdahl serial fraction {fit.serial_fraction:.3f} [{fit.ci_low:.3f}, {fit.ci_high:.3f}]")
+    return 0
+
+
+def _report_command(args: argparse.Namespace) -> int:
+    n_study, thread_study = find_studies(args.results_dir, args.n_sweep, args.thread_sweep)
+    for path in write_report(n_study, thread_study, args.reports_dir):
+        print(f"wrote {path}")
     return 0
 
 
@@ -178,6 +295,13 @@ def _binary(args: argparse.Namespace) -> Path:
 
 def _names(text: str) -> tuple[str, ...]:
     return tuple(name.strip() for name in text.split(",") if name.strip())
+
+
+def _ints(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(item) for item in text.split(",") if item.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma list of whole numbers: {text!r}") from None
 
 
 def _floats(text: str) -> tuple[float, ...]:

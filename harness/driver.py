@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,11 +31,15 @@ class RunError(RuntimeError):
         return self.returncode == UNSTABLE_EXIT and self.result is not None
 
 
-def run_driver(command: Sequence[str], timeout: float) -> dict[str, Any]:
-    """Run the driver and return its parsed JSON line; RunError on any failure."""
+def run_driver(command: Sequence[str], timeout: float, env: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """Run the driver and return its parsed JSON line; RunError on any failure.
+
+    `env` adds to (not replaces) the inherited environment.
+    """
     command = [str(part) for part in command]
+    full_env = {**os.environ, **env} if env else None
     try:
-        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
+        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False, env=full_env)
     except FileNotFoundError:
         raise RunError(f"driver not found: {command[0]} (build it with `make`)", None, None, "") from None
     except subprocess.TimeoutExpired as exc:
@@ -109,3 +114,8 @@ def check_variants(binary: Path, variants: Sequence[str]) -> None:
         raise HarnessInputError(
             f"unknown variant {', '.join(map(repr, unknown))} (the driver knows: {', '.join(known) or 'none'})"
         )
+
+
+def openmp_environment(threads: int) -> dict[str, str]:
+    """Threads set explicitly and pinned, one per core, packed: every run alike."""
+    return {"OMP_NUM_THREADS": str(threads), "OMP_PROC_BIND": "close", "OMP_PLACES": "cores"}

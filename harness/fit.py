@@ -1,4 +1,8 @@
-"""Scaling fits: the log-log slope of time per step against particle count."""
+"""Scaling fits: the log-log slope of time per step against particle count,
+and for thread sweeps speedup, efficiency, Amdahl's serial fraction and the
+Karp-Flatt metric. No fit assumes normally distributed timings: the slope is
+Theil-Sen's (the median of pairwise slopes, with its distribution-free
+interval), and the Amdahl interval is a bootstrap over the repetitions."""
 
 from __future__ import annotations
 
@@ -22,7 +26,7 @@ class FitError(ValueError):
 
 @dataclass(frozen=True)
 class SlopeFit:
-    """log(y) = intercept + slope * log(x), with a t-based interval on the slope."""
+    """log(y) = intercept + slope * log(x), with a distribution-free interval on the slope."""
 
     slope: float
     intercept: float
@@ -55,9 +59,10 @@ def loglog_slope(
     min_n: float = DEFAULT_MIN_N,
     confidence: float = 0.95,
 ) -> SlopeFit:
-    """Ordinary least squares of log(y) on log(x) over every row with x >= min_n.
+    """Theil-Sen fit of log(y) on log(x) over every row with x >= min_n.
 
-    Every repetition is its own point, so the interval reflects run-to-run noise.
+    Every repetition is its own point, so the interval reflects run-to-run noise;
+    the interval is the one from Kendall's tau, which assumes no distribution.
     Rows with a non-positive or non-finite x or y cannot be logged and are dropped.
     """
     if not 0 < confidence < 1:
@@ -75,16 +80,87 @@ def loglog_slope(
             f"too few points to fit: need at least {MIN_POINTS} points at 2 or more distinct {x} "
             f"with {x} >= {min_n:g}, got {xs.size} point(s) at {distinct} distinct {x}"
         )
-    line = stats.linregress(np.log(xs), np.log(ys))
-    half_width = stats.t.ppf(0.5 + confidence / 2, df=xs.size - 2) * line.stderr
+    slope, intercept, low, high = stats.theilslopes(np.log(ys), np.log(xs), alpha=confidence)
     return SlopeFit(
-        slope=float(line.slope),
-        intercept=float(line.intercept),
-        ci_low=float(line.slope - half_width),
-        ci_high=float(line.slope + half_width),
+        slope=float(slope),
+        intercept=float(intercept),
+        ci_low=float(low),
+        ci_high=float(high),
         confidence=confidence,
         points=int(xs.size),
         n_min=float(xs.min()),
         n_max=float(xs.max()),
         min_n=float(min_n),
     )
+
+
+@dataclass(frozen=True)
+class AmdahlFit:
+    """T(p) = T1 (f + (1 - f) / p): the serial fraction f with a bootstrap interval."""
+
+    serial_fraction: float
+    ci_low: float
+    ci_high: float
+    one_thread_seconds: float
+    confidence: float
+    points: int
+
+    def predict(self, threads: np.ndarray | float) -> np.ndarray | float:
+        """Predicted time at `threads`."""
+        return self.one_thread_seconds * (self.serial_fraction + (1 - self.serial_fraction) / np.asarray(threads))
+
+    def speedup(self, threads: np.ndarray | float) -> np.ndarray | float:
+        return self.one_thread_seconds / self.predict(threads)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _amdahl_least_squares(threads: np.ndarray, seconds: np.ndarray) -> tuple[float, float]:
+    """T = a + b / p by least squares; returns (f, T1) with f = a / (a + b) clipped to [0, 1]."""
+    design = np.column_stack([np.ones_like(threads), 1 / threads])
+    (a, b), *_ = np.linalg.lstsq(design, seconds, rcond=None)
+    one_thread = a + b
+    fraction = float(np.clip(a / one_thread, 0.0, 1.0)) if one_thread > 0 else float("nan")
+    return fraction, float(one_thread)
+
+
+def amdahl_fit(
+    frame: pd.DataFrame,
+    threads: str = "threads",
+    y: str = "seconds_per_step",
+    confidence: float = 0.95,
+    resamples: int = 2000,
+    seed: int = 0,
+) -> AmdahlFit:
+    """Fit Amdahl's law to the time of one variant over thread counts.
+
+    Only thread counts up to the number of cores belong in the frame:
+    oversubscribed points measure contention, not the serial fraction. The
+    interval resamples the repetitions within each thread count.
+    """
+    times = pd.to_numeric(frame[y], errors="coerce").to_numpy(dtype=float)
+    counts = pd.to_numeric(frame[threads], errors="coerce").to_numpy(dtype=float)
+    usable = np.isfinite(times) & np.isfinite(counts) & (times > 0) & (counts >= 1)
+    times, counts = times[usable], counts[usable]
+    if np.unique(counts).size < 2 or times.size < 3:
+        raise FitError(
+            f"too few points for an Amdahl fit: need 2 or more thread counts and 3 or more runs, "
+            f"got {times.size} run(s) at {np.unique(counts).size} thread count(s)"
+        )
+    fraction, one_thread = _amdahl_least_squares(counts, times)
+    rng = np.random.default_rng(seed)
+    groups = [np.flatnonzero(counts == value) for value in np.unique(counts)]
+    fractions = []
+    for _ in range(resamples):
+        picked = np.concatenate([rng.choice(group, size=group.size, replace=True) for group in groups])
+        fractions.append(_amdahl_least_squares(counts[picked], times[picked])[0])
+    low, high = np.nanquantile(fractions, [(1 - confidence) / 2, (1 + confidence) / 2])
+    return AmdahlFit(fraction, float(low), float(high), one_thread, confidence, int(times.size))
+
+
+def karp_flatt(speedup: np.ndarray | float, threads: np.ndarray | float) -> np.ndarray | float:
+    """The experimentally determined serial fraction e = (1/S - 1/p) / (1 - 1/p), for p > 1."""
+    speedup, threads = np.asarray(speedup, dtype=float), np.asarray(threads, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(threads > 1, (1 / speedup - 1 / threads) / (1 - 1 / threads), np.nan)

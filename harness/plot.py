@@ -11,7 +11,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from harness.files import write_atomically
-from harness.fit import SlopeFit
+from harness.fit import AmdahlFit, SlopeFit
 
 
 def plot_n_sweep(
@@ -77,3 +77,65 @@ def _unfitted_band(axes: Axes, frame: pd.DataFrame, fits: dict[str, SlopeFit]) -
     smallest = frame["n"].min() if not frame.empty else min_n
     if smallest < min_n:
         axes.axvspan(smallest * 0.9, min_n, color="grey", alpha=0.08, label=f"not fitted (n < {min_n:g})")
+
+
+def plot_threads(summary: pd.DataFrame, amdahl: dict[str, AmdahlFit], cores: int, path: Path) -> None:
+    """Speedup (against each variant's own one-thread run) and efficiency vs threads,
+    with the ideal line (the upper bound) and the fitted Amdahl curve."""
+    figure = Figure(figsize=(10.0, 4.5), layout="constrained")
+    FigureCanvasAgg(figure)
+    speedup_axes, efficiency_axes = figure.subplots(1, 2)
+    parallel = summary[summary["parallel"]]
+    top = max(int(summary["threads"].max()), 1)
+    ideal = np.arange(1, top + 1)
+    speedup_axes.plot(ideal, ideal, color="grey", linestyle=":", label="ideal (upper bound)")
+    for index, (variant, rows) in enumerate(parallel.groupby("variant", sort=True)):
+        colour = f"C{index % 10}"
+        rows = rows.sort_values("threads")
+        error = [rows["speedup_vs_own"] - rows["speedup_own_low"], rows["speedup_own_high"] - rows["speedup_vs_own"]]
+        speedup_axes.errorbar(rows["threads"], rows["speedup_vs_own"], yerr=error, color=colour, marker="o",
+                              capsize=3, label=f"{variant} (vs its 1 thread)")
+        speedup_axes.plot(rows["threads"], rows["speedup_vs_best_serial"], color=colour, marker="s",
+                          linestyle="--", label=f"{variant} (vs best serial)")
+        fit = amdahl.get(variant)
+        if fit is not None:
+            ps = np.linspace(1, top, 100)
+            speedup_axes.plot(ps, fit.speedup(ps), color=colour, linestyle="-.", linewidth=1,
+                              label=f"{variant} Amdahl f = {fit.serial_fraction:.2f}")
+        efficiency_axes.plot(rows["threads"], rows["efficiency_vs_own"], color=colour, marker="o",
+                             label=f"{variant} (vs its 1 thread)")
+    for axes in (speedup_axes, efficiency_axes):
+        if top > cores:
+            axes.axvspan(cores + 0.5, top + 0.5, color="red", alpha=0.06, label="oversubscribed")
+        axes.set_xlabel("threads")
+        axes.grid(True, alpha=0.3)
+        axes.legend(fontsize="small")
+    speedup_axes.set_ylabel("speedup")
+    speedup_axes.set_title("speedup (median, 95% interval)")
+    efficiency_axes.set_ylabel("parallel efficiency = speedup / threads")
+    efficiency_axes.axhline(1.0, color="grey", linestyle=":")
+    efficiency_axes.set_title("efficiency")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
+
+
+def plot_phases(phases: pd.DataFrame, n: int, path: Path) -> None:
+    """Share of each phase in a step, one stacked bar per variant at one n, with
+    the median milliseconds per step written above each bar (the totals differ by
+    orders of magnitude between variants, so shares are what can be compared)."""
+    figure = Figure(figsize=(7.0, 4.5), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.add_subplot()
+    names = ("prepare", "density", "accel", "integrate")
+    totals = phases[list(names)].sum(axis=1).to_numpy()
+    bottom = np.zeros(len(phases))
+    for index, phase in enumerate(names):
+        share = 100 * phases[phase].to_numpy() / np.where(totals > 0, totals, 1)
+        axes.bar(phases["variant"], share, bottom=bottom, color=f"C{index}", label=phase)
+        bottom += share
+    for position, total in enumerate(totals):
+        axes.text(position, 101, f"{1e3 * total:.3g} ms", ha="center", va="bottom", fontsize="small")
+    axes.set_ylim(0, 112)
+    axes.set_ylabel("share of the step time [%] (medians)")
+    axes.set_title(f"where the time goes at n = {n} (prepare = binning and sorting)")
+    axes.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import platform
 import socket
 import subprocess
 from datetime import datetime, timezone
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -56,3 +58,74 @@ def _git(repo_root: Path, *args: str) -> str | None:
     except (OSError, subprocess.TimeoutExpired):
         return None
     return done.stdout.strip() if done.returncode == 0 else None
+
+
+LIBRARIES = ("numpy", "pandas", "scipy", "matplotlib", "tqdm")
+
+
+def machine_info() -> dict[str, Any]:
+    """What the timings depend on: CPU, cores, caches, memory, governor, software."""
+    return {
+        "hostname": socket.gethostname(),
+        "cpu_model": cpu_model(),
+        "logical_cpus": os.cpu_count(),
+        "cores": physical_cores(),
+        "caches": cpu_caches(),
+        "memory_bytes": memory_bytes(),
+        "governor": _read_text(Path("/sys/devices/system/cpu/cpu0/cpufreq/scaling_governor")),
+        "kernel": platform.release(),
+        "python": platform.python_version(),
+        "libraries": {name: _version(name) for name in LIBRARIES},
+    }
+
+
+def physical_cores(cpuinfo: Path = Path("/proc/cpuinfo")) -> int:
+    """Distinct (physical id, core id) pairs; the logical CPU count where unknown."""
+    cores, physical, core = set(), None, None
+    try:
+        for line in cpuinfo.read_text(errors="replace").splitlines():
+            key, _, value = (part.strip() for part in line.partition(":"))
+            if key == "physical id":
+                physical = value
+            elif key == "core id":
+                core = value
+            elif not key and core is not None:
+                cores.add((physical, core))
+                physical = core = None
+        if core is not None:
+            cores.add((physical, core))
+    except OSError:
+        pass
+    return len(cores) or (os.cpu_count() or 1)
+
+
+def cpu_caches(cpu: Path = Path("/sys/devices/system/cpu/cpu0/cache")) -> list[dict[str, str]]:
+    """The cache levels of CPU 0 as the kernel lists them (level, type, size)."""
+    caches = []
+    for index in sorted(cpu.glob("index*")):
+        entry = {name: _read_text(index / name) for name in ("level", "type", "size")}
+        if any(entry.values()):
+            caches.append(entry)
+    return caches
+
+
+def memory_bytes(meminfo: Path = Path("/proc/meminfo")) -> int | None:
+    text = _read_text(meminfo) or ""
+    for line in text.splitlines():
+        if line.startswith("MemTotal:"):
+            return int(line.split()[1]) * 1024
+    return None
+
+
+def _read_text(path: Path) -> str | None:
+    try:
+        return path.read_text(errors="replace").strip()
+    except OSError:
+        return None
+
+
+def _version(name: str) -> str | None:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return None

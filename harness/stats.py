@@ -4,6 +4,7 @@ statistics, and a flag for points whose interval is wide."""
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -71,3 +72,10 @@ def order_statistic_rank(m: int, confidence: float) -> tuple[int, float]:
         else:
             break
     return rank, float(1 - 2 * stats.binom.cdf(rank - 1, m, 0.5))
+
+
+def warn_few_repetitions(repetitions: int) -> None:
+    """Say on stderr when a study's repetitions are too few for a median interval."""
+    if repetitions < MIN_REPETITIONS_FOR_INTERVAL:
+        print(f"harness: warning: {repetitions} repetitions: fewer than {MIN_REPETITIONS_FOR_INTERVAL}, so the "
+              "median intervals are [min, max] with low coverage (stated in the report)", file=sys.stderr)

@@ -79,3 +79,40 @@ def test_missing_column_is_a_clear_error() -> None:
 def test_confidence_must_be_a_probability() -> None:
     with pytest.raises(ValueError, match="confidence"):
         loglog_slope(synthetic(2.0, 0.0, 0), confidence=1.5)
+
+
+def amdahl_series(fraction: float, noise: float, seed: int, threads=(1, 2, 3, 4, 6, 8), repetitions: int = 5) -> pd.DataFrame:
+    rng = np.random.default_rng(seed)
+    p = np.repeat(np.asarray(threads, dtype=float), repetitions)
+    seconds = 2.0 * (fraction + (1 - fraction) / p) * rng.lognormal(0.0, noise, p.size)
+    return pd.DataFrame({"threads": p, "seconds_per_step": seconds})
+
+
+def test_amdahl_serial_fraction_is_recovered() -> None:
+    from harness.fit import amdahl_fit
+
+    exact = amdahl_fit(amdahl_series(0.1, noise=0.0, seed=0))
+    assert exact.serial_fraction == pytest.approx(0.1, abs=1e-9)
+    assert exact.one_thread_seconds == pytest.approx(2.0)
+    assert exact.speedup(4) == pytest.approx(1 / (0.1 + 0.9 / 4))
+    for seed in (1, 2, 3):
+        noisy = amdahl_fit(amdahl_series(0.1, noise=0.02, seed=seed))
+        assert noisy.ci_low <= 0.1 <= noisy.ci_high
+        assert abs(noisy.serial_fraction - 0.1) < 0.03
+
+
+def test_karp_flatt_of_an_amdahl_series_is_its_serial_fraction() -> None:
+    from harness.fit import karp_flatt
+
+    threads = np.array([1.0, 2.0, 4.0, 8.0])
+    speedup = 1 / (0.1 + 0.9 / threads)
+    metric = karp_flatt(speedup, threads)
+    assert np.isnan(metric[0])
+    assert metric[1:] == pytest.approx([0.1, 0.1, 0.1])
+
+
+def test_amdahl_needs_two_thread_counts() -> None:
+    from harness.fit import amdahl_fit
+
+    with pytest.raises(FitError, match="Amdahl"):
+        amdahl_fit(pd.DataFrame({"threads": [1, 1, 1], "seconds_per_step": [1.0, 1.1, 0.9]}))

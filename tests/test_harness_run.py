@@ -1,5 +1,5 @@
-"""The harness CLI end to end: `run` and a tiny `sweep-n` against the real driver,
-and the particle-file checks the harness relies on."""
+"""The harness CLI end to end: `run` against the real driver, and the
+particle-file checks the harness relies on (the studies: tests/test_studies.py)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from harness.particles import (
     potential_energy,
     save_particles,
 )
-from harness.sweep import LEADING_COLUMNS, flatten_result, steps_for
+from harness.points import flatten_result
 
 REPO = Path(__file__).resolve().parents[1]
 BLOB = REPO / "scenes" / "blob.toml"
@@ -89,66 +89,6 @@ def test_run_bad_scene_exits_2(binaries: dict[str, Path], tmp_path: Path) -> Non
     assert "effects" in one_error_line(done) and "magnetism" in done.stderr
     missing = harness("run", tmp_path / "missing.toml", "--binary", binaries["float"])
     assert missing.returncode == 2 and "cannot read scene file" in one_error_line(missing)
-
-
-def tiny_sweep(binary: Path, tmp_path: Path, *extra: str) -> subprocess.CompletedProcess[str]:
-    return harness(
-        "sweep-n", "--variants", "naive", "--h", "0.05,0.035", "--repetitions", "2", "--steps", "5", "--min-n", "0",
-        "--name", "tiny", "--results-dir", tmp_path / "results", "--reports-dir", tmp_path / "reports",
-        "--binary", binary, "--no-progress", *extra,
-    )
-
-
-def test_tiny_sweep_writes_csv_fit_and_plot(binaries: dict[str, Path], tmp_path: Path) -> None:
-    done = tiny_sweep(binaries["float"], tmp_path)
-    assert done.returncode == 0, done.stderr
-    frame = pd.read_csv(tmp_path / "results" / "tiny.csv")
-    assert len(frame) == 4
-    assert list(frame.columns[: len(LEADING_COLUMNS)]) == list(LEADING_COLUMNS)
-    assert sorted(frame["repetition"]) == [0, 0, 1, 1]
-    assert set(frame["h"]) == {0.05, 0.035}
-    assert (frame["steps"] == 5).all() and (frame["status"] == "ok").all()
-    assert frame.loc[frame["h"] == 0.05, "n"].iloc[0] < frame.loc[frame["h"] == 0.035, "n"].iloc[0]
-    # Repetitions interleave: every h once before any h twice.
-    assert list(frame["repetition"]) == [0, 0, 1, 1]
-    assert frame["seconds_per_step"].to_numpy() == pytest.approx((frame["seconds"] / frame["steps"]).to_numpy())
-    for column in ("build_compiler", "cpu_model", "momentum_x", "effects", "date"):
-        assert column in frame.columns
-    fit = json.loads((tmp_path / "results" / "tiny_fit.json").read_text())
-    assert fit["fits"]["naive"]["points"] == 4 and fit["min_n"] == 0
-    assert "slope" in done.stdout
-    assert (tmp_path / "reports" / "tiny.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
-@pytest.mark.parametrize(
-    "extra, needle",
-    [
-        (("--variants", "naive,no_such_variant"), "no_such_variant"),
-        (("--h", ""), "h list is empty"),
-        (("--h", "0.05,-0.01"), "params.h"),
-        (("--repetitions", "0"), "--repetitions"),
-        (("--preset", "enormous"), "--preset"),
-    ],
-)
-def test_sweep_bad_input_exits_2(binaries: dict[str, Path], tmp_path: Path, extra: tuple[str, ...], needle: str) -> None:
-    done = tiny_sweep(binaries["float"], tmp_path, *extra)
-    assert done.returncode == 2
-    assert needle in one_error_line(done)
-    assert not (tmp_path / "results" / "tiny.csv").exists()
-
-
-def test_sweep_unwritable_output_exits_2(binaries: dict[str, Path], tmp_path: Path) -> None:
-    blocker = tmp_path / "file"
-    blocker.write_text("not a folder")
-    done = tiny_sweep(binaries["float"], tmp_path, "--results-dir", blocker / "results")
-    assert done.returncode == 2
-    assert "cannot write to" in one_error_line(done)
-
-
-def test_steps_for_clamps_the_pair_budget() -> None:
-    assert steps_for(100, 2e8, 10, 2000) == 2000
-    assert steps_for(1000, 2e8, 10, 2000) == 200
-    assert steps_for(100000, 2e8, 10, 2000) == 10
 
 
 def test_flatten_result() -> None:
@@ -223,46 +163,3 @@ def test_unstable_run_keeps_run_json_and_exits_1(binaries: dict[str, Path], tmp_
     result = json.loads((tmp_path / "run" / "run.json").read_text())["result"]
     assert result["status"] in ("escaped", "non_finite")
     assert result["failed_step"] is not None and result["failed_particle"] is not None
-
-
-def test_unstable_sweep_points_are_kept_but_not_fitted(binaries: dict[str, Path], tmp_path: Path) -> None:
-    scene = tmp_path / "unstable.toml"
-    scene.write_text(UNSTABLE)
-    done = tiny_sweep(binaries["float"], tmp_path, "--scene", scene, "--steps", "200")
-    assert done.returncode == 1
-    *warnings, last = done.stderr.strip().splitlines()
-    assert last.startswith("harness: error: no fit for naive")
-    assert len(warnings) == 4 and all(line.startswith("warning: ") and "unstable" in line for line in warnings)
-    frame = pd.read_csv(tmp_path / "results" / "tiny.csv")
-    assert len(frame) == 4 and (frame["status"] != "ok").all()
-    assert "too few points" in json.loads((tmp_path / "results" / "tiny_fit.json").read_text())["errors"]["naive"]
-    assert (tmp_path / "reports" / "tiny.png").exists()
-
-
-def test_sweep_of_two_variants_skips_what_is_over_budget(binaries: dict[str, Path], tmp_path: Path) -> None:
-    """naive is skipped past a tiny point budget; binned, ~n, runs every point; both are plotted."""
-    done = harness(
-        "sweep-n", "--variants", "naive,binned", "--h", "0.05,0.02,0.01", "--repetitions", "2",
-        "--point-budget", "0.05", "--target-seconds", "0.01", "--min-n", "0",
-        "--name", "two", "--results-dir", tmp_path / "results", "--reports-dir", tmp_path / "reports",
-        "--binary", binaries["float"], "--no-progress",
-    )
-    frame = pd.read_csv(tmp_path / "results" / "two.csv")
-    assert len(frame) == 3 * 2 * 2
-    # Interleaved: repetition 0 of every point before any repetition 1.
-    assert list(frame["repetition"]) == [0] * 6 + [1] * 6
-    binned = frame[frame["variant"] == "binned"]
-    assert (binned["status"] == "ok").all()
-    naive = frame[frame["variant"] == "naive"]
-    skipped = naive[naive["status"] == "skipped"]
-    assert len(skipped) >= 2 and skipped["skip_reason"].str.contains("budget").all()
-    # What was skipped once is skipped in every repetition, and larger n stay skipped.
-    assert set(skipped["n"]) == set(naive.loc[naive["n"] >= skipped["n"].min(), "n"])
-    # Every repetition of a point runs the same number of steps.
-    assert (frame[frame["status"] == "ok"].groupby(["variant", "n"])["steps"].nunique() == 1).all()
-    # dt shrinks with h: dt = 1e-4 * h / 0.05.
-    ok = frame[frame["status"] == "ok"]
-    assert ok["dt"].to_numpy() == pytest.approx((1e-4 * ok["h"] / 0.05).to_numpy())
-    fit = json.loads((tmp_path / "results" / "two_fit.json").read_text())
-    assert "binned" in fit["fits"]
-    assert done.returncode in (0, 1), done.stderr

@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 
 from harness.particles import kinetic_energy, load_particles, momentum, potential_energy
+from harness.tolerances import ACCEL_TOLERANCE, RHO_TOLERANCE
 from tests.conftest import DATA_DIR
 
 # One force evaluation, float build vs the double naive oracle, from the same
@@ -20,8 +21,7 @@ from tests.conftest import DATA_DIR
 # rho error 1.6e-6, max |a_float - a_double| / max |a_double| 1.2e-5. The
 # acceleration loses more digits than rho because the pressure term multiplies
 # rho_i + rho_j - 2 rho0, a difference of numbers about 30 times larger than it.
-RHO_TOLERANCE = 1e-5
-ACCEL_TOLERANCE = 1e-4
+# Allowed (harness/tolerances.py): rho 1e-5, a 1e-4.
 
 ONE_STEP_CASES = {
     "dam-break-h0.05": ["-s", "0.05"],

@@ -13,7 +13,7 @@ import pytest
 
 from harness.build import REPO_ROOT
 from harness.particles import load_particles, particle_dtype
-from tests.test_physics import ACCEL_TOLERANCE, RHO_TOLERANCE
+from harness.tolerances import ACCEL_TOLERANCE, POSITION_TOLERANCE_50_STEPS, RHO_TOLERANCE
 
 
 def save(path: Path, particles: np.ndarray) -> Path:
@@ -72,8 +72,8 @@ def test_one_step_from_the_same_state(sph, tmp_path: Path, states, variant: str,
 
 # 50 steps of the dam break, float variant vs the double oracle. Measured max
 # position error 1.7e-7 for every variant, naive included: float round-off
-# (an ulp of x ~ 0.5 is 6e-8) grown over 50 steps. Allowed 1e-6.
-POSITION_TOLERANCE_50_STEPS = 1e-6
+# (an ulp of x ~ 0.5 is 6e-8) grown over 50 steps. Allowed 1e-6
+# (POSITION_TOLERANCE_50_STEPS).
 
 
 @pytest.mark.parametrize("h", ["0.05", "0.02"])

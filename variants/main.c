@@ -90,7 +90,7 @@ static void print_help(void)
            "  --help             this text\n\n"
            "Exit status: 0 ok; 1 bad input (one line on stderr); 3 the run went unstable (the JSON\n"
            "line names the problem, the step and the particle id).\n"
-           "JSON keys: variant precision n steps threads dt h rho0 k mu g mass effects warmup_steps\n"
+           "JSON keys: variant parallel precision n steps threads dt h rho0 k mu g mass effects warmup_steps\n"
            "seconds phases{prepare,density,accel,integrate}\n"
            "ns_per_particle_step kinetic_energy potential_energy momentum centre_of_mass\n"
            "max_abs_density_deviation coincident_pairs status failed_step failed_particle time "
@@ -504,13 +504,15 @@ static void json_pair(const char *key, const double value[2])
     }
 }
 
-static void print_json(const options *o, const sph_state *s, const run_result *r)
+static void print_json(const options *o, const sph_variant *variant, const sph_state *s,
+                       const run_result *r)
 {
     const sph_observables obs = sph_observe(s);
     const double particle_steps = (double)s->n * (double)r->steps_done;
-    printf("{\"variant\": \"%s\", \"precision\": \"%s\", \"n\": %zu, \"steps\": %lld, "
-           "\"threads\": %lld, ",
-           o->variant, SPH_PRECISION, s->n, r->steps_done, o->threads);
+    printf("{\"variant\": \"%s\", \"parallel\": %s, \"precision\": \"%s\", \"n\": %zu, "
+           "\"steps\": %lld, \"threads\": %lld, ",
+           o->variant, variant->parallel ? "true" : "false", SPH_PRECISION, s->n, r->steps_done,
+           o->threads);
     json_number("dt", s->params.dt, 0);
     json_number("h", s->params.h, 0);
     json_number("rho0", s->params.rho0, 0);
@@ -585,7 +587,7 @@ int main(int argc, char **argv)
         variant->density(s, workspace);
         if (o.out && sph_write_particles(o.out, s, err) != 0)
             fail("%s", err);
-        print_json(&o, s, &r);
+        print_json(&o, variant, s, &r);
     } else {
         sph_frames_writer *frames = NULL;
         if (o.frames_path) {
@@ -600,7 +602,7 @@ int main(int argc, char **argv)
         r = run_steps(s, variant, workspace, &o, frames, o.forces_path ? &snapshot : NULL);
         if (r.stability != SPH_STABLE) {
             sph_frames_abort(frames);
-            print_json(&o, s, &r);
+            print_json(&o, variant, s, &r);
             fprintf(stderr, "sph: unstable: %s at step %lld, particle %u\n",
                     r.stability == SPH_NON_FINITE ? "non-finite value"
                                                   : "particle outside the box",
@@ -614,7 +616,7 @@ int main(int argc, char **argv)
         if (o.out && sph_write_particles(o.out, s, err) != 0)
             fail("%s", err);
         free(snapshot.values);
-        print_json(&o, s, &r);
+        print_json(&o, variant, s, &r);
     }
     if (variant->destroy)
         variant->destroy(workspace);

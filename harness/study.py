@@ -1,0 +1,160 @@
+"""A study's results folder: `results/<study>-<UTC timestamp>/` holding
+
+- `runs.csv`: one row per repetition (long format, the columns of
+  RUN_COLUMNS), appended and flushed as each run ends, so an interrupted
+  study leaves every finished run readable;
+- `meta.json`: what the numbers depend on (machine, compiler and flags,
+  library versions, git commit and dirty flag, command line, date, the
+  study's settings) and whether the study completed.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from harness.files import check_writable_dir, write_text_atomically
+from harness.provenance import git_state, machine_info, utc_now
+
+# The schema of runs.csv; README.md documents every column.
+RUN_COLUMNS = (
+    "study", "variant", "scene", "h", "n", "threads", "oversubscribed", "steps", "warmup_steps",
+    "repetition", "status", "skip_reason", "seconds", "seconds_per_step", "ns_per_particle_step",
+    "phases_prepare", "phases_density", "phases_accel", "phases_integrate", "precision", "parallel",
+    "dt", "mass", "kinetic_energy", "potential_energy", "max_abs_density_deviation",
+    "coincident_pairs", "failed_step", "failed_particle", "wall_seconds", "date",
+)
+KINDS = ("n_sweep", "thread_sweep")
+
+
+class StudyError(ValueError):
+    """A results folder that cannot be read as a study; the message names it."""
+
+
+@dataclass(frozen=True)
+class Study:
+    folder: Path
+    meta: dict[str, Any]
+    runs: pd.DataFrame
+
+    @property
+    def kind(self) -> str:
+        return self.meta["kind"]
+
+    @property
+    def ok_runs(self) -> pd.DataFrame:
+        return self.runs[self.runs["status"] == "ok"]
+
+
+class StudyWriter:
+    """Creates the folder, writes meta.json, appends runs as they finish."""
+
+    def __init__(self, results_dir: Path, name: str, kind: str, settings: dict[str, Any], repo_root: Path) -> None:
+        if kind not in KINDS:
+            raise ValueError(f"unknown study kind {kind!r}")
+        stamp = utc_now().strftime("%Y%m%dT%H%M%SZ")
+        try:
+            check_writable_dir(Path(results_dir))
+        except OSError as exc:
+            raise StudyError(f"cannot write to {results_dir}: {exc.strerror or exc}") from exc
+        self.folder = Path(results_dir) / f"{name}-{stamp}"
+        suffix = 1
+        while self.folder.exists():
+            suffix += 1
+            self.folder = Path(results_dir) / f"{name}-{stamp}-{suffix}"
+        self.folder.mkdir()
+        commit, dirty = git_state(repo_root)
+        self.meta: dict[str, Any] = {
+            "study": name,
+            "kind": kind,
+            "created": utc_now().isoformat(timespec="seconds"),
+            "command_line": sys.argv,
+            "git_commit": commit,
+            "git_dirty": dirty,
+            "machine": machine_info(),
+            "build": None,
+            "settings": settings,
+            "complete": False,
+            "interrupted": False,
+            "runs": 0,
+        }
+        self._write_meta()
+        self._stream = open(self.folder / "runs.csv", "w", newline="", encoding="utf-8")
+        self._csv = csv.DictWriter(self._stream, fieldnames=RUN_COLUMNS, extrasaction="ignore")
+        self._csv.writeheader()
+        self._stream.flush()
+
+    def append(self, row: dict[str, Any], build: dict[str, Any] | None = None) -> None:
+        self._csv.writerow({column: _cell(row.get(column)) for column in RUN_COLUMNS})
+        self._stream.flush()
+        self.meta["runs"] += 1
+        if build and self.meta["build"] is None:
+            self.meta["build"] = build
+            self._write_meta()
+
+    def finish(self, interrupted: bool = False, extra: dict[str, Any] | None = None) -> None:
+        self._stream.close()
+        self.meta["complete"] = not interrupted
+        self.meta["interrupted"] = interrupted
+        self.meta["finished"] = utc_now().isoformat(timespec="seconds")
+        if extra:
+            self.meta.update(extra)
+        self._write_meta()
+
+    def _write_meta(self) -> None:
+        write_text_atomically(self.folder / "meta.json", json.dumps(self.meta, indent=2) + "\n")
+
+
+def _cell(value: Any) -> Any:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    return value
+
+
+def load_study(folder: Path) -> Study:
+    """Read a results folder; StudyError (one line, naming the folder) if it is not a study."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise StudyError(f"{folder}: no such results folder")
+    try:
+        meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise StudyError(f"{folder}: cannot read meta.json: {exc.strerror or exc}") from exc
+    except json.JSONDecodeError as exc:
+        raise StudyError(f"{folder}: meta.json is not valid JSON: {exc}") from exc
+    if not isinstance(meta, dict) or meta.get("kind") not in KINDS:
+        raise StudyError(f"{folder}: meta.json has no study kind (expected one of {', '.join(KINDS)})")
+    try:
+        runs = pd.read_csv(folder / "runs.csv")
+    except OSError as exc:
+        raise StudyError(f"{folder}: cannot read runs.csv: {exc.strerror or exc}") from exc
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise StudyError(f"{folder}: runs.csv is not a readable CSV: {str(exc).splitlines()[0]}") from exc
+    missing = [column for column in ("variant", "n", "threads", "status", "seconds_per_step") if column not in runs.columns]
+    if missing:
+        raise StudyError(f"{folder}: runs.csv lacks the column(s) {', '.join(missing)}")
+    for column in ("n", "threads", "seconds_per_step"):
+        runs[column] = pd.to_numeric(runs[column], errors="coerce")
+    return Study(folder, meta, runs)
+
+
+def latest_study(results_dir: Path, kind: str) -> Study | None:
+    """The most recently created study of `kind` under results_dir, or None."""
+    candidates = []
+    for meta_path in Path(results_dir).glob("*/meta.json"):
+        try:
+            meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError):
+            raise StudyError(f"{meta_path.parent}: meta.json is not valid JSON") from None
+        if isinstance(meta, dict) and meta.get("kind") == kind:
+            candidates.append((str(meta.get("created", "")), meta_path.parent.name, meta_path.parent))
+    if not candidates:
+        return None
+    return load_study(max(candidates)[2])

@@ -1,0 +1,218 @@
+"""The studies end to end (issue 4): sweep-n and sweep-threads into study
+folders, report from them alone, fit and check, and bad harness input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from harness.study import RUN_COLUMNS, load_study
+from harness.sweep import steps_for
+from tests.test_harness_run import UNSTABLE, harness, one_error_line
+
+
+def sweep(binary: Path, results: Path, *extra: str) -> "subprocess.CompletedProcess[str]":  # noqa: F821
+    return harness(
+        "sweep-n", "--variants", "naive,binned", "--h", "0.05,0.035", "--repetitions", "3", "--steps", "5",
+        "--min-n", "0", "--name", "tiny", "--results-dir", results, "--binary", binary, "--no-progress", *extra,
+    )
+
+
+def only_study(results: Path) -> Path:
+    folders = [path for path in results.iterdir() if path.is_dir()]
+    assert len(folders) == 1, folders
+    return folders[0]
+
+
+@pytest.fixture(scope="module")
+def studies(tmp_path_factory, binaries) -> dict[str, Path]:
+    """A small n sweep (2 variants, 2 sizes, 3 repetitions) and a small thread sweep."""
+    results = tmp_path_factory.mktemp("results")
+    done = sweep(binaries["float"], results)
+    assert done.returncode == 0, done.stderr
+    n_folder = only_study(results)
+    done = harness("sweep-threads", "--variants", "sorted,parallel3", "--h", "0.02", "--threads", "1,2,3",
+                   "--repetitions", "3", "--steps", "20", "--results-dir", results, "--binary", binaries["float"],
+                   "--no-progress")
+    assert done.returncode == 0, done.stderr
+    assert "warning: 3 repetitions" in done.stderr
+    thread_folder = next(path for path in results.iterdir() if path.name.startswith("threads-"))
+    return {"results": results, "n": n_folder, "threads": thread_folder, "stdout": done.stdout}
+
+
+def test_n_sweep_writes_runs_and_meta(studies) -> None:
+    runs = pd.read_csv(studies["n"] / "runs.csv")
+    assert list(runs.columns) == list(RUN_COLUMNS)
+    assert len(runs) == 2 * 2 * 3 and (runs["status"] == "ok").all()
+    assert (runs["steps"] == 5).all() and (runs["warmup_steps"] == 2).all()
+    # Repetitions interleaved: every point once before any point twice.
+    assert list(runs["repetition"]) == [0] * 4 + [1] * 4 + [2] * 4
+    phases = runs[["phases_prepare", "phases_density", "phases_accel", "phases_integrate"]].sum(axis=1)
+    assert phases.to_numpy() == pytest.approx(runs["seconds"].to_numpy(), rel=1e-6)
+    meta = json.loads((studies["n"] / "meta.json").read_text())
+    assert meta["kind"] == "n_sweep" and meta["complete"] and not meta["interrupted"]
+    for key in ("cpu_model", "cores", "caches", "memory_bytes", "libraries"):
+        assert key in meta["machine"]
+    assert meta["build"]["compiler"] and "-O3" in meta["build"]["flags"]
+    assert "git_commit" in meta and "command_line" in meta and meta["runs"] == 12
+    assert set(meta["fits"]) == {"naive", "binned"}
+
+
+def test_thread_sweep_runs_serial_variants_once_and_marks_oversubscription(studies) -> None:
+    runs = pd.read_csv(studies["threads"] / "runs.csv")
+    sorted_runs, parallel_runs = runs[runs["variant"] == "sorted"], runs[runs["variant"] == "parallel3"]
+    assert set(sorted_runs["threads"]) == {1} and set(parallel_runs["threads"]) == {1, 2, 3}
+    assert len(runs) == 3 * (1 + 3)
+    cores = json.loads((studies["threads"] / "meta.json").read_text())["settings"]["cores"]
+    assert (runs["oversubscribed"] == (runs["threads"] > cores)).all()
+    assert (runs.groupby("variant")["steps"].nunique() == 1).all()
+    assert "speedup_vs_best_serial" in studies["stdout"] and "Amdahl" in studies["stdout"]
+
+
+def test_report_from_results_alone(studies, tmp_path: Path) -> None:
+    reports = tmp_path / "reports"
+    done = harness("report", "--results-dir", studies["results"], "--reports-dir", reports)
+    assert done.returncode == 0, done.stderr
+    for name in ("n_sweep.png", "threads.png", "phases.png"):
+        assert (reports / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    text = (reports / "REPORT.md").read_text()
+    for needle in ("## Machine", "Log-log slopes", "Figure of merit", "Where the time goes", "## Threads",
+                   "karp_flatt", "Amdahl", "WARNING: some points have only 3 repetitions", studies["n"].name):
+        assert needle in text, needle
+
+
+def test_fit_reprints_the_fits(studies) -> None:
+    done = harness("fit", studies["n"])
+    assert done.returncode == 0 and "naive: slope" in done.stdout and "binned: slope" in done.stdout
+    done = harness("fit", studies["threads"])
+    assert done.returncode == 0 and "parallel3" in done.stdout
+
+
+def test_interrupted_study_stays_readable(studies, tmp_path: Path) -> None:
+    """runs.csv is appended run by run: a study cut short still loads, minus its unwritten rows."""
+    copy = tmp_path / "cut"
+    copy.mkdir()
+    lines = (studies["n"] / "runs.csv").read_text().splitlines(keepends=True)
+    (copy / "runs.csv").write_text("".join(lines[:6]))
+    meta = json.loads((studies["n"] / "meta.json").read_text())
+    meta.update(complete=False, interrupted=True)
+    (copy / "meta.json").write_text(json.dumps(meta))
+    assert len(load_study(copy).runs) == 5
+
+
+def test_sweep_with_a_target_n_list(binaries, tmp_path: Path) -> None:
+    done = harness("sweep-n", "--variants", "binned", "--n", "200,800", "--repetitions", "1", "--steps", "3",
+                   "--min-n", "0", "--results-dir", tmp_path, "--binary", binaries["float"], "--no-progress")
+    runs = pd.read_csv(only_study(tmp_path) / "runs.csv")
+    assert sorted(runs["n"]) == pytest.approx([200, 800], rel=0.25)
+    assert "warning: 1 repetitions" in done.stderr
+
+
+def test_sweep_of_two_variants_skips_what_is_over_budget(binaries, tmp_path: Path) -> None:
+    """naive is skipped past a tiny point budget; binned, ~n, runs every point."""
+    harness("sweep-n", "--variants", "naive,binned", "--h", "0.05,0.02,0.01", "--repetitions", "2",
+            "--point-budget", "0.05", "--target-seconds", "0.01", "--min-n", "0",
+            "--results-dir", tmp_path, "--binary", binaries["float"], "--no-progress")
+    runs = pd.read_csv(only_study(tmp_path) / "runs.csv")
+    assert len(runs) == 3 * 2 * 2
+    binned = runs[runs["variant"] == "binned"]
+    assert (binned["status"] == "ok").all()
+    naive = runs[runs["variant"] == "naive"]
+    skipped = naive[naive["status"] == "skipped"]
+    assert len(skipped) >= 2 and skipped["skip_reason"].str.contains("budget").all()
+    # What was skipped once is skipped in every repetition, and larger n stay skipped.
+    assert set(skipped["n"]) == set(naive.loc[naive["n"] >= skipped["n"].min(), "n"])
+    ok = runs[runs["status"] == "ok"]
+    assert (ok.groupby(["variant", "n"])["steps"].nunique() == 1).all()
+    # dt shrinks with h: dt = 1e-4 * h / 0.05.
+    assert ok["dt"].to_numpy() == pytest.approx((1e-4 * ok["h"] / 0.05).to_numpy())
+
+
+def test_unstable_sweep_points_are_kept_but_not_fitted(binaries, tmp_path: Path) -> None:
+    scene = tmp_path / "unstable.toml"
+    scene.write_text(UNSTABLE)
+    done = harness("sweep-n", "--variants", "naive", "--scene", scene, "--h", "0.05,0.035", "--repetitions", "2",
+                   "--steps", "200", "--min-n", "0", "--results-dir", tmp_path / "results",
+                   "--binary", binaries["float"], "--no-progress")
+    assert done.returncode == 1
+    *warnings, last = done.stderr.strip().splitlines()
+    assert last.startswith("harness: error: no fit for naive")
+    assert sum("unstable" in line for line in warnings) == 4
+    runs = pd.read_csv(only_study(tmp_path / "results") / "runs.csv")
+    assert len(runs) == 4 and (runs["status"] != "ok").all()
+
+
+def test_check_prints_a_table_within_tolerance(binaries) -> None:
+    done = harness("check", "scenes/drop.toml", "--variants", "naive,symmetric", "--steps", "20")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert "rho_rel_error" in lines[0] and "position_error_after_20_steps" in lines[0]
+    assert any(line.split()[0] == "symmetric" and "True" in line for line in lines[1:])
+
+
+@pytest.mark.parametrize(
+    "extra, needle",
+    [
+        (("--variants", "naive,no_such_variant"), "no_such_variant"),
+        (("--h", ""), "h list is empty"),
+        (("--h", "0.05,-0.01"), "params.h"),
+        (("--repetitions", "0"), "--repetitions"),
+        (("--preset", "enormous"), "--preset"),
+        (("--n", "0"), "n must be"),
+    ],
+)
+def test_sweep_bad_input_exits_2(binaries, tmp_path: Path, extra: tuple[str, ...], needle: str) -> None:
+    done = sweep(binaries["float"], tmp_path / "results", *extra)
+    assert done.returncode == 2
+    assert needle in one_error_line(done)
+    assert not (tmp_path / "results").exists() or not any((tmp_path / "results").iterdir())
+
+
+def test_thread_sweep_bad_input_exits_2(binaries, tmp_path: Path) -> None:
+    for extra, needle in ((("--threads", ""), "thread list is empty"), (("--threads", "2,4"), "must include 1"),
+                          (("--variants", "warp"), "warp")):
+        done = harness("sweep-threads", *extra, "--results-dir", tmp_path, "--binary", binaries["float"], "--no-progress")
+        assert done.returncode == 2 and needle in one_error_line(done), done.stderr
+
+
+def test_sweep_unwritable_output_exits_2(binaries, tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    done = sweep(binaries["float"], blocker / "results")
+    assert done.returncode == 2
+    assert "cannot write to" in one_error_line(done)
+
+
+@pytest.mark.parametrize("damage", ["missing-meta", "bad-json", "no-kind", "bad-csv", "missing-column"])
+def test_report_on_a_corrupt_results_folder_exits_2(studies, tmp_path: Path, damage: str) -> None:
+    folder = tmp_path / "results" / "n_sweep-broken"
+    folder.mkdir(parents=True)
+    (folder / "runs.csv").write_text((studies["n"] / "runs.csv").read_text())
+    (folder / "meta.json").write_text((studies["n"] / "meta.json").read_text())
+    if damage == "missing-meta":
+        (folder / "meta.json").unlink()
+    elif damage == "bad-json":
+        (folder / "meta.json").write_text("{not json")
+    elif damage == "no-kind":
+        (folder / "meta.json").write_text("{}")
+    elif damage == "bad-csv":
+        (folder / "runs.csv").write_bytes(b"\xff\xfe\x00garbage\n\"unclosed")
+    else:
+        (folder / "runs.csv").write_text("variant,n\nnaive,100\n")
+    done = harness("report", "--n-sweep", folder, "--reports-dir", tmp_path / "reports")
+    assert done.returncode == 2, done.stderr
+    assert "n_sweep-broken" in one_error_line(done)
+
+
+def test_report_with_no_studies_exits_2(tmp_path: Path) -> None:
+    done = harness("report", "--results-dir", tmp_path, "--reports-dir", tmp_path / "reports")
+    assert done.returncode == 2 and "no study to report" in one_error_line(done)
+
+
+def test_steps_for_clamps_the_pair_budget() -> None:
+    assert steps_for(100, 2e8, 10, 2000) == 2000
+    assert steps_for(1000, 2e8, 10, 2000) == 200
+    assert steps_for(100000, 2e8, 10, 2000) == 10
