@@ -216,3 +216,15 @@ def test_steps_for_clamps_the_pair_budget() -> None:
     assert steps_for(100, 2e8, 10, 2000) == 2000
     assert steps_for(1000, 2e8, 10, 2000) == 200
     assert steps_for(100000, 2e8, 10, 2000) == 10
+
+
+def test_report_from_the_committed_reference_results(tmp_path: Path) -> None:
+    """`make report` on a fresh clone: the reference studies in results/ rebuild the report."""
+    from harness.build import REPO_ROOT
+
+    done = harness("report", "--results-dir", REPO_ROOT / "results", "--reports-dir", tmp_path)
+    assert done.returncode == 0, done.stderr
+    text = (tmp_path / "REPORT.md").read_text()
+    assert "## Threads" in text and "Log-log slopes" in text
+    assert {"naive", "binned", "sorted", "symmetric", "parallel3"} <= {
+        line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| ") and line.count("|") > 3}
