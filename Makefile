@@ -5,6 +5,10 @@ CC ?= gcc
 ifeq ($(origin CC),default)
 CC := gcc
 endif
+CXX ?= g++
+ifeq ($(origin CXX),default)
+CXX := g++
+endif
 PYTHON ?= python3
 CFLAGS_COMMON := -std=c11 -D_DEFAULT_SOURCE -O3 -march=native -fopenmp -Wall -Wextra -Wshadow
 LDLIBS := -lm
@@ -22,7 +26,7 @@ VENV := .venv
 VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
 
-.PHONY: all test sweep report clean system venv
+.PHONY: all test sweep report bench clean system venv
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
@@ -54,6 +58,13 @@ bin/sph: build/float/main.o build/float/libsph.a
 	@mkdir -p bin
 	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
 
+# The kernel microbenchmarks (Google Benchmark, from Debian's libbenchmark-dev),
+# linking the very library the driver runs.
+bin/sph-bench: variants/bench/bench_kernels.cc build/float/libsph.a | system
+	@mkdir -p bin
+	$(CXX) -std=c++17 -O3 -march=native -fopenmp -Wall -Wextra -Ivariants $< build/float/libsph.a \
+		-lbenchmark -lpthread -lm -o $@
+
 bin/sph-double: build/double/main.o build/double/libsph.a
 	@mkdir -p bin
 	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
@@ -80,7 +91,7 @@ $(VENV_STAMP): requirements.txt
 
 venv: $(VENV_STAMP)
 
-test: $(VENV_STAMP) all
+test: system $(VENV_STAMP) all bin/sph-bench
 	$(VENV)/bin/python -m pytest -n 2 tests
 
 # The main job: the n sweep and the thread sweep of every variant, each a new
@@ -89,6 +100,13 @@ sweep: $(VENV_STAMP) all
 	$(VENV)/bin/python -m harness sweep-n --preset $(SWEEP)
 	$(VENV)/bin/python -m harness sweep-threads --preset $(SWEEP)
 	$(VENV)/bin/python -m harness report
+
+# Every kernel of every variant under Google Benchmark, with repetitions,
+# aggregates and random interleaving; JSON into results/bench-<time>/, then
+# ingested into the same long format and metadata as the sweeps.
+BENCH_FLAGS ?= --benchmark_repetitions=5 --benchmark_enable_random_interleaving=true --benchmark_min_time=0.1
+bench: system $(VENV_STAMP) all bin/sph-bench
+	$(VENV)/bin/python -m harness bench -- $(BENCH_FLAGS)
 
 # reports/ from the newest studies in results/ (the committed reference set
 # on a fresh clone); nothing is rerun.

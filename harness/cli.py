@@ -1,6 +1,6 @@
 """Command line: `python -m harness SUBCOMMAND ...`.
 
-Subcommands: run, sweep-n, sweep-threads, check, fit, report.
+Subcommands: run, sweep-n, sweep-threads, check, fit, bench, report.
 Exit status: 0 success; 1 the build or a driver run failed, a run went unstable,
 a sweep could not fit a variant or was interrupted (its outputs are still
 written), or `check` found a variant outside the tolerances; 2 bad input to the
@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from harness.bench import BenchError, run_bench
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.check import check_scene
 from harness.driver import RunError
@@ -23,7 +24,7 @@ from harness.fit import DEFAULT_MIN_N
 from harness.provenance import physical_cores
 from harness.report import find_studies, thread_report, write_report
 from harness.run import run_scene, summarise
-from harness.study import load_study
+from harness.study import latest_study, load_study
 from harness.sweep import (
     DEFAULT_HS,
     DEFAULT_MAX_STEPS,
@@ -51,7 +52,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         # SceneError, ParticleFileError, HarnessInputError, FitError: all bad input.
         return _fail(str(exc), BAD_INPUT_EXIT)
-    except (BuildError, RunError) as exc:
+    except (BuildError, RunError, BenchError) as exc:
         return _fail(str(exc), FAILED_EXIT)
     except KeyboardInterrupt:
         return _fail("interrupted", FAILED_EXIT)
@@ -156,11 +157,21 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--min-n", type=float, help="fit only n >= this (default: the study's)")
     fit.set_defaults(handler=_fit_command)
 
+    bench = commands.add_parser("bench", help="run the Google Benchmark kernel benchmarks into results/bench-<time>/")
+    bench.add_argument("--binary", type=Path, default=REPO_ROOT / "bin" / "sph-bench",
+                       help="benchmark binary (default: bin/sph-bench; `make bin/sph-bench` builds it)")
+    bench.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
+                       help="parent of the study folder (default: results/)")
+    bench.add_argument("flags", nargs="*", help="after --: flags for the benchmark binary "
+                       "(e.g. --benchmark_filter=..., --benchmark_repetitions=5)")
+    bench.set_defaults(handler=_bench_command)
+
     report = commands.add_parser("report", help="regenerate reports/ from results (no reruns)")
     report.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
                         help="where to find the newest studies (default: results/)")
     report.add_argument("--n-sweep", type=Path, help="n-sweep study folder (default: the newest)")
     report.add_argument("--thread-sweep", type=Path, help="thread-sweep study folder (default: the newest)")
+    report.add_argument("--bench", type=Path, help="benchmark study folder (default: the newest)")
     report.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
                         help="output folder (default: reports/)")
     report.set_defaults(handler=_report_command)
@@ -280,9 +291,16 @@ def _fit_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_command(args: argparse.Namespace) -> int:
+    folder = run_bench(args.binary, args.results_dir, list(args.flags))
+    print(f"wrote {folder}/bench.json, runs.csv and meta.json")
+    return 0
+
+
 def _report_command(args: argparse.Namespace) -> int:
     n_study, thread_study = find_studies(args.results_dir, args.n_sweep, args.thread_sweep)
-    for path in write_report(n_study, thread_study, args.reports_dir):
+    bench_study = load_study(args.bench) if args.bench else latest_study(args.results_dir, "bench")
+    for path in write_report(n_study, thread_study, args.reports_dir, bench_study):
         print(f"wrote {path}")
     return 0
 

@@ -139,3 +139,25 @@ def plot_phases(phases: pd.DataFrame, n: int, path: Path) -> None:
     axes.set_title(f"where the time goes at n = {n} (prepare = binning and sorting)")
     axes.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
+
+
+def plot_bench(summary: pd.DataFrame, path: Path) -> None:
+    """ns per particle per kernel call against n, one panel per kernel, dam break."""
+    kernels = [k for k in ("rebin", "sort", "density", "accel", "integrate") if k in set(summary.get("kernel", []))]
+    figure = Figure(figsize=(4.0 * max(len(kernels), 1), 4.0), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes_list = figure.subplots(1, max(len(kernels), 1), squeeze=False)[0]
+    rows = summary[summary["scene"] == "dam_break"] if not summary.empty else summary
+    for axes, kernel in zip(axes_list, kernels):
+        for index, ((variant, threads), group) in enumerate(rows[rows["kernel"] == kernel].groupby(["variant", "threads"])):
+            group = group.sort_values("n")
+            axes.plot(group["n"], group["ns_per_particle"], marker="o", color=f"C{index % 10}",
+                      label=f"{variant}" + (f" ({threads} threads)" if threads > 1 else ""))
+        axes.set_xscale("log")
+        axes.set_yscale("log")
+        axes.set_title(kernel)
+        axes.set_xlabel("particles n")
+        axes.grid(True, which="both", alpha=0.25)
+        axes.legend(fontsize="x-small")
+    axes_list[0].set_ylabel("ns per particle per call (median)")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))

@@ -17,7 +17,7 @@ import pandas as pd
 from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, write_text_atomically
 from harness.fit import DEFAULT_MIN_N, AmdahlFit, FitError, SlopeFit, amdahl_fit, karp_flatt, loglog_slope
-from harness.plot import plot_n_sweep, plot_phases, plot_threads
+from harness.plot import plot_bench, plot_n_sweep, plot_phases, plot_threads
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL, median_interval
 from harness.study import Study, StudyError, latest_study, load_study
 
@@ -113,9 +113,10 @@ def thread_report(study: Study) -> ThreadReport:
     return ThreadReport(summary, amdahl, errors, str(best["variant"]), cores)
 
 
-def write_report(n_study: Study | None, thread_study: Study | None, reports_dir: Path) -> list[Path]:
+def write_report(n_study: Study | None, thread_study: Study | None, reports_dir: Path,
+                 bench_study: Study | None = None) -> list[Path]:
     """Write the plots and REPORT.md; returns the files written."""
-    if n_study is None and thread_study is None:
+    if n_study is None and thread_study is None and bench_study is None:
         raise HarnessInputError("no study to report: run `make sweep` (or name results folders)")
     try:
         check_writable_dir(Path(reports_dir))
@@ -140,12 +141,20 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
         path = Path(reports_dir) / "threads.png"
         plot_threads(thread_result.summary, thread_result.amdahl, thread_result.cores, path)
         written.append(path)
-    study_for_machine = n_study or thread_study
+    bench_result = None
+    if bench_study is not None:
+        bench_result = bench_report(bench_study)
+        path = Path(reports_dir) / "bench.png"
+        plot_bench(bench_result.summary, path)
+        written.append(path)
+    study_for_machine = n_study or thread_study or bench_study
     sections.append(machine_section(study_for_machine))
     if n_study is not None:
         sections.append(n_sweep_section(n_study, n_result))
     if thread_study is not None:
         sections.append(thread_section(thread_study, thread_result))
+    if bench_study is not None:
+        sections.append(bench_section(bench_study, bench_result, n_result))
     report = Path(reports_dir) / "REPORT.md"
     write_text_atomically(report, "\n".join(sections))
     written.append(report)
@@ -269,4 +278,73 @@ def thread_section(study: Study, result: ThreadReport) -> str:
         lines.append(_table(fits))
     for variant, error in result.amdahl_errors.items():
         lines.append(f"\n- {variant}: no Amdahl fit: {error}")
+    return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class BenchReport:
+    summary: pd.DataFrame
+    fits: pd.DataFrame
+
+
+def bench_report(study: Study) -> BenchReport:
+    """Per (kernel, variant, scene, n, threads): medians with intervals; per family: a Theil-Sen slope."""
+    ok = study.ok_runs
+    records = []
+    for key, rows in ok.groupby(["kernel", "variant", "scene", "n", "threads"], sort=True):
+        interval = median_interval(rows["seconds_per_step"].to_numpy())
+        records.append(dict(zip(("kernel", "variant", "scene", "n", "threads"), key),
+                            samples=interval.samples, median=interval.median, low=interval.low, high=interval.high,
+                            noisy=interval.noisy, ns_per_particle=1e9 * interval.median / key[3],
+                            ns_per_candidate=float(rows["ns_per_candidate"].median()),
+                            ns_per_interaction=float(rows["ns_per_interaction"].median())))
+    summary = pd.DataFrame(records)
+    big_o = study.meta.get("google_benchmark_big_o", {})
+    fits = []
+    for (kernel, variant, scene, threads), rows in ok.groupby(["kernel", "variant", "scene", "threads"], sort=True):
+        try:
+            fit = loglog_slope(rows, min_n=0)
+        except FitError:
+            continue
+        library = big_o.get(f"{kernel}/{variant}/{scene}/real_time", {}).get("BigO", {})
+        fits.append(dict(kernel=kernel, variant=variant, scene=scene, threads=int(threads), slope=fit.slope,
+                         low=fit.ci_low, high=fit.ci_high, google_benchmark_big_o=library.get("big_o", "")))
+    return BenchReport(summary, pd.DataFrame(fits))
+
+
+def bench_section(study: Study, result: BenchReport, n_result: NSweepReport | None) -> str:
+    summary = result.summary
+    meta = study.meta
+    lines = ["## Kernel microbenchmarks (Google Benchmark)\n",
+             f"Study `{study.folder.name}`; Google Benchmark {meta.get('library_version')} "
+             f"(version from {meta.get('library_version_source')}), flags `{' '.join(meta.get('settings', {}).get('flags', []))}`. "
+             "Times are real time per kernel call; intervals as above, over the library's repetitions. "
+             "A candidate is a pair whose distance was computed, an interaction a pair term evaluated; "
+             "`sort` includes the rebin that must follow it.\n",
+             "![kernels](bench.png)\n"]
+    if summary.empty:
+        return "\n".join(lines + ["No successful benchmark runs."])
+    target = summary.loc[(summary["n"] - 1e5).abs().idxmin(), "n"]
+    at = summary[(summary["n"] == target) & (summary["scene"] == "dam_break")]
+    if not at.empty:
+        table = at.pivot_table(index=["variant", "threads"], columns="kernel",
+                               values=["ns_per_particle", "ns_per_candidate", "ns_per_interaction"], aggfunc="first")
+        rows = []
+        for (variant, threads), values in table.iterrows():
+            row = dict(variant=variant, threads=threads)
+            for kernel in ("density", "accel"):
+                for metric in ("ns_per_particle", "ns_per_candidate", "ns_per_interaction"):
+                    row[f"{kernel} {metric.replace('ns_per_', 'ns/')}"] = values.get((metric, kernel), float("nan"))
+            rows.append(row)
+        lines += [f"### Density and acceleration at n = {int(target)} (dam break)\n", _table(pd.DataFrame(rows))]
+        if n_result is not None:
+            whole = n_result.summary.assign(distance=(n_result.summary["n"] - target).abs())
+            nearest = whole[whole["distance"] == whole["distance"].min()]
+            if not nearest.empty:
+                lines += [f"\nWhole-run figures of the n sweep at its nearest n = {int(nearest['n'].iloc[0])} "
+                          "(ns per particle-step, all phases):\n",
+                          _table(nearest[["variant", "ns_per_particle_step"]])]
+    if not result.fits.empty:
+        lines += ["\n### Slopes of time per call against n (Theil-Sen, 95% interval; the library's BigO beside, "
+                  "which fits no intercept)\n", _table(result.fits)]
     return "\n".join(lines) + "\n"

@@ -31,7 +31,7 @@ RUN_COLUMNS = (
     "dt", "mass", "kinetic_energy", "potential_energy", "max_abs_density_deviation",
     "coincident_pairs", "failed_step", "failed_particle", "wall_seconds", "date",
 )
-KINDS = ("n_sweep", "thread_sweep")
+KINDS = ("n_sweep", "thread_sweep", "bench")
 
 
 class StudyError(ValueError):
@@ -56,7 +56,8 @@ class Study:
 class StudyWriter:
     """Creates the folder, writes meta.json, appends runs as they finish."""
 
-    def __init__(self, results_dir: Path, name: str, kind: str, settings: dict[str, Any], repo_root: Path) -> None:
+    def __init__(self, results_dir: Path, name: str, kind: str, settings: dict[str, Any], repo_root: Path,
+                 columns: tuple[str, ...] = RUN_COLUMNS) -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown study kind {kind!r}")
         stamp = utc_now().strftime("%Y%m%dT%H%M%SZ")
@@ -87,12 +88,13 @@ class StudyWriter:
         }
         self._write_meta()
         self._stream = open(self.folder / "runs.csv", "w", newline="", encoding="utf-8")
-        self._csv = csv.DictWriter(self._stream, fieldnames=RUN_COLUMNS, extrasaction="ignore")
+        self.columns = columns
+        self._csv = csv.DictWriter(self._stream, fieldnames=columns, extrasaction="ignore")
         self._csv.writeheader()
         self._stream.flush()
 
     def append(self, row: dict[str, Any], build: dict[str, Any] | None = None) -> None:
-        self._csv.writerow({column: _cell(row.get(column)) for column in RUN_COLUMNS})
+        self._csv.writerow({column: _cell(row.get(column)) for column in self.columns})
         self._stream.flush()
         self.meta["runs"] += 1
         if build and self.meta["build"] is None:

@@ -14,6 +14,7 @@ import pytest
 from harness.build import REPO_ROOT
 from harness.particles import load_particles, particle_dtype
 from harness.tolerances import ACCEL_TOLERANCE, POSITION_TOLERANCE_50_STEPS, RHO_TOLERANCE
+from tests.conftest import registered_variants
 
 
 def save(path: Path, particles: np.ndarray) -> Path:
@@ -200,3 +201,20 @@ def test_every_variant_runs_every_shipped_scene(binaries, variant: str, scene: s
     result = run_driver(driver_command(loaded, binaries["float"], variant, steps=100), timeout=120)
     assert result["status"] == "ok" and result["variant"] == variant and result["steps"] == 100
     assert result["effects"] == list(loaded.effects)
+
+
+def test_pair_counts_follow_each_variant_s_scheme(sph) -> None:
+    """naive counts n(n-1)/2 candidates per pass; a gather meets each pair twice;
+    the pair-once variants evaluate exactly naive's interactions."""
+    counts = {}
+    for variant in registered_variants():
+        run = sph("-s", "0.03", "--variant", variant, "--steps", "4", "--warmup", "1")
+        assert run.returncode == 0, run.stderr
+        counts[variant] = (run.result["pair_candidates"], run.result["pair_interactions"], run.result["n"])
+    candidates, interactions, n = counts["naive"]
+    assert candidates == 4 * 2 * n * (n - 1) // 2
+    for variant, (other_candidates, other_interactions, _) in counts.items():
+        expected = 2 * interactions if variant in ("binned", "sorted") else interactions
+        assert other_interactions == expected, variant
+        if variant != "naive":
+            assert other_candidates < candidates / 3, variant

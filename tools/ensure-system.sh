@@ -14,6 +14,12 @@ if command -v gcc >/dev/null 2>&1 && ! echo 'int main(void){return 0;}' | gcc -f
   missing+=(libgomp1)
 fi
 
+command -v g++ >/dev/null 2>&1 || missing+=(g++)
+# Google Benchmark, for the kernel microbenchmarks (bin/sph-bench).
+if [ ! -f /usr/include/benchmark/benchmark.h ] && [ ! -f /usr/local/include/benchmark/benchmark.h ]; then
+  missing+=(libbenchmark-dev)
+fi
+
 if ((${#missing[@]} == 0)); then
   exit 0
 fi

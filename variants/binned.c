@@ -13,6 +13,7 @@ void sph_binned_density(sph_state *s, void *workspace)
     const sph_bins *bins = &((sph_cell_workspace *)workspace)->bins;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_particle *p = s->particles;
+    long long candidates = 0, interactions = 0;
     for (size_t i = 0; i < s->n; ++i) {
         uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
         const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
@@ -22,12 +23,17 @@ void sph_binned_density(sph_state *s, void *workspace)
             for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
                 const real dx = xi - p[j].x, dy = yi - p[j].y;
                 const real r2 = dx * dx + dy * dy;
-                if (r2 < c.h2 && j != i)
+                ++candidates;
+                if (r2 < c.h2 && j != i) {
                     rho += sph_density_pair(&c, r2);
+                    ++interactions;
+                }
             }
         }
         p[i].rho = rho;
     }
+    s->pairs.candidates += candidates;
+    s->pairs.interactions += interactions;
 }
 
 /* a_i = g + sum_{j in nearby bins, j != i, r < h} f_ij (see core/kernel.h). */
@@ -35,7 +41,7 @@ SPH_INLINE void binned_accel_gather(const unsigned effects, sph_state *s, const 
                                     const sph_kernel_constants *c)
 {
     sph_particle *p = s->particles;
-    long long coincident = 0;
+    long long coincident = 0, candidates = 0, interactions = 0;
     for (size_t i = 0; i < s->n; ++i) {
         uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
         const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
@@ -45,16 +51,21 @@ SPH_INLINE void binned_accel_gather(const unsigned effects, sph_state *s, const 
             for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
                 const real dx = xi - p[j].x, dy = yi - p[j].y;
                 const real r2 = dx * dx + dy * dy;
-                if (r2 < c->h2 && j != i)
+                ++candidates;
+                if (r2 < c->h2 && j != i) {
                     sph_accel_pair(effects, c, dx, dy, vxi - p[j].vx, vyi - p[j].vy, r2, rho_i,
                                    p[j].rho, &ax, &ay, &coincident);
+                    ++interactions;
+                }
             }
         }
         p[i].ax += ax;
         p[i].ay += ay;
     }
+    s->pairs.candidates += candidates;
+    s->pairs.interactions += interactions;
     /* Each coincident pair was met from both of its particles. */
-    s->coincident_pairs += coincident / 2;
+    s->pairs.coincident += coincident / 2;
 }
 
 void sph_binned_accel(sph_state *s, void *workspace)

@@ -93,7 +93,7 @@ static void print_help(void)
            "JSON keys: variant parallel precision n steps threads dt h rho0 k mu g mass effects warmup_steps\n"
            "seconds phases{prepare,density,accel,integrate}\n"
            "ns_per_particle_step kinetic_energy potential_energy momentum centre_of_mass\n"
-           "max_abs_density_deviation coincident_pairs status failed_step failed_particle time "
+           "max_abs_density_deviation coincident_pairs pair_candidates pair_interactions status failed_step failed_particle time "
            "build\n",
            d.h, d.dt, d.rho0, d.k, d.mu, d.g);
 }
@@ -366,6 +366,7 @@ typedef struct run_result {
     long long warmup_done;
     double seconds;       /* sum of the phases */
     phase_seconds phases;
+    sph_pair_counts timed_pairs_start; /* s->pairs when the timed steps began */
     sph_stability stability;
     long long failed_step;
     uint32_t failed_particle;
@@ -459,6 +460,8 @@ static run_result run_steps(sph_state *s, const sph_variant *variant, void *work
     phase_seconds warmup = {0};
     for (long long step = 1; step <= total; ++step) {
         const int timed = step > o->warmup;
+        if (step == o->warmup + 1)
+            r.timed_pairs_start = s->pairs;
         r.stability = one_step(s, variant, workspace, step, snapshot,
                                timed ? &r.phases : &warmup, &r.failed_particle);
         if (timed)
@@ -544,7 +547,10 @@ static void print_json(const options *o, const sph_variant *variant, const sph_s
     json_pair("momentum", obs.momentum);
     json_pair("centre_of_mass", obs.centre_of_mass);
     json_number("max_abs_density_deviation", obs.max_abs_density_deviation, 0);
-    printf("\"coincident_pairs\": %lld, \"status\": \"%s\", ", s->coincident_pairs,
+    printf("\"coincident_pairs\": %lld, \"pair_candidates\": %lld, \"pair_interactions\": %lld, "
+           "\"status\": \"%s\", ",
+           s->pairs.coincident, s->pairs.candidates - r->timed_pairs_start.candidates,
+           s->pairs.interactions - r->timed_pairs_start.interactions,
            sph_stability_name(r->stability));
     if (r->stability == SPH_STABLE)
         printf("\"failed_step\": null, \"failed_particle\": null, ");
@@ -581,6 +587,7 @@ int main(int argc, char **argv)
 
     char err[SPH_ERROR_SIZE];
     run_result r = {0};
+    r.timed_pairs_start = s->pairs;
     if (o.init_only) {
         if (variant->prepare)
             variant->prepare(s, workspace);

@@ -10,6 +10,7 @@ static void naive_density(sph_state *s, void *workspace)
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_particle *p = s->particles;
     const size_t n = s->n;
+    long long interactions = 0;
     for (size_t i = 0; i < n; ++i)
         p[i].rho = c.density_self;
     for (size_t i = 0; i < n; ++i) {
@@ -22,10 +23,13 @@ static void naive_density(sph_state *s, void *workspace)
                 const real rho_ij = sph_density_pair(&c, r2);
                 rho_i += rho_ij;
                 p[j].rho += rho_ij;
+                ++interactions;
             }
         }
         p[i].rho += rho_i;
     }
+    s->pairs.candidates += (long long)(n * (n - 1) / 2);
+    s->pairs.interactions += interactions;
 }
 
 /* a_i = g + sum_{j != i, r < h} f_ij, with f_ji = -f_ij (see core/kernel.h). */
@@ -34,7 +38,7 @@ SPH_INLINE void naive_accel_pairs(const unsigned effects, sph_state *s,
 {
     sph_particle *p = s->particles;
     const size_t n = s->n;
-    long long coincident = 0;
+    long long coincident = 0, interactions = 0;
     for (size_t i = 0; i < n; ++i) {
         const real xi = p[i].x, yi = p[i].y, vxi = p[i].vx, vyi = p[i].vy, rho_i = p[i].rho;
         real ax = 0, ay = 0;
@@ -49,12 +53,15 @@ SPH_INLINE void naive_accel_pairs(const unsigned effects, sph_state *s,
                 ay += fy;
                 p[j].ax -= fx;
                 p[j].ay -= fy;
+                ++interactions;
             }
         }
         p[i].ax += ax;
         p[i].ay += ay;
     }
-    s->coincident_pairs += coincident;
+    s->pairs.candidates += (long long)(n * (n - 1) / 2);
+    s->pairs.interactions += interactions;
+    s->pairs.coincident += coincident;
 }
 
 static void naive_accel(sph_state *s, void *workspace)

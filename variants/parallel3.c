@@ -35,29 +35,40 @@ static void parallel3_density(sph_state *s, void *workspace)
     for (long long i = 0; i < n; ++i)
         s->particles[i].rho = c.density_self;
     clear_seen(s, w->seen);
+    long long candidates = 0, interactions = 0;
     for (int pass = 0; pass < 3; ++pass) {
-#pragma omp parallel for schedule(dynamic, 1)
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : candidates, interactions)
         for (int column = pass; column < bins->nx; column += 3) {
+            sph_pair_counts counts = {0};
             FOR_EACH_IN_COLUMN(bins, s->particles, column, i)
-            sph_symmetric_density_of(s, bins, w->seen, i, &c);
+            sph_symmetric_density_of(s, bins, w->seen, i, &c, &counts);
+            candidates += counts.candidates;
+            interactions += counts.interactions;
         }
     }
+    const sph_pair_counts total = {candidates, interactions, 0};
+    sph_add_pair_counts(s, &total);
 }
 
 SPH_INLINE void parallel3_accel_pairs(const unsigned effects, sph_state *s,
                                       sph_cell_workspace *w, const sph_kernel_constants *c)
 {
     const sph_bins *bins = &w->bins;
-    long long coincident = 0;
+    long long candidates = 0, interactions = 0, coincident = 0;
     clear_seen(s, w->seen);
     for (int pass = 0; pass < 3; ++pass) {
-#pragma omp parallel for schedule(dynamic, 1) reduction(+ : coincident)
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : candidates, interactions, coincident)
         for (int column = pass; column < bins->nx; column += 3) {
+            sph_pair_counts counts = {0};
             FOR_EACH_IN_COLUMN(bins, s->particles, column, i)
-            sph_symmetric_accel_of(effects, s, bins, w->seen, i, c, &coincident);
+            sph_symmetric_accel_of(effects, s, bins, w->seen, i, c, &counts);
+            candidates += counts.candidates;
+            interactions += counts.interactions;
+            coincident += counts.coincident;
         }
     }
-    s->coincident_pairs += coincident;
+    const sph_pair_counts total = {candidates, interactions, coincident};
+    sph_add_pair_counts(s, &total);
 }
 
 static void parallel3_accel(sph_state *s, void *workspace)

@@ -12,18 +12,20 @@ static void symmetric_density(sph_state *s, void *workspace)
     for (size_t i = 0; i < s->n; ++i)
         s->particles[i].rho = c.density_self;
     memset(w->seen, 0, s->n);
+    sph_pair_counts counts = {0};
     for (uint32_t i = 0; i < s->n; ++i)
-        sph_symmetric_density_of(s, &w->bins, w->seen, i, &c);
+        sph_symmetric_density_of(s, &w->bins, w->seen, i, &c, &counts);
+    sph_add_pair_counts(s, &counts);
 }
 
 SPH_INLINE void symmetric_accel_pairs(const unsigned effects, sph_state *s,
                                       sph_cell_workspace *w, const sph_kernel_constants *c)
 {
-    long long coincident = 0;
+    sph_pair_counts counts = {0};
     memset(w->seen, 0, s->n);
     for (uint32_t i = 0; i < s->n; ++i)
-        sph_symmetric_accel_of(effects, s, &w->bins, w->seen, i, c, &coincident);
-    s->coincident_pairs += coincident;
+        sph_symmetric_accel_of(effects, s, &w->bins, w->seen, i, c, &counts);
+    sph_add_pair_counts(s, &counts);
 }
 
 static void symmetric_accel(sph_state *s, void *workspace)

@@ -20,7 +20,7 @@
  * compiles to one loop with only its own arithmetic. */
 SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph_state *s,
                                     const sph_bins *bins, unsigned char *seen, uint32_t i,
-                                    const sph_kernel_constants *c, long long *coincident)
+                                    const sph_kernel_constants *c, sph_pair_counts *counts)
 {
     sph_particle *p = s->particles;
     uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
@@ -34,12 +34,14 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph
                 continue;
             const real dx = xi - p[j].x, dy = yi - p[j].y;
             const real r2 = dx * dx + dy * dy;
+            ++counts->candidates;
             if (!(r2 < c->h2))
                 continue;
+            ++counts->interactions;
             if (accel) {
                 real fx = 0, fy = 0;
                 sph_accel_pair(effects, c, dx, dy, vxi - p[j].vx, vyi - p[j].vy, r2, rho_i,
-                               p[j].rho, &fx, &fy, coincident);
+                               p[j].rho, &fx, &fy, &counts->coincident);
                 ax += fx;
                 ay += fy;
                 p[j].ax -= fx;
@@ -61,17 +63,18 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph
 
 /* The density half of sph_symmetric_visit. */
 SPH_INLINE void sph_symmetric_density_of(sph_state *s, const sph_bins *bins, unsigned char *seen,
-                                         uint32_t i, const sph_kernel_constants *c)
+                                         uint32_t i, const sph_kernel_constants *c,
+                                         sph_pair_counts *counts)
 {
-    sph_symmetric_visit(0, 0u, s, bins, seen, i, c, NULL);
+    sph_symmetric_visit(0, 0u, s, bins, seen, i, c, counts);
 }
 
 /* The acceleration half of sph_symmetric_visit. */
 SPH_INLINE void sph_symmetric_accel_of(const unsigned effects, sph_state *s, const sph_bins *bins,
                                        unsigned char *seen, uint32_t i,
-                                       const sph_kernel_constants *c, long long *coincident)
+                                       const sph_kernel_constants *c, sph_pair_counts *counts)
 {
-    sph_symmetric_visit(1, effects, s, bins, seen, i, c, coincident);
+    sph_symmetric_visit(1, effects, s, bins, seen, i, c, counts);
 }
 
 #endif

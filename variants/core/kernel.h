@@ -68,6 +68,14 @@ SPH_INLINE void sph_accel_pair(const unsigned effects, const sph_kernel_constant
     }
 }
 
+/* Adds one force evaluation's pair counts to the run's. */
+static inline void sph_add_pair_counts(sph_state *s, const sph_pair_counts *counts)
+{
+    s->pairs.candidates += counts->candidates;
+    s->pairs.interactions += counts->interactions;
+    s->pairs.coincident += counts->coincident;
+}
+
 /* Starts every acceleration at the body force: a_i = (0, -g) with gravity. */
 void sph_accel_start(sph_state *s, const sph_kernel_constants *c);
 

@@ -21,6 +21,17 @@ typedef struct sph_particle {
     uint32_t next; /* next particle in the same bin (binned variants only) */
 } sph_particle;
 
+/* Pair work done by the force evaluations, summed over the run: a candidate
+ * is a pair whose distance was computed, an interaction one within h whose
+ * pair term was evaluated (density and acceleration each count theirs). */
+typedef struct sph_pair_counts {
+    long long candidates;
+    long long interactions;
+    /* Pair evaluations whose pressure term was dropped because the two
+     * particles (nearly) coincide. */
+    long long coincident;
+} sph_pair_counts;
+
 typedef struct sph_state {
     size_t n;
     sph_particle *particles;
@@ -33,9 +44,7 @@ typedef struct sph_state {
     int parallel_integrator;
     /* Steps between re-sorts of the particle array by bin (sorted variants). */
     long long sort_every;
-    /* Pair evaluations whose pressure term was dropped because the two
-     * particles (nearly) coincide; summed over the run. */
-    long long coincident_pairs;
+    sph_pair_counts pairs;
 } sph_state;
 
 /* Allocates n zeroed particles with ids 0..n-1; NULL when out of memory. */

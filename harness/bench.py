@@ -1,0 +1,114 @@
+"""`python -m harness bench`: run the Google Benchmark kernel benchmarks
+(bin/sph-bench) and ingest their JSON into a study folder
+`results/bench-<UTC time>/`: `bench.json` as the library wrote it, `runs.csv`
+with one row per benchmark repetition in the sweeps' long format, and
+`meta.json` with the same metadata plus the library's context (version,
+build type, its own BigO fits, labelled as such)."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+from harness.build import REPO_ROOT
+from harness.errors import HarnessInputError
+from harness.study import StudyWriter
+
+BENCH_COLUMNS = (
+    "study", "kernel", "variant", "scene", "n", "threads", "repetition", "status", "iterations",
+    "seconds_per_step", "ns_per_particle", "ns_per_candidate", "ns_per_interaction",
+    "candidates_per_call", "interactions_per_call", "pair_candidates_per_second",
+    "pair_interactions_per_second", "items_per_second", "run_name",
+)
+NAME = re.compile(r"^(?P<kernel>[^/]+)/(?P<variant>[^/]+)/(?P<scene>[^/]+)/n:(?P<target>\d+)/threads:(?P<threads>\d+)")
+
+
+class BenchError(RuntimeError):
+    """The benchmark binary failed or wrote no usable JSON."""
+
+
+def run_bench(binary: Path, results_dir: Path, flags: list[str], repo_root: Path = REPO_ROOT) -> Path:
+    """Run the benchmarks (their console table is the progress) and ingest the JSON."""
+    if not Path(binary).is_file():
+        raise HarnessInputError(f"{binary} not found: build it with `make bin/sph-bench` (needs libbenchmark-dev)")
+    writer = StudyWriter(results_dir, "bench", "bench", {"flags": flags}, repo_root, columns=BENCH_COLUMNS)
+    out = writer.folder / "bench.json"
+    command = [str(binary), *flags, f"--benchmark_out={out}", "--benchmark_out_format=json"]
+    done = subprocess.run(command, stdout=sys.stderr, check=False)
+    if done.returncode != 0 or not out.exists():
+        writer.finish(interrupted=True)
+        raise BenchError(f"{binary} failed (exit {done.returncode}); partial output in {writer.folder}")
+    ingest(out, writer)
+    return writer.folder
+
+
+def library_version(context: dict[str, Any]) -> tuple[str | None, str]:
+    """The library version from the JSON context (newer releases write it), else Debian's package version."""
+    if context.get("library_version"):
+        return str(context["library_version"]), "benchmark JSON context"
+    try:
+        done = subprocess.run(["dpkg-query", "-W", "-f=${Version}", "libbenchmark-dev"],
+                              capture_output=True, text=True, check=False, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return None, "unknown"
+    return (done.stdout.strip() or None), "dpkg-query libbenchmark-dev (the JSON context of this release has none)"
+
+
+def ingest(json_path: Path, writer: StudyWriter) -> None:
+    """Rows of runs.csv from the library's JSON; its context and BigO go to meta.json."""
+    try:
+        document = json.loads(Path(json_path).read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise BenchError(f"{json_path}: not readable benchmark JSON: {exc}") from exc
+    context = document.get("context", {})
+    version, source = library_version(context)
+    big_o: dict[str, Any] = {}
+    for entry in document.get("benchmarks", []):
+        row = bench_row(entry)
+        if row is not None:
+            writer.append(row)
+        elif entry.get("aggregate_name") in ("BigO", "RMS"):
+            family = entry["name"].rsplit("_", 1)[0]
+            big_o.setdefault(family, {})[entry["aggregate_name"]] = {
+                key: entry.get(key) for key in ("big_o", "real_coefficient", "rms")}
+    writer.finish(extra={
+        "library_version": version,
+        "library_version_source": source,
+        "google_benchmark_context": context,
+        "google_benchmark_big_o": big_o,
+        "google_benchmark_big_o_note": "the library's own BigO fits (no intercept); shown beside the harness's fits",
+    })
+
+
+def bench_row(entry: dict[str, Any]) -> dict[str, Any] | None:
+    """One iteration run as a row; None for the library's aggregates."""
+    if entry.get("run_type") != "iteration":
+        return None
+    match = NAME.match(entry.get("run_name", entry.get("name", "")))
+    if not match:
+        return None
+    seconds = _seconds(entry["real_time"], entry.get("time_unit", "ns"))
+    n = int(round(entry.get("n", float(match["target"]))))
+    candidates = float(entry.get("candidates_per_call", 0.0))
+    interactions = float(entry.get("interactions_per_call", 0.0))
+    return {
+        "study": "bench", "kernel": match["kernel"], "variant": match["variant"], "scene": match["scene"],
+        "n": n, "threads": int(match["threads"]), "repetition": int(entry.get("repetition_index", 0)),
+        "status": "ok" if not entry.get("error_occurred") else "error",
+        "iterations": entry.get("iterations"), "seconds_per_step": seconds,
+        "ns_per_particle": 1e9 * seconds / n,
+        "ns_per_candidate": 1e9 * seconds / candidates if candidates > 0 else None,
+        "ns_per_interaction": 1e9 * seconds / interactions if interactions > 0 else None,
+        "candidates_per_call": candidates, "interactions_per_call": interactions,
+        "pair_candidates_per_second": entry.get("pair_candidates"),
+        "pair_interactions_per_second": entry.get("pair_interactions"),
+        "items_per_second": entry.get("items_per_second"), "run_name": entry.get("run_name"),
+    }
+
+
+def _seconds(value: float, unit: str) -> float:
+    return float(value) * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[unit]
