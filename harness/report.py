@@ -324,8 +324,9 @@ def bench_section(study: Study, result: BenchReport, n_result: NSweepReport | No
              "![kernels](bench.png)\n"]
     if summary.empty:
         return "\n".join(lines + ["No successful benchmark runs."])
-    target = summary.loc[(summary["n"] - 1e5).abs().idxmin(), "n"]
-    at = summary[(summary["n"] == target) & (summary["scene"] == "dam_break")]
+    dam_break = summary[summary["scene"] == "dam_break"]
+    target = dam_break.loc[(dam_break["n"] - 1e5).abs().idxmin(), "n"] if not dam_break.empty else 0
+    at = dam_break[dam_break["n"] == target]
     if not at.empty:
         table = at.pivot_table(index=["variant", "threads"], columns="kernel",
                                values=["ns_per_particle", "ns_per_candidate", "ns_per_interaction"], aggfunc="first")
