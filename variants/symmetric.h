@@ -27,6 +27,8 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph
     const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
     const real xi = p[i].x, yi = p[i].y, vxi = p[i].vx, vyi = p[i].vy, rho_i = p[i].rho;
     real rho = 0, ax = 0, ay = 0;
+    /* Counted in locals: seen is a char array, which may alias *counts. */
+    long long candidates = 0, interactions = 0, coincident = 0;
     seen[i] = 1;
     for (int b = 0; b < count; ++b) {
         for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
@@ -34,14 +36,14 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph
                 continue;
             const real dx = xi - p[j].x, dy = yi - p[j].y;
             const real r2 = dx * dx + dy * dy;
-            ++counts->candidates;
+            ++candidates;
             if (!(r2 < c->h2))
                 continue;
-            ++counts->interactions;
+            ++interactions;
             if (accel) {
                 real fx = 0, fy = 0;
                 sph_accel_pair(effects, c, dx, dy, vxi - p[j].vx, vyi - p[j].vy, r2, rho_i,
-                               p[j].rho, &fx, &fy, &counts->coincident);
+                               p[j].rho, &fx, &fy, &coincident);
                 ax += fx;
                 ay += fy;
                 p[j].ax -= fx;
@@ -59,6 +61,9 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph
     } else {
         p[i].rho += rho;
     }
+    counts->candidates += candidates;
+    counts->interactions += interactions;
+    counts->coincident += coincident;
 }
 
 /* The density half of sph_symmetric_visit. */
