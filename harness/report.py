@@ -20,6 +20,7 @@ from harness.fit import DEFAULT_MIN_N, AmdahlFit, FitError, SlopeFit, amdahl_fit
 from harness.plot import plot_bench, plot_n_sweep, plot_phases, plot_threads
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL, median_interval
 from harness.study import Study, StudyError, latest_study, load_study
+from harness.sweep import fit_variants
 
 PHASES = ("prepare", "density", "accel", "integrate")
 
@@ -58,12 +59,8 @@ class NSweepReport:
 def n_sweep_report(study: Study) -> NSweepReport:
     min_n = float(study.meta.get("settings", {}).get("min_n", DEFAULT_MIN_N))
     summary = point_summary(study.runs)
-    fits, errors = {}, {}
-    for variant, rows in study.ok_runs.groupby("variant", sort=True):
-        try:
-            fits[str(variant)] = loglog_slope(rows, min_n=min_n)
-        except FitError as exc:
-            errors[str(variant)] = str(exc)
+    outcome = fit_variants(study.folder, study.runs, min_n)
+    fits, errors = outcome.fits, outcome.fit_errors
     common_n = None
     if not summary.empty:
         per_variant = [set(rows["n"]) for _, rows in summary.groupby("variant")]

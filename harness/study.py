@@ -20,8 +20,10 @@ from typing import Any
 
 import pandas as pd
 
+from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, write_text_atomically
 from harness.provenance import git_state, machine_info, utc_now
+from harness.scene import NAME_PATTERN
 
 # The schema of runs.csv; README.md documents every column.
 RUN_COLUMNS = (
@@ -112,6 +114,16 @@ class StudyWriter:
 
     def _write_meta(self) -> None:
         write_text_atomically(self.folder / "meta.json", json.dumps(self.meta, indent=2) + "\n")
+
+
+def check_study_output(name: str, results_dir: Path) -> None:
+    """A study name usable in a folder name, and a results folder that can be written."""
+    if not NAME_PATTERN.fullmatch(name):
+        raise HarnessInputError(f"--name must be letters, digits, '_' or '-', got {name!r}")
+    try:
+        check_writable_dir(Path(results_dir))
+    except OSError as exc:
+        raise HarnessInputError(f"cannot write to {results_dir}: {exc.strerror or exc}") from exc
 
 
 def _cell(value: Any) -> Any:

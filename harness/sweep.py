@@ -33,15 +33,14 @@ from tqdm import tqdm
 from harness.build import REPO_ROOT
 from harness.driver import check_variants, list_variants
 from harness.errors import HarnessInputError
-from harness.files import check_writable_dir
 from harness.fit import DEFAULT_MIN_N, FitError, SlopeFit, loglog_slope
 from harness.particles import load_particles
 from harness.points import Point, run_point, skipped_row
 from harness.provenance import physical_cores
-from harness.scene import Box, Circle, NAME_PATTERN, Scene, load_scene, with_params, write_initial_state
+from harness.scene import Box, Circle, Scene, load_scene, with_params, write_initial_state
 from harness.schedule import StepSchedule
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL, warn_few_repetitions
-from harness.study import StudyWriter
+from harness.study import StudyWriter, check_study_output
 
 # n = 169 ... 165649 for the dam break. naive costs ~0.7 ns per n^2 pair
 # candidate per step on the 2-core development Xeon, so it reaches n = 19321
@@ -210,12 +209,7 @@ def validate_config(config: SweepConfig) -> tuple[list[Scene], list[float], tupl
             raise HarnessInputError(f"{label} must be > 0, got {value}")
     if any(not n >= 1 for n in config.ns):
         raise HarnessInputError(f"every n must be >= 1, got {list(config.ns)}")
-    if not NAME_PATTERN.fullmatch(config.name):
-        raise HarnessInputError(f"--name must be letters, digits, '_' or '-', got {config.name!r}")
-    try:
-        check_writable_dir(Path(config.results_dir))
-    except OSError as exc:
-        raise HarnessInputError(f"cannot write to {config.results_dir}: {exc.strerror or exc}") from exc
+    check_study_output(config.name, config.results_dir)
     scene = load_scene(Path(config.scene_path))
     hs = [h_for_n(scene, n) for n in config.ns] if config.ns else list(config.hs)
     if len(set(hs)) != len(hs):

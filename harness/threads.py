@@ -19,12 +19,11 @@ from tqdm import tqdm
 from harness.build import REPO_ROOT
 from harness.driver import RunError, check_variants, list_variants, openmp_environment, run_driver
 from harness.errors import HarnessInputError
-from harness.files import check_writable_dir
 from harness.points import Point, run_point
 from harness.provenance import physical_cores
-from harness.scene import NAME_PATTERN, Scene, driver_command, load_scene, with_params
+from harness.scene import Scene, driver_command, load_scene, with_params
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL, warn_few_repetitions
-from harness.study import StudyWriter
+from harness.study import StudyWriter, check_study_output
 
 # The O(n^2) oracle is never the best serial variant at these sizes.
 EXCLUDED_BY_DEFAULT = ("naive",)
@@ -119,12 +118,7 @@ def validate_thread_config(config: ThreadSweepConfig) -> tuple[Scene, tuple[str,
         raise HarnessInputError(f"--repetitions must be >= 1, got {config.repetitions}")
     if config.steps is not None and config.steps < 1:
         raise HarnessInputError(f"--steps must be >= 1, got {config.steps}")
-    if not NAME_PATTERN.fullmatch(config.name):
-        raise HarnessInputError(f"--name must be letters, digits, '_' or '-', got {config.name!r}")
-    try:
-        check_writable_dir(Path(config.results_dir))
-    except OSError as exc:
-        raise HarnessInputError(f"cannot write to {config.results_dir}: {exc.strerror or exc}") from exc
+    check_study_output(config.name, config.results_dir)
     scene = load_scene(Path(config.scene_path))
     scene = with_params(scene, h=config.h, dt=scene.params.dt * config.h / scene.params.h)
     registered = tuple(list_variants(config.binary))
