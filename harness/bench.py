@@ -22,7 +22,7 @@ BENCH_COLUMNS = (
     "study", "kernel", "variant", "scene", "n", "threads", "repetition", "status", "iterations",
     "seconds_per_step", "ns_per_particle", "ns_per_candidate", "ns_per_interaction",
     "candidates_per_call", "interactions_per_call", "pair_candidates_per_second",
-    "pair_interactions_per_second", "items_per_second", "run_name",
+    "pair_interactions_per_second", "items_per_second", "run_name", "cpu_model", "git_commit",
 )
 NAME = re.compile(r"^(?P<kernel>[^/]+)/(?P<variant>[^/]+)/(?P<scene>[^/]+)/n:(?P<target>\d+)/threads:(?P<threads>\d+)")
 

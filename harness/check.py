@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from harness.driver import check_variants, list_variants, run_driver
+from harness.errors import HarnessInputError, check_positive
 from harness.particles import load_particles
 from harness.scene import Scene, driver_command, load_scene, write_initial_state
 from harness.tolerances import ACCEL_TOLERANCE, RHO_TOLERANCE
@@ -20,6 +21,9 @@ from harness.tolerances import ACCEL_TOLERANCE, RHO_TOLERANCE
 
 def check_scene(scene_path: Path, binaries: dict[str, Path], variants: tuple[str, ...], steps: int,
                 timeout: float = 3600.0) -> pd.DataFrame:
+    if steps < 1:
+        raise HarnessInputError(f"--steps must be >= 1, got {steps}")
+    check_positive(("--timeout", timeout))
     scene = load_scene(Path(scene_path))
     variants = variants or tuple(list_variants(binaries["float"]))
     check_variants(binaries["float"], variants)

@@ -20,11 +20,12 @@ from harness.bench import BenchError, run_bench
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.check import check_scene
 from harness.driver import RunError
+from harness.errors import check_positive
 from harness.fit import DEFAULT_MIN_N
 from harness.provenance import physical_cores
-from harness.report import find_studies, thread_report, write_report
+from harness.report import bench_report, find_studies, thread_report, write_report
 from harness.run import run_scene, summarise
-from harness.study import latest_study, load_study
+from harness.study import latest_study, load_study, require_kind
 from harness.sweep import (
     DEFAULT_HS,
     DEFAULT_MAX_STEPS,
@@ -187,6 +188,7 @@ def _add_driver_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_command(args: argparse.Namespace) -> int:
+    check_positive(("--timeout", args.timeout))
     record = run_scene(
         args.scene,
         _binary(args),
@@ -284,6 +286,9 @@ def _fit_command(args: argparse.Namespace) -> int:
         outcome = fit_variants(study.folder, study.runs, float(min_n))
         print(describe_outcome(outcome))
         return 0
+    if study.kind == "bench":
+        print(bench_report(study).fits.to_string(index=False))
+        return 0
     result = thread_report(study)
     print(result.summary[["variant", "threads", "median", "speedup_vs_own", "karp_flatt"]].to_string(index=False))
     for variant, fit in result.amdahl.items():
@@ -299,7 +304,7 @@ def _bench_command(args: argparse.Namespace) -> int:
 
 def _report_command(args: argparse.Namespace) -> int:
     n_study, thread_study = find_studies(args.results_dir, args.n_sweep, args.thread_sweep)
-    bench_study = load_study(args.bench) if args.bench else latest_study(args.results_dir, "bench")
+    bench_study = require_kind(load_study(args.bench) if args.bench else latest_study(args.results_dir, "bench"), "bench")
     for path in write_report(n_study, thread_study, args.reports_dir, bench_study):
         print(f"wrote {path}")
     return 0

@@ -36,7 +36,8 @@ class MedianInterval:
 
     @property
     def noisy(self) -> bool:
-        return not self.relative_width <= NOISY_RELATIVE_WIDTH
+        """Wider than NOISY_RELATIVE_WIDTH of the median, or no interval at all (one sample)."""
+        return self.samples < 2 or not self.relative_width <= NOISY_RELATIVE_WIDTH
 
 
 def median_interval(samples: np.ndarray | list[float], confidence: float = 0.95) -> MedianInterval:

@@ -31,7 +31,8 @@ RUN_COLUMNS = (
     "repetition", "status", "skip_reason", "seconds", "seconds_per_step", "ns_per_particle_step",
     "phases_prepare", "phases_density", "phases_accel", "phases_integrate", "precision", "parallel",
     "dt", "mass", "kinetic_energy", "potential_energy", "max_abs_density_deviation",
-    "coincident_pairs", "failed_step", "failed_particle", "wall_seconds", "date",
+    "coincident_pairs", "pair_candidates", "pair_interactions", "failed_step", "failed_particle",
+    "wall_seconds", "date", "build_compiler", "build_flags", "cpu_model", "git_commit",
 )
 KINDS = ("n_sweep", "thread_sweep", "bench")
 
@@ -96,6 +97,8 @@ class StudyWriter:
         self._stream.flush()
 
     def append(self, row: dict[str, Any], build: dict[str, Any] | None = None) -> None:
+        # Every row carries what it was measured with (DESIGN.md section 7).
+        row = {"cpu_model": self.meta["machine"].get("cpu_model"), "git_commit": self.meta["git_commit"], **row}
         self._csv.writerow({column: _cell(row.get(column)) for column in self.columns})
         self._stream.flush()
         self.meta["runs"] += 1
@@ -160,7 +163,8 @@ def load_study(folder: Path) -> Study:
 
 
 def latest_study(results_dir: Path, kind: str) -> Study | None:
-    """The most recently created study of `kind` under results_dir, or None."""
+    """The most recently created completed study of `kind` under results_dir (an
+    incomplete one only when no study of that kind completed), or None."""
     candidates = []
     for meta_path in Path(results_dir).glob("*/meta.json"):
         try:
@@ -168,7 +172,16 @@ def latest_study(results_dir: Path, kind: str) -> Study | None:
         except (OSError, json.JSONDecodeError):
             raise StudyError(f"{meta_path.parent}: meta.json is not valid JSON") from None
         if isinstance(meta, dict) and meta.get("kind") == kind:
-            candidates.append((str(meta.get("created", "")), meta_path.parent.name, meta_path.parent))
+            # Completed studies first: a failed or interrupted one never hides a good one.
+            candidates.append((bool(meta.get("complete")), str(meta.get("created", "")),
+                               meta_path.parent.name, meta_path.parent))
     if not candidates:
         return None
-    return load_study(max(candidates)[2])
+    return load_study(max(candidates)[3])
+
+
+def require_kind(study: Study | None, kind: str) -> Study | None:
+    """StudyError unless `study` (when given) is of `kind`."""
+    if study is not None and study.kind != kind:
+        raise StudyError(f"{study.folder}: is a {study.kind} study, not a {kind} one")
+    return study

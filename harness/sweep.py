@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from harness.build import REPO_ROOT
 from harness.driver import check_variants, list_variants
-from harness.errors import HarnessInputError
+from harness.errors import HarnessInputError, check_positive
 from harness.fit import DEFAULT_MIN_N, FitError, SlopeFit, loglog_slope
 from harness.particles import load_particles
 from harness.points import Point, run_point, skipped_row
@@ -203,10 +203,10 @@ def validate_config(config: SweepConfig) -> tuple[list[Scene], list[float], tupl
         raise HarnessInputError(f"--min-steps {config.min_steps} exceeds --max-steps {config.max_steps}")
     if config.steps is not None and config.steps < 1:
         raise HarnessInputError(f"--steps must be >= 1, got {config.steps}")
-    for label, value in (("--pair-budget", config.pair_budget), ("--point-budget", config.point_budget),
-                         ("--target-seconds", config.target_seconds)):
-        if not value > 0:
-            raise HarnessInputError(f"{label} must be > 0, got {value}")
+    check_positive(("--pair-budget", config.pair_budget), ("--point-budget", config.point_budget),
+                   ("--target-seconds", config.target_seconds), ("--timeout", config.timeout))
+    if not (math.isfinite(config.min_n) and config.min_n >= 0):
+        raise HarnessInputError(f"--min-n must be a number >= 0, got {config.min_n}")
     if any(not n >= 1 for n in config.ns):
         raise HarnessInputError(f"every n must be >= 1, got {list(config.ns)}")
     check_study_output(config.name, config.results_dir)

@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from harness.build import REPO_ROOT
 from harness.driver import RunError, check_variants, list_variants, openmp_environment, run_driver
-from harness.errors import HarnessInputError
+from harness.errors import HarnessInputError, check_positive
 from harness.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.scene import Scene, driver_command, load_scene, with_params
@@ -83,7 +83,7 @@ def run_thread_sweep(config: ThreadSweepConfig, progress: bool = True) -> tuple[
     cores = physical_cores()
     parallel = {variant: _is_parallel(config, scene, variant) for variant in variants}
     steps = {variant: config.steps or _pilot_steps(config, scene, variant) for variant in variants}
-    n = _size(config, scene)
+    n = _size(config, scene, variants)
     plan = [(variant, threads) for variant in variants
             for threads in (config.thread_counts if parallel[variant] else (1,))]
     writer = StudyWriter(config.results_dir, config.name, "thread_sweep",
@@ -118,6 +118,9 @@ def validate_thread_config(config: ThreadSweepConfig) -> tuple[Scene, tuple[str,
         raise HarnessInputError(f"--repetitions must be >= 1, got {config.repetitions}")
     if config.steps is not None and config.steps < 1:
         raise HarnessInputError(f"--steps must be >= 1, got {config.steps}")
+    if config.warmup < 0:
+        raise HarnessInputError(f"--warmup must be >= 0, got {config.warmup}")
+    check_positive(("--target-seconds", config.target_seconds), ("--timeout", config.timeout))
     check_study_output(config.name, config.results_dir)
     scene = load_scene(Path(config.scene_path))
     scene = with_params(scene, h=config.h, dt=scene.params.dt * config.h / scene.params.h)
@@ -140,8 +143,9 @@ def _is_parallel(config: ThreadSweepConfig, scene: Scene, variant: str) -> bool:
     return bool(_probe(config, scene, variant, None).get("parallel"))
 
 
-def _size(config: ThreadSweepConfig, scene: Scene) -> int:
-    return int(_probe(config, scene, "binned" if "binned" in list_variants(config.binary) else config.variants[0], None)["n"])
+def _size(config: ThreadSweepConfig, scene: Scene, variants: tuple[str, ...]) -> int:
+    """n of the scene, filled and normalised by binned (naive's O(n^2) set-up is slow)."""
+    return int(_probe(config, scene, "binned" if "binned" in list_variants(config.binary) else variants[0], None)["n"])
 
 
 def _pilot_steps(config: ThreadSweepConfig, scene: Scene, variant: str) -> int:

@@ -186,3 +186,11 @@ def test_unstable_run_without_walls_reports_non_finite(sph) -> None:
     assert run.returncode == 3, run.stderr
     assert run.result["status"] == "non_finite"
     assert all(value is None or np.isfinite(value) for value in run.result["momentum"])
+
+
+def test_run_length_overflow(sph) -> None:
+    assert_one_line_error(sph("-F", "9223372036854775807", "-f", "2"), "too many")
+
+
+def test_region_too_large_for_the_spacing(sph) -> None:
+    assert_one_line_error(sph("--box", "0,0,1e300,1e300", "--effects", "pressure"), "32-bit ids")

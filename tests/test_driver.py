@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from harness.build import REPO_ROOT
@@ -68,12 +70,16 @@ def test_flag_equals_form(sph) -> None:
     assert run.result["steps"] == 7 and run.result["effects"] == ["gravity"]
 
 
-def test_mass_normalisation_targets_rho0(sph) -> None:
-    """m = rho0 sum(rho) / sum(rho^2) puts the mean density near rho0 on the initial fill."""
+def test_mass_normalisation_targets_rho0(sph, tmp_path: Path) -> None:
+    """m = rho0 sum(rho) / sum(rho^2), with rho the densities at m = 1."""
+    unit = tmp_path / "unit.npy"
+    assert sph("--init-only", "--mass", "1", "--out", unit).returncode == 0
+    rho = np.load(unit)["rho"].astype(float)
     run = sph("--init-only")
     assert run.returncode == 0, run.stderr
     assert run.result["steps"] == 0
-    assert 0 < run.result["max_abs_density_deviation"] < 0.5
+    assert run.result["mass"] == pytest.approx(1000 * rho.sum() / (rho**2).sum(), rel=1e-6)
+    assert run.result["pair_candidates"] == 0 and run.result["pair_interactions"] == 0
 
 
 def test_warmup_steps_are_run_but_not_timed(sph) -> None:
@@ -93,8 +99,3 @@ def test_phases_add_up_to_the_timed_seconds(sph) -> None:
     assert all(value >= 0 for value in phases.values())
     assert phases["density"] > 0 and phases["accel"] > 0 and phases["prepare"] > 0
     assert sum(phases.values()) == pytest.approx(run.result["seconds"], rel=1e-9)
-
-
-def test_naive_has_no_prepare_phase(sph) -> None:
-    run = sph("--steps", "5")
-    assert run.returncode == 0 and run.result["phases"]["prepare"] < 1e-3

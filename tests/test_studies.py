@@ -228,3 +228,79 @@ def test_report_from_the_committed_reference_results(tmp_path: Path) -> None:
     assert "## Threads" in text and "Log-log slopes" in text
     assert {"naive", "binned", "sorted", "symmetric", "parallel3"} <= {
         line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| ") and line.count("|") > 3}
+
+
+def copy_study(source: Path, target: Path, keep=lambda runs: runs, complete: bool = True) -> Path:
+    target.mkdir(parents=True)
+    runs = pd.read_csv(source / "runs.csv")
+    keep(runs).to_csv(target / "runs.csv", index=False)
+    meta = json.loads((source / "meta.json").read_text())
+    meta["complete"] = complete
+    (target / "meta.json").write_text(json.dumps(meta))
+    return target
+
+
+def test_report_refuses_a_study_of_the_wrong_kind(studies, tmp_path: Path) -> None:
+    done = harness("report", "--results-dir", tmp_path, "--bench", studies["n"], "--reports-dir", tmp_path / "r")
+    assert done.returncode == 2 and "not a bench one" in one_error_line(done)
+    done = harness("report", "--results-dir", tmp_path, "--thread-sweep", studies["n"], "--reports-dir", tmp_path / "r")
+    assert done.returncode == 2 and "not a thread_sweep one" in one_error_line(done)
+
+
+def test_fit_on_a_bench_study(tmp_path: Path) -> None:
+    from harness.build import REPO_ROOT
+
+    bench = next((REPO_ROOT / "results").glob("bench-*"))
+    done = harness("fit", bench)
+    assert done.returncode == 0, done.stderr
+    assert "density" in done.stdout and "slope" in done.stdout
+
+
+def test_report_on_a_study_without_successful_runs_writes_nothing(studies, tmp_path: Path) -> None:
+    broken = copy_study(studies["n"], tmp_path / "results" / "n_sweep-none",
+                        keep=lambda runs: runs.assign(status="escaped"))
+    done = harness("report", "--n-sweep", broken, "--reports-dir", tmp_path / "reports")
+    assert done.returncode == 2 and "no successful runs" in one_error_line(done)
+    assert not (tmp_path / "reports").exists() or not any((tmp_path / "reports").iterdir())
+
+
+def test_thread_report_without_a_one_thread_run(studies, tmp_path: Path) -> None:
+    broken = copy_study(studies["threads"], tmp_path / "results" / "threads-no1",
+                        keep=lambda runs: runs[runs["threads"] != 1])
+    for command in (("report", "--thread-sweep", broken, "--reports-dir", tmp_path / "reports"), ("fit", broken)):
+        done = harness(*command)
+        assert done.returncode == 2 and "1-thread" in one_error_line(done)
+
+
+def test_report_prefers_completed_studies(studies, tmp_path: Path) -> None:
+    results = tmp_path / "results"
+    good = copy_study(studies["n"], results / "n_sweep-a-good")
+    later = copy_study(studies["n"], results / "n_sweep-b-cut", keep=lambda runs: runs.head(2), complete=False)
+    meta = json.loads((later / "meta.json").read_text())
+    meta["created"] = "9999-01-01T00:00:00+00:00"
+    (later / "meta.json").write_text(json.dumps(meta))
+    done = harness("report", "--results-dir", results, "--reports-dir", tmp_path / "reports")
+    assert done.returncode == 0, done.stderr
+    text = (tmp_path / "reports" / "REPORT.md").read_text()
+    assert good.name in text and later.name not in text
+
+
+@pytest.mark.parametrize(
+    "command, needle",
+    [
+        (("check", "scenes/blob.toml", "--steps", "0"), "--steps"),
+        (("check", "scenes/blob.toml", "--timeout", "0"), "--timeout"),
+        (("sweep-threads", "--warmup", "-1"), "--warmup"),
+        (("sweep-threads", "--target-seconds", "-1"), "--target-seconds"),
+        (("sweep-n", "--min-n", "nan"), "--min-n"),
+        (("sweep-n", "--timeout", "-5"), "--timeout"),
+        (("run", "scenes/blob.toml", "--timeout", "0"), "--timeout"),
+    ],
+)
+def test_bad_harness_numbers_exit_2(binaries, tmp_path: Path, command: tuple[str, ...], needle: str) -> None:
+    extra = ("--binary", str(binaries["float"])) if command[0] in ("sweep-n", "sweep-threads", "run") else ()
+    if command[0] in ("sweep-n", "sweep-threads"):
+        extra += ("--results-dir", str(tmp_path / "results"), "--no-progress")
+    done = harness(*command, *extra)
+    assert done.returncode == 2, done.stderr
+    assert needle in one_error_line(done)

@@ -170,18 +170,35 @@ def test_parallel3_is_independent_of_thread_count(sph, tmp_path: Path, args: lis
     assert all(final == finals[0] for final in finals[1:])
 
 
-def test_sort_every_changes_only_rounding(sph, tmp_path: Path) -> None:
-    """Sorting moves particles in memory, never their ids or physics."""
+def test_sorting_changes_memory_order_only(sph, tmp_path: Path) -> None:
+    """From a shuffled state, sorted (re-sorting every step) and binned (never
+    sorting) give the same bits: the counting sort is stable, so every bin's
+    list keeps its order and every sum is taken in the same order; only the
+    memory order changes (that the sort makes bins contiguous is
+    tests/c/test_bins.c's check)."""
+    start = tmp_path / "start.npy"
+    assert sph("-s", "0.03", "--init-only", "--out", start).returncode == 0
+    particles = load_particles(start)
+    save(start, particles[np.random.default_rng(3).permutation(len(particles))])
     finals = {}
-    for every in ("1", "200", "100000"):
-        finals[every] = tmp_path / f"sort-{every}.npy"
-        run = sph("-s", "0.03", "--variant", "sorted", "--sort-every", every, "--steps", "50", "--out", finals[every])
+    for variant in ("binned", "sorted"):
+        finals[variant] = tmp_path / f"{variant}.npy"
+        run = sph("--in", start, "-s", "0.03", "--variant", variant, "--sort-every", "1", "--steps", "50",
+                  "--out", finals[variant])
         assert run.returncode == 0, run.stderr
-    reference = load_particles(finals["200"])
-    for every in ("1", "100000"):
-        other = load_particles(finals[every])
-        assert np.array_equal(other["id"], reference["id"])
-        assert np.max(np.abs(other["x"] - reference["x"])) < POSITION_TOLERANCE_50_STEPS
+    binned, sorted_ = load_particles(finals["binned"]), load_particles(finals["sorted"])
+    assert np.array_equal(binned["id"], sorted_["id"])
+    assert finals["binned"].read_bytes() == finals["sorted"].read_bytes()
+
+
+@pytest.mark.parametrize("variant_name", ["sorted", "symmetric", "parallel3"])
+def test_forces_out_survives_re_sorting(sph, tmp_path: Path, variant_name: str) -> None:
+    """--forces-out is the first force evaluation, by id, however often the variant re-sorts after it."""
+    short, long = tmp_path / "short.npy", tmp_path / "long.npy"
+    for path, steps in ((short, "1"), (long, "300")):
+        run = sph("-s", "0.02", "--variant", variant_name, "--sort-every", "1", "--steps", steps, "--forces-out", path)
+        assert run.returncode == 0, run.stderr
+    assert short.read_bytes() == long.read_bytes()
 
 
 @pytest.mark.parametrize("program", ["test_bins", "test_bins-double"])

@@ -299,8 +299,13 @@ static options parse_options(int argc, char **argv)
     }
     if (o.threads > INT_MAX)
         fail("--threads %lld is too large", o.threads);
-    if (!o.steps)
+    if (!o.steps) {
+        if (o.frames > LLONG_MAX / o.steps_per_frame)
+            fail("-F %lld times -f %lld steps is too many", o.frames, o.steps_per_frame);
         o.steps = o.frames * o.steps_per_frame;
+    }
+    if (o.warmup > LLONG_MAX - o.steps)
+        fail("--warmup %lld plus %lld steps is too many", o.warmup, o.steps);
     if (o.in && o.region_count)
         fail("--in and --box/--circle both give the initial state; use one");
     return o;
@@ -326,6 +331,10 @@ static sph_state *initial_state(options *o)
     if (!s && n == 0)
         fail("the fluid regions hold no grid point at spacing h/%g = %g", o->spacing_factor,
              o->params.h / o->spacing_factor);
+    if (!s && n == SIZE_MAX)
+        fail("the fluid regions span more grid points at spacing h/%g = %g than 32-bit ids "
+             "can number",
+             o->spacing_factor, o->params.h / o->spacing_factor);
     if (!s)
         fail("out of memory filling the fluid regions");
     return s;
@@ -373,7 +382,7 @@ typedef struct run_result {
 } run_result;
 
 typedef struct force_snapshot {
-    real *values; /* rho, ax, ay per particle, in particle order */
+    real *values; /* rho, ax, ay per particle, by id */
 } force_snapshot;
 
 static void take_snapshot(force_snapshot *snapshot, const sph_state *s)
@@ -381,10 +390,12 @@ static void take_snapshot(force_snapshot *snapshot, const sph_state *s)
     snapshot->values = malloc(3 * s->n * sizeof *snapshot->values);
     if (!snapshot->values)
         fail("out of memory keeping the initial forces");
+    /* By id: a sorting variant may reorder the particles before the end. */
     for (size_t i = 0; i < s->n; ++i) {
-        snapshot->values[3 * i] = s->particles[i].rho;
-        snapshot->values[3 * i + 1] = s->particles[i].ax;
-        snapshot->values[3 * i + 2] = s->particles[i].ay;
+        const size_t id = s->particles[i].id;
+        snapshot->values[3 * id] = s->particles[i].rho;
+        snapshot->values[3 * id + 1] = s->particles[i].ax;
+        snapshot->values[3 * id + 2] = s->particles[i].ay;
     }
 }
 
@@ -396,10 +407,11 @@ static void write_snapshot(const char *path, const force_snapshot *snapshot, con
     if (!copy.particles)
         fail("out of memory writing %s", path);
     for (size_t i = 0; i < s->n; ++i) {
+        const size_t id = s->particles[i].id;
         copy.particles[i] = s->particles[i];
-        copy.particles[i].rho = snapshot->values[3 * i];
-        copy.particles[i].ax = snapshot->values[3 * i + 1];
-        copy.particles[i].ay = snapshot->values[3 * i + 2];
+        copy.particles[i].rho = snapshot->values[3 * id];
+        copy.particles[i].ax = snapshot->values[3 * id + 1];
+        copy.particles[i].ay = snapshot->values[3 * id + 2];
     }
     char err[SPH_ERROR_SIZE];
     const int status = sph_write_forces(path, &copy, err);
@@ -592,6 +604,7 @@ int main(int argc, char **argv)
         if (variant->prepare)
             variant->prepare(s, workspace);
         variant->density(s, workspace);
+        r.timed_pairs_start = s->pairs; /* no timed steps: no timed pairs */
         if (o.out && sph_write_particles(o.out, s, err) != 0)
             fail("%s", err);
         print_json(&o, variant, s, &r);

@@ -53,6 +53,12 @@ static size_t visit_grid(const sph_region *regions, size_t count, double hh, sph
             high[axis] = fmax(high[axis], hi[axis]);
         }
     }
+    /* A grid no file could number (ids are 32-bit) is refused before the
+     * indices below could overflow. */
+    const double columns = (high[0] - low[0]) / hh + 3, rows = (high[1] - low[1]) / hh + 3;
+    if (!(columns * rows <= (double)UINT32_MAX) || !(fabs(low[0]) / hh < 1e15) ||
+        !(fabs(low[1]) / hh < 1e15) || !(fabs(high[0]) / hh < 1e15) || !(fabs(high[1]) / hh < 1e15))
+        return SIZE_MAX;
     const long long i0 = (long long)floor(low[0] / hh) - 1, i1 = (long long)ceil(high[0] / hh) + 1;
     const long long j0 = (long long)floor(low[1] / hh) - 1, j1 = (long long)ceil(high[1] / hh) + 1;
     size_t found = 0;
@@ -76,11 +82,11 @@ sph_state *sph_fill_regions(const sph_region *regions, size_t count, double spac
 {
     const double hh = params.h / spacing_factor;
     *n = visit_grid(regions, count, hh, NULL);
-    if (*n == 0)
+    if (*n == 0 || *n == SIZE_MAX)
         return NULL;
     sph_state *s = sph_state_create(*n, params, effects);
     if (!s) {
-        *n = SIZE_MAX;
+        *n = SIZE_MAX - 1;
         return NULL;
     }
     visit_grid(regions, count, hh, s->particles);

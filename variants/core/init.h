@@ -23,8 +23,9 @@ sph_region sph_reference_dam_break(void);
 /* Grid points x = i hh, y = j hh (hh = h/spacing_factor; index times
  * spacing, never accumulated; computed in double whatever the build) that lie
  * in the union of the regions, each point once, at rest, ordered by i then j,
- * ids 0..n-1. Returns NULL with *n = 0 when no point is inside, or when memory
- * runs out (then *n is set to SIZE_MAX). */
+ * ids 0..n-1. Returns NULL with *n = 0 when no point is inside, with
+ * *n = SIZE_MAX when the grid over the regions would hold more points than
+ * 32-bit ids can number, and with *n = SIZE_MAX - 1 when memory runs out. */
 sph_state *sph_fill_regions(const sph_region *regions, size_t count, double spacing_factor,
                             sph_params params, unsigned effects, size_t *n);
 
