@@ -85,8 +85,6 @@ def build_parser() -> argparse.ArgumentParser:
     sweep = commands.add_parser("sweep-n", help="time per step vs n over several h; a study folder in results/")
     sweep.add_argument("--variants", type=_names, default=(),
                        help="comma list (default: every registered variant)")
-    sweep.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break.toml",
-                       help="scene to sweep (default: scenes/dam_break.toml)")
     sweep.add_argument("--preset", choices=sorted(PRESETS), default="quick",
                        help="sweep size: " + "; ".join(f"{name}: {p.description}" for name, p in PRESETS.items())
                        + " (default: quick)")
@@ -97,9 +95,6 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--repetitions", type=int,
                        help="fresh processes per point (default: the preset's; quick: 5, the fewest that give "
                        "a median interval)")
-    sweep.add_argument("--name", default="n_sweep", help="study name: results/<name>-<UTC time>/ (default: n_sweep)")
-    sweep.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
-                       help="parent of the study folder (default: results/)")
     sweep.add_argument("--threads", type=int, default=1, help="threads per run (default: 1)")
     sweep.add_argument("--point-budget", type=float,
                        help="skip a point whose predicted timed seconds exceed this, and the larger points "
@@ -114,19 +109,14 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS,
                        help=f"upper clamp on steps (default: {DEFAULT_MAX_STEPS})")
     sweep.add_argument("--steps", type=int, help="fixed timed steps for every point (overrides the schedule)")
-    sweep.add_argument("--warmup", type=int, default=DEFAULT_WARMUP,
-                       help=f"untimed steps before the timed ones (default: {DEFAULT_WARMUP})")
     sweep.add_argument("--min-n", type=float, default=DEFAULT_MIN_N,
                        help=f"fit only n >= this (default: {DEFAULT_MIN_N})")
-    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
-    _add_driver_options(sweep)
+    _add_study_options(sweep, "n_sweep")
     sweep.set_defaults(handler=_sweep_command)
 
     threads = commands.add_parser("sweep-threads", help="time per step vs threads at one n; a study folder")
     threads.add_argument("--variants", type=_names, default=(),
                          help="comma list (default: every registered variant but naive)")
-    threads.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break.toml",
-                         help="scene (default: scenes/dam_break.toml)")
     threads.add_argument("--preset", choices=sorted(THREAD_PRESETS), default="quick",
                          help="; ".join(f"{name}: {p.description}" for name, p in THREAD_PRESETS.items())
                          + " (default: quick)")
@@ -137,13 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     threads.add_argument("--repetitions", type=int, help="fresh processes per point (default: the preset's)")
     threads.add_argument("--steps", type=int, help="timed steps per run (default: from a pilot run per variant)")
     threads.add_argument("--target-seconds", type=float, default=0.3, help="timed seconds per run (default: 0.3)")
-    threads.add_argument("--warmup", type=int, default=DEFAULT_WARMUP,
-                         help=f"untimed steps before the timed ones (default: {DEFAULT_WARMUP})")
-    threads.add_argument("--name", default="threads", help="study name (default: threads)")
-    threads.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
-                         help="parent of the study folder (default: results/)")
-    threads.add_argument("--no-progress", action="store_true", help="no progress bar")
-    _add_driver_options(threads)
+    _add_study_options(threads, "threads")
     threads.set_defaults(handler=_threads_command)
 
     check = commands.add_parser("check", help="every variant vs the double naive oracle on a scene")
@@ -177,6 +161,19 @@ def build_parser() -> argparse.ArgumentParser:
                         help="output folder (default: reports/)")
     report.set_defaults(handler=_report_command)
     return parser
+
+
+def _add_study_options(parser: argparse.ArgumentParser, name: str) -> None:
+    """The options every sweep shares: scene, study folder, warm-up, progress, the driver."""
+    parser.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break.toml",
+                        help="scene (default: scenes/dam_break.toml)")
+    parser.add_argument("--name", default=name, help=f"study name: results/<name>-<UTC time>/ (default: {name})")
+    parser.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
+                        help="parent of the study folder (default: results/)")
+    parser.add_argument("--warmup", type=int, default=DEFAULT_WARMUP,
+                        help=f"untimed steps before the timed ones (default: {DEFAULT_WARMUP})")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_driver_options(parser)
 
 
 def _add_driver_options(parser: argparse.ArgumentParser) -> None:
