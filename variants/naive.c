@@ -46,13 +46,8 @@ SPH_INLINE void naive_accel_pairs(const unsigned effects, sph_state *s,
             const real dx = xi - p[j].x, dy = yi - p[j].y;
             const real r2 = dx * dx + dy * dy;
             if (r2 < c->h2) {
-                real fx = 0, fy = 0;
-                sph_accel_pair(effects, c, dx, dy, vxi - p[j].vx, vyi - p[j].vy, r2, rho_i,
-                               p[j].rho, &fx, &fy, &coincident);
-                ax += fx;
-                ay += fy;
-                p[j].ax -= fx;
-                p[j].ay -= fy;
+                sph_accel_pair_both(effects, c, dx, dy, r2, vxi, vyi, rho_i, &p[j], &ax, &ay,
+                                    &coincident);
                 ++interactions;
             }
         }

@@ -41,13 +41,8 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph
                 continue;
             ++interactions;
             if (accel) {
-                real fx = 0, fy = 0;
-                sph_accel_pair(effects, c, dx, dy, vxi - p[j].vx, vyi - p[j].vy, r2, rho_i,
-                               p[j].rho, &fx, &fy, &coincident);
-                ax += fx;
-                ay += fy;
-                p[j].ax -= fx;
-                p[j].ay -= fy;
+                sph_accel_pair_both(effects, c, dx, dy, r2, vxi, vyi, rho_i, &p[j], &ax, &ay,
+                                    &coincident);
             } else {
                 const real rho_ij = sph_density_pair(c, r2);
                 rho += rho_ij;

@@ -68,6 +68,21 @@ SPH_INLINE void sph_accel_pair(const unsigned effects, const sph_kernel_constant
     }
 }
 
+/* The pair (i, j) applied to both particles at once, f_ji = -f_ij: adds f_ij
+ * to i's running sums (*ax, *ay) and subtracts it from j's acceleration. */
+SPH_INLINE void sph_accel_pair_both(const unsigned effects, const sph_kernel_constants *c, real dx,
+                                    real dy, real r2, real vxi, real vyi, real rho_i,
+                                    sph_particle *pj, real *ax, real *ay, long long *coincident)
+{
+    real fx = 0, fy = 0;
+    sph_accel_pair(effects, c, dx, dy, vxi - pj->vx, vyi - pj->vy, r2, rho_i, pj->rho, &fx, &fy,
+                   coincident);
+    *ax += fx;
+    *ay += fy;
+    pj->ax -= fx;
+    pj->ay -= fy;
+}
+
 /* Adds one force evaluation's pair counts to the run's. */
 static inline void sph_add_pair_counts(sph_state *s, const sph_pair_counts *counts)
 {
