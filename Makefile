@@ -16,8 +16,11 @@ COMPILER_ID := $(CC) $(shell $(CC) -dumpfullversion 2>/dev/null)
 BUILD_DEFINES = -DSPH_COMPILER='"$(COMPILER_ID)"' -DSPH_CFLAGS='"$(CFLAGS_COMMON) $(1)"'
 
 CORE_SOURCES := $(wildcard variants/core/*.c)
-VARIANT_SOURCES := $(filter-out variants/main.c,$(wildcard variants/*.c))
+VARIANT_SOURCES := $(wildcard variants/*.c)
 LIBRARY_SOURCES := $(CORE_SOURCES) $(VARIANT_SOURCES)
+# The driver by role: options (the one flag table), record (the JSON line),
+# main (set-up, the step loop, exit codes) and their helpers.
+DRIVER_SOURCES := $(wildcard variants/driver/*.c)
 
 float_FLAGS :=
 double_FLAGS := -DSPH_DOUBLE
@@ -39,9 +42,14 @@ build/$(1)/%.o: variants/%.c
 	@mkdir -p $$(dir $$@)
 	$$(CC) $$(CFLAGS_COMMON) $$($(1)_FLAGS) -MMD -MP -c $$< -o $$@
 
-build/$(1)/main.o: variants/main.c
+build/$(1)/driver/%.o: variants/driver/%.c
 	@mkdir -p $$(dir $$@)
-	$$(CC) $$(CFLAGS_COMMON) $$($(1)_FLAGS) $$(call BUILD_DEFINES,$$($(1)_FLAGS)) -MMD -MP -c $$< -o $$@
+	$$(CC) $$(CFLAGS_COMMON) $$($(1)_FLAGS) -Ivariants -MMD -MP -c $$< -o $$@
+
+# The JSON line records the compiler and flags of its build.
+build/$(1)/driver/record.o: variants/driver/record.c
+	@mkdir -p $$(dir $$@)
+	$$(CC) $$(CFLAGS_COMMON) $$($(1)_FLAGS) -Ivariants $$(call BUILD_DEFINES,$$($(1)_FLAGS)) -MMD -MP -c $$< -o $$@
 
 build/$(1)/tests/%.o: tests/c/%.c
 	@mkdir -p $$(dir $$@)
@@ -54,18 +62,22 @@ endef
 $(eval $(call precision_rules,float))
 $(eval $(call precision_rules,double))
 
-bin/sph: build/float/main.o build/float/libsph.a
+bin/sph: $(patsubst variants/%.c,build/float/%.o,$(DRIVER_SOURCES)) build/float/libsph.a
 	@mkdir -p bin
 	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
 
 # The kernel microbenchmarks (Google Benchmark, from Debian's libbenchmark-dev),
-# linking the very library the driver runs.
+# linking the very library the driver runs; its JSON context records the
+# library's compiler and flags, as the driver's JSON line does.
+CXXFLAGS_BENCH := -std=c++17 -O3 -march=native -fopenmp -Wall -Wextra
 bin/sph-bench: variants/bench/bench_kernels.cc build/float/libsph.a | system
 	@mkdir -p bin
-	$(CXX) -std=c++17 -O3 -march=native -fopenmp -Wall -Wextra -Ivariants $< build/float/libsph.a \
+	$(CXX) $(CXXFLAGS_BENCH) -Ivariants $(call BUILD_DEFINES,$(float_FLAGS)) \
+		-DSPH_BENCH_COMPILER='"$(CXX) $(shell $(CXX) -dumpfullversion 2>/dev/null)"' \
+		-DSPH_BENCH_FLAGS='"$(CXXFLAGS_BENCH)"' $< build/float/libsph.a \
 		-lbenchmark -lpthread -lm -o $@
 
-bin/sph-double: build/double/main.o build/double/libsph.a
+bin/sph-double: $(patsubst variants/%.c,build/double/%.o,$(DRIVER_SOURCES)) build/double/libsph.a
 	@mkdir -p bin
 	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
 

@@ -59,19 +59,14 @@ def run_driver(command: Sequence[str], timeout: float, env: Mapping[str, str] | 
 
 def list_variants(binary: Path, timeout: float = 60.0) -> dict[str, str]:
     """The variant registry as the driver reports it: name -> description."""
-    command = [str(binary), "--list-variants"]
+    command = [str(binary), "--list-variants", "--json"]
     try:
         done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
     except FileNotFoundError:
         raise RunError(f"driver not found: {binary} (build it with `make`)", None, None, "") from None
     if done.returncode != 0:
         raise RunError(f"{binary} --list-variants failed: {_last_line(done.stderr)}", done.returncode, None, done.stderr)
-    variants = {}
-    for line in done.stdout.splitlines():
-        if line.strip():
-            name, _, description = line.partition("\t")
-            variants[name.strip()] = description.strip()
-    return variants
+    return {row["name"]: row["description"] for row in json.loads(done.stdout)["variants"]}
 
 
 def _parse_json_line(stdout: str) -> dict[str, Any] | None:

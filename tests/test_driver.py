@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -43,19 +44,22 @@ def test_double_build_reports_double(sph) -> None:
 def test_help_documents_every_flag(sph) -> None:
     run = sph("--help")
     assert run.returncode == 0
-    source = (REPO_ROOT / "variants/main.c").read_text()
-    flags = set(re.findall(r'strcmp\(flag, "(-[-a-zA-Z]+)"\)', source))
+    flags = json.loads(sph("--list-flags").stdout)["flags"]
     assert len(flags) > 20
-    for flag in flags - {"-h"}:
-        assert re.search(rf"(^|\s){re.escape(flag)}(\s|=|$)", run.stdout, re.M), flag
+    for flag in flags:
+        for name in filter(None, (flag["name"], flag["short"])):
+            assert re.search(rf"(^|\s){re.escape(name)}(\s|,|=|$)", run.stdout, re.M), name
 
 
 def test_list_variants_matches_the_registry(sph) -> None:
-    run = sph("--list-variants")
+    run = sph("--list-variants", "--json")
     assert run.returncode == 0
-    rows = [line.split("\t") for line in run.stdout.splitlines()]
-    assert [name for name, _ in rows] == registered_variants()
-    assert all(len(description) > 10 for _, description in rows)
+    rows = json.loads(run.stdout)["variants"]
+    assert [row["name"] for row in rows] == registered_variants()
+    assert all(len(row["description"]) > 10 for row in rows)
+    table = sph("--list-variants")
+    assert table.returncode == 0
+    assert [line.split()[0] for line in table.stdout.splitlines()[1:]] == registered_variants()
 
 
 def test_threads_and_mass_flags_are_reported(sph) -> None:

@@ -32,8 +32,8 @@ void sph_binned_density(sph_state *s, void *workspace)
         }
         p[i].rho = rho;
     }
-    s->pairs.candidates += candidates;
-    s->pairs.interactions += interactions;
+    const sph_pair_counts counts = {candidates, interactions, 0};
+    sph_add_pair_counts(s, &counts);
 }
 
 /* a_i = g + sum_{j in nearby bins, j != i, r < h} f_ij (see core/kernel.h). */
@@ -62,17 +62,15 @@ SPH_INLINE void binned_accel_gather(const unsigned effects, sph_state *s, const 
         p[i].ax += ax;
         p[i].ay += ay;
     }
-    s->pairs.candidates += candidates;
-    s->pairs.interactions += interactions;
-    /* Each coincident pair was met from both of its particles. */
-    s->pairs.coincident += coincident / 2;
+    const sph_pair_counts counts = {candidates, interactions, coincident};
+    sph_add_pair_counts(s, &counts);
 }
 
 void sph_binned_accel(sph_state *s, void *workspace)
 {
     const sph_bins *bins = &((sph_cell_workspace *)workspace)->bins;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
-    sph_accel_start(s, &c);
+    sph_accel_start(s, &c, 0);
     SPH_DISPATCH_PAIR_EFFECTS(s->effects, binned_accel_gather, s, bins, &c);
 }
 
@@ -80,6 +78,8 @@ const sph_variant sph_variant_binned = {
     .name = "binned",
     .description = "bins of width >= 2h as linked lists; each particle gathers from the <= 4 "
                    "bins its h-circle touches",
+    .pair_visits = 2,
+    .cost_exponent = 1,
     .create = sph_cell_workspace_create,
     .destroy = sph_cell_workspace_destroy,
     .prepare = sph_cell_prepare_rebin,

@@ -11,8 +11,7 @@ static void naive_density(sph_state *s, void *workspace)
     sph_particle *p = s->particles;
     const size_t n = s->n;
     long long interactions = 0;
-    for (size_t i = 0; i < n; ++i)
-        p[i].rho = c.density_self;
+    sph_density_start(s, &c, 0);
     for (size_t i = 0; i < n; ++i) {
         const real xi = p[i].x, yi = p[i].y;
         real rho_i = 0;
@@ -28,8 +27,8 @@ static void naive_density(sph_state *s, void *workspace)
         }
         p[i].rho += rho_i;
     }
-    s->pairs.candidates += (long long)(n * (n - 1) / 2);
-    s->pairs.interactions += interactions;
+    const sph_pair_counts counts = {(long long)(n * (n - 1) / 2), interactions, 0};
+    sph_add_pair_counts(s, &counts);
 }
 
 /* a_i = g + sum_{j != i, r < h} f_ij, with f_ji = -f_ij (see core/kernel.h). */
@@ -54,22 +53,24 @@ SPH_INLINE void naive_accel_pairs(const unsigned effects, sph_state *s,
         p[i].ax += ax;
         p[i].ay += ay;
     }
-    s->pairs.candidates += (long long)(n * (n - 1) / 2);
-    s->pairs.interactions += interactions;
-    s->pairs.coincident += coincident;
+    const sph_pair_counts counts = {(long long)(n * (n - 1) / 2), interactions, coincident};
+    sph_add_pair_counts(s, &counts);
 }
 
 static void naive_accel(sph_state *s, void *workspace)
 {
     (void)workspace;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
-    sph_accel_start(s, &c);
+    sph_accel_start(s, &c, 0);
     SPH_DISPATCH_PAIR_EFFECTS(s->effects, naive_accel_pairs, s, &c);
 }
 
 const sph_variant sph_variant_naive = {
     .name = "naive",
     .description = "all pairs i<j, each applied to both particles: O(n^2) reference and oracle",
+    .pair_visits = 1,
+    .cost_exponent = 2,
+    .oracle = 1,
     .density = naive_density,
     .accel = naive_accel,
 };

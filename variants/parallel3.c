@@ -5,8 +5,6 @@
  * locks and no atomics. Within a pass each particle is written by one column
  * only, in a fixed order, so the result does not depend on the thread count.
  * The integrator loop runs as `omp for` (core/integrate.c). */
-#include <string.h>
-
 #include "core/variant.h"
 #include "symmetric.h"
 
@@ -30,10 +28,7 @@ static void parallel3_density(sph_state *s, void *workspace)
     sph_cell_workspace *w = workspace;
     const sph_bins *bins = &w->bins;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
-    const long long n = (long long)s->n;
-#pragma omp parallel for schedule(static)
-    for (long long i = 0; i < n; ++i)
-        s->particles[i].rho = c.density_self;
+    sph_density_start(s, &c, 1);
     clear_seen(s, w->seen);
     long long candidates = 0, interactions = 0;
     for (int pass = 0; pass < 3; ++pass) {
@@ -74,12 +69,7 @@ SPH_INLINE void parallel3_accel_pairs(const unsigned effects, sph_state *s,
 static void parallel3_accel(sph_state *s, void *workspace)
 {
     const sph_kernel_constants c = sph_kernel_constants_of(s);
-    const long long n = (long long)s->n;
-#pragma omp parallel for schedule(static)
-    for (long long i = 0; i < n; ++i) {
-        s->particles[i].ax = 0;
-        s->particles[i].ay = c.gravity_y;
-    }
+    sph_accel_start(s, &c, 1);
     SPH_DISPATCH_PAIR_EFFECTS(s->effects, parallel3_accel_pairs, s, workspace, &c);
 }
 
@@ -88,6 +78,9 @@ const sph_variant sph_variant_parallel3 = {
     .description = "symmetric with OpenMP: bin columns in three passes, every third column per "
                    "pass, no locks",
     .parallel = 1,
+    .pair_visits = 1,
+    .sorts = 1,
+    .cost_exponent = 1,
     .create = sph_cell_workspace_create,
     .destroy = sph_cell_workspace_destroy,
     .prepare = sph_cell_prepare_sorted,

@@ -9,6 +9,9 @@ const sph_variant sph_variant_sorted = {
     .name = "sorted",
     .description = "binned plus a counting sort of the particles by bin every --sort-every "
                    "steps, for locality",
+    .pair_visits = 2,
+    .sorts = 1,
+    .cost_exponent = 1,
     .create = sph_cell_workspace_create,
     .destroy = sph_cell_workspace_destroy,
     .prepare = sph_cell_prepare_sorted,

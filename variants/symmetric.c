@@ -9,8 +9,7 @@ static void symmetric_density(sph_state *s, void *workspace)
 {
     sph_cell_workspace *w = workspace;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
-    for (size_t i = 0; i < s->n; ++i)
-        s->particles[i].rho = c.density_self;
+    sph_density_start(s, &c, 0);
     memset(w->seen, 0, s->n);
     sph_pair_counts counts = {0};
     for (uint32_t i = 0; i < s->n; ++i)
@@ -31,7 +30,7 @@ SPH_INLINE void symmetric_accel_pairs(const unsigned effects, sph_state *s,
 static void symmetric_accel(sph_state *s, void *workspace)
 {
     const sph_kernel_constants c = sph_kernel_constants_of(s);
-    sph_accel_start(s, &c);
+    sph_accel_start(s, &c, 0);
     SPH_DISPATCH_PAIR_EFFECTS(s->effects, symmetric_accel_pairs, s, workspace, &c);
 }
 
@@ -39,6 +38,9 @@ const sph_variant sph_variant_symmetric = {
     .name = "symmetric",
     .description = "sorted plus each pair computed once (seen flag) and applied to both "
                    "particles",
+    .pair_visits = 1,
+    .sorts = 1,
+    .cost_exponent = 1,
     .create = sph_cell_workspace_create,
     .destroy = sph_cell_workspace_destroy,
     .prepare = sph_cell_prepare_sorted,

@@ -32,8 +32,9 @@ extern "C" {
 
 namespace {
 
-// naive is O(n^2): one density call at n = 1e5 checks 5e9 pairs.
-constexpr long kNaiveMaxN = 10000;
+// An all-pairs variant (cost exponent 2) checks 5e9 pairs in one density
+// call at n = 1e5: its benchmarks stop at this n.
+constexpr long kAllPairsMaxN = 10000;
 const std::vector<long> kSizes = {1000, 10000, 100000, 1000000};
 const std::vector<long> kThreads = {1, 2};
 
@@ -56,9 +57,7 @@ using StatePtr = std::unique_ptr<sph_state, StateDeleter>;
 // n particles uniform in the unit square with walls off, mass normalised.
 StatePtr make_state(Scene scene, long n)
 {
-    sph_params params = sph_default_params();
-    params.h = h_for(scene, n);
-    params.dt = 1e-4 * params.h / 0.05;
+    const sph_params params = sph_params_at_h(sph_default_params(), h_for(scene, n));
     StatePtr s;
     if (scene == Scene::dam_break) {
         sph_region box = sph_reference_dam_break();
@@ -76,13 +75,12 @@ StatePtr make_state(Scene scene, long n)
             s->particles[i].vy = static_cast<real>(speed(random));
         }
     }
-    const sph_variant *binned = sph_variant_find("binned");
-    const sph_variant *normaliser = binned ? binned : sph_variant_at(0);
+    const sph_variant *normaliser = sph_variant_for_setup();
+    const sph_run_config config = {1, 200};
     int ok = 1;
-    void *workspace = normaliser->create ? normaliser->create(s.get(), &ok) : nullptr;
+    void *workspace = sph_variant_create(normaliser, s.get(), &config, &ok);
     sph_normalize_mass(s.get(), normaliser, workspace);
-    if (normaliser->destroy)
-        normaliser->destroy(workspace);
+    sph_variant_destroy(normaliser, workspace);
     return s;
 }
 
@@ -120,28 +118,21 @@ const char *kernel_name(Kernel kernel)
 // A variant's own state and workspace, brought to where `kernel` starts:
 // binned (prepare), with densities (for the acceleration), with accelerations
 // (for the integrator).
+// The prepare kernel rebins only: the sort benchmark sorts explicitly.
 struct Setup {
     StatePtr state;
     void *workspace = nullptr;
     const sph_variant *variant;
-    Setup(const sph_variant *v, Scene scene, long n, int threads) : state(copy_state(base_state(scene, n))), variant(v)
+    sph_run_config config;
+    Setup(const sph_variant *v, Scene scene, long n, int threads)
+        : state(copy_state(base_state(scene, n))), variant(v), config{threads, LLONG_MAX}
     {
         omp_set_num_threads(threads);
-        state->threads = threads;
-        state->parallel_integrator = v->parallel && threads > 1;
-        state->sort_every = LLONG_MAX; // the sort benchmark sorts explicitly
         int ok = 1;
-        workspace = v->create ? v->create(state.get(), &ok) : nullptr;
-        if (v->prepare)
-            v->prepare(state.get(), workspace);
-        v->density(state.get(), workspace);
-        v->accel(state.get(), workspace);
+        workspace = sph_variant_create(v, state.get(), &config, &ok);
+        sph_compute_forces(v, state.get(), workspace);
     }
-    ~Setup()
-    {
-        if (variant->destroy)
-            variant->destroy(workspace);
-    }
+    ~Setup() { sph_variant_destroy(variant, workspace); }
 };
 
 void run_kernel(Kernel kernel, Setup &setup)
@@ -152,13 +143,10 @@ void run_kernel(Kernel kernel, Setup &setup)
     case Kernel::rebin:
         v->prepare(s, setup.workspace);
         break;
-    case Kernel::sort: {
+    case Kernel::sort:
         // The counting sort, and the rebin that must follow it.
-        auto *cells = static_cast<sph_cell_workspace *>(setup.workspace);
-        sph_bins_sort(&cells->bins, s, &cells->spare);
-        sph_bins_build(&cells->bins, s);
+        sph_cell_sort(s, setup.workspace);
         break;
-    }
     case Kernel::density:
         v->density(s, setup.workspace);
         break;
@@ -166,7 +154,7 @@ void run_kernel(Kernel kernel, Setup &setup)
         v->accel(s, setup.workspace);
         break;
     case Kernel::integrate:
-        sph_leapfrog_step(s);
+        sph_leapfrog_step(s, sph_variant_integrates_in_parallel(v, &setup.config));
         break;
     }
 }
@@ -195,8 +183,6 @@ void bench_kernel(benchmark::State &state, const sph_variant *variant, Kernel ke
     state.counters["interactions_per_call"] = benchmark::Counter(interactions, benchmark::Counter::kAvgIterations);
 }
 
-bool sorts(const sph_variant *variant) { return variant->prepare == sph_cell_prepare_sorted; }
-
 void register_all()
 {
     for (size_t index = 0; index < sph_variant_count(); ++index) {
@@ -204,7 +190,7 @@ void register_all()
         for (Kernel kernel : {Kernel::rebin, Kernel::sort, Kernel::density, Kernel::accel, Kernel::integrate}) {
             if (kernel == Kernel::rebin && !variant->prepare)
                 continue;
-            if (kernel == Kernel::sort && !sorts(variant))
+            if (kernel == Kernel::sort && !variant->sorts)
                 continue;
             for (Scene scene : {Scene::dam_break, Scene::random_cloud}) {
                 const std::string name =
@@ -213,7 +199,7 @@ void register_all()
                 bench->ArgNames({"n", "threads"})->UseRealTime()->Unit(benchmark::kMicrosecond);
                 bench->Complexity(benchmark::oAuto);
                 for (long n : kSizes) {
-                    if (std::strcmp(variant->name, "naive") == 0 && n > kNaiveMaxN)
+                    if (variant->cost_exponent > 1 && n > kAllPairsMaxN)
                         continue;
                     if (variant->parallel) {
                         for (long threads : kThreads)
@@ -229,8 +215,22 @@ void register_all()
 
 } // namespace
 
+#ifndef SPH_COMPILER
+#define SPH_COMPILER "unknown"
+#define SPH_CFLAGS "unknown"
+#endif
+#ifndef SPH_BENCH_COMPILER
+#define SPH_BENCH_COMPILER "unknown"
+#define SPH_BENCH_FLAGS "unknown"
+#endif
+
 int main(int argc, char **argv)
 {
+    // The build, in the JSON context: the library's (the timed code) and this file's.
+    benchmark::AddCustomContext("sph_compiler", SPH_COMPILER);
+    benchmark::AddCustomContext("sph_flags", SPH_CFLAGS);
+    benchmark::AddCustomContext("sph_bench_compiler", SPH_BENCH_COMPILER);
+    benchmark::AddCustomContext("sph_bench_flags", SPH_BENCH_FLAGS);
     register_all();
     benchmark::Initialize(&argc, argv);
     if (benchmark::ReportUnrecognizedArguments(argc, argv))

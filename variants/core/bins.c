@@ -139,13 +139,14 @@ void sph_bins_sort(sph_bins *b, sph_state *s, sph_particle **spare)
     s->particles = target;
 }
 
-void *sph_cell_workspace_create(const sph_state *s, int *ok)
+void *sph_cell_workspace_create(const sph_state *s, const sph_run_config *config, int *ok)
 {
     sph_cell_workspace *w = calloc(1, sizeof *w);
     const size_t n = s->n ? s->n : 1;
     if (w) {
         w->spare = malloc(n * sizeof *w->spare);
         w->seen = malloc(n);
+        w->sort_every = config->sort_every;
     }
     if (!w || !w->spare || !w->seen || sph_bins_init(&w->bins, s->n) != 0) {
         sph_cell_workspace_destroy(w);
@@ -178,9 +179,14 @@ void sph_cell_prepare_sorted(sph_state *s, void *workspace)
 {
     sph_cell_workspace *w = workspace;
     sph_bins_build(&w->bins, s);
-    if (w->prepare_calls % s->sort_every == 0) {
-        sph_bins_sort(&w->bins, s, &w->spare);
-        sph_bins_build(&w->bins, s);
-    }
+    if (w->prepare_calls % w->sort_every == 0)
+        sph_cell_sort(s, w);
     ++w->prepare_calls;
+}
+
+void sph_cell_sort(sph_state *s, void *workspace)
+{
+    sph_cell_workspace *w = workspace;
+    sph_bins_sort(&w->bins, s, &w->spare);
+    sph_bins_build(&w->bins, s);
 }

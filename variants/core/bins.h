@@ -9,6 +9,7 @@
 #include <stdint.h>
 
 #include "state.h"
+#include "variant.h"
 
 #define SPH_NO_PARTICLE UINT32_MAX
 #define SPH_MAX_NEIGHBOR_BINS 4
@@ -49,16 +50,20 @@ typedef struct sph_cell_workspace {
     sph_bins bins;
     sph_particle *spare;     /* target of the counting sort */
     unsigned char *seen;     /* pair-once flags (symmetric variants) */
+    long long sort_every;    /* the run's sort schedule (sph_run_config) */
     long long prepare_calls; /* steps seen, for the sort schedule */
 } sph_cell_workspace;
 
-void *sph_cell_workspace_create(const sph_state *s, int *ok);
+void *sph_cell_workspace_create(const sph_state *s, const sph_run_config *config, int *ok);
 void sph_cell_workspace_destroy(void *workspace);
 
 /* Rebins every step (binned). */
 void sph_cell_prepare_rebin(sph_state *s, void *workspace);
-/* Rebins every step and re-sorts every s->sort_every calls, first at the first
- * (sorted, symmetric, parallel3). */
+/* Rebins every step and re-sorts every sort_every calls, first at the first
+ * (the variants with `sorts` set: sorted, symmetric, parallel3). */
 void sph_cell_prepare_sorted(sph_state *s, void *workspace);
+/* The counting sort of binned particles and the rebin that must follow it
+ * (the benchmarks time it alone). */
+void sph_cell_sort(sph_state *s, void *workspace);
 
 #endif

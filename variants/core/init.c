@@ -93,20 +93,10 @@ sph_state *sph_fill_regions(const sph_region *regions, size_t count, double spac
     return s;
 }
 
-void sph_compute_forces(sph_state *s, const sph_variant *variant, void *workspace)
-{
-    if (variant->prepare)
-        variant->prepare(s, workspace);
-    variant->density(s, workspace);
-    variant->accel(s, workspace);
-}
-
 void sph_normalize_mass(sph_state *s, const sph_variant *variant, void *workspace)
 {
     s->mass = 1;
-    if (variant->prepare)
-        variant->prepare(s, workspace);
-    variant->density(s, workspace);
+    sph_compute_density(variant, s, workspace);
     double rho_sum = 0, rho2_sum = 0;
     for (size_t i = 0; i < s->n; ++i) {
         const double rho = s->particles[i].rho;

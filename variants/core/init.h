@@ -34,7 +34,4 @@ sph_state *sph_fill_regions(const sph_region *regions, size_t count, double spac
  * the mass that makes the densities closest to rho0 in least squares. */
 void sph_normalize_mass(sph_state *s, const sph_variant *variant, void *workspace);
 
-/* The variant's full force evaluation: prepare, density, acceleration. */
-void sph_compute_forces(sph_state *s, const sph_variant *variant, void *workspace);
-
 #endif

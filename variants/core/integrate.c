@@ -2,12 +2,12 @@
 
 #include "effects.h"
 
-void sph_leapfrog_start(sph_state *s)
+void sph_leapfrog_start(sph_state *s, int parallel)
 {
     const real dt = (real)s->params.dt;
     sph_particle *p = s->particles;
     const long long n = (long long)s->n;
-#pragma omp parallel for schedule(static) if (s->parallel_integrator)
+#pragma omp parallel for schedule(static) if (parallel)
     for (long long i = 0; i < n; ++i) {
         p[i].vhx = p[i].vx + p[i].ax * dt / 2;
         p[i].vhy = p[i].vy + p[i].ay * dt / 2;
@@ -17,15 +17,15 @@ void sph_leapfrog_start(sph_state *s)
         p[i].y += p[i].vhy * dt;
     }
     s->time += s->params.dt;
-    sph_apply_walls(s);
+    sph_apply_walls(s, parallel);
 }
 
-void sph_leapfrog_step(sph_state *s)
+void sph_leapfrog_step(sph_state *s, int parallel)
 {
     const real dt = (real)s->params.dt;
     sph_particle *p = s->particles;
     const long long n = (long long)s->n;
-#pragma omp parallel for schedule(static) if (s->parallel_integrator)
+#pragma omp parallel for schedule(static) if (parallel)
     for (long long i = 0; i < n; ++i) {
         p[i].vhx += p[i].ax * dt;
         p[i].vhy += p[i].ay * dt;
@@ -35,7 +35,7 @@ void sph_leapfrog_step(sph_state *s)
         p[i].y += p[i].vhy * dt;
     }
     s->time += s->params.dt;
-    sph_apply_walls(s);
+    sph_apply_walls(s, parallel);
 }
 
 /* The particle crossed the wall at `barrier` along axis `axis` (0: x, 1: y)
@@ -64,7 +64,7 @@ static void damp_reflect(int axis, real barrier, sph_particle *p)
     p->vhy *= damp;
 }
 
-void sph_apply_walls(sph_state *s)
+void sph_apply_walls(sph_state *s, int parallel)
 {
     if (!(s->effects & SPH_WALLS))
         return;
@@ -72,7 +72,7 @@ void sph_apply_walls(sph_state *s)
     const real high = (real)SPH_BOX_MAX;
     sph_particle *p = s->particles;
     const long long n = (long long)s->n;
-#pragma omp parallel for schedule(static) if (s->parallel_integrator)
+#pragma omp parallel for schedule(static) if (parallel)
     for (long long i = 0; i < n; ++i) {
         if (p[i].x < low)
             damp_reflect(0, low, &p[i]);

@@ -1,4 +1,6 @@
-/* Leapfrog time integration and the damped-reflection walls. */
+/* Leapfrog time integration and the damped-reflection walls. With parallel
+ * set, each loop runs as `omp parallel for` (the parallel variants on more
+ * than one thread, sph_variant_integrates_in_parallel). */
 #ifndef SPH_INTEGRATE_H
 #define SPH_INTEGRATE_H
 
@@ -6,14 +8,14 @@
 
 /* First step, from full-step velocities:
  *   vh = v + a dt/2;  v += a dt;  x += vh dt;  then the walls. */
-void sph_leapfrog_start(sph_state *s);
+void sph_leapfrog_start(sph_state *s, int parallel);
 
 /* Every later step:
  *   vh += a dt;  v = vh + a dt/2;  x += vh dt;  then the walls. */
-void sph_leapfrog_step(sph_state *s);
+void sph_leapfrog_step(sph_state *s, int parallel);
 
 /* Damped reflection off the box [SPH_BOX_MIN, SPH_BOX_MAX]^2, per axis and
  * per wall crossed. Does nothing unless the walls effect is on. */
-void sph_apply_walls(sph_state *s);
+void sph_apply_walls(sph_state *s, int parallel);
 
 #endif

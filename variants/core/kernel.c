@@ -22,10 +22,21 @@ sph_kernel_constants sph_kernel_constants_of(const sph_state *s)
     return c;
 }
 
-void sph_accel_start(sph_state *s, const sph_kernel_constants *c)
+void sph_density_start(sph_state *s, const sph_kernel_constants *c, int parallel)
 {
     sph_particle *p = s->particles;
-    for (size_t i = 0; i < s->n; ++i) {
+    const long long n = (long long)s->n;
+#pragma omp parallel for schedule(static) if (parallel)
+    for (long long i = 0; i < n; ++i)
+        p[i].rho = c->density_self;
+}
+
+void sph_accel_start(sph_state *s, const sph_kernel_constants *c, int parallel)
+{
+    sph_particle *p = s->particles;
+    const long long n = (long long)s->n;
+#pragma omp parallel for schedule(static) if (parallel)
+    for (long long i = 0; i < n; ++i) {
         p[i].ax = 0;
         p[i].ay = c->gravity_y;
     }

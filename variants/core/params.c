@@ -5,3 +5,11 @@ sph_params sph_default_params(void)
     sph_params p = {.h = 5e-2, .dt = 1e-4, .rho0 = 1000, .k = 1e3, .mu = 0.1, .g = 9.8};
     return p;
 }
+
+sph_params sph_params_at_h(sph_params base, double h)
+{
+    sph_params p = base;
+    p.dt = base.dt * h / base.h;
+    p.h = h;
+    return p;
+}

@@ -20,4 +20,11 @@ typedef struct sph_params {
 
 sph_params sph_default_params(void);
 
+/* base at kernel radius h with the time step scaled with it,
+ *   dt = base.dt * h / base.h,
+ * the rule of the harness's sweeps (harness/scene.py, scene_at_h): at a fixed
+ * geometry the pair accelerations grow like 1/h, so dt ~ h keeps a dt^2 / h,
+ * a step's displacement in units of h, the same at every resolution. */
+sph_params sph_params_at_h(sph_params base, double h);
+
 #endif

@@ -29,3 +29,19 @@ const sph_variant *sph_variant_find(const char *name)
             return registry[i];
     return NULL;
 }
+
+const sph_variant *sph_variant_oracle(void)
+{
+    for (size_t i = 0; i < sph_variant_count(); ++i)
+        if (registry[i]->oracle)
+            return registry[i];
+    return registry[0];
+}
+
+const sph_variant *sph_variant_for_setup(void)
+{
+    for (size_t i = 0; i < sph_variant_count(); ++i)
+        if (!registry[i]->parallel && registry[i]->cost_exponent == 1)
+            return registry[i];
+    return sph_variant_oracle();
+}

@@ -16,8 +16,6 @@ sph_state *sph_state_create(size_t n, sph_params params, unsigned effects)
     s->mass = 1;
     s->params = params;
     s->effects = effects;
-    s->threads = 1;
-    s->sort_every = 200;
     for (size_t i = 0; i < n; ++i)
         s->particles[i].id = (uint32_t)i;
     return s;

@@ -1,7 +1,8 @@
 /* The shared simulation state every variant reads and writes: an array of
  * particle records with stable ids, the mass, the clock, the parameters and
  * the effects mask. A variant may reorder the records (ids stay with them)
- * and keep private helpers, but its result lives here. */
+ * and keep private helpers, but its result lives here. How a run executes
+ * (threads, sort schedule) is not state: see sph_run_config (variant.h). */
 #ifndef SPH_STATE_H
 #define SPH_STATE_H
 
@@ -39,11 +40,6 @@ typedef struct sph_state {
     double time;
     sph_params params;
     unsigned effects;
-    int threads;
-    /* The variant runs its integrator loop with OpenMP (parallel variants). */
-    int parallel_integrator;
-    /* Steps between re-sorts of the particle array by bin (sorted variants). */
-    long long sort_every;
     sph_pair_counts pairs;
 } sph_state;
 

@@ -1,9 +1,16 @@
 /* One interface, many variants: a variant is a row of the registry, and the
- * driver, the tests and the benchmarks all read the same table. */
+ * driver, the tests and the benchmarks all read the same table. What a
+ * variant is (its properties) is read from its row, never from its name. */
 #ifndef SPH_VARIANT_H
 #define SPH_VARIANT_H
 
 #include "state.h"
+
+/* How a run is executed, as opposed to what it simulates (sph_state). */
+typedef struct sph_run_config {
+    int threads;          /* OpenMP threads (the driver's --threads) */
+    long long sort_every; /* steps between re-sorts by bin, for variants that sort */
+} sph_run_config;
 
 typedef struct sph_variant {
     const char *name;
@@ -11,10 +18,23 @@ typedef struct sph_variant {
     /* Runs its loops with OpenMP: the driver's --threads applies, and the
      * integrator runs as `omp for` too. */
     int parallel;
+    /* How many times one force evaluation meets each pair within h: 1 for
+     * the pair-once variants, 2 for a gather that sees a pair from both of
+     * its particles. Divides the coincident-pair count of the JSON line. */
+    int pair_visits;
+    /* Re-sorts the particle array by bin every config->sort_every steps;
+     * its workspace is an sph_cell_workspace (core/bins.h). */
+    int sorts;
+    /* Work per step grows as n^cost_exponent: 2 for all pairs, 1 for a cell
+     * list. The benchmarks cap n and the thread sweep leaves out by it. */
+    int cost_exponent;
+    /* The reference: its double build is the oracle every variant is checked
+     * against. */
+    int oracle;
     /* Private workspace (bins, sorted copies, ...) for a state of s->n
      * particles; NULL is a valid workspace for a variant that needs none.
-     * *ok is set to 0 when allocation fails. */
-    void *(*create)(const sph_state *s, int *ok);
+     * *ok is set to 0 when allocation fails. May be NULL. */
+    void *(*create)(const sph_state *s, const sph_run_config *config, int *ok);
     void (*destroy)(void *workspace);
     /* Per-step preparation before density (binning, sorting); may be NULL. */
     void (*prepare)(sph_state *s, void *workspace);
@@ -28,5 +48,25 @@ typedef struct sph_variant {
 size_t sph_variant_count(void);
 const sph_variant *sph_variant_at(size_t index);
 const sph_variant *sph_variant_find(const char *name);
+/* The variant whose double build is the oracle. */
+const sph_variant *sph_variant_oracle(void);
+/* The variant that makes initial states (fill, mass normalisation) for the
+ * harness and the benchmarks: the first serial variant with cost exponent 1,
+ * as an O(n^2) density would dominate set-up at large n; the oracle when no
+ * variant is O(n). */
+const sph_variant *sph_variant_for_setup(void);
+
+/* The calls every user of a variant makes, each optional part checked once
+ * here. create's *ok is 1 for a variant without a workspace. */
+void *sph_variant_create(const sph_variant *v, const sph_state *s, const sph_run_config *config,
+                         int *ok);
+void sph_variant_destroy(const sph_variant *v, void *workspace);
+void sph_variant_prepare(const sph_variant *v, sph_state *s, void *workspace);
+/* prepare, then density. */
+void sph_compute_density(const sph_variant *v, sph_state *s, void *workspace);
+/* prepare, density, then acceleration: one full force evaluation. */
+void sph_compute_forces(const sph_variant *v, sph_state *s, void *workspace);
+/* Whether the integrator runs its loops with OpenMP for this run. */
+int sph_variant_integrates_in_parallel(const sph_variant *v, const sph_run_config *config);
 
 #endif

@@ -1,0 +1,417 @@
+#include "options.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/effects.h"
+#include "json.h"
+
+/* What a flag's value is; the names are --list-flags' "kind". */
+typedef enum {
+    FLAG_REAL,              /* a finite number */
+    FLAG_POSITIVE_REAL,     /* a finite number > 0 */
+    FLAG_NON_NEGATIVE_REAL, /* a finite number >= 0 */
+    FLAG_COUNT,             /* a whole number >= 1 */
+    FLAG_NON_NEGATIVE_COUNT,
+    FLAG_TEXT,              /* a name or a path */
+    FLAG_BOX,               /* X0,Y0,X1,Y1, appended to the fluid regions */
+    FLAG_CIRCLE,            /* CX,CY,R, appended to the fluid regions */
+    FLAG_EFFECTS,           /* a comma list of effects, or all, or none */
+    FLAG_SWITCH,            /* no value: sets an int to 1 */
+} flag_kind;
+
+static const char *const kind_names[] = {
+    [FLAG_REAL] = "real",
+    [FLAG_POSITIVE_REAL] = "positive_real",
+    [FLAG_NON_NEGATIVE_REAL] = "non_negative_real",
+    [FLAG_COUNT] = "count",
+    [FLAG_NON_NEGATIVE_COUNT] = "non_negative_count",
+    [FLAG_TEXT] = "text",
+    [FLAG_BOX] = "box",
+    [FLAG_CIRCLE] = "circle",
+    [FLAG_EFFECTS] = "effects",
+    [FLAG_SWITCH] = "switch",
+};
+
+typedef struct flag {
+    const char *section;    /* the --help heading this flag opens, or NULL */
+    const char *name;       /* long form; "--name=value" works too */
+    const char *short_name; /* or NULL */
+    flag_kind kind;
+    const char *metavar;    /* NULL for a switch */
+    size_t offset;          /* where the value goes in sph_options */
+    /* The value before any flag, as the flag would take it: NULL for none,
+     * CORE_DEFAULT for the value of the core's sph_default_params(). */
+    const char *default_text;
+    const char *scene_key; /* the scene-file key the harness fills it from */
+    const char *help;
+} flag;
+
+#define AT(field) offsetof(sph_options, field)
+/* The physics defaults are the reference code's, kept in the core
+ * (core/params.c) for every user of the library. */
+static const char core_default[] = "core default";
+#define CORE_DEFAULT core_default
+
+static const flag flags[] = {
+    {"physics (defaults of the reference code)", "--h", "-s", FLAG_POSITIVE_REAL, "H",
+     AT(params.h), CORE_DEFAULT, "params.h", "kernel radius h: pairs closer than h interact"},
+    {NULL, "--dt", "-t", FLAG_POSITIVE_REAL, "DT", AT(params.dt), CORE_DEFAULT, "params.dt", "time step"},
+    {NULL, "--rho0", "-d", FLAG_POSITIVE_REAL, "RHO0", AT(params.rho0), CORE_DEFAULT, "params.rho0",
+     "reference density"},
+    {NULL, "--k", "-k", FLAG_NON_NEGATIVE_REAL, "K", AT(params.k), CORE_DEFAULT, "params.k",
+     "bulk modulus"},
+    {NULL, "--mu", "-v", FLAG_NON_NEGATIVE_REAL, "MU", AT(params.mu), CORE_DEFAULT, "params.mu",
+     "viscosity"},
+    {NULL, "--g", "-g", FLAG_NON_NEGATIVE_REAL, "G", AT(params.g), CORE_DEFAULT, "params.g",
+     "gravity, pulling along -y"},
+    {NULL, "--effects", NULL, FLAG_EFFECTS, "LIST", AT(effects), "all", "effects",
+     "effects to simulate, a comma list"},
+    {NULL, "--mass", NULL, FLAG_POSITIVE_REAL, "M", AT(mass), NULL, NULL,
+     "particle mass; without it, normalised so that the densities best match rho0"},
+    {"run length", "--frame-count", "-F", FLAG_COUNT, "FRAMES", AT(frames), "400", "run.frames",
+     "frames"},
+    {NULL, "--steps-per-frame", "-f", FLAG_COUNT, "STEPS", AT(steps_per_frame), "100",
+     "run.steps_per_frame", "steps per frame"},
+    {NULL, "--steps", NULL, FLAG_COUNT, "N", AT(steps), NULL, "run.steps",
+     "timed steps; without it, FRAMES * STEPS"},
+    {NULL, "--warmup", NULL, FLAG_NON_NEGATIVE_COUNT, "W", AT(warmup), "0", NULL,
+     "untimed steps before the timed ones"},
+    {"initial state (without --in, --box or --circle: the reference dam break)", "--in", NULL,
+     FLAG_TEXT, "FILE.npy", AT(in), NULL, NULL,
+     "read particles (id <u4, x y vx vy rho as <f4 or <f8; ids 0..n-1)"},
+    {NULL, "--box", NULL, FLAG_BOX, "X0,Y0,X1,Y1", AT(regions), NULL, "fluid.box",
+     "fill grid points with X0 <= x < X1, Y0 <= y < Y1 (repeatable)"},
+    {NULL, "--circle", NULL, FLAG_CIRCLE, "CX,CY,R", AT(regions), NULL, "fluid.circle",
+     "fill grid points with |p - c| < R (repeatable)"},
+    {NULL, "--spacing-factor", NULL, FLAG_POSITIVE_REAL, "S", AT(spacing_factor), "1.3",
+     "params.spacing_factor", "grid spacing h/S for the fill, points at (i h/S, j h/S)"},
+    {"outputs (written to a temporary name, renamed when complete)", "--out", NULL, FLAG_TEXT,
+     "FILE.npy", AT(out), NULL, NULL, "final state, in id order"},
+    {NULL, "--frames", NULL, FLAG_TEXT, "FILE.npy", AT(frames_path), NULL, NULL,
+     "initial state and one frame every STEPS steps, warm-up included: shape "
+     "(1 + (warmup + steps)/STEPS, n)"},
+    {NULL, "--forces-out", NULL, FLAG_TEXT, "FILE.npy", AT(forces_path), NULL, NULL,
+     "rho and a of the initial state (id <u4, rho, ax, ay)"},
+    {NULL, "--init-only", NULL, FLAG_SWITCH, NULL, AT(init_only), NULL, NULL,
+     "fill, normalise the mass, compute rho, write --out; no steps"},
+    {"execution", "--variant", NULL, FLAG_TEXT, "NAME", AT(variant), "naive", NULL,
+     "variant to run; see --list-variants"},
+    {NULL, "--threads", NULL, FLAG_COUNT, "N", AT(threads), "1", NULL,
+     "OpenMP threads, for the parallel variants"},
+    {NULL, "--sort-every", NULL, FLAG_COUNT, "K", AT(sort_every), "200", NULL,
+     "steps between re-sorts of the particles by bin, for the variants that sort"},
+    {"information (printed instead of a run)", "--list-variants", NULL, FLAG_SWITCH, NULL,
+     AT(list_variants), NULL, NULL, "the variants and their properties"},
+    {NULL, "--json", NULL, FLAG_SWITCH, NULL, AT(json), NULL, NULL,
+     "with --list-variants: print them as JSON"},
+    {NULL, "--list-flags", NULL, FLAG_SWITCH, NULL, AT(list_flags), NULL, NULL,
+     "this table of flags as JSON (the harness builds its command lines from it)"},
+    {NULL, "--help", "-h", FLAG_SWITCH, NULL, AT(help), NULL, NULL, "this text"},
+};
+
+#define FLAG_COUNT_IN_TABLE (sizeof flags / sizeof flags[0])
+
+__attribute__((format(printf, 2, 3))) static int failure(char err[SPH_ERROR_SIZE],
+                                                         const char *format, ...)
+{
+    va_list args;
+    va_start(args, format);
+    vsnprintf(err, SPH_ERROR_SIZE, format, args);
+    va_end(args);
+    return -1;
+}
+
+static void *destination(sph_options *o, const flag *f)
+{
+    return (char *)o + f->offset;
+}
+
+/* "A,B,C" into count finite numbers. */
+static int parse_list(const char *typed, const char *text, double *values, int count,
+                      char err[SPH_ERROR_SIZE])
+{
+    const char *start = text;
+    for (int i = 0; i < count; ++i) {
+        char *end;
+        errno = 0;
+        values[i] = strtod(start, &end);
+        const char expected = i + 1 < count ? ',' : '\0';
+        if (end == start || *end != expected || errno == ERANGE || !isfinite(values[i]))
+            return failure(err, "%s expects %d comma-separated numbers, got '%s'", typed, count,
+                           text);
+        start = end + 1;
+    }
+    return 0;
+}
+
+static int add_region(sph_options *o, sph_region region, char err[SPH_ERROR_SIZE])
+{
+    sph_region *grown = realloc(o->regions, (o->region_count + 1) * sizeof *grown);
+    if (!grown)
+        return failure(err, "out of memory");
+    o->regions = grown;
+    o->regions[o->region_count++] = region;
+    return 0;
+}
+
+static int parse_region(const flag *f, const char *typed, const char *text, sph_options *o,
+                        char err[SPH_ERROR_SIZE])
+{
+    double v[4];
+    if (f->kind == FLAG_BOX) {
+        if (parse_list(typed, text, v, 4, err) != 0)
+            return -1;
+        if (v[2] <= v[0] || v[3] <= v[1])
+            return failure(err, "%s %s is empty: it needs X0 < X1 and Y0 < Y1", typed, text);
+        const sph_region box = {.kind = SPH_REGION_BOX, .a = {v[0], v[1]}, .b = {v[2], v[3]}};
+        return add_region(o, box, err);
+    }
+    if (parse_list(typed, text, v, 3, err) != 0)
+        return -1;
+    if (v[2] <= 0)
+        return failure(err, "%s %s is empty: its radius must be positive", typed, text);
+    const sph_region circle = {.kind = SPH_REGION_CIRCLE, .a = {v[0], v[1]}, .b = {v[2], 0}};
+    return add_region(o, circle, err);
+}
+
+static int parse_real(const flag *f, const char *typed, const char *text, double *value,
+                      char err[SPH_ERROR_SIZE])
+{
+    char *end;
+    errno = 0;
+    *value = strtod(text, &end);
+    if (end == text || *end != '\0' || errno == ERANGE || !isfinite(*value))
+        return failure(err, "%s expects a number, got '%s'", typed, text);
+    if (f->kind == FLAG_POSITIVE_REAL && !(*value > 0))
+        return failure(err, "%s must be positive, got %s", typed, text);
+    if (f->kind == FLAG_NON_NEGATIVE_REAL && *value < 0)
+        return failure(err, "%s must not be negative, got %s", typed, text);
+    return 0;
+}
+
+static int parse_count(const flag *f, const char *typed, const char *text, long long *value,
+                       char err[SPH_ERROR_SIZE])
+{
+    char *end;
+    errno = 0;
+    *value = strtoll(text, &end, 10);
+    if (end == text || *end != '\0' || errno == ERANGE)
+        return failure(err, "%s expects a whole number, got '%s'", typed, text);
+    if (*value < 0)
+        return failure(err, "%s must not be negative, got %s", typed, text);
+    if (f->kind == FLAG_COUNT && *value == 0)
+        return failure(err, "%s must be positive, got %s", typed, text);
+    return 0;
+}
+
+/* "gravity, pressure, ..., all, none": what --effects takes. */
+static void known_effects(char *text, size_t size)
+{
+    size_t used = 0;
+    text[0] = '\0';
+    for (unsigned bit = 1; bit <= SPH_ALL_EFFECTS; bit <<= 1)
+        if (SPH_ALL_EFFECTS & bit)
+            used += (size_t)snprintf(text + used, size - used, "%s, ", sph_effect_name(bit));
+    snprintf(text + used, size - used, "all, none");
+}
+
+/* Stores the flag's value (text as given, typed as the user wrote the flag). */
+static int apply(const flag *f, const char *typed, const char *text, sph_options *o,
+                 char err[SPH_ERROR_SIZE])
+{
+    void *target = destination(o, f);
+    switch (f->kind) {
+    case FLAG_REAL:
+    case FLAG_POSITIVE_REAL:
+    case FLAG_NON_NEGATIVE_REAL:
+        return parse_real(f, typed, text, target, err);
+    case FLAG_COUNT:
+    case FLAG_NON_NEGATIVE_COUNT:
+        return parse_count(f, typed, text, target, err);
+    case FLAG_TEXT:
+        *(const char **)target = text;
+        return 0;
+    case FLAG_BOX:
+    case FLAG_CIRCLE:
+        return parse_region(f, typed, text, o, err);
+    case FLAG_EFFECTS: {
+        char bad[64], known[128];
+        if (sph_parse_effects(text, target, bad, sizeof bad) == 0)
+            return 0;
+        known_effects(known, sizeof known);
+        return failure(err, "unknown effect '%s' in %s %s (known: %s)", bad, typed, text, known);
+    }
+    case FLAG_SWITCH:
+        *(int *)target = 1;
+        return 0;
+    }
+    return failure(err, "%s: unknown flag kind", typed);
+}
+
+static const flag *find_flag(const char *typed)
+{
+    for (size_t i = 0; i < FLAG_COUNT_IN_TABLE; ++i)
+        if (strcmp(flags[i].name, typed) == 0 ||
+            (flags[i].short_name && strcmp(flags[i].short_name, typed) == 0))
+            return &flags[i];
+    return NULL;
+}
+
+/* The core's physics defaults, then every default_text through the parser. */
+static void set_defaults(sph_options *o)
+{
+    memset(o, 0, sizeof *o);
+    o->params = sph_default_params();
+    char err[SPH_ERROR_SIZE];
+    for (size_t i = 0; i < FLAG_COUNT_IN_TABLE; ++i)
+        if (flags[i].default_text && flags[i].default_text != CORE_DEFAULT)
+            apply(&flags[i], flags[i].name, flags[i].default_text, o, err);
+}
+
+/* The run length and how the flags combine, once every flag is read. */
+static int check_combination(sph_options *o, char err[SPH_ERROR_SIZE])
+{
+    if (o->threads > INT_MAX)
+        return failure(err, "--threads %lld is too large", o->threads);
+    if (!o->steps) {
+        if (o->frames > LLONG_MAX / o->steps_per_frame)
+            return failure(err, "%lld frames (-F) of %lld steps (-f) is too many steps",
+                           o->frames, o->steps_per_frame);
+        o->steps = o->frames * o->steps_per_frame;
+    }
+    if (o->warmup > LLONG_MAX - o->steps)
+        return failure(err, "--warmup %lld plus %lld steps is too many", o->warmup, o->steps);
+    if (o->in && o->region_count)
+        return failure(err, "--in and --box/--circle both give the initial state; use one");
+    return 0;
+}
+
+int sph_parse_options(int argc, char **argv, sph_options *o, char err[SPH_ERROR_SIZE])
+{
+    set_defaults(o);
+    for (int i = 1; i < argc; ++i) {
+        char typed[64];
+        const char *arg = argv[i];
+        const char *equals = strncmp(arg, "--", 2) == 0 ? strchr(arg, '=') : NULL;
+        snprintf(typed, sizeof typed, "%.*s", equals ? (int)(equals - arg) : (int)strlen(arg),
+                 arg);
+        const flag *f = find_flag(typed);
+        if (!f && arg[0] == '-')
+            return failure(err, "unknown flag '%s' (see --help)", typed);
+        if (!f)
+            return failure(err, "unexpected argument '%s' (see --help)", arg);
+        const char *value = NULL;
+        if (f->kind == FLAG_SWITCH) {
+            if (equals)
+                return failure(err, "%s takes no value, got '%s'", typed, equals + 1);
+        } else if (equals) {
+            value = equals + 1;
+        } else if (i + 1 < argc) {
+            value = argv[++i];
+        } else {
+            return failure(err, "%s needs a value", typed);
+        }
+        if (apply(f, typed, value, o, err) != 0)
+            return -1;
+    }
+    return check_combination(o, err);
+}
+
+void sph_options_free(sph_options *o)
+{
+    free(o->regions);
+    o->regions = NULL;
+    o->region_count = 0;
+}
+
+/* The shortest text that reads back to the same double. */
+static void format_real(double value, char *text, size_t size)
+{
+    for (int digits = 6; digits <= 17; ++digits) {
+        snprintf(text, size, "%.*g", digits, value);
+        if (strtod(text, NULL) == value)
+            return;
+    }
+}
+
+/* A flag's default as the flag would take it; "" when it has none. */
+static void default_of(const flag *f, const sph_options *defaults, char *text, size_t size)
+{
+    text[0] = '\0';
+    if (f->default_text == CORE_DEFAULT)
+        format_real(*(const double *)((const char *)defaults + f->offset), text, size);
+    else if (f->default_text)
+        snprintf(text, size, "%s", f->default_text);
+}
+
+void sph_print_help(FILE *out)
+{
+    sph_options defaults;
+    set_defaults(&defaults);
+    char known[128];
+    known_effects(known, sizeof known);
+    fputs("usage: sph [flags]\n"
+          "Runs a 2D SPH simulation with one variant and prints one JSON line on stdout.\n"
+          "A value follows its flag, or '=' after a long flag (--steps=7).\n",
+          out);
+    for (size_t i = 0; i < FLAG_COUNT_IN_TABLE; ++i) {
+        const flag *f = &flags[i];
+        if (f->section)
+            fprintf(out, "\n%s:\n", f->section);
+        char usage[64], value[64];
+        snprintf(usage, sizeof usage, "%s%s%s%s%s", f->short_name ? f->short_name : "",
+                 f->short_name ? ", " : "", f->name, f->metavar ? " " : "",
+                 f->metavar ? f->metavar : "");
+        default_of(f, &defaults, value, sizeof value);
+        fprintf(out, "  %-30s %s", usage, f->help);
+        if (f->kind == FLAG_EFFECTS)
+            fprintf(out, " of %s", known);
+        fprintf(out, value[0] ? " (%s)\n" : "%s\n", value);
+    }
+    sph_options_free(&defaults);
+    fputs("\nExit status: 0 ok; 1 bad input (one line on stderr); 3 the run went unstable (the\n"
+          "JSON line names the problem, the step and the particle id).\n"
+          "JSON keys: variant parallel precision n steps threads dt h rho0 k mu g mass effects\n"
+          "warmup_steps seconds phases{prepare,density,accel,integrate} ns_per_particle_step\n"
+          "kinetic_energy potential_energy momentum centre_of_mass max_abs_density_deviation\n"
+          "coincident_pairs pair_candidates pair_interactions status failed_step\n"
+          "failed_particle time build\n",
+          out);
+}
+
+void sph_print_flags_json(FILE *out)
+{
+    sph_options defaults;
+    set_defaults(&defaults);
+    fputs("{\"flags\": [", out);
+    for (size_t i = 0; i < FLAG_COUNT_IN_TABLE; ++i) {
+        const flag *f = &flags[i];
+        char value[64];
+        default_of(f, &defaults, value, sizeof value);
+        fputs(i ? ", {" : "{", out);
+        sph_json_string_field(out, "name", f->name, 0);
+        sph_json_string_field(out, "short", f->short_name, 0);
+        sph_json_string_field(out, "kind", kind_names[f->kind], 0);
+        sph_json_string_field(out, "metavar", f->metavar, 0);
+        sph_json_string_field(out, "default", value[0] ? value : NULL, 0);
+        sph_json_string_field(out, "scene_key", f->scene_key, 0);
+        sph_json_string_field(out, "help", f->help, 1);
+        fputs("}", out);
+    }
+    fputs("], \"effects\": [", out);
+    const char *separator = "";
+    for (unsigned bit = 1; bit <= SPH_ALL_EFFECTS; bit <<= 1) {
+        if (!(SPH_ALL_EFFECTS & bit))
+            continue;
+        fputs(separator, out);
+        sph_json_string(out, sph_effect_name(bit));
+        separator = ", ";
+    }
+    fputs("]}\n", out);
+    sph_options_free(&defaults);
+}

@@ -1,0 +1,105 @@
+#include "record.h"
+
+#include "core/effects.h"
+#include "json.h"
+
+#ifndef SPH_COMPILER
+#define SPH_COMPILER "unknown"
+#endif
+#ifndef SPH_CFLAGS
+#define SPH_CFLAGS "unknown"
+#endif
+
+static void pair_field(FILE *out, const char *key, const double value[2])
+{
+    fprintf(out, "\"%s\": [", key);
+    sph_json_number(out, value[0]);
+    fputs(", ", out);
+    sph_json_number(out, value[1]);
+    fputs("], ", out);
+}
+
+static void effects_field(FILE *out, unsigned effects)
+{
+    fputs("\"effects\": [", out);
+    const char *separator = "";
+    for (unsigned bit = 1; bit <= SPH_ALL_EFFECTS; bit <<= 1) {
+        if (effects & bit) {
+            fputs(separator, out);
+            sph_json_string(out, sph_effect_name(bit));
+            separator = ", ";
+        }
+    }
+    fputs("], ", out);
+}
+
+static void phases_field(FILE *out, const sph_phase_seconds *phases)
+{
+    fputs("\"phases\": {", out);
+    sph_json_number_field(out, "prepare", phases->prepare, 0);
+    sph_json_number_field(out, "density", phases->density, 0);
+    sph_json_number_field(out, "accel", phases->accel, 0);
+    sph_json_number_field(out, "integrate", phases->integrate, 1);
+    fputs("}, ", out);
+}
+
+/* Pair counts of the timed steps; the coincident ones over the whole run,
+ * in pairs (a gather meets each pair pair_visits times). */
+static void pairs_fields(FILE *out, const sph_variant *variant, const sph_state *s,
+                         const sph_run_result *r)
+{
+    fprintf(out, "\"coincident_pairs\": %lld, \"pair_candidates\": %lld, "
+                 "\"pair_interactions\": %lld, ",
+            s->pairs.coincident / variant->pair_visits,
+            s->pairs.candidates - r->timed_pairs_start.candidates,
+            s->pairs.interactions - r->timed_pairs_start.interactions);
+}
+
+static void status_fields(FILE *out, const sph_run_result *r)
+{
+    sph_json_string_field(out, "status", sph_stability_name(r->stability), 0);
+    if (r->stability == SPH_STABLE)
+        fputs("\"failed_step\": null, \"failed_particle\": null, ", out);
+    else
+        fprintf(out, "\"failed_step\": %lld, \"failed_particle\": %u, ", r->failed_step,
+                r->failed_particle);
+}
+
+void sph_print_record(FILE *out, const sph_variant *variant, const sph_run_config *config,
+                      const sph_state *s, const sph_run_result *r)
+{
+    const sph_observables obs = sph_observe(s);
+    const double particle_steps = (double)s->n * (double)r->steps_done;
+    fputs("{", out);
+    sph_json_string_field(out, "variant", variant->name, 0);
+    sph_json_bool_field(out, "parallel", variant->parallel, 0);
+    sph_json_string_field(out, "precision", SPH_PRECISION, 0);
+    fprintf(out, "\"n\": %zu, \"steps\": %lld, \"threads\": %d, ", s->n, r->steps_done,
+            config->threads);
+    sph_json_number_field(out, "dt", s->params.dt, 0);
+    sph_json_number_field(out, "h", s->params.h, 0);
+    sph_json_number_field(out, "rho0", s->params.rho0, 0);
+    sph_json_number_field(out, "k", s->params.k, 0);
+    sph_json_number_field(out, "mu", s->params.mu, 0);
+    sph_json_number_field(out, "g", s->params.g, 0);
+    sph_json_number_field(out, "mass", s->mass, 0);
+    effects_field(out, s->effects);
+    fprintf(out, "\"warmup_steps\": %lld, ", r->warmup_done);
+    sph_json_number_field(out, "seconds", r->seconds, 0);
+    phases_field(out, &r->phases);
+    sph_json_number_field(out, "ns_per_particle_step",
+                          particle_steps > 0 ? 1e9 * r->seconds / particle_steps : 0, 0);
+    sph_json_number_field(out, "kinetic_energy", obs.kinetic_energy, 0);
+    sph_json_number_field(out, "potential_energy", obs.potential_energy, 0);
+    pair_field(out, "momentum", obs.momentum);
+    pair_field(out, "centre_of_mass", obs.centre_of_mass);
+    sph_json_number_field(out, "max_abs_density_deviation", obs.max_abs_density_deviation, 0);
+    pairs_fields(out, variant, s, r);
+    status_fields(out, r);
+    sph_json_number_field(out, "time", s->time, 0);
+    fputs("\"build\": {", out);
+    sph_json_string_field(out, "compiler", SPH_COMPILER, 0);
+    sph_json_string_field(out, "flags", SPH_CFLAGS, 1);
+    fputs("}}\n", out);
+    fflush(out);
+}
