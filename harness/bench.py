@@ -16,6 +16,7 @@ from typing import Any
 
 from harness.build import REPO_ROOT
 from harness.errors import HarnessInputError
+from harness.files import portable
 from harness.study import StudyWriter
 
 BENCH_COLUMNS = (
@@ -36,9 +37,14 @@ def run_bench(binary: Path, results_dir: Path, flags: list[str], repo_root: Path
     if not Path(binary).is_file():
         raise HarnessInputError(f"{binary} not found: build it with `make bin/sph-bench` (needs libbenchmark-dev)")
     writer = StudyWriter(results_dir, "bench", "bench", {"flags": flags}, repo_root, columns=BENCH_COLUMNS)
-    out = writer.folder / "bench.json"
-    command = [str(binary), *flags, f"--benchmark_out={out}", "--benchmark_out_format=json"]
-    done = subprocess.run(command, stdout=sys.stderr, check=False)
+    out = Path(writer.folder / "bench.json").resolve()
+    # Run from the repository by a relative name where it is inside it, so that the
+    # library's context (its "executable") names no machine's absolute path.
+    command = [str(portable(Path(binary).resolve(), repo_root)), *flags, f"--benchmark_out={out}",
+               "--benchmark_out_format=json"]
+    if not command[0].startswith("/"):
+        command[0] = "./" + command[0]
+    done = subprocess.run(command, stdout=sys.stderr, check=False, cwd=repo_root)
     if done.returncode != 0 or not out.exists():
         writer.finish(interrupted=True)
         raise BenchError(f"{binary} failed (exit {done.returncode}); partial output in {writer.folder}")
@@ -76,12 +82,22 @@ def ingest(json_path: Path, writer: StudyWriter) -> None:
             big_o.setdefault(family, {})[entry["aggregate_name"]] = {
                 key: entry.get(key) for key in ("big_o", "real_coefficient", "rms")}
     writer.finish(extra={
+        "build": build_of(context),
         "library_version": version,
         "library_version_source": source,
         "google_benchmark_context": context,
         "google_benchmark_big_o": big_o,
         "google_benchmark_big_o_note": "the library's own BigO fits (no intercept); shown beside the harness's fits",
     })
+
+
+def build_of(context: dict[str, Any]) -> dict[str, Any] | None:
+    """The build as bin/sph-bench records it in its context: the library's compiler and
+    flags (the timed code, as in the driver's JSON line) and the benchmark file's own."""
+    if "sph_compiler" not in context:
+        return None
+    return {"compiler": context.get("sph_compiler"), "flags": context.get("sph_flags"),
+            "bench_compiler": context.get("sph_bench_compiler"), "bench_flags": context.get("sph_bench_flags")}
 
 
 def bench_row(entry: dict[str, Any]) -> dict[str, Any] | None:

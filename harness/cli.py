@@ -16,29 +16,25 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from harness.analysis import bench_report, thread_report
 from harness.bench import BenchError, run_bench
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.check import check_scene
 from harness.driver import RunError
-from harness.errors import check_positive
-from harness.fit import DEFAULT_MIN_N
+from harness.errors import HarnessInputError, check_positive
+from harness.fit import DEFAULT_MIN_N, fit_variants
 from harness.provenance import physical_cores
-from harness.report import bench_report, find_studies, thread_report, write_report
+from harness.report import write_report
 from harness.run import run_scene, summarise
-from harness.study import latest_study, load_study, require_kind
-from harness.sweep import (
-    DEFAULT_HS,
+from harness.runner import (
     DEFAULT_MAX_STEPS,
     DEFAULT_MIN_STEPS,
-    DEFAULT_PAIR_BUDGET,
     DEFAULT_TARGET_SECONDS,
+    DEFAULT_TIMEOUT,
     DEFAULT_WARMUP,
-    PRESETS,
-    SweepConfig,
-    describe_outcome,
-    fit_variants,
-    run_n_sweep,
 )
+from harness.study import find_studies, load_study
+from harness.sweep import DEFAULT_HS, DEFAULT_PAIR_BUDGET, PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
 from harness.threads import THREAD_PRESETS, ThreadSweepConfig, default_thread_counts, run_thread_sweep
 
 BAD_INPUT_EXIT = 2
@@ -50,8 +46,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.handler(args)
-    except ValueError as exc:
-        # SceneError, ParticleFileError, HarnessInputError, FitError: all bad input.
+    except HarnessInputError as exc:
+        # SceneError, ParticleFileError, StudyError, FitError: the user's input; anything
+        # else that escapes is a bug and keeps its traceback.
         return _fail(str(exc), BAD_INPUT_EXIT)
     except (BuildError, RunError, BenchError) as exc:
         return _fail(str(exc), FAILED_EXIT)
@@ -72,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = commands.add_parser("run", help="run one scene and store run.json + final.npy")
     run.add_argument("scene", type=Path, help="scene file (TOML)")
-    run.add_argument("--variant", default="naive", help="variant name (default: naive)")
+    run.add_argument("--variant", help="variant name (default: the driver's, see bin/sph --help)")
     run.add_argument("--steps", type=int, help="number of steps (default: the scene's run length)")
     run.add_argument("--threads", type=int, default=1, help="threads (default: 1)")
     run.add_argument("--out-dir", type=Path, help="folder for run.json and final.npy "
@@ -116,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     threads = commands.add_parser("sweep-threads", help="time per step vs threads at one n; a study folder")
     threads.add_argument("--variants", type=_names, default=(),
-                         help="comma list (default: every registered variant but naive)")
+                         help="comma list (default: every O(n) variant, by the registry's cost_exponent)")
     threads.add_argument("--preset", choices=sorted(THREAD_PRESETS), default="quick",
                          help="; ".join(f"{name}: {p.description}" for name, p in THREAD_PRESETS.items())
                          + " (default: quick)")
@@ -126,15 +123,17 @@ def build_parser() -> argparse.ArgumentParser:
                          "of two up to twice the cores)")
     threads.add_argument("--repetitions", type=int, help="fresh processes per point (default: the preset's)")
     threads.add_argument("--steps", type=int, help="timed steps per run (default: from a pilot run per variant)")
-    threads.add_argument("--target-seconds", type=float, default=0.3, help="timed seconds per run (default: 0.3)")
+    threads.add_argument("--target-seconds", type=float, default=DEFAULT_TARGET_SECONDS,
+                         help=f"timed seconds per run (default: {DEFAULT_TARGET_SECONDS:g})")
     _add_study_options(threads, "threads")
     threads.set_defaults(handler=_threads_command)
 
-    check = commands.add_parser("check", help="every variant vs the double naive oracle on a scene")
+    check = commands.add_parser("check", help="every variant vs the double-precision oracle on a scene")
     check.add_argument("scene", type=Path, help="scene file (TOML)")
     check.add_argument("--variants", type=_names, default=(), help="comma list (default: all)")
     check.add_argument("--steps", type=int, default=50, help="steps of the short run (default: 50)")
-    check.add_argument("--timeout", type=float, default=3600.0, help="seconds per driver run (default: 3600)")
+    check.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
+                       help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
     check.set_defaults(handler=_check_command)
 
     fit = commands.add_parser("fit", help="print the fits of a results folder")
@@ -181,7 +180,8 @@ def _add_driver_options(parser: argparse.ArgumentParser) -> None:
                         help="which build to run (default: float)")
     parser.add_argument("--binary", type=Path,
                         help="driver to run, skipping `make` (default: build, then bin/sph or bin/sph-double)")
-    parser.add_argument("--timeout", type=float, default=3600.0, help="seconds per driver run (default: 3600)")
+    parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
+                        help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
 
 
 def _run_command(args: argparse.Namespace) -> int:
@@ -280,8 +280,8 @@ def _fit_command(args: argparse.Namespace) -> int:
     study = load_study(args.folder)
     if study.kind == "n_sweep":
         min_n = args.min_n if args.min_n is not None else study.meta.get("settings", {}).get("min_n", DEFAULT_MIN_N)
-        outcome = fit_variants(study.folder, study.runs, float(min_n))
-        print(describe_outcome(outcome))
+        fits, errors = fit_variants(study.runs, float(min_n))
+        print(describe_outcome(SweepOutcome(study.folder, study.runs, fits, errors)))
         return 0
     if study.kind == "bench":
         print(bench_report(study).fits.to_string(index=False))
@@ -300,8 +300,7 @@ def _bench_command(args: argparse.Namespace) -> int:
 
 
 def _report_command(args: argparse.Namespace) -> int:
-    n_study, thread_study = find_studies(args.results_dir, args.n_sweep, args.thread_sweep)
-    bench_study = require_kind(load_study(args.bench) if args.bench else latest_study(args.results_dir, "bench"), "bench")
+    n_study, thread_study, bench_study = find_studies(args.results_dir, args.n_sweep, args.thread_sweep, args.bench)
     for path in write_report(n_study, thread_study, args.reports_dir, bench_study):
         print(f"wrote {path}")
     return 0

@@ -1,4 +1,5 @@
-"""Running bin/sph as a subprocess and reading its one JSON line."""
+"""Running bin/sph: its command lines, built from its own flag table; its
+variant registry; one run as a subprocess and its one JSON line."""
 
 from __future__ import annotations
 
@@ -6,10 +7,13 @@ import json
 import os
 import subprocess
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from harness.errors import HarnessInputError
+from harness.flags import FlagTable, FlagTableError
+from harness.registry import Registry, RegistryError
+from harness.scene import Scene
 
 # The driver's exit status for a run that went unstable (NaN/Inf or an escape);
 # it still prints its JSON line, with status and the failing step and particle.
@@ -29,6 +33,70 @@ class RunError(RuntimeError):
     def unstable(self) -> bool:
         """True for a run that was set up fine but blew up (the result is still a measurement)."""
         return self.returncode == UNSTABLE_EXIT and self.result is not None
+
+
+@dataclass(frozen=True)
+class Driver:
+    """One driver binary and what it says about itself (its flags and variants)."""
+
+    binary: Path
+    flags: FlagTable
+    registry: Registry
+
+    @classmethod
+    def load(cls, binary: Path, timeout: float = 60.0) -> Driver:
+        """Ask the binary for its flag table and registry."""
+        try:
+            flags = FlagTable.from_json(_query(binary, ["--list-flags"], timeout))
+            registry = Registry.from_json(_query(binary, ["--list-variants", "--json"], timeout))
+        except (FlagTableError, RegistryError) as exc:
+            raise RunError(f"{binary}: {exc} (rebuild it with `make`)", None, None, "") from None
+        return cls(Path(binary), flags, registry)
+
+    def command(self, scene: Scene, variant: str, initial_state: Path | None = None,
+                **options: Any) -> list[str]:
+        """The command line that runs `scene` with `variant`.
+
+        Every flag with a scene key gets the scene's value, passed explicitly so
+        that the command alone reproduces the run; `initial_state` replaces the
+        scene's fluid regions (--in); `options` are flags by key (`steps=5`,
+        `threads=2`, `init_only=True`, `out=path`) and override the scene's.
+        """
+        values: dict[str, Any] = {}
+        for flag in self.flags:
+            if flag.scene_key is not None:
+                values[flag.key] = scene.value_for(flag)
+        if initial_state is not None:
+            for flag in self.flags.scene_flags("fluid"):
+                values.pop(flag.key)
+            values["in"] = initial_state
+        values.update(options, variant=variant)
+        command = [str(self.binary)]
+        for key, value in values.items():
+            flag = self.flags.by_key(key)
+            if flag.kind in ("box", "circle"):
+                for region in value:
+                    command += [flag.name, flag.text(region)]
+            else:
+                command += self.flags.arguments(**{key: value})
+        return command
+
+    def run(self, command: Sequence[str], timeout: float, env: Mapping[str, str] | None = None) -> dict[str, Any]:
+        return run_driver(command, timeout, env)
+
+    def write_initial_state(self, scene: Scene, path: Path, timeout: float = 600.0) -> dict[str, Any]:
+        """Have the driver fill the scene's regions and normalise the mass, writing `path`.
+
+        Returns the driver's JSON line (n, mass, ...). The driver fills, so Python and
+        C never disagree on which grid points a region holds; the registry's setup
+        variant computes the densities (an O(n^2) one would be slow at large n).
+        """
+        command = self.command(scene, self.registry.setup.name, init_only=True, out=path)
+        return run_driver(command, timeout)
+
+    def particle_count(self, scene: Scene, timeout: float = 600.0) -> int:
+        """n of the scene's fill, from an --init-only run that writes nothing."""
+        return int(run_driver(self.command(scene, self.registry.setup.name, init_only=True), timeout)["n"])
 
 
 def run_driver(command: Sequence[str], timeout: float, env: Mapping[str, str] | None = None) -> dict[str, Any]:
@@ -57,16 +125,26 @@ def run_driver(command: Sequence[str], timeout: float, env: Mapping[str, str] | 
     return result
 
 
-def list_variants(binary: Path, timeout: float = 60.0) -> dict[str, str]:
-    """The variant registry as the driver reports it: name -> description."""
-    command = [str(binary), "--list-variants", "--json"]
+def openmp_environment(threads: int) -> dict[str, str]:
+    """Threads set explicitly and pinned, one per core, packed: every run alike."""
+    return {"OMP_NUM_THREADS": str(threads), "OMP_PROC_BIND": "close", "OMP_PLACES": "cores"}
+
+
+def _query(binary: Path, arguments: list[str], timeout: float) -> Any:
+    """The JSON a driver prints for an information flag."""
+    command = [str(binary), *arguments]
     try:
         done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
     except FileNotFoundError:
         raise RunError(f"driver not found: {binary} (build it with `make`)", None, None, "") from None
+    except subprocess.TimeoutExpired:
+        raise RunError(f"{' '.join(command)} timed out after {timeout:g} s", None, None, "") from None
     if done.returncode != 0:
-        raise RunError(f"{binary} --list-variants failed: {_last_line(done.stderr)}", done.returncode, None, done.stderr)
-    return {row["name"]: row["description"] for row in json.loads(done.stdout)["variants"]}
+        raise RunError(f"{' '.join(command)} failed: {_last_line(done.stderr)}", done.returncode, None, done.stderr)
+    try:
+        return json.loads(done.stdout)
+    except json.JSONDecodeError:
+        raise RunError(f"{' '.join(command)} printed no JSON: {done.stdout[:200]!r}", 0, None, done.stderr) from None
 
 
 def _parse_json_line(stdout: str) -> dict[str, Any] | None:
@@ -99,18 +177,3 @@ def _text(stream: bytes | str | None) -> str:
     if stream is None:
         return ""
     return stream.decode(errors="replace") if isinstance(stream, bytes) else stream
-
-
-def check_variants(binary: Path, variants: Sequence[str]) -> None:
-    """HarnessInputError unless every name is in the driver's registry."""
-    known = list_variants(binary)
-    unknown = [name for name in variants if name not in known]
-    if unknown:
-        raise HarnessInputError(
-            f"unknown variant {', '.join(map(repr, unknown))} (the driver knows: {', '.join(known) or 'none'})"
-        )
-
-
-def openmp_environment(threads: int) -> dict[str, str]:
-    """Threads set explicitly and pinned, one per core, packed: every run alike."""
-    return {"OMP_NUM_THREADS": str(threads), "OMP_PROC_BIND": "close", "OMP_PLACES": "cores"}

@@ -1,9 +1,13 @@
-"""Errors shared across the harness; the CLI maps each kind to an exit status."""
+"""The harness's own input errors. Every error a user can cause with a bad
+scene, option, particle file or results folder is a HarnessInputError (or a
+subclass, SceneError, ParticleFileError, StudyError, FitError), and only that
+class maps to the CLI's exit status 2; anything else that escapes is a bug
+and is reported as one."""
 
 import math
 
 
-class HarnessInputError(ValueError):
+class HarnessInputError(Exception):
     """Bad input to the harness itself (unknown variant, empty h list, ...): exit 2."""
 
 

@@ -1,11 +1,18 @@
-"""Atomic file writes: every output appears whole or not at all (DESIGN.md section 8)."""
+"""Atomic file writes: every output appears whole or not at all
+(docs/design.md section 8); safe names for result folders; paths as they are
+stored in committed results (relative to the repository)."""
 
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
+
+# Scene and study names become parts of folder names.
+SAFE_NAME = re.compile(r"[A-Za-z0-9_-]+")
 
 
 def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
@@ -48,3 +55,22 @@ def check_writable_dir(path: Path) -> None:
     path.mkdir(parents=True, exist_ok=True)
     with tempfile.NamedTemporaryFile(dir=path, prefix=".probe.", delete=True):
         pass
+
+
+def is_safe_name(name: object) -> bool:
+    """Letters, digits, '_' and '-' only, at least one: usable in a folder name."""
+    return isinstance(name, str) and SAFE_NAME.fullmatch(name) is not None
+
+
+def portable(value: Any, repo_root: Path) -> Any:
+    """`value` with the repository's absolute path taken out, so that stored results
+    name files relative to the repository (a clone elsewhere reads them the same);
+    paths outside the repository, and anything not a path or string, unchanged."""
+    if isinstance(value, Path):
+        value = str(value)
+    if not isinstance(value, str):
+        return value
+    root = str(Path(repo_root).resolve())
+    if value == root:
+        return "."
+    return value.replace(root + os.sep, "")

@@ -13,14 +13,20 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from harness.errors import HarnessInputError
+
 # Below about a thousand particles the O(n) integrator, the walls and the
 # per-step overheads are a visible share of a step, which flattens the curve
 # and would bias an O(n^2) slope low; the fit starts above that.
 DEFAULT_MIN_N = 1000
 MIN_POINTS = 3
+FIT_NOTE = (
+    "Theil-Sen fit of log(seconds_per_step) on log(n) over every repetition with status ok and "
+    "n >= min_n; below min_n the O(n) integrator and per-step overheads flatten the curve"
+)
 
 
-class FitError(ValueError):
+class FitError(HarnessInputError):
     """Too few usable points for a fit with an interval."""
 
 
@@ -92,6 +98,19 @@ def loglog_slope(
         n_max=float(xs.max()),
         min_n=float(min_n),
     )
+
+
+def fit_variants(frame: pd.DataFrame, min_n: float) -> tuple[dict[str, SlopeFit], dict[str, str]]:
+    """One log-log fit per variant over its ok rows; for the variants that cannot be
+    fitted, why."""
+    fits, errors = {}, {}
+    if not frame.empty:
+        for variant, rows in frame.groupby("variant", sort=True):
+            try:
+                fits[str(variant)] = loglog_slope(rows[rows["status"] == "ok"], min_n=min_n)
+            except FitError as exc:
+                errors[str(variant)] = str(exc)
+    return fits, errors
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The particle record format, defined once for the whole harness (DESIGN.md section 3).
+"""The particle record format, defined once for the whole harness (docs/design.md section 3).
 
 A particle file is a NumPy .npy file of records `id <u4, x, y, vx, vy, rho`, the
 floats being `<f4` (bin/sph) or `<f8` (bin/sph-double). A final-state file is
@@ -12,13 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.errors import HarnessInputError
 from harness.files import write_atomically
 
 FLOAT_TYPES = {"float": "<f4", "double": "<f8"}
 FIELDS = ("x", "y", "vx", "vy", "rho")
 
 
-class ParticleFileError(ValueError):
+class ParticleFileError(HarnessInputError):
     """A particle file that is missing, unreadable or not in our format."""
 
 

@@ -7,14 +7,13 @@ import json
 import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
-from harness.driver import RunError, openmp_environment, run_driver
+from harness.driver import Driver, RunError, openmp_environment
 from harness.provenance import utc_now
-from harness.scene import Scene, driver_command
+from harness.scene import Scene
 
 
 @dataclass(frozen=True)
@@ -32,18 +31,19 @@ class Point:
     repetition: int
 
 
-def run_point(point: Point, binary: Path, cores: int, timeout: float, bar: tqdm | None = None) -> tuple[dict[str, Any], dict[str, Any] | None]:
+def run_point(point: Point, driver: Driver, cores: int, timeout: float,
+              bar: tqdm | None = None) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """Run the point in a fresh process; return its row and the build record.
 
     An unstable run is kept as a row (its status says so, it is never fitted)
     with a warning; any other driver failure raises RunError.
     """
-    command = driver_command(point.scene, binary, point.variant, steps=point.steps,
-                             extra=["--threads", str(point.threads), "--warmup", str(point.warmup)])
+    command = driver.command(point.scene, point.variant, steps=point.steps, threads=point.threads,
+                             warmup=point.warmup)
     date = utc_now().isoformat(timespec="seconds")
     started = time.monotonic()
     try:
-        result = run_driver(command, timeout, env=openmp_environment(point.threads))
+        result = driver.run(command, timeout, env=openmp_environment(point.threads))
     except RunError as exc:
         if not exc.unstable:
             raise RunError(f"{point.study} point h={point.h:g} variant={point.variant} threads={point.threads}: {exc}",

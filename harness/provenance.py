@@ -1,4 +1,4 @@
-"""Where and from what a measurement came: commit, host, CPU, date (DESIGN.md section 7)."""
+"""Where and from what a measurement came: commit, host, CPU, date (docs/design.md section 7)."""
 
 from __future__ import annotations
 

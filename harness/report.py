@@ -1,117 +1,33 @@
 """`python -m harness report`: regenerate reports/ from results alone.
 
-Reads the newest n-sweep and thread-sweep study under results/ (or the
-folders given), recomputes every statistic from runs.csv, and writes
-n_sweep.png, threads.png, phases.png and REPORT.md. Nothing is rerun.
+Takes the studies (the newest of each kind under results/, or the folders
+given), has harness/analysis.py recompute every statistic from their
+runs.csv, and renders n_sweep.png, threads.png, phases.png, bench.png and
+REPORT.md. Nothing is rerun.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from harness.analysis import (
+    PHASES,
+    BenchReport,
+    NSweepReport,
+    ThreadReport,
+    bench_report,
+    n_sweep_report,
+    thread_report,
+)
 from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, write_text_atomically
-from harness.fit import DEFAULT_MIN_N, AmdahlFit, FitError, SlopeFit, amdahl_fit, karp_flatt, loglog_slope
 from harness.plot import plot_bench, plot_n_sweep, plot_phases, plot_threads
-from harness.stats import MIN_REPETITIONS_FOR_INTERVAL, median_interval
-from harness.study import Study, StudyError, latest_study, load_study, require_kind
-from harness.sweep import fit_variants
-
-PHASES = ("prepare", "density", "accel", "integrate")
-
-
-def point_summary(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per (variant, n, threads): median seconds per step with its interval, and medians of the rest."""
-    records = []
-    ok = runs[runs["status"] == "ok"]
-    for (variant, n, threads), rows in ok.groupby(["variant", "n", "threads"], sort=True):
-        interval = median_interval(rows["seconds_per_step"].to_numpy())
-        steps = rows["steps"].to_numpy(dtype=float)
-        record: dict[str, Any] = dict(
-            variant=variant, n=int(n), threads=int(threads), samples=interval.samples,
-            median=interval.median, low=interval.low, high=interval.high, coverage=interval.coverage,
-            noisy=interval.noisy, ns_per_particle_step=float(rows["ns_per_particle_step"].median()),
-            parallel=bool(rows["parallel"].astype(str).str.lower().eq("true").any()) if "parallel" in rows else False,
-            oversubscribed=bool(rows["oversubscribed"].astype(str).str.lower().eq("true").any()) if "oversubscribed" in rows else False,
-        )
-        for phase in PHASES:
-            column = f"phases_{phase}"
-            record[phase] = float(np.median(rows[column].to_numpy(dtype=float) / steps)) if column in rows else float("nan")
-        records.append(record)
-    return pd.DataFrame(records)
-
-
-@dataclass(frozen=True)
-class NSweepReport:
-    summary: pd.DataFrame
-    fits: dict[str, SlopeFit]
-    fit_errors: dict[str, str]
-    common_n: int | None
-    skipped: pd.DataFrame
-    min_n: float
-
-
-def n_sweep_report(study: Study) -> NSweepReport:
-    min_n = float(study.meta.get("settings", {}).get("min_n", DEFAULT_MIN_N))
-    if study.ok_runs.empty:
-        raise StudyError(f"{study.folder}: no successful runs to report")
-    summary = point_summary(study.runs)
-    outcome = fit_variants(study.folder, study.runs, min_n)
-    fits, errors = outcome.fits, outcome.fit_errors
-    common_n = None
-    if not summary.empty:
-        per_variant = [set(rows["n"]) for _, rows in summary.groupby("variant")]
-        common = set.intersection(*per_variant)
-        common_n = max(common) if common else None
-    skipped = study.runs[study.runs["status"] == "skipped"]
-    return NSweepReport(summary, fits, errors, common_n, skipped, min_n)
-
-
-@dataclass(frozen=True)
-class ThreadReport:
-    summary: pd.DataFrame
-    amdahl: dict[str, AmdahlFit]
-    amdahl_errors: dict[str, str]
-    best_serial: str | None
-    cores: int
-
-
-def thread_report(study: Study) -> ThreadReport:
-    cores = int(study.meta.get("settings", {}).get("cores") or study.meta.get("machine", {}).get("cores") or 1)
-    summary = point_summary(study.runs)
-    if summary.empty:
-        raise StudyError(f"{study.folder}: no successful runs to report")
-    one_thread = summary[summary["threads"] == 1]
-    if one_thread.empty:
-        raise StudyError(f"{study.folder}: no successful 1-thread run: speedups are measured against one")
-    serial = one_thread[~one_thread["parallel"]]
-    baseline_rows = serial if not serial.empty else one_thread
-    best = baseline_rows.loc[baseline_rows["median"].idxmin()]
-    best_time = float(best["median"])
-    own = one_thread.set_index("variant")["median"]
-    summary["speedup_vs_best_serial"] = best_time / summary["median"]
-    summary["speedup_vs_own"] = summary["variant"].map(own) / summary["median"]
-    # The interval of the speedup from the intervals of this point's time.
-    summary["speedup_own_low"] = summary["variant"].map(own) / summary["high"]
-    summary["speedup_own_high"] = summary["variant"].map(own) / summary["low"]
-    summary["efficiency_vs_best_serial"] = summary["speedup_vs_best_serial"] / summary["threads"]
-    summary["efficiency_vs_own"] = summary["speedup_vs_own"] / summary["threads"]
-    summary["karp_flatt"] = karp_flatt(summary["speedup_vs_own"].to_numpy(), summary["threads"].to_numpy())
-    amdahl, errors = {}, {}
-    for variant, rows in study.ok_runs.groupby("variant", sort=True):
-        if not summary.loc[summary["variant"] == variant, "parallel"].any():
-            continue
-        within_cores = rows[pd.to_numeric(rows["threads"]) <= cores]
-        try:
-            amdahl[str(variant)] = amdahl_fit(within_cores)
-        except FitError as exc:
-            errors[str(variant)] = str(exc)
-    return ThreadReport(summary, amdahl, errors, str(best["variant"]), cores)
+from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
+from harness.study import Study
 
 
 def write_report(n_study: Study | None, thread_study: Study | None, reports_dir: Path,
@@ -124,7 +40,7 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
     except OSError as exc:
         raise HarnessInputError(f"cannot write to {reports_dir}: {exc.strerror or exc}") from exc
     written: list[Path] = []
-    sections = [f"# sphbench report\n\nRegenerated by `make report` from the results alone; nothing is rerun.\n"]
+    sections = ["# sphbench report\n\nRegenerated by `make report` from the results alone; nothing is rerun.\n"]
     # Every statistic first, so that a study that cannot be reported leaves no file half-updated.
     n_result = n_sweep_report(n_study) if n_study is not None else None
     thread_result = thread_report(thread_study) if thread_study is not None else None
@@ -159,12 +75,6 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
     write_text_atomically(report, "\n".join(sections))
     written.append(report)
     return written
-
-
-def find_studies(results_dir: Path, n_folder: Path | None, thread_folder: Path | None) -> tuple[Study | None, Study | None]:
-    n_study = load_study(n_folder) if n_folder else latest_study(results_dir, "n_sweep")
-    thread_study = load_study(thread_folder) if thread_folder else latest_study(results_dir, "thread_sweep")
-    return require_kind(n_study, "n_sweep"), require_kind(thread_study, "thread_sweep")
 
 
 def _scene(study: Study) -> str:
@@ -276,39 +186,6 @@ def thread_section(study: Study, result: ThreadReport) -> str:
     for variant, error in result.amdahl_errors.items():
         lines.append(f"\n- {variant}: no Amdahl fit: {error}")
     return "\n".join(lines) + "\n"
-
-
-@dataclass(frozen=True)
-class BenchReport:
-    summary: pd.DataFrame
-    fits: pd.DataFrame
-
-
-def bench_report(study: Study) -> BenchReport:
-    """Per (kernel, variant, scene, n, threads): medians with intervals; per family: a Theil-Sen slope."""
-    ok = study.ok_runs
-    if ok.empty or "kernel" not in ok.columns:
-        raise StudyError(f"{study.folder}: no successful benchmark runs to report")
-    records = []
-    for key, rows in ok.groupby(["kernel", "variant", "scene", "n", "threads"], sort=True):
-        interval = median_interval(rows["seconds_per_step"].to_numpy())
-        records.append(dict(zip(("kernel", "variant", "scene", "n", "threads"), key),
-                            samples=interval.samples, median=interval.median, low=interval.low, high=interval.high,
-                            noisy=interval.noisy, ns_per_particle=1e9 * interval.median / key[3],
-                            ns_per_candidate=float(rows["ns_per_candidate"].median()),
-                            ns_per_interaction=float(rows["ns_per_interaction"].median())))
-    summary = pd.DataFrame(records)
-    big_o = study.meta.get("google_benchmark_big_o", {})
-    fits = []
-    for (kernel, variant, scene, threads), rows in ok.groupby(["kernel", "variant", "scene", "threads"], sort=True):
-        try:
-            fit = loglog_slope(rows, min_n=0)
-        except FitError:
-            continue
-        library = big_o.get(f"{kernel}/{variant}/{scene}/real_time", {}).get("BigO", {})
-        fits.append(dict(kernel=kernel, variant=variant, scene=scene, threads=int(threads), slope=fit.slope,
-                         low=fit.ci_low, high=fit.ci_high, google_benchmark_big_o=library.get("big_o", "")))
-    return BenchReport(summary, pd.DataFrame(fits))
 
 
 def bench_section(study: Study, result: BenchReport, n_result: NSweepReport | None) -> str:

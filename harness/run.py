@@ -14,13 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from harness.build import REPO_ROOT
-from harness.driver import RunError, check_variants, run_driver
+from harness.driver import Driver, RunError
 from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, write_text_atomically
 from harness.provenance import provenance, utc_now
-from harness.scene import driver_command, load_scene
-
-__all__ = ["RunError", "RunRecord", "run_driver", "run_scene", "summarise"]
+from harness.scene import load_scene
 
 
 @dataclass(frozen=True)
@@ -38,7 +36,7 @@ class RunRecord:
 def run_scene(
     scene_path: Path,
     binary: Path,
-    variant: str = "naive",
+    variant: str | None = None,
     steps: int | None = None,
     threads: int = 1,
     out_dir: Path | None = None,
@@ -51,20 +49,20 @@ def run_scene(
     An unstable run (NaN, escape) is still a result: its run.json is written and
     the record says so. Any other failure writes nothing and raises.
     """
-    scene = load_scene(Path(scene_path))
+    driver = Driver.load(binary)
+    scene = load_scene(Path(scene_path), driver.flags)
     if steps is not None and steps < 1:
         raise HarnessInputError(f"--steps must be >= 1, got {steps}")
     if threads < 1:
         raise HarnessInputError(f"--threads must be >= 1, got {threads}")
-    check_variants(binary, [variant])
+    variant = variant or str(driver.flags.by_key("variant").default_value)
+    driver.registry.check([variant])
     directory, created = _prepare_directory(out_dir, Path(results_dir), scene.name, variant)
-    command = driver_command(
-        scene, binary, variant, steps=steps, extra=["--threads", str(threads), "--out", str(directory / "final.npy")]
-    )
+    command = driver.command(scene, variant, steps=steps, threads=threads, out=directory / "final.npy")
     meta = provenance(repo_root)
     started = time.monotonic()
     try:
-        result = run_driver(command, timeout)
+        result = driver.run(command, timeout)
     except RunError as exc:
         if not exc.unstable:
             if created:

@@ -1,47 +1,43 @@
-"""Scene files: parse, validate, and turn into a driver command line.
+"""Scene files: parse and validate them against the driver's flag table.
 
-A scene is a TOML file. Every key is listed here; any other key is an error.
+A scene is a TOML file (docs/scenes.md). Its keys are the harness's own
+(`name`, `description`, `fluid`) and those the driver's flag table gives a
+scene key (harness/flags.py): `effects`, every `params.KEY` and every
+`run.KEY`, validated by the flag's value kind and defaulting to the flag's
+default. So the shipped table allows:
 
     name = "dam_break"                 # required; letters, digits, '_' and '-'
     description = "..."                # optional
-    effects = ["gravity", "pressure", "viscosity", "walls"]
-                                       # required; any subset, [] for none
-                                       # driver --effects a,b,... (or none)
+    effects = ["gravity", "pressure", "viscosity", "walls"]   # required; [] for none
 
-    [params]                           # optional; each key optional, driver defaults shown
-    h = 0.05                           # kernel radius (> 0)               driver -s
-    dt = 1e-4                          # time step (> 0)                   driver -t
-    rho0 = 1000.0                      # reference density (> 0)           driver -d
-    k = 1000.0                         # bulk modulus (>= 0)               driver -k
-    mu = 0.1                           # viscosity (>= 0)                  driver -v
-    g = 9.8                            # gravity (>= 0, pulls towards -y)  driver -g
-    spacing_factor = 1.3               # fill spacing hh = h / spacing_factor (> 0)
-                                       #                                   driver --spacing-factor
+    [params]                           # optional; each key optional
+    h = 0.05                           # kernel radius (> 0)
+    dt = 1e-4                          # time step (> 0)
+    rho0 = 1000.0                      # reference density (> 0)
+    k = 1000.0                         # bulk modulus (>= 0)
+    mu = 0.1                           # viscosity (>= 0)
+    g = 9.8                            # gravity (>= 0, pulls towards -y)
+    spacing_factor = 1.3               # fill spacing h / spacing_factor (> 0)
 
     [run]                              # optional
-    frames = 400                       # (> 0)                             driver -F
-    steps_per_frame = 100              # (> 0)                             driver -f
+    frames = 400                       # (> 0)
+    steps_per_frame = 100              # (> 0)
     steps = 2000                       # optional (> 0); overrides frames * steps_per_frame
-                                       #                                   driver --steps
 
     [[fluid]]                          # one or more; the fluid is their union
     type = "box"                       # grid points with min <= p < max, per axis
-                                       # driver --box X0,Y0,X1,Y1
     min = [0.0, 0.0]
     max = [0.5, 0.5]
 
     [[fluid]]
     type = "circle"                    # grid points with |p - centre| < radius
-                                       # driver --circle CX,CY,R
     centre = [0.5, 0.3]
     radius = 0.25
 
 Integers are accepted wherever a float is expected. Fill points are
 `(i * hh, j * hh)` for integer i, j, so every region must hold at least one
 of them. With "walls" in effects the domain is the box [0, 1]^2 and every
-region must lie inside it; without walls the domain is unbounded and regions
-may be anywhere. The harness passes every parameter to the driver
-explicitly, so a stored command line reproduces its run on its own.
+region must lie inside it; without walls the domain is unbounded.
 
 Every problem raises one SceneError naming the file and the key, e.g.
 `scenes/x.toml: params.h: must be > 0, got -0.1`.
@@ -51,66 +47,25 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
-from harness.driver import run_driver
+from harness.errors import HarnessInputError
+from harness.files import is_safe_name
+from harness.flags import COUNT_KINDS, REAL_KINDS, Flag, FlagTable, scene_name
 
-EFFECTS = ("gravity", "pressure", "viscosity", "walls")
-TOP_KEYS = ("name", "description", "effects", "params", "run", "fluid")
-RUN_KEYS = ("frames", "steps_per_frame", "steps")
+OWN_TOP_KEYS = ("name", "description", "params", "run", "fluid")
 BOX_KEYS = ("type", "min", "max")
 CIRCLE_KEYS = ("type", "centre", "radius")
-NAME_PATTERN = re.compile(r"[A-Za-z0-9_-]+")
 UNIT_BOX = (0.0, 1.0)
 
 
-class SceneError(ValueError):
+class SceneError(HarnessInputError):
     """A scene file that cannot be used; the message names the file and the key."""
-
-
-@dataclass(frozen=True)
-class Params:
-    """Physical and numerical parameters; defaults are the driver's."""
-
-    h: float = 0.05
-    dt: float = 1e-4
-    rho0: float = 1000.0
-    k: float = 1000.0
-    mu: float = 0.1
-    g: float = 9.8
-    spacing_factor: float = 1.3
-
-    @property
-    def spacing(self) -> float:
-        """The fill grid spacing hh."""
-        return self.h / self.spacing_factor
-
-
-# Parameters that must be > 0; the others (k, mu, g) only >= 0.
-POSITIVE_PARAMS = ("h", "dt", "rho0", "spacing_factor")
-PARAM_FLAGS = (
-    ("h", "-s"),
-    ("dt", "-t"),
-    ("rho0", "-d"),
-    ("k", "-k"),
-    ("mu", "-v"),
-    ("g", "-g"),
-    ("spacing_factor", "--spacing-factor"),
-)
-
-
-@dataclass(frozen=True)
-class RunLength:
-    """How long the driver runs: frames * steps_per_frame, or `steps` when set."""
-
-    frames: int = 400
-    steps_per_frame: int = 100
-    steps: int | None = None
 
 
 @dataclass(frozen=True)
@@ -120,6 +75,10 @@ class Box:
     lo: tuple[float, float]
     hi: tuple[float, float]
 
+    @property
+    def corners(self) -> tuple[float, float, float, float]:
+        return (*self.lo, *self.hi)
+
 
 @dataclass(frozen=True)
 class Circle:
@@ -128,22 +87,49 @@ class Circle:
     centre: tuple[float, float]
     radius: float
 
+    @property
+    def corners(self) -> tuple[float, float, float]:
+        return (*self.centre, self.radius)
+
 
 Region = Box | Circle
+REGION_KINDS = {"box": Box, "circle": Circle}
 
 
 @dataclass(frozen=True)
 class Scene:
+    """A validated scene. params and run hold every key of their section that the
+    driver's table knows, with its default where the file is silent (run.steps:
+    None unless set)."""
+
     name: str
     description: str
     effects: tuple[str, ...]
-    params: Params
-    run: RunLength
+    params: Mapping[str, float]
+    run: Mapping[str, int | None]
     fluid: tuple[Region, ...]
     path: Path | None = field(default=None, compare=False)
+    flags: FlagTable | None = field(default=None, compare=False, repr=False)  # what validated it
+
+    @property
+    def spacing(self) -> float:
+        """The fill grid spacing hh = h / spacing_factor."""
+        return self.params["h"] / self.params["spacing_factor"]
+
+    def value_for(self, flag: Flag) -> Any:
+        """What this scene gives the flag with a scene key: a number, the effects, or its regions."""
+        assert flag.scene_key is not None
+        section, key = flag.scene_key.rpartition(".")[0], scene_name(flag)
+        if section == "params":
+            return self.params[key]
+        if section == "run":
+            return self.run[key]
+        if section == "fluid":
+            return [region.corners for region in self.fluid if isinstance(region, REGION_KINDS[key])]
+        return getattr(self, key)
 
 
-def load_scene(path: Path) -> Scene:
+def load_scene(path: Path, flags: FlagTable) -> Scene:
     """Read and validate a scene file; raises SceneError naming the file and key."""
     path = Path(path)
     try:
@@ -153,21 +139,23 @@ def load_scene(path: Path) -> Scene:
         raise SceneError(f"{path}: cannot read scene file: {exc.strerror or exc}") from exc
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise SceneError(f"{path}: not valid TOML: {exc}") from exc
-    return parse_scene(table, path)
+    return parse_scene(table, flags, path)
 
 
-def parse_scene(table: dict[str, Any], path: Path | None = None) -> Scene:
+def parse_scene(table: dict[str, Any], flags: FlagTable, path: Path | None = None) -> Scene:
     """Validate an already-parsed TOML table (the file name only labels errors)."""
     where = _where(path)
-    _check_keys(table, TOP_KEYS, "", where)
+    top_keys = OWN_TOP_KEYS + tuple(scene_name(flag) for flag in flags.scene_flags(""))
+    _check_keys(table, top_keys, "", where)
     scene = Scene(
         name=_name(table, where),
         description=_optional_str(table, "description", where),
-        effects=_effects(table, where),
-        params=_params(_subtable(table, "params", where), where),
-        run=_run(_subtable(table, "run", where), where),
-        fluid=_fluid(table, where),
+        effects=_effects(table, flags, where),
+        params=_section(_subtable(table, "params", where), flags.scene_flags("params"), "params", where),
+        run=_section(_subtable(table, "run", where), flags.scene_flags("run"), "run", where),
+        fluid=_fluid(table, flags, where),
         path=path,
+        flags=flags,
     )
     validate_geometry(scene)
     return scene
@@ -176,51 +164,25 @@ def parse_scene(table: dict[str, Any], path: Path | None = None) -> Scene:
 def with_params(scene: Scene, **changes: float) -> Scene:
     """A copy of `scene` with some params replaced, validated like a loaded scene."""
     where = _where(scene.path)
+    assert scene.flags is not None, "a scene made by load_scene or parse_scene"
+    by_key = {scene_name(flag): flag for flag in scene.flags.scene_flags("params")}
+    checked = {}
     for key, value in changes.items():
-        if key not in Params.__dataclass_fields__:
+        if key not in by_key:
             raise SceneError(f"{where.label}: params.{key}: unknown key")
-        _check_param(key, value, where)
-    changed = dataclasses.replace(scene, params=dataclasses.replace(scene.params, **changes))
+        checked[key] = _checked_value(by_key[key], value, f"params.{key}", where)
+    params = MappingProxyType({**scene.params, **checked})
+    changed = dataclasses.replace(scene, params=params)
     validate_geometry(changed)
     return changed
 
 
-def driver_command(
-    scene: Scene,
-    binary: Path,
-    variant: str,
-    steps: int | None = None,
-    extra: Sequence[str] = (),
-) -> list[str]:
-    """The bin/sph command line that runs `scene`; `steps` overrides the scene's run length.
-
-    Every parameter is passed explicitly, so the command alone reproduces the run
-    even if the driver's defaults change.
-    """
-    command = [str(binary), "--variant", variant]
-    for key, flag in PARAM_FLAGS:
-        command += [flag, _number_text(getattr(scene.params, key))]
-    command += ["--effects", ",".join(scene.effects) if scene.effects else "none"]
-    command += ["-F", str(scene.run.frames), "-f", str(scene.run.steps_per_frame)]
-    total = steps if steps is not None else scene.run.steps
-    if total is not None:
-        command += ["--steps", str(total)]
-    for region in scene.fluid:
-        command += _region_flags(region)
-    return command + [str(item) for item in extra]
-
-
-def write_initial_state(
-    scene: Scene, binary: Path, path: Path, timeout: float = 600.0, variant: str = "naive"
-) -> dict[str, Any]:
-    """Have the driver fill the scene's regions and normalise the mass, writing `path`.
-
-    Returns the driver's JSON line (n, mass, ...). The driver fills, so Python and
-    C can never disagree on which grid points a region holds. `variant` computes
-    the densities of the mass normalisation (naive's O(n^2) is slow at large n).
-    """
-    command = driver_command(scene, binary, variant, extra=["--init-only", "--out", str(path)])
-    return run_driver(command, timeout)
+def scene_at_h(scene: Scene, h: float) -> Scene:
+    """The scene at kernel radius h, its time step scaled with it, dt = dt_scene * h / h_scene:
+    at a fixed geometry the pair accelerations grow like 1/h, so dt ~ h keeps a dt^2 / h,
+    a step's displacement in units of h, the same at every resolution (the benchmarks use
+    the same rule, sph_params_at_h in variants/core/params.h)."""
+    return with_params(scene, h=h, dt=scene.params["dt"] * h / scene.params["h"])
 
 
 def region_has_grid_point(region: Region, spacing: float) -> bool:
@@ -235,7 +197,7 @@ def region_has_grid_point(region: Region, spacing: float) -> bool:
 def validate_geometry(scene: Scene) -> None:
     """Regions must hold grid points, and lie in the unit box when walls are on."""
     where = _where(scene.path)
-    spacing = scene.params.spacing
+    spacing = scene.spacing
     for index, region in enumerate(scene.fluid):
         key = f"fluid[{index}]"
         if not region_has_grid_point(region, spacing):
@@ -245,19 +207,6 @@ def validate_geometry(scene: Scene) -> None:
             )
         if "walls" in scene.effects:
             _check_inside_unit_box(region, key, where)
-
-
-def _region_flags(region: Region) -> list[str]:
-    if isinstance(region, Box):
-        values = (*region.lo, *region.hi)
-        return ["--box", ",".join(_number_text(v) for v in values)]
-    values = (*region.centre, region.radius)
-    return ["--circle", ",".join(_number_text(v) for v in values)]
-
-
-def _number_text(value: float) -> str:
-    # repr is the shortest text that reads back to the same double.
-    return repr(float(value))
 
 
 @dataclass(frozen=True)
@@ -291,8 +240,7 @@ def _name(table: dict[str, Any], where: _Where) -> str:
     if "name" not in table:
         raise where.error("name", "missing")
     name = table["name"]
-    # The name becomes part of result folder names, so keep it file-name safe.
-    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+    if not is_safe_name(name):
         raise where.error("name", f"must be a non-empty string of letters, digits, '_' or '-', got {name!r}")
     return name
 
@@ -304,50 +252,53 @@ def _optional_str(table: dict[str, Any], key: str, where: _Where) -> str:
     return value
 
 
-def _effects(table: dict[str, Any], where: _Where) -> tuple[str, ...]:
+def _effects(table: dict[str, Any], flags: FlagTable, where: _Where) -> tuple[str, ...]:
+    known = flags.effects
     if "effects" not in table:
-        raise where.error("effects", f"missing (a list from {', '.join(EFFECTS)}, or [])")
+        raise where.error("effects", f"missing (a list from {', '.join(known)}, or [])")
     effects = table["effects"]
     if not isinstance(effects, list):
         raise where.error("effects", f"must be a list of strings, got {effects!r}")
     for effect in effects:
-        if effect not in EFFECTS:
-            raise where.error("effects", f"unknown effect {effect!r} (known: {', '.join(EFFECTS)})")
+        if effect not in known:
+            raise where.error("effects", f"unknown effect {effect!r} (known: {', '.join(known)})")
     if len(set(effects)) != len(effects):
         raise where.error("effects", f"lists an effect twice: {effects!r}")
     return tuple(effects)
 
 
-def _params(table: dict[str, Any], where: _Where) -> Params:
-    _check_keys(table, tuple(Params.__dataclass_fields__), "params.", where)
-    values = {}
+def _section(table: dict[str, Any], flags: tuple[Flag, ...], section: str,
+             where: _Where) -> Mapping[str, Any]:
+    """A [params] or [run] table: each key checked by its flag's kind, defaults filled in."""
+    by_key = {scene_name(flag): flag for flag in flags}
+    _check_keys(table, tuple(by_key), section + ".", where)
+    values = {key: flag.default_value for key, flag in by_key.items()}
     for key, value in table.items():
-        _check_param(key, value, where)
-        values[key] = float(value)
-    return Params(**values)
+        values[key] = _checked_value(by_key[key], value, f"{section}.{key}", where)
+    return MappingProxyType(values)
 
 
-def _check_param(key: str, value: Any, where: _Where) -> None:
-    label = f"params.{key}"
-    _check_real(value, label, where)
-    if key in POSITIVE_PARAMS and not value > 0:
-        raise where.error(label, f"must be > 0, got {value!r}")
-    if value < 0:
-        raise where.error(label, f"must be >= 0, got {value!r}")
-
-
-def _run(table: dict[str, Any], where: _Where) -> RunLength:
-    _check_keys(table, RUN_KEYS, "run.", where)
-    for key, value in table.items():
-        label = f"run.{key}"
+def _checked_value(flag: Flag, value: Any, label: str, where: _Where) -> float | int:
+    if flag.kind in COUNT_KINDS:
         if isinstance(value, bool) or not isinstance(value, int):
             raise where.error(label, f"must be an integer, got {value!r}")
-        if value <= 0:
+        if flag.kind == "count" and value <= 0:
             raise where.error(label, f"must be > 0, got {value!r}")
-    return RunLength(**table)
+        if value < 0:
+            raise where.error(label, f"must be >= 0, got {value!r}")
+        return value
+    if flag.kind not in REAL_KINDS:
+        raise where.error(label, f"the driver's flag {flag.name} takes {flag.kind}, which no scene key can give")
+    _check_real(value, label, where)
+    if flag.kind == "positive_real" and not value > 0:
+        raise where.error(label, f"must be > 0, got {value!r}")
+    if flag.kind == "non_negative_real" and value < 0:
+        raise where.error(label, f"must be >= 0, got {value!r}")
+    return float(value)
 
 
-def _fluid(table: dict[str, Any], where: _Where) -> tuple[Region, ...]:
+def _fluid(table: dict[str, Any], flags: FlagTable, where: _Where) -> tuple[Region, ...]:
+    kinds = tuple(scene_name(flag) for flag in flags.scene_flags("fluid"))
     regions = table.get("fluid")
     if regions is None:
         raise where.error("fluid", "missing: a scene needs at least one [[fluid]] region")
@@ -355,11 +306,14 @@ def _fluid(table: dict[str, Any], where: _Where) -> tuple[Region, ...]:
         raise where.error("fluid", "must be an array of tables ([[fluid]])")
     if not regions:
         raise where.error("fluid", "empty: a scene needs at least one [[fluid]] region")
-    return tuple(_region(region, f"fluid[{index}]", where) for index, region in enumerate(regions))
+    return tuple(_region(region, f"fluid[{index}]", kinds, where) for index, region in enumerate(regions))
 
 
-def _region(table: dict[str, Any], key: str, where: _Where) -> Region:
+def _region(table: dict[str, Any], key: str, kinds: tuple[str, ...], where: _Where) -> Region:
     kind = table.get("type")
+    if kind not in kinds:
+        allowed = " or ".join(f'"{name}"' for name in kinds)
+        raise where.error(f"{key}.type", f"must be {allowed}, got {kind!r}")
     if kind == "box":
         _check_keys(table, BOX_KEYS, key + ".", where)
         lo = _pair(table, "min", key, where)
@@ -368,15 +322,13 @@ def _region(table: dict[str, Any], key: str, where: _Where) -> Region:
             if not hi[axis] > lo[axis]:
                 raise where.error(f"{key}.max", f"must exceed min on every axis, got min {list(lo)} max {list(hi)}")
         return Box(lo, hi)
-    if kind == "circle":
-        _check_keys(table, CIRCLE_KEYS, key + ".", where)
-        centre = _pair(table, "centre", key, where)
-        radius = _required(table, "radius", key, where)
-        _check_real(radius, f"{key}.radius", where)
-        if not radius > 0:
-            raise where.error(f"{key}.radius", f"must be > 0, got {radius!r}")
-        return Circle(centre, float(radius))
-    raise where.error(f"{key}.type", f"must be \"box\" or \"circle\", got {kind!r}")
+    _check_keys(table, CIRCLE_KEYS, key + ".", where)
+    centre = _pair(table, "centre", key, where)
+    radius = _required(table, "radius", key, where)
+    _check_real(radius, f"{key}.radius", where)
+    if not radius > 0:
+        raise where.error(f"{key}.radius", f"must be > 0, got {radius!r}")
+    return Circle(centre, float(radius))
 
 
 def _required(table: dict[str, Any], name: str, key: str, where: _Where) -> Any:

@@ -21,6 +21,11 @@ WORST_CASE_SLOPE = 2.0
 SLOPE_RANGE = (0.5, 2.5)
 
 
+def clamp_steps(steps: float, min_steps: int, max_steps: int) -> int:
+    """A step count rounded and kept within [min_steps, max_steps]: every study's clamp."""
+    return int(min(max(round(steps), min_steps), max_steps))
+
+
 @dataclass(frozen=True)
 class StepPlan:
     """Run `steps` steps, or skip (steps is None) for `reason`."""
@@ -85,5 +90,5 @@ class StepSchedule:
             )
         if self.fixed_steps:
             return StepPlan(self.fixed_steps, predicted * self.fixed_steps)
-        steps = int(min(max(round(self.target_seconds / predicted), self.min_steps), self.max_steps))
+        steps = clamp_steps(self.target_seconds / predicted, self.min_steps, self.max_steps)
         return StepPlan(steps, predicted * steps)

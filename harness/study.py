@@ -5,7 +5,8 @@
   study leaves every finished run readable;
 - `meta.json`: what the numbers depend on (machine, compiler and flags,
   library versions, git commit and dirty flag, command line, date, the
-  study's settings) and whether the study completed.
+  study's settings) and whether the study completed. Paths in it are
+  relative to the repository (harness/files.py, portable).
 """
 
 from __future__ import annotations
@@ -21,9 +22,8 @@ from typing import Any
 import pandas as pd
 
 from harness.errors import HarnessInputError
-from harness.files import check_writable_dir, write_text_atomically
+from harness.files import check_writable_dir, is_safe_name, portable, write_text_atomically
 from harness.provenance import git_state, machine_info, utc_now
-from harness.scene import NAME_PATTERN
 
 # The schema of runs.csv; README.md documents every column.
 RUN_COLUMNS = (
@@ -37,7 +37,7 @@ RUN_COLUMNS = (
 KINDS = ("n_sweep", "thread_sweep", "bench")
 
 
-class StudyError(ValueError):
+class StudyError(HarnessInputError):
     """A results folder that cannot be read as a study; the message names it."""
 
 
@@ -79,7 +79,7 @@ class StudyWriter:
             "study": name,
             "kind": kind,
             "created": utc_now().isoformat(timespec="seconds"),
-            "command_line": sys.argv,
+            "command_line": [portable(argument, repo_root) for argument in sys.argv],
             "git_commit": commit,
             "git_dirty": dirty,
             "machine": machine_info(),
@@ -97,7 +97,7 @@ class StudyWriter:
         self._stream.flush()
 
     def append(self, row: dict[str, Any], build: dict[str, Any] | None = None) -> None:
-        # Every row carries what it was measured with (DESIGN.md section 7).
+        # Every row carries what it was measured with (docs/design.md section 7).
         row = {"cpu_model": self.meta["machine"].get("cpu_model"), "git_commit": self.meta["git_commit"], **row}
         self._csv.writerow({column: _cell(row.get(column)) for column in self.columns})
         self._stream.flush()
@@ -121,7 +121,7 @@ class StudyWriter:
 
 def check_study_output(name: str, results_dir: Path) -> None:
     """A study name usable in a folder name, and a results folder that can be written."""
-    if not NAME_PATTERN.fullmatch(name):
+    if not is_safe_name(name):
         raise HarnessInputError(f"--name must be letters, digits, '_' or '-', got {name!r}")
     try:
         check_writable_dir(Path(results_dir))
@@ -185,3 +185,12 @@ def require_kind(study: Study | None, kind: str) -> Study | None:
     if study is not None and study.kind != kind:
         raise StudyError(f"{study.folder}: is a {study.kind} study, not a {kind} one")
     return study
+
+
+def find_studies(results_dir: Path, n_folder: Path | None, thread_folder: Path | None,
+                 bench_folder: Path | None) -> tuple[Study | None, Study | None, Study | None]:
+    """The studies a report is made of: the folders given, else the newest of each kind."""
+    found = []
+    for folder, kind in ((n_folder, "n_sweep"), (thread_folder, "thread_sweep"), (bench_folder, "bench")):
+        found.append(require_kind(load_study(folder) if folder else latest_study(results_dir, kind), kind))
+    return found[0], found[1], found[2]

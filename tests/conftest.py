@@ -1,19 +1,63 @@
-"""Shared fixtures: the built binaries and a runner for the driver."""
+"""What the test files share: the built binaries and the driver's own
+description of itself (flags, variant registry), runners for the driver and
+the harness, and the parametrisation over the registry.
+
+The variant list has one source, the driver's registry (`bin/sph
+--list-variants --json`, read once at start-up): a test taking `variant` runs
+once per registered variant, one taking `parallel_variant` or
+`sorting_variant` once per variant with that property, so a new variant
+joins every test by being registered."""
 
 from __future__ import annotations
 
 import json
 import subprocess
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import pytest
 
 from harness.build import REPO_ROOT, ensure_built
+from harness.driver import Driver
+from harness.flags import FlagTable
+from harness.registry import Registry
 
-TESTS_DIR = Path(__file__).resolve().parent
-DATA_DIR = TESTS_DIR / "data"
+REGISTRY = pytest.StashKey[Registry]()
+
+# A dam break at dt = 0.01, a hundred times the stable step: particles leave
+# the box within a few steps.
+UNSTABLE_SCENE = """
+name = "unstable"
+effects = ["gravity", "pressure", "viscosity", "walls"]
+[params]
+dt = 0.01
+[run]
+steps = 200
+[[fluid]]
+type = "box"
+min = [0.0, 0.0]
+max = [0.5, 0.5]
+"""
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.stash[REGISTRY] = Driver.load(ensure_built(REPO_ROOT)["float"]).registry
+
+
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    """`variant` runs once per registered variant; `parallel_variant` and
+    `sorting_variant` once per variant with that property."""
+    registry = metafunc.config.stash[REGISTRY]
+    choices = {
+        "variant": registry.names,
+        "parallel_variant": tuple(v.name for v in registry if v.parallel),
+        "sorting_variant": tuple(v.name for v in registry if v.sorts),
+    }
+    for argument, names in choices.items():
+        if argument in metafunc.fixturenames:
+            metafunc.parametrize(argument, names)
 
 
 @dataclass(frozen=True)
@@ -42,6 +86,28 @@ def binaries() -> dict[str, Path]:
 
 
 @pytest.fixture(scope="session")
+def drivers(binaries: dict[str, Path]) -> dict[str, Driver]:
+    """Both builds with their flag tables and registries."""
+    return {precision: Driver.load(binary) for precision, binary in binaries.items()}
+
+
+@pytest.fixture(scope="session")
+def flag_table(drivers: dict[str, Driver]) -> FlagTable:
+    return drivers["float"].flags
+
+
+@pytest.fixture(scope="session")
+def registry(pytestconfig: pytest.Config) -> Registry:
+    return pytestconfig.stash[REGISTRY]
+
+
+@pytest.fixture(scope="session")
+def data_dir() -> Path:
+    """tests/data: golden files and reference data."""
+    return Path(__file__).resolve().parent / "data"
+
+
+@pytest.fixture(scope="session")
 def roundtrip_tools(binaries: dict[str, Path]) -> dict[str, Path]:
     """The C NPY round-trip helpers (read with the core reader, write with the core writer)."""
     return {
@@ -61,19 +127,32 @@ def sph(binaries: dict[str, Path]) -> Callable[..., DriverRun]:
 
 
 @pytest.fixture(scope="session")
-def variant_names(binaries: dict[str, Path]) -> list[str]:
-    """The registered variants, as the driver lists them."""
-    listing = run_binary(binaries["float"], "--list-variants")
-    return [line.split("\t")[0] for line in listing.stdout.splitlines() if line]
+def harness() -> Callable[..., subprocess.CompletedProcess[str]]:
+    """harness(*args): `python -m harness ARGS` from the repository root."""
+
+    def run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "harness", *map(str, args)], cwd=REPO_ROOT,
+                              capture_output=True, text=True, timeout=timeout, check=False)
+
+    return run
 
 
-def registered_variants() -> list[str]:
-    """Variant names from variants/registry.def, the registry's one source."""
-    text = (REPO_ROOT / "variants/registry.def").read_text()
-    return [line.split("(")[1].split(")")[0] for line in text.splitlines() if line.startswith("SPH_VARIANT(")]
+@pytest.fixture(scope="session")
+def one_error_line() -> Callable[[subprocess.CompletedProcess[str]], str]:
+    """The single `harness: error: ...` line a failed harness command printed."""
+
+    def line(done: subprocess.CompletedProcess[str]) -> str:
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1, done.stderr
+        assert lines[0].startswith("harness: error: "), lines[0]
+        return lines[0]
+
+    return line
 
 
-def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
-    """Every test taking a `variant` argument runs once per registered variant."""
-    if "variant" in metafunc.fixturenames:
-        metafunc.parametrize("variant", registered_variants())
+@pytest.fixture
+def unstable_scene(tmp_path: Path) -> Path:
+    """A scene file whose run blows up within a few steps (UNSTABLE_SCENE)."""
+    path = tmp_path / "unstable.toml"
+    path.write_text(UNSTABLE_SCENE)
+    return path

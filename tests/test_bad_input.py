@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from harness.build import REPO_ROOT
-from tests.conftest import DATA_DIR
 
 
 def assert_one_line_error(run, *words: str) -> None:
@@ -47,22 +43,22 @@ def test_corrupt_input(sph, tmp_path: Path) -> None:
     assert_one_line_error(run_with_out(sph, tmp_path, "--in", path), "corrupt.npy", "not an NPY")
 
 
-def test_corrupt_header(sph, tmp_path: Path) -> None:
-    raw = bytearray((DATA_DIR / "golden_float.npy").read_bytes())
+def test_corrupt_header(sph, tmp_path: Path, data_dir: Path) -> None:
+    raw = bytearray((data_dir / "golden_float.npy").read_bytes())
     raw[8:10] = (60000).to_bytes(2, "little")
     path = write_bytes(tmp_path / "header.npy", bytes(raw))
     assert_one_line_error(run_with_out(sph, tmp_path, "--in", path), "header.npy")
 
 
 @pytest.mark.parametrize("cut", [1, 24, 100])
-def test_truncated_input(sph, tmp_path: Path, cut: int) -> None:
-    raw = (DATA_DIR / "golden_float.npy").read_bytes()
+def test_truncated_input(sph, tmp_path: Path, cut: int, data_dir: Path) -> None:
+    raw = (data_dir / "golden_float.npy").read_bytes()
     path = write_bytes(tmp_path / "short.npy", raw[: len(raw) - cut])
     assert_one_line_error(run_with_out(sph, tmp_path, "--in", path), "short.npy", "truncated")
 
 
-def test_trailing_bytes(sph, tmp_path: Path) -> None:
-    raw = (DATA_DIR / "golden_float.npy").read_bytes()
+def test_trailing_bytes(sph, tmp_path: Path, data_dir: Path) -> None:
+    raw = (data_dir / "golden_float.npy").read_bytes()
     path = write_bytes(tmp_path / "long.npy", raw + b"\0" * 7)
     assert_one_line_error(run_with_out(sph, tmp_path, "--in", path), "long.npy", "after its last")
 
@@ -89,8 +85,8 @@ def test_frames_file_is_not_an_initial_state(sph, tmp_path: Path) -> None:
     assert_one_line_error(run_with_out(sph, tmp_path, "--in", frames), "2-D")
 
 
-def test_bad_ids(sph, tmp_path: Path) -> None:
-    particles = np.load(DATA_DIR / "golden_float.npy")
+def test_bad_ids(sph, tmp_path: Path, data_dir: Path) -> None:
+    particles = np.load(data_dir / "golden_float.npy")
     particles["id"] = [0, 0, 2]
     path = tmp_path / "ids.npy"
     with open(path, "wb") as stream:
@@ -98,8 +94,8 @@ def test_bad_ids(sph, tmp_path: Path) -> None:
     assert_one_line_error(run_with_out(sph, tmp_path, "--in", path), "permutation")
 
 
-def test_non_finite_input(sph, tmp_path: Path) -> None:
-    particles = np.load(DATA_DIR / "golden_float.npy")
+def test_non_finite_input(sph, tmp_path: Path, data_dir: Path) -> None:
+    particles = np.load(data_dir / "golden_float.npy")
     particles["vx"][1] = np.nan
     path = tmp_path / "nan.npy"
     with open(path, "wb") as stream:
@@ -127,7 +123,8 @@ def test_unknown_effect(sph, tmp_path: Path) -> None:
     "flag, value",
     [("-s", "0"), ("-s", "-0.05"), ("-t", "0"), ("-t", "-1e-4"), ("--steps", "0"), ("--steps", "-3"),
      ("-F", "0"), ("-f", "-1"), ("--threads", "0"), ("-s", "abc"), ("-d", "0"), ("-k", "-1"),
-     ("--warmup", "-2"), ("--sort-every", "0"), ("--mass", "0")],
+     ("--warmup", "-2"), ("--sort-every", "0"), ("--mass", "0"), ("-g", "-1"), ("--h", "0"),
+     ("--frame-count", "0"), ("-v", "-0.1")],
 )
 def test_bad_numbers(sph, tmp_path: Path, flag: str, value: str) -> None:
     out = tmp_path / "final.npy"
@@ -153,14 +150,11 @@ def test_output_in_missing_folder(sph, tmp_path: Path, flag: str) -> None:
     assert not (tmp_path / "no").exists()
 
 
-def test_unreadable_scene(tmp_path: Path, binaries) -> None:
+def test_unreadable_scene(tmp_path: Path, binaries, harness) -> None:
     for scene in (tmp_path / "missing.toml", tmp_path / "broken.toml"):
         if scene.name == "broken.toml":
             scene.write_text("name = [unclosed\n")
-        done = subprocess.run(
-            [sys.executable, "-m", "harness", "run", str(scene), "--out-dir", str(tmp_path / "o")],
-            capture_output=True, text=True, cwd=REPO_ROOT,
-        )
+        done = harness("run", scene, "--out-dir", tmp_path / "o")
         assert done.returncode != 0
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1 and scene.name in lines[0], done.stderr

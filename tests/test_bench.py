@@ -13,8 +13,6 @@ import pandas as pd
 import pytest
 
 from harness.build import REPO_ROOT
-from tests.conftest import registered_variants
-from tests.test_harness_run import harness
 
 SMOKE_FILTER = "--benchmark_filter=^density/binned/dam_break/n:1000/threads:1"
 
@@ -26,18 +24,21 @@ def bench_binary(binaries) -> Path:
     return REPO_ROOT / "bin" / "sph-bench"
 
 
-def test_every_variant_has_its_kernels(bench_binary: Path) -> None:
+def test_every_variant_has_its_kernels(bench_binary: Path, registry) -> None:
     listing = subprocess.run([str(bench_binary), "--benchmark_list_tests=true"], capture_output=True, text=True)
     assert listing.returncode == 0, listing.stderr
     names = set(listing.stdout.split())
-    for variant in registered_variants():
+    for info in registry:
         for kernel in ("density", "accel", "integrate"):
             for scene in ("dam_break", "random_cloud"):
-                assert any(name.startswith(f"{kernel}/{variant}/{scene}/n:1000/") for name in names), (kernel, variant)
+                assert any(name.startswith(f"{kernel}/{info.name}/{scene}/n:1000/") for name in names), (kernel, info)
+        sorts = any(name.startswith(f"sort/{info.name}/") for name in names)
+        assert sorts == info.sorts, info.name
+        two_threads = any(name.startswith(f"density/{info.name}/") and "threads:2" in name for name in names)
+        assert two_threads == info.parallel, info.name
+        large = any(name.startswith(f"density/{info.name}/") and "n:100000/" in name for name in names)
+        assert large == (info.cost_exponent == 1), info.name
     assert any(name.startswith("rebin/binned/") for name in names)
-    assert any(name.startswith("sort/sorted/") for name in names)
-    assert any("parallel3" in name and "threads:2" in name for name in names)
-    assert not any(name.startswith("density/naive/") and "n:100000" in name for name in names)
 
 
 def test_smoke_run_writes_json_with_counters(bench_binary: Path) -> None:
@@ -56,7 +57,7 @@ def test_smoke_run_writes_json_with_counters(bench_binary: Path) -> None:
     assert entry["pair_candidates"] == pytest.approx(entry["candidates_per_call"] / seconds, rel=0.05)
 
 
-def test_harness_ingests_and_reports_the_benchmarks(bench_binary: Path, tmp_path: Path) -> None:
+def test_harness_ingests_and_reports_the_benchmarks(bench_binary: Path, tmp_path: Path, harness) -> None:
     done = harness("bench", "--binary", bench_binary, "--results-dir", tmp_path / "results", "--",
                    "--benchmark_filter=^(density|accel)/(binned|symmetric)/dam_break/n:(1000|10000)/",
                    "--benchmark_min_time=0.01", "--benchmark_repetitions=2")
@@ -77,6 +78,6 @@ def test_harness_ingests_and_reports_the_benchmarks(bench_binary: Path, tmp_path
     assert (reports / "bench.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_bench_without_binary_is_a_clear_error(tmp_path: Path) -> None:
+def test_bench_without_binary_is_a_clear_error(tmp_path: Path, harness) -> None:
     done = harness("bench", "--binary", tmp_path / "nope", "--results-dir", tmp_path / "results")
     assert done.returncode == 2 and "nope" in done.stderr and len(done.stderr.strip().splitlines()) == 1

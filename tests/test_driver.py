@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from harness.build import REPO_ROOT
-from tests.conftest import registered_variants
 
 REQUIRED_KEYS = {
     "variant", "precision", "n", "steps", "threads", "dt", "h", "effects", "seconds",
@@ -51,15 +50,37 @@ def test_help_documents_every_flag(sph) -> None:
             assert re.search(rf"(^|\s){re.escape(name)}(\s|,|=|$)", run.stdout, re.M), name
 
 
+def registry_def_names() -> list[str]:
+    """Variant names as variants/registry.def lists them (what the driver is built from)."""
+    text = (REPO_ROOT / "variants/registry.def").read_text()
+    return [line.split("(")[1].split(")")[0] for line in text.splitlines() if line.startswith("SPH_VARIANT(")]
+
+
 def test_list_variants_matches_the_registry(sph) -> None:
     run = sph("--list-variants", "--json")
     assert run.returncode == 0
     rows = json.loads(run.stdout)["variants"]
-    assert [row["name"] for row in rows] == registered_variants()
+    assert [row["name"] for row in rows] == registry_def_names()
     assert all(len(row["description"]) > 10 for row in rows)
+    assert sum(row["oracle"] for row in rows) == 1 and sum(row["setup"] for row in rows) == 1
+    assert all(row["pair_visits"] in (1, 2) and row["cost_exponent"] in (1, 2) for row in rows)
     table = sph("--list-variants")
     assert table.returncode == 0
-    assert [line.split()[0] for line in table.stdout.splitlines()[1:]] == registered_variants()
+    assert [line.split()[0] for line in table.stdout.splitlines()[1:]] == registry_def_names()
+
+
+def test_list_flags_is_the_table_the_parser_reads(sph) -> None:
+    """Every flag --list-flags names is accepted with its default, long and short alike."""
+    table = json.loads(sph("--list-flags").stdout)
+    assert table["effects"] == ["gravity", "pressure", "viscosity", "walls"]
+    names = [flag["name"] for flag in table["flags"]] + [flag["short"] for flag in table["flags"] if flag["short"]]
+    assert len(names) == len(set(names))
+    for flag in table["flags"]:
+        if flag["default"] is None or flag["kind"] in ("switch",):
+            continue
+        for name in filter(None, (flag["name"], flag["short"])):
+            run = sph(name, flag["default"], "--steps", "1", "--box", "0.1,0.1,0.3,0.3")
+            assert run.returncode == 0, (name, run.stderr)
 
 
 def test_threads_and_mass_flags_are_reported(sph) -> None:

@@ -4,8 +4,6 @@ particle-file checks the harness relies on (the studies: tests/test_studies.py).
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,25 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 BLOB = REPO / "scenes" / "blob.toml"
 
 
-def harness(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "harness", *map(str, args)],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        check=False,
-    )
-
-
-def one_error_line(done: subprocess.CompletedProcess[str]) -> str:
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1, done.stderr
-    assert lines[0].startswith("harness: error: "), lines[0]
-    return lines[0]
-
-
-def test_run_writes_run_json_and_final_state(binaries: dict[str, Path], tmp_path: Path) -> None:
+def test_run_writes_run_json_and_final_state(binaries: dict[str, Path], tmp_path: Path, harness) -> None:
     out = tmp_path / "run"
     done = harness("run", BLOB, "--steps", "20", "--out-dir", out, "--binary", binaries["float"])
     assert done.returncode == 0, done.stderr
@@ -63,7 +43,7 @@ def test_run_writes_run_json_and_final_state(binaries: dict[str, Path], tmp_path
     assert momentum(final, result["mass"]) == pytest.approx(result["momentum"], abs=1e-6)
 
 
-def test_run_double_build_and_default_folder(binaries: dict[str, Path], tmp_path: Path) -> None:
+def test_run_double_build_and_default_folder(binaries: dict[str, Path], tmp_path: Path, harness) -> None:
     done = harness("run", BLOB, "--steps", "5", "--results-dir", tmp_path, "--binary", binaries["double"])
     assert done.returncode == 0, done.stderr
     (folder,) = (tmp_path / "runs").iterdir()
@@ -72,7 +52,8 @@ def test_run_double_build_and_default_folder(binaries: dict[str, Path], tmp_path
     assert json.loads((folder / "run.json").read_text())["result"]["precision"] == "double"
 
 
-def test_run_unknown_variant_exits_2_and_writes_nothing(binaries: dict[str, Path], tmp_path: Path) -> None:
+def test_run_unknown_variant_exits_2_and_writes_nothing(binaries: dict[str, Path], tmp_path: Path, harness,
+                                                        one_error_line) -> None:
     out = tmp_path / "run"
     done = harness("run", BLOB, "--variant", "no_such_variant", "--out-dir", out, "--binary", binaries["float"])
     assert done.returncode == 2
@@ -80,7 +61,7 @@ def test_run_unknown_variant_exits_2_and_writes_nothing(binaries: dict[str, Path
     assert not out.exists()
 
 
-def test_run_bad_scene_exits_2(binaries: dict[str, Path], tmp_path: Path) -> None:
+def test_run_bad_scene_exits_2(binaries: dict[str, Path], tmp_path: Path, harness, one_error_line) -> None:
     scene = tmp_path / "bad.toml"
     scene.write_text('name = "bad"\neffects = ["gravity", "magnetism"]\n')
     done = harness("run", scene, "--out-dir", tmp_path / "run", "--binary", binaries["float"])
@@ -138,25 +119,9 @@ def test_load_particles_rejects_bad_files(tmp_path: Path) -> None:
         particle_dtype("half")
 
 
-UNSTABLE = """
-name = "unstable"
-effects = ["gravity", "pressure", "viscosity", "walls"]
-[params]
-dt = 0.01
-[run]
-steps = 200
-[[fluid]]
-type = "box"
-min = [0.0, 0.0]
-max = [0.5, 0.5]
-"""
-
-
-def test_unstable_run_keeps_run_json_and_exits_1(binaries: dict[str, Path], tmp_path: Path) -> None:
-    # dt = 0.01 is a hundred times the stable step: particles leave the box within a few steps.
-    scene = tmp_path / "unstable.toml"
-    scene.write_text(UNSTABLE)
-    done = harness("run", scene, "--out-dir", tmp_path / "run", "--binary", binaries["float"])
+def test_unstable_run_keeps_run_json_and_exits_1(binaries: dict[str, Path], tmp_path: Path, harness,
+                                                 one_error_line, unstable_scene: Path) -> None:
+    done = harness("run", unstable_scene, "--out-dir", tmp_path / "run", "--binary", binaries["float"])
     assert done.returncode == 1
     assert "run unstable" in one_error_line(done)
     result = json.loads((tmp_path / "run" / "run.json").read_text())["result"]

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from harness.particles import load_particles, particle_dtype, save_particles
-from tests.conftest import DATA_DIR
 
 # The records tests/data/golden_<precision>.npy hold (written once by np.save).
 GOLDEN_RECORDS = [
@@ -25,17 +24,17 @@ def roundtrip(tool: Path, source: Path, target: Path) -> subprocess.CompletedPro
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])
-def test_python_reads_golden(precision: str) -> None:
-    particles = load_particles(DATA_DIR / f"golden_{precision}.npy")
+def test_python_reads_golden(precision: str, data_dir: Path) -> None:
+    particles = load_particles(data_dir / f"golden_{precision}.npy")
     assert particles.dtype == particle_dtype(precision)
     expected = np.array(GOLDEN_RECORDS, dtype=particle_dtype(precision))
     assert np.array_equal(particles, expected)
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])
-def test_golden_byte_layout(precision: str) -> None:
+def test_golden_byte_layout(precision: str, data_dir: Path) -> None:
     """The data starts at a 64-byte boundary and holds packed little-endian records."""
-    raw = (DATA_DIR / f"golden_{precision}.npy").read_bytes()
+    raw = (data_dir / f"golden_{precision}.npy").read_bytes()
     assert raw[:8] == b"\x93NUMPY\x01\x00"
     header_length = int.from_bytes(raw[8:10], "little")
     data_offset = 10 + header_length
@@ -46,19 +45,19 @@ def test_golden_byte_layout(precision: str) -> None:
 
 @pytest.mark.parametrize("precision", ["float", "double"])
 def test_c_reads_and_writes_golden_byte_for_byte(
-    precision: str, roundtrip_tools: dict[str, Path], tmp_path: Path
+    precision: str, roundtrip_tools: dict[str, Path], tmp_path: Path, data_dir: Path
 ) -> None:
     copy = tmp_path / "copy.npy"
-    done = roundtrip(roundtrip_tools[precision], DATA_DIR / f"golden_{precision}.npy", copy)
+    done = roundtrip(roundtrip_tools[precision], data_dir / f"golden_{precision}.npy", copy)
     assert done.returncode == 0, done.stderr
-    assert copy.read_bytes() == (DATA_DIR / f"golden_{precision}.npy").read_bytes()
+    assert copy.read_bytes() == (data_dir / f"golden_{precision}.npy").read_bytes()
 
 
-def test_float_build_reads_double_file(roundtrip_tools: dict[str, Path], tmp_path: Path) -> None:
+def test_float_build_reads_double_file(roundtrip_tools: dict[str, Path], tmp_path: Path, data_dir: Path) -> None:
     copy = tmp_path / "copy.npy"
-    done = roundtrip(roundtrip_tools["float"], DATA_DIR / "golden_double.npy", copy)
+    done = roundtrip(roundtrip_tools["float"], data_dir / "golden_double.npy", copy)
     assert done.returncode == 0, done.stderr
-    assert copy.read_bytes() == (DATA_DIR / "golden_float.npy").read_bytes()
+    assert copy.read_bytes() == (data_dir / "golden_float.npy").read_bytes()
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])

@@ -1,5 +1,5 @@
 """The reference physics, checked on every registered variant (the `variant`
-argument is parametrised over variants/registry.def in conftest.py).
+argument is parametrised over the driver's registry in conftest.py).
 
 Every tolerance below was measured on this code and is stated with its margin;
 see the README section "What the tests check" for the numbers."""
@@ -12,9 +12,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from harness.compare import force_errors
 from harness.particles import kinetic_energy, load_particles, momentum, potential_energy
-from harness.tolerances import ACCEL_TOLERANCE, RHO_TOLERANCE
-from tests.conftest import DATA_DIR
 
 # One force evaluation, float build vs the double naive oracle, from the same
 # fill. Measured (dam break h = 0.05, 0.02; drop h = 0.05, 0.02): max relative
@@ -39,17 +38,12 @@ def forces(sph, tmp_path: Path, name: str, args: list[str], variant: str, precis
 
 
 @pytest.mark.parametrize("case", ONE_STEP_CASES)
-def test_one_step_matches_double_oracle(sph, tmp_path: Path, variant: str, case: str) -> None:
+def test_one_step_matches_double_oracle(sph, tmp_path: Path, registry, variant: str, case: str) -> None:
     args = ONE_STEP_CASES[case]
     got = forces(sph, tmp_path, case, args, variant, "float")
-    oracle = forces(sph, tmp_path, case, args, "naive", "double")
+    oracle = forces(sph, tmp_path, case, args, registry.oracle.name, "double")
     assert np.array_equal(got["id"], oracle["id"])
-    rho_error = np.max(np.abs(got["rho"] - oracle["rho"]) / oracle["rho"])
-    accel_got = np.stack([got["ax"], got["ay"]]).astype(np.float64)
-    accel_oracle = np.stack([oracle["ax"], oracle["ay"]])
-    accel_error = np.max(np.abs(accel_got - accel_oracle)) / np.max(np.abs(accel_oracle))
-    assert rho_error < RHO_TOLERANCE
-    assert accel_error < ACCEL_TOLERANCE
+    assert force_errors(got, oracle).within_tolerance
 
 
 # blob (pressure + viscosity, no gravity, no walls), 500 steps. Measured
@@ -163,9 +157,9 @@ def test_coincident_particles_stay_finite(sph, tmp_path: Path, variant: str) -> 
     assert all(np.all(np.isfinite(result[field])) for field in ("x", "y", "vx", "vy", "rho"))
 
 
-def martin_moyce_rows() -> np.ndarray:
+def martin_moyce_rows(data_dir: Path) -> np.ndarray:
     """(T, Z) rows of Martin & Moyce (1952) that apply in the unit box (Z <= 2)."""
-    table = pd.read_csv(DATA_DIR / "martin_moyce_1952_surge_front.csv", comment="#")
+    table = pd.read_csv(data_dir / "martin_moyce_1952_surge_front.csv", comment="#")
     return table.loc[table["Z"] <= 2, ["T", "Z"]].to_numpy()
 
 
@@ -176,8 +170,8 @@ def martin_moyce_rows() -> np.ndarray:
 SURGE_FRONT_RMS_BOUND = 0.12
 
 
-def test_surge_front_matches_martin_moyce(sph, tmp_path: Path, variant: str) -> None:
-    rows = martin_moyce_rows()
+def test_surge_front_matches_martin_moyce(sph, tmp_path: Path, data_dir: Path, variant: str) -> None:
+    rows = martin_moyce_rows(data_dir)
     a, g, dt, every = 0.5, 9.8, 1e-4, 20
     steps = int(np.ceil(rows[-1, 0] / np.sqrt(g / a) / dt / every)) * every + every
     frames_path = tmp_path / "dam.npy"

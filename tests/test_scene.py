@@ -10,15 +10,7 @@ import numpy as np
 import pytest
 
 from harness.particles import load_particles
-from harness.scene import (
-    Box,
-    Circle,
-    SceneError,
-    driver_command,
-    load_scene,
-    with_params,
-    write_initial_state,
-)
+from harness.scene import Box, Circle, SceneError, load_scene, with_params
 
 REPO = Path(__file__).resolve().parents[1]
 SCENES = sorted((REPO / "scenes").glob("*.toml"))
@@ -45,15 +37,15 @@ def test_all_shipped_scenes_are_present() -> None:
 
 
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
-def test_shipped_scene_loads(path: Path) -> None:
-    scene = load_scene(path)
+def test_shipped_scene_loads(path: Path, flag_table) -> None:
+    scene = load_scene(path, flag_table)
     assert scene.name == path.stem
     assert scene.fluid
     assert scene.description
 
 
-def test_shipped_scene_contents() -> None:
-    scenes = {path.stem: load_scene(path) for path in SCENES}
+def test_shipped_scene_contents(flag_table) -> None:
+    scenes = {path.stem: load_scene(path, flag_table) for path in SCENES}
     all_four = ("gravity", "pressure", "viscosity", "walls")
     assert scenes["dam_break"].fluid == (Box((0.0, 0.0), (0.5, 0.5)),)
     assert scenes["drop"].fluid == (Circle((0.5, 0.3), 0.25),)
@@ -63,10 +55,13 @@ def test_shipped_scene_contents() -> None:
     assert set(scenes["blob"].effects) == {"pressure", "viscosity"}
 
 
-def test_defaults_are_the_drivers() -> None:
-    scene = load_scene(REPO / "scenes" / "drop.toml")
+def test_defaults_are_the_drivers(flag_table) -> None:
+    scene = load_scene(REPO / "scenes" / "drop.toml", flag_table)
     p = scene.params
-    assert (p.h, p.dt, p.rho0, p.k, p.mu, p.g, p.spacing_factor) == (0.05, 1e-4, 1000.0, 1000.0, 0.1, 9.8, 1.3)
+    assert (p["h"], p["dt"], p["rho0"], p["k"], p["mu"], p["g"], p["spacing_factor"]) == (
+        0.05, 1e-4, 1000.0, 1000.0, 0.1, 9.8, 1.3)
+    defaults = {flag.scene_key: flag.default_value for flag in flag_table if flag.scene_key}
+    assert all(p[key] == defaults[f"params.{key}"] for key in p)
 
 
 BAD_SCENES = [
@@ -106,10 +101,10 @@ BAD_SCENES = [
 
 
 @pytest.mark.parametrize("text, key", BAD_SCENES)
-def test_bad_scene_names_file_and_key(tmp_path: Path, text: str, key: str) -> None:
+def test_bad_scene_names_file_and_key(tmp_path: Path, text: str, key: str, flag_table) -> None:
     path = write(tmp_path, text)
     with pytest.raises(SceneError) as caught:
-        load_scene(path)
+        load_scene(path, flag_table)
     message = str(caught.value)
     assert message.startswith(f"{path}: {key}:"), message
     assert "\n" not in message
@@ -121,117 +116,128 @@ NON_NEGATIVE = ["k", "mu", "g"]
 
 @pytest.mark.parametrize("key", POSITIVE)
 @pytest.mark.parametrize("value", ["0", "-0.1"])
-def test_non_positive_params_rejected(tmp_path: Path, key: str, value: str) -> None:
+def test_non_positive_params_rejected(tmp_path: Path, key: str, value: str, flag_table) -> None:
     path = write(tmp_path, with_table(f"[params]\n{key} = {value}\n"))
     with pytest.raises(SceneError, match=rf"^{path}: params\.{key}: must be > 0"):
-        load_scene(path)
+        load_scene(path, flag_table)
 
 
 @pytest.mark.parametrize("key", NON_NEGATIVE)
-def test_negative_params_rejected_zero_allowed(tmp_path: Path, key: str) -> None:
+def test_negative_params_rejected_zero_allowed(tmp_path: Path, key: str, flag_table) -> None:
     with pytest.raises(SceneError, match=rf"params\.{key}: must be >= 0"):
-        load_scene(write(tmp_path, with_table(f"[params]\n{key} = -1.0\n")))
-    assert getattr(load_scene(write(tmp_path, with_table(f"[params]\n{key} = 0\n"))).params, key) == 0.0
+        load_scene(write(tmp_path, with_table(f"[params]\n{key} = -1.0\n")), flag_table)
+    assert load_scene(write(tmp_path, with_table(f"[params]\n{key} = 0\n")), flag_table).params[key] == 0.0
 
 
 @pytest.mark.parametrize("key", ["h", "k"])
 @pytest.mark.parametrize("value", ["true", '"0.05"', "nan", "inf"])
-def test_params_must_be_finite_numbers(tmp_path: Path, key: str, value: str) -> None:
+def test_params_must_be_finite_numbers(tmp_path: Path, key: str, value: str, flag_table) -> None:
     with pytest.raises(SceneError, match=rf"params\.{key}: must be a finite number"):
-        load_scene(write(tmp_path, with_table(f"[params]\n{key} = {value}\n")))
+        load_scene(write(tmp_path, with_table(f"[params]\n{key} = {value}\n")), flag_table)
 
 
 @pytest.mark.parametrize("key", ["frames", "steps_per_frame", "steps"])
 @pytest.mark.parametrize("value", ["0", "-5", "1.5", "true"])
-def test_bad_run_lengths_rejected(tmp_path: Path, key: str, value: str) -> None:
+def test_bad_run_lengths_rejected(tmp_path: Path, key: str, value: str, flag_table) -> None:
     with pytest.raises(SceneError, match=rf"run\.{key}: must be"):
-        load_scene(write(tmp_path, with_table(f"[run]\n{key} = {value}\n")))
+        load_scene(write(tmp_path, with_table(f"[run]\n{key} = {value}\n")), flag_table)
 
 
-def test_unreadable_file(tmp_path: Path) -> None:
+def test_unreadable_file(tmp_path: Path, flag_table) -> None:
     missing = tmp_path / "nope.toml"
     with pytest.raises(SceneError, match=rf"^{missing}: cannot read scene file"):
-        load_scene(missing)
+        load_scene(missing, flag_table)
     with pytest.raises(SceneError, match="cannot read scene file"):
-        load_scene(tmp_path)
+        load_scene(tmp_path, flag_table)
 
 
-def test_bad_toml(tmp_path: Path) -> None:
+def test_bad_toml(tmp_path: Path, flag_table) -> None:
     path = write(tmp_path, 'name = "t\neffects = [\n')
     with pytest.raises(SceneError, match=rf"^{path}: not valid TOML"):
-        load_scene(path)
+        load_scene(path, flag_table)
 
 
-def test_walls_off_allows_regions_anywhere(tmp_path: Path) -> None:
+def test_walls_off_allows_regions_anywhere(tmp_path: Path, flag_table) -> None:
     text = 'name = "t"\neffects = ["pressure"]\n[[fluid]]\ntype = "box"\nmin = [-3.0, 5.0]\nmax = [-2.5, 5.7]\n'
-    scene = load_scene(write(tmp_path, text))
+    scene = load_scene(write(tmp_path, text), flag_table)
     assert scene.fluid == (Box((-3.0, 5.0), (-2.5, 5.7)),)
     assert scene.effects == ("pressure",)
 
 
-def test_with_params_revalidates() -> None:
-    scene = load_scene(REPO / "scenes" / "dam_break.toml")
-    assert with_params(scene, h=0.02).params.h == 0.02
+def test_with_params_revalidates(flag_table) -> None:
+    scene = load_scene(REPO / "scenes" / "dam_break.toml", flag_table)
+    assert with_params(scene, h=0.02).params["h"] == 0.02
     with pytest.raises(SceneError, match=r"params\.h: must be > 0"):
         with_params(scene, h=-0.02)
     with pytest.raises(SceneError, match=r"params\.hh: unknown key"):
         with_params(scene, hh=0.02)
     # At h = 2 the fill spacing (1.54) is far wider than the drop (r = 0.25), so no
     # grid point falls inside it: the sweep must refuse such an h up front.
-    drop = load_scene(REPO / "scenes" / "drop.toml")
+    drop = load_scene(REPO / "scenes" / "drop.toml", flag_table)
     with pytest.raises(SceneError, match=r"fluid\[0\]: holds no fill grid point"):
         with_params(drop, h=2.0)
 
 
-def parse_command(command: list[str]) -> dict[str, list[str]]:
-    """flag -> every value given for it (region flags repeat)."""
+def parse_command(command: list[str], flag_table) -> dict[str, list[str]]:
+    """flag key -> every value given for it (region flags repeat); switches get []."""
+    by_name = {flag.name: flag for flag in flag_table}
     flags: dict[str, list[str]] = {}
     items = iter(command[1:])
-    for flag in items:
-        flags.setdefault(flag, []).append(next(items))
+    for name in items:
+        flag = by_name[name]
+        values = flags.setdefault(flag.key, [])
+        if flag.kind != "switch":
+            values.append(next(items))
     return flags
 
 
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
-def test_driver_command_round_trip(path: Path) -> None:
-    scene = load_scene(path)
-    command = driver_command(scene, Path("bin/sph"), "naive")
-    assert command[0] == "bin/sph"
-    flags = parse_command(command)
-    p = scene.params
-    expected = {"-s": p.h, "-t": p.dt, "-d": p.rho0, "-k": p.k, "-v": p.mu, "-g": p.g, "--spacing-factor": p.spacing_factor}
-    for flag, value in expected.items():
-        assert [float(v) for v in flags[flag]] == [value], flag
-    assert flags["--variant"] == ["naive"]
-    assert flags["--effects"] == [",".join(scene.effects) if scene.effects else "none"]
-    assert flags["-F"] == [str(scene.run.frames)] and flags["-f"] == [str(scene.run.steps_per_frame)]
-    assert ("--steps" in flags) == (scene.run.steps is not None)
-    boxes = [tuple(map(float, v.split(","))) for v in flags.get("--box", [])]
-    circles = [tuple(map(float, v.split(","))) for v in flags.get("--circle", [])]
+def test_driver_command_round_trip(path: Path, drivers, flag_table) -> None:
+    """Every flag with a scene key carries the scene's value."""
+    scene = load_scene(path, flag_table)
+    command = drivers["float"].command(scene, "naive")
+    assert command[0] == str(drivers["float"].binary)
+    flags = parse_command(command, flag_table)
+    for key, value in scene.params.items():
+        flag = next(flag for flag in flag_table if flag.scene_key == f"params.{key}")
+        assert [float(v) for v in flags[flag.key]] == [value], key
+    assert flags["variant"] == ["naive"]
+    assert flags["effects"] == [",".join(scene.effects) if scene.effects else "none"]
+    assert flags["frame_count"] == [str(scene.run["frames"])]
+    assert flags["steps_per_frame"] == [str(scene.run["steps_per_frame"])]
+    assert ("steps" in flags) == (scene.run["steps"] is not None)
+    boxes = [tuple(map(float, v.split(","))) for v in flags.get("box", [])]
+    circles = [tuple(map(float, v.split(","))) for v in flags.get("circle", [])]
     assert boxes == [(*r.lo, *r.hi) for r in scene.fluid if isinstance(r, Box)]
     assert circles == [(*r.centre, r.radius) for r in scene.fluid if isinstance(r, Circle)]
 
 
-def test_driver_command_steps_extra_and_no_effects(tmp_path: Path) -> None:
+def test_driver_command_steps_options_and_no_effects(tmp_path: Path, drivers, flag_table) -> None:
     text = 'name = "t"\neffects = []\n[run]\nsteps = 7\n[[fluid]]\ntype = "circle"\ncentre = [0, 0]\nradius = 0.3\n'
-    scene = load_scene(write(tmp_path, text))
-    flags = parse_command(driver_command(scene, Path("sph"), "naive"))
-    assert flags["--effects"] == ["none"] and flags["--steps"] == ["7"]
-    command = driver_command(scene, Path("sph"), "binned", steps=3, extra=["--threads", "2"])
-    assert parse_command(command)["--steps"] == ["3"] and parse_command(command)["--variant"] == ["binned"]
-    assert command[-2:] == ["--threads", "2"]
+    scene = load_scene(write(tmp_path, text), flag_table)
+    driver = drivers["float"]
+    flags = parse_command(driver.command(scene, "naive"), flag_table)
+    assert flags["effects"] == ["none"] and flags["steps"] == ["7"]
+    command = driver.command(scene, "binned", steps=3, threads=2, init_only=True)
+    flags = parse_command(command, flag_table)
+    assert flags["steps"] == ["3"] and flags["variant"] == ["binned"] and flags["threads"] == ["2"]
+    assert flags["init_only"] == []
+    with_state = parse_command(driver.command(scene, "naive", initial_state=tmp_path / "s.npy"), flag_table)
+    assert with_state["in"] == [str(tmp_path / "s.npy")] and "circle" not in with_state and "box" not in with_state
+    with pytest.raises(KeyError, match="no_such_flag"):
+        driver.command(scene, "naive", no_such_flag=1)
 
 
-def test_numbers_round_trip_exactly(tmp_path: Path) -> None:
+def test_numbers_round_trip_exactly(tmp_path: Path, drivers, flag_table) -> None:
     text = with_table("[params]\nh = 0.0123456789012345678\ndt = 3.3e-5\n")
-    scene = load_scene(write(tmp_path, text))
-    flags = parse_command(driver_command(scene, Path("sph"), "naive"))
-    assert float(flags["-s"][0]) == scene.params.h and float(flags["-t"][0]) == 3.3e-5
+    scene = load_scene(write(tmp_path, text), flag_table)
+    flags = parse_command(drivers["float"].command(scene, "naive"), flag_table)
+    assert float(flags["h"][0]) == scene.params["h"] and float(flags["dt"][0]) == 3.3e-5
 
 
 def grid_count(scene) -> int:
     """Fill points of the union of the scene's regions, in double precision like bin/sph-double."""
-    hh = scene.params.h / scene.params.spacing_factor
+    hh = scene.spacing
     points = set()
     for region in scene.fluid:
         if isinstance(region, Box):
@@ -252,10 +258,10 @@ def grid_count(scene) -> int:
 
 
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
-def test_initial_state_from_driver(binaries: dict[str, Path], tmp_path: Path, path: Path) -> None:
-    scene = load_scene(path)
+def test_initial_state_from_driver(tmp_path: Path, path: Path, drivers, flag_table) -> None:
+    scene = load_scene(path, flag_table)
     out = tmp_path / "init.npy"
-    result = write_initial_state(scene, binaries["double"], out)
+    result = drivers["double"].write_initial_state(scene, out)
     particles = load_particles(out)
     assert len(particles) == result["n"] == grid_count(scene)
     assert np.all(particles["vx"] == 0) and np.all(particles["vy"] == 0)

@@ -4,17 +4,18 @@ folders, report from them alone, fit and check, and bad harness input."""
 from __future__ import annotations
 
 import json
+import subprocess
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
+from harness.build import REPO_ROOT
 from harness.study import RUN_COLUMNS, load_study
 from harness.sweep import steps_for
-from tests.test_harness_run import UNSTABLE, harness, one_error_line
 
 
-def sweep(binary: Path, results: Path, *extra: str) -> "subprocess.CompletedProcess[str]":  # noqa: F821
+def sweep(harness, binary: Path, results: Path, *extra: str) -> subprocess.CompletedProcess[str]:
     return harness(
         "sweep-n", "--variants", "naive,binned", "--h", "0.05,0.035", "--repetitions", "3", "--steps", "5",
         "--min-n", "0", "--name", "tiny", "--results-dir", results, "--binary", binary, "--no-progress", *extra,
@@ -28,10 +29,10 @@ def only_study(results: Path) -> Path:
 
 
 @pytest.fixture(scope="module")
-def studies(tmp_path_factory, binaries) -> dict[str, Path]:
+def studies(tmp_path_factory, binaries, harness) -> dict[str, Path]:
     """A small n sweep (2 variants, 2 sizes, 3 repetitions) and a small thread sweep."""
     results = tmp_path_factory.mktemp("results")
-    done = sweep(binaries["float"], results)
+    done = sweep(harness, binaries["float"], results)
     assert done.returncode == 0, done.stderr
     n_folder = only_study(results)
     done = harness("sweep-threads", "--variants", "sorted,parallel3", "--h", "0.02", "--threads", "1,2,3",
@@ -72,7 +73,7 @@ def test_thread_sweep_runs_serial_variants_once_and_marks_oversubscription(studi
     assert "speedup_vs_best_serial" in studies["stdout"] and "Amdahl" in studies["stdout"]
 
 
-def test_report_from_results_alone(studies, tmp_path: Path) -> None:
+def test_report_from_results_alone(studies, tmp_path: Path, harness) -> None:
     reports = tmp_path / "reports"
     done = harness("report", "--results-dir", studies["results"], "--reports-dir", reports)
     assert done.returncode == 0, done.stderr
@@ -84,7 +85,7 @@ def test_report_from_results_alone(studies, tmp_path: Path) -> None:
         assert needle in text, needle
 
 
-def test_fit_reprints_the_fits(studies) -> None:
+def test_fit_reprints_the_fits(studies, harness) -> None:
     done = harness("fit", studies["n"])
     assert done.returncode == 0 and "naive: slope" in done.stdout and "binned: slope" in done.stdout
     done = harness("fit", studies["threads"])
@@ -103,7 +104,7 @@ def test_interrupted_study_stays_readable(studies, tmp_path: Path) -> None:
     assert len(load_study(copy).runs) == 5
 
 
-def test_sweep_with_a_target_n_list(binaries, tmp_path: Path) -> None:
+def test_sweep_with_a_target_n_list(binaries, tmp_path: Path, harness) -> None:
     done = harness("sweep-n", "--variants", "binned", "--n", "200,800", "--repetitions", "1", "--steps", "3",
                    "--min-n", "0", "--results-dir", tmp_path, "--binary", binaries["float"], "--no-progress")
     runs = pd.read_csv(only_study(tmp_path) / "runs.csv")
@@ -111,7 +112,7 @@ def test_sweep_with_a_target_n_list(binaries, tmp_path: Path) -> None:
     assert "warning: 1 repetitions" in done.stderr
 
 
-def test_sweep_of_two_variants_skips_what_is_over_budget(binaries, tmp_path: Path) -> None:
+def test_sweep_of_two_variants_skips_what_is_over_budget(binaries, tmp_path: Path, harness) -> None:
     """naive is skipped past a tiny point budget; binned, ~n, runs every point."""
     harness("sweep-n", "--variants", "naive,binned", "--h", "0.05,0.02,0.01", "--repetitions", "2",
             "--point-budget", "0.05", "--target-seconds", "0.01", "--min-n", "0",
@@ -131,21 +132,21 @@ def test_sweep_of_two_variants_skips_what_is_over_budget(binaries, tmp_path: Pat
     assert ok["dt"].to_numpy() == pytest.approx((1e-4 * ok["h"] / 0.05).to_numpy())
 
 
-def test_unstable_sweep_points_are_kept_but_not_fitted(binaries, tmp_path: Path) -> None:
-    scene = tmp_path / "unstable.toml"
-    scene.write_text(UNSTABLE)
-    done = harness("sweep-n", "--variants", "naive", "--scene", scene, "--h", "0.05,0.035", "--repetitions", "2",
+def test_unstable_sweep_points_are_kept_but_not_fitted(binaries, tmp_path: Path, registry, harness,
+                                                       unstable_scene: Path) -> None:
+    oracle = registry.oracle.name
+    done = harness("sweep-n", "--variants", oracle, "--scene", unstable_scene, "--h", "0.05,0.035", "--repetitions", "2",
                    "--steps", "200", "--min-n", "0", "--results-dir", tmp_path / "results",
                    "--binary", binaries["float"], "--no-progress")
     assert done.returncode == 1
     *warnings, last = done.stderr.strip().splitlines()
-    assert last.startswith("harness: error: no fit for naive")
+    assert last.startswith(f"harness: error: no fit for {oracle}")
     assert sum("unstable" in line for line in warnings) == 4
     runs = pd.read_csv(only_study(tmp_path / "results") / "runs.csv")
     assert len(runs) == 4 and (runs["status"] != "ok").all()
 
 
-def test_check_prints_a_table_within_tolerance(binaries) -> None:
+def test_check_prints_a_table_within_tolerance(binaries, harness) -> None:
     done = harness("check", "scenes/drop.toml", "--variants", "naive,symmetric", "--steps", "20")
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
@@ -164,30 +165,32 @@ def test_check_prints_a_table_within_tolerance(binaries) -> None:
         (("--n", "0"), "n must be"),
     ],
 )
-def test_sweep_bad_input_exits_2(binaries, tmp_path: Path, extra: tuple[str, ...], needle: str) -> None:
-    done = sweep(binaries["float"], tmp_path / "results", *extra)
+def test_sweep_bad_input_exits_2(binaries, tmp_path: Path, extra: tuple[str, ...], needle: str, harness,
+                                 one_error_line) -> None:
+    done = sweep(harness, binaries["float"], tmp_path / "results", *extra)
     assert done.returncode == 2
     assert needle in one_error_line(done)
     assert not (tmp_path / "results").exists() or not any((tmp_path / "results").iterdir())
 
 
-def test_thread_sweep_bad_input_exits_2(binaries, tmp_path: Path) -> None:
+def test_thread_sweep_bad_input_exits_2(binaries, tmp_path: Path, harness, one_error_line) -> None:
     for extra, needle in ((("--threads", ""), "thread list is empty"), (("--threads", "2,4"), "must include 1"),
                           (("--variants", "warp"), "warp")):
         done = harness("sweep-threads", *extra, "--results-dir", tmp_path, "--binary", binaries["float"], "--no-progress")
         assert done.returncode == 2 and needle in one_error_line(done), done.stderr
 
 
-def test_sweep_unwritable_output_exits_2(binaries, tmp_path: Path) -> None:
+def test_sweep_unwritable_output_exits_2(binaries, tmp_path: Path, one_error_line, harness) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
-    done = sweep(binaries["float"], blocker / "results")
+    done = sweep(harness, binaries["float"], blocker / "results")
     assert done.returncode == 2
     assert "cannot write to" in one_error_line(done)
 
 
 @pytest.mark.parametrize("damage", ["missing-meta", "bad-json", "no-kind", "bad-csv", "missing-column"])
-def test_report_on_a_corrupt_results_folder_exits_2(studies, tmp_path: Path, damage: str) -> None:
+def test_report_on_a_corrupt_results_folder_exits_2(studies, tmp_path: Path, damage: str, harness,
+                                                    one_error_line) -> None:
     folder = tmp_path / "results" / "n_sweep-broken"
     folder.mkdir(parents=True)
     (folder / "runs.csv").write_text((studies["n"] / "runs.csv").read_text())
@@ -207,7 +210,7 @@ def test_report_on_a_corrupt_results_folder_exits_2(studies, tmp_path: Path, dam
     assert "n_sweep-broken" in one_error_line(done)
 
 
-def test_report_with_no_studies_exits_2(tmp_path: Path) -> None:
+def test_report_with_no_studies_exits_2(tmp_path: Path, harness, one_error_line) -> None:
     done = harness("report", "--results-dir", tmp_path, "--reports-dir", tmp_path / "reports")
     assert done.returncode == 2 and "no study to report" in one_error_line(done)
 
@@ -218,10 +221,8 @@ def test_steps_for_clamps_the_pair_budget() -> None:
     assert steps_for(100000, 2e8, 10, 2000) == 10
 
 
-def test_report_from_the_committed_reference_results(tmp_path: Path) -> None:
+def test_report_from_the_committed_reference_results(tmp_path: Path, harness) -> None:
     """`make report` on a fresh clone: the reference studies in results/ rebuild the report."""
-    from harness.build import REPO_ROOT
-
     done = harness("report", "--results-dir", REPO_ROOT / "results", "--reports-dir", tmp_path)
     assert done.returncode == 0, done.stderr
     text = (tmp_path / "REPORT.md").read_text()
@@ -240,23 +241,22 @@ def copy_study(source: Path, target: Path, keep=lambda runs: runs, complete: boo
     return target
 
 
-def test_report_refuses_a_study_of_the_wrong_kind(studies, tmp_path: Path) -> None:
+def test_report_refuses_a_study_of_the_wrong_kind(studies, tmp_path: Path, harness, one_error_line) -> None:
     done = harness("report", "--results-dir", tmp_path, "--bench", studies["n"], "--reports-dir", tmp_path / "r")
     assert done.returncode == 2 and "not a bench one" in one_error_line(done)
     done = harness("report", "--results-dir", tmp_path, "--thread-sweep", studies["n"], "--reports-dir", tmp_path / "r")
     assert done.returncode == 2 and "not a thread_sweep one" in one_error_line(done)
 
 
-def test_fit_on_a_bench_study(tmp_path: Path) -> None:
-    from harness.build import REPO_ROOT
-
+def test_fit_on_a_bench_study(tmp_path: Path, harness) -> None:
     bench = next((REPO_ROOT / "results").glob("bench-*"))
     done = harness("fit", bench)
     assert done.returncode == 0, done.stderr
     assert "density" in done.stdout and "slope" in done.stdout
 
 
-def test_report_on_a_study_without_successful_runs_writes_nothing(studies, tmp_path: Path) -> None:
+def test_report_on_a_study_without_successful_runs_writes_nothing(studies, tmp_path: Path, harness,
+                                                                 one_error_line) -> None:
     broken = copy_study(studies["n"], tmp_path / "results" / "n_sweep-none",
                         keep=lambda runs: runs.assign(status="escaped"))
     done = harness("report", "--n-sweep", broken, "--reports-dir", tmp_path / "reports")
@@ -264,7 +264,7 @@ def test_report_on_a_study_without_successful_runs_writes_nothing(studies, tmp_p
     assert not (tmp_path / "reports").exists() or not any((tmp_path / "reports").iterdir())
 
 
-def test_thread_report_without_a_one_thread_run(studies, tmp_path: Path) -> None:
+def test_thread_report_without_a_one_thread_run(studies, tmp_path: Path, harness, one_error_line) -> None:
     broken = copy_study(studies["threads"], tmp_path / "results" / "threads-no1",
                         keep=lambda runs: runs[runs["threads"] != 1])
     for command in (("report", "--thread-sweep", broken, "--reports-dir", tmp_path / "reports"), ("fit", broken)):
@@ -272,7 +272,7 @@ def test_thread_report_without_a_one_thread_run(studies, tmp_path: Path) -> None
         assert done.returncode == 2 and "1-thread" in one_error_line(done)
 
 
-def test_report_prefers_completed_studies(studies, tmp_path: Path) -> None:
+def test_report_prefers_completed_studies(studies, tmp_path: Path, harness) -> None:
     results = tmp_path / "results"
     good = copy_study(studies["n"], results / "n_sweep-a-good")
     later = copy_study(studies["n"], results / "n_sweep-b-cut", keep=lambda runs: runs.head(2), complete=False)
@@ -297,7 +297,8 @@ def test_report_prefers_completed_studies(studies, tmp_path: Path) -> None:
         (("run", "scenes/blob.toml", "--timeout", "0"), "--timeout"),
     ],
 )
-def test_bad_harness_numbers_exit_2(binaries, tmp_path: Path, command: tuple[str, ...], needle: str) -> None:
+def test_bad_harness_numbers_exit_2(binaries, tmp_path: Path, command: tuple[str, ...], needle: str, harness,
+                                    one_error_line) -> None:
     extra = ("--binary", str(binaries["float"])) if command[0] in ("sweep-n", "sweep-threads", "run") else ()
     if command[0] in ("sweep-n", "sweep-threads"):
         extra += ("--results-dir", str(tmp_path / "results"), "--no-progress")

@@ -1,7 +1,7 @@
-"""Every registered variant against the naive oracle, beyond one force
-evaluation from a fill (test_physics.py): from states mid-flight and off the
-unit box, over short and long runs, in layouts that stress the bins, and the
-thread-count independence of parallel3."""
+"""Every registered variant against the double-precision oracle, beyond one
+force evaluation from a fill (test_physics.py): from states mid-flight and off
+the unit box, over short and long runs, in layouts that stress the bins, and
+the thread-count independence of the parallel variants."""
 
 from __future__ import annotations
 
@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 from harness.build import REPO_ROOT
+from harness.compare import ForceErrors, force_errors, max_position_error
 from harness.particles import load_particles, particle_dtype
-from harness.tolerances import ACCEL_TOLERANCE, POSITION_TOLERANCE_50_STEPS, RHO_TOLERANCE
-from tests.conftest import registered_variants
+from harness.scene import load_scene
+from harness.tolerances import POSITION_TOLERANCE_50_STEPS
 
 
 def save(path: Path, particles: np.ndarray) -> Path:
@@ -41,21 +42,15 @@ def states(tmp_path_factory, sph) -> dict[str, Path]:
             "one_particle": save(folder / "one.npy", single)}
 
 
-def compare_forces(sph, tmp_path: Path, args: list[str], variant: str) -> tuple[float, float]:
-    """Max relative rho error and max-norm relative a error of one force evaluation."""
+def compare_forces(sph, tmp_path: Path, args: list[str], variant: str) -> ForceErrors:
+    """One force evaluation of `variant` against the double oracle's, as `harness check` compares them."""
     got_path, oracle_path = tmp_path / "got.npy", tmp_path / "oracle.npy"
     got_run = sph(*args, "--variant", variant, "--steps", "1", "--forces-out", got_path)
     assert got_run.returncode == 0, got_run.stderr
     oracle_run = sph(*args, "--steps", "1", "--forces-out", oracle_path, precision="double")
     assert oracle_run.returncode == 0, oracle_run.stderr
     assert got_run.result["n"] == oracle_run.result["n"]
-    got, oracle = np.load(got_path), np.load(oracle_path)
-    rho_error = np.max(np.abs(got["rho"] - oracle["rho"]) / oracle["rho"])
-    accel = np.stack([got["ax"], got["ay"]]).astype(float)
-    accel_oracle = np.stack([oracle["ax"], oracle["ay"]])
-    scale = np.max(np.abs(accel_oracle))
-    accel_error = np.max(np.abs(accel - accel_oracle)) / scale if scale > 0 else np.max(np.abs(accel))
-    return rho_error, accel_error
+    return force_errors(np.load(got_path), np.load(oracle_path))
 
 
 # Measured from the same float state (all variants): drop mid-flight rho 1.1e-7,
@@ -66,9 +61,7 @@ def test_one_step_from_the_same_state(sph, tmp_path: Path, states, variant: str,
     args = ["--in", str(states[state])]
     if state == "random_cloud":
         args += ["--effects", "pressure,viscosity"]
-    rho_error, accel_error = compare_forces(sph, tmp_path, args, variant)
-    assert rho_error < RHO_TOLERANCE
-    assert accel_error < ACCEL_TOLERANCE
+    assert compare_forces(sph, tmp_path, args, variant).within_tolerance
 
 
 # 50 steps of the dam break, float variant vs the double oracle. Measured max
@@ -82,9 +75,7 @@ def test_fifty_steps_follow_the_oracle(sph, tmp_path: Path, variant: str, h: str
     got_path, oracle_path = tmp_path / "got.npy", tmp_path / "oracle.npy"
     assert sph("-s", h, "--variant", variant, "--steps", "50", "--out", got_path).returncode == 0
     assert sph("-s", h, "--steps", "50", "--out", oracle_path, precision="double").returncode == 0
-    got, oracle = load_particles(got_path), load_particles(oracle_path)
-    error = np.max(np.hypot(got["x"] - oracle["x"], got["y"] - oracle["y"]))
-    assert error < POSITION_TOLERANCE_50_STEPS
+    assert max_position_error(load_particles(got_path), load_particles(oracle_path)) < POSITION_TOLERANCE_50_STEPS
 
 
 # 2000 steps: trajectories are chaotic, so compare observables. Measured vs the
@@ -141,9 +132,7 @@ def test_hard_layouts(sph, tmp_path: Path, variant: str, layout: str) -> None:
     made = sph(*fill, *physics, "--init-only", "--out", start)
     assert made.returncode == 0, made.stderr
     args = ["--in", str(start), *physics]
-    rho_error, accel_error = compare_forces(sph, tmp_path, args, variant)
-    assert rho_error < RHO_TOLERANCE
-    assert accel_error < ACCEL_TOLERANCE
+    assert compare_forces(sph, tmp_path, args, variant).within_tolerance
     final = tmp_path / "final.npy"
     run = sph(*args, "--variant", variant, "--steps", "20", "--out", final)
     assert run.returncode == 0 and run.result["status"] == "ok", run.stderr
@@ -157,13 +146,15 @@ def test_hard_layouts(sph, tmp_path: Path, variant: str, layout: str) -> None:
     [["-s", "0.02"], ["--circle", "0.5,0.3,0.25", "-s", "0.03"], ["-s", "0.3", "--box", "0,0,1,1"]],
     ids=["dam-break", "drop", "fewer-columns-than-threads"],
 )
-def test_parallel3_is_independent_of_thread_count(sph, tmp_path: Path, args: list[str]) -> None:
-    """Within a pass each particle is written by one column in a fixed order,
-    so every thread count gives the same bits (see variants/parallel3.c)."""
+def test_parallel_variants_are_independent_of_thread_count(sph, tmp_path: Path, args: list[str],
+                                                          parallel_variant: str) -> None:
+    """A parallel variant gives the same bits on every thread count (for parallel3:
+    within a pass each particle is written by one column in a fixed order, see
+    variants/parallel3.c)."""
     finals = []
     for threads in (1, 2, 3, 8):
         final = tmp_path / f"threads-{threads}.npy"
-        run = sph(*args, "--variant", "parallel3", "--threads", str(threads), "--steps", "300", "--out", final)
+        run = sph(*args, "--variant", parallel_variant, "--threads", str(threads), "--steps", "300", "--out", final)
         assert run.returncode == 0, run.stderr
         assert run.result["threads"] == threads
         finals.append(final.read_bytes())
@@ -191,12 +182,12 @@ def test_sorting_changes_memory_order_only(sph, tmp_path: Path) -> None:
     assert finals["binned"].read_bytes() == finals["sorted"].read_bytes()
 
 
-@pytest.mark.parametrize("variant_name", ["sorted", "symmetric", "parallel3"])
-def test_forces_out_survives_re_sorting(sph, tmp_path: Path, variant_name: str) -> None:
+def test_forces_out_survives_re_sorting(sph, tmp_path: Path, sorting_variant: str) -> None:
     """--forces-out is the first force evaluation, by id, however often the variant re-sorts after it."""
     short, long = tmp_path / "short.npy", tmp_path / "long.npy"
     for path, steps in ((short, "1"), (long, "300")):
-        run = sph("-s", "0.02", "--variant", variant_name, "--sort-every", "1", "--steps", steps, "--forces-out", path)
+        run = sph("-s", "0.02", "--variant", sorting_variant, "--sort-every", "1", "--steps", steps,
+                  "--forces-out", path)
         assert run.returncode == 0, run.stderr
     assert short.read_bytes() == long.read_bytes()
 
@@ -210,28 +201,28 @@ def test_cell_list_structure(binaries, program: str) -> None:
 
 
 @pytest.mark.parametrize("scene", sorted(path.name for path in (REPO_ROOT / "scenes").glob("*.toml")))
-def test_every_variant_runs_every_shipped_scene(binaries, variant: str, scene: str) -> None:
-    from harness.driver import run_driver
-    from harness.scene import driver_command, load_scene
-
-    loaded = load_scene(REPO_ROOT / "scenes" / scene)
-    result = run_driver(driver_command(loaded, binaries["float"], variant, steps=100), timeout=120)
+def test_every_variant_runs_every_shipped_scene(drivers, variant: str, scene: str) -> None:
+    driver = drivers["float"]
+    loaded = load_scene(REPO_ROOT / "scenes" / scene, driver.flags)
+    result = driver.run(driver.command(loaded, variant, steps=100), timeout=120)
     assert result["status"] == "ok" and result["variant"] == variant and result["steps"] == 100
     assert result["effects"] == list(loaded.effects)
 
 
-def test_pair_counts_follow_each_variant_s_scheme(sph) -> None:
-    """naive counts n(n-1)/2 candidates per pass; a gather meets each pair twice;
-    the pair-once variants evaluate exactly naive's interactions."""
+def test_pair_counts_follow_each_variant_s_scheme(sph, registry) -> None:
+    """The oracle counts n(n-1)/2 candidates per pass; a variant evaluates its
+    pair_visits times the pairs the oracle evaluates once; a cell list computes
+    far fewer candidates than all pairs."""
     counts = {}
-    for variant in registered_variants():
-        run = sph("-s", "0.03", "--variant", variant, "--steps", "4", "--warmup", "1")
+    for info in registry:
+        run = sph("-s", "0.03", "--variant", info.name, "--steps", "4", "--warmup", "1")
         assert run.returncode == 0, run.stderr
-        counts[variant] = (run.result["pair_candidates"], run.result["pair_interactions"], run.result["n"])
-    candidates, interactions, n = counts["naive"]
-    assert candidates == 4 * 2 * n * (n - 1) // 2
-    for variant, (other_candidates, other_interactions, _) in counts.items():
-        expected = 2 * interactions if variant in ("binned", "sorted") else interactions
-        assert other_interactions == expected, variant
-        if variant != "naive":
-            assert other_candidates < candidates / 3, variant
+        counts[info.name] = (run.result["pair_candidates"], run.result["pair_interactions"], run.result["n"])
+    oracle = registry.oracle
+    candidates, interactions, n = counts[oracle.name]
+    assert oracle.pair_visits == 1 and candidates == 4 * 2 * n * (n - 1) // 2
+    for info in registry:
+        other_candidates, other_interactions, _ = counts[info.name]
+        assert other_interactions == info.pair_visits * interactions, info.name
+        if info.cost_exponent == 1:
+            assert other_candidates < candidates / 3, info.name

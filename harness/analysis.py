@@ -1,0 +1,139 @@
+"""The report's analysis: studies in, summary frames and fits out, every
+statistic recomputed from runs.csv (medians with their intervals, slopes,
+speedups, Amdahl, Karp-Flatt). Nothing here runs or draws anything: the
+rendering is harness/report.py and harness/plot.py."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from harness.fit import DEFAULT_MIN_N, AmdahlFit, FitError, SlopeFit, amdahl_fit, fit_variants, karp_flatt, loglog_slope
+from harness.stats import median_interval
+from harness.study import Study, StudyError
+
+PHASES = ("prepare", "density", "accel", "integrate")
+
+
+def point_summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per (variant, n, threads): median seconds per step with its interval, and medians of the rest."""
+    records = []
+    ok = runs[runs["status"] == "ok"]
+    for (variant, n, threads), rows in ok.groupby(["variant", "n", "threads"], sort=True):
+        interval = median_interval(rows["seconds_per_step"].to_numpy())
+        steps = rows["steps"].to_numpy(dtype=float)
+        record: dict[str, Any] = dict(
+            variant=variant, n=int(n), threads=int(threads), samples=interval.samples,
+            median=interval.median, low=interval.low, high=interval.high, coverage=interval.coverage,
+            noisy=interval.noisy, ns_per_particle_step=float(rows["ns_per_particle_step"].median()),
+            parallel=bool(rows["parallel"].astype(str).str.lower().eq("true").any()) if "parallel" in rows else False,
+            oversubscribed=bool(rows["oversubscribed"].astype(str).str.lower().eq("true").any()) if "oversubscribed" in rows else False,
+        )
+        for phase in PHASES:
+            column = f"phases_{phase}"
+            record[phase] = float(np.median(rows[column].to_numpy(dtype=float) / steps)) if column in rows else float("nan")
+        records.append(record)
+    return pd.DataFrame(records)
+
+
+@dataclass(frozen=True)
+class NSweepReport:
+    summary: pd.DataFrame
+    fits: dict[str, SlopeFit]
+    fit_errors: dict[str, str]
+    common_n: int | None
+    skipped: pd.DataFrame
+    min_n: float
+
+
+def n_sweep_report(study: Study) -> NSweepReport:
+    min_n = float(study.meta.get("settings", {}).get("min_n", DEFAULT_MIN_N))
+    if study.ok_runs.empty:
+        raise StudyError(f"{study.folder}: no successful runs to report")
+    summary = point_summary(study.runs)
+    fits, errors = fit_variants(study.runs, min_n)
+    common_n = None
+    if not summary.empty:
+        per_variant = [set(rows["n"]) for _, rows in summary.groupby("variant")]
+        common = set.intersection(*per_variant)
+        common_n = max(common) if common else None
+    skipped = study.runs[study.runs["status"] == "skipped"]
+    return NSweepReport(summary, fits, errors, common_n, skipped, min_n)
+
+
+@dataclass(frozen=True)
+class ThreadReport:
+    summary: pd.DataFrame
+    amdahl: dict[str, AmdahlFit]
+    amdahl_errors: dict[str, str]
+    best_serial: str | None
+    cores: int
+
+
+def thread_report(study: Study) -> ThreadReport:
+    cores = int(study.meta.get("settings", {}).get("cores") or study.meta.get("machine", {}).get("cores") or 1)
+    summary = point_summary(study.runs)
+    if summary.empty:
+        raise StudyError(f"{study.folder}: no successful runs to report")
+    one_thread = summary[summary["threads"] == 1]
+    if one_thread.empty:
+        raise StudyError(f"{study.folder}: no successful 1-thread run: speedups are measured against one")
+    serial = one_thread[~one_thread["parallel"]]
+    baseline_rows = serial if not serial.empty else one_thread
+    best = baseline_rows.loc[baseline_rows["median"].idxmin()]
+    best_time = float(best["median"])
+    own = one_thread.set_index("variant")["median"]
+    summary["speedup_vs_best_serial"] = best_time / summary["median"]
+    summary["speedup_vs_own"] = summary["variant"].map(own) / summary["median"]
+    # The interval of the speedup from the intervals of this point's time.
+    summary["speedup_own_low"] = summary["variant"].map(own) / summary["high"]
+    summary["speedup_own_high"] = summary["variant"].map(own) / summary["low"]
+    summary["efficiency_vs_best_serial"] = summary["speedup_vs_best_serial"] / summary["threads"]
+    summary["efficiency_vs_own"] = summary["speedup_vs_own"] / summary["threads"]
+    summary["karp_flatt"] = karp_flatt(summary["speedup_vs_own"].to_numpy(), summary["threads"].to_numpy())
+    amdahl, errors = {}, {}
+    for variant, rows in study.ok_runs.groupby("variant", sort=True):
+        if not summary.loc[summary["variant"] == variant, "parallel"].any():
+            continue
+        within_cores = rows[pd.to_numeric(rows["threads"]) <= cores]
+        try:
+            amdahl[str(variant)] = amdahl_fit(within_cores)
+        except FitError as exc:
+            errors[str(variant)] = str(exc)
+    return ThreadReport(summary, amdahl, errors, str(best["variant"]), cores)
+
+
+@dataclass(frozen=True)
+class BenchReport:
+    summary: pd.DataFrame
+    fits: pd.DataFrame
+
+
+def bench_report(study: Study) -> BenchReport:
+    """Per (kernel, variant, scene, n, threads): medians with intervals; per family: a Theil-Sen slope."""
+    ok = study.ok_runs
+    if ok.empty or "kernel" not in ok.columns:
+        raise StudyError(f"{study.folder}: no successful benchmark runs to report")
+    records = []
+    for key, rows in ok.groupby(["kernel", "variant", "scene", "n", "threads"], sort=True):
+        interval = median_interval(rows["seconds_per_step"].to_numpy())
+        records.append(dict(zip(("kernel", "variant", "scene", "n", "threads"), key),
+                            samples=interval.samples, median=interval.median, low=interval.low, high=interval.high,
+                            noisy=interval.noisy, ns_per_particle=1e9 * interval.median / key[3],
+                            ns_per_candidate=float(rows["ns_per_candidate"].median()),
+                            ns_per_interaction=float(rows["ns_per_interaction"].median())))
+    summary = pd.DataFrame(records)
+    big_o = study.meta.get("google_benchmark_big_o", {})
+    fits = []
+    for (kernel, variant, scene, threads), rows in ok.groupby(["kernel", "variant", "scene", "threads"], sort=True):
+        try:
+            fit = loglog_slope(rows, min_n=0)
+        except FitError:
+            continue
+        library = big_o.get(f"{kernel}/{variant}/{scene}/real_time", {}).get("BigO", {})
+        fits.append(dict(kernel=kernel, variant=variant, scene=scene, threads=int(threads), slope=fit.slope,
+                         low=fit.ci_low, high=fit.ci_high, google_benchmark_big_o=library.get("big_o", "")))
+    return BenchReport(summary, pd.DataFrame(fits))

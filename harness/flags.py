@@ -1,0 +1,116 @@
+"""The driver's flag table, as `bin/sph --list-flags` prints it.
+
+The table lives once, in variants/driver/options.c. Each flag has a long
+name, an optional short form, a value kind, a default (as the flag would
+take it) and, for the flags a scene file sets, a scene key (`params.h`,
+`run.frames`, `effects`, `fluid.box`, ...). The harness builds every command
+line from this table and validates scene files against it, so a new flag or
+scene parameter is written in the C table alone.
+
+A flag's key is its long name without the dashes, `-` read as `_`
+(`--sort-every` is `sort_every`); `FlagTable.arguments(sort_every=10)` is
+`["--sort-every", "10"]`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+REAL_KINDS = ("real", "positive_real", "non_negative_real")
+COUNT_KINDS = ("count", "non_negative_count")
+
+
+class FlagTableError(RuntimeError):
+    """The driver's --list-flags output is not a table this harness can read."""
+
+
+@dataclass(frozen=True)
+class Flag:
+    name: str
+    short: str | None
+    kind: str
+    metavar: str | None
+    default: str | None
+    scene_key: str | None
+    help: str
+
+    @property
+    def key(self) -> str:
+        return self.name.lstrip("-").replace("-", "_")
+
+    @property
+    def default_value(self) -> float | int | str | None:
+        """The default read as the flag's kind (a number for the numeric kinds)."""
+        if self.default is None:
+            return None
+        if self.kind in REAL_KINDS:
+            return float(self.default)
+        if self.kind in COUNT_KINDS:
+            return int(self.default)
+        return self.default
+
+    def text(self, value: Any) -> str:
+        """A value as this flag's argument; reals as the shortest text that reads back exactly."""
+        if self.kind in REAL_KINDS:
+            return repr(float(value))
+        if self.kind in COUNT_KINDS:
+            return str(int(value))
+        if self.kind == "effects":
+            return ",".join(value) if value else "none"
+        if self.kind in ("box", "circle"):
+            return ",".join(repr(float(item)) for item in value)
+        return str(value)
+
+
+@dataclass(frozen=True)
+class FlagTable:
+    flags: tuple[Flag, ...]
+    effects: tuple[str, ...]
+
+    @classmethod
+    def from_json(cls, document: Any) -> FlagTable:
+        try:
+            flags = tuple(Flag(**{field: entry.get(field) for field in Flag.__dataclass_fields__})
+                          for entry in document["flags"])
+            effects = tuple(str(name) for name in document["effects"])
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise FlagTableError(f"not a flag table: {exc}") from None
+        return cls(flags, effects)
+
+    def __iter__(self) -> Iterator[Flag]:
+        return iter(self.flags)
+
+    def by_key(self, key: str) -> Flag:
+        for flag in self.flags:
+            if flag.key == key:
+                return flag
+        raise KeyError(f"the driver has no flag for {key!r}")
+
+    def scene_flags(self, section: str) -> tuple[Flag, ...]:
+        """The flags a scene sets in `section` (`params`, `run`, `fluid`; "" for top-level keys)."""
+        return tuple(flag for flag in self.flags
+                     if flag.scene_key is not None and _section(flag.scene_key) == section)
+
+    def arguments(self, **values: Any) -> list[str]:
+        """Command-line arguments for flags by key; a switch appears when its value is true,
+        a value of None is left out."""
+        arguments: list[str] = []
+        for key, value in values.items():
+            flag = self.by_key(key)
+            if flag.kind == "switch":
+                arguments += [flag.name] if value else []
+            elif value is not None:
+                arguments += [flag.name, flag.text(value)]
+        return arguments
+
+
+def scene_name(flag: Flag) -> str:
+    """The key inside its scene section: `h` for `params.h`, `effects` for `effects`."""
+    assert flag.scene_key is not None
+    return flag.scene_key.rpartition(".")[2]
+
+
+def _section(scene_key: str) -> str:
+    return scene_key.rpartition(".")[0]

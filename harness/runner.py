@@ -1,0 +1,115 @@
+"""What every study shares (sweep-n, sweep-threads, and the studies that
+come after them): the options and their checks, the set-up (the driver, the
+scene, the variants), and the loop that runs the planned points with a
+progress bar, appends each row to runs.csv as it ends and turns Ctrl-C into
+an interrupted, still readable study."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+from tqdm import tqdm
+
+from harness.build import REPO_ROOT
+from harness.driver import Driver
+from harness.errors import HarnessInputError, check_positive
+from harness.files import portable
+from harness.provenance import physical_cores
+from harness.registry import Registry
+from harness.scene import Scene, load_scene
+from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
+from harness.study import StudyWriter, check_study_output
+
+DEFAULT_REPETITIONS = MIN_REPETITIONS_FOR_INTERVAL
+DEFAULT_TARGET_SECONDS = 0.3
+DEFAULT_MIN_STEPS = 10
+DEFAULT_MAX_STEPS = 2000
+DEFAULT_WARMUP = 2
+DEFAULT_TIMEOUT = 3600.0
+
+Item = TypeVar("Item")
+
+
+@dataclass(frozen=True, kw_only=True)
+class StudyOptions:
+    """The options of every study; a study's config adds its own."""
+
+    scene_path: Path
+    binary: Path
+    results_dir: Path
+    name: str
+    variants: tuple[str, ...] = ()
+    repetitions: int = DEFAULT_REPETITIONS
+    steps: int | None = None
+    target_seconds: float = DEFAULT_TARGET_SECONDS
+    min_steps: int = DEFAULT_MIN_STEPS
+    max_steps: int = DEFAULT_MAX_STEPS
+    warmup: int = DEFAULT_WARMUP
+    timeout: float = DEFAULT_TIMEOUT
+    repo_root: Path = REPO_ROOT
+
+    def settings(self) -> dict[str, Any]:
+        """Every option as stored in meta.json (paths relative to the repository)."""
+        return {item.name: portable(getattr(self, item.name), self.repo_root)
+                for item in dataclasses.fields(self) if item.name not in ("binary", "repo_root")}
+
+
+@dataclass(frozen=True)
+class StudySetup:
+    driver: Driver
+    scene: Scene
+    variants: tuple[str, ...]
+    cores: int
+
+
+def check_options(options: StudyOptions) -> None:
+    """HarnessInputError for the first option no study can run with."""
+    for label, value in (("--repetitions", options.repetitions), ("--min-steps", options.min_steps),
+                         ("--max-steps", options.max_steps)):
+        if value < 1:
+            raise HarnessInputError(f"{label} must be >= 1, got {value}")
+    if options.warmup < 0:
+        raise HarnessInputError(f"--warmup must be >= 0, got {options.warmup}")
+    if options.min_steps > options.max_steps:
+        raise HarnessInputError(f"--min-steps {options.min_steps} exceeds --max-steps {options.max_steps}")
+    if options.steps is not None and options.steps < 1:
+        raise HarnessInputError(f"--steps must be >= 1, got {options.steps}")
+    check_positive(("--target-seconds", options.target_seconds), ("--timeout", options.timeout))
+    check_study_output(options.name, options.results_dir)
+
+
+def set_up(options: StudyOptions, default_variants: Callable[[Registry], tuple[str, ...]]) -> StudySetup:
+    """The driver, the scene and the variants to run (the options' or the default ones)."""
+    check_options(options)
+    driver = Driver.load(options.binary)
+    scene = load_scene(Path(options.scene_path), driver.flags)
+    variants = options.variants or default_variants(driver.registry)
+    driver.registry.check(variants)
+    return StudySetup(driver, scene, tuple(variants), physical_cores())
+
+
+def run_plan(writer: StudyWriter, plan: Sequence[Item],
+             run_one: Callable[[Item, tqdm], tuple[dict[str, Any], dict[str, Any] | None]],
+             label: Callable[[Item], dict[str, Any]], progress: bool) -> tuple[list[dict[str, Any]], bool]:
+    """Run every planned item in order, each row appended to runs.csv as it ends.
+
+    Returns the rows and whether Ctrl-C stopped the plan (the rows so far stay written).
+    """
+    rows: list[dict[str, Any]] = []
+    try:
+        with tqdm(total=len(plan), desc=f"sweep {writer.meta['study']}", unit="run", file=sys.stderr,
+                  disable=not progress) as bar:
+            for item in plan:
+                bar.set_postfix(**label(item))
+                row, build = run_one(item, bar)
+                writer.append(row, build)
+                rows.append(row)
+                bar.update()
+    except KeyboardInterrupt:
+        return rows, True
+    return rows, False
