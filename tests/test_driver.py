@@ -83,6 +83,16 @@ def test_list_flags_is_the_table_the_parser_reads(sph) -> None:
             assert run.returncode == 0, (name, run.stderr)
 
 
+def test_driver_docs_list_every_flag(sph) -> None:
+    """docs/driver.md's flag table names exactly the flags of the driver's table."""
+    flags = json.loads(sph("--list-flags").stdout)["flags"]
+    text = (REPO_ROOT / "docs/driver.md").read_text()
+    section = text[text.index("## Flags"):text.index("### `--list-flags`")]
+    documented = set(re.findall(r"`(--?[A-Za-z][-a-z0-9]*)", section))
+    listed = {flag["name"] for flag in flags} | {flag["short"] for flag in flags if flag["short"]}
+    assert documented == listed
+
+
 def test_threads_and_mass_flags_are_reported(sph) -> None:
     run = sph("--steps", "2", "--threads", "2", "--mass", "1.5")
     assert run.returncode == 0, run.stderr

@@ -1,0 +1,127 @@
+"""The shape of the code and the docs: harness imports point one way
+(analysis never imports measurement), the import graph has no cycle, every
+relative link in README.md and docs/ resolves, and every "FILE section N"
+citation in the code names a file that exists and has that section."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+from harness.build import REPO_ROOT
+
+# Every harness module belongs to one family; a new module must be placed.
+FOUNDATION = {"errors", "files", "provenance", "tolerances", "flags", "registry", "particles", "schedule",
+              "scene", "study"}
+ANALYSIS = {"stats", "fit", "compare", "analysis", "plot", "report"}
+MEASUREMENT = {"build", "driver", "points", "runner", "run", "sweep", "threads", "bench", "check"}
+ENTRY = {"cli", "__main__", "__init__"}
+# What each family may import (besides itself).
+ALLOWED = {
+    "foundation": FOUNDATION,
+    "analysis": FOUNDATION | ANALYSIS,
+    "measurement": FOUNDATION | ANALYSIS | MEASUREMENT,
+    "entry": FOUNDATION | ANALYSIS | MEASUREMENT | ENTRY,
+}
+FAMILIES = {"foundation": FOUNDATION, "analysis": ANALYSIS, "measurement": MEASUREMENT, "entry": ENTRY}
+
+
+def harness_imports() -> dict[str, set[str]]:
+    """module -> the harness modules it imports (from the source, not by importing it)."""
+    graph = {}
+    for path in sorted((REPO_ROOT / "harness").glob("*.py")):
+        imported = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "harness":
+                imported |= {node.module.split(".")[1]} if "." in node.module else {a.name for a in node.names}
+            elif isinstance(node, ast.Import):
+                imported |= {a.name.split(".")[1] for a in node.names if a.name.startswith("harness.")}
+        graph[path.stem] = imported - {path.stem}
+    return graph
+
+
+def family_of(module: str) -> str:
+    for family, members in FAMILIES.items():
+        if module in members:
+            return family
+    raise AssertionError(f"harness/{module}.py is in no family: place it in tests/test_layout.py")
+
+
+def test_imports_point_one_way() -> None:
+    graph = harness_imports()
+    for module, imported in graph.items():
+        family = family_of(module)
+        upward = sorted(imported - ALLOWED[family])
+        assert not upward, f"{family} module {module} imports {upward}"
+    assert not any(graph[module] & MEASUREMENT for module in ANALYSIS), "analysis imports measurement"
+
+
+def test_import_graph_has_no_cycle() -> None:
+    graph = harness_imports()
+    done: set[str] = set()
+
+    def visit(module: str, path: tuple[str, ...]) -> None:
+        assert module not in path, f"import cycle: {' -> '.join(path + (module,))}"
+        if module in done:
+            return
+        for other in sorted(graph.get(module, ())):
+            visit(other, path + (module,))
+        done.add(module)
+
+    for module in graph:
+        visit(module, ())
+
+
+DOCS = [REPO_ROOT / "README.md", *sorted((REPO_ROOT / "docs").glob("*.md"))]
+LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def anchors(path: Path) -> set[str]:
+    """GitHub's heading anchors of a Markdown file."""
+    found = set()
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if line.startswith("#"):
+            title = line.lstrip("#").strip().lower()
+            found.add(re.sub(r"[^\w\- ]", "", title).replace(" ", "-"))
+    return found
+
+
+@pytest.mark.parametrize("document", DOCS, ids=lambda path: str(path.relative_to(REPO_ROOT)))
+def test_relative_links_resolve(document: Path) -> None:
+    text = re.sub(r"```.*?```", "", document.read_text(encoding="utf-8"), flags=re.S)
+    for target in LINK.findall(text):
+        if re.match(r"[a-z]+:", target):
+            continue
+        file_part, _, anchor = target.partition("#")
+        linked = (document.parent / file_part).resolve() if file_part else document
+        assert linked.exists(), f"{document.name}: link to {target}: no such file"
+        if anchor and linked.suffix == ".md":
+            assert anchor in anchors(linked), f"{document.name}: link to {target}: no such heading"
+
+
+def test_readme_is_short_and_starts_with_the_two_commands() -> None:
+    text = (REPO_ROOT / "README.md").read_text(encoding="utf-8")
+    assert len(text.splitlines()) <= 200
+    first_block = text[text.index("```"):].split("```")[1]
+    assert "make sweep" in first_block and "make test" in first_block
+
+
+CITATION = re.compile(r"([\w./-]+\.md) section (\d+[a-z]?)")
+
+
+def test_section_citations_point_at_sections_that_exist() -> None:
+    sources = [path for folder in ("harness", "variants", "tests", "tools")
+               for path in (REPO_ROOT / folder).rglob("*") if path.suffix in (".py", ".c", ".h", ".cc", ".sh")]
+    cited = 0
+    for source in sources:
+        for name, section in CITATION.findall(source.read_text(encoding="utf-8")):
+            target = REPO_ROOT / name
+            assert target.exists(), f"{source.relative_to(REPO_ROOT)} cites {name}, which does not exist"
+            headings = [line for line in target.read_text(encoding="utf-8").splitlines() if line.startswith("## ")]
+            assert any(line.startswith(f"## {section}.") for line in headings), \
+                f"{source.relative_to(REPO_ROOT)} cites {name} section {section}, which it does not have"
+            cited += 1
+    assert cited > 0
