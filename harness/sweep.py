@@ -35,10 +35,11 @@ from harness.schedule import StepSchedule, clamp_steps
 from harness.stats import warn_few_repetitions
 from harness.study import StudyWriter
 
-# n = 169 ... 165649 for the dam break. naive costs ~0.7 ns per n^2 pair
-# candidate per step on the 2-core development Xeon, so it reaches n = 19321
-# within the quick point budget and is skipped beyond; the binned variants
-# cost ~150 ns per particle-step and run every point.
+# n = 169 ... 165649 for the dam break. naive costs ~0.8 ns per pair
+# candidate on the 2-core development machine, so it reaches n = 19321 within
+# the quick point budget and is skipped beyond; the cell-list variants cost
+# ~110-135 ns per particle-step and run every point
+# (results/n_sweep-20261213T025623Z).
 DEFAULT_HS = (0.05, 0.035, 0.025, 0.018, 0.0125, 0.009, 0.0065, 0.0047, 0.0033, 0.0023, 0.0016)
 FULL_HS = DEFAULT_HS + (0.0011, 0.00065)
 
