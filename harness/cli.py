@@ -14,9 +14,9 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
-from harness.analysis import bench_report, thread_report
+from harness.analysis import ThreadReport, bench_report, thread_report
 from harness.bench import BenchError, run_bench
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.check import check_scene
@@ -80,8 +80,6 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(handler=_run_command)
 
     sweep = commands.add_parser("sweep-n", help="time per step vs n over several h; a study folder in results/")
-    sweep.add_argument("--variants", type=_names, default=(),
-                       help="comma list (default: every registered variant)")
     sweep.add_argument("--preset", choices=sorted(PRESETS), default="quick",
                        help="sweep size: " + "; ".join(f"{name}: {p.description}" for name, p in PRESETS.items())
                        + " (default: quick)")
@@ -89,15 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"comma list of h (default: the preset's; quick: {','.join(map(str, DEFAULT_HS))})")
     sweep.add_argument("--n", dest="ns", type=_floats,
                        help="comma list of target particle counts instead of --h (h is chosen to give about n)")
-    sweep.add_argument("--repetitions", type=int,
-                       help="fresh processes per point (default: the preset's; quick: 5, the fewest that give "
-                       "a median interval)")
     sweep.add_argument("--threads", type=int, default=1, help="threads per run (default: 1)")
     sweep.add_argument("--point-budget", type=float,
                        help="skip a point whose predicted timed seconds exceed this, and the larger points "
                        "of that variant (default: the preset's; quick: 6)")
-    sweep.add_argument("--target-seconds", type=float, default=DEFAULT_TARGET_SECONDS,
-                       help=f"timed seconds each run aims at (default: {DEFAULT_TARGET_SECONDS:g})")
     sweep.add_argument("--pair-budget", type=float, default=DEFAULT_PAIR_BUDGET,
                        help="steps of a variant's first (smallest) point = clamp(budget / n^2); later points "
                        f"are predicted from the earlier ones (default: {DEFAULT_PAIR_BUDGET:g})")
@@ -105,15 +98,13 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"lower clamp on steps (default: {DEFAULT_MIN_STEPS})")
     sweep.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS,
                        help=f"upper clamp on steps (default: {DEFAULT_MAX_STEPS})")
-    sweep.add_argument("--steps", type=int, help="fixed timed steps for every point (overrides the schedule)")
     sweep.add_argument("--min-n", type=float, default=DEFAULT_MIN_N,
                        help=f"fit only n >= this (default: {DEFAULT_MIN_N})")
-    _add_study_options(sweep, "n_sweep")
+    _add_study_options(sweep, "n_sweep", variants="every registered variant",
+                       steps="fixed timed steps for every point (default: from the schedule)")
     sweep.set_defaults(handler=_sweep_command)
 
     threads = commands.add_parser("sweep-threads", help="time per step vs threads at one n; a study folder")
-    threads.add_argument("--variants", type=_names, default=(),
-                         help="comma list (default: every O(n) variant, by the registry's cost_exponent)")
     threads.add_argument("--preset", choices=sorted(THREAD_PRESETS), default="quick",
                          help="; ".join(f"{name}: {p.description}" for name, p in THREAD_PRESETS.items())
                          + " (default: quick)")
@@ -121,11 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
     threads.add_argument("--threads", dest="thread_counts", type=_ints,
                          help="comma list of thread counts, including 1 (default: 1, 2, 3, the cores, powers "
                          "of two up to twice the cores)")
-    threads.add_argument("--repetitions", type=int, help="fresh processes per point (default: the preset's)")
-    threads.add_argument("--steps", type=int, help="timed steps per run (default: from a pilot run per variant)")
-    threads.add_argument("--target-seconds", type=float, default=DEFAULT_TARGET_SECONDS,
-                         help=f"timed seconds per run (default: {DEFAULT_TARGET_SECONDS:g})")
-    _add_study_options(threads, "threads")
+    _add_study_options(threads, "threads", variants="every O(n) variant, by the registry's cost_exponent",
+                       steps="timed steps per run (default: from a pilot run per variant)")
     threads.set_defaults(handler=_threads_command)
 
     check = commands.add_parser("check", help="every variant vs the double-precision oracle on a scene")
@@ -162,8 +150,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_study_options(parser: argparse.ArgumentParser, name: str) -> None:
-    """The options every sweep shares: scene, study folder, warm-up, progress, the driver."""
+def _add_study_options(parser: argparse.ArgumentParser, name: str, variants: str, steps: str) -> None:
+    """The options every sweep shares (StudyOptions, harness/runner.py), progress and the driver;
+    `variants` and `steps` say what the study does without them."""
+    parser.add_argument("--variants", type=_names, default=(), help=f"comma list (default: {variants})")
+    parser.add_argument("--repetitions", type=int,
+                        help="fresh processes per point (default: the preset's; quick: 5, the fewest that give "
+                        "a median interval)")
+    parser.add_argument("--steps", type=int, help=steps)
+    parser.add_argument("--target-seconds", type=float, default=DEFAULT_TARGET_SECONDS,
+                        help=f"timed seconds each run aims at (default: {DEFAULT_TARGET_SECONDS:g})")
     parser.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break.toml",
                         help="scene (default: scenes/dam_break.toml)")
     parser.add_argument("--name", default=name, help=f"study name: results/<name>-<UTC time>/ (default: {name})")
@@ -207,27 +203,34 @@ def _run_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sweep_command(args: argparse.Namespace) -> int:
-    preset = PRESETS[args.preset]
-    config = SweepConfig(
+def _study_options(args: argparse.Namespace, preset_repetitions: int) -> dict[str, Any]:
+    """The StudyOptions every sweep takes, from the options _add_study_options adds."""
+    return dict(
         scene_path=args.scene,
         binary=_binary(args),
         results_dir=args.results_dir,
         variants=args.variants,
+        repetitions=preset_repetitions if args.repetitions is None else args.repetitions,
+        steps=args.steps,
+        target_seconds=args.target_seconds,
+        warmup=args.warmup,
+        name=args.name,
+        timeout=args.timeout,
+    )
+
+
+def _sweep_command(args: argparse.Namespace) -> int:
+    preset = PRESETS[args.preset]
+    config = SweepConfig(
+        **_study_options(args, preset.repetitions),
         hs=preset.hs if args.hs is None else args.hs,
         ns=args.ns or (),
-        repetitions=preset.repetitions if args.repetitions is None else args.repetitions,
         point_budget=preset.point_budget if args.point_budget is None else args.point_budget,
-        target_seconds=args.target_seconds,
-        name=args.name,
         threads=args.threads,
         pair_budget=args.pair_budget,
         min_steps=args.min_steps,
         max_steps=args.max_steps,
-        steps=args.steps,
-        warmup=args.warmup,
         min_n=args.min_n,
-        timeout=args.timeout,
     )
     outcome = run_n_sweep(config, progress=not args.no_progress)
     print(describe_outcome(outcome))
@@ -243,31 +246,24 @@ def _sweep_command(args: argparse.Namespace) -> int:
 def _threads_command(args: argparse.Namespace) -> int:
     preset = THREAD_PRESETS[args.preset]
     config = ThreadSweepConfig(
-        scene_path=args.scene,
-        binary=_binary(args),
-        results_dir=args.results_dir,
+        **_study_options(args, preset.repetitions),
         h=preset.h if args.h is None else args.h,
         thread_counts=default_thread_counts(physical_cores()) if args.thread_counts is None else args.thread_counts,
-        variants=args.variants,
-        repetitions=preset.repetitions if args.repetitions is None else args.repetitions,
-        steps=args.steps,
-        target_seconds=args.target_seconds,
-        warmup=args.warmup,
-        name=args.name,
-        timeout=args.timeout,
     )
     folder, _, interrupted = run_thread_sweep(config, progress=not args.no_progress)
     study = load_study(folder)
     if study.ok_runs.empty:
         return _fail(f"no successful runs: see {folder}/runs.csv", FAILED_EXIT)
-    result = thread_report(study)
-    columns = ["variant", "threads", "median", "speedup_vs_best_serial", "speedup_vs_own", "efficiency_vs_own",
-               "karp_flatt", "oversubscribed"]
+    _print_threads(thread_report(study), ["variant", "threads", "median", "speedup_vs_best_serial", "speedup_vs_own",
+                                          "efficiency_vs_own", "karp_flatt", "oversubscribed"])
+    print(f"wrote {folder}/runs.csv and meta.json")
+    return _fail("interrupted", FAILED_EXIT) if interrupted else 0
+
+
+def _print_threads(result: ThreadReport, columns: list[str]) -> None:
     print(result.summary[columns].to_string(index=False))
     for variant, fit in result.amdahl.items():
         print(f"{variant}: Amdahl serial fraction {fit.serial_fraction:.3f} [{fit.ci_low:.3f}, {fit.ci_high:.3f}]")
-    print(f"wrote {folder}/runs.csv and meta.json")
-    return _fail("interrupted", FAILED_EXIT) if interrupted else 0
 
 
 def _check_command(args: argparse.Namespace) -> int:
@@ -286,10 +282,7 @@ def _fit_command(args: argparse.Namespace) -> int:
     if study.kind == "bench":
         print(bench_report(study).fits.to_string(index=False))
         return 0
-    result = thread_report(study)
-    print(result.summary[["variant", "threads", "median", "speedup_vs_own", "karp_flatt"]].to_string(index=False))
-    for variant, fit in result.amdahl.items():
-        print(f"{variant}: Amdahl serial fraction {fit.serial_fraction:.3f} [{fit.ci_low:.3f}, {fit.ci_high:.3f}]")
+    _print_threads(thread_report(study), ["variant", "threads", "median", "speedup_vs_own", "karp_flatt"])
     return 0
 
 

@@ -142,6 +142,14 @@ def test_flag_without_value(sph) -> None:
     assert_one_line_error(sph("--steps"), "--steps", "needs a value")
 
 
+def test_switch_with_a_value(sph) -> None:
+    assert_one_line_error(sph("--init-only=yes"), "--init-only", "takes no value")
+
+
+def test_json_without_list_variants(sph) -> None:
+    assert_one_line_error(sph("--json"), "--json", "--list-variants")
+
+
 @pytest.mark.parametrize("flag", ["--out", "--frames", "--forces-out"])
 def test_output_in_missing_folder(sph, tmp_path: Path, flag: str) -> None:
     target = tmp_path / "no" / "such" / "folder" / "x.npy"

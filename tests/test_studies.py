@@ -15,9 +15,18 @@ from harness.study import RUN_COLUMNS, load_study
 from harness.sweep import steps_for
 
 
-def sweep(harness, binary: Path, results: Path, *extra: str) -> subprocess.CompletedProcess[str]:
+def pair_of(registry) -> dict[str, str]:
+    """The variants the small studies run, by property: the all-pairs oracle and the
+    setup cell list (n sweep), a serial O(n) variant and a parallel one (thread sweep)."""
+    return {"all_pairs": registry.oracle.name, "cell_list": registry.setup.name,
+            "serial": next(v.name for v in registry if not v.parallel and v.cost_exponent == 1),
+            "parallel": next(v.name for v in registry if v.parallel)}
+
+
+def sweep(harness, binary: Path, results: Path, *extra: str,
+          variants: str = "naive,binned") -> subprocess.CompletedProcess[str]:
     return harness(
-        "sweep-n", "--variants", "naive,binned", "--h", "0.05,0.035", "--repetitions", "3", "--steps", "5",
+        "sweep-n", "--variants", variants, "--h", "0.05,0.035", "--repetitions", "3", "--steps", "5",
         "--min-n", "0", "--name", "tiny", "--results-dir", results, "--binary", binary, "--no-progress", *extra,
     )
 
@@ -29,19 +38,20 @@ def only_study(results: Path) -> Path:
 
 
 @pytest.fixture(scope="module")
-def studies(tmp_path_factory, binaries, harness) -> dict[str, Path]:
+def studies(tmp_path_factory, binaries, harness, registry) -> dict[str, Path]:
     """A small n sweep (2 variants, 2 sizes, 3 repetitions) and a small thread sweep."""
+    names = pair_of(registry)
     results = tmp_path_factory.mktemp("results")
-    done = sweep(harness, binaries["float"], results)
+    done = sweep(harness, binaries["float"], results, variants=f"{names['all_pairs']},{names['cell_list']}")
     assert done.returncode == 0, done.stderr
     n_folder = only_study(results)
-    done = harness("sweep-threads", "--variants", "sorted,parallel3", "--h", "0.02", "--threads", "1,2,3",
+    done = harness("sweep-threads", "--variants", f"{names['serial']},{names['parallel']}", "--h", "0.02", "--threads", "1,2,3",
                    "--repetitions", "3", "--steps", "20", "--results-dir", results, "--binary", binaries["float"],
                    "--no-progress")
     assert done.returncode == 0, done.stderr
     assert "warning: 3 repetitions" in done.stderr
     thread_folder = next(path for path in results.iterdir() if path.name.startswith("threads-"))
-    return {"results": results, "n": n_folder, "threads": thread_folder, "stdout": done.stdout}
+    return {"results": results, "n": n_folder, "threads": thread_folder, "stdout": done.stdout, **names}
 
 
 def test_n_sweep_writes_runs_and_meta(studies) -> None:
@@ -59,13 +69,13 @@ def test_n_sweep_writes_runs_and_meta(studies) -> None:
         assert key in meta["machine"]
     assert meta["build"]["compiler"] and "-O3" in meta["build"]["flags"]
     assert "git_commit" in meta and "command_line" in meta and meta["runs"] == 12
-    assert set(meta["fits"]) == {"naive", "binned"}
+    assert set(meta["fits"]) == {studies["all_pairs"], studies["cell_list"]}
 
 
 def test_thread_sweep_runs_serial_variants_once_and_marks_oversubscription(studies) -> None:
     runs = pd.read_csv(studies["threads"] / "runs.csv")
-    sorted_runs, parallel_runs = runs[runs["variant"] == "sorted"], runs[runs["variant"] == "parallel3"]
-    assert set(sorted_runs["threads"]) == {1} and set(parallel_runs["threads"]) == {1, 2, 3}
+    serial_runs, parallel_runs = runs[runs["variant"] == studies["serial"]], runs[runs["variant"] == studies["parallel"]]
+    assert set(serial_runs["threads"]) == {1} and set(parallel_runs["threads"]) == {1, 2, 3}
     assert len(runs) == 3 * (1 + 3)
     cores = json.loads((studies["threads"] / "meta.json").read_text())["settings"]["cores"]
     assert (runs["oversubscribed"] == (runs["threads"] > cores)).all()
@@ -87,9 +97,10 @@ def test_report_from_results_alone(studies, tmp_path: Path, harness) -> None:
 
 def test_fit_reprints_the_fits(studies, harness) -> None:
     done = harness("fit", studies["n"])
-    assert done.returncode == 0 and "naive: slope" in done.stdout and "binned: slope" in done.stdout
+    assert done.returncode == 0
+    assert f"{studies['all_pairs']}: slope" in done.stdout and f"{studies['cell_list']}: slope" in done.stdout
     done = harness("fit", studies["threads"])
-    assert done.returncode == 0 and "parallel3" in done.stdout
+    assert done.returncode == 0 and studies["parallel"] in done.stdout
 
 
 def test_interrupted_study_stays_readable(studies, tmp_path: Path) -> None:
@@ -112,20 +123,21 @@ def test_sweep_with_a_target_n_list(binaries, tmp_path: Path, harness) -> None:
     assert "warning: 1 repetitions" in done.stderr
 
 
-def test_sweep_of_two_variants_skips_what_is_over_budget(binaries, tmp_path: Path, harness) -> None:
-    """naive is skipped past a tiny point budget; binned, ~n, runs every point."""
-    harness("sweep-n", "--variants", "naive,binned", "--h", "0.05,0.02,0.01", "--repetitions", "2",
+def test_sweep_of_two_variants_skips_what_is_over_budget(binaries, tmp_path: Path, harness, registry) -> None:
+    """The all-pairs variant is skipped past a tiny point budget; a cell list, ~n, runs every point."""
+    names = pair_of(registry)
+    harness("sweep-n", "--variants", f"{names['all_pairs']},{names['cell_list']}", "--h", "0.05,0.02,0.01", "--repetitions", "2",
             "--point-budget", "0.05", "--target-seconds", "0.01", "--min-n", "0",
             "--results-dir", tmp_path, "--binary", binaries["float"], "--no-progress")
     runs = pd.read_csv(only_study(tmp_path) / "runs.csv")
     assert len(runs) == 3 * 2 * 2
-    binned = runs[runs["variant"] == "binned"]
-    assert (binned["status"] == "ok").all()
-    naive = runs[runs["variant"] == "naive"]
-    skipped = naive[naive["status"] == "skipped"]
+    cell_list = runs[runs["variant"] == names["cell_list"]]
+    assert (cell_list["status"] == "ok").all()
+    all_pairs = runs[runs["variant"] == names["all_pairs"]]
+    skipped = all_pairs[all_pairs["status"] == "skipped"]
     assert len(skipped) >= 2 and skipped["skip_reason"].str.contains("budget").all()
     # What was skipped once is skipped in every repetition, and larger n stay skipped.
-    assert set(skipped["n"]) == set(naive.loc[naive["n"] >= skipped["n"].min(), "n"])
+    assert set(skipped["n"]) == set(all_pairs.loc[all_pairs["n"] >= skipped["n"].min(), "n"])
     ok = runs[runs["status"] == "ok"]
     assert (ok.groupby(["variant", "n"])["steps"].nunique() == 1).all()
     # dt shrinks with h: dt = 1e-4 * h / 0.05.
@@ -221,13 +233,13 @@ def test_steps_for_clamps_the_pair_budget() -> None:
     assert steps_for(100000, 2e8, 10, 2000) == 10
 
 
-def test_report_from_the_committed_reference_results(tmp_path: Path, harness) -> None:
+def test_report_from_the_committed_reference_results(tmp_path: Path, harness, registry) -> None:
     """`make report` on a fresh clone: the reference studies in results/ rebuild the report."""
     done = harness("report", "--results-dir", REPO_ROOT / "results", "--reports-dir", tmp_path)
     assert done.returncode == 0, done.stderr
     text = (tmp_path / "REPORT.md").read_text()
     assert "## Threads" in text and "Log-log slopes" in text
-    assert {"naive", "binned", "sorted", "symmetric", "parallel3"} <= {
+    assert set(registry.names) <= {
         line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| ") and line.count("|") > 3}
 
 

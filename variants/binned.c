@@ -79,10 +79,7 @@ const sph_variant sph_variant_binned = {
     .description = "bins of width >= 2h as linked lists; each particle gathers from the <= 4 "
                    "bins its h-circle touches",
     .pair_visits = 2,
-    .cost_exponent = 1,
-    .create = sph_cell_workspace_create,
-    .destroy = sph_cell_workspace_destroy,
-    .prepare = sph_cell_prepare_rebin,
+    SPH_CELL_LIST,
     .density = sph_binned_density,
     .accel = sph_binned_accel,
 };

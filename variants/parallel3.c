@@ -79,11 +79,7 @@ const sph_variant sph_variant_parallel3 = {
                    "pass, no locks",
     .parallel = 1,
     .pair_visits = 1,
-    .sorts = 1,
-    .cost_exponent = 1,
-    .create = sph_cell_workspace_create,
-    .destroy = sph_cell_workspace_destroy,
-    .prepare = sph_cell_prepare_sorted,
+    SPH_SORTED_CELL_LIST,
     .density = parallel3_density,
     .accel = parallel3_accel,
 };

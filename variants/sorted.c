@@ -10,11 +10,7 @@ const sph_variant sph_variant_sorted = {
     .description = "binned plus a counting sort of the particles by bin every --sort-every "
                    "steps, for locality",
     .pair_visits = 2,
-    .sorts = 1,
-    .cost_exponent = 1,
-    .create = sph_cell_workspace_create,
-    .destroy = sph_cell_workspace_destroy,
-    .prepare = sph_cell_prepare_sorted,
+    SPH_SORTED_CELL_LIST,
     .density = sph_binned_density,
     .accel = sph_binned_accel,
 };

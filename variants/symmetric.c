@@ -39,11 +39,7 @@ const sph_variant sph_variant_symmetric = {
     .description = "sorted plus each pair computed once (seen flag) and applied to both "
                    "particles",
     .pair_visits = 1,
-    .sorts = 1,
-    .cost_exponent = 1,
-    .create = sph_cell_workspace_create,
-    .destroy = sph_cell_workspace_destroy,
-    .prepare = sph_cell_prepare_sorted,
+    SPH_SORTED_CELL_LIST,
     .density = symmetric_density,
     .accel = symmetric_accel,
 };

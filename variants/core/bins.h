@@ -66,4 +66,14 @@ void sph_cell_prepare_sorted(sph_state *s, void *workspace);
  * (the benchmarks time it alone). */
 void sph_cell_sort(sph_state *s, void *workspace);
 
+/* The registry fields of a variant on the cell list: its workspace and its
+ * per-step preparation, rebinning every step (SPH_CELL_LIST) or re-sorting on
+ * the run's schedule too (SPH_SORTED_CELL_LIST, which is what `sorts` means). */
+#define SPH_CELL_LIST                                                                      \
+    .cost_exponent = 1, .create = sph_cell_workspace_create,                              \
+    .destroy = sph_cell_workspace_destroy, .prepare = sph_cell_prepare_rebin
+#define SPH_SORTED_CELL_LIST                                                               \
+    .sorts = 1, .cost_exponent = 1, .create = sph_cell_workspace_create,                  \
+    .destroy = sph_cell_workspace_destroy, .prepare = sph_cell_prepare_sorted
+
 #endif

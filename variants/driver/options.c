@@ -288,6 +288,8 @@ static int check_combination(sph_options *o, char err[SPH_ERROR_SIZE])
         return failure(err, "--warmup %lld plus %lld steps is too many", o->warmup, o->steps);
     if (o->in && o->region_count)
         return failure(err, "--in and --box/--circle both give the initial state; use one");
+    if (o->json && !o->list_variants)
+        return failure(err, "--json goes with --list-variants");
     return 0;
 }
 
