@@ -91,12 +91,12 @@ static inline void sph_add_pair_counts(sph_state *s, const sph_pair_counts *coun
     s->pairs.coincident += counts->coincident;
 }
 
-/* Starts every density at the particle's own contribution, rho_i = 4m/(pi h^2),
- * for the variants that add each pair to both particles. */
+/* The starting values the pair sums add to; with parallel set, the loop runs
+ * as `omp parallel for` (the parallel variants).
+ * Density, for the variants that add each pair to both particles: rho_i = 4m/(pi h^2). */
 void sph_density_start(sph_state *s, const sph_kernel_constants *c, int parallel);
 
-/* Starts every acceleration at the body force: a_i = (0, -g) with gravity.
- * With parallel set both loops run as `omp parallel for`. */
+/* Acceleration: the body force, a_i = (0, -g) with gravity, else 0. */
 void sph_accel_start(sph_state *s, const sph_kernel_constants *c, int parallel);
 
 #endif
