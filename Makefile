@@ -13,7 +13,7 @@ PYTHON ?= python3
 CFLAGS_COMMON := -std=c11 -D_DEFAULT_SOURCE -O3 -march=native -fopenmp -Wall -Wextra -Wshadow
 LDLIBS := -lm
 COMPILER_ID := $(CC) $(shell $(CC) -dumpfullversion 2>/dev/null)
-BUILD_DEFINES = -DSPH_COMPILER='"$(COMPILER_ID)"' -DSPH_CFLAGS='"$(CFLAGS_COMMON) $(1)"'
+BUILD_DEFINES = -DSPH_COMPILER='"$(COMPILER_ID)"' -DSPH_CFLAGS='"$(strip $(CFLAGS_COMMON) $(1))"'
 
 CORE_SOURCES := $(wildcard variants/core/*.c)
 VARIANT_SOURCES := $(wildcard variants/*.c)

@@ -60,7 +60,8 @@ class Driver:
         Every flag with a scene key gets the scene's value, passed explicitly so
         that the command alone reproduces the run; `initial_state` replaces the
         scene's fluid regions (--in); `options` are flags by key (`steps=5`,
-        `threads=2`, `init_only=True`, `out=path`) and override the scene's.
+        `threads=2`, `init_only=True`, `out=path`) and override the scene's,
+        except where they are None (not given).
         """
         values: dict[str, Any] = {}
         for flag in self.flags:
@@ -70,7 +71,7 @@ class Driver:
             for flag in self.flags.scene_flags("fluid"):
                 values.pop(flag.key)
             values["in"] = initial_state
-        values.update(options, variant=variant)
+        values.update({key: value for key, value in options.items() if value is not None}, variant=variant)
         command = [str(self.binary)]
         for key, value in values.items():
             flag = self.flags.by_key(key)

@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-REAL_KINDS = ("real", "positive_real", "non_negative_real")
+REAL_KINDS = ("positive_real", "non_negative_real")
 COUNT_KINDS = ("count", "non_negative_count")
 
 

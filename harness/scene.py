@@ -1,38 +1,12 @@
 """Scene files: parse and validate them against the driver's flag table.
 
-A scene is a TOML file (docs/scenes.md). Its keys are the harness's own
-(`name`, `description`, `fluid`) and those the driver's flag table gives a
-scene key (harness/flags.py): `effects`, every `params.KEY` and every
-`run.KEY`, validated by the flag's value kind and defaulting to the flag's
-default. So the shipped table allows:
-
-    name = "dam_break"                 # required; letters, digits, '_' and '-'
-    description = "..."                # optional
-    effects = ["gravity", "pressure", "viscosity", "walls"]   # required; [] for none
-
-    [params]                           # optional; each key optional
-    h = 0.05                           # kernel radius (> 0)
-    dt = 1e-4                          # time step (> 0)
-    rho0 = 1000.0                      # reference density (> 0)
-    k = 1000.0                         # bulk modulus (>= 0)
-    mu = 0.1                           # viscosity (>= 0)
-    g = 9.8                            # gravity (>= 0, pulls towards -y)
-    spacing_factor = 1.3               # fill spacing h / spacing_factor (> 0)
-
-    [run]                              # optional
-    frames = 400                       # (> 0)
-    steps_per_frame = 100              # (> 0)
-    steps = 2000                       # optional (> 0); overrides frames * steps_per_frame
-
-    [[fluid]]                          # one or more; the fluid is their union
-    type = "box"                       # grid points with min <= p < max, per axis
-    min = [0.0, 0.0]
-    max = [0.5, 0.5]
-
-    [[fluid]]
-    type = "circle"                    # grid points with |p - centre| < radius
-    centre = [0.5, 0.3]
-    radius = 0.25
+A scene is a TOML file; docs/scenes.md gives the format and the shipped
+scenes. Its keys are the harness's own (`name`, `description`, `fluid`) and
+those the driver's flag table gives a scene key (harness/flags.py): the
+top-level ones such as `effects`, every `params.KEY` and every `run.KEY`,
+each validated by its flag's value kind and defaulting to its flag's
+default. A parameter added to the driver's table is a scene key with no
+change here.
 
 Integers are accepted wherever a float is expected. Fill points are
 `(i * hh, j * hh)` for integer i, j, so every region must hold at least one

@@ -25,7 +25,7 @@ from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, is_safe_name, portable, write_text_atomically
 from harness.provenance import git_state, machine_info, utc_now
 
-# The schema of runs.csv; README.md documents every column.
+# The schema of runs.csv; docs/results.md documents every column.
 RUN_COLUMNS = (
     "study", "variant", "scene", "h", "n", "threads", "oversubscribed", "steps", "warmup_steps",
     "repetition", "status", "skip_reason", "seconds", "seconds_per_step", "ns_per_particle_step",

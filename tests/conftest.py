@@ -102,6 +102,12 @@ def registry(pytestconfig: pytest.Config) -> Registry:
 
 
 @pytest.fixture(scope="session")
+def oracle(registry: Registry) -> str:
+    """The name of the variant whose double build every variant is checked against."""
+    return registry.oracle.name
+
+
+@pytest.fixture(scope="session")
 def data_dir() -> Path:
     """tests/data: golden files and reference data."""
     return Path(__file__).resolve().parent / "data"

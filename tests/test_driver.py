@@ -41,13 +41,17 @@ def test_double_build_reports_double(sph) -> None:
 
 
 def test_help_documents_every_flag(sph) -> None:
+    """Every flag of the table has a line in --help with its forms and its default."""
     run = sph("--help")
     assert run.returncode == 0
     flags = json.loads(sph("--list-flags").stdout)["flags"]
     assert len(flags) > 20
     for flag in flags:
-        for name in filter(None, (flag["name"], flag["short"])):
-            assert re.search(rf"(^|\s){re.escape(name)}(\s|,|=|$)", run.stdout, re.M), name
+        line = next(line for line in run.stdout.splitlines() if re.search(rf"(^|\s){re.escape(flag['name'])}(\s|$)", line))
+        if flag["short"]:
+            assert line.split()[0] == flag["short"] + ",", line
+        if flag["default"] is not None:
+            assert line.rstrip().endswith(f"({flag['default']})"), line
 
 
 def registry_def_names() -> list[str]:
@@ -70,17 +74,27 @@ def test_list_variants_matches_the_registry(sph) -> None:
 
 
 def test_list_flags_is_the_table_the_parser_reads(sph) -> None:
-    """Every flag --list-flags names is accepted with its default, long and short alike."""
+    """Every flag of --list-flags is accepted with its default, long and short alike, and a
+    value given to a flag lands where the JSON line reports it."""
     table = json.loads(sph("--list-flags").stdout)
     assert table["effects"] == ["gravity", "pressure", "viscosity", "walls"]
     names = [flag["name"] for flag in table["flags"]] + [flag["short"] for flag in table["flags"] if flag["short"]]
     assert len(names) == len(set(names))
     for flag in table["flags"]:
-        if flag["default"] is None or flag["kind"] in ("switch",):
+        if flag["default"] is None or flag["kind"] == "switch":
             continue
         for name in filter(None, (flag["name"], flag["short"])):
             run = sph(name, flag["default"], "--steps", "1", "--box", "0.1,0.1,0.3,0.3")
             assert run.returncode == 0, (name, run.stderr)
+    # Values away from the defaults, each read back from the JSON line (the keys are the long names).
+    values = {"--h": "0.04", "--dt": "5e-05", "--rho0": "990", "--k": "900", "--mu": "0.2", "--g": "9.5",
+              "--mass": "1.25", "--threads": "2", "--warmup": "3", "--variant": "binned"}
+    args = [item for pair in values.items() for item in pair]
+    result = sph(*args, "--frame-count", "2", "--steps-per-frame", "3", "--effects", "gravity,walls").result
+    for name, text in values.items():
+        key = {"--warmup": "warmup_steps"}.get(name, name[2:])
+        assert str(result[key]) == text or float(result[key]) == float(text), (name, result[key])
+    assert result["steps"] == 6 and result["effects"] == ["gravity", "walls"]
 
 
 def test_driver_docs_list_every_flag(sph) -> None:

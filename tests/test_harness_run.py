@@ -43,6 +43,16 @@ def test_run_writes_run_json_and_final_state(binaries: dict[str, Path], tmp_path
     assert momentum(final, result["mass"]) == pytest.approx(result["momentum"], abs=1e-6)
 
 
+def test_run_takes_the_scene_s_run_length(binaries: dict[str, Path], tmp_path: Path, harness) -> None:
+    """Without --steps, `run` runs the scene's [run] steps, or its frames * steps_per_frame."""
+    scene = tmp_path / "seven.toml"
+    scene.write_text(BLOB.read_text().replace("[run]\n", "[run]\nsteps = 7\n"))
+    for path, steps in ((scene, 7), (BLOB, 5 * 100)):
+        done = harness("run", path, "--out-dir", tmp_path / path.stem, "--binary", binaries["float"])
+        assert done.returncode == 0, done.stderr
+        assert json.loads((tmp_path / path.stem / "run.json").read_text())["result"]["steps"] == steps
+
+
 def test_run_double_build_and_default_folder(binaries: dict[str, Path], tmp_path: Path, harness) -> None:
     done = harness("run", BLOB, "--steps", "5", "--results-dir", tmp_path, "--binary", binaries["double"])
     assert done.returncode == 0, done.stderr

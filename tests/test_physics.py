@@ -2,7 +2,7 @@
 argument is parametrised over the driver's registry in conftest.py).
 
 Every tolerance below was measured on this code and is stated with its margin;
-see the README section "What the tests check" for the numbers."""
+docs/testing.md gathers the numbers."""
 
 from __future__ import annotations
 

@@ -218,6 +218,7 @@ def test_driver_command_steps_options_and_no_effects(tmp_path: Path, drivers, fl
     driver = drivers["float"]
     flags = parse_command(driver.command(scene, "naive"), flag_table)
     assert flags["effects"] == ["none"] and flags["steps"] == ["7"]
+    assert parse_command(driver.command(scene, "naive", steps=None), flag_table)["steps"] == ["7"]
     command = driver.command(scene, "binned", steps=3, threads=2, init_only=True)
     flags = parse_command(command, flag_table)
     assert flags["steps"] == ["3"] and flags["variant"] == ["binned"] and flags["threads"] == ["2"]

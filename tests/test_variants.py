@@ -42,12 +42,12 @@ def states(tmp_path_factory, sph) -> dict[str, Path]:
             "one_particle": save(folder / "one.npy", single)}
 
 
-def compare_forces(sph, tmp_path: Path, args: list[str], variant: str) -> ForceErrors:
+def compare_forces(sph, tmp_path: Path, args: list[str], variant: str, oracle: str) -> ForceErrors:
     """One force evaluation of `variant` against the double oracle's, as `harness check` compares them."""
     got_path, oracle_path = tmp_path / "got.npy", tmp_path / "oracle.npy"
     got_run = sph(*args, "--variant", variant, "--steps", "1", "--forces-out", got_path)
     assert got_run.returncode == 0, got_run.stderr
-    oracle_run = sph(*args, "--steps", "1", "--forces-out", oracle_path, precision="double")
+    oracle_run = sph(*args, "--variant", oracle, "--steps", "1", "--forces-out", oracle_path, precision="double")
     assert oracle_run.returncode == 0, oracle_run.stderr
     assert got_run.result["n"] == oracle_run.result["n"]
     return force_errors(np.load(got_path), np.load(oracle_path))
@@ -57,11 +57,11 @@ def compare_forces(sph, tmp_path: Path, args: list[str], variant: str) -> ForceE
 # a 2.1e-6; random cloud rho 3.2e-7, a 1.8e-7: well inside the foundation's
 # tolerances, which also cover the rounding of a double fill to float.
 @pytest.mark.parametrize("state", ["drop_mid_flight", "random_cloud"])
-def test_one_step_from_the_same_state(sph, tmp_path: Path, states, variant: str, state: str) -> None:
+def test_one_step_from_the_same_state(sph, tmp_path: Path, states, variant: str, state: str, oracle: str) -> None:
     args = ["--in", str(states[state])]
     if state == "random_cloud":
         args += ["--effects", "pressure,viscosity"]
-    assert compare_forces(sph, tmp_path, args, variant).within_tolerance
+    assert compare_forces(sph, tmp_path, args, variant, oracle).within_tolerance
 
 
 # 50 steps of the dam break, float variant vs the double oracle. Measured max
@@ -71,10 +71,11 @@ def test_one_step_from_the_same_state(sph, tmp_path: Path, states, variant: str,
 
 
 @pytest.mark.parametrize("h", ["0.05", "0.02"])
-def test_fifty_steps_follow_the_oracle(sph, tmp_path: Path, variant: str, h: str) -> None:
+def test_fifty_steps_follow_the_oracle(sph, tmp_path: Path, variant: str, oracle: str, h: str) -> None:
     got_path, oracle_path = tmp_path / "got.npy", tmp_path / "oracle.npy"
     assert sph("-s", h, "--variant", variant, "--steps", "50", "--out", got_path).returncode == 0
-    assert sph("-s", h, "--steps", "50", "--out", oracle_path, precision="double").returncode == 0
+    oracle_run = sph("-s", h, "--variant", oracle, "--steps", "50", "--out", oracle_path, precision="double")
+    assert oracle_run.returncode == 0
     assert max_position_error(load_particles(got_path), load_particles(oracle_path)) < POSITION_TOLERANCE_50_STEPS
 
 
@@ -87,13 +88,13 @@ CENTRE_OF_MASS_BAND = 0.005
 
 
 @pytest.mark.parametrize("h", ["0.05", "0.03"])
-def test_long_run_observables_agree(sph, variant: str, h: str) -> None:
+def test_long_run_observables_agree(sph, variant: str, oracle: str, h: str) -> None:
     got = sph("-s", h, "--variant", variant, "--steps", "2000")
-    oracle = sph("-s", h, "--steps", "2000", precision="double")
-    assert got.returncode == 0 and oracle.returncode == 0, got.stderr + oracle.stderr
-    ratio = got.result["kinetic_energy"] / oracle.result["kinetic_energy"]
+    oracle_run = sph("-s", h, "--variant", oracle, "--steps", "2000", precision="double")
+    assert got.returncode == 0 and oracle_run.returncode == 0, got.stderr + oracle_run.stderr
+    ratio = got.result["kinetic_energy"] / oracle_run.result["kinetic_energy"]
     assert abs(ratio - 1) < KINETIC_ENERGY_BAND
-    offset = np.subtract(got.result["centre_of_mass"], oracle.result["centre_of_mass"])
+    offset = np.subtract(got.result["centre_of_mass"], oracle_run.result["centre_of_mass"])
     assert np.max(np.abs(offset)) < CENTRE_OF_MASS_BAND
 
 
@@ -126,13 +127,13 @@ HARD_LAYOUTS = {
 
 
 @pytest.mark.parametrize("layout", HARD_LAYOUTS)
-def test_hard_layouts(sph, tmp_path: Path, variant: str, layout: str) -> None:
+def test_hard_layouts(sph, tmp_path: Path, variant: str, layout: str, oracle: str) -> None:
     fill, physics = HARD_LAYOUTS[layout]
     start = tmp_path / "start.npy"
     made = sph(*fill, *physics, "--init-only", "--out", start)
     assert made.returncode == 0, made.stderr
     args = ["--in", str(start), *physics]
-    assert compare_forces(sph, tmp_path, args, variant).within_tolerance
+    assert compare_forces(sph, tmp_path, args, variant, oracle).within_tolerance
     final = tmp_path / "final.npy"
     run = sph(*args, "--variant", variant, "--steps", "20", "--out", final)
     assert run.returncode == 0 and run.result["status"] == "ok", run.stderr
@@ -218,9 +219,9 @@ def test_pair_counts_follow_each_variant_s_scheme(sph, registry) -> None:
         run = sph("-s", "0.03", "--variant", info.name, "--steps", "4", "--warmup", "1")
         assert run.returncode == 0, run.stderr
         counts[info.name] = (run.result["pair_candidates"], run.result["pair_interactions"], run.result["n"])
-    oracle = registry.oracle
-    candidates, interactions, n = counts[oracle.name]
-    assert oracle.pair_visits == 1 and candidates == 4 * 2 * n * (n - 1) // 2
+    reference = registry.oracle
+    candidates, interactions, n = counts[reference.name]
+    assert reference.pair_visits == 1 and candidates == 4 * 2 * n * (n - 1) // 2
     for info in registry:
         other_candidates, other_interactions, _ = counts[info.name]
         assert other_interactions == info.pair_visits * interactions, info.name

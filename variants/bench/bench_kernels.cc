@@ -12,6 +12,8 @@
 
 #include <climits>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <memory>
@@ -48,6 +50,12 @@ double h_for(Scene scene, long n)
     return 1.3 * std::sqrt(area / static_cast<double>(n));
 }
 
+[[noreturn]] void out_of_memory(const sph_variant *variant, long n)
+{
+    std::fprintf(stderr, "sph-bench: out of memory creating the %s workspace for n = %ld\n", variant->name, n);
+    std::exit(1);
+}
+
 struct StateDeleter {
     void operator()(sph_state *s) const { sph_state_free(s); }
 };
@@ -75,10 +83,13 @@ StatePtr make_state(Scene scene, long n)
             s->particles[i].vy = static_cast<real>(speed(random));
         }
     }
+    // One serial density pass: a sorting variant sorts once, whatever the schedule.
     const sph_variant *normaliser = sph_variant_for_setup();
-    const sph_run_config config = {1, 200};
+    const sph_run_config config = {1, LLONG_MAX};
     int ok = 1;
     void *workspace = sph_variant_create(normaliser, s.get(), &config, &ok);
+    if (!ok)
+        out_of_memory(normaliser, n);
     sph_normalize_mass(s.get(), normaliser, workspace);
     sph_variant_destroy(normaliser, workspace);
     return s;
@@ -130,6 +141,8 @@ struct Setup {
         omp_set_num_threads(threads);
         int ok = 1;
         workspace = sph_variant_create(v, state.get(), &config, &ok);
+        if (!ok)
+            out_of_memory(v, n);
         sph_compute_forces(v, state.get(), workspace);
     }
     ~Setup() { sph_variant_destroy(variant, workspace); }

@@ -12,7 +12,6 @@
 
 /* What a flag's value is; the names are --list-flags' "kind". */
 typedef enum {
-    FLAG_REAL,              /* a finite number */
     FLAG_POSITIVE_REAL,     /* a finite number > 0 */
     FLAG_NON_NEGATIVE_REAL, /* a finite number >= 0 */
     FLAG_COUNT,             /* a whole number >= 1 */
@@ -25,7 +24,6 @@ typedef enum {
 } flag_kind;
 
 static const char *const kind_names[] = {
-    [FLAG_REAL] = "real",
     [FLAG_POSITIVE_REAL] = "positive_real",
     [FLAG_NON_NEGATIVE_REAL] = "non_negative_real",
     [FLAG_COUNT] = "count",
@@ -226,7 +224,6 @@ static int apply(const flag *f, const char *typed, const char *text, sph_options
 {
     void *target = destination(o, f);
     switch (f->kind) {
-    case FLAG_REAL:
     case FLAG_POSITIVE_REAL:
     case FLAG_NON_NEGATIVE_REAL:
         return parse_real(f, typed, text, target, err);
