@@ -1,5 +1,5 @@
 /* sorted: binned plus a linear-time counting sort of the particle array by
- * bin every --sort-every steps (default 200, as in the seed study), so that a
+ * bin every --sort-every steps (by default the seed study's schedule), so that a
  * bin's particles are adjacent in memory. Same gather kernels as binned. */
 #include "binned.h"
 #include "core/bins.h"
