@@ -11,7 +11,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from harness.errors import HarnessInputError
 from harness.flags import FlagTable, FlagTableError
+from harness.particles import load_particles, save_particles
 from harness.registry import Registry, RegistryError
 from harness.scene import Scene
 
@@ -61,8 +65,16 @@ class Driver:
         that the command alone reproduces the run; `initial_state` replaces the
         scene's fluid regions (--in); `options` are flags by key (`steps=5`,
         `threads=2`, `init_only=True`, `out=path`) and override the scene's,
-        except where they are None (not given).
+        except where they are None (not given); a number of steps replaces the
+        scene's run length, its `time` included.
+
+        A scene whose regions set initial velocities needs `initial_state`
+        (Driver.initial_state writes it), as the driver fills at rest.
         """
+        if scene.has_velocity and initial_state is None and not options.get("init_only"):
+            raise HarnessInputError(
+                f"scene {scene.name} sets initial velocities: run it from the initial state "
+                "that Driver.initial_state writes")
         values: dict[str, Any] = {}
         for flag in self.flags:
             if flag.scene_key is not None:
@@ -71,6 +83,8 @@ class Driver:
             for flag in self.flags.scene_flags("fluid"):
                 values.pop(flag.key)
             values["in"] = initial_state
+        if options.get("steps") is not None:
+            values.pop("time", None)
         values.update({key: value for key, value in options.items() if value is not None}, variant=variant)
         command = [str(self.binary)]
         for key, value in values.items():
@@ -86,14 +100,31 @@ class Driver:
         return run_driver(command, timeout, env)
 
     def write_initial_state(self, scene: Scene, path: Path, timeout: float = 600.0) -> dict[str, Any]:
-        """Have the driver fill the scene's regions and normalise the mass, writing `path`.
+        """Have the driver fill the scene's regions and set the mass and densities, writing
+        `path`, with the scene's initial velocities where it sets them.
 
         Returns the driver's JSON line (n, mass, ...). The driver fills, so Python and
         C never disagree on which grid points a region holds; the registry's setup
         variant computes the densities (an O(n^2) one would be slow at large n).
         """
         command = self.command(scene, self.registry.setup.name, init_only=True, out=path)
-        return run_driver(command, timeout)
+        result = run_driver(command, timeout)
+        if scene.has_velocity:
+            particles = load_particles(path)
+            particles["vx"], particles["vy"] = scene.initial_velocity(
+                particles["x"].astype(np.float64), particles["y"].astype(np.float64))
+            save_particles(path, particles)
+        return result
+
+    def initial_state(self, scene: Scene, directory: Path, timeout: float = 600.0) -> Path | None:
+        """The initial state a run of `scene` needs written, in `directory`: for a scene
+        with initial velocities `initial.npy` (written here), otherwise None (the driver
+        fills the regions itself)."""
+        if not scene.has_velocity:
+            return None
+        path = Path(directory) / "initial.npy"
+        self.write_initial_state(scene, path, timeout)
+        return path
 
     def particle_count(self, scene: Scene, timeout: float = 600.0) -> int:
         """n of the scene's fill, from an --init-only run that writes nothing."""

@@ -10,6 +10,10 @@ scene parameter is written in the C table alone.
 A flag's key is its long name without the dashes, `-` read as `_`
 (`--sort-every` is `sort_every`); `FlagTable.arguments(sort_every=10)` is
 `["--sort-every", "10"]`.
+
+The table also names the physics schemes, each with the effects it defines
+and its "all"; a flag whose default depends on the scheme carries it in
+`scheme_defaults` (`--spacing-factor` is 1.3, or 2.6 under wcsph).
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ class Flag:
     default: str | None
     scene_key: str | None
     help: str
+    scheme_defaults: dict[str, str] | None = None
 
     @property
     def key(self) -> str:
@@ -43,13 +48,20 @@ class Flag:
     @property
     def default_value(self) -> float | int | str | None:
         """The default read as the flag's kind (a number for the numeric kinds)."""
-        if self.default is None:
+        return self._read(self.default)
+
+    def default_for(self, scheme: str) -> float | int | str | None:
+        """The default under `scheme`, where the table gives the scheme its own."""
+        return self._read((self.scheme_defaults or {}).get(scheme, self.default))
+
+    def _read(self, text: str | None) -> float | int | str | None:
+        if text is None:
             return None
         if self.kind in REAL_KINDS:
-            return float(self.default)
+            return float(text)
         if self.kind in COUNT_KINDS:
-            return int(self.default)
-        return self.default
+            return int(text)
+        return text
 
     def text(self, value: Any) -> str:
         """A value as this flag's argument; reals as the shortest text that reads back exactly."""
@@ -65,9 +77,19 @@ class Flag:
 
 
 @dataclass(frozen=True)
+class Scheme:
+    """A physics scheme: the effects it defines and what "all" means in it."""
+
+    name: str
+    effects: tuple[str, ...]
+    all: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class FlagTable:
     flags: tuple[Flag, ...]
     effects: tuple[str, ...]
+    schemes: tuple[Scheme, ...] = ()
 
     @classmethod
     def from_json(cls, document: Any) -> FlagTable:
@@ -75,9 +97,17 @@ class FlagTable:
             flags = tuple(Flag(**{field: entry.get(field) for field in Flag.__dataclass_fields__})
                           for entry in document["flags"])
             effects = tuple(str(name) for name in document["effects"])
+            schemes = tuple(Scheme(str(name), tuple(entry["effects"]), tuple(entry["all"]))
+                            for name, entry in document["schemes"].items())
         except (KeyError, TypeError, AttributeError) as exc:
             raise FlagTableError(f"not a flag table: {exc}") from None
-        return cls(flags, effects)
+        return cls(flags, effects, schemes)
+
+    def scheme(self, name: str) -> Scheme:
+        for scheme in self.schemes:
+            if scheme.name == name:
+                return scheme
+        raise KeyError(f"the driver has no scheme {name!r}")
 
     def __iter__(self) -> Iterator[Flag]:
         return iter(self.flags)

@@ -58,7 +58,8 @@ def run_scene(
     variant = variant or str(driver.flags.by_key("variant").default_value)
     driver.registry.check([variant])
     directory, created = _prepare_directory(out_dir, Path(results_dir), scene.name, variant)
-    command = driver.command(scene, variant, steps=steps, threads=threads, out=directory / "final.npy")
+    initial = driver.initial_state(scene, directory, timeout)
+    command = driver.command(scene, variant, initial, steps=steps, threads=threads, out=directory / "final.npy")
     meta = provenance(repo_root)
     started = time.monotonic()
     try:

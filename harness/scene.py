@@ -10,8 +10,21 @@ change here.
 
 Integers are accepted wherever a float is expected. Fill points are
 `(i * hh, j * hh)` for integer i, j, so every region must hold at least one
-of them. With "walls" in effects the domain is the box [0, 1]^2 and every
-region must lie inside it; without walls the domain is unbounded.
+of them. With "walls" or "boundary_particles" in effects the domain is the
+box [0, 1]^2 and every region must lie inside it; without them the domain
+is unbounded.
+
+`scheme` (a top-level key, "reference" by default) picks the physics; the
+effects must be the scheme's own (the flag table lists them), walls and
+boundary_particles exclude each other, and a parameter whose default
+depends on the scheme (`spacing_factor`) gets the scheme's.
+
+A region may give its fluid a linear initial velocity, `velocity = [vx, vy]`
+and `velocity_gradient = [[dvx/dx, dvx/dy], [dvy/dx, dvy/dy]]`:
+v(p) = velocity + velocity_gradient . p at each particle's position p
+(Monaghan's elliptical drop is v = (-100 x, 100 y)). The driver fills at
+rest, so such a scene runs from an initial state that the harness writes
+(harness/driver.py, Driver.initial_state).
 
 Every problem raises one SceneError naming the file and the key, e.g.
 `scenes/x.toml: params.h: must be > 0, got -0.1`.
@@ -28,13 +41,19 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+import numpy as np
+
 from harness.errors import HarnessInputError
 from harness.files import is_safe_name
 from harness.flags import COUNT_KINDS, REAL_KINDS, Flag, FlagTable, scene_name
 
 OWN_TOP_KEYS = ("name", "description", "params", "run", "fluid")
-BOX_KEYS = ("type", "min", "max")
-CIRCLE_KEYS = ("type", "centre", "radius")
+VELOCITY_KEYS = ("velocity", "velocity_gradient")
+BOX_KEYS = ("type", "min", "max", *VELOCITY_KEYS)
+CIRCLE_KEYS = ("type", "centre", "radius", *VELOCITY_KEYS)
+WALL_EFFECTS = ("walls", "boundary_particles")
+NO_VELOCITY = (0.0, 0.0)
+NO_GRADIENT = ((0.0, 0.0), (0.0, 0.0))
 UNIT_BOX = (0.0, 1.0)
 
 
@@ -48,6 +67,11 @@ class Box:
 
     lo: tuple[float, float]
     hi: tuple[float, float]
+    velocity: tuple[float, float] = NO_VELOCITY
+    velocity_gradient: tuple[tuple[float, float], tuple[float, float]] = NO_GRADIENT
+
+    def holds(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return (x >= self.lo[0]) & (x < self.hi[0]) & (y >= self.lo[1]) & (y < self.hi[1])
 
     @property
     def corners(self) -> tuple[float, float, float, float]:
@@ -60,6 +84,11 @@ class Circle:
 
     centre: tuple[float, float]
     radius: float
+    velocity: tuple[float, float] = NO_VELOCITY
+    velocity_gradient: tuple[tuple[float, float], tuple[float, float]] = NO_GRADIENT
+
+    def holds(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return (x - self.centre[0]) ** 2 + (y - self.centre[1]) ** 2 < self.radius**2
 
     @property
     def corners(self) -> tuple[float, float, float]:
@@ -82,6 +111,7 @@ class Scene:
     params: Mapping[str, float]
     run: Mapping[str, int | None]
     fluid: tuple[Region, ...]
+    scheme: str = "reference"
     path: Path | None = field(default=None, compare=False)
     flags: FlagTable | None = field(default=None, compare=False, repr=False)  # what validated it
 
@@ -89,6 +119,24 @@ class Scene:
     def spacing(self) -> float:
         """The fill grid spacing hh = h / spacing_factor."""
         return self.params["h"] / self.params["spacing_factor"]
+
+    @property
+    def has_velocity(self) -> bool:
+        """Whether a region starts its fluid moving (then the harness writes the initial state)."""
+        return any(region.velocity != NO_VELOCITY or region.velocity_gradient != NO_GRADIENT
+                   for region in self.fluid)
+
+    def initial_velocity(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """v(p) = velocity + velocity_gradient . p of the first region holding each point."""
+        vx, vy = np.zeros_like(x), np.zeros_like(y)
+        free = np.ones(x.shape, dtype=bool)
+        for region in self.fluid:
+            mine = free & region.holds(x, y)
+            (gxx, gxy), (gyx, gyy) = region.velocity_gradient
+            vx[mine] = region.velocity[0] + gxx * x[mine] + gxy * y[mine]
+            vy[mine] = region.velocity[1] + gyx * x[mine] + gyy * y[mine]
+            free &= ~mine
+        return vx, vy
 
     def value_for(self, flag: Flag) -> Any:
         """What this scene gives the flag with a scene key: a number, the effects, or its regions."""
@@ -121,13 +169,15 @@ def parse_scene(table: dict[str, Any], flags: FlagTable, path: Path | None = Non
     where = _where(path)
     top_keys = OWN_TOP_KEYS + tuple(scene_name(flag) for flag in flags.scene_flags(""))
     _check_keys(table, top_keys, "", where)
+    scheme = _scheme(table, flags, where)
     scene = Scene(
         name=_name(table, where),
         description=_optional_str(table, "description", where),
-        effects=_effects(table, flags, where),
-        params=_section(_subtable(table, "params", where), flags.scene_flags("params"), "params", where),
-        run=_section(_subtable(table, "run", where), flags.scene_flags("run"), "run", where),
+        effects=_effects(table, flags, scheme, where),
+        params=_section(_subtable(table, "params", where), flags.scene_flags("params"), "params", scheme, where),
+        run=_section(_subtable(table, "run", where), flags.scene_flags("run"), "run", scheme, where),
         fluid=_fluid(table, flags, where),
+        scheme=scheme,
         path=path,
         flags=flags,
     )
@@ -179,7 +229,7 @@ def validate_geometry(scene: Scene) -> None:
                 f"{where.label}: {key}: holds no fill grid point at spacing "
                 f"h/spacing_factor = {spacing:.6g}"
             )
-        if "walls" in scene.effects:
+        if any(effect in scene.effects for effect in WALL_EFFECTS):
             _check_inside_unit_box(region, key, where)
 
 
@@ -226,8 +276,17 @@ def _optional_str(table: dict[str, Any], key: str, where: _Where) -> str:
     return value
 
 
-def _effects(table: dict[str, Any], flags: FlagTable, where: _Where) -> tuple[str, ...]:
-    known = flags.effects
+def _scheme(table: dict[str, Any], flags: FlagTable, where: _Where) -> str:
+    flag = flags.by_key("scheme")
+    scheme = table.get("scheme", flag.default_value)
+    names = [known.name for known in flags.schemes]
+    if scheme not in names:
+        raise where.error("scheme", f"must be one of {', '.join(names)}, got {scheme!r}")
+    return str(scheme)
+
+
+def _effects(table: dict[str, Any], flags: FlagTable, scheme: str, where: _Where) -> tuple[str, ...]:
+    known = flags.scheme(scheme).effects
     if "effects" not in table:
         raise where.error("effects", f"missing (a list from {', '.join(known)}, or [])")
     effects = table["effects"]
@@ -235,18 +294,20 @@ def _effects(table: dict[str, Any], flags: FlagTable, where: _Where) -> tuple[st
         raise where.error("effects", f"must be a list of strings, got {effects!r}")
     for effect in effects:
         if effect not in known:
-            raise where.error("effects", f"unknown effect {effect!r} (known: {', '.join(known)})")
+            raise where.error("effects", f"unknown effect {effect!r} in the {scheme} scheme (known: {', '.join(known)})")
     if len(set(effects)) != len(effects):
         raise where.error("effects", f"lists an effect twice: {effects!r}")
+    if all(effect in effects for effect in WALL_EFFECTS):
+        raise where.error("effects", "walls and boundary_particles are two kinds of wall; choose one")
     return tuple(effects)
 
 
-def _section(table: dict[str, Any], flags: tuple[Flag, ...], section: str,
+def _section(table: dict[str, Any], flags: tuple[Flag, ...], section: str, scheme: str,
              where: _Where) -> Mapping[str, Any]:
-    """A [params] or [run] table: each key checked by its flag's kind, defaults filled in."""
+    """A [params] or [run] table: each key checked by its flag's kind, the scheme's defaults filled in."""
     by_key = {scene_name(flag): flag for flag in flags}
     _check_keys(table, tuple(by_key), section + ".", where)
-    values = {key: flag.default_value for key, flag in by_key.items()}
+    values = {key: flag.default_for(scheme) for key, flag in by_key.items()}
     for key, value in table.items():
         values[key] = _checked_value(by_key[key], value, f"{section}.{key}", where)
     return MappingProxyType(values)
@@ -295,14 +356,26 @@ def _region(table: dict[str, Any], key: str, kinds: tuple[str, ...], where: _Whe
         for axis in range(2):
             if not hi[axis] > lo[axis]:
                 raise where.error(f"{key}.max", f"must exceed min on every axis, got min {list(lo)} max {list(hi)}")
-        return Box(lo, hi)
+        return Box(lo, hi, *_velocity(table, key, where))
     _check_keys(table, CIRCLE_KEYS, key + ".", where)
     centre = _pair(table, "centre", key, where)
     radius = _required(table, "radius", key, where)
     _check_real(radius, f"{key}.radius", where)
     if not radius > 0:
         raise where.error(f"{key}.radius", f"must be > 0, got {radius!r}")
-    return Circle(centre, float(radius))
+    return Circle(centre, float(radius), *_velocity(table, key, where))
+
+
+def _velocity(table: dict[str, Any], key: str,
+              where: _Where) -> tuple[tuple[float, float], tuple[tuple[float, float], tuple[float, float]]]:
+    velocity = _pair(table, "velocity", key, where) if "velocity" in table else NO_VELOCITY
+    if "velocity_gradient" not in table:
+        return velocity, NO_GRADIENT
+    rows = table["velocity_gradient"]
+    label = f"{key}.velocity_gradient"
+    if not isinstance(rows, list) or len(rows) != 2:
+        raise where.error(label, f"must be [[dvx/dx, dvx/dy], [dvy/dx, dvy/dy]], got {rows!r}")
+    return velocity, (_two_numbers(rows[0], label, where), _two_numbers(rows[1], label, where))
 
 
 def _required(table: dict[str, Any], name: str, key: str, where: _Where) -> Any:
@@ -312,8 +385,10 @@ def _required(table: dict[str, Any], name: str, key: str, where: _Where) -> Any:
 
 
 def _pair(table: dict[str, Any], name: str, key: str, where: _Where) -> tuple[float, float]:
-    value = _required(table, name, key, where)
-    label = f"{key}.{name}"
+    return _two_numbers(_required(table, name, key, where), f"{key}.{name}", where)
+
+
+def _two_numbers(value: Any, label: str, where: _Where) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
         raise where.error(label, f"must be a list of two numbers [x, y], got {value!r}")
     for item in value:

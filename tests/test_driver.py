@@ -51,7 +51,9 @@ def test_help_documents_every_flag(sph) -> None:
         if flag["short"]:
             assert line.split()[0] == flag["short"] + ",", line
         if flag["default"] is not None:
-            assert line.rstrip().endswith(f"({flag['default']})"), line
+            wcsph = (flag["scheme_defaults"] or {}).get("wcsph")
+            expected = f"({flag['default']}; wcsph {wcsph})" if wcsph else f"({flag['default']})"
+            assert line.rstrip().endswith(expected), line
 
 
 def registry_def_names() -> list[str]:
@@ -77,7 +79,10 @@ def test_list_flags_is_the_table_the_parser_reads(sph) -> None:
     """Every flag of --list-flags is accepted with its default, long and short alike, and a
     value given to a flag lands where the JSON line reports it."""
     table = json.loads(sph("--list-flags").stdout)
-    assert table["effects"] == ["gravity", "pressure", "viscosity", "walls"]
+    assert table["effects"] == ["gravity", "pressure", "viscosity", "walls", "density_diffusion",
+                                "boundary_particles"]
+    assert table["schemes"]["reference"]["effects"] == ["gravity", "pressure", "viscosity", "walls"]
+    assert "walls" not in table["schemes"]["wcsph"]["all"]
     names = [flag["name"] for flag in table["flags"]] + [flag["short"] for flag in table["flags"] if flag["short"]]
     assert len(names) == len(set(names))
     for flag in table["flags"]:
@@ -86,6 +91,10 @@ def test_list_flags_is_the_table_the_parser_reads(sph) -> None:
         for name in filter(None, (flag["name"], flag["short"])):
             run = sph(name, flag["default"], "--steps", "1", "--box", "0.1,0.1,0.3,0.3")
             assert run.returncode == 0, (name, run.stderr)
+            if flag["scheme_defaults"]:
+                run = sph(name, flag["scheme_defaults"]["wcsph"], "--scheme", "wcsph", "--steps", "1",
+                          "--box", "0.1,0.1,0.3,0.3")
+                assert run.returncode == 0, (name, run.stderr)
     # Values away from the defaults, each read back from the JSON line (the keys are the long names).
     values = {"--h": "0.04", "--dt": "5e-05", "--rho0": "990", "--k": "900", "--mu": "0.2", "--g": "9.5",
               "--mass": "1.25", "--threads": "2", "--warmup": "3", "--variant": "binned"}

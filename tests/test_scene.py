@@ -200,7 +200,11 @@ def test_driver_command_round_trip(path: Path, drivers, flag_table) -> None:
     flags = parse_command(command, flag_table)
     for key, value in scene.params.items():
         flag = next(flag for flag in flag_table if flag.scene_key == f"params.{key}")
+        if value is None:  # no default (c0, cfl): left to the driver
+            assert flag.key not in flags, key
+            continue
         assert [float(v) for v in flags[flag.key]] == [value], key
+    assert flags["scheme"] == [scene.scheme]
     assert flags["variant"] == ["naive"]
     assert flags["effects"] == [",".join(scene.effects) if scene.effects else "none"]
     assert flags["frame_count"] == [str(scene.run["frames"])]

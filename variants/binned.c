@@ -32,37 +32,40 @@ void sph_binned_density(sph_state *s, void *workspace)
         }
         p[i].rho = rho;
     }
-    const sph_pair_counts counts = {candidates, interactions, 0};
+    const sph_pair_counts counts = {candidates, interactions, 0, 0};
     sph_add_pair_counts(s, &counts);
 }
 
-/* a_i = g + sum_{j in nearby bins, j != i, r < h} f_ij (see core/kernel.h). */
-SPH_INLINE void binned_accel_gather(const unsigned effects, sph_state *s, const sph_bins *bins,
+/* a_i = g + sum_{j in nearby bins, j != i, r < h} f_ij, and in the wcsph
+ * scheme drho_i/dt (the pair terms of core/kernel.h). */
+SPH_INLINE void binned_accel_gather(const unsigned terms, sph_state *s, const sph_bins *bins,
                                     const sph_kernel_constants *c)
 {
     sph_particle *p = s->particles;
-    long long coincident = 0, candidates = 0, interactions = 0;
+    long long candidates = 0, interactions = 0;
+    sph_pair_sums all = {0};
     for (size_t i = 0; i < s->n; ++i) {
         uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
         const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
-        const real xi = p[i].x, yi = p[i].y, vxi = p[i].vx, vyi = p[i].vy, rho_i = p[i].rho;
-        real ax = 0, ay = 0;
+        const real xi = p[i].x, yi = p[i].y;
+        const sph_pair_self self = sph_pair_self_of(&p[i]);
+        sph_pair_sums sums = {.max_mu = all.max_mu};
         for (int b = 0; b < count; ++b) {
             for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
                 const real dx = xi - p[j].x, dy = yi - p[j].y;
                 const real r2 = dx * dx + dy * dy;
                 ++candidates;
                 if (r2 < c->h2 && j != i) {
-                    sph_accel_pair(effects, c, dx, dy, vxi - p[j].vx, vyi - p[j].vy, r2, rho_i,
-                                   p[j].rho, &ax, &ay, &coincident);
+                    sph_pair_gather(terms, c, &self, &p[j], dx, dy, r2, &sums);
                     ++interactions;
                 }
             }
         }
-        p[i].ax += ax;
-        p[i].ay += ay;
+        sph_pair_sums_add(terms, &p[i], &sums);
+        all.coincident += sums.coincident;
+        all.max_mu = sums.max_mu;
     }
-    const sph_pair_counts counts = {candidates, interactions, coincident};
+    const sph_pair_counts counts = {candidates, interactions, all.coincident, all.max_mu};
     sph_add_pair_counts(s, &counts);
 }
 
@@ -71,7 +74,7 @@ void sph_binned_accel(sph_state *s, void *workspace)
     const sph_bins *bins = &((sph_cell_workspace *)workspace)->bins;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_accel_start(s, &c, 0);
-    SPH_DISPATCH_PAIR_EFFECTS(s->effects, binned_accel_gather, s, bins, &c);
+    SPH_DISPATCH_PAIR_TERMS(s, binned_accel_gather, s, bins, &c);
 }
 
 const sph_variant sph_variant_binned = {

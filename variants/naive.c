@@ -1,4 +1,4 @@
-/* naive: the O(n^2) reference and oracle. Every pair i < j is visited once
+/* naive: the O(n^2) reference and oracle, of both schemes. Every pair i < j is visited once
  * and applied to both particles, exactly as in Bindel's reference code. */
 #include "core/kernel.h"
 #include "core/variant.h"
@@ -27,33 +27,37 @@ static void naive_density(sph_state *s, void *workspace)
         }
         p[i].rho += rho_i;
     }
-    const sph_pair_counts counts = {(long long)(n * (n - 1) / 2), interactions, 0};
+    const sph_pair_counts counts = {(long long)(n * (n - 1) / 2), interactions, 0, 0};
     sph_add_pair_counts(s, &counts);
 }
 
-/* a_i = g + sum_{j != i, r < h} f_ij, with f_ji = -f_ij (see core/kernel.h). */
-SPH_INLINE void naive_accel_pairs(const unsigned effects, sph_state *s,
+/* a_i = g + sum_{j != i, r < h} f_ij with f_ji = -f_ij, and in the wcsph
+ * scheme drho_i/dt (the pair terms of core/kernel.h). */
+SPH_INLINE void naive_accel_pairs(const unsigned terms, sph_state *s,
                                   const sph_kernel_constants *c)
 {
     sph_particle *p = s->particles;
     const size_t n = s->n;
-    long long coincident = 0, interactions = 0;
+    long long interactions = 0;
+    sph_pair_sums all = {0};
     for (size_t i = 0; i < n; ++i) {
-        const real xi = p[i].x, yi = p[i].y, vxi = p[i].vx, vyi = p[i].vy, rho_i = p[i].rho;
-        real ax = 0, ay = 0;
+        const real xi = p[i].x, yi = p[i].y;
+        const sph_pair_self self = sph_pair_self_of(&p[i]);
+        sph_pair_sums sums = {.max_mu = all.max_mu};
         for (size_t j = i + 1; j < n; ++j) {
             const real dx = xi - p[j].x, dy = yi - p[j].y;
             const real r2 = dx * dx + dy * dy;
             if (r2 < c->h2) {
-                sph_accel_pair_both(effects, c, dx, dy, r2, vxi, vyi, rho_i, &p[j], &ax, &ay,
-                                    &coincident);
+                sph_pair_both(terms, c, &self, &p[j], dx, dy, r2, &sums);
                 ++interactions;
             }
         }
-        p[i].ax += ax;
-        p[i].ay += ay;
+        sph_pair_sums_add(terms, &p[i], &sums);
+        all.coincident += sums.coincident;
+        all.max_mu = sums.max_mu;
     }
-    const sph_pair_counts counts = {(long long)(n * (n - 1) / 2), interactions, coincident};
+    const sph_pair_counts counts = {(long long)(n * (n - 1) / 2), interactions, all.coincident,
+                                    all.max_mu};
     sph_add_pair_counts(s, &counts);
 }
 
@@ -62,7 +66,7 @@ static void naive_accel(sph_state *s, void *workspace)
     (void)workspace;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_accel_start(s, &c, 0);
-    SPH_DISPATCH_PAIR_EFFECTS(s->effects, naive_accel_pairs, s, &c);
+    SPH_DISPATCH_PAIR_TERMS(s, naive_accel_pairs, s, &c);
 }
 
 const sph_variant sph_variant_naive = {

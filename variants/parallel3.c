@@ -41,28 +41,31 @@ static void parallel3_density(sph_state *s, void *workspace)
             interactions += counts.interactions;
         }
     }
-    const sph_pair_counts total = {candidates, interactions, 0};
+    const sph_pair_counts total = {candidates, interactions, 0, 0};
     sph_add_pair_counts(s, &total);
 }
 
-SPH_INLINE void parallel3_accel_pairs(const unsigned effects, sph_state *s,
+SPH_INLINE void parallel3_accel_pairs(const unsigned terms, sph_state *s,
                                       sph_cell_workspace *w, const sph_kernel_constants *c)
 {
     const sph_bins *bins = &w->bins;
     long long candidates = 0, interactions = 0, coincident = 0;
+    double max_mu = 0;
     clear_seen(s, w->seen);
     for (int pass = 0; pass < 3; ++pass) {
-#pragma omp parallel for schedule(dynamic, 1) reduction(+ : candidates, interactions, coincident)
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : candidates, interactions, coincident) \
+    reduction(max : max_mu)
         for (int column = pass; column < bins->nx; column += 3) {
             sph_pair_counts counts = {0};
             FOR_EACH_IN_COLUMN(bins, s->particles, column, i)
-            sph_symmetric_accel_of(effects, s, bins, w->seen, i, c, &counts);
+            sph_symmetric_accel_of(terms, s, bins, w->seen, i, c, &counts);
             candidates += counts.candidates;
             interactions += counts.interactions;
             coincident += counts.coincident;
+            max_mu = counts.max_mu > max_mu ? counts.max_mu : max_mu;
         }
     }
-    const sph_pair_counts total = {candidates, interactions, coincident};
+    const sph_pair_counts total = {candidates, interactions, coincident, max_mu};
     sph_add_pair_counts(s, &total);
 }
 
@@ -70,7 +73,7 @@ static void parallel3_accel(sph_state *s, void *workspace)
 {
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_accel_start(s, &c, 1);
-    SPH_DISPATCH_PAIR_EFFECTS(s->effects, parallel3_accel_pairs, s, workspace, &c);
+    SPH_DISPATCH_PAIR_TERMS(s, parallel3_accel_pairs, s, workspace, &c);
 }
 
 const sph_variant sph_variant_parallel3 = {

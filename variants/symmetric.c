@@ -17,13 +17,13 @@ static void symmetric_density(sph_state *s, void *workspace)
     sph_add_pair_counts(s, &counts);
 }
 
-SPH_INLINE void symmetric_accel_pairs(const unsigned effects, sph_state *s,
+SPH_INLINE void symmetric_accel_pairs(const unsigned terms, sph_state *s,
                                       sph_cell_workspace *w, const sph_kernel_constants *c)
 {
     sph_pair_counts counts = {0};
     memset(w->seen, 0, s->n);
     for (uint32_t i = 0; i < s->n; ++i)
-        sph_symmetric_accel_of(effects, s, &w->bins, w->seen, i, c, &counts);
+        sph_symmetric_accel_of(terms, s, &w->bins, w->seen, i, c, &counts);
     sph_add_pair_counts(s, &counts);
 }
 
@@ -31,7 +31,7 @@ static void symmetric_accel(sph_state *s, void *workspace)
 {
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_accel_start(s, &c, 0);
-    SPH_DISPATCH_PAIR_EFFECTS(s->effects, symmetric_accel_pairs, s, workspace, &c);
+    SPH_DISPATCH_PAIR_TERMS(s, symmetric_accel_pairs, s, workspace, &c);
 }
 
 const sph_variant sph_variant_symmetric = {

@@ -15,20 +15,23 @@
 
 /* Marks i seen, then visits every unseen neighbour j of i with r < h:
  * with accel == 0 it adds 4m/(pi h^8) (h^2 - r^2)^3 to rho_i and rho_j;
- * with accel == 1 it adds f_ij to a_i and -f_ij to a_j (core/kernel.h).
- * accel and effects are literal constants at every call, so each call site
+ * with accel == 1 it adds the pair terms of core/kernel.h to both (f_ij to
+ * a_i, -f_ij to a_j, and the density rates in the wcsph scheme).
+ * accel and terms are literal constants at every call, so each call site
  * compiles to one loop with only its own arithmetic. */
-SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph_state *s,
+SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned terms, sph_state *s,
                                     const sph_bins *bins, unsigned char *seen, uint32_t i,
                                     const sph_kernel_constants *c, sph_pair_counts *counts)
 {
     sph_particle *p = s->particles;
     uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
     const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
-    const real xi = p[i].x, yi = p[i].y, vxi = p[i].vx, vyi = p[i].vy, rho_i = p[i].rho;
-    real rho = 0, ax = 0, ay = 0;
+    const real xi = p[i].x, yi = p[i].y;
+    const sph_pair_self self = sph_pair_self_of(&p[i]);
+    real rho = 0;
+    sph_pair_sums sums = {.max_mu = (real)counts->max_mu};
     /* Counted in locals: seen is a char array, which may alias *counts. */
-    long long candidates = 0, interactions = 0, coincident = 0;
+    long long candidates = 0, interactions = 0;
     seen[i] = 1;
     for (int b = 0; b < count; ++b) {
         for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
@@ -41,8 +44,7 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph
                 continue;
             ++interactions;
             if (accel) {
-                sph_accel_pair_both(effects, c, dx, dy, r2, vxi, vyi, rho_i, &p[j], &ax, &ay,
-                                    &coincident);
+                sph_pair_both(terms, c, &self, &p[j], dx, dy, r2, &sums);
             } else {
                 const real rho_ij = sph_density_pair(c, r2);
                 rho += rho_ij;
@@ -50,15 +52,14 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned effects, sph
             }
         }
     }
-    if (accel) {
-        p[i].ax += ax;
-        p[i].ay += ay;
-    } else {
+    if (accel)
+        sph_pair_sums_add(terms, &p[i], &sums);
+    else
         p[i].rho += rho;
-    }
     counts->candidates += candidates;
     counts->interactions += interactions;
-    counts->coincident += coincident;
+    counts->coincident += sums.coincident;
+    counts->max_mu = sums.max_mu;
 }
 
 /* The density half of sph_symmetric_visit. */
@@ -70,11 +71,11 @@ SPH_INLINE void sph_symmetric_density_of(sph_state *s, const sph_bins *bins, uns
 }
 
 /* The acceleration half of sph_symmetric_visit. */
-SPH_INLINE void sph_symmetric_accel_of(const unsigned effects, sph_state *s, const sph_bins *bins,
+SPH_INLINE void sph_symmetric_accel_of(const unsigned terms, sph_state *s, const sph_bins *bins,
                                        unsigned char *seen, uint32_t i,
                                        const sph_kernel_constants *c, sph_pair_counts *counts)
 {
-    sph_symmetric_visit(1, effects, s, bins, seen, i, c, counts);
+    sph_symmetric_visit(1, terms, s, bins, seen, i, c, counts);
 }
 
 #endif

@@ -12,7 +12,7 @@ int main(int argc, char **argv)
         return 2;
     }
     char err[SPH_ERROR_SIZE];
-    sph_state *s = sph_read_particles(argv[1], sph_default_params(), SPH_ALL_EFFECTS, err);
+    sph_state *s = sph_read_particles(argv[1], sph_default_params(), SPH_REFERENCE_EFFECTS, err);
     if (!s || sph_write_particles(argv[2], s, err) != 0) {
         fprintf(stderr, "npy_roundtrip: error: %s\n", err);
         sph_state_free(s);

@@ -70,7 +70,7 @@ StatePtr make_state(Scene scene, long n)
     if (scene == Scene::dam_break) {
         sph_region box = sph_reference_dam_break();
         size_t count = 0;
-        s.reset(sph_fill_regions(&box, 1, 1.3, params, SPH_ALL_EFFECTS, &count));
+        s.reset(sph_fill_regions(&box, 1, 1.3, params, SPH_REFERENCE_EFFECTS, &count));
     } else {
         s.reset(sph_state_create(static_cast<size_t>(n), params, SPH_PRESSURE | SPH_VISCOSITY));
         std::mt19937_64 random(12345);

@@ -11,6 +11,8 @@ static const struct {
     {SPH_PRESSURE, "pressure"},
     {SPH_VISCOSITY, "viscosity"},
     {SPH_WALLS, "walls"},
+    {SPH_DENSITY_DIFFUSION, "density_diffusion"},
+    {SPH_BOUNDARY_PARTICLES, "boundary_particles"},
 };
 
 const char *sph_effect_name(unsigned bit)
@@ -40,7 +42,7 @@ int sph_parse_effects(const char *list, unsigned *mask, char *bad, unsigned long
         return 0;
     }
     if (strcmp(list, "all") == 0) {
-        *mask = SPH_ALL_EFFECTS;
+        *mask = SPH_ALL_PENDING;
         return 0;
     }
     unsigned result = 0;
@@ -59,5 +61,34 @@ int sph_parse_effects(const char *list, unsigned *mask, char *bad, unsigned long
         start = end + 1;
     }
     *mask = result;
+    return 0;
+}
+
+unsigned sph_scheme_effects(sph_scheme scheme)
+{
+    return scheme == SPH_SCHEME_WCSPH ? SPH_WCSPH_EFFECTS : SPH_REFERENCE_EFFECTS;
+}
+
+unsigned sph_scheme_all_effects(sph_scheme scheme)
+{
+    return scheme == SPH_SCHEME_WCSPH ? SPH_WCSPH_ALL : SPH_REFERENCE_EFFECTS;
+}
+
+int sph_resolve_effects(sph_scheme scheme, unsigned *mask, char *err, unsigned long err_size)
+{
+    if (*mask & SPH_ALL_PENDING)
+        *mask = sph_scheme_all_effects(scheme);
+    const unsigned foreign = *mask & ~sph_scheme_effects(scheme);
+    if (foreign) {
+        const unsigned bit = foreign & -foreign;
+        snprintf(err, err_size, "effect '%s' is not defined by the %s scheme", sph_effect_name(bit),
+                 sph_scheme_name(scheme));
+        return -1;
+    }
+    if ((*mask & SPH_WALLS) && (*mask & SPH_BOUNDARY_PARTICLES)) {
+        snprintf(err, err_size,
+                 "effects walls and boundary_particles are two kinds of wall; choose one");
+        return -1;
+    }
     return 0;
 }

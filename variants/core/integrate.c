@@ -2,8 +2,53 @@
 
 #include "effects.h"
 
+/* The kick of a step spans half the last step and half this one,
+ * (dt_previous + dt)/2: dt with a fixed step, exactly (computed in double). */
+static real kick_of(const sph_state *s)
+{
+    return (real)((s->dt_previous + s->params.dt) / 2);
+}
+
+static void finish_step(sph_state *s, int parallel)
+{
+    s->time += s->params.dt;
+    s->dt_previous = s->params.dt;
+    sph_apply_walls(s, parallel);
+}
+
+/* wcsph: the same leapfrog for v and rho alike; boundary particles (ids from
+ * fluid_count on) keep their place and zero velocity, only their density
+ * moves. start: vh = v + a dt/2, v += a dt, x += vh dt (rho likewise);
+ * step: vh += a kick, v = vh + a dt/2, x += vh dt. */
+static void wcsph_leapfrog(sph_state *s, int start, int parallel)
+{
+    const real dt = (real)s->params.dt;
+    const real kick = start ? dt / 2 : kick_of(s);
+    const uint32_t fluid = (uint32_t)s->fluid_count;
+    sph_particle *p = s->particles;
+    const long long n = (long long)s->n;
+#pragma omp parallel for schedule(static) if (parallel)
+    for (long long i = 0; i < n; ++i) {
+        p[i].rhoh = (start ? p[i].rho : p[i].rhoh) + p[i].drho * kick;
+        p[i].rho = p[i].rhoh + p[i].drho * dt / 2;
+        if (p[i].id >= fluid)
+            continue;
+        p[i].vhx = (start ? p[i].vx : p[i].vhx) + p[i].ax * kick;
+        p[i].vhy = (start ? p[i].vy : p[i].vhy) + p[i].ay * kick;
+        p[i].vx = p[i].vhx + p[i].ax * dt / 2;
+        p[i].vy = p[i].vhy + p[i].ay * dt / 2;
+        p[i].x += p[i].vhx * dt;
+        p[i].y += p[i].vhy * dt;
+    }
+    finish_step(s, parallel);
+}
+
 void sph_leapfrog_start(sph_state *s, int parallel)
 {
+    if (s->params.scheme == SPH_SCHEME_WCSPH) {
+        wcsph_leapfrog(s, 1, parallel);
+        return;
+    }
     const real dt = (real)s->params.dt;
     sph_particle *p = s->particles;
     const long long n = (long long)s->n;
@@ -16,26 +61,29 @@ void sph_leapfrog_start(sph_state *s, int parallel)
         p[i].x += p[i].vhx * dt;
         p[i].y += p[i].vhy * dt;
     }
-    s->time += s->params.dt;
-    sph_apply_walls(s, parallel);
+    finish_step(s, parallel);
 }
 
 void sph_leapfrog_step(sph_state *s, int parallel)
 {
+    if (s->params.scheme == SPH_SCHEME_WCSPH) {
+        wcsph_leapfrog(s, 0, parallel);
+        return;
+    }
     const real dt = (real)s->params.dt;
+    const real kick = kick_of(s);
     sph_particle *p = s->particles;
     const long long n = (long long)s->n;
 #pragma omp parallel for schedule(static) if (parallel)
     for (long long i = 0; i < n; ++i) {
-        p[i].vhx += p[i].ax * dt;
-        p[i].vhy += p[i].ay * dt;
+        p[i].vhx += p[i].ax * kick;
+        p[i].vhy += p[i].ay * kick;
         p[i].vx = p[i].vhx + p[i].ax * dt / 2;
         p[i].vy = p[i].vhy + p[i].ay * dt / 2;
         p[i].x += p[i].vhx * dt;
         p[i].y += p[i].vhy * dt;
     }
-    s->time += s->params.dt;
-    sph_apply_walls(s, parallel);
+    finish_step(s, parallel);
 }
 
 /* The particle crossed the wall at `barrier` along axis `axis` (0: x, 1: y)

@@ -6,12 +6,15 @@
 
 #include "state.h"
 
-/* First step, from full-step velocities:
- *   vh = v + a dt/2;  v += a dt;  x += vh dt;  then the walls. */
+/* First step, from full-step velocities, with dt = s->params.dt:
+ *   vh = v + a dt/2;  v += a dt;  x += vh dt;  then the walls.
+ * In the wcsph scheme rho moves the same way with drho/dt, and boundary
+ * particles keep their place. */
 void sph_leapfrog_start(sph_state *s, int parallel);
 
-/* Every later step:
- *   vh += a dt;  v = vh + a dt/2;  x += vh dt;  then the walls. */
+/* Every later step (kick-drift-kick, which takes a varying dt):
+ *   vh += a (dt_previous + dt)/2;  v = vh + a dt/2;  x += vh dt;  then the walls.
+ * With a fixed dt the kick is a dt, the reference code's step. */
 void sph_leapfrog_step(sph_state *s, int parallel);
 
 /* Damped reflection off the box [SPH_BOX_MIN, SPH_BOX_MAX]^2, per axis and

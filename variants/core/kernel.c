@@ -4,20 +4,31 @@
 
 sph_kernel_constants sph_kernel_constants_of(const sph_state *s)
 {
-    const double h = s->params.h;
+    const sph_params *p = &s->params;
+    const double h = p->h;
     const double h2 = h * h;
     const double m = s->mass;
+    const double l = h / 2;
+    const double wendland_norm = 7 / (4 * M_PI * l * l);
     sph_kernel_constants c = {
         .h2 = (real)h2,
         .inv_h = (real)(1 / h),
-        .rho0 = (real)s->params.rho0,
+        .rho0 = (real)p->rho0,
+        .gravity_y = (real)((s->effects & SPH_GRAVITY) ? -p->g : 0),
         .density_self = (real)(4 * m / (M_PI * h2)),
         .density_scale = (real)(4 * m / (M_PI * h2 * h2 * h2 * h2)),
         .w0_scale = (real)(m / (M_PI * h2 * h2)),
-        .pressure_scale = (real)(15 * s->params.k),
-        .viscosity_scale = (real)(-40 * s->params.mu),
+        .pressure_scale = (real)(15 * p->k),
+        .viscosity_scale = (real)(-40 * p->mu),
         .coincident_r2 = (real)(SPH_COINCIDENT_Q * SPH_COINCIDENT_Q * h2),
-        .gravity_y = (real)((s->effects & SPH_GRAVITY) ? -s->params.g : 0),
+        .mass = (real)m,
+        .gradient_scale = (real)(-5 * wendland_norm / (l * l)),
+        .eta2 = (real)(SPH_ETA2_OVER_L2 * l * l),
+        .smoothing_length = (real)l,
+        .viscosity_wcsph = (real)(p->alpha * p->c0),
+        .diffusion_scale = (real)(2 * p->delta * l * p->c0),
+        .tait_b = (real)(p->c0 * p->c0 * p->rho0 / SPH_TAIT_GAMMA),
+        .inv_rho0 = (real)(1 / p->rho0),
     };
     return c;
 }
@@ -31,13 +42,28 @@ void sph_density_start(sph_state *s, const sph_kernel_constants *c, int parallel
         p[i].rho = c->density_self;
 }
 
+/* p / rho^2 with p = B ((rho/rho0)^7 - 1), the power by multiplications. */
+static inline real tait_pressure_term(const sph_kernel_constants *c, real rho)
+{
+    const real ratio = rho * c->inv_rho0;
+    const real ratio2 = ratio * ratio;
+    const real ratio7 = ratio2 * ratio2 * ratio2 * ratio;
+    return c->tait_b * (ratio7 - 1) / (rho * rho);
+}
+
 void sph_accel_start(sph_state *s, const sph_kernel_constants *c, int parallel)
 {
     sph_particle *p = s->particles;
     const long long n = (long long)s->n;
+    const int wcsph = s->params.scheme == SPH_SCHEME_WCSPH;
+    s->max_mu = 0;
 #pragma omp parallel for schedule(static) if (parallel)
     for (long long i = 0; i < n; ++i) {
         p[i].ax = 0;
         p[i].ay = c->gravity_y;
+        if (wcsph) {
+            p[i].drho = 0;
+            p[i].pressure_term = tait_pressure_term(c, p[i].rho);
+        }
     }
 }

@@ -1,7 +1,9 @@
-/* The reference SPH pair terms (Bindel, CS 5220), shared by every variant so
- * that they all compute exactly the same physics. All functions are
- * always-inline: a variant's pair loop compiles them in place, with the
- * effects argument a literal constant. */
+/* The pair terms of both schemes, shared by every variant so that they all
+ * compute exactly the same physics: the reference scheme (Bindel, CS 5220;
+ * docs/design.md section 2) and the WCSPH scheme (section 2b). All
+ * functions are always-inline: a variant's pair loop compiles them in place,
+ * with the terms argument a literal constant (SPH_DISPATCH_PAIR_TERMS), so
+ * each scheme and each set of effects is its own loop with nothing dead. */
 #ifndef SPH_KERNEL_H
 #define SPH_KERNEL_H
 
@@ -10,28 +12,43 @@
 
 #define SPH_INLINE static inline __attribute__((always_inline))
 
-/* A pair closer than this fraction of h counts as coincident: the pressure
- * term's direction (x_i - x_j)/r is undefined there (and r^2 may underflow to
- * 0 in float), so that term is dropped for the pair and the pair is counted.
- * Density and viscosity stay, as both are finite at r = 0. */
+/* A pair closer than this fraction of h counts as coincident: the reference
+ * pressure term's direction (x_i - x_j)/r is undefined there (and r^2 may
+ * underflow to 0 in float), so that term is dropped for the pair and the pair
+ * is counted. Density and viscosity stay, as both are finite at r = 0. The
+ * wcsph terms never divide by r and need no such rule. */
 #define SPH_COINCIDENT_Q 1e-6
+
+/* wcsph: the Tait exponent gamma and the regulariser eta^2 = 0.01 l^2. */
+#define SPH_TAIT_GAMMA 7
+#define SPH_ETA2_OVER_L2 0.01
 
 typedef struct sph_kernel_constants {
     real h2;              /* h^2 */
     real inv_h;           /* 1/h */
     real rho0;
+    real gravity_y;       /* -g with gravity on, else 0 */
+    /* reference scheme */
     real density_self;    /* 4m/(pi h^2): the particle's own contribution */
     real density_scale;   /* 4m/(pi h^8) */
     real w0_scale;        /* m/(pi h^4) */
     real pressure_scale;  /* 15k */
     real viscosity_scale; /* -40 mu */
     real coincident_r2;   /* (SPH_COINCIDENT_Q h)^2 */
-    real gravity_y;       /* -g with gravity on, else 0 */
+    /* wcsph scheme, with the smoothing length l = h/2 */
+    real mass;             /* m */
+    real gradient_scale;   /* -5 aD / l^2, aD = 7/(4 pi l^2): F_ij = gradient_scale (1 - r/h)^3 */
+    real eta2;             /* 0.01 l^2 */
+    real smoothing_length; /* l */
+    real viscosity_wcsph;  /* alpha c0 */
+    real diffusion_scale;  /* 2 delta l c0 */
+    real tait_b;           /* B = c0^2 rho0 / gamma */
+    real inv_rho0;
 } sph_kernel_constants;
 
 sph_kernel_constants sph_kernel_constants_of(const sph_state *s);
 
-/* Density contribution of a pair at squared distance r2 < h^2:
+/* Reference density contribution of a pair at squared distance r2 < h^2:
  *   4m/(pi h^8) (h^2 - r^2)^3 */
 SPH_INLINE real sph_density_pair(const sph_kernel_constants *c, real r2)
 {
@@ -39,48 +56,147 @@ SPH_INLINE real sph_density_pair(const sph_kernel_constants *c, real r2)
     return c->density_scale * z * z * z;
 }
 
-/* Acceleration of i due to j (r2 < h^2), added to (*fx, *fy); j receives the
- * negative. With q = r/h, u = 1 - q, w0 = m/(pi h^4) u/(rho_i rho_j):
- *   f_ij = w0 (15k (rho_i + rho_j - 2 rho0) (u/q) (x_i - x_j) - 40 mu (v_i - v_j))
- * Only the terms named in effects are computed. */
-SPH_INLINE void sph_accel_pair(const unsigned effects, const sph_kernel_constants *c, real dx,
-                               real dy, real dvx, real dvy, real r2, real rho_i, real rho_j,
-                               real *fx, real *fy, long long *coincident)
+/* What a pair term reads of particle i, loaded once per i. */
+typedef struct sph_pair_self {
+    real vx, vy, rho, pressure_term;
+} sph_pair_self;
+
+SPH_INLINE sph_pair_self sph_pair_self_of(const sph_particle *p)
 {
-    if (!(effects & SPH_PAIR_EFFECTS))
-        return;
+    const sph_pair_self self = {p->vx, p->vy, p->rho, p->pressure_term};
+    return self;
+}
+
+/* Particle i's running sums over its pairs. */
+typedef struct sph_pair_sums {
+    real ax, ay, drho;
+    real max_mu;          /* wcsph with viscosity: the largest |mu_ij| */
+    long long coincident; /* reference: pairs whose pressure term was dropped */
+} sph_pair_sums;
+
+/* What one pair gives: f is i's acceleration (j's is -f in both schemes);
+ * drho_i and drho_j the density rates (wcsph). */
+typedef struct sph_pair_term {
+    real fx, fy, drho_i, drho_j;
+} sph_pair_term;
+
+/* Reference acceleration of i due to j (r2 < h^2). With q = r/h, u = 1 - q,
+ * w0 = m/(pi h^4) u/(rho_i rho_j):
+ *   f_ij = w0 (15k (rho_i + rho_j - 2 rho0) (u/q) (x_i - x_j) - 40 mu (v_i - v_j)) */
+SPH_INLINE sph_pair_term sph_reference_pair(const unsigned terms, const sph_kernel_constants *c,
+                                            const sph_pair_self *i, const sph_particle *pj,
+                                            real dx, real dy, real r2, sph_pair_sums *sums)
+{
+    sph_pair_term t = {0, 0, 0, 0};
     const real q = real_sqrt(r2) * c->inv_h;
     const real u = 1 - q;
-    const real w0 = c->w0_scale * u / (rho_i * rho_j);
-    if (effects & SPH_PRESSURE) {
+    const real w0 = c->w0_scale * u / (i->rho * pj->rho);
+    if (terms & SPH_PRESSURE) {
         if (r2 > c->coincident_r2) {
-            const real wp = w0 * c->pressure_scale * (rho_i + rho_j - 2 * c->rho0) * u / q;
-            *fx += wp * dx;
-            *fy += wp * dy;
+            const real wp = w0 * c->pressure_scale * (i->rho + pj->rho - 2 * c->rho0) * u / q;
+            t.fx += wp * dx;
+            t.fy += wp * dy;
         } else {
-            ++*coincident;
+            ++sums->coincident;
         }
     }
-    if (effects & SPH_VISCOSITY) {
+    if (terms & SPH_VISCOSITY) {
         const real wv = w0 * c->viscosity_scale;
-        *fx += wv * dvx;
-        *fy += wv * dvy;
+        t.fx += wv * (i->vx - pj->vx);
+        t.fy += wv * (i->vy - pj->vy);
+    }
+    return t;
+}
+
+/* wcsph pair (r2 < h^2), with the Wendland C2 gradient grad_i W_ij = F_ij x_ij,
+ * F_ij = -5 aD (1 - r/h)^3 / l^2, x_ij = x_i - x_j, v_ij = v_i - v_j:
+ *   continuity  drho_i += m v_ij . x_ij F_ij (the same for j)
+ *   diffusion   drho_i += 2 delta l c0 (m/rho_j) (rho_i - rho_j) F_ij r^2/(r^2 + eta^2)
+ *   momentum    a_i -= m (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) F_ij x_ij   (a_j gets the negative)
+ *   viscosity   Pi_ij = -alpha c0 mu_ij / rho_bar when v_ij . x_ij < 0,
+ *               mu_ij = l v_ij . x_ij / (r^2 + eta^2), rho_bar = (rho_i + rho_j)/2 */
+SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_constants *c,
+                                        const sph_pair_self *i, const sph_particle *pj, real dx,
+                                        real dy, real r2, sph_pair_sums *sums)
+{
+    sph_pair_term t;
+    const real fall = 1 - real_sqrt(r2) * c->inv_h;
+    const real gradient = c->gradient_scale * fall * fall * fall;
+    const real vx = i->vx - pj->vx, vy = i->vy - pj->vy;
+    const real v_dot_x = vx * dx + vy * dy;
+    t.drho_i = t.drho_j = c->mass * v_dot_x * gradient;
+    if (terms & SPH_DENSITY_DIFFUSION) {
+        const real psi = c->diffusion_scale * c->mass * gradient * r2 / (r2 + c->eta2);
+        const real difference = i->rho - pj->rho;
+        t.drho_i += psi * difference / pj->rho;
+        t.drho_j -= psi * difference / i->rho;
+    }
+    real scalar = 0;
+    if (terms & SPH_PRESSURE)
+        scalar += i->pressure_term + pj->pressure_term;
+    if (terms & SPH_VISCOSITY) {
+        const real mu = c->smoothing_length * v_dot_x / (r2 + c->eta2);
+        if (v_dot_x < 0)
+            scalar -= 2 * c->viscosity_wcsph * mu / (i->rho + pj->rho);
+        const real abs_mu = mu < 0 ? -mu : mu;
+        sums->max_mu = abs_mu > sums->max_mu ? abs_mu : sums->max_mu;
+    }
+    const real w = -c->mass * scalar * gradient;
+    t.fx = w * dx;
+    t.fy = w * dy;
+    return t;
+}
+
+SPH_INLINE sph_pair_term sph_pair(const unsigned terms, const sph_kernel_constants *c,
+                                  const sph_pair_self *i, const sph_particle *pj, real dx,
+                                  real dy, real r2, sph_pair_sums *sums)
+{
+    if (terms & SPH_TERMS_WCSPH)
+        return sph_wcsph_pair(terms, c, i, pj, dx, dy, r2, sums);
+    return sph_reference_pair(terms, c, i, pj, dx, dy, r2, sums);
+}
+
+/* i's share of the pair (i, j), for the gather variants that meet every pair
+ * from both of its particles. */
+SPH_INLINE void sph_pair_gather(const unsigned terms, const sph_kernel_constants *c,
+                                const sph_pair_self *i, const sph_particle *pj, real dx, real dy,
+                                real r2, sph_pair_sums *sums)
+{
+    if (!(terms & (SPH_PAIR_EFFECTS | SPH_TERMS_WCSPH)))
+        return;
+    const sph_pair_term t = sph_pair(terms, c, i, pj, dx, dy, r2, sums);
+    sums->ax += t.fx;
+    sums->ay += t.fy;
+    if (terms & SPH_TERMS_WCSPH)
+        sums->drho += t.drho_i;
+}
+
+/* The pair (i, j) applied to both particles at once: i's share to its sums,
+ * j's (-f, drho_j) straight to j. */
+SPH_INLINE void sph_pair_both(const unsigned terms, const sph_kernel_constants *c,
+                              const sph_pair_self *i, sph_particle *pj, real dx, real dy,
+                              real r2, sph_pair_sums *sums)
+{
+    if (!(terms & (SPH_PAIR_EFFECTS | SPH_TERMS_WCSPH)))
+        return;
+    const sph_pair_term t = sph_pair(terms, c, i, pj, dx, dy, r2, sums);
+    sums->ax += t.fx;
+    sums->ay += t.fy;
+    pj->ax -= t.fx;
+    pj->ay -= t.fy;
+    if (terms & SPH_TERMS_WCSPH) {
+        sums->drho += t.drho_i;
+        pj->drho += t.drho_j;
     }
 }
 
-/* The pair (i, j) applied to both particles at once, f_ji = -f_ij: adds f_ij
- * to i's running sums (*ax, *ay) and subtracts it from j's acceleration. */
-SPH_INLINE void sph_accel_pair_both(const unsigned effects, const sph_kernel_constants *c, real dx,
-                                    real dy, real r2, real vxi, real vyi, real rho_i,
-                                    sph_particle *pj, real *ax, real *ay, long long *coincident)
+/* Adds i's sums to its particle. */
+SPH_INLINE void sph_pair_sums_add(const unsigned terms, sph_particle *p, const sph_pair_sums *sums)
 {
-    real fx = 0, fy = 0;
-    sph_accel_pair(effects, c, dx, dy, vxi - pj->vx, vyi - pj->vy, r2, rho_i, pj->rho, &fx, &fy,
-                   coincident);
-    *ax += fx;
-    *ay += fy;
-    pj->ax -= fx;
-    pj->ay -= fy;
+    p->ax += sums->ax;
+    p->ay += sums->ay;
+    if (terms & SPH_TERMS_WCSPH)
+        p->drho += sums->drho;
 }
 
 /* Adds one force evaluation's pair counts to the run's. */
@@ -89,14 +205,19 @@ static inline void sph_add_pair_counts(sph_state *s, const sph_pair_counts *coun
     s->pairs.candidates += counts->candidates;
     s->pairs.interactions += counts->interactions;
     s->pairs.coincident += counts->coincident;
+    if (counts->max_mu > s->max_mu)
+        s->max_mu = counts->max_mu;
 }
 
 /* The starting values the pair sums add to; with parallel set, the loop runs
  * as `omp parallel for` (the parallel variants).
- * Density, for the variants that add each pair to both particles: rho_i = 4m/(pi h^2). */
+ * Density, for the reference variants that add each pair to both particles:
+ * rho_i = 4m/(pi h^2). */
 void sph_density_start(sph_state *s, const sph_kernel_constants *c, int parallel);
 
-/* Acceleration: the body force, a_i = (0, -g) with gravity, else 0. */
+/* Acceleration: the body force, a_i = (0, -g) with gravity, else 0; in the
+ * wcsph scheme also drho_i = 0, the pressure term p_i/rho_i^2 with the Tait
+ * equation of state p = B ((rho/rho0)^7 - 1), and max_mu = 0. */
 void sph_accel_start(sph_state *s, const sph_kernel_constants *c, int parallel);
 
 #endif

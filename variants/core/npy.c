@@ -135,13 +135,16 @@ static void put_real(unsigned char **out, real value)
 }
 
 #define PARTICLE_RECORD_SIZE (sizeof(uint32_t) + 5 * sizeof(real))
-#define FORCE_RECORD_SIZE (sizeof(uint32_t) + 3 * sizeof(real))
+#define FORCE_RECORD_SIZE (sizeof(uint32_t) + 4 * sizeof(real))
 
-/* Packs the particles into id order. */
+/* Packs the fluid particles into id order (boundary particles, ids from
+ * fluid_count on, are made by the driver and never written). */
 static void pack_particles(const sph_state *s, unsigned char *buffer)
 {
     for (size_t i = 0; i < s->n; ++i) {
         const sph_particle *p = &s->particles[i];
+        if (p->id >= s->fluid_count)
+            continue;
         unsigned char *out = buffer + (size_t)p->id * PARTICLE_RECORD_SIZE;
         put_u32(&out, p->id);
         put_real(&out, p->x);
@@ -169,14 +172,14 @@ static int write_records(const char *path, const char *descr, size_t n, size_t r
 
 int sph_write_particles(const char *path, const sph_state *s, char err[SPH_ERROR_SIZE])
 {
-    unsigned char *buffer = malloc(s->n * PARTICLE_RECORD_SIZE);
+    unsigned char *buffer = malloc((s->fluid_count ? s->fluid_count : 1) * PARTICLE_RECORD_SIZE);
     if (!buffer) {
         snprintf(err, SPH_ERROR_SIZE, "out of memory writing %s", path);
         return -1;
     }
     pack_particles(s, buffer);
     char descr[256];
-    int status = write_records(path, particle_descr(SPH_NPY_FLOAT, descr, sizeof descr), s->n,
+    int status = write_records(path, particle_descr(SPH_NPY_FLOAT, descr, sizeof descr), s->fluid_count,
                                PARTICLE_RECORD_SIZE, buffer, err);
     free(buffer);
     return status;
@@ -184,23 +187,27 @@ int sph_write_particles(const char *path, const sph_state *s, char err[SPH_ERROR
 
 int sph_write_forces(const char *path, const sph_state *s, char err[SPH_ERROR_SIZE])
 {
-    unsigned char *buffer = malloc(s->n * FORCE_RECORD_SIZE);
+    unsigned char *buffer = malloc((s->fluid_count ? s->fluid_count : 1) * FORCE_RECORD_SIZE);
     if (!buffer) {
         snprintf(err, SPH_ERROR_SIZE, "out of memory writing %s", path);
         return -1;
     }
     for (size_t i = 0; i < s->n; ++i) {
         const sph_particle *p = &s->particles[i];
+        if (p->id >= s->fluid_count)
+            continue;
         unsigned char *out = buffer + (size_t)p->id * FORCE_RECORD_SIZE;
         put_u32(&out, p->id);
         put_real(&out, p->rho);
         put_real(&out, p->ax);
         put_real(&out, p->ay);
+        put_real(&out, p->drho);
     }
     char descr[256];
-    snprintf(descr, sizeof descr, "[('id', '<u4'), ('rho', '%s'), ('ax', '%s'), ('ay', '%s')]",
-             SPH_NPY_FLOAT, SPH_NPY_FLOAT, SPH_NPY_FLOAT);
-    int status = write_records(path, descr, s->n, FORCE_RECORD_SIZE, buffer, err);
+    snprintf(descr, sizeof descr,
+             "[('id', '<u4'), ('rho', '%s'), ('ax', '%s'), ('ay', '%s'), ('drho', '%s')]",
+             SPH_NPY_FLOAT, SPH_NPY_FLOAT, SPH_NPY_FLOAT, SPH_NPY_FLOAT);
+    int status = write_records(path, descr, s->fluid_count, FORCE_RECORD_SIZE, buffer, err);
     free(buffer);
     return status;
 }

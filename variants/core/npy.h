@@ -17,13 +17,16 @@
 sph_state *sph_read_particles(const char *path, sph_params params, unsigned effects,
                               char err[SPH_ERROR_SIZE]);
 
-/* Writes the state's particles, in id order. Returns 0, or -1 with err. */
+/* Writes the state's fluid particles (ids 0..fluid_count-1), in id order.
+ * Returns 0, or -1 with err. */
 int sph_write_particles(const char *path, const sph_state *s, char err[SPH_ERROR_SIZE]);
 
-/* Writes the last computed forces: records id <u4, rho, ax, ay (real). */
+/* Writes the last computed forces of the fluid particles: records
+ * id <u4, rho, ax, ay, drho (real; drho is 0 in the reference scheme). */
 int sph_write_forces(const char *path, const sph_state *s, char err[SPH_ERROR_SIZE]);
 
-/* A frames file of shape (frames, n), one frame appended at a time. */
+/* A frames file of shape (frames, n) of the fluid particles (n = fluid_count),
+ * one frame appended at a time. */
 typedef struct sph_frames_writer sph_frames_writer;
 sph_frames_writer *sph_frames_open(const char *path, size_t n, size_t frames,
                                    char err[SPH_ERROR_SIZE]);

@@ -11,6 +11,8 @@ sph_observables sph_observe(const sph_state *s)
     const double g = (s->effects & SPH_GRAVITY) ? s->params.g : 0;
     for (size_t i = 0; i < s->n; ++i) {
         const sph_particle *p = &s->particles[i];
+        if (p->id >= s->fluid_count)
+            continue;
         o.kinetic_energy += 0.5 * m * ((double)p->vx * p->vx + (double)p->vy * p->vy);
         o.potential_energy += m * g * p->y;
         o.momentum[0] += m * p->vx;
@@ -21,9 +23,9 @@ sph_observables sph_observe(const sph_state *s)
         if (deviation > o.max_abs_density_deviation || isnan(deviation))
             o.max_abs_density_deviation = deviation;
     }
-    if (s->n) {
-        o.centre_of_mass[0] /= (double)s->n;
-        o.centre_of_mass[1] /= (double)s->n;
+    if (s->fluid_count) {
+        o.centre_of_mass[0] /= (double)s->fluid_count;
+        o.centre_of_mass[1] /= (double)s->fluid_count;
     }
     return o;
 }
@@ -41,9 +43,18 @@ static int outside_box(const sph_particle *p, double dt, double h)
            p->y < SPH_BOX_MIN - slack || p->y > SPH_BOX_MAX + slack;
 }
 
+/* Boundary particles stand in K >= h/dx layers outside the box: a fluid
+ * particle beyond h outside it has gone through them. */
+static int through_boundary(const sph_particle *p, double h)
+{
+    return p->x < SPH_BOX_MIN - h || p->x > SPH_BOX_MAX + h || p->y < SPH_BOX_MIN - h ||
+           p->y > SPH_BOX_MAX + h;
+}
+
 sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id)
 {
     const int walls = (s->effects & SPH_WALLS) != 0;
+    const int boundary = (s->effects & SPH_BOUNDARY_PARTICLES) != 0;
     for (size_t i = 0; i < s->n; ++i) {
         const sph_particle *p = &s->particles[i];
         if (!isfinite(p->x) || !isfinite(p->y) || !isfinite(p->vx) || !isfinite(p->vy) ||
@@ -51,7 +62,10 @@ sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id)
             *particle_id = p->id;
             return SPH_NON_FINITE;
         }
-        if (walls && outside_box(p, s->params.dt, s->params.h)) {
+        if (p->id >= s->fluid_count)
+            continue;
+        if ((walls && outside_box(p, s->params.dt, s->params.h)) ||
+            (boundary && through_boundary(p, s->params.h))) {
             *particle_id = p->id;
             return SPH_ESCAPED;
         }
@@ -68,6 +82,8 @@ const char *sph_stability_name(sph_stability stability)
         return "non_finite";
     case SPH_ESCAPED:
         return "escaped";
+    case SPH_DT_COLLAPSE:
+        return "dt_collapse";
     }
     return "unknown";
 }

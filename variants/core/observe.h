@@ -12,13 +12,18 @@ typedef struct sph_observables {
     double max_abs_density_deviation; /* max |rho - rho0| / rho0 */
 } sph_observables;
 
+/* Of the fluid particles (boundary particles are the walls). */
 sph_observables sph_observe(const sph_state *s);
 
-typedef enum { SPH_STABLE = 0, SPH_NON_FINITE, SPH_ESCAPED } sph_stability;
+/* SPH_DT_COLLAPSE: the adaptive dt fell below SPH_DT_COLLAPSE_RATIO of the
+ * first step's (the driver's check; a run that would crawl instead). */
+typedef enum { SPH_STABLE = 0, SPH_NON_FINITE, SPH_ESCAPED, SPH_DT_COLLAPSE } sph_stability;
+#define SPH_DT_COLLAPSE_RATIO 1e-3
 
 /* A particle with a non-finite position, velocity or density, or, with the
- * walls on, one still outside the box after the walls have acted (beyond the
- * slack a corner bounce leaves, see observe.c). Returns
+ * walls on, a fluid particle still outside the box after the walls have
+ * acted (beyond the slack a corner bounce leaves, see observe.c), or, with
+ * boundary particles, one more than h outside the box (through the layers). Returns
  * SPH_STABLE, or the problem and the first offending particle's id. */
 sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id);
 

@@ -1,9 +1,31 @@
 #include "params.h"
 
+#include <string.h>
+
 sph_params sph_default_params(void)
 {
-    sph_params p = {.h = 5e-2, .dt = 1e-4, .rho0 = 1000, .k = 1e3, .mu = 0.1, .g = 9.8};
+    sph_params p = {.scheme = SPH_SCHEME_REFERENCE, .h = 5e-2, .dt = 1e-4, .rho0 = 1000,
+                    .k = 1e3, .mu = 0.1, .g = 9.8, .c0 = 0, .alpha = 0.1, .delta = 0.1,
+                    .cfl = 0};
     return p;
+}
+
+static const char *const scheme_names[SPH_SCHEME_COUNT] = {
+    [SPH_SCHEME_REFERENCE] = "reference",
+    [SPH_SCHEME_WCSPH] = "wcsph",
+};
+
+const char *sph_scheme_name(sph_scheme scheme)
+{
+    return (unsigned)scheme < SPH_SCHEME_COUNT ? scheme_names[scheme] : "unknown";
+}
+
+int sph_scheme_of(const char *name)
+{
+    for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme)
+        if (strcmp(scheme_names[scheme], name) == 0)
+            return scheme;
+    return -1;
 }
 
 sph_params sph_params_at_h(sph_params base, double h)

@@ -1,24 +1,38 @@
-/* Physical and numerical parameters, with the defaults of Bindel's
- * reference code (CS 5220). */
+/* Physical and numerical parameters of both schemes: the reference scheme
+ * with the defaults of Bindel's teaching code (CS 5220), and the WCSPH
+ * scheme (docs/design.md section 2b). */
 #ifndef SPH_PARAMS_H
 #define SPH_PARAMS_H
 
+typedef enum { SPH_SCHEME_REFERENCE = 0, SPH_SCHEME_WCSPH = 1, SPH_SCHEME_COUNT } sph_scheme;
+
 typedef struct sph_params {
-    double h;    /* kernel radius */
-    double dt;   /* time step */
+    sph_scheme scheme;
+    double h;    /* cut-off radius in both schemes: pairs closer than h interact */
+    double dt;   /* time step (the first one with cfl set) */
     double rho0; /* reference density */
-    double k;    /* bulk modulus */
-    double mu;   /* viscosity */
+    double k;    /* bulk modulus (reference) */
+    double mu;   /* viscosity (reference) */
     double g;    /* gravity, acting along -y */
+    double c0;    /* speed of sound (wcsph); 0 until the driver resolves its default */
+    double alpha; /* artificial viscosity (wcsph) */
+    double delta; /* density diffusion (wcsph) */
+    double cfl;   /* Courant number of the adaptive dt (wcsph); 0: fixed dt */
 } sph_params;
 
-/* Walls of the damped-reflection box, used only when the walls effect is on. */
+/* Walls of the damped-reflection box, used only when the walls effect is on;
+ * the boundary particles of the wcsph scheme are laid outside the same box. */
 #define SPH_BOX_MIN 0.0
 #define SPH_BOX_MAX 1.0
 /* Coefficient of restitution of the walls. */
 #define SPH_WALL_DAMP 0.75
 
 sph_params sph_default_params(void);
+
+/* The scheme's name ("reference", "wcsph"), and the scheme of a name
+ * (-1 when unknown). */
+const char *sph_scheme_name(sph_scheme scheme);
+int sph_scheme_of(const char *name);
 
 /* base at kernel radius h with the time step scaled with it,
  *   dt = base.dt * h / base.h,

@@ -13,6 +13,8 @@ sph_state *sph_state_create(size_t n, sph_params params, unsigned effects)
         return NULL;
     }
     s->n = n;
+    s->fluid_count = n;
+    s->dt_previous = params.dt;
     s->mass = 1;
     s->params = params;
     s->effects = effects;

@@ -17,7 +17,10 @@ typedef struct sph_particle {
     real vx, vy;   /* velocity at the full step */
     real vhx, vhy; /* velocity at the half step (leapfrog) */
     real ax, ay;   /* acceleration */
-    real rho;      /* density */
+    real rho;      /* density (wcsph: at the full step, predicted like v) */
+    real rhoh;     /* wcsph: density at the half step (leapfrog) */
+    real drho;     /* wcsph: drho/dt, the continuity equation plus diffusion */
+    real pressure_term; /* wcsph: p / rho^2, set once per force evaluation */
     uint32_t id;   /* stable identity: index in every file */
     uint32_t next; /* next particle in the same bin (binned variants only) */
 } sph_particle;
@@ -31,19 +34,27 @@ typedef struct sph_pair_counts {
     /* Pair evaluations whose pressure term was dropped because the two
      * particles (nearly) coincide. */
     long long coincident;
+    /* wcsph: the largest |mu_ij| met (a max, not a sum): sph_add_pair_counts
+     * keeps it in the state's max_mu for this force evaluation only. */
+    double max_mu;
 } sph_pair_counts;
 
 typedef struct sph_state {
-    size_t n;
+    size_t n;           /* particles in the array: the fluid and any boundary particles */
+    size_t fluid_count; /* the fluid particles, ids 0..fluid_count-1; boundary ids follow */
     sph_particle *particles;
     real mass;
     double time;
+    double dt_previous; /* the last step's dt (the leapfrog's kick spans two half steps) */
+    /* wcsph: max |mu_ij| over the last force evaluation's pairs (the CFL's
+     * viscous term; 0 with viscosity off). */
+    double max_mu;
     sph_params params;
     unsigned effects;
     sph_pair_counts pairs;
 } sph_state;
 
-/* Allocates n zeroed particles with ids 0..n-1; NULL when out of memory. */
+/* Allocates n zeroed fluid particles with ids 0..n-1; NULL when out of memory. */
 sph_state *sph_state_create(size_t n, sph_params params, unsigned effects);
 void sph_state_free(sph_state *s);
 

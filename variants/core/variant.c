@@ -1,5 +1,7 @@
 #include "variant.h"
 
+#include "kernel.h"
+
 void *sph_variant_create(const sph_variant *v, const sph_state *s, const sph_run_config *config,
                          int *ok)
 {
@@ -25,10 +27,38 @@ void sph_compute_density(const sph_variant *v, sph_state *s, void *workspace)
     v->density(s, workspace);
 }
 
+int sph_needs_pairs(const sph_state *s)
+{
+    return (s->effects & SPH_PAIR_EFFECTS) != 0;
+}
+
+void sph_phase_prepare(const sph_variant *v, sph_state *s, void *workspace)
+{
+    if (sph_needs_pairs(s))
+        sph_variant_prepare(v, s, workspace);
+}
+
+void sph_phase_density(const sph_variant *v, sph_state *s, void *workspace)
+{
+    if (sph_needs_pairs(s) && s->params.scheme == SPH_SCHEME_REFERENCE)
+        v->density(s, workspace);
+}
+
+void sph_phase_accel(const sph_variant *v, sph_state *s, void *workspace, int parallel)
+{
+    if (sph_needs_pairs(s)) {
+        v->accel(s, workspace);
+        return;
+    }
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_accel_start(s, &c, parallel);
+}
+
 void sph_compute_forces(const sph_variant *v, sph_state *s, void *workspace)
 {
-    sph_compute_density(v, s, workspace);
-    v->accel(s, workspace);
+    sph_phase_prepare(v, s, workspace);
+    sph_phase_density(v, s, workspace);
+    sph_phase_accel(v, s, workspace, 0);
 }
 
 int sph_variant_integrates_in_parallel(const sph_variant *v, const sph_run_config *config)

@@ -62,9 +62,20 @@ void *sph_variant_create(const sph_variant *v, const sph_state *s, const sph_run
                          int *ok);
 void sph_variant_destroy(const sph_variant *v, void *workspace);
 void sph_variant_prepare(const sph_variant *v, sph_state *s, void *workspace);
-/* prepare, then density. */
+/* prepare, then the reference density by summation (mass normalisation,
+ * --init-only). */
 void sph_compute_density(const sph_variant *v, sph_state *s, void *workspace);
-/* prepare, density, then acceleration: one full force evaluation. */
+
+/* The three phases of one force evaluation, each doing only what the
+ * scheme and the effects read: with no pair effect on, no binning, no
+ * density and no neighbour loop run, and the acceleration is the body
+ * force alone; the density pass is the reference scheme's (the wcsph
+ * density is integrated, its rate comes from the acceleration's loop). */
+int sph_needs_pairs(const sph_state *s);
+void sph_phase_prepare(const sph_variant *v, sph_state *s, void *workspace);
+void sph_phase_density(const sph_variant *v, sph_state *s, void *workspace);
+void sph_phase_accel(const sph_variant *v, sph_state *s, void *workspace, int parallel);
+/* The three phases: one full force evaluation. */
 void sph_compute_forces(const sph_variant *v, sph_state *s, void *workspace);
 /* Whether the integrator runs its loops with OpenMP for this run. */
 int sph_variant_integrates_in_parallel(const sph_variant *v, const sph_run_config *config);

@@ -1,5 +1,7 @@
 #include "json.h"
 
+#include "core/effects.h"
+
 #include <math.h>
 
 void sph_json_string(FILE *out, const char *text)
@@ -53,4 +55,18 @@ void sph_json_bool_field(FILE *out, const char *name, int value, int last)
     key(out, name);
     fputs(value ? "true" : "false", out);
     fputs(last ? "" : ", ", out);
+}
+
+void sph_json_effects(FILE *out, unsigned effects)
+{
+    fputs("[", out);
+    const char *separator = "";
+    for (unsigned bit = 1; bit <= SPH_KNOWN_EFFECTS; bit <<= 1) {
+        if (effects & bit) {
+            fputs(separator, out);
+            sph_json_string(out, sph_effect_name(bit));
+            separator = ", ";
+        }
+    }
+    fputs("]", out);
 }

@@ -12,5 +12,7 @@ void sph_json_number(FILE *out, double value);
 void sph_json_number_field(FILE *out, const char *key, double value, int last);
 void sph_json_string_field(FILE *out, const char *key, const char *text, int last);
 void sph_json_bool_field(FILE *out, const char *key, int value, int last);
+/* The names of an effects mask, as a JSON list. */
+void sph_json_effects(FILE *out, unsigned effects);
 
 #endif

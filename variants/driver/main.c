@@ -4,17 +4,20 @@
  * codes; the flags are one table in options.c, the JSON line is record.c.
  * Messages and progress go to stderr. */
 #include <omp.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <unistd.h>
 
+#include "core/effects.h"
 #include "core/init.h"
 #include "core/integrate.h"
 #include "core/npy.h"
 #include "core/observe.h"
 #include "core/timer.h"
 #include "core/variant.h"
+#include "core/wcsph.h"
 #include "listing.h"
 #include "options.h"
 #include "record.h"
@@ -71,15 +74,50 @@ static void check_outputs(const sph_options *o)
             fail("%s", err);
 }
 
+/* With walls (of either kind) every fluid particle starts inside the box. */
 static void check_initial_state(const sph_state *s)
 {
-    uint32_t id = 0;
-    if (sph_check_stability(s, &id) != SPH_ESCAPED)
+    if (!(s->effects & (SPH_WALLS | SPH_BOUNDARY_PARTICLES)))
         return;
-    for (size_t i = 0; i < s->n; ++i)
-        if (s->particles[i].id == id)
-            fail("particle %u at (%g, %g) starts outside the box [%g, %g]^2 with walls on", id,
-                 (double)s->particles[i].x, (double)s->particles[i].y, SPH_BOX_MIN, SPH_BOX_MAX);
+    const char *wall = (s->effects & SPH_WALLS) ? "walls" : "boundary particles";
+    for (size_t i = 0; i < s->n; ++i) {
+        const sph_particle *p = &s->particles[i];
+        if (p->id < s->fluid_count &&
+            !(p->x >= SPH_BOX_MIN && p->x <= SPH_BOX_MAX && p->y >= SPH_BOX_MIN &&
+              p->y <= SPH_BOX_MAX))
+            fail("particle %u at (%g, %g) starts outside the box [%g, %g]^2 with %s on", p->id,
+                 (double)p->x, (double)p->y, SPH_BOX_MIN, SPH_BOX_MAX, wall);
+    }
+}
+
+/* The wcsph scheme's start (docs/design.md section 2b): mass rho0 dx^2, the
+ * speed of sound, hydrostatic densities for a fill (a file's own
+ * densities otherwise), and the boundary particles. */
+static void set_up_wcsph(sph_state *s, const sph_options *o)
+{
+    const double spacing = o->params.h / o->spacing_factor;
+    s->mass = (real)(o->mass > 0 ? o->mass : o->params.rho0 * spacing * spacing);
+    const sph_fluid_column column = sph_fluid_column_of(s, spacing);
+    if (s->params.c0 == 0) {
+        s->params.c0 = sph_default_sound_speed(s, spacing);
+        if (!(s->params.c0 > 0))
+            fail("the wcsph scheme needs --c0 here: its default 10 sqrt(g H) is 0 without "
+                 "gravity");
+    }
+    if (o->in) {
+        for (size_t i = 0; i < s->n; ++i)
+            if (!(s->particles[i].rho > 0))
+                fail("%s: particle %u has rho %g; the wcsph scheme starts from the file's "
+                     "densities, which must be positive",
+                     o->in, s->particles[i].id, (double)s->particles[i].rho);
+    } else {
+        sph_hydrostatic_density(s, column.top, 0);
+    }
+    if (s->effects & SPH_BOUNDARY_PARTICLES) {
+        if (sph_add_boundary_particles(s, spacing) != 0)
+            fail("out of memory (or past 32-bit ids) adding the boundary particles");
+        sph_hydrostatic_density(s, column.top, (uint32_t)s->fluid_count);
+    }
 }
 
 /* ---- the step loop ---- */
@@ -92,29 +130,150 @@ typedef struct simulation {
     int parallel_integrator;
 } simulation;
 
-static void report_progress(long long step, long long steps, double *last_report)
+/* The run's length and clock: a number of steps, or (--time) a simulated
+ * time T with frames every T/FRAMES, each step's dt shortened where it
+ * would pass the next of those times so that the run lands on them. */
+typedef struct run_clock {
+    long long warmup, steps;  /* steps mode: warm-up and timed steps */
+    double end;               /* time mode: T (0 in steps mode) */
+    long long frames;         /* time mode: frames after the initial one (0: none written) */
+    long long next_frame;     /* time mode: the next frame time's index, 1..frames */
+    double first_cfl_dt;      /* the first step's adaptive dt */
+} run_clock;
+
+/* The time the next step must not pass; time mode only. */
+static double next_target(const run_clock *clock)
+{
+    if (clock->frames == 0 || clock->next_frame >= clock->frames)
+        return clock->end;
+    return (double)clock->next_frame * clock->end / (double)clock->frames;
+}
+
+static int run_finished(const run_clock *clock, const sph_state *s, long long steps_taken)
+{
+    if (clock->end > 0)
+        return s->time >= clock->end;
+    return steps_taken >= clock->warmup + clock->steps;
+}
+
+/* dt values of the steps, for min / median / max. */
+typedef struct dt_log {
+    double *values;
+    size_t count, capacity;
+} dt_log;
+
+static void dt_log_add(dt_log *log, double dt)
+{
+    if (log->count == log->capacity) {
+        const size_t capacity = log->capacity ? 2 * log->capacity : 1024;
+        double *grown = realloc(log->values, capacity * sizeof *grown);
+        if (!grown)
+            fail("out of memory logging the time steps");
+        log->values = grown;
+        log->capacity = capacity;
+    }
+    log->values[log->count++] = dt;
+}
+
+static int compare_doubles(const void *a, const void *b)
+{
+    const double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static void dt_log_summarise(dt_log *log, sph_run_result *r)
+{
+    if (log->count) {
+        qsort(log->values, log->count, sizeof *log->values, compare_doubles);
+        const size_t mid = log->count / 2;
+        r->dt_min = log->values[0];
+        r->dt_max = log->values[log->count - 1];
+        r->dt_median = log->count % 2 ? log->values[mid]
+                                      : (log->values[mid - 1] + log->values[mid]) / 2;
+    }
+    free(log->values);
+    log->values = NULL;
+}
+
+static void report_progress(const run_clock *clock, const sph_state *s, long long step,
+                            double *last_report)
 {
     const double now = sph_seconds_now();
     if (now - *last_report < 1.0)
         return;
     *last_report = now;
-    fprintf(stderr, "\rsph: step %lld/%lld (%.0f%%)", step, steps, 100.0 * step / steps);
+    if (clock->end > 0)
+        fprintf(stderr, "\rsph: step %lld, t = %.4g of %g (%.0f%%)", step, s->time, clock->end,
+                100.0 * s->time / clock->end);
+    else
+        fprintf(stderr, "\rsph: step %lld/%lld (%.0f%%)", step, clock->warmup + clock->steps,
+                100.0 * step / (clock->warmup + clock->steps));
     fflush(stderr);
 }
 
-/* One step: forces, leapfrog (the start variant on step 1), walls and the
- * stability check, each phase timed into *phases. The force snapshot is
- * taken outside the timers. */
-static sph_stability one_step(const simulation *sim, long long step, sph_force_snapshot *snapshot,
-                              sph_phase_seconds *phases, uint32_t *failed_particle)
+/* The fluid particle with the largest acceleration: the one a collapsing
+ * adaptive dt is limited by. */
+static uint32_t fastest_accelerating(const sph_state *s)
+{
+    double largest = -1;
+    uint32_t id = 0;
+    for (size_t i = 0; i < s->n; ++i) {
+        const sph_particle *p = &s->particles[i];
+        const double a2 = (double)p->ax * p->ax + (double)p->ay * p->ay;
+        if (p->id < s->fluid_count && a2 > largest) {
+            largest = a2;
+            id = p->id;
+        }
+    }
+    return id;
+}
+
+/* This step's dt: fixed, or the CFL's; with --time shortened to land on the
+ * next frame time or T (*landing then says where). SPH_DT_COLLAPSE when
+ * the adaptive dt has fallen below SPH_DT_COLLAPSE_RATIO of the first. */
+static sph_stability choose_dt(const simulation *sim, const sph_options *o, run_clock *clock,
+                               long long step, double *landing, uint32_t *failed_particle)
+{
+    sph_state *s = sim->s;
+    double dt = o->params.dt;
+    if (s->params.cfl > 0) {
+        dt = sph_cfl_dt(s, sim->parallel_integrator);
+        if (step == 1)
+            clock->first_cfl_dt = dt;
+        if (!(dt >= SPH_DT_COLLAPSE_RATIO * clock->first_cfl_dt)) {
+            *failed_particle = fastest_accelerating(s);
+            return SPH_DT_COLLAPSE;
+        }
+    }
+    *landing = -1;
+    if (clock->end > 0) {
+        const double target = next_target(clock);
+        /* A step within round-off of the target lands on it, never leaving a sliver. */
+        if (target - s->time <= dt * (1 + 1e-9)) {
+            dt = target - s->time;
+            *landing = target;
+        }
+    }
+    s->params.dt = dt;
+    return SPH_STABLE;
+}
+
+/* One step: forces (each phase doing only what the scheme and effects
+ * read, core/variant.h), the dt, leapfrog (the start variant on step 1),
+ * walls and the stability check, each phase timed into *phases. The force
+ * snapshot is taken outside the timers. */
+static sph_stability one_step(const simulation *sim, const sph_options *o, run_clock *clock,
+                              long long step, sph_force_snapshot *snapshot,
+                              sph_phase_seconds *phases, double *landing, dt_log *dts,
+                              uint32_t *failed_particle)
 {
     sph_state *s = sim->s;
     double t0 = sph_seconds_now();
-    sph_variant_prepare(sim->variant, s, sim->workspace);
+    sph_phase_prepare(sim->variant, s, sim->workspace);
     const double t1 = sph_seconds_now();
-    sim->variant->density(s, sim->workspace);
+    sph_phase_density(sim->variant, s, sim->workspace);
     const double t2 = sph_seconds_now();
-    sim->variant->accel(s, sim->workspace);
+    sph_phase_accel(sim->variant, s, sim->workspace, sim->parallel_integrator);
     const double t3 = sph_seconds_now();
     phases->prepare += t1 - t0;
     phases->density += t2 - t1;
@@ -122,58 +281,81 @@ static sph_stability one_step(const simulation *sim, long long step, sph_force_s
     if (step == 1 && snapshot && sph_snapshot_take(snapshot, s) != 0)
         fail("out of memory keeping the initial forces");
     t0 = sph_seconds_now();
-    if (step == 1)
-        sph_leapfrog_start(s, sim->parallel_integrator);
-    else
-        sph_leapfrog_step(s, sim->parallel_integrator);
-    const sph_stability stability = sph_check_stability(s, failed_particle);
+    sph_stability stability = choose_dt(sim, o, clock, step, landing, failed_particle);
+    if (stability == SPH_STABLE) {
+        if (*landing < 0)
+            dt_log_add(dts, s->params.dt);
+        if (step == 1)
+            sph_leapfrog_start(s, sim->parallel_integrator);
+        else
+            sph_leapfrog_step(s, sim->parallel_integrator);
+        if (*landing >= 0)
+            s->time = *landing;
+        stability = sph_check_stability(s, failed_particle);
+    }
     phases->integrate += sph_seconds_now() - t0;
     return stability;
 }
 
-/* o->warmup untimed steps, then o->steps timed ones; frames are written
- * outside the timers. */
-static sph_run_result run_steps(const simulation *sim, const sph_options *o,
+/* Whether this step's end is a frame: every STEPS steps, or (--time) on
+ * landing at a frame time. */
+static int frame_due(run_clock *clock, const sph_options *o, long long step, double landing)
+{
+    if (clock->end == 0)
+        return step % o->steps_per_frame == 0;
+    if (landing < 0 || clock->frames == 0 || clock->next_frame > clock->frames)
+        return 0;
+    ++clock->next_frame;
+    return 1;
+}
+
+/* o->warmup untimed steps, then the timed ones (o->steps, or until --time);
+ * frames are written outside the timers. */
+static sph_run_result run_steps(const simulation *sim, const sph_options *o, run_clock *clock,
                                 sph_frames_writer *frames, sph_force_snapshot *snapshot)
 {
     sph_run_result r = {0};
     const int progress = isatty(STDERR_FILENO);
     double last_report = sph_seconds_now();
     char err[SPH_ERROR_SIZE];
-    const long long total = o->warmup + o->steps;
     sph_phase_seconds warmup = {0};
+    dt_log dts = {0};
     r.timed_pairs_start = sim->s->pairs;
-    for (long long step = 1; step <= total; ++step) {
+    for (long long step = 1; !run_finished(clock, sim->s, step - 1); ++step) {
         const int timed = step > o->warmup;
         if (step == o->warmup + 1)
             r.timed_pairs_start = sim->s->pairs;
-        r.stability = one_step(sim, step, snapshot, timed ? &r.phases : &warmup,
-                               &r.failed_particle);
-        ++*(timed ? &r.steps_done : &r.warmup_done);
+        double landing = -1;
+        r.stability = one_step(sim, o, clock, step, snapshot, timed ? &r.phases : &warmup,
+                               &landing, &dts, &r.failed_particle);
         if (r.stability != SPH_STABLE) {
             r.failed_step = step;
             break;
         }
-        if (frames && step % o->steps_per_frame == 0 &&
+        ++*(timed ? &r.steps_done : &r.warmup_done);
+        if (frames && frame_due(clock, o, step, landing) &&
             sph_frames_append(frames, sim->s, err) != 0) {
             sph_frames_abort(frames);
             fail("%s", err);
         }
         if (progress)
-            report_progress(step, total, &last_report);
+            report_progress(clock, sim->s, step, &last_report);
     }
     r.seconds = r.phases.prepare + r.phases.density + r.phases.accel + r.phases.integrate;
+    dt_log_summarise(&dts, &r);
     if (progress)
         fputs("\r\033[K", stderr);
     return r;
 }
 
-/* --init-only: the densities of the initial state, written; no steps. */
+/* --init-only: the densities of the initial state (the reference's by
+ * summation; the wcsph's are set already), written; no steps. */
 static int run_init_only(const simulation *sim, const sph_options *o,
                          const sph_run_config *config)
 {
     char err[SPH_ERROR_SIZE];
-    sph_compute_density(sim->variant, sim->s, sim->workspace);
+    if (sim->s->params.scheme == SPH_SCHEME_REFERENCE)
+        sph_compute_density(sim->variant, sim->s, sim->workspace);
     sph_run_result r = {0};
     r.timed_pairs_start = sim->s->pairs;
     if (o->out && sph_write_particles(o->out, sim->s, err) != 0)
@@ -187,23 +369,34 @@ static int run_simulation(const simulation *sim, const sph_options *o,
 {
     char err[SPH_ERROR_SIZE];
     sph_frames_writer *frames = NULL;
+    run_clock clock = {.warmup = o->warmup, .steps = o->steps, .end = o->time_end,
+                       .frames = o->frames_path ? o->frames : 0, .next_frame = 1};
     if (o->frames_path) {
-        const size_t count = 1 + (size_t)((o->warmup + o->steps) / o->steps_per_frame);
-        frames = sph_frames_open(o->frames_path, sim->s->n, count, err);
+        const size_t count = 1 + (size_t)(o->time_end > 0 ? o->frames
+                                                          : (o->warmup + o->steps) / o->steps_per_frame);
+        frames = sph_frames_open(o->frames_path, sim->s->fluid_count, count, err);
         if (!frames || sph_frames_append(frames, sim->s, err) != 0) {
             sph_frames_abort(frames);
             fail("%s", err);
         }
     }
     sph_force_snapshot snapshot = {0};
-    const sph_run_result r = run_steps(sim, o, frames, o->forces_path ? &snapshot : NULL);
+    const sph_run_result r = run_steps(sim, o, &clock, frames, o->forces_path ? &snapshot : NULL);
     if (r.stability != SPH_STABLE) {
+        static const char *const reasons[] = {
+            [SPH_NON_FINITE] = "non-finite value",
+            [SPH_ESCAPED] = "particle outside the box",
+            [SPH_DT_COLLAPSE] = "the adaptive time step collapsed",
+        };
         sph_frames_abort(frames);
         sph_snapshot_free(&snapshot);
         sph_print_record(stdout, sim->variant, config, sim->s, &r);
-        fprintf(stderr, "sph: unstable: %s at step %lld, particle %u\n",
-                r.stability == SPH_NON_FINITE ? "non-finite value" : "particle outside the box",
+        fprintf(stderr, "sph: unstable: %s at step %lld, particle %u", reasons[r.stability],
                 r.failed_step, r.failed_particle);
+        if (r.stability == SPH_DT_COLLAPSE)
+            fprintf(stderr, " (dt below %g of the first step's %g)", SPH_DT_COLLAPSE_RATIO,
+                    clock.first_cfl_dt);
+        fputc('\n', stderr);
         return EXIT_UNSTABLE;
     }
     if (frames && sph_frames_commit(frames, err) != 0)
@@ -243,14 +436,18 @@ int main(int argc, char **argv)
     simulation sim = {.s = initial_state(&o), .variant = variant,
                       .parallel_integrator = sph_variant_integrates_in_parallel(variant, &config)};
     check_initial_state(sim.s);
+    if (o.params.scheme == SPH_SCHEME_WCSPH)
+        set_up_wcsph(sim.s, &o);
     int ok = 1;
     sim.workspace = sph_variant_create(variant, sim.s, &config, &ok);
     if (!ok)
         fail("out of memory creating the %s workspace for %zu particles", variant->name, sim.s->n);
-    if (o.mass > 0)
-        sim.s->mass = (real)o.mass;
-    else
-        sph_normalize_mass(sim.s, variant, sim.workspace);
+    if (o.params.scheme == SPH_SCHEME_REFERENCE) {
+        if (o.mass > 0)
+            sim.s->mass = (real)o.mass;
+        else
+            sph_normalize_mass(sim.s, variant, sim.workspace);
+    }
 
     const int status = o.init_only ? run_init_only(&sim, &o, &config)
                                    : run_simulation(&sim, &o, &config);

@@ -21,6 +21,7 @@ typedef enum {
     FLAG_CIRCLE,            /* CX,CY,R, appended to the fluid regions */
     FLAG_EFFECTS,           /* a comma list of effects, or all, or none */
     FLAG_SWITCH,            /* no value: sets an int to 1 */
+    FLAG_SCHEME,            /* a scheme's name (core/params.h) */
 } flag_kind;
 
 static const char *const kind_names[] = {
@@ -33,6 +34,7 @@ static const char *const kind_names[] = {
     [FLAG_CIRCLE] = "circle",
     [FLAG_EFFECTS] = "effects",
     [FLAG_SWITCH] = "switch",
+    [FLAG_SCHEME] = "scheme",
 };
 
 typedef struct flag {
@@ -47,6 +49,8 @@ typedef struct flag {
     const char *default_text;
     const char *scene_key; /* the scene-file key the harness fills it from */
     const char *help;
+    /* The default under the wcsph scheme where it differs, or NULL. */
+    const char *wcsph_default_text;
 } flag;
 
 #define AT(field) offsetof(sph_options, field)
@@ -55,48 +59,70 @@ typedef struct flag {
 static const char core_default[] = "core default";
 #define CORE_DEFAULT core_default
 
+/* Rows that name no wcsph default leave the last field out: NULL. */
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
 static const flag flags[] = {
-    {"physics (defaults of the reference code)", "--h", "-s", FLAG_POSITIVE_REAL, "H",
-     AT(params.h), CORE_DEFAULT, "params.h", "kernel radius h: pairs closer than h interact"},
-    {NULL, "--dt", "-t", FLAG_POSITIVE_REAL, "DT", AT(params.dt), CORE_DEFAULT, "params.dt", "time step"},
-    {NULL, "--rho0", "-d", FLAG_POSITIVE_REAL, "RHO0", AT(params.rho0), CORE_DEFAULT, "params.rho0",
-     "reference density"},
+    {"physics (defaults of the reference code)", "--scheme", NULL, FLAG_SCHEME, "NAME",
+     AT(params.scheme), "reference", "scheme",
+     "physics scheme: reference (Bindel's teaching code) or wcsph (docs/design.md section 2b)"},
+    {NULL, "--h", "-s", FLAG_POSITIVE_REAL, "H", AT(params.h), CORE_DEFAULT, "params.h",
+     "cut-off radius h: pairs closer than h interact (wcsph: smoothing length h/2)"},
+    {NULL, "--dt", "-t", FLAG_POSITIVE_REAL, "DT", AT(params.dt), CORE_DEFAULT, "params.dt",
+     "time step (with --cfl, unused)"},
+    {NULL, "--rho0", "-d", FLAG_POSITIVE_REAL, "RHO0", AT(params.rho0), CORE_DEFAULT,
+     "params.rho0", "reference density"},
     {NULL, "--k", "-k", FLAG_NON_NEGATIVE_REAL, "K", AT(params.k), CORE_DEFAULT, "params.k",
-     "bulk modulus"},
+     "reference: bulk modulus"},
     {NULL, "--mu", "-v", FLAG_NON_NEGATIVE_REAL, "MU", AT(params.mu), CORE_DEFAULT, "params.mu",
-     "viscosity"},
+     "reference: viscosity"},
     {NULL, "--g", "-g", FLAG_NON_NEGATIVE_REAL, "G", AT(params.g), CORE_DEFAULT, "params.g",
      "gravity, pulling along -y"},
+    {NULL, "--c0", NULL, FLAG_POSITIVE_REAL, "C0", AT(params.c0), NULL, "params.c0",
+     "wcsph: speed of sound; without it 10 sqrt(g H), H the fluid's initial height"},
+    {NULL, "--alpha", NULL, FLAG_NON_NEGATIVE_REAL, "ALPHA", AT(params.alpha), CORE_DEFAULT,
+     "params.alpha", "wcsph: artificial viscosity (effect viscosity)"},
+    {NULL, "--delta", NULL, FLAG_NON_NEGATIVE_REAL, "DELTA", AT(params.delta), CORE_DEFAULT,
+     "params.delta", "wcsph: density diffusion (effect density_diffusion)"},
+    {NULL, "--cfl", NULL, FLAG_POSITIVE_REAL, "C", AT(params.cfl), NULL, "params.cfl",
+     "wcsph: adaptive dt = C min(sqrt(l/|a|), l/(c0 + max|mu|)), C in (0, 1]; without it, "
+     "--dt"},
     {NULL, "--effects", NULL, FLAG_EFFECTS, "LIST", AT(effects), "all", "effects",
      "effects to simulate, a comma list"},
     {NULL, "--mass", NULL, FLAG_POSITIVE_REAL, "M", AT(mass), NULL, NULL,
-     "particle mass; without it, normalised so that the densities best match rho0"},
+     "particle mass; without it, reference: normalised so that the densities best match "
+     "rho0; wcsph: rho0 (h/S)^2"},
     {"run length", "--frame-count", "-F", FLAG_COUNT, "FRAMES", AT(frames), "400", "run.frames",
      "frames"},
     {NULL, "--steps-per-frame", "-f", FLAG_COUNT, "STEPS", AT(steps_per_frame), "100",
      "run.steps_per_frame", "steps per frame"},
     {NULL, "--steps", NULL, FLAG_COUNT, "N", AT(steps), NULL, "run.steps",
-     "timed steps; without it, FRAMES * STEPS"},
+     "timed steps; without it (and without --time), FRAMES * STEPS"},
+    {NULL, "--time", NULL, FLAG_POSITIVE_REAL, "T", AT(time_end), NULL, "run.time",
+     "run to simulated time T instead (the last step shortened to land on it); frames every "
+     "T/FRAMES"},
     {NULL, "--warmup", NULL, FLAG_NON_NEGATIVE_COUNT, "W", AT(warmup), "0", NULL,
      "untimed steps before the timed ones"},
     {"initial state (without --in, --box or --circle: the reference dam break)", "--in", NULL,
      FLAG_TEXT, "FILE.npy", AT(in), NULL, NULL,
-     "read particles (id <u4, x y vx vy rho as <f4 or <f8; ids 0..n-1)"},
+     "read particles (id <u4, x y vx vy rho as <f4 or <f8; ids 0..n-1; wcsph starts from "
+     "their rho)"},
     {NULL, "--box", NULL, FLAG_BOX, "X0,Y0,X1,Y1", AT(regions), NULL, "fluid.box",
      "fill grid points with X0 <= x < X1, Y0 <= y < Y1 (repeatable)"},
     {NULL, "--circle", NULL, FLAG_CIRCLE, "CX,CY,R", AT(regions), NULL, "fluid.circle",
      "fill grid points with |p - c| < R (repeatable)"},
     {NULL, "--spacing-factor", NULL, FLAG_POSITIVE_REAL, "S", AT(spacing_factor), "1.3",
-     "params.spacing_factor", "grid spacing h/S for the fill, points at (i h/S, j h/S)"},
+     "params.spacing_factor", "grid spacing h/S for the fill, points at (i h/S, j h/S)",
+     "2.6"},
     {"outputs (written to a temporary name, renamed when complete)", "--out", NULL, FLAG_TEXT,
      "FILE.npy", AT(out), NULL, NULL, "final state, in id order"},
     {NULL, "--frames", NULL, FLAG_TEXT, "FILE.npy", AT(frames_path), NULL, NULL,
-     "initial state and one frame every STEPS steps, warm-up included: shape "
-     "(1 + (warmup + steps)/STEPS, n)"},
+     "initial state and one frame every STEPS steps (or every T/FRAMES with --time), warm-up "
+     "included: shape (1 + (warmup + steps)/STEPS, n) or (1 + FRAMES, n)"},
     {NULL, "--forces-out", NULL, FLAG_TEXT, "FILE.npy", AT(forces_path), NULL, NULL,
-     "rho and a of the initial state (id <u4, rho, ax, ay)"},
+     "rho, a and drho/dt of the initial state (id <u4, rho, ax, ay, drho)"},
     {NULL, "--init-only", NULL, FLAG_SWITCH, NULL, AT(init_only), NULL, NULL,
-     "fill, normalise the mass, compute rho, write --out; no steps"},
+     "fill, set the mass and rho (reference: by summation; wcsph: hydrostatic), write --out; "
+     "no steps"},
     {"execution", "--variant", NULL, FLAG_TEXT, "NAME", AT(variant), "naive", NULL,
      "variant to run; see --list-variants"},
     {NULL, "--threads", NULL, FLAG_COUNT, "N", AT(threads), "1", NULL,
@@ -207,15 +233,23 @@ static int parse_count(const flag *f, const char *typed, const char *text, long 
     return 0;
 }
 
-/* "gravity, pressure, ..., all, none": what --effects takes. */
-static void known_effects(char *text, size_t size)
+/* "gravity, pressure, ...": the effects of a mask, comma-separated. */
+static size_t effect_list(unsigned mask, char *text, size_t size)
 {
     size_t used = 0;
     text[0] = '\0';
-    for (unsigned bit = 1; bit <= SPH_ALL_EFFECTS; bit <<= 1)
-        if (SPH_ALL_EFFECTS & bit)
-            used += (size_t)snprintf(text + used, size - used, "%s, ", sph_effect_name(bit));
-    snprintf(text + used, size - used, "all, none");
+    for (unsigned bit = 1; bit <= SPH_KNOWN_EFFECTS && used < size; bit <<= 1)
+        if (mask & bit)
+            used += (size_t)snprintf(text + used, size - used, "%s%s", used ? ", " : "",
+                                     sph_effect_name(bit));
+    return used;
+}
+
+/* What --effects takes: every scheme's effects, then all and none. */
+static void known_effects(char *text, size_t size)
+{
+    const size_t used = effect_list(SPH_KNOWN_EFFECTS, text, size);
+    snprintf(text + used, size - used, ", all, none");
 }
 
 /* Stores the flag's value (text as given, typed as the user wrote the flag). */
@@ -237,7 +271,7 @@ static int apply(const flag *f, const char *typed, const char *text, sph_options
     case FLAG_CIRCLE:
         return parse_region(f, typed, text, o, err);
     case FLAG_EFFECTS: {
-        char bad[64], known[128];
+        char bad[64], known[256];
         if (sph_parse_effects(text, target, bad, sizeof bad) == 0)
             return 0;
         known_effects(known, sizeof known);
@@ -246,6 +280,14 @@ static int apply(const flag *f, const char *typed, const char *text, sph_options
     case FLAG_SWITCH:
         *(int *)target = 1;
         return 0;
+    case FLAG_SCHEME: {
+        const int scheme = sph_scheme_of(text);
+        if (scheme < 0)
+            return failure(err, "unknown scheme '%s' in %s (known: %s, %s)", text, typed,
+                           sph_scheme_name(SPH_SCHEME_REFERENCE), sph_scheme_name(SPH_SCHEME_WCSPH));
+        *(sph_scheme *)target = (sph_scheme)scheme;
+        return 0;
+    }
     }
     return failure(err, "%s: unknown flag kind", typed);
 }
@@ -270,12 +312,34 @@ static void set_defaults(sph_options *o)
             apply(&flags[i], flags[i].name, flags[i].default_text, o, err);
 }
 
-/* The run length and how the flags combine, once every flag is read. */
-static int check_combination(sph_options *o, char err[SPH_ERROR_SIZE])
+/* The scheme's defaults for the flags not given, then its effects. */
+static int apply_scheme(sph_options *o, const unsigned char *given, char err[SPH_ERROR_SIZE])
 {
+    if (o->params.scheme == SPH_SCHEME_WCSPH)
+        for (size_t i = 0; i < FLAG_COUNT_IN_TABLE; ++i)
+            if (flags[i].wcsph_default_text && !given[i] &&
+                apply(&flags[i], flags[i].name, flags[i].wcsph_default_text, o, err) != 0)
+                return -1;
+    if (sph_resolve_effects(o->params.scheme, &o->effects, err, SPH_ERROR_SIZE) != 0)
+        return -1;
+    if (o->params.cfl > 0 && o->params.scheme != SPH_SCHEME_WCSPH)
+        return failure(err, "--cfl is a knob of the wcsph scheme (add --scheme wcsph)");
+    if (o->params.cfl > 1)
+        return failure(err, "--cfl must be in (0, 1], got %g", o->params.cfl);
+    return 0;
+}
+
+/* The run length and how the flags combine, once every flag is read. */
+static int check_combination(sph_options *o, const unsigned char *given,
+                             char err[SPH_ERROR_SIZE])
+{
+    if (apply_scheme(o, given, err) != 0)
+        return -1;
+    if (o->time_end > 0 && o->steps)
+        return failure(err, "--time and --steps both give the run length; use one");
     if (o->threads > INT_MAX)
         return failure(err, "--threads %lld is too large", o->threads);
-    if (!o->steps) {
+    if (!o->steps && o->time_end == 0) {
         if (o->frames > LLONG_MAX / o->steps_per_frame)
             return failure(err, "%lld frames (-F) of %lld steps (-f) is too many steps",
                            o->frames, o->steps_per_frame);
@@ -293,6 +357,7 @@ static int check_combination(sph_options *o, char err[SPH_ERROR_SIZE])
 int sph_parse_options(int argc, char **argv, sph_options *o, char err[SPH_ERROR_SIZE])
 {
     set_defaults(o);
+    unsigned char given[FLAG_COUNT_IN_TABLE] = {0};
     for (int i = 1; i < argc; ++i) {
         char typed[64];
         const char *arg = argv[i];
@@ -317,8 +382,9 @@ int sph_parse_options(int argc, char **argv, sph_options *o, char err[SPH_ERROR_
         }
         if (apply(f, typed, value, o, err) != 0)
             return -1;
+        given[f - flags] = 1;
     }
-    return check_combination(o, err);
+    return check_combination(o, given, err);
 }
 
 void sph_options_free(sph_options *o)
@@ -352,7 +418,7 @@ void sph_print_help(FILE *out)
 {
     sph_options defaults;
     set_defaults(&defaults);
-    char known[128];
+    char known[256];
     known_effects(known, sizeof known);
     fputs("usage: sph [flags]\n"
           "Runs a 2D SPH simulation with one variant and prints one JSON line on stdout.\n"
@@ -370,12 +436,26 @@ void sph_print_help(FILE *out)
         fprintf(out, "  %-30s %s", usage, f->help);
         if (f->kind == FLAG_EFFECTS)
             fprintf(out, " of %s", known);
-        fprintf(out, value[0] ? " (%s)\n" : "%s\n", value);
+        if (f->wcsph_default_text)
+            fprintf(out, " (%s; wcsph %s)\n", value, f->wcsph_default_text);
+        else
+            fprintf(out, value[0] ? " (%s)\n" : "%s\n", value);
     }
+    fputs("\nEffects by scheme ('all' is the scheme's own list):\n", out);
+    for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
+        char list[256];
+        effect_list(sph_scheme_effects((sph_scheme)scheme), list, sizeof list);
+        fprintf(out, "  %-10s %s", sph_scheme_name((sph_scheme)scheme), list);
+        effect_list(sph_scheme_all_effects((sph_scheme)scheme), list, sizeof list);
+        fprintf(out, "; all: %s\n", list);
+    }
+    fputs("  walls and boundary_particles are two kinds of wall: one at a time.\n", out);
     sph_options_free(&defaults);
     fputs("\nExit status: 0 ok; 1 bad input (one line on stderr); 3 the run went unstable (the\n"
-          "JSON line names the problem, the step and the particle id).\n"
-          "JSON keys: variant parallel precision n steps threads dt h rho0 k mu g mass effects\n"
+          "JSON line names the problem -- non_finite, escaped or dt_collapse -- the step and\n"
+          "the particle id).\n"
+          "JSON keys: variant parallel precision scheme n boundary_particles steps threads dt\n"
+          "dt_min dt_median dt_max cfl h rho0 k mu g c0 alpha delta mass effects\n"
           "warmup_steps seconds phases{prepare,density,accel,integrate} ns_per_particle_step\n"
           "kinetic_energy potential_energy momentum centre_of_mass max_abs_density_deviation\n"
           "coincident_pairs pair_candidates pair_interactions status failed_step\n"
@@ -399,18 +479,29 @@ void sph_print_flags_json(FILE *out)
         sph_json_string_field(out, "metavar", f->metavar, 0);
         sph_json_string_field(out, "default", value[0] ? value : NULL, 0);
         sph_json_string_field(out, "scene_key", f->scene_key, 0);
+        fputs("\"scheme_defaults\": ", out);
+        if (f->wcsph_default_text) {
+            fputs("{\"wcsph\": ", out);
+            sph_json_string(out, f->wcsph_default_text);
+            fputs("}, ", out);
+        } else {
+            fputs("null, ", out);
+        }
         sph_json_string_field(out, "help", f->help, 1);
         fputs("}", out);
     }
-    fputs("], \"effects\": [", out);
-    const char *separator = "";
-    for (unsigned bit = 1; bit <= SPH_ALL_EFFECTS; bit <<= 1) {
-        if (!(SPH_ALL_EFFECTS & bit))
-            continue;
-        fputs(separator, out);
-        sph_json_string(out, sph_effect_name(bit));
-        separator = ", ";
+    fputs("], \"effects\": ", out);
+    sph_json_effects(out, SPH_KNOWN_EFFECTS);
+    fputs(", \"schemes\": {", out);
+    for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
+        fputs(scheme ? ", " : "", out);
+        sph_json_string(out, sph_scheme_name((sph_scheme)scheme));
+        fputs(": {\"effects\": ", out);
+        sph_json_effects(out, sph_scheme_effects((sph_scheme)scheme));
+        fputs(", \"all\": ", out);
+        sph_json_effects(out, sph_scheme_all_effects((sph_scheme)scheme));
+        fputs("}", out);
     }
-    fputs("]}\n", out);
+    fputs("}}\n", out);
     sph_options_free(&defaults);
 }

@@ -18,7 +18,8 @@ typedef struct sph_options {
     const char *variant, *in, *out, *frames_path, *forces_path;
     sph_region *regions; /* --box and --circle, in the order given */
     size_t region_count;
-    double spacing_factor, mass; /* mass 0: normalise */
+    double spacing_factor, mass; /* mass 0: normalise (reference) or rho0 dx^2 (wcsph) */
+    double time_end;             /* --time: simulated time to run to; 0: run --steps */
     unsigned effects;
     long long threads, sort_every;
     int init_only;

@@ -21,16 +21,41 @@ static void pair_field(FILE *out, const char *key, const double value[2])
 
 static void effects_field(FILE *out, unsigned effects)
 {
-    fputs("\"effects\": [", out);
-    const char *separator = "";
-    for (unsigned bit = 1; bit <= SPH_ALL_EFFECTS; bit <<= 1) {
-        if (effects & bit) {
-            fputs(separator, out);
-            sph_json_string(out, sph_effect_name(bit));
-            separator = ", ";
-        }
+    fputs("\"effects\": ", out);
+    sph_json_effects(out, effects);
+    fputs(", ", out);
+}
+
+/* The dt of the steps; "dt" is the fixed step or, with --cfl, the median. */
+static void time_step_fields(FILE *out, const sph_state *s, const sph_run_result *r)
+{
+    const int adaptive = s->params.cfl > 0;
+    sph_json_number_field(out, "dt", adaptive ? r->dt_median : s->params.dt, 0);
+    sph_json_number_field(out, "dt_min", r->dt_min, 0);
+    sph_json_number_field(out, "dt_median", r->dt_median, 0);
+    sph_json_number_field(out, "dt_max", r->dt_max, 0);
+    fputs("\"cfl\": ", out);
+    if (adaptive)
+        sph_json_number(out, s->params.cfl);
+    else
+        fputs("null", out);
+    fputs(", ", out);
+}
+
+/* The wcsph knobs; null under the reference scheme, which has none. */
+static void wcsph_fields(FILE *out, const sph_state *s)
+{
+    const int wcsph = s->params.scheme == SPH_SCHEME_WCSPH;
+    const char *keys[] = {"c0", "alpha", "delta"};
+    const double values[] = {s->params.c0, s->params.alpha, s->params.delta};
+    for (int i = 0; i < 3; ++i) {
+        fprintf(out, "\"%s\": ", keys[i]);
+        if (wcsph)
+            sph_json_number(out, values[i]);
+        else
+            fputs("null", out);
+        fputs(", ", out);
     }
-    fputs("], ", out);
 }
 
 static void phases_field(FILE *out, const sph_phase_seconds *phases)
@@ -69,19 +94,22 @@ void sph_print_record(FILE *out, const sph_variant *variant, const sph_run_confi
                       const sph_state *s, const sph_run_result *r)
 {
     const sph_observables obs = sph_observe(s);
-    const double particle_steps = (double)s->n * (double)r->steps_done;
+    /* Per fluid particle: boundary particles are walls, not the flow. */
+    const double particle_steps = (double)s->fluid_count * (double)r->steps_done;
     fputs("{", out);
     sph_json_string_field(out, "variant", variant->name, 0);
     sph_json_bool_field(out, "parallel", variant->parallel, 0);
     sph_json_string_field(out, "precision", SPH_PRECISION, 0);
-    fprintf(out, "\"n\": %zu, \"steps\": %lld, \"threads\": %d, ", s->n, r->steps_done,
-            config->threads);
-    sph_json_number_field(out, "dt", s->params.dt, 0);
+    sph_json_string_field(out, "scheme", sph_scheme_name(s->params.scheme), 0);
+    fprintf(out, "\"n\": %zu, \"boundary_particles\": %zu, \"steps\": %lld, \"threads\": %d, ",
+            s->fluid_count, s->n - s->fluid_count, r->steps_done, config->threads);
+    time_step_fields(out, s, r);
     sph_json_number_field(out, "h", s->params.h, 0);
     sph_json_number_field(out, "rho0", s->params.rho0, 0);
     sph_json_number_field(out, "k", s->params.k, 0);
     sph_json_number_field(out, "mu", s->params.mu, 0);
     sph_json_number_field(out, "g", s->params.g, 0);
+    wcsph_fields(out, s);
     sph_json_number_field(out, "mass", s->mass, 0);
     effects_field(out, s->effects);
     fprintf(out, "\"warmup_steps\": %lld, ", r->warmup_done);

@@ -26,6 +26,9 @@ typedef struct sph_run_result {
     sph_stability stability;
     long long failed_step;
     uint32_t failed_particle;
+    /* The steps' dt (all of them, warm-up included, but for the steps
+     * shortened to land on a frame time or --time); 0 when no step ran. */
+    double dt_min, dt_median, dt_max;
 } sph_run_result;
 
 void sph_print_record(FILE *out, const sph_variant *variant, const sph_run_config *config,

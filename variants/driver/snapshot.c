@@ -2,21 +2,24 @@
 
 #include <stdlib.h>
 
+enum { SNAPSHOT_FIELDS = 4 };
+
 int sph_snapshot_take(sph_force_snapshot *snapshot, const sph_state *s)
 {
-    snapshot->values = malloc(3 * (s->n ? s->n : 1) * sizeof *snapshot->values);
+    snapshot->values = malloc(SNAPSHOT_FIELDS * (s->n ? s->n : 1) * sizeof *snapshot->values);
     if (!snapshot->values)
         return -1;
     for (size_t i = 0; i < s->n; ++i) {
-        const size_t id = s->particles[i].id;
-        snapshot->values[3 * id] = s->particles[i].rho;
-        snapshot->values[3 * id + 1] = s->particles[i].ax;
-        snapshot->values[3 * id + 2] = s->particles[i].ay;
+        real *out = snapshot->values + SNAPSHOT_FIELDS * (size_t)s->particles[i].id;
+        out[0] = s->particles[i].rho;
+        out[1] = s->particles[i].ax;
+        out[2] = s->particles[i].ay;
+        out[3] = s->particles[i].drho;
     }
     return 0;
 }
 
-/* Written through a copy of the state whose rho and a are the snapshot's. */
+/* Written through a copy of the state whose rho, a and drho are the snapshot's. */
 int sph_snapshot_write(const char *path, const sph_force_snapshot *snapshot, const sph_state *s,
                        char err[SPH_ERROR_SIZE])
 {
@@ -27,11 +30,12 @@ int sph_snapshot_write(const char *path, const sph_force_snapshot *snapshot, con
         return -1;
     }
     for (size_t i = 0; i < s->n; ++i) {
-        const size_t id = s->particles[i].id;
+        const real *in = snapshot->values + SNAPSHOT_FIELDS * (size_t)s->particles[i].id;
         copy.particles[i] = s->particles[i];
-        copy.particles[i].rho = snapshot->values[3 * id];
-        copy.particles[i].ax = snapshot->values[3 * id + 1];
-        copy.particles[i].ay = snapshot->values[3 * id + 2];
+        copy.particles[i].rho = in[0];
+        copy.particles[i].ax = in[1];
+        copy.particles[i].ay = in[2];
+        copy.particles[i].drho = in[3];
     }
     const int status = sph_write_forces(path, &copy, err);
     free(copy.particles);

@@ -6,12 +6,12 @@
 #include "core/npy.h"
 
 typedef struct sph_force_snapshot {
-    real *values; /* rho, ax, ay per particle, by id */
+    real *values; /* rho, ax, ay, drho per fluid particle, by id */
 } sph_force_snapshot;
 
 /* Returns 0, or -1 when out of memory. */
 int sph_snapshot_take(sph_force_snapshot *snapshot, const sph_state *s);
-/* Writes the snapshot (records id, rho, ax, ay in id order). Returns 0, or -1 with err. */
+/* Writes the snapshot (records id, rho, ax, ay, drho in id order). Returns 0, or -1 with err. */
 int sph_snapshot_write(const char *path, const sph_force_snapshot *snapshot, const sph_state *s,
                        char err[SPH_ERROR_SIZE]);
 void sph_snapshot_free(sph_force_snapshot *snapshot);

@@ -1,0 +1,99 @@
+#include "wcsph.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+#include "effects.h"
+#include "kernel.h"
+
+sph_fluid_column sph_fluid_column_of(const sph_state *s, double spacing)
+{
+    double low = INFINITY, high = -INFINITY;
+    for (size_t i = 0; i < s->n; ++i) {
+        if (s->particles[i].id >= s->fluid_count)
+            continue;
+        low = fmin(low, s->particles[i].y);
+        high = fmax(high, s->particles[i].y);
+    }
+    const sph_fluid_column column = {high + spacing / 2, high - low + spacing};
+    return column;
+}
+
+double sph_default_sound_speed(const sph_state *s, double spacing)
+{
+    const double g = (s->effects & SPH_GRAVITY) ? s->params.g : 0;
+    return 10 * sqrt(g * sph_fluid_column_of(s, spacing).height);
+}
+
+void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id)
+{
+    const sph_params *p = &s->params;
+    const double g = (s->effects & SPH_GRAVITY) ? p->g : 0;
+    const double b = p->c0 * p->c0 * p->rho0 / SPH_TAIT_GAMMA;
+    for (size_t i = 0; i < s->n; ++i) {
+        if (s->particles[i].id < first_id)
+            continue;
+        const double depth = fmax(top - s->particles[i].y, 0);
+        s->particles[i].rho = (real)(p->rho0 * pow(1 + p->rho0 * g * depth / b, 1.0 / SPH_TAIT_GAMMA));
+    }
+}
+
+/* Writes every lattice point of the boundary layers to out (when not NULL);
+ * returns how many there are. */
+static size_t boundary_lattice(const sph_state *s, double spacing, sph_particle *out)
+{
+    const long long layers = (long long)ceil(s->params.h / spacing);
+    const long long low = (long long)ceil(SPH_BOX_MIN / spacing) - layers;
+    const long long high = (long long)ceil(SPH_BOX_MAX / spacing) + layers - 1;
+    size_t count = 0;
+    for (long long i = low; i <= high; ++i) {
+        for (long long j = low; j <= high; ++j) {
+            const double x = (double)i * spacing, y = (double)j * spacing;
+            if (x >= SPH_BOX_MIN && x < SPH_BOX_MAX && y >= SPH_BOX_MIN && y < SPH_BOX_MAX)
+                continue;
+            if (out) {
+                sph_particle *p = &out[count];
+                *p = (sph_particle){0};
+                p->x = (real)x;
+                p->y = (real)y;
+                p->rho = (real)s->params.rho0;
+                p->id = (uint32_t)(s->fluid_count + count);
+            }
+            ++count;
+        }
+    }
+    return count;
+}
+
+int sph_add_boundary_particles(sph_state *s, double spacing)
+{
+    const size_t count = boundary_lattice(s, spacing, NULL);
+    if (s->n + count > UINT32_MAX)
+        return -1;
+    sph_particle *grown = realloc(s->particles, (s->n + count) * sizeof *grown);
+    if (!grown)
+        return -1;
+    s->particles = grown;
+    boundary_lattice(s, spacing, s->particles + s->n);
+    s->n += count;
+    return 0;
+}
+
+double sph_cfl_dt(const sph_state *s, int parallel)
+{
+    const sph_particle *p = s->particles;
+    const long long n = (long long)s->n;
+    const uint32_t fluid = (uint32_t)s->fluid_count;
+    double max_a2 = 0;
+#pragma omp parallel for schedule(static) reduction(max : max_a2) if (parallel)
+    for (long long i = 0; i < n; ++i) {
+        if (p[i].id >= fluid)
+            continue;
+        const double a2 = (double)p[i].ax * p[i].ax + (double)p[i].ay * p[i].ay;
+        max_a2 = a2 > max_a2 ? a2 : max_a2;
+    }
+    const double l = s->params.h / 2;
+    const double force_limit = max_a2 > 0 ? sqrt(l / sqrt(max_a2)) : INFINITY;
+    const double sound_limit = l / (s->params.c0 + s->max_mu);
+    return s->params.cfl * fmin(force_limit, sound_limit);
+}

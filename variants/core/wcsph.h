@@ -1,0 +1,41 @@
+/* What the wcsph scheme needs beyond its pair terms (docs/design.md section
+ * 2b): the fluid's height and the speed of sound it sets, the hydrostatic
+ * initial density, the mass, the boundary particles and the adaptive time
+ * step. */
+#ifndef SPH_WCSPH_H
+#define SPH_WCSPH_H
+
+#include "state.h"
+
+/* The fluid's extent in y, counting half a fill spacing above the top row
+ * and below the bottom one: top = max y + spacing/2, height = top - (min y
+ * - spacing/2). */
+typedef struct sph_fluid_column {
+    double top, height;
+} sph_fluid_column;
+
+sph_fluid_column sph_fluid_column_of(const sph_state *s, double spacing);
+
+/* c0 = 10 sqrt(g H), H the fluid's initial height, 10x the fastest flow a
+ * fall from H gives (density varies ~1%); 0 without gravity. */
+double sph_default_sound_speed(const sph_state *s, double spacing);
+
+/* rho = rho0 (1 + rho0 g (top - y) / B)^(1/7), B = c0^2 rho0 / 7, below the
+ * top (rho0 above it and without gravity), for the particles with ids from
+ * first_id on (0: all; fluid_count: the boundary particles only). */
+void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id);
+
+/* The box's walls as fixed particles (the dynamic boundary condition,
+ * Crespo et al. 2007): the points of the fill lattice (i spacing, j spacing)
+ * outside [SPH_BOX_MIN, SPH_BOX_MAX)^2 within K = ceil(h / spacing) layers,
+ * so that a fluid particle near a wall sees a full kernel; at rest, ids from
+ * fluid_count on, appended to the particle array (which is reallocated).
+ * Returns 0, or -1 when out of memory or past 32-bit ids. */
+int sph_add_boundary_particles(sph_state *s, double spacing);
+
+/* The CFL time step of the last force evaluation,
+ *   dt = C min( min_i sqrt(l / |a_i|), l / (c0 + max_ij |mu_ij|) ),
+ * over the fluid particles, l = h/2, C = params.cfl. */
+double sph_cfl_dt(const sph_state *s, int parallel);
+
+#endif
