@@ -6,5 +6,11 @@ the tests and `python -m harness check`."""
 # rho error and max |a - a_oracle| / max |a_oracle|.
 RHO_TOLERANCE = 1e-5
 ACCEL_TOLERANCE = 1e-4
+# wcsph's drho/dt, max |drho - drho_oracle| / max |drho_oracle|. Measured (dam
+# break h = 0.05, 0.03, with boundary particles and with walls; elliptical
+# drop h = 0.15): 4.3e-4 in float, 6e-16 in double. The density diffusion
+# multiplies rho_i - rho_j, hydrostatic differences about 1e-4 of rho that
+# float holds to ~6e-8 of rho: a few 1e-4 lost to cancellation.
+DRHO_TOLERANCE = 2e-3
 # Max position difference after 50 steps of the dam break, float vs double.
 POSITION_TOLERANCE_50_STEPS = 1e-6

@@ -47,13 +47,15 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
-    """`variant` runs once per registered variant; `parallel_variant` and
-    `sorting_variant` once per variant with that property."""
+    """`variant` runs once per registered variant; `parallel_variant`,
+    `sorting_variant` and `linear_variant` (cost exponent 1: the long runs)
+    once per variant with that property."""
     registry = metafunc.config.stash[REGISTRY]
     choices = {
         "variant": registry.names,
         "parallel_variant": tuple(v.name for v in registry if v.parallel),
         "sorting_variant": tuple(v.name for v in registry if v.sorts),
+        "linear_variant": tuple(v.name for v in registry if v.cost_exponent == 1),
     }
     for argument, names in choices.items():
         if argument in metafunc.fixturenames:

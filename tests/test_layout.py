@@ -16,7 +16,7 @@ from harness.build import REPO_ROOT
 # Every harness module belongs to one family; a new module must be placed.
 FOUNDATION = {"errors", "files", "provenance", "tolerances", "flags", "registry", "particles", "schedule",
               "scene", "study"}
-ANALYSIS = {"stats", "fit", "compare", "analysis", "plot", "report"}
+ANALYSIS = {"stats", "fit", "compare", "accuracy", "analysis", "plot", "report"}
 MEASUREMENT = {"build", "driver", "points", "runner", "run", "sweep", "threads", "bench", "check"}
 ENTRY = {"cli", "__main__", "__init__"}
 # What each family may import (besides itself).

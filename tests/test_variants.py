@@ -202,12 +202,13 @@ def test_cell_list_structure(binaries, program: str) -> None:
 
 
 @pytest.mark.parametrize("scene", sorted(path.name for path in (REPO_ROOT / "scenes").glob("*.toml")))
-def test_every_variant_runs_every_shipped_scene(drivers, variant: str, scene: str) -> None:
+def test_every_variant_runs_every_shipped_scene(drivers, tmp_path: Path, variant: str, scene: str) -> None:
     driver = drivers["float"]
     loaded = load_scene(REPO_ROOT / "scenes" / scene, driver.flags)
-    result = driver.run(driver.command(loaded, variant, steps=100), timeout=120)
+    initial = driver.initial_state(loaded, tmp_path)
+    result = driver.run(driver.command(loaded, variant, initial, steps=100), timeout=120)
     assert result["status"] == "ok" and result["variant"] == variant and result["steps"] == 100
-    assert result["effects"] == list(loaded.effects)
+    assert result["effects"] == list(loaded.effects) and result["scheme"] == loaded.scheme
 
 
 def test_pair_counts_follow_each_variant_s_scheme(sph, registry) -> None:

@@ -34,7 +34,8 @@ void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id)
         if (s->particles[i].id < first_id)
             continue;
         const double depth = fmax(top - s->particles[i].y, 0);
-        s->particles[i].rho = (real)(p->rho0 * pow(1 + p->rho0 * g * depth / b, 1.0 / SPH_TAIT_GAMMA));
+        const double compression = g > 0 ? p->rho0 * g * depth / b : 0;
+        s->particles[i].rho = (real)(p->rho0 * pow(1 + compression, 1.0 / SPH_TAIT_GAMMA));
     }
 }
 

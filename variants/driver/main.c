@@ -4,7 +4,6 @@
  * codes; the flags are one table in options.c, the JSON line is record.c.
  * Messages and progress go to stderr. */
 #include <omp.h>
-#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -100,7 +99,8 @@ static void set_up_wcsph(sph_state *s, const sph_options *o)
     const sph_fluid_column column = sph_fluid_column_of(s, spacing);
     if (s->params.c0 == 0) {
         s->params.c0 = sph_default_sound_speed(s, spacing);
-        if (!(s->params.c0 > 0))
+        /* c0 is read by the pair terms and the CFL step only. */
+        if (!(s->params.c0 > 0) && (sph_needs_pairs(s) || s->params.cfl > 0))
             fail("the wcsph scheme needs --c0 here: its default 10 sqrt(g H) is 0 without "
                  "gravity");
     }
