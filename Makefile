@@ -106,11 +106,13 @@ venv: $(VENV_STAMP)
 test: system $(VENV_STAMP) all bin/sph-bench
 	$(VENV)/bin/python -m pytest -n 2 tests
 
-# The main job: the n sweep and the thread sweep of every variant, each a new
-# study folder in results/, then the report regenerated from them.
+# The main job: the n sweep, the thread sweep and the effect sweep of every
+# variant, each a new study folder in results/, then the report regenerated
+# from them.
 sweep: $(VENV_STAMP) all
 	$(VENV)/bin/python -m harness sweep-n --preset $(SWEEP)
 	$(VENV)/bin/python -m harness sweep-threads --preset $(SWEEP)
+	$(VENV)/bin/python -m harness sweep-effects --preset $(SWEEP)
 	$(VENV)/bin/python -m harness report
 
 # Every kernel of every variant under Google Benchmark, with repetitions,

@@ -137,3 +137,36 @@ def bench_report(study: Study) -> BenchReport:
         fits.append(dict(kernel=kernel, variant=variant, scene=scene, threads=int(threads), slope=fit.slope,
                          low=fit.ci_low, high=fit.ci_high, google_benchmark_big_o=library.get("big_o", "")))
     return BenchReport(summary, pd.DataFrame(fits))
+
+
+@dataclass(frozen=True)
+class EffectReport:
+    """Per (scheme, variant, effect set): ns per particle-step (median, interval), its
+    share of the same variant's full step, the phases per step and pair candidates."""
+
+    summary: pd.DataFrame
+
+
+def effect_report(study: Study, full_set: str = "all") -> EffectReport:
+    if study.ok_runs.empty:
+        raise StudyError(f"{study.folder}: no successful runs to report")
+    order = {(scheme, name): index for scheme, sets in study.meta.get("settings", {}).get("effect_sets", {}).items()
+             for index, name in enumerate(sets)}
+    records = []
+    for (scheme, variant, label), rows in study.ok_runs.groupby(["scheme", "variant", "effect_set"], sort=True):
+        interval = median_interval(rows["ns_per_particle_step"].to_numpy(dtype=float))
+        steps = rows["steps"].to_numpy(dtype=float)
+        record: dict[str, Any] = dict(
+            scheme=scheme, variant=variant, effect_set=label, effects=str(rows["effects"].iloc[0]),
+            n=int(rows["n"].iloc[0]), samples=interval.samples, ns_per_particle_step=interval.median,
+            low=interval.low, high=interval.high, noisy=interval.noisy,
+            candidates_per_step=float(np.median(rows["pair_candidates"].to_numpy(dtype=float) / steps)),
+            order=order.get((scheme, label), len(order)))
+        for phase in PHASES:
+            record[phase] = float(np.median(rows[f"phases_{phase}"].to_numpy(dtype=float) / steps))
+        records.append(record)
+    summary = pd.DataFrame(records).sort_values(["scheme", "variant", "order"]).drop(columns="order")
+    full = summary[summary["effect_set"] == full_set].set_index(["scheme", "variant"])["ns_per_particle_step"]
+    keys = list(zip(summary["scheme"], summary["variant"]))
+    summary["share_of_all"] = [row / full.get(key, float("nan")) for row, key in zip(summary["ns_per_particle_step"], keys)]
+    return EffectReport(summary.reset_index(drop=True))

@@ -1,6 +1,6 @@
 """Command line: `python -m harness SUBCOMMAND ...`.
 
-Subcommands: run, sweep-n, sweep-threads, check, fit, bench, report.
+Subcommands: run, sweep-n, sweep-threads, sweep-effects, check, fit, bench, report.
 Exit status: 0 success; 1 the build or a driver run failed, a run went unstable,
 a sweep could not fit a variant or was interrupted (its outputs are still
 written), or `check` found a variant outside the tolerances; 2 bad input to the
@@ -16,11 +16,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from harness.analysis import ThreadReport, bench_report, thread_report
+from harness.analysis import ThreadReport, bench_report, effect_report, thread_report
 from harness.bench import BenchError, run_bench
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.check import check_scene
 from harness.driver import RunError
+from harness.effects import DEFAULT_SCENES, EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
 from harness.errors import HarnessInputError, check_positive
 from harness.fit import DEFAULT_MIN_N, fit_variants
 from harness.provenance import physical_cores
@@ -116,6 +117,20 @@ def build_parser() -> argparse.ArgumentParser:
                        steps="timed steps per run (default: from a pilot run per variant)")
     threads.set_defaults(handler=_threads_command)
 
+    effects = commands.add_parser("sweep-effects", help="time per step of every effect subset, both schemes; "
+                                  "a study folder")
+    effects.add_argument("--preset", choices=sorted(EFFECT_PRESETS), default="quick",
+                         help="; ".join(f"{name}: {p.description}" for name, p in EFFECT_PRESETS.items())
+                         + " (default: quick)")
+    effects.add_argument("--scenes", type=_paths, default=DEFAULT_SCENES,
+                         help="comma list of scene files, one per scheme (default: scenes/dam_break.toml,"
+                         "scenes/dam_break_wcsph.toml)")
+    effects.add_argument("--spacing", type=float,
+                         help="fill spacing h/spacing_factor, the same n in every scheme (default: the preset's)")
+    _add_study_options(effects, "effects", variants="every O(n) variant, by the registry's cost_exponent",
+                       steps="timed steps per run (default: from a pilot run per scheme and variant)", scene=False)
+    effects.set_defaults(handler=_effects_command)
+
     check = commands.add_parser("check", help="every variant vs the double-precision oracle on a scene")
     check.add_argument("scene", type=Path, help="scene file (TOML)")
     check.add_argument("--variants", type=_names, default=(), help="comma list (default: all)")
@@ -144,15 +159,17 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--n-sweep", type=Path, help="n-sweep study folder (default: the newest)")
     report.add_argument("--thread-sweep", type=Path, help="thread-sweep study folder (default: the newest)")
     report.add_argument("--bench", type=Path, help="benchmark study folder (default: the newest)")
+    report.add_argument("--effects", type=Path, help="effect-sweep study folder (default: the newest)")
     report.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
                         help="output folder (default: reports/)")
     report.set_defaults(handler=_report_command)
     return parser
 
 
-def _add_study_options(parser: argparse.ArgumentParser, name: str, variants: str, steps: str) -> None:
+def _add_study_options(parser: argparse.ArgumentParser, name: str, variants: str, steps: str,
+                       scene: bool = True) -> None:
     """The options every sweep shares (StudyOptions, harness/runner.py), progress and the driver;
-    `variants` and `steps` say what the study does without them."""
+    `variants` and `steps` say what the study does without them; `scene` adds --scene."""
     parser.add_argument("--variants", type=_names, default=(), help=f"comma list (default: {variants})")
     parser.add_argument("--repetitions", type=int,
                         help="fresh processes per point (default: the preset's; quick: 5, the fewest that give "
@@ -160,8 +177,9 @@ def _add_study_options(parser: argparse.ArgumentParser, name: str, variants: str
     parser.add_argument("--steps", type=int, help=steps)
     parser.add_argument("--target-seconds", type=float, default=DEFAULT_TARGET_SECONDS,
                         help=f"timed seconds each run aims at (default: {DEFAULT_TARGET_SECONDS:g})")
-    parser.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break.toml",
-                        help="scene (default: scenes/dam_break.toml)")
+    if scene:
+        parser.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break.toml",
+                            help="scene (default: scenes/dam_break.toml)")
     parser.add_argument("--name", default=name, help=f"study name: results/<name>-<UTC time>/ (default: {name})")
     parser.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
                         help="parent of the study folder (default: results/)")
@@ -206,7 +224,7 @@ def _run_command(args: argparse.Namespace) -> int:
 def _study_options(args: argparse.Namespace, preset_repetitions: int) -> dict[str, Any]:
     """The StudyOptions every sweep takes, from the options _add_study_options adds."""
     return dict(
-        scene_path=args.scene,
+        scene_path=getattr(args, "scene", None),
         binary=_binary(args),
         results_dir=args.results_dir,
         variants=args.variants,
@@ -266,6 +284,21 @@ def _print_threads(result: ThreadReport, columns: list[str]) -> None:
         print(f"{variant}: Amdahl serial fraction {fit.serial_fraction:.3f} [{fit.ci_low:.3f}, {fit.ci_high:.3f}]")
 
 
+def _effects_command(args: argparse.Namespace) -> int:
+    preset = EFFECT_PRESETS[args.preset]
+    config = EffectSweepConfig(**_study_options(args, preset.repetitions), scene_paths=args.scenes,
+                               spacing=preset.spacing if args.spacing is None else args.spacing)
+    folder, _, interrupted = run_effect_sweep(config, progress=not args.no_progress)
+    study = load_study(folder)
+    if study.ok_runs.empty:
+        return _fail(f"no successful runs: see {folder}/runs.csv", FAILED_EXIT)
+    summary = effect_report(study).summary
+    print(summary[["scheme", "variant", "effect_set", "ns_per_particle_step", "share_of_all",
+                   "candidates_per_step"]].to_string(index=False))
+    print(f"wrote {folder}/runs.csv and meta.json")
+    return _fail("interrupted", FAILED_EXIT) if interrupted else 0
+
+
 def _check_command(args: argparse.Namespace) -> int:
     table = check_scene(args.scene, ensure_built(REPO_ROOT), args.variants, args.steps, args.timeout)
     print(table.to_string(index=False, float_format=lambda value: f"{value:.3g}"))
@@ -282,6 +315,9 @@ def _fit_command(args: argparse.Namespace) -> int:
     if study.kind == "bench":
         print(bench_report(study).fits.to_string(index=False))
         return 0
+    if study.kind == "effect_sweep":
+        print(effect_report(study).summary.to_string(index=False))
+        return 0
     _print_threads(thread_report(study), ["variant", "threads", "median", "speedup_vs_own", "karp_flatt"])
     return 0
 
@@ -293,8 +329,9 @@ def _bench_command(args: argparse.Namespace) -> int:
 
 
 def _report_command(args: argparse.Namespace) -> int:
-    n_study, thread_study, bench_study = find_studies(args.results_dir, args.n_sweep, args.thread_sweep, args.bench)
-    for path in write_report(n_study, thread_study, args.reports_dir, bench_study):
+    n_study, thread_study, bench_study, effect_study = find_studies(
+        args.results_dir, args.n_sweep, args.thread_sweep, args.bench, args.effects)
+    for path in write_report(n_study, thread_study, args.reports_dir, bench_study, effect_study):
         print(f"wrote {path}")
     return 0
 
@@ -303,6 +340,10 @@ def _binary(args: argparse.Namespace) -> Path:
     if args.binary is not None:
         return args.binary
     return ensure_built(REPO_ROOT)[args.precision]
+
+
+def _paths(text: str) -> tuple[Path, ...]:
+    return tuple(Path(item.strip()) for item in text.split(",") if item.strip())
 
 
 def _names(text: str) -> tuple[str, ...]:

@@ -65,7 +65,10 @@ def is_safe_name(name: object) -> bool:
 def portable(value: Any, repo_root: Path) -> Any:
     """`value` with the repository's absolute path taken out, so that stored results
     name files relative to the repository (a clone elsewhere reads them the same);
-    paths outside the repository, and anything not a path or string, unchanged."""
+    paths outside the repository, and anything not a path or string, unchanged; a
+    tuple or list of them item by item."""
+    if isinstance(value, (tuple, list)):
+        return [portable(item, repo_root) for item in value]
     if isinstance(value, Path):
         value = str(value)
     if not isinstance(value, str):

@@ -161,3 +161,29 @@ def plot_bench(summary: pd.DataFrame, path: Path) -> None:
         axes.legend(fontsize="x-small")
     axes_list[0].set_ylabel("ns per particle per call (median)")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
+
+
+def plot_effects(summary: pd.DataFrame, path: Path) -> None:
+    """ns per particle-step per effect set, one panel per scheme, a bar per variant with
+    its median interval."""
+    schemes = list(dict.fromkeys(summary["scheme"])) if not summary.empty else []
+    figure = Figure(figsize=(6.5 * max(len(schemes), 1), 4.5), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes_list = figure.subplots(1, max(len(schemes), 1), squeeze=False)[0]
+    for axes, scheme in zip(axes_list, schemes):
+        rows = summary[summary["scheme"] == scheme]
+        labels = list(dict.fromkeys(rows["effect_set"]))
+        variants = list(dict.fromkeys(rows["variant"]))
+        width = 0.8 / max(len(variants), 1)
+        for index, variant in enumerate(variants):
+            group = rows[rows["variant"] == variant].set_index("effect_set").reindex(labels)
+            positions = np.arange(len(labels)) + (index - (len(variants) - 1) / 2) * width
+            errors = np.vstack([group["ns_per_particle_step"] - group["low"], group["high"] - group["ns_per_particle_step"]])
+            axes.bar(positions, group["ns_per_particle_step"], width, yerr=errors, capsize=2,
+                     color=f"C{index % 10}", label=variant)
+        axes.set_xticks(np.arange(len(labels)), labels, rotation=25, ha="right", fontsize="small")
+        axes.set_title(f"{scheme} dam break, n = {int(rows['n'].iloc[0])}")
+        axes.set_ylabel("ns per particle-step (median, 95% interval)")
+        axes.grid(True, axis="y", alpha=0.25)
+        axes.legend(fontsize="x-small")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))

@@ -2,8 +2,8 @@
 
 Takes the studies (the newest of each kind under results/, or the folders
 given), has harness/analysis.py recompute every statistic from their
-runs.csv, and renders n_sweep.png, threads.png, phases.png, bench.png and
-REPORT.md. Nothing is rerun.
+runs.csv, and renders n_sweep.png, threads.png, phases.png, bench.png,
+effects.png and REPORT.md. Nothing is rerun.
 """
 
 from __future__ import annotations
@@ -17,23 +17,25 @@ import pandas as pd
 from harness.analysis import (
     PHASES,
     BenchReport,
+    EffectReport,
     NSweepReport,
     ThreadReport,
     bench_report,
+    effect_report,
     n_sweep_report,
     thread_report,
 )
 from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, write_text_atomically
-from harness.plot import plot_bench, plot_n_sweep, plot_phases, plot_threads
+from harness.plot import plot_bench, plot_effects, plot_n_sweep, plot_phases, plot_threads
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study
 
 
 def write_report(n_study: Study | None, thread_study: Study | None, reports_dir: Path,
-                 bench_study: Study | None = None) -> list[Path]:
+                 bench_study: Study | None = None, effect_study: Study | None = None) -> list[Path]:
     """Write the plots and REPORT.md; returns the files written."""
-    if n_study is None and thread_study is None and bench_study is None:
+    if n_study is None and thread_study is None and bench_study is None and effect_study is None:
         raise HarnessInputError("no study to report: run `make sweep` (or name results folders)")
     try:
         check_writable_dir(Path(reports_dir))
@@ -45,6 +47,7 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
     n_result = n_sweep_report(n_study) if n_study is not None else None
     thread_result = thread_report(thread_study) if thread_study is not None else None
     bench_result = bench_report(bench_study) if bench_study is not None else None
+    effect_result = effect_report(effect_study) if effect_study is not None else None
     if n_study is not None:
         ok = n_study.ok_runs
         path = Path(reports_dir) / "n_sweep.png"
@@ -63,7 +66,11 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
         path = Path(reports_dir) / "bench.png"
         plot_bench(bench_result.summary, path)
         written.append(path)
-    study_for_machine = n_study or thread_study or bench_study
+    if effect_result is not None:
+        path = Path(reports_dir) / "effects.png"
+        plot_effects(effect_result.summary, path)
+        written.append(path)
+    study_for_machine = n_study or thread_study or bench_study or effect_study
     sections.append(machine_section(study_for_machine))
     if n_study is not None:
         sections.append(n_sweep_section(n_study, n_result))
@@ -71,6 +78,8 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
         sections.append(thread_section(thread_study, thread_result))
     if bench_study is not None:
         sections.append(bench_section(bench_study, bench_result, n_result))
+    if effect_study is not None:
+        sections.append(effect_section(effect_study, effect_result))
     report = Path(reports_dir) / "REPORT.md"
     write_text_atomically(report, "\n".join(sections))
     written.append(report)
@@ -225,3 +234,32 @@ def bench_section(study: Study, result: BenchReport, n_result: NSweepReport | No
         lines += ["\n### Slopes of time per call against n (Theil-Sen, 95% interval; the library's BigO beside, "
                   "which fits no intercept)\n", _table(result.fits)]
     return "\n".join(lines) + "\n"
+
+
+def effect_section(study: Study, result: EffectReport) -> str:
+    summary = result.summary
+    lines = ["## What each effect costs\n",
+             f"Study `{study.folder.name}` (`python -m harness sweep-effects`): every variant on the dam break "
+             "of each scheme with each subset of its effects, one thread, the same steps for every subset of a "
+             "variant; medians over fresh processes with their 95% interval. A left-out effect costs nothing: "
+             "with no pair effect on (`gravity+walls`, `none`) no binning, no density and no neighbour loop run, "
+             "so those rows cost the integrator alone (their pair candidates are 0). The share is of the same "
+             "variant's full step (`all`).\n",
+             "![effects](effects.png)\n"]
+    for scheme, rows in summary.groupby("scheme", sort=False):
+        table = rows.pivot_table(index="variant", columns="effect_set", values="ns_per_particle_step", sort=False)
+        share = rows.pivot_table(index="variant", columns="effect_set", values="share_of_all", sort=False)
+        labels = list(dict.fromkeys(rows["effect_set"]))
+        frame = pd.DataFrame({"variant": table.index})
+        for label in labels:
+            frame[f"{label} ns"] = table[label].to_numpy()
+            if label != "all":
+                frame[f"{label} share"] = share[label].to_numpy()
+        lines += [f"\n### {scheme} (n = {int(rows['n'].iloc[0])}): ns per particle-step\n", _table(frame)]
+        free = rows[rows["candidates_per_step"] == 0]
+        if not free.empty:
+            lines.append(f"\nWithout a pair effect the step costs {free['share_of_all'].min():.1%} to "
+                         f"{free['share_of_all'].max():.1%} of the full step (pair candidates per step: 0).")
+    noisy = summary[summary["noisy"]]
+    lines.append(f"\nNoisy points: {len(noisy)} of {len(summary)}.\n")
+    return "\n".join(lines)

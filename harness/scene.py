@@ -201,6 +201,16 @@ def with_params(scene: Scene, **changes: float) -> Scene:
     return changed
 
 
+def with_effects(scene: Scene, effects: Sequence[str]) -> Scene:
+    """A copy of `scene` simulating `effects` instead, validated like a loaded scene."""
+    assert scene.flags is not None, "a scene made by load_scene or parse_scene"
+    where = _where(scene.path)
+    checked = _effects({"effects": list(effects)}, scene.flags, scene.scheme, where)
+    changed = dataclasses.replace(scene, effects=checked)
+    validate_geometry(changed)
+    return changed
+
+
 def scene_at_h(scene: Scene, h: float) -> Scene:
     """The scene at kernel radius h, its time step scaled with it, dt = dt_scene * h / h_scene:
     at a fixed geometry the pair accelerations grow like 1/h, so dt ~ h keeps a dt^2 / h,

@@ -27,14 +27,15 @@ from harness.provenance import git_state, machine_info, utc_now
 
 # The schema of runs.csv; docs/results.md documents every column.
 RUN_COLUMNS = (
-    "study", "variant", "scene", "h", "n", "threads", "oversubscribed", "steps", "warmup_steps",
+    "study", "variant", "scene", "scheme", "effects", "h", "n", "boundary_particles", "threads",
+    "oversubscribed", "steps", "warmup_steps",
     "repetition", "status", "skip_reason", "seconds", "seconds_per_step", "ns_per_particle_step",
     "phases_prepare", "phases_density", "phases_accel", "phases_integrate", "precision", "parallel",
     "dt", "mass", "kinetic_energy", "potential_energy", "max_abs_density_deviation",
     "coincident_pairs", "pair_candidates", "pair_interactions", "failed_step", "failed_particle",
     "wall_seconds", "date", "build_compiler", "build_flags", "cpu_model", "git_commit",
 )
-KINDS = ("n_sweep", "thread_sweep", "bench")
+KINDS = ("n_sweep", "thread_sweep", "bench", "effect_sweep")
 
 
 class StudyError(HarnessInputError):
@@ -188,9 +189,11 @@ def require_kind(study: Study | None, kind: str) -> Study | None:
 
 
 def find_studies(results_dir: Path, n_folder: Path | None, thread_folder: Path | None,
-                 bench_folder: Path | None) -> tuple[Study | None, Study | None, Study | None]:
-    """The studies a report is made of: the folders given, else the newest of each kind."""
+                 bench_folder: Path | None, effect_folder: Path | None = None) -> tuple[Study | None, ...]:
+    """The studies a report is made of: the folders given, else the newest of each kind
+    (n sweep, thread sweep, bench, effect sweep)."""
     found = []
-    for folder, kind in ((n_folder, "n_sweep"), (thread_folder, "thread_sweep"), (bench_folder, "bench")):
+    for folder, kind in ((n_folder, "n_sweep"), (thread_folder, "thread_sweep"), (bench_folder, "bench"),
+                         (effect_folder, "effect_sweep")):
         found.append(require_kind(load_study(folder) if folder else latest_study(results_dir, kind), kind))
-    return found[0], found[1], found[2]
+    return tuple(found)

@@ -317,3 +317,46 @@ def test_bad_harness_numbers_exit_2(binaries, tmp_path: Path, command: tuple[str
     done = harness(*command, *extra)
     assert done.returncode == 2, done.stderr
     assert needle in one_error_line(done)
+
+
+def test_effect_sweep_times_every_subset_and_reports_it(tmp_path: Path, binaries, harness, registry) -> None:
+    """sweep-effects: both schemes, every effect subset, the same steps per (scheme, variant);
+    the subsets without a pair effect run no pair loop; the report gets its section."""
+    from harness.effects import EFFECT_SETS
+
+    results, reports = tmp_path / "results", tmp_path / "reports"
+    results.mkdir()
+    variant = registry.setup.name
+    done = harness("sweep-effects", "--variants", variant, "--spacing", "0.02", "--repetitions", "2",
+                   "--steps", "3", "--results-dir", results, "--binary", binaries["float"], "--no-progress")
+    assert done.returncode == 0, done.stderr
+    folder = only_study(results)
+    runs = pd.read_csv(folder / "runs.csv")
+    assert (runs["status"] == "ok").all() and (runs["steps"] == 3).all()
+    assert set(runs["scheme"]) == {"reference", "wcsph"}
+    for scheme, sets in EFFECT_SETS.items():
+        rows = runs[runs["scheme"] == scheme]
+        assert set(rows["effect_set"]) == set(sets) and len(rows) == 2 * len(sets)
+        for label, effects in sets.items():
+            recorded = rows.loc[rows["effect_set"] == label, "effects"].fillna("")
+            assert recorded.map(lambda text: set(filter(None, text.split(",")))).eq(set(effects)).all(), label
+    pairless = runs["effect_set"].isin(["gravity+walls", "none"])
+    assert (runs.loc[pairless, "pair_candidates"] == 0).all() and (runs.loc[~pairless, "pair_candidates"] > 0).all()
+    assert json.loads((folder / "meta.json").read_text())["kind"] == "effect_sweep"
+    done = harness("report", "--results-dir", results, "--reports-dir", reports)
+    assert done.returncode == 0, done.stderr
+    assert (reports / "effects.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    text = (reports / "REPORT.md").read_text()
+    assert "## What each effect costs" in text and "### wcsph" in text and "### reference" in text
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--scenes", ""), "the scene list is empty"),
+    (("--spacing", "-1"), "--spacing must be > 0"),
+    (("--scenes", "scenes/no_such.toml"), "no_such.toml"),
+])
+def test_effect_sweep_bad_input_is_one_line(tmp_path: Path, harness, one_error_line, args, words) -> None:
+    done = harness("sweep-effects", "--results-dir", tmp_path, "--no-progress", *args)
+    assert done.returncode == 2
+    assert words in one_error_line(done)
+    assert not any(tmp_path.iterdir()), "nothing half-written"

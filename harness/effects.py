@@ -1,0 +1,158 @@
+"""`python -m harness sweep-effects`: what each effect costs. Every variant
+runs the dam break of each scheme with each meaningful subset of that
+scheme's effects, at one particle count, in fresh processes with
+repetitions, so that the report can show the cost of every effect and that
+a left-out effect costs nothing (docs/design.md section 5: with no pair
+effect on, no binning, no density and no neighbour loop run).
+
+Each (scheme, variant) runs the same number of timed steps with every
+subset, chosen from one untimed pilot run with all of its effects; the
+pilot's speed of sound is passed to every subset, so that an adaptive dt
+and the wcsph pressure stay defined without gravity."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from tqdm import tqdm
+
+from harness.build import REPO_ROOT
+from harness.driver import Driver, RunError, openmp_environment
+from harness.errors import HarnessInputError
+from harness.points import Point, run_point
+from harness.provenance import physical_cores
+from harness.registry import Registry
+from harness.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, run_plan
+from harness.scene import Scene, load_scene, scene_at_h, with_effects, with_params
+from harness.schedule import clamp_steps
+from harness.stats import warn_few_repetitions
+from harness.study import RUN_COLUMNS, StudyWriter
+
+PILOT_STEPS = 5
+COLUMNS = (*RUN_COLUMNS, "effect_set")
+FULL_SET = "all"
+
+# The subsets of each scheme's effects worth timing, by name; "all" first, the base of the shares.
+EFFECT_SETS: dict[str, dict[str, tuple[str, ...]]] = {
+    "reference": {
+        FULL_SET: ("gravity", "pressure", "viscosity", "walls"),
+        "no viscosity": ("gravity", "pressure", "walls"),
+        "no pressure": ("gravity", "viscosity", "walls"),
+        "gravity+walls": ("gravity", "walls"),
+        "none": (),
+    },
+    "wcsph": {
+        FULL_SET: ("gravity", "pressure", "viscosity", "density_diffusion", "boundary_particles"),
+        "no density_diffusion": ("gravity", "pressure", "viscosity", "boundary_particles"),
+        "no viscosity": ("gravity", "pressure", "density_diffusion", "boundary_particles"),
+        "walls for boundary_particles": ("gravity", "pressure", "viscosity", "density_diffusion", "walls"),
+        "gravity+walls": ("gravity", "walls"),
+        "none": (),
+    },
+}
+DEFAULT_SCENES = (REPO_ROOT / "scenes/dam_break.toml", REPO_ROOT / "scenes/dam_break_wcsph.toml")
+
+
+@dataclass(frozen=True)
+class EffectPreset:
+    spacing: float  # the fill spacing h / spacing_factor, the same n in both schemes
+    repetitions: int
+    description: str
+
+
+EFFECT_PRESETS = {
+    "quick": EffectPreset(0.0033 / 1.3, DEFAULT_REPETITIONS, "dam breaks of n = 38809, 5 repetitions"),
+    "full": EffectPreset(0.0016 / 1.3, 7, "dam breaks of n = 165649, 7 repetitions"),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class EffectSweepConfig(StudyOptions):
+    """scene_paths replaces StudyOptions' one scene: one dam break per scheme."""
+
+    name: str = "effects"
+    scene_path: Path | None = None
+    scene_paths: tuple[Path, ...] = DEFAULT_SCENES
+    spacing: float
+
+
+def default_variants(registry: Registry) -> tuple[str, ...]:
+    """The O(n) variants: an O(n^2) one takes minutes per step at these sizes."""
+    return registry.linear()
+
+
+@dataclass(frozen=True)
+class _Case:
+    """One (scheme's scene, variant): its step count and speed of sound from the pilot."""
+
+    scene: Scene
+    variant: str
+    steps: int
+    n: int
+    c0: float | None
+
+
+def run_effect_sweep(config: EffectSweepConfig, progress: bool = True) -> tuple[Path, pd.DataFrame, bool]:
+    """Run the sweep into a new study folder; returns (folder, rows, interrupted)."""
+    driver, scenes, variants = _set_up(config)
+    warn_few_repetitions(config.repetitions)
+    cases = [_pilot(config, driver, scene, variant) for scene in scenes for variant in variants]
+    plan = [(repetition, case, label) for repetition in range(config.repetitions) for case in cases
+            for label in EFFECT_SETS[case.scene.scheme]]
+    settings = {**config.settings(), "cores": physical_cores(),
+                "effect_sets": {scheme: {k: list(v) for k, v in sets.items()} for scheme, sets in EFFECT_SETS.items()},
+                "steps": {f"{case.scene.name}/{case.variant}": case.steps for case in cases}}
+    writer = StudyWriter(config.results_dir, config.name, "effect_sweep", settings, config.repo_root, COLUMNS)
+    cores = physical_cores()
+
+    def run_one(item: tuple[int, _Case, str], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
+        repetition, case, label = item
+        scene = with_effects(case.scene, EFFECT_SETS[case.scene.scheme][label])
+        if case.c0 is not None:
+            scene = with_params(scene, c0=case.c0)
+        point = Point(config.name, scene, case.variant, scene.params["h"], case.n, 1, case.steps,
+                      config.warmup, repetition)
+        row, build = run_point(point, driver, cores, config.timeout, bar)
+        row["effect_set"] = label
+        return row, build
+
+    rows, interrupted = run_plan(writer, plan, run_one,
+                                 lambda item: dict(scheme=item[1].scene.scheme, variant=item[1].variant,
+                                                   effects=item[2], rep=item[0]), progress)
+    writer.finish(interrupted)
+    return writer.folder, pd.DataFrame(rows), interrupted
+
+
+def _set_up(config: EffectSweepConfig) -> tuple[Driver, list[Scene], tuple[str, ...]]:
+    check_options(config)
+    if not config.scene_paths:
+        raise HarnessInputError("the scene list is empty")
+    if not config.spacing > 0:
+        raise HarnessInputError(f"--spacing must be > 0, got {config.spacing}")
+    driver = Driver.load(config.binary)
+    scenes = []
+    for path in config.scene_paths:
+        scene = load_scene(Path(path), driver.flags)
+        if scene.scheme not in EFFECT_SETS:
+            raise HarnessInputError(f"{path}: no effect sets for the {scene.scheme} scheme")
+        scenes.append(scene_at_h(scene, config.spacing * scene.params["spacing_factor"]))
+    variants = config.variants or default_variants(driver.registry)
+    driver.registry.check(variants)
+    return driver, scenes, tuple(variants)
+
+
+def _pilot(config: EffectSweepConfig, driver: Driver, scene: Scene, variant: str) -> _Case:
+    """Steps for about target_seconds with every effect on, from an untimed run that also
+    gives the scene's n and speed of sound."""
+    command = driver.command(scene, variant, steps=PILOT_STEPS, warmup=config.warmup)
+    try:
+        pilot = driver.run(command, config.timeout, env=openmp_environment(1))
+    except RunError as exc:
+        raise RunError(f"pilot run of {variant} on {scene.name}: {exc}", exc.returncode, exc.result,
+                       exc.stderr) from exc
+    per_step = pilot["seconds"] / max(pilot["steps"], 1)
+    steps = config.steps or clamp_steps(config.target_seconds / per_step, config.min_steps, config.max_steps)
+    return _Case(scene, variant, steps, int(pilot["n"]), pilot.get("c0"))
