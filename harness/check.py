@@ -55,6 +55,7 @@ def _compare(variant: str, got: dict, oracle: dict, steps: int) -> dict:
         "n": got["result"]["n"],
         "rho_rel_error": errors.rho,
         "accel_rel_error": errors.accel,
+        "drho_rel_error": errors.drho,
         "forces_within_tolerance": errors.within_tolerance,
         f"position_error_after_{steps}_steps": max_position_error(got["final"], oracle["final"]),
         "kinetic_energy_ratio": got["result"]["kinetic_energy"] / oracle_energy if oracle_energy else float("nan"),

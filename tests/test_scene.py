@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harness.errors import HarnessInputError
 from harness.particles import load_particles
 from harness.scene import Box, Circle, SceneError, load_scene, with_params
 
@@ -97,6 +98,19 @@ BAD_SCENES = [
      "fluid[0].radius"),
     # The second region is named by its index.
     (VALID + '[[fluid]]\ntype = "circle"\ncentre = [0.5, 0.5]\nradius = 0\n', "fluid[1].radius"),
+    # Schemes: a known name, its own effects, one kind of wall.
+    ('scheme = "sph2"\n' + VALID, "scheme"),
+    ('scheme = 1\n' + VALID, "scheme"),
+    (VALID.replace('"walls"]', '"walls", "density_diffusion"]'), "effects"),
+    ('scheme = "wcsph"\n' + VALID.replace('"walls"]', '"walls", "boundary_particles"]'), "effects"),
+    ('scheme = "wcsph"\n' + VALID.replace("max = [0.5, 0.5]", "max = [1.2, 0.5]")
+     .replace('"walls"]', '"boundary_particles"]'), "fluid[0].max"),
+    (with_table("[params]\ncfl = -0.2\n"), "params.cfl"),
+    (with_table("[run]\ntime = 0\n"), "run.time"),
+    # Initial velocities: two numbers, a 2 x 2 gradient.
+    (VALID + "velocity = [1.0]\n", "fluid[0].velocity"),
+    (VALID + "velocity_gradient = [[1.0, 0.0]]\n", "fluid[0].velocity_gradient"),
+    (VALID + 'velocity_gradient = [[1.0, 0.0], [0.0, "x"]]\n', "fluid[0].velocity_gradient"),
 ]
 
 
@@ -193,9 +207,10 @@ def parse_command(command: list[str], flag_table) -> dict[str, list[str]]:
 
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
 def test_driver_command_round_trip(path: Path, drivers, flag_table) -> None:
-    """Every flag with a scene key carries the scene's value."""
+    """Every flag with a scene key carries the scene's value (a scene with initial
+    velocities fills its regions only with --init-only: its runs start from that state)."""
     scene = load_scene(path, flag_table)
-    command = drivers["float"].command(scene, "naive")
+    command = drivers["float"].command(scene, "naive", init_only=scene.has_velocity)
     assert command[0] == str(drivers["float"].binary)
     flags = parse_command(command, flag_table)
     for key, value in scene.params.items():
@@ -269,8 +284,28 @@ def test_initial_state_from_driver(tmp_path: Path, path: Path, drivers, flag_tab
     result = drivers["double"].write_initial_state(scene, out)
     particles = load_particles(out)
     assert len(particles) == result["n"] == grid_count(scene)
-    assert np.all(particles["vx"] == 0) and np.all(particles["vy"] == 0)
+    vx, vy = scene.initial_velocity(particles["x"], particles["y"])
+    assert np.array_equal(particles["vx"], vx) and np.array_equal(particles["vy"], vy)
+    assert scene.has_velocity == bool(np.any(vx != 0) or np.any(vy != 0))
     assert result["mass"] > 0
     if "walls" in scene.effects:
         assert np.all((particles["x"] >= 0) & (particles["x"] <= 1))
         assert np.all((particles["y"] >= 0) & (particles["y"] <= 1))
+
+
+def test_scene_with_velocities_needs_an_initial_state(tmp_path: Path, drivers, flag_table) -> None:
+    """The driver fills at rest: a run of a scene with velocities from its regions alone is refused."""
+    scene = load_scene(REPO / "scenes" / "elliptical_drop.toml", flag_table)
+    with pytest.raises(HarnessInputError, match="initial velocities"):
+        drivers["float"].command(scene, "naive")
+    start = drivers["float"].initial_state(scene, tmp_path)
+    assert start is not None and start.exists()
+    particles = load_particles(start)
+    assert np.allclose(particles["vx"], -100 * particles["x"]) and np.allclose(particles["vy"], 100 * particles["y"])
+    assert drivers["float"].initial_state(load_scene(REPO / "scenes" / "dam_break.toml", flag_table), tmp_path) is None
+
+
+def test_wcsph_scene_takes_the_scheme_s_defaults(flag_table) -> None:
+    scene = load_scene(REPO / "scenes" / "dam_break_wcsph.toml", flag_table)
+    assert scene.scheme == "wcsph" and scene.params["spacing_factor"] == 2.6
+    assert load_scene(REPO / "scenes" / "dam_break.toml", flag_table).scheme == "reference"

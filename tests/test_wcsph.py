@@ -117,8 +117,9 @@ def test_free_blob_conserves_momentum(sph, tmp_path: Path, moving_blob: Path, va
 
 # The dam break with boundary particles to T = 3, where the reference scheme
 # blows up above h/dx = 1.3. Measured kinetic + gravitational energy at T = 3
-# over its start: 0.80 at h/dx = 2.6, 0.83 at 4.0 (viscosity and the impact
-# take energy out); every particle stays in the box.
+# over its start: 0.80 at h/dx = 2.6, 0.81 at 4.0 (viscosity and the impact
+# take energy out; the reference scheme at h = 0.05 ends at 30x at 1.6, 179x
+# at 2.6, 490x at 4.0); every particle stays in the box.
 @pytest.mark.parametrize("spacing_factor", ["2.6", "4.0"])
 def test_dam_break_is_stable_to_t3(sph, linear_variant: str, spacing_factor: str) -> None:
     args = [*WCSPH, "--cfl", "0.2", "--spacing-factor", spacing_factor, "--variant", linear_variant]

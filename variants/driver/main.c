@@ -314,7 +314,7 @@ static int frame_due(run_clock *clock, const sph_options *o, long long step, dou
 static sph_run_result run_steps(const simulation *sim, const sph_options *o, run_clock *clock,
                                 sph_frames_writer *frames, sph_force_snapshot *snapshot)
 {
-    sph_run_result r = {0};
+    sph_run_result r = {.fixed_dt = o->params.dt};
     const int progress = isatty(STDERR_FILENO);
     double last_report = sph_seconds_now();
     char err[SPH_ERROR_SIZE];
@@ -356,7 +356,7 @@ static int run_init_only(const simulation *sim, const sph_options *o,
     char err[SPH_ERROR_SIZE];
     if (sim->s->params.scheme == SPH_SCHEME_REFERENCE)
         sph_compute_density(sim->variant, sim->s, sim->workspace);
-    sph_run_result r = {0};
+    sph_run_result r = {.fixed_dt = o->params.dt};
     r.timed_pairs_start = sim->s->pairs;
     if (o->out && sph_write_particles(o->out, sim->s, err) != 0)
         fail("%s", err);

@@ -30,7 +30,7 @@ static void effects_field(FILE *out, unsigned effects)
 static void time_step_fields(FILE *out, const sph_state *s, const sph_run_result *r)
 {
     const int adaptive = s->params.cfl > 0;
-    sph_json_number_field(out, "dt", adaptive ? r->dt_median : s->params.dt, 0);
+    sph_json_number_field(out, "dt", adaptive ? r->dt_median : r->fixed_dt, 0);
     sph_json_number_field(out, "dt_min", r->dt_min, 0);
     sph_json_number_field(out, "dt_median", r->dt_median, 0);
     sph_json_number_field(out, "dt_max", r->dt_max, 0);

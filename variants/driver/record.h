@@ -29,6 +29,7 @@ typedef struct sph_run_result {
     /* The steps' dt (all of them, warm-up included, but for the steps
      * shortened to land on a frame time or --time); 0 when no step ran. */
     double dt_min, dt_median, dt_max;
+    double fixed_dt; /* the --dt of the run (its steps may be shortened to land on --time) */
 } sph_run_result;
 
 void sph_print_record(FILE *out, const sph_variant *variant, const sph_run_config *config,
