@@ -288,7 +288,7 @@ def test_initial_state_from_driver(tmp_path: Path, path: Path, drivers, flag_tab
     assert np.array_equal(particles["vx"], vx) and np.array_equal(particles["vy"], vy)
     assert scene.has_velocity == bool(np.any(vx != 0) or np.any(vy != 0))
     assert result["mass"] > 0
-    if "walls" in scene.effects:
+    if "walls" in scene.effects or "boundary_particles" in scene.effects:
         assert np.all((particles["x"] >= 0) & (particles["x"] <= 1))
         assert np.all((particles["y"] >= 0) & (particles["y"] <= 1))
 

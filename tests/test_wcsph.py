@@ -111,7 +111,8 @@ def test_free_blob_conserves_momentum(sph, tmp_path: Path, moving_blob: Path, va
     mass = run.result["mass"]
     drift = momentum(frames, mass) - momentum(frames[:1], mass)
     scale = np.max(mass * np.hypot(frames["vx"], frames["vy"]).sum(axis=1))
-    assert run.result["kinetic_energy"] > 0.5 * scale * 0.1, "the blob still moves"
+    start_energy = 0.5 * mass * float(np.sum(frames[0]["vx"] ** 2 + frames[0]["vy"] ** 2))
+    assert run.result["kinetic_energy"] > 0.1 * start_energy, "the blob still moves"
     assert np.max(np.abs(drift)) / scale < MOMENTUM_TOLERANCE[precision]
 
 
@@ -133,12 +134,13 @@ def test_dam_break_is_stable_to_t3(sph, linear_variant: str, spacing_factor: str
     assert run.result["centre_of_mass"][0] > 0.45 and run.result["centre_of_mass"][1] < 0.2, "it collapsed"
 
 
-# The still tank with boundary particles, h = 0.05, to t = 3: measured
-# pressure error below 2h of the surface, (p - rho0 g (H - y)) / (rho0 g H):
-# RMS 0.033, max 0.12; kinetic energy peaks at 0.016 (3.5e-5 of the
-# potential energy above the floor) near t = 2 and is down to 0.0009 at
-# t = 3. Allowed: RMS 0.05, peak 1e-4 of the potential energy, and the last
-# frame below a quarter of the peak.
+# The still tank with boundary particles, h = 0.05, to t = 3 (parallel3 on 2
+# threads): measured pressure error below 2h of the surface,
+# (p - rho0 g (H - y)) / (rho0 g H): RMS 0.033, max 0.12; kinetic energy
+# peaks at 0.016 (3.8e-5 of the potential energy) near t = 1.7 and is down to
+# 0.0022 (0.13 of the peak) at t = 3. Allowed: RMS 0.05, peak 1e-4 of the
+# potential energy, and the last frame below a quarter of the peak (a margin
+# of 2: a slow slosh dying away, not a tank at rest).
 HYDROSTATIC_RMS_BOUND = 0.05
 
 
@@ -227,15 +229,43 @@ def test_dt_collapse_stops_the_run(sph, tmp_path: Path) -> None:
     assert "time step collapsed at step 2" in run.stderr
 
 
-def test_time_lands_on_frames_and_end(sph, tmp_path: Path) -> None:
-    """--time T with --frames writes 1 + FRAMES frames, the last at T exactly."""
+@pytest.mark.parametrize("scheme", ["reference", "wcsph"])
+def test_time_lands_on_frames_and_end(sph, tmp_path: Path, scheme: str) -> None:
+    """--time T: steps of the fixed dt, each one before a frame time (T/FRAMES apart)
+    shortened to land on it, no sliver left where the dt divides the interval."""
     frames_path = tmp_path / "frames.npy"
-    run = sph(*WCSPH, "--cfl", "0.2", "--time", "0.05", "-F", "5", "--frames", frames_path, "--variant", "binned")
+    # Frame times 0.0035, 0.007, 0.0105 with dt = 1e-3: 3 full steps and a half one each.
+    run = sph("--scheme", scheme, "--dt", "1e-3", "--time", "0.0105", "-F", "3", "--frames", frames_path)
     assert run.returncode == 0, run.stderr
-    assert run.result["time"] == 0.05
-    assert load_particles(frames_path).shape == (6, run.result["n"])
-    assert run.result["dt_min"] <= run.result["dt_median"] <= run.result["dt_max"]
+    assert run.result["steps"] == 12 and run.result["dt"] == 1e-3 and run.result["dt_min"] == 1e-3
+    assert load_particles(frames_path).shape == (4, run.result["n"])
+    # 0.01 / 1e-3 in floating point is not exactly 10 steps: it must still be 10.
+    run = sph("--scheme", scheme, "--dt", "1e-3", "--time", "0.01")
+    assert run.returncode == 0 and run.result["steps"] == 10
+
+
+def test_adaptive_dt_is_reported(sph) -> None:
+    run = sph(*WCSPH, "--cfl", "0.2", "--time", "0.02", "-F", "2", "--variant", "binned")
+    assert run.returncode == 0, run.stderr
     assert run.result["dt"] == run.result["dt_median"] and run.result["cfl"] == 0.2
+    assert 0 < run.result["dt_min"] < run.result["dt_max"]
+    assert run.result["steps"] >= 0.02 / run.result["dt_max"]
+
+
+def test_boundary_layers_and_a_restart(sph, tmp_path: Path) -> None:
+    """ceil(h/dx) layers of the fill lattice around the box (h = 0.05, dx = h/2.6: 3 layers,
+    the lattice's columns and rows -3..-1 and 52..54 around 0..51, so 58^2 - 52^2 = 660
+    points), never written to files; a state a run wrote, its fluid pressed a little past
+    the box, restarts."""
+    out = tmp_path / "out.npy"
+    run = sph(*WCSPH, "--cfl", "0.2", "--time", "0.3", "--variant", "binned", "--out", out)
+    assert run.returncode == 0, run.stderr
+    first_high = int(np.ceil(1 / (0.05 / 2.6)))  # the first lattice column at or past x = 1
+    assert first_high == 52
+    assert run.result["boundary_particles"] == (first_high + 6) ** 2 - first_high**2 == 660
+    assert len(load_particles(out)) == run.result["n"]
+    restart = sph(*WCSPH, "--cfl", "0.2", "--steps", "10", "--in", out, "--variant", "binned")
+    assert restart.returncode == 0, restart.stderr
 
 
 @pytest.mark.parametrize("args, words", [
@@ -251,6 +281,9 @@ def test_time_lands_on_frames_and_end(sph, tmp_path: Path) -> None:
     (["--cfl", "0.2"], "--cfl is a knob of the wcsph scheme"),
     ([*WCSPH, "--time", "1", "--steps", "5"], "--time and --steps"),
     ([*WCSPH, "--effects", "pressure"], "needs --c0"),
+    ([*WCSPH, "--time", "1", "--warmup", "2"], "with --time leave out --warmup"),
+    ([*WCSPH, "--spacing-factor", "0.9"], "boundary particles need a fill spacing below h"),
+    ([*WCSPH, "--box", "0,0,1.01,0.3"], "inside their first layer"),
 ])
 def test_bad_scheme_input_is_one_line(sph, args: list[str], words: str) -> None:
     run = sph(*args)

@@ -6,8 +6,8 @@ repository root after `make`:
 
     .venv/bin/python tools/wcsph_accuracy.py [--quick]
 
-It prints one table per case; the systematic study with timings is issue
-10's `make accuracy`."""
+It prints one table per case; the systematic study of error against time
+to solution is issue 10's (not built yet)."""
 
 from __future__ import annotations
 

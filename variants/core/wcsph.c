@@ -39,24 +39,40 @@ void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id)
     }
 }
 
+/* Lattice indices of the first boundary layer on each side along one axis:
+ * the last index below SPH_BOX_MIN and the first at or above SPH_BOX_MAX. */
+static void first_layers(double spacing, long long *low, long long *high)
+{
+    *low = (long long)ceil(SPH_BOX_MIN / spacing) - 1;
+    *high = (long long)ceil(SPH_BOX_MAX / spacing);
+}
+
+void sph_boundary_limits(double spacing, double *low, double *high)
+{
+    long long first_low, first_high;
+    first_layers(spacing, &first_low, &first_high);
+    *low = (double)first_low * spacing;
+    *high = (double)first_high * spacing;
+}
+
 /* Writes every lattice point of the boundary layers to out (when not NULL);
  * returns how many there are. */
 static size_t boundary_lattice(const sph_state *s, double spacing, sph_particle *out)
 {
     const long long layers = (long long)ceil(s->params.h / spacing);
-    const long long low = (long long)ceil(SPH_BOX_MIN / spacing) - layers;
-    const long long high = (long long)ceil(SPH_BOX_MAX / spacing) + layers - 1;
+    long long first_low, first_high;
+    first_layers(spacing, &first_low, &first_high);
+    const long long low = first_low - layers + 1, high = first_high + layers - 1;
     size_t count = 0;
     for (long long i = low; i <= high; ++i) {
         for (long long j = low; j <= high; ++j) {
-            const double x = (double)i * spacing, y = (double)j * spacing;
-            if (x >= SPH_BOX_MIN && x < SPH_BOX_MAX && y >= SPH_BOX_MIN && y < SPH_BOX_MAX)
+            if (i > first_low && i < first_high && j > first_low && j < first_high)
                 continue;
             if (out) {
                 sph_particle *p = &out[count];
                 *p = (sph_particle){0};
-                p->x = (real)x;
-                p->y = (real)y;
+                p->x = (real)((double)i * spacing);
+                p->y = (real)((double)j * spacing);
                 p->rho = (real)s->params.rho0;
                 p->id = (uint32_t)(s->fluid_count + count);
             }

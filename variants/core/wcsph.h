@@ -26,12 +26,20 @@ double sph_default_sound_speed(const sph_state *s, double spacing);
 void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id);
 
 /* The box's walls as fixed particles (the dynamic boundary condition,
- * Crespo et al. 2007): the points of the fill lattice (i spacing, j spacing)
- * outside [SPH_BOX_MIN, SPH_BOX_MAX)^2 within K = ceil(h / spacing) layers,
- * so that a fluid particle near a wall sees a full kernel; at rest, ids from
- * fluid_count on, appended to the particle array (which is reallocated).
- * Returns 0, or -1 when out of memory or past 32-bit ids. */
+ * Crespo et al. 2007): the points (i spacing, j spacing) of the fill
+ * lattice outside it, K = ceil(h / spacing) layers on each side, corners
+ * filled. The first layer on each side is the lattice's last column (row)
+ * below SPH_BOX_MIN and its first at or above SPH_BOX_MAX, so a fill of the
+ * half-open box sits exactly one spacing from every wall's first layer and
+ * sees a full kernel; the effective walls lie half a spacing outside the
+ * fill's extreme points. At rest, ids from fluid_count on, appended to the
+ * particle array (which is reallocated). Returns 0, or -1 when out of
+ * memory or past 32-bit ids. */
 int sph_add_boundary_particles(sph_state *s, double spacing);
+
+/* The positions of the first boundary layers along each axis (low < 0,
+ * high >= 1): a fluid particle must lie strictly between them. */
+void sph_boundary_limits(double spacing, double *low, double *high);
 
 /* The CFL time step of the last force evaluation,
  *   dt = C min( min_i sqrt(l / |a_i|), l / (c0 + max_ij |mu_ij|) ),

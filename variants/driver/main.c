@@ -73,19 +73,26 @@ static void check_outputs(const sph_options *o)
             fail("%s", err);
 }
 
-/* With walls (of either kind) every fluid particle starts inside the box. */
-static void check_initial_state(const sph_state *s)
+/* With walls every fluid particle starts inside the box; with boundary
+ * particles strictly inside their first layers (core/wcsph.h), so that a
+ * state a run with them wrote, its fluid pressed a little past the box,
+ * restarts, and no fluid particle sits on a boundary particle. */
+static void check_initial_state(const sph_state *s, double spacing)
 {
     if (!(s->effects & (SPH_WALLS | SPH_BOUNDARY_PARTICLES)))
         return;
-    const char *wall = (s->effects & SPH_WALLS) ? "walls" : "boundary particles";
+    const int walls = (s->effects & SPH_WALLS) != 0;
+    double low = SPH_BOX_MIN, high = SPH_BOX_MAX;
+    if (!walls)
+        sph_boundary_limits(spacing, &low, &high);
     for (size_t i = 0; i < s->n; ++i) {
         const sph_particle *p = &s->particles[i];
-        if (p->id < s->fluid_count &&
-            !(p->x >= SPH_BOX_MIN && p->x <= SPH_BOX_MAX && p->y >= SPH_BOX_MIN &&
-              p->y <= SPH_BOX_MAX))
+        const int inside = walls ? p->x >= low && p->x <= high && p->y >= low && p->y <= high
+                                 : p->x > low && p->x < high && p->y > low && p->y < high;
+        if (p->id < s->fluid_count && !inside)
             fail("particle %u at (%g, %g) starts outside the box [%g, %g]^2 with %s on", p->id,
-                 (double)p->x, (double)p->y, SPH_BOX_MIN, SPH_BOX_MAX, wall);
+                 (double)p->x, (double)p->y, SPH_BOX_MIN, SPH_BOX_MAX,
+                 walls ? "walls" : "boundary particles (it must lie inside their first layer)");
     }
 }
 
@@ -99,8 +106,9 @@ static void set_up_wcsph(sph_state *s, const sph_options *o)
     const sph_fluid_column column = sph_fluid_column_of(s, spacing);
     if (s->params.c0 == 0) {
         s->params.c0 = sph_default_sound_speed(s, spacing);
-        /* c0 is read by the pair terms and the CFL step only. */
-        if (!(s->params.c0 > 0) && (sph_needs_pairs(s) || s->params.cfl > 0))
+        /* c0 is read by the pair terms and the CFL step only (and by the
+         * hydrostatic start, which needs no c0 without gravity). */
+        if (!(s->params.c0 > 0) && !o->init_only && (sph_needs_pairs(s) || s->params.cfl > 0))
             fail("the wcsph scheme needs --c0 here: its default 10 sqrt(g H) is 0 without "
                  "gravity");
     }
@@ -114,6 +122,10 @@ static void set_up_wcsph(sph_state *s, const sph_options *o)
         sph_hydrostatic_density(s, column.top, 0);
     }
     if (s->effects & SPH_BOUNDARY_PARTICLES) {
+        if (!(spacing < o->params.h))
+            fail("boundary particles need a fill spacing below h: --spacing-factor %g gives "
+                 "h/S = %g >= h = %g, and no layer would be within reach of the fluid",
+                 o->spacing_factor, spacing, o->params.h);
         if (sph_add_boundary_particles(s, spacing) != 0)
             fail("out of memory (or past 32-bit ids) adding the boundary particles");
         sph_hydrostatic_density(s, column.top, (uint32_t)s->fluid_count);
@@ -228,11 +240,13 @@ static uint32_t fastest_accelerating(const sph_state *s)
     return id;
 }
 
-/* This step's dt: fixed, or the CFL's; with --time shortened to land on the
- * next frame time or T (*landing then says where). SPH_DT_COLLAPSE when
- * the adaptive dt has fallen below SPH_DT_COLLAPSE_RATIO of the first. */
+/* This step's dt: fixed, or the CFL's (logged in *dts as chosen); with
+ * --time shortened to land on the next frame time or T (*landing then says
+ * where). SPH_DT_COLLAPSE when the adaptive dt has fallen below
+ * SPH_DT_COLLAPSE_RATIO of the first. */
 static sph_stability choose_dt(const simulation *sim, const sph_options *o, run_clock *clock,
-                               long long step, double *landing, uint32_t *failed_particle)
+                               long long step, double *landing, dt_log *dts,
+                               uint32_t *failed_particle)
 {
     sph_state *s = sim->s;
     double dt = o->params.dt;
@@ -245,6 +259,7 @@ static sph_stability choose_dt(const simulation *sim, const sph_options *o, run_
             return SPH_DT_COLLAPSE;
         }
     }
+    dt_log_add(dts, dt);
     *landing = -1;
     if (clock->end > 0) {
         const double target = next_target(clock);
@@ -281,10 +296,8 @@ static sph_stability one_step(const simulation *sim, const sph_options *o, run_c
     if (step == 1 && snapshot && sph_snapshot_take(snapshot, s) != 0)
         fail("out of memory keeping the initial forces");
     t0 = sph_seconds_now();
-    sph_stability stability = choose_dt(sim, o, clock, step, landing, failed_particle);
+    sph_stability stability = choose_dt(sim, o, clock, step, landing, dts, failed_particle);
     if (stability == SPH_STABLE) {
-        if (*landing < 0)
-            dt_log_add(dts, s->params.dt);
         if (step == 1)
             sph_leapfrog_start(s, sim->parallel_integrator);
         else
@@ -435,7 +448,7 @@ int main(int argc, char **argv)
 
     simulation sim = {.s = initial_state(&o), .variant = variant,
                       .parallel_integrator = sph_variant_integrates_in_parallel(variant, &config)};
-    check_initial_state(sim.s);
+    check_initial_state(sim.s, o.params.h / o.spacing_factor);
     if (o.params.scheme == SPH_SCHEME_WCSPH)
         set_up_wcsph(sim.s, &o);
     int ok = 1;

@@ -337,6 +337,9 @@ static int check_combination(sph_options *o, const unsigned char *given,
         return -1;
     if (o->time_end > 0 && o->steps)
         return failure(err, "--time and --steps both give the run length; use one");
+    if (o->time_end > 0 && o->warmup)
+        return failure(err, "--warmup counts steps and --time simulated time; with --time "
+                            "leave out --warmup");
     if (o->threads > INT_MAX)
         return failure(err, "--threads %lld is too large", o->threads);
     if (!o->steps && o->time_end == 0) {

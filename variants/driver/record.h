@@ -26,8 +26,8 @@ typedef struct sph_run_result {
     sph_stability stability;
     long long failed_step;
     uint32_t failed_particle;
-    /* The steps' dt (all of them, warm-up included, but for the steps
-     * shortened to land on a frame time or --time); 0 when no step ran. */
+    /* The dt each step chose (fixed, or the CFL's), warm-up included, before
+     * any shortening to land on a frame time or --time; 0 when no step ran. */
     double dt_min, dt_median, dt_max;
     double fixed_dt; /* the --dt of the run (its steps may be shortened to land on --time) */
 } sph_run_result;

@@ -1,0 +1,71 @@
+"""The accuracy metrics of harness/accuracy.py on synthetic states with known
+answers: a known front, a hydrostatic column, Monaghan's ellipse."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harness.accuracy import (ErrorSummary, ellipse_semi_axes, front_error, hydrostatic_error,
+                              semi_major_axis, surge_front, tait_pressure)
+from harness.particles import particle_dtype
+
+
+def particles(x: np.ndarray, y: np.ndarray, rho: np.ndarray | float = 1000.0) -> np.ndarray:
+    records = np.zeros(np.shape(x), particle_dtype("double"))
+    records["x"], records["y"], records["rho"] = x, y, rho
+    return records
+
+
+def test_error_summary() -> None:
+    summary = ErrorSummary.of(np.array([0.3, -0.4]))
+    assert summary.rms == pytest.approx(np.sqrt(0.125)) and summary.max == 0.4 and summary.bias == pytest.approx(-0.05)
+
+
+def test_surge_front_is_the_farthest_particle_over_the_column_width() -> None:
+    frames = np.stack([particles(np.array([0.1, 0.4, 0.2]), np.zeros(3)),
+                       particles(np.array([0.5, 0.9, 0.3]), np.zeros(3))])
+    assert surge_front(frames, 0.5).tolist() == [0.8, 1.8]
+
+
+def test_front_error_against_a_known_front() -> None:
+    """A front Z = 1 + T read at the experiment's times, against rows shifted by 0.1: bias -0.1."""
+    gravity, width = 9.8, 0.5
+    times = np.linspace(0.0, 1.0, 201)
+    front = 1 + times * np.sqrt(gravity / width)
+    experiment = np.array([[0.5, 1.6], [1.0, 2.1], [2.0, 3.1]])
+    error = front_error(times, front, experiment, gravity, width)
+    assert error.bias == pytest.approx(-0.1) and error.rms == pytest.approx(0.1) and error.max == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="end before"):
+        front_error(times[:50], front[:50], experiment, gravity, width)
+
+
+def test_hydrostatic_column_has_no_error() -> None:
+    """Densities from the inverse Tait law of rho0 g (top - y): zero error below the surface layer;
+    a uniform 1% overpressure of rho0 g top shows as bias 0.01."""
+    rho0, gravity, c0, top = 1000.0, 9.8, 20.0, 0.3
+    y = np.linspace(0.0, 0.29, 30)
+    b = c0 * c0 * rho0 / 7
+    pressure = rho0 * gravity * (top - y)
+    exact = particles(np.zeros_like(y), y, rho0 * (1 + pressure / b) ** (1 / 7))
+    assert tait_pressure(exact["rho"], rho0, c0) == pytest.approx(pressure)
+    assert hydrostatic_error(exact, rho0, gravity, c0, top, 0.05).max < 1e-9
+    over = particles(np.zeros_like(y), y, rho0 * (1 + (pressure + 0.01 * rho0 * gravity * top) / b) ** (1 / 7))
+    assert hydrostatic_error(over, rho0, gravity, c0, top, 0.05).bias == pytest.approx(0.01)
+    with pytest.raises(ValueError, match="deeper"):
+        hydrostatic_error(exact, rho0, gravity, c0, top, 1.0)
+
+
+def test_ellipse_semi_axes_follow_monaghan() -> None:
+    """At t = 0 a unit circle; the area pi a b stays pi (a b = 1 by construction); the published
+    semi-major axis at t = 0.0076 is about 1.94 (Monaghan 1994, fig. 2)."""
+    assert ellipse_semi_axes(1e-12) == pytest.approx((1.0, 1.0))
+    minor, major = ellipse_semi_axes(0.0076)
+    assert minor * major == pytest.approx(1.0) and major == pytest.approx(1.9445, abs=1e-3)
+    # Early on a' = -a A with A ~ 100: a ~ exp(-100 t).
+    assert ellipse_semi_axes(1e-4)[0] == pytest.approx(np.exp(-1e-2), rel=1e-4)
+
+
+def test_semi_major_axis_adds_the_stretched_half_spacing() -> None:
+    drop = particles(np.zeros(3), np.array([-1.9, 0.0, 1.92]))
+    assert semi_major_axis(drop, 0.02, 2.0) == pytest.approx(1.94)
