@@ -1,9 +1,11 @@
 """Accuracy metrics computed from frames and final states: the dam break's
-surge front against Martin & Moyce (1952), the still tank's pressure against
-hydrostatics, and the elliptical drop against Monaghan's (1994) ODE for its
-semi-axes. Tests check each metric on synthetic states with known answers
-(tests/test_accuracy.py); the WCSPH closing note and docs/physics.md quote
-what they measure."""
+surge front (the farthest particle, or the connected leading edge near the
+floor) against Martin & Moyce (1952), the still tank's pressure against
+hydrostatics, the elliptical drop against Monaghan's (1994) ODE for its
+semi-axes, the Tait fluid's stored elastic energy, and the Pareto front of
+cost against error (the building blocks of issue 10's accuracy study).
+Tests check each metric on synthetic states with known answers
+(tests/test_accuracy.py); docs/physics.md quotes what they measure."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.spatial import cKDTree
 
 TAIT_GAMMA = 7
 # Monaghan's elliptical drop: A(0) = 100 (the initial strain rate), a(0) = 1.
@@ -81,3 +84,52 @@ def semi_major_axis(particles: np.ndarray, spacing: float, stretch: float) -> fl
     stands for, stretched as the drop is (the fill's points lie up to spacing/2 inside
     the disc it fills)."""
     return float(np.abs(particles["y"].astype(np.float64)).max() + stretch * spacing / 2)
+
+
+def floor_front(frames: np.ndarray, column_width: float, spacing: float, band: float | None = None,
+                neighbours: int = 2) -> np.ndarray:
+    """Z = x_front / a per frame: the farthest fluid particle lower than `band` (default two
+    fill spacings) above the floor that has at least `neighbours` other particles within
+    1.5 spacings. The surge's connected leading edge, unlike surge_front's farthest particle,
+    which a droplet thrown ahead decides; and unlike a percentile of x, it does not lag the
+    tip by a share of the surge's length."""
+    band = 2 * spacing if band is None else band
+    fronts = np.full(len(frames), np.nan)
+    for index, frame in enumerate(frames):
+        points = np.column_stack([frame["x"], frame["y"]]).astype(np.float64)
+        low = points[:, 1] < band
+        if not low.any():
+            continue
+        counts = np.array([len(found) - 1 for found in
+                           cKDTree(points).query_ball_point(points[low], 1.5 * spacing)])
+        connected = points[low][counts >= neighbours]
+        if connected.size:
+            fronts[index] = connected[:, 0].max()
+    return fronts / column_width
+
+
+def elastic_energy(rho: np.ndarray, mass: float, rho0: float, c0: float) -> float:
+    """The energy the Tait fluid stores in compression, sum m e(rho) with
+    e(rho) = integral from rho0 to rho of p / rho'^2 d rho'
+           = B / rho0^7 (rho^6 - rho0^6) / 6 + B (1/rho - 1/rho0),
+    so that kinetic + gravitational + elastic energy is conserved without dissipation."""
+    rho = np.asarray(rho, dtype=np.float64)
+    b = c0 * c0 * rho0 / TAIT_GAMMA
+    gamma = TAIT_GAMMA
+    per_mass = b / rho0**gamma * (rho ** (gamma - 1) - rho0 ** (gamma - 1)) / (gamma - 1) + b * (1 / rho - 1 / rho0)
+    return float(mass * per_mass.sum())
+
+
+def pareto_front(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """Which points no other point beats in both cost and error (lower is better in both;
+    ties keep both); non-finite points are never on the front."""
+    cost, error = np.asarray(cost, dtype=np.float64), np.asarray(error, dtype=np.float64)
+    usable = np.isfinite(cost) & np.isfinite(error)
+    front = np.zeros(cost.shape, dtype=bool)
+    for index in np.flatnonzero(usable):
+        others = usable.copy()
+        others[index] = False
+        dominated = others & (cost <= cost[index]) & (error <= error[index]) & (
+            (cost < cost[index]) | (error < error[index]))
+        front[index] = not dominated.any()
+    return front

@@ -1,13 +1,14 @@
 """The accuracy metrics of harness/accuracy.py on synthetic states with known
-answers: a known front, a hydrostatic column, Monaghan's ellipse."""
+answers: a known front, a hydrostatic column, Monaghan's ellipse, a known
+integral and a known Pareto set."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from harness.accuracy import (ErrorSummary, ellipse_semi_axes, front_error, hydrostatic_error,
-                              semi_major_axis, surge_front, tait_pressure)
+from harness.accuracy import (ErrorSummary, elastic_energy, ellipse_semi_axes, floor_front, front_error,
+                              hydrostatic_error, pareto_front, semi_major_axis, surge_front, tait_pressure)
 from harness.particles import particle_dtype
 
 
@@ -69,3 +70,36 @@ def test_ellipse_semi_axes_follow_monaghan() -> None:
 def test_semi_major_axis_adds_the_stretched_half_spacing() -> None:
     drop = particles(np.zeros(3), np.array([-1.9, 0.0, 1.92]))
     assert semi_major_axis(drop, 0.02, 2.0) == pytest.approx(1.94)
+
+
+def test_floor_front_is_the_connected_leading_edge() -> None:
+    """A floor layer of two rows, x = 0..1 at spacing 0.01, and a droplet thrown to x = 1.8:
+    the farthest particle says 1.8, the connected front 1.0; a particle above the floor band
+    does not count, however far it is."""
+    x = np.tile(np.linspace(0.0, 1.0, 101), 2)
+    y = np.repeat([0.0, 0.01], 101)
+    splash = particles(np.append(x, 1.8), np.append(y, 0.0))[None, :]
+    assert surge_front(splash, 0.5)[0] == pytest.approx(3.6)
+    assert floor_front(splash, 0.5, spacing=0.01)[0] == pytest.approx(2.0)
+    lifted = particles(np.append(x, [1.8, 1.81, 1.82]), np.append(y, [0.5, 0.5, 0.5]))[None, :]
+    assert floor_front(lifted, 0.5, spacing=0.01)[0] == pytest.approx(2.0)
+    # Two frames: the front follows each.
+    moved = np.concatenate([splash, particles(np.append(x + 0.2, 1.9), np.append(y, 0.0))[None, :]])
+    assert floor_front(moved, 0.5, spacing=0.01).tolist() == pytest.approx([2.0, 2.4])
+
+
+def test_elastic_energy_is_the_integral_of_p_over_rho_squared() -> None:
+    from scipy.integrate import quad
+
+    rho0, c0, mass = 1000.0, 20.0, 0.37
+    for rho in (950.0, 1000.0, 1012.0):
+        exact = mass * quad(lambda r: tait_pressure(r, rho0, c0) / r**2, rho0, rho)[0]
+        assert elastic_energy(np.array([rho]), mass, rho0, c0) == pytest.approx(exact, rel=1e-9, abs=1e-12)
+    assert elastic_energy(np.array([990.0, 1010.0]), mass, rho0, c0) > 0
+
+
+def test_pareto_front_on_a_known_set() -> None:
+    cost = np.array([1.0, 2.0, 3.0, 2.5, 4.0, np.nan, 1.0])
+    error = np.array([5.0, 3.0, 1.0, 3.5, 1.0, 0.1, 5.0])
+    # (2.5, 3.5) is beaten by (2, 3); (4, 1) by (3, 1); the NaN point is never on it; ties stay.
+    assert pareto_front(cost, error).tolist() == [True, True, True, False, False, False, True]
