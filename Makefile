@@ -28,8 +28,9 @@ double_FLAGS := -DSPH_DOUBLE
 VENV := .venv
 VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
+ACCURACY ?= quick
 
-.PHONY: all test sweep report bench clean system venv
+.PHONY: all test sweep report bench accuracy clean system venv
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
@@ -121,6 +122,12 @@ sweep: $(VENV_STAMP) all
 BENCH_FLAGS ?= --benchmark_repetitions=5 --benchmark_enable_random_interleaving=true --benchmark_min_time=0.1
 bench: system $(VENV_STAMP) all bin/sph-bench
 	$(VENV)/bin/python -m harness bench -- $(BENCH_FLAGS)
+
+# What accuracy costs in time: every case and knob to its physical time, a
+# study folder results/accuracy-<UTC time>/ (ACCURACY=quick, a few minutes, or
+# ACCURACY=full).
+accuracy: $(VENV_STAMP) all
+	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY)
 
 # reports/ from the newest studies in results/ (the committed reference set
 # on a fresh clone); nothing is rerun.

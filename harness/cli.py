@@ -1,6 +1,6 @@
 """Command line: `python -m harness SUBCOMMAND ...`.
 
-Subcommands: run, sweep-n, sweep-threads, sweep-effects, check, fit, bench, report.
+Subcommands: run, sweep-n, sweep-threads, sweep-effects, accuracy, check, fit, bench, report.
 Exit status: 0 success; 1 the build or a driver run failed, a run went unstable,
 a sweep could not fit a variant or was interrupted (its outputs are still
 written), or `check` found a variant outside the tolerances; 2 bad input to the
@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from harness.accuracy_study import ACCURACY_PRESETS, CASES, AccuracyConfig, run_accuracy_study
 from harness.analysis import ThreadReport, bench_report, effect_report, thread_report
 from harness.bench import BenchError, run_bench
 from harness.build import REPO_ROOT, BuildError, ensure_built
@@ -130,6 +131,22 @@ def build_parser() -> argparse.ArgumentParser:
     _add_study_options(effects, "effects", variants="every O(n) variant, by the registry's cost_exponent",
                        steps="timed steps per run (default: from a pilot run per scheme and variant)", scene=False)
     effects.set_defaults(handler=_effects_command)
+
+    accuracy = commands.add_parser("accuracy", help="error and time to solution of every case and knob; "
+                                   "a study folder in results/")
+    accuracy.add_argument("--preset", choices=sorted(ACCURACY_PRESETS), default="quick",
+                          help="; ".join(f"{name}: {p.description}" for name, p in ACCURACY_PRESETS.items())
+                          + " (default: quick)")
+    accuracy.add_argument("--cases", type=_names, default=CASES,
+                          help=f"comma list of cases (default: all of {', '.join(CASES)})")
+    accuracy.add_argument("--repetitions", type=int, help="fresh processes per configuration (default: the preset's)")
+    accuracy.add_argument("--name", default="accuracy", help="study name: results/<name>-<UTC time>/")
+    accuracy.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
+                          help="parent of the study folder (default: results/)")
+    accuracy.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
+                          help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
+    accuracy.add_argument("--no-progress", action="store_true", help="no progress bar")
+    accuracy.set_defaults(handler=_accuracy_command)
 
     check = commands.add_parser("check", help="every variant vs the double-precision oracle on a scene")
     check.add_argument("scene", type=Path, help="scene file (TOML)")
@@ -295,6 +312,20 @@ def _effects_command(args: argparse.Namespace) -> int:
     summary = effect_report(study).summary
     print(summary[["scheme", "variant", "effect_set", "ns_per_particle_step", "share_of_all",
                    "candidates_per_step"]].to_string(index=False))
+    print(f"wrote {folder}/runs.csv and meta.json")
+    return _fail("interrupted", FAILED_EXIT) if interrupted else 0
+
+
+def _accuracy_command(args: argparse.Namespace) -> int:
+    check_positive(("--timeout", args.timeout))
+    config = AccuracyConfig(binaries=ensure_built(REPO_ROOT), results_dir=args.results_dir, preset=args.preset,
+                            cases=args.cases, repetitions=args.repetitions, name=args.name, timeout=args.timeout)
+    folder, rows, interrupted = run_accuracy_study(config, progress=not args.no_progress)
+    columns = [c for c in ("case", "knob", "value", "scheme", "n", "status", "time_to_solution", "front_rms",
+                           "pressure_rms", "semi_major_error", "energy_drift_per_time") if c in rows]
+    if not rows.empty:
+        print(rows[columns].groupby(["case", "knob", "value", "scheme"], sort=False).median(numeric_only=True)
+              .to_string(float_format=lambda value: f"{value:.4g}"))
     print(f"wrote {folder}/runs.csv and meta.json")
     return _fail("interrupted", FAILED_EXIT) if interrupted else 0
 

@@ -360,3 +360,56 @@ def test_effect_sweep_bad_input_is_one_line(tmp_path: Path, harness, one_error_l
     assert done.returncode == 2
     assert words in one_error_line(done)
     assert not any(tmp_path.iterdir()), "nothing half-written"
+
+
+def test_accuracy_study_end_to_end(tmp_path: Path, harness) -> None:
+    """A small accuracy study: a row per configuration with its errors and time to solution."""
+    results = tmp_path / "results"
+    results.mkdir()
+    done = harness("accuracy", "--cases", "elliptical_drop,energy", "--repetitions", "1", "--results-dir", results,
+                   "--no-progress", timeout=300)
+    assert done.returncode == 0, done.stderr
+    folder = only_study(results)
+    runs = pd.read_csv(folder / "runs.csv")
+    assert set(runs["case"]) == {"elliptical_drop", "energy"} and (runs["status"] == "ok").all()
+    drop = runs[runs["case"] == "elliptical_drop"].sort_values("h")
+    assert list(drop["knob"].unique()) == ["h"] and len(drop) == 3
+    assert drop["semi_major_error"].abs().iloc[0] < 0.01, "the finest drop within 1% of the ODE"
+    assert (drop["time_to_solution"] > 0).all() and drop["time_to_solution"].iloc[0] > drop["time_to_solution"].iloc[-1]
+    assert runs.loc[runs["case"] == "energy", "energy_drift_per_time"].abs().max() < 0.05
+    assert json.loads((folder / "meta.json").read_text())["kind"] == "accuracy"
+
+
+def test_an_unstable_configuration_is_a_row(tmp_path: Path, binaries, flag_table) -> None:
+    """A configuration that blows up is a row with its status, not a crash of the study."""
+    from harness.accuracy_study import AccuracyConfig, Configuration, run_configuration
+    from harness.driver import Driver
+    from harness.scene import load_scene, with_params
+
+    scene = with_params(load_scene(REPO_ROOT / "scenes/dam_break.toml", flag_table), dt=5e-3)
+    config = AccuracyConfig(binaries=binaries, results_dir=tmp_path)
+    row, _ = run_configuration(Configuration("dam_break", scene, "dt", "5e-3"), Driver.load(binaries["float"]), 0, config)
+    assert row["status"] in ("escaped", "non_finite") and row["failed_step"] > 0
+    assert "front_rms" not in row
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--cases", "tsunami"), "unknown or no cases"),
+    (("--cases", ""), "unknown or no cases"),
+    (("--repetitions", "0"), "--repetitions must be >= 1"),
+    (("--name", "a b"), "--name"),
+])
+def test_accuracy_bad_input_is_one_line(tmp_path: Path, harness, one_error_line, args, words) -> None:
+    done = harness("accuracy", "--results-dir", tmp_path, "--no-progress", *args)
+    assert done.returncode == 2
+    assert words in one_error_line(done)
+    assert not any(tmp_path.iterdir()), "nothing half-written"
+
+
+def test_accuracy_into_an_unwritable_folder_is_one_line(tmp_path: Path, harness, one_error_line) -> None:
+    """A results folder under a regular file can be neither made nor written (even by root)."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    done = harness("accuracy", "--results-dir", blocker / "results", "--cases", "energy", "--no-progress")
+    assert done.returncode == 2 and "cannot write" in one_error_line(done)
+    assert blocker.read_text() == ""
