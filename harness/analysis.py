@@ -5,6 +5,7 @@ rendering is harness/report.py and harness/plot.py."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from typing import Any
 
@@ -170,3 +171,108 @@ def effect_report(study: Study, full_set: str = "all") -> EffectReport:
     keys = list(zip(summary["scheme"], summary["variant"]))
     summary["share_of_all"] = [row / full.get(key, float("nan")) for row, key in zip(summary["ns_per_particle_step"], keys)]
     return EffectReport(summary.reset_index(drop=True))
+
+
+# The error each accuracy case is judged by, and the error levels its cheapest-configuration
+# table asks for.
+ACCURACY_ERRORS = {"dam_break": "front_rms", "still_tank": "pressure_rms", "elliptical_drop": "semi_major_error",
+                   "energy": "energy_drift_per_time"}
+ERROR_LEVELS = {"dam_break": (0.15, 0.1, 0.06), "still_tank": (0.05, 0.02), "elliptical_drop": (0.02, 0.005),
+                "energy": (0.01, 0.001)}
+NO_EFFECT_KNOBS = ("variant", "sort_every", "precision")
+
+
+@dataclass(frozen=True)
+class AccuracyReport:
+    """summary: per configuration (case, scheme, knob, value) the median time to solution with
+    its interval, the median error (its case's, as a magnitude), n and whether every run was ok,
+    and whether it is on its case's Pareto front. convergence: per (case, scheme) the observed
+    order of error in h with its interval; halving: the factor in time to solution that halves
+    the error along h; cheapest: per case and error level the cheapest configuration under it;
+    no_effect: the knobs that must not change the error, against their base."""
+
+    summary: pd.DataFrame
+    convergence: pd.DataFrame
+    halving: pd.DataFrame
+    cheapest: pd.DataFrame
+    no_effect: pd.DataFrame
+
+
+def _self_convergence(rows: pd.DataFrame) -> pd.DataFrame | None:
+    """Dam break rows with `error` replaced by the RMS distance of their front, at the
+    experiment's times, from the finest run's (self-convergence); None for other cases."""
+    if "front_at_experiment" not in rows or rows["front_at_experiment"].isna().all():
+        return None
+    finest = rows.loc[rows["h"].idxmin()]
+    reference = np.array(json.loads(finest["front_at_experiment"]))
+    coarser = rows[rows["h"] > finest["h"]].copy()
+    coarser["error"] = [float(np.sqrt(np.mean((np.array(json.loads(text)) - reference) ** 2)))
+                        for text in coarser["front_at_experiment"]]
+    return coarser
+
+
+def accuracy_report(study: Study) -> AccuracyReport:
+    from harness.accuracy import pareto_front
+
+    runs = study.runs.copy()
+    if runs.empty:
+        raise StudyError(f"{study.folder}: no runs to report")
+    runs["error"] = [abs(float(row[ACCURACY_ERRORS[row["case"]]])) if row["status"] == "ok" else float("nan")
+                     for _, row in runs.iterrows()]
+    records = []
+    for (case, scheme, knob, value), rows in runs.groupby(["case", "scheme", "knob", "value"], sort=False):
+        ok = rows[rows["status"] == "ok"]
+        times = ok["time_to_solution"].to_numpy(dtype=float)
+        interval = median_interval(times) if times.size else None
+        records.append(dict(case=case, scheme=scheme, knob=knob, value=str(value), h=float(rows["h"].iloc[0]),
+                            n=int(rows["n"].iloc[0]), runs=len(rows), status="ok" if len(ok) == len(rows) else
+                            ",".join(sorted(set(rows["status"]) - {"ok"})),
+                            time=interval.median if interval else float("nan"),
+                            low=interval.low if interval else float("nan"),
+                            high=interval.high if interval else float("nan"),
+                            noisy=interval.noisy if interval else True,
+                            ns_per_particle_step=float(ok["ns_per_particle_step"].median()) if len(ok) else float("nan"),
+                            error=float(ok["error"].median()) if len(ok) else float("nan")))
+    summary = pd.DataFrame(records)
+    summary["pareto"] = False
+    for case, rows in summary.groupby("case"):
+        summary.loc[rows.index, "pareto"] = pareto_front(rows["time"].to_numpy(), rows["error"].to_numpy())
+    convergence, halving = [], []
+    along_h = runs[(runs["knob"] == "h") & (runs["status"] == "ok")]
+    for (case, scheme), rows in along_h.groupby(["case", "scheme"]):
+        for label, frame in ((case, rows), (f"{case} (self)", _self_convergence(rows))):
+            if frame is None:
+                continue
+            try:
+                order = loglog_slope(frame, x="h", y="error", min_n=0)
+                cost = loglog_slope(frame, x="error", y="time_to_solution", min_n=0)
+            except FitError:
+                continue
+            converges = order.ci_low > 0
+            convergence.append(dict(case=label, scheme=scheme, order=order.slope, low=order.ci_low,
+                                    high=order.ci_high, runs=order.points, h_from=order.n_min, h_to=order.n_max))
+            # Time ~ error^k along h: halving the error costs 2^-k, where the error falls with h at all.
+            halving.append(dict(case=label, scheme=scheme, converges=converges,
+                                halving_factor=2.0 ** -cost.slope if converges else float("nan"),
+                                low=2.0 ** -cost.ci_high if converges else float("nan"),
+                                high=2.0 ** -cost.ci_low if converges else float("nan")))
+    cheapest = []
+    for case, levels in ERROR_LEVELS.items():
+        rows = summary[(summary["case"] == case) & (summary["status"] == "ok")]
+        for level in levels:
+            under = rows[rows["error"] <= level]
+            best = under.loc[under["time"].idxmin()] if not under.empty else None
+            cheapest.append(dict(case=case, error_at_most=level,
+                                 configuration=f"{best['scheme']} {best['knob']}={best['value']}" if best is not None else "none",
+                                 time=best["time"] if best is not None else float("nan"),
+                                 error=best["error"] if best is not None else float("nan")))
+    no_effect = []
+    for _, row in summary[summary["knob"].isin(NO_EFFECT_KNOBS)].iterrows():
+        base = summary[(summary["case"] == row["case"]) & (summary["scheme"] == row["scheme"]) &
+                       (summary["knob"] == "h") & np.isclose(summary["h"], row["h"])]
+        if not base.empty:
+            no_effect.append(dict(case=row["case"], scheme=row["scheme"], knob=row["knob"], value=row["value"],
+                                  error=row["error"], base_error=float(base["error"].iloc[0]),
+                                  difference=abs(row["error"] - float(base["error"].iloc[0]))))
+    return AccuracyReport(summary, pd.DataFrame(convergence), pd.DataFrame(halving), pd.DataFrame(cheapest),
+                          pd.DataFrame(no_effect))

@@ -177,6 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--thread-sweep", type=Path, help="thread-sweep study folder (default: the newest)")
     report.add_argument("--bench", type=Path, help="benchmark study folder (default: the newest)")
     report.add_argument("--effects", type=Path, help="effect-sweep study folder (default: the newest)")
+    report.add_argument("--accuracy", type=Path, help="accuracy study folder (default: the newest)")
     report.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
                         help="output folder (default: reports/)")
     report.set_defaults(handler=_report_command)
@@ -360,9 +361,9 @@ def _bench_command(args: argparse.Namespace) -> int:
 
 
 def _report_command(args: argparse.Namespace) -> int:
-    n_study, thread_study, bench_study, effect_study = find_studies(
-        args.results_dir, args.n_sweep, args.thread_sweep, args.bench, args.effects)
-    for path in write_report(n_study, thread_study, args.reports_dir, bench_study, effect_study):
+    n_study, thread_study, bench_study, effect_study, accuracy_study = find_studies(
+        args.results_dir, args.n_sweep, args.thread_sweep, args.bench, args.effects, args.accuracy)
+    for path in write_report(n_study, thread_study, args.reports_dir, bench_study, effect_study, accuracy_study):
         print(f"wrote {path}")
     return 0
 

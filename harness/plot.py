@@ -187,3 +187,62 @@ def plot_effects(summary: pd.DataFrame, path: Path) -> None:
         axes.grid(True, axis="y", alpha=0.25)
         axes.legend(fontsize="x-small")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
+
+
+SCHEME_MARKERS = {"reference": "o", "wcsph": "s"}
+
+
+def plot_accuracy(summary: pd.DataFrame, path: Path) -> None:
+    """Per case, error against time to solution (log-log): a marker per scheme, a colour per
+    knob, blow-ups drawn as crosses at the top, the Pareto front as a step line."""
+    cases = list(dict.fromkeys(summary["case"])) if not summary.empty else []
+    figure = Figure(figsize=(5.0 * max(len(cases), 1), 4.5), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes_list = figure.subplots(1, max(len(cases), 1), squeeze=False)[0]
+    knobs = list(dict.fromkeys(summary["knob"])) if not summary.empty else []
+    colours = {knob: f"C{index % 10}" for index, knob in enumerate(knobs)}
+    for axes, case in zip(axes_list, cases):
+        rows = summary[summary["case"] == case]
+        ok = rows[(rows["status"] == "ok") & (rows["error"] > 0)]
+        for (scheme, knob), group in ok.groupby(["scheme", "knob"], sort=False):
+            axes.scatter(group["time"], group["error"], marker=SCHEME_MARKERS.get(scheme, "^"), color=colours[knob],
+                         s=30, label=f"{scheme}: {knob}")
+        front = ok[ok["pareto"]].sort_values("time")
+        if not front.empty:
+            axes.step(front["time"], front["error"], where="post", color="black", linewidth=1, label="Pareto front")
+        failed = rows[rows["status"] != "ok"]
+        if not failed.empty and not ok.empty:
+            axes.scatter(failed["time"].fillna(ok["time"].max()), np.full(len(failed), ok["error"].max() * 2),
+                         marker="x", color="red", label="blew up")
+        axes.set_xscale("log")
+        axes.set_yscale("log")
+        axes.set_title(case)
+        axes.set_xlabel("time to solution [s]")
+        axes.grid(True, which="both", alpha=0.25)
+        axes.legend(fontsize="xx-small")
+    axes_list[0].set_ylabel("error (the case's, magnitude)")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
+
+
+def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, path: Path) -> None:
+    """Error against h along each case's h knob, with the fitted order in the legend."""
+    rows = summary[(summary["knob"] == "h") & (summary["status"] == "ok") & (summary["error"] > 0)]
+    figure = Figure(figsize=(6.5, 4.5), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.add_subplot()
+    orders = {(row["case"], row["scheme"]): row for _, row in convergence.iterrows()} if not convergence.empty else {}
+    for index, ((case, scheme), group) in enumerate(rows.groupby(["case", "scheme"], sort=False)):
+        group = group.sort_values("h")
+        fit = orders.get((case, scheme))
+        label = f"{case}, {scheme}" + (f": order {fit['order']:.2f} [{fit['low']:.2f}, {fit['high']:.2f}]"
+                                       if fit is not None else "")
+        axes.plot(group["h"], group["error"], marker=SCHEME_MARKERS.get(scheme, "^"), color=f"C{index % 10}",
+                  label=label)
+    axes.set_xscale("log")
+    axes.set_yscale("log")
+    axes.set_xlabel("h")
+    axes.set_ylabel("error (the case's, magnitude)")
+    axes.set_title("error against resolution (95% intervals of the order)")
+    axes.grid(True, which="both", alpha=0.25)
+    axes.legend(fontsize="x-small")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))

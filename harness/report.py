@@ -16,10 +16,12 @@ import pandas as pd
 
 from harness.analysis import (
     PHASES,
+    AccuracyReport,
     BenchReport,
     EffectReport,
     NSweepReport,
     ThreadReport,
+    accuracy_report,
     bench_report,
     effect_report,
     n_sweep_report,
@@ -27,15 +29,17 @@ from harness.analysis import (
 )
 from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, write_text_atomically
-from harness.plot import plot_bench, plot_effects, plot_n_sweep, plot_phases, plot_threads
+from harness.plot import (plot_accuracy, plot_bench, plot_convergence, plot_effects, plot_n_sweep, plot_phases,
+                          plot_threads)
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study
 
 
 def write_report(n_study: Study | None, thread_study: Study | None, reports_dir: Path,
-                 bench_study: Study | None = None, effect_study: Study | None = None) -> list[Path]:
+                 bench_study: Study | None = None, effect_study: Study | None = None,
+                 accuracy_study: Study | None = None) -> list[Path]:
     """Write the plots and REPORT.md; returns the files written."""
-    if n_study is None and thread_study is None and bench_study is None and effect_study is None:
+    if all(study is None for study in (n_study, thread_study, bench_study, effect_study, accuracy_study)):
         raise HarnessInputError("no study to report: run `make sweep` (or name results folders)")
     try:
         check_writable_dir(Path(reports_dir))
@@ -48,6 +52,7 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
     thread_result = thread_report(thread_study) if thread_study is not None else None
     bench_result = bench_report(bench_study) if bench_study is not None else None
     effect_result = effect_report(effect_study) if effect_study is not None else None
+    accuracy_result = accuracy_report(accuracy_study) if accuracy_study is not None else None
     if n_study is not None:
         ok = n_study.ok_runs
         path = Path(reports_dir) / "n_sweep.png"
@@ -70,7 +75,13 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
         path = Path(reports_dir) / "effects.png"
         plot_effects(effect_result.summary, path)
         written.append(path)
-    study_for_machine = n_study or thread_study or bench_study or effect_study
+    if accuracy_result is not None:
+        for name, draw in (("accuracy.png", lambda path: plot_accuracy(accuracy_result.summary, path)),
+                           ("convergence.png", lambda path: plot_convergence(accuracy_result.summary,
+                                                                             accuracy_result.convergence, path))):
+            draw(Path(reports_dir) / name)
+            written.append(Path(reports_dir) / name)
+    study_for_machine = n_study or thread_study or bench_study or effect_study or accuracy_study
     sections.append(machine_section(study_for_machine))
     if n_study is not None:
         sections.append(n_sweep_section(n_study, n_result))
@@ -80,6 +91,8 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
         sections.append(bench_section(bench_study, bench_result, n_result))
     if effect_study is not None:
         sections.append(effect_section(effect_study, effect_result))
+    if accuracy_study is not None:
+        sections.append(accuracy_section(accuracy_study, accuracy_result))
     report = Path(reports_dir) / "REPORT.md"
     write_text_atomically(report, "\n".join(sections))
     written.append(report)
@@ -263,3 +276,40 @@ def effect_section(study: Study, result: EffectReport) -> str:
     noisy = summary[summary["noisy"]]
     lines.append(f"\nNoisy points: {len(noisy)} of {len(summary)}.\n")
     return "\n".join(lines)
+
+
+def accuracy_section(study: Study, result: AccuracyReport) -> str:
+    summary = result.summary
+    lines = ["## What accuracy costs\n",
+             f"Study `{study.folder.name}` (`make accuracy`, `python -m harness accuracy`): every case to its physical "
+             "time with each knob varied from the case's base, one thread, in fresh processes. Time to solution is "
+             "the driver's timed step loop (median, 95% interval); the error is the case's (dam break: RMS of the "
+             "connected surge front against Martin & Moyce 1952, rows with Z <= 2, whose own uncertainty is about "
+             "0.05 in T; still tank: RMS pressure error below 2h of the surface over rho0 g H; elliptical drop: "
+             "relative semi-major axis error against Monaghan's ODE; energy: relative drift of kinetic + "
+             "gravitational + elastic energy per unit time without dissipation). A configuration that blew up is a "
+             "row with its status.\n",
+             "![accuracy](accuracy.png)\n", "![convergence](convergence.png)\n"]
+    for case, rows in summary.groupby("case", sort=False):
+        front = rows[rows["pareto"]].sort_values("time")
+        lines += [f"\n### {case}: the Pareto front\n",
+                  _table(front[["scheme", "knob", "value", "n", "time", "low", "high", "error"]]
+                         .rename(columns={"time": "seconds"}))]
+        failed = rows[rows["status"] != "ok"]
+        if not failed.empty:
+            lines.append("\nBlew up: " + ", ".join(f"{r.scheme} {r.knob}={r.value} ({r.status})"
+                                                   for r in failed.itertuples()))
+    lines += ["\n### Every configuration\n",
+              _table(summary[["case", "scheme", "knob", "value", "n", "status", "time", "noisy", "ns_per_particle_step",
+                              "error", "pareto"]].rename(columns={"time": "seconds"}))]
+    lines += ["\n### The cheapest configuration under an error level\n", _table(result.cheapest)]
+    if not result.convergence.empty:
+        lines += ["\n### Observed order of the error in h (Theil-Sen, 95% interval; `(self)`: against the finest "
+                  "run of the same scheme)\n", _table(result.convergence)]
+    if not result.halving.empty:
+        lines += ["\n### What halving the error costs along h (factor in time to solution; none where the error "
+                  "does not fall with h)\n", _table(result.halving)]
+    if not result.no_effect.empty:
+        lines += ["\n### Knobs that must not change the error (against the base at the same h)\n",
+                  _table(result.no_effect)]
+    return "\n".join(lines) + "\n"

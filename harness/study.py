@@ -189,11 +189,12 @@ def require_kind(study: Study | None, kind: str) -> Study | None:
 
 
 def find_studies(results_dir: Path, n_folder: Path | None, thread_folder: Path | None,
-                 bench_folder: Path | None, effect_folder: Path | None = None) -> tuple[Study | None, ...]:
+                 bench_folder: Path | None, effect_folder: Path | None = None,
+                 accuracy_folder: Path | None = None) -> tuple[Study | None, ...]:
     """The studies a report is made of: the folders given, else the newest of each kind
-    (n sweep, thread sweep, bench, effect sweep)."""
+    (n sweep, thread sweep, bench, effect sweep, accuracy)."""
     found = []
     for folder, kind in ((n_folder, "n_sweep"), (thread_folder, "thread_sweep"), (bench_folder, "bench"),
-                         (effect_folder, "effect_sweep")):
+                         (effect_folder, "effect_sweep"), (accuracy_folder, "accuracy")):
         found.append(require_kind(load_study(folder) if folder else latest_study(results_dir, kind), kind))
     return tuple(found)

@@ -103,3 +103,38 @@ def test_pareto_front_on_a_known_set() -> None:
     error = np.array([5.0, 3.0, 1.0, 3.5, 1.0, 0.1, 5.0])
     # (2.5, 3.5) is beaten by (2, 3); (4, 1) by (3, 1); the NaN point is never on it; ties stay.
     assert pareto_front(cost, error).tolist() == [True, True, True, False, False, False, True]
+
+
+def test_accuracy_report_on_known_rows(tmp_path) -> None:
+    """Errors halving with h (order 1), time growing 4x per halving: halving the error costs 4x;
+    a knob that must not matter shows its difference from the base; a blow-up stays a row."""
+    import json
+
+    import pandas as pd
+
+    from harness.analysis import accuracy_report
+    from harness.study import Study
+
+    rows = []
+    for repetition in range(3):
+        for h, error, seconds in ((0.04, 0.08, 1.0), (0.02, 0.04, 4.0), (0.01, 0.02, 16.0)):
+            rows.append(dict(case="elliptical_drop", scheme="wcsph", knob="h", value=f"{h:g}", h=h, n=int(1 / h**2),
+                             status="ok", time_to_solution=seconds * (1 + 0.01 * repetition), ns_per_particle_step=100.0,
+                             semi_major_error=-error))
+        rows.append(dict(case="elliptical_drop", scheme="wcsph", knob="variant", value="binned", h=0.02, n=2500,
+                         status="ok", time_to_solution=5.0, ns_per_particle_step=120.0, semi_major_error=-0.0400001))
+        rows.append(dict(case="elliptical_drop", scheme="wcsph", knob="cfl", value="0.9", h=0.02, n=2500,
+                         status="non_finite", time_to_solution=0.5, ns_per_particle_step=90.0, semi_major_error=None))
+    study = Study(tmp_path, {"kind": "accuracy", "settings": {}}, pd.DataFrame(rows))
+    report = accuracy_report(study)
+    order = report.convergence.set_index("case").loc["elliptical_drop"]
+    assert order["order"] == pytest.approx(1.0)
+    halving = report.halving.set_index("case").loc["elliptical_drop"]
+    assert halving["converges"] and halving["halving_factor"] == pytest.approx(4.0, rel=0.02)
+    assert report.no_effect["difference"].iloc[0] == pytest.approx(1e-7)
+    blown = report.summary[report.summary["knob"] == "cfl"].iloc[0]
+    assert blown["status"] == "non_finite" and not blown["pareto"]
+    assert set(report.summary.loc[report.summary["pareto"], "value"]) == {"0.04", "0.02", "0.01"}
+    cheapest = report.cheapest[report.cheapest["case"] == "elliptical_drop"].set_index("error_at_most")
+    assert cheapest.loc[0.02, "configuration"] == "wcsph h=0.01" and cheapest.loc[0.005, "configuration"] == "none"
+    assert json.dumps(report.cheapest.to_dict())  # plain values, printable

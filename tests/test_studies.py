@@ -378,6 +378,15 @@ def test_accuracy_study_end_to_end(tmp_path: Path, harness) -> None:
     assert (drop["time_to_solution"] > 0).all() and drop["time_to_solution"].iloc[0] > drop["time_to_solution"].iloc[-1]
     assert runs.loc[runs["case"] == "energy", "energy_drift_per_time"].abs().max() < 0.05
     assert json.loads((folder / "meta.json").read_text())["kind"] == "accuracy"
+    reports = tmp_path / "reports"
+    done = harness("report", "--results-dir", results, "--reports-dir", reports)
+    assert done.returncode == 0, done.stderr
+    for name in ("accuracy.png", "convergence.png"):
+        assert (reports / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    text = (reports / "REPORT.md").read_text()
+    for needle in ("## What accuracy costs", "### elliptical_drop: the Pareto front", "Observed order",
+                   "The cheapest configuration"):
+        assert needle in text, needle
 
 
 def test_an_unstable_configuration_is_a_row(tmp_path: Path, binaries, flag_table) -> None:
