@@ -187,8 +187,8 @@ class AccuracyReport:
     """summary: per configuration (case, scheme, knob, value) the median time to solution with
     its interval, the median error (its case's, as a magnitude), n and whether every run was ok,
     and whether it is on its case's Pareto front. convergence: per (case, scheme) the observed
-    order of error in h with its interval; halving: the factor in time to solution that halves
-    the error along h; cheapest: per case and error level the cheapest configuration under it;
+    order of error in h with its interval (none from fewer than 3 resolutions); halving: the
+    factor in time to solution that halves the error along h, where the error falls with h; cheapest: per case and error level the cheapest configuration under it;
     no_effect: the knobs that must not change the error, against their base."""
 
     summary: pd.DataFrame
@@ -248,9 +248,14 @@ def accuracy_report(study: Study) -> AccuracyReport:
                 cost = loglog_slope(frame, x="error", y="time_to_solution", min_n=0)
             except FitError:
                 continue
-            converges = order.ci_low > 0
-            convergence.append(dict(case=label, scheme=scheme, order=order.slope, low=order.ci_low,
-                                    high=order.ci_high, runs=order.points, h_from=order.n_min, h_to=order.n_max))
+            # Two resolutions give a slope but no interval (repetitions repeat the same error).
+            resolutions = int(frame["h"].nunique())
+            interval = resolutions >= 3
+            converges = interval and order.ci_low > 0
+            convergence.append(dict(case=label, scheme=scheme, order=order.slope,
+                                    low=order.ci_low if interval else float("nan"),
+                                    high=order.ci_high if interval else float("nan"),
+                                    resolutions=resolutions, h_from=order.n_min, h_to=order.n_max))
             # Time ~ error^k along h: halving the error costs 2^-k, where the error falls with h at all.
             halving.append(dict(case=label, scheme=scheme, converges=converges,
                                 halving_factor=2.0 ** -cost.slope if converges else float("nan"),

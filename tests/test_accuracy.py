@@ -128,6 +128,7 @@ def test_accuracy_report_on_known_rows(tmp_path) -> None:
     study = Study(tmp_path, {"kind": "accuracy", "settings": {}}, pd.DataFrame(rows))
     report = accuracy_report(study)
     order = report.convergence.set_index("case").loc["elliptical_drop"]
+    assert order["resolutions"] == 3 and order["low"] <= 1.0 <= order["high"]
     assert order["order"] == pytest.approx(1.0)
     halving = report.halving.set_index("case").loc["elliptical_drop"]
     assert halving["converges"] and halving["halving_factor"] == pytest.approx(4.0, rel=0.02)
