@@ -117,8 +117,11 @@ def plan_configurations(driver: Driver, preset: AccuracyPreset, cases: tuple[str
         configurations += [Configuration("dam_break", scene_at_h(reference, h), "h", f"{h:g}")
                            for h in preset.reference_hs]
         middle = scene_at_h(reference, preset.reference_hs[1])
-        configurations.append(Configuration("dam_break", with_params(middle, spacing_factor=1.5),
-                                            "spacing_factor", "1.5"))
+        configurations += [
+            Configuration("dam_break", with_params(middle, spacing_factor=1.5), "spacing_factor", "1.5"),
+            # The reference scheme's fixed dt, halved (its base dt scales with h).
+            Configuration("dam_break", with_params(middle, dt=middle.params["dt"] / 2), "dt", "base/2"),
+        ]
         configurations += [Configuration("dam_break", with_params(wcsph, h=h), "h", f"{h:g}") for h in preset.wcsph_hs]
         base = with_params(wcsph, h=preset.wcsph_hs[1])
         configurations += [

@@ -251,16 +251,16 @@ def accuracy_report(study: Study) -> AccuracyReport:
             # Two resolutions give a slope but no interval (repetitions repeat the same error).
             resolutions = int(frame["h"].nunique())
             interval = resolutions >= 3
-            converges = interval and order.ci_low > 0
+            falls = interval and order.ci_low > 0
             convergence.append(dict(case=label, scheme=scheme, order=order.slope,
                                     low=order.ci_low if interval else float("nan"),
                                     high=order.ci_high if interval else float("nan"),
                                     resolutions=resolutions, h_from=order.n_min, h_to=order.n_max))
             # Time ~ error^k along h: halving the error costs 2^-k, where the error falls with h at all.
-            halving.append(dict(case=label, scheme=scheme, converges=converges,
-                                halving_factor=2.0 ** -cost.slope if converges else float("nan"),
-                                low=2.0 ** -cost.ci_high if converges else float("nan"),
-                                high=2.0 ** -cost.ci_low if converges else float("nan")))
+            halving.append(dict(case=label, scheme=scheme, falls_with_h=falls,
+                                halving_factor=2.0 ** -cost.slope if falls else float("nan"),
+                                low=2.0 ** -cost.ci_high if falls else float("nan"),
+                                high=2.0 ** -cost.ci_low if falls else float("nan")))
     cheapest = []
     for case, levels in ERROR_LEVELS.items():
         rows = summary[(summary["case"] == case) & (summary["status"] == "ok")]

@@ -308,7 +308,8 @@ def accuracy_section(study: Study, result: AccuracyReport) -> str:
                   "run of the same scheme)\n", _table(result.convergence)]
     if not result.halving.empty:
         lines += ["\n### What halving the error costs along h (factor in time to solution; none where the error "
-                  "does not fall with h)\n", _table(result.halving)]
+                  "does not fall with h, and huge where its order is near 0: resolution buys almost nothing "
+                  "there)\n", _table(result.halving)]
     if not result.no_effect.empty:
         lines += ["\n### Knobs that must not change the error (against the base at the same h)\n",
                   _table(result.no_effect)]

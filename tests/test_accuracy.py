@@ -131,7 +131,7 @@ def test_accuracy_report_on_known_rows(tmp_path) -> None:
     assert order["resolutions"] == 3 and order["low"] <= 1.0 <= order["high"]
     assert order["order"] == pytest.approx(1.0)
     halving = report.halving.set_index("case").loc["elliptical_drop"]
-    assert halving["converges"] and halving["halving_factor"] == pytest.approx(4.0, rel=0.02)
+    assert halving["falls_with_h"] and halving["halving_factor"] == pytest.approx(4.0, rel=0.02)
     assert report.no_effect["difference"].iloc[0] == pytest.approx(1e-7)
     blown = report.summary[report.summary["knob"] == "cfl"].iloc[0]
     assert blown["status"] == "non_finite" and not blown["pareto"]
