@@ -127,6 +127,7 @@ bench: system $(VENV_STAMP) all bin/sph-bench
 # study folder results/accuracy-<UTC time>/ (ACCURACY=quick, a few minutes, or
 # ACCURACY=full).
 accuracy: $(VENV_STAMP) all
+	@tools/ensure-system.sh --optional ffmpeg
 	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY)
 
 # reports/ from the newest studies in results/ (the committed reference set

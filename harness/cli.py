@@ -1,6 +1,6 @@
 """Command line: `python -m harness SUBCOMMAND ...`.
 
-Subcommands: run, sweep-n, sweep-threads, sweep-effects, accuracy, check, fit, bench, report.
+Subcommands: run, sweep-n, sweep-threads, sweep-effects, accuracy, animate, check, fit, bench, report.
 Exit status: 0 success; 1 the build or a driver run failed, a run went unstable,
 a sweep could not fit a variant or was interrupted (its outputs are still
 written), or `check` found a variant outside the tolerances; 2 bad input to the
@@ -18,10 +18,11 @@ from typing import Any, NoReturn
 
 from harness.accuracy_study import ACCURACY_PRESETS, CASES, AccuracyConfig, run_accuracy_study
 from harness.analysis import ThreadReport, bench_report, effect_report, thread_report
+from harness.animate import COLOURS, animate
 from harness.bench import BenchError, run_bench
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.check import check_scene
-from harness.driver import RunError
+from harness.driver import Driver, RunError
 from harness.effects import DEFAULT_SCENES, EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
 from harness.errors import HarnessInputError, check_positive
 from harness.fit import DEFAULT_MIN_N, fit_variants
@@ -147,6 +148,15 @@ def build_parser() -> argparse.ArgumentParser:
                           help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
     accuracy.add_argument("--no-progress", action="store_true", help="no progress bar")
     accuracy.set_defaults(handler=_accuracy_command)
+
+    film = commands.add_parser("animate", help="a film (MP4 with ffmpeg, else GIF) of a scene's run or a frames file")
+    film.add_argument("source", type=Path, help="scene file (.toml, run first) or frames file (.npy)")
+    film.add_argument("--out", type=Path, help="film path (default: the source's, .mp4 or .gif)")
+    film.add_argument("--colour", choices=COLOURS, default="speed", help="what colours the particles (default: speed)")
+    film.add_argument("--fps", type=int, default=20, help="frames per second (default: 20)")
+    film.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_driver_options(film)
+    film.set_defaults(handler=_animate_command)
 
     check = commands.add_parser("check", help="every variant vs the double-precision oracle on a scene")
     check.add_argument("scene", type=Path, help="scene file (TOML)")
@@ -329,6 +339,14 @@ def _accuracy_command(args: argparse.Namespace) -> int:
               .to_string(float_format=lambda value: f"{value:.4g}"))
     print(f"wrote {folder}/runs.csv and meta.json")
     return _fail("interrupted", FAILED_EXIT) if interrupted else 0
+
+
+def _animate_command(args: argparse.Namespace) -> int:
+    check_positive(("--timeout", args.timeout))
+    path = animate(args.source, args.out, args.colour, Driver.load(_binary(args)), args.fps,
+                   progress=not args.no_progress, timeout=args.timeout)
+    print(f"wrote {path}")
+    return 0
 
 
 def _check_command(args: argparse.Namespace) -> int:

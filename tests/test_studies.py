@@ -422,3 +422,38 @@ def test_accuracy_into_an_unwritable_folder_is_one_line(tmp_path: Path, harness,
     done = harness("accuracy", "--results-dir", blocker / "results", "--cases", "energy", "--no-progress")
     assert done.returncode == 2 and "cannot write" in one_error_line(done)
     assert blocker.read_text() == ""
+
+
+def test_animate_a_frames_file_and_a_scene(tmp_path: Path, sph, harness) -> None:
+    """A film of a frames file, and of a scene run first and coloured by pressure: an MP4 where
+    ffmpeg is installed, else a GIF, written whole."""
+    import shutil
+
+    suffix, magic = (".mp4", b"ftyp") if shutil.which("ffmpeg") else (".gif", b"GIF89a")
+    frames = tmp_path / "frames.npy"
+    assert sph("--steps", "10", "-f", "5", "--frames", frames).returncode == 0
+    done = harness("animate", frames, "--out", tmp_path / "film", "--no-progress")
+    assert done.returncode == 0, done.stderr
+    film = (tmp_path / "film").with_suffix(suffix)
+    assert magic in film.read_bytes()[:12] and not list(tmp_path.glob(".film*"))
+    scene = tmp_path / "short.toml"
+    scene.write_text('name = "short"\nscheme = "wcsph"\neffects = ["gravity", "pressure", "boundary_particles"]\n'
+                     '[params]\ncfl = 0.2\n[run]\ntime = 0.02\nframes = 3\n'
+                     '[[fluid]]\ntype = "box"\nmin = [0.0, 0.0]\nmax = [0.3, 0.3]\n')
+    done = harness("animate", scene, "--colour", "pressure", "--no-progress")
+    assert done.returncode == 0, done.stderr
+    assert magic in scene.with_suffix(suffix).read_bytes()[:12]
+
+
+@pytest.mark.parametrize("make_source, args, words", [
+    (lambda tmp: tmp / "x.csv", (), "expected a scene (.toml) or a frames file (.npy)"),
+    (lambda tmp: tmp / "x.npy", ("--colour", "pressure"), "--colour pressure needs a scene"),
+    (lambda tmp: tmp / "x.npy", ("--fps", "0"), "--fps must be >= 1"),
+])
+def test_animate_bad_input_is_one_line(tmp_path: Path, sph, harness, one_error_line, make_source, args, words) -> None:
+    source = make_source(tmp_path)
+    if source.suffix == ".npy":
+        assert sph("--steps", "4", "-f", "2", "--frames", source).returncode == 0
+    done = harness("animate", source, "--no-progress", *args)
+    assert done.returncode == 2 and words in one_error_line(done)
+    assert not list(tmp_path.glob("*.gif")) and not list(tmp_path.glob("*.mp4"))

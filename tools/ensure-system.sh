@@ -1,7 +1,28 @@
 #!/usr/bin/env bash
 # Checks the system tools sphbench needs and installs missing ones with
 # apt-get (Debian) when run as root; otherwise says exactly what to install.
+# `ensure-system.sh --optional ffmpeg` also tries ffmpeg (for MP4 animations;
+# without it they are GIFs), warning instead of failing where it cannot.
 set -euo pipefail
+
+if [ "${1:-}" = "--optional" ]; then
+  shift
+  wanted=()
+  for tool in "$@"; do
+    command -v "$tool" >/dev/null 2>&1 || wanted+=("$tool")
+  done
+  if ((${#wanted[@]} == 0)); then
+    exit 0
+  fi
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "sphbench: installing optional system packages: ${wanted[*]}" >&2
+    if apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${wanted[@]}" >&2; then
+      exit 0
+    fi
+  fi
+  echo "sphbench: warning: optional system packages missing: ${wanted[*]} (Debian: sudo apt-get install ${wanted[*]}); animations will be GIFs" >&2
+  exit 0
+fi
 
 missing=()
 command -v gcc >/dev/null 2>&1 || missing+=(gcc)
