@@ -41,6 +41,7 @@ from harness.accuracy import (elastic_energy, ellipse_semi_axes, floor_front, fr
 from harness.build import REPO_ROOT
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
+from harness.files import write_atomically, write_text_atomically
 from harness.particles import kinetic_energy, load_particles, potential_energy
 from harness.points import flatten_result
 from harness.provenance import utc_now
@@ -69,6 +70,7 @@ class Configuration:
     precision: str = "float"
     variant: str = "symmetric"
     options: dict[str, Any] = field(default_factory=dict)
+    picture: str | None = None  # keep frames under this name for the report's pictures (first repetition)
 
 
 @dataclass(frozen=True)
@@ -114,7 +116,8 @@ def plan_configurations(driver: Driver, preset: AccuracyPreset, cases: tuple[str
     configurations: list[Configuration] = []
     if "dam_break" in cases:
         reference, wcsph = load("dam_break"), load("dam_break_wcsph")
-        configurations += [Configuration("dam_break", scene_at_h(reference, h), "h", f"{h:g}")
+        configurations += [Configuration("dam_break", scene_at_h(reference, h), "h", f"{h:g}",
+                                         picture="dam_break-reference" if h == preset.reference_hs[1] else None)
                            for h in preset.reference_hs]
         middle = scene_at_h(reference, preset.reference_hs[1])
         configurations += [
@@ -122,7 +125,9 @@ def plan_configurations(driver: Driver, preset: AccuracyPreset, cases: tuple[str
             # The reference scheme's fixed dt, halved (its base dt scales with h).
             Configuration("dam_break", with_params(middle, dt=middle.params["dt"] / 2), "dt", "base/2"),
         ]
-        configurations += [Configuration("dam_break", with_params(wcsph, h=h), "h", f"{h:g}") for h in preset.wcsph_hs]
+        configurations += [Configuration("dam_break", with_params(wcsph, h=h), "h", f"{h:g}",
+                                         picture="dam_break-wcsph" if h == preset.wcsph_hs[1] else None)
+                           for h in preset.wcsph_hs]
         base = with_params(wcsph, h=preset.wcsph_hs[1])
         configurations += [
             Configuration("dam_break", with_params(base, spacing_factor=4.0), "spacing_factor", "4"),
@@ -145,7 +150,8 @@ def plan_configurations(driver: Driver, preset: AccuracyPreset, cases: tuple[str
             "walls", "walls"))
     drop = load("elliptical_drop")
     if "elliptical_drop" in cases:
-        configurations += [Configuration("elliptical_drop", with_params(drop, h=h), "h", f"{h:g}")
+        configurations += [Configuration("elliptical_drop", with_params(drop, h=h), "h", f"{h:g}",
+                                         picture="elliptical_drop" if h == min(preset.drop_hs) else None)
                            for h in preset.drop_hs]
     if "energy" in cases:
         conservative = with_effects(with_params(drop, h=preset.drop_hs[1]), ("pressure",))
@@ -174,9 +180,12 @@ def run_accuracy_study(config: AccuracyConfig, progress: bool = True) -> tuple[P
                          {**config.settings(), "repetitions": repetitions, "configurations": len(configurations)},
                          config.repo_root, ACCURACY_COLUMNS)
 
+    pictures = writer.folder / "frames"
+
     def run_one(item: tuple[int, Configuration], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
         repetition, configuration = item
-        return run_configuration(configuration, drivers[configuration.precision], repetition, config, bar)
+        keep = pictures if repetition == 0 and configuration.picture else None
+        return run_configuration(configuration, drivers[configuration.precision], repetition, config, bar, keep)
 
     rows, interrupted = run_plan(writer, plan, run_one,
                                  lambda item: dict(case=item[1].case, knob=item[1].knob, value=item[1].value,
@@ -186,8 +195,9 @@ def run_accuracy_study(config: AccuracyConfig, progress: bool = True) -> tuple[P
 
 
 def run_configuration(configuration: Configuration, driver: Driver, repetition: int, config: AccuracyConfig,
-                      bar: tqdm | None = None) -> tuple[dict[str, Any], dict[str, Any] | None]:
-    """One fresh process to the case's physical time; its row with the errors, an unstable run's too."""
+                      bar: tqdm | None = None, pictures: Path | None = None) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """One fresh process to the case's physical time; its row with the errors, an unstable run's too.
+    With `pictures`, the frames the report draws are kept there (keep_pictures)."""
     scene = configuration.scene
     with tempfile.TemporaryDirectory(prefix="sphbench-accuracy-") as folder:
         work = Path(folder)
@@ -200,7 +210,10 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
         started = time.monotonic()
         try:
             result = driver.run(command, config.timeout, env=openmp_environment(1))
-            errors = ERRORS[configuration.case](scene, result, load_particles(frames_path))
+            frames = load_particles(frames_path)
+            errors = ERRORS[configuration.case](scene, result, frames)
+            if pictures is not None and configuration.picture:
+                keep_pictures(pictures, configuration, scene, result, frames)
         except RunError as exc:
             if not exc.unstable:
                 raise
@@ -218,9 +231,48 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
     return row, result.get("build")
 
 
-def _dam_break_errors(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> dict[str, Any]:
+# The experiment's times the report's dam-break strip shows (Z <= 2 rows), and the end.
+STRIP_TIMES = (0.43, 0.80, 1.14, 3.0)
+
+
+def keep_pictures(folder: Path, configuration: Configuration, scene: Scene, result: dict[str, Any],
+                  frames: np.ndarray) -> None:
+    """The few frames the report draws: the dam break at STRIP_TIMES with its front, or the
+    drop's last frame with its exact semi-axes; an .npy and a .json each, written atomically."""
+    folder.mkdir(exist_ok=True)
+    times = np.linspace(0.0, result["time"], len(frames))
+    if configuration.case == "dam_break":
+        dimensionless = times * np.sqrt(GRAVITY / COLUMN_WIDTH)
+        picked = [int(np.argmin(np.abs(dimensionless - t))) for t in STRIP_TIMES]
+        fronts = floor_front(frames[picked], COLUMN_WIDTH, scene.spacing)
+        rows = _experiment_rows()
+        experiment = [float(np.interp(t, rows[:, 0], rows[:, 1])) if rows[0, 0] <= t <= rows[-1, 0] else None
+                      for t in STRIP_TIMES]
+        meta = {"T": [float(dimensionless[i]) for i in picked], "front_Z": [float(z) for z in fronts],
+                "experiment_Z": experiment, "column_width": COLUMN_WIDTH, "scheme": scene.scheme,
+                "h": scene.params["h"]}
+    else:
+        picked = [len(frames) - 1]
+        minor, major = ellipse_semi_axes(result["time"])
+        meta = {"t": result["time"], "minor": minor, "major": major, "h": scene.params["h"]}
+    write_atomically(folder / f"{configuration.picture}.npy",
+                     lambda tmp: _save(tmp, frames[picked]))
+    write_text_atomically(folder / f"{configuration.picture}.json", json.dumps(meta, indent=2) + "\n")
+
+
+def _save(path: Path, array: np.ndarray) -> None:
+    with open(path, "wb") as stream:
+        np.save(stream, array, allow_pickle=False)
+
+
+def _experiment_rows() -> np.ndarray:
+    """Martin & Moyce's (T, Z) rows that apply in the unit box (Z <= 2)."""
     experiment = pd.read_csv(REPO_ROOT / "tests/data/martin_moyce_1952_surge_front.csv", comment="#")
-    rows = experiment.loc[experiment["Z"] <= 2, ["T", "Z"]].to_numpy()
+    return experiment.loc[experiment["Z"] <= 2, ["T", "Z"]].to_numpy()
+
+
+def _dam_break_errors(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> dict[str, Any]:
+    rows = _experiment_rows()
     times = np.linspace(0.0, result["time"], len(frames))
     front = floor_front(frames, COLUMN_WIDTH, scene.spacing)
     error = front_error(times, front, rows, GRAVITY, COLUMN_WIDTH)

@@ -246,3 +246,41 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, path: Pat
     axes.grid(True, which="both", alpha=0.25)
     axes.legend(fontsize="x-small")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
+
+
+def plot_dam_break_strip(strips: list[tuple[np.ndarray, dict]], path: Path) -> None:
+    """A row of dam-break frames per scheme at the experiment's times: the measured (connected)
+    front as a solid line, Martin & Moyce's at that time dashed."""
+    columns = max(len(frames) for frames, _ in strips)
+    figure = Figure(figsize=(3.0 * columns, 2.6 * len(strips)), layout="constrained")
+    FigureCanvasAgg(figure)
+    grid = figure.subplots(len(strips), columns, squeeze=False)
+    for row, (frames, meta) in zip(grid, strips):
+        width = meta["column_width"]
+        for axes, frame, t, front, experiment in zip(row, frames, meta["T"], meta["front_Z"], meta["experiment_Z"]):
+            axes.scatter(frame["x"], frame["y"], s=1, color="C0")
+            axes.axvline(front * width, color="black", linewidth=1, label=f"front Z = {front:.2f}")
+            if experiment is not None:
+                axes.axvline(experiment * width, color="red", linestyle="--", linewidth=1,
+                             label=f"Martin & Moyce {experiment:.2f}")
+            axes.set_xlim(0, 1)
+            axes.set_ylim(0, 1)
+            axes.set_aspect("equal")
+            axes.set_title(f"{meta['scheme']} h = {meta['h']:g}, T = {t:.2f}", fontsize="small")
+            axes.legend(fontsize="xx-small", loc="upper right")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=100))
+
+
+def plot_drop(frame: np.ndarray, meta: dict, path: Path) -> None:
+    """The elliptical drop's last frame with the exact ellipse of Monaghan's ODE over it."""
+    figure = Figure(figsize=(4.0, 5.5), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.add_subplot()
+    axes.scatter(frame["x"], frame["y"], s=1, color="C0", label="particles")
+    angle = np.linspace(0, 2 * np.pi, 200)
+    axes.plot(meta["minor"] * np.cos(angle), meta["major"] * np.sin(angle), color="red", linewidth=1,
+              label=f"exact: {meta['minor']:.3f} x {meta['major']:.3f}")
+    axes.set_aspect("equal")
+    axes.set_title(f"elliptical drop, h = {meta['h']:g}, t = {meta['t']:.4f}", fontsize="small")
+    axes.legend(fontsize="x-small", loc="upper right")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=100))

@@ -8,6 +8,7 @@ effects.png and REPORT.md. Nothing is rerun.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -29,8 +30,8 @@ from harness.analysis import (
 )
 from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, write_text_atomically
-from harness.plot import (plot_accuracy, plot_bench, plot_convergence, plot_effects, plot_n_sweep, plot_phases,
-                          plot_threads)
+from harness.plot import (plot_accuracy, plot_bench, plot_convergence, plot_dam_break_strip, plot_drop,
+                          plot_effects, plot_n_sweep, plot_phases, plot_threads)
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study
 
@@ -81,6 +82,7 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
                                                                              accuracy_result.convergence, path))):
             draw(Path(reports_dir) / name)
             written.append(Path(reports_dir) / name)
+        written += _accuracy_pictures(accuracy_study, Path(reports_dir))
     study_for_machine = n_study or thread_study or bench_study or effect_study or accuracy_study
     sections.append(machine_section(study_for_machine))
     if n_study is not None:
@@ -278,6 +280,28 @@ def effect_section(study: Study, result: EffectReport) -> str:
     return "\n".join(lines)
 
 
+def _pictures(study: Study, name: str) -> tuple[np.ndarray, dict] | None:
+    """The frames and their JSON that an accuracy study kept under frames/, or None."""
+    folder = study.folder / "frames"
+    try:
+        return np.load(folder / f"{name}.npy", allow_pickle=False), json.loads((folder / f"{name}.json").read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _accuracy_pictures(study: Study, reports_dir: Path) -> list[Path]:
+    written = []
+    strips = [found for found in (_pictures(study, "dam_break-reference"), _pictures(study, "dam_break-wcsph")) if found]
+    if strips:
+        plot_dam_break_strip(strips, reports_dir / "dam_break_frames.png")
+        written.append(reports_dir / "dam_break_frames.png")
+    drop = _pictures(study, "elliptical_drop")
+    if drop:
+        plot_drop(drop[0][-1], drop[1], reports_dir / "elliptical_drop.png")
+        written.append(reports_dir / "elliptical_drop.png")
+    return written
+
+
 def accuracy_section(study: Study, result: AccuracyReport) -> str:
     summary = result.summary
     lines = ["## What accuracy costs\n",
@@ -290,6 +314,11 @@ def accuracy_section(study: Study, result: AccuracyReport) -> str:
              "gravitational + elastic energy per unit time without dissipation). A configuration that blew up is a "
              "row with its status.\n",
              "![accuracy](accuracy.png)\n", "![convergence](convergence.png)\n"]
+    if (study.folder / "frames").is_dir():
+        lines += ["The dam break at Martin & Moyce's times (the base resolution of each scheme), the measured "
+                  "front solid, the experiment's dashed; the elliptical drop's last frame under the exact "
+                  "ellipse:\n", "![dam break frames](dam_break_frames.png)\n",
+                  "![elliptical drop](elliptical_drop.png)\n"]
     for case, rows in summary.groupby("case", sort=False):
         front = rows[rows["pareto"]].sort_values("time")
         lines += [f"\n### {case}: the Pareto front\n",

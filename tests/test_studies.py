@@ -7,6 +7,7 @@ import json
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -381,7 +382,9 @@ def test_accuracy_study_end_to_end(tmp_path: Path, harness) -> None:
     reports = tmp_path / "reports"
     done = harness("report", "--results-dir", results, "--reports-dir", reports)
     assert done.returncode == 0, done.stderr
-    for name in ("accuracy.png", "convergence.png"):
+    assert json.loads((folder / "frames" / "elliptical_drop.json").read_text())["major"] == pytest.approx(1.9445, abs=1e-3)
+    assert np.load(folder / "frames" / "elliptical_drop.npy").shape == (1, 5013)
+    for name in ("accuracy.png", "convergence.png", "elliptical_drop.png"):
         assert (reports / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     text = (reports / "REPORT.md").read_text()
     for needle in ("## What accuracy costs", "### elliptical_drop: the Pareto front", "Observed order",
