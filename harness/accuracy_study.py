@@ -53,7 +53,7 @@ from harness.study import RUN_COLUMNS, StudyWriter, check_study_output
 COLUMN_WIDTH, GRAVITY, DAM_BREAK_T3 = 0.5, 9.8, 0.6776
 STILL_TANK_TIME = 1.0
 ACCURACY_COLUMNS = (*RUN_COLUMNS, "case", "knob", "value", "variant_knob", "sort_every", "time_to_solution",
-                    "front_rms", "front_bias", "front_at_experiment", "pressure_rms", "pressure_max",
+                    "front_rms", "front_bias", "front_at_experiment", "energy_ratio", "pressure_rms", "pressure_max",
                     "kinetic_final", "semi_major_error", "area_error", "energy_drift_per_time")
 CASES = ("dam_break", "still_tank", "elliptical_drop", "energy")
 FRAMES = {"dam_break": 60, "still_tank": 10, "elliptical_drop": 4, "energy": 8}
@@ -277,7 +277,12 @@ def _dam_break_errors(scene: Scene, result: dict[str, Any], frames: np.ndarray) 
     front = floor_front(frames, COLUMN_WIDTH, scene.spacing)
     error = front_error(times, front, rows, GRAVITY, COLUMN_WIDTH)
     at = np.interp(rows[:, 0], times * np.sqrt(GRAVITY / COLUMN_WIDTH), front)
-    return {"front_rms": error.rms, "front_bias": error.bias, "front_at_experiment": json.dumps(at.round(6).tolist())}
+    # Kinetic + gravitational energy at the end over the start: walls and viscosity only take
+    # energy out, so a ratio above 1 is a blow-up that no NaN shows (the reference at h/dx 1.5).
+    energy = [float(kinetic_energy(frame, result["mass"]) + potential_energy(frame, result["mass"], result["g"]))
+              for frame in (frames[0], frames[-1])]
+    return {"front_rms": error.rms, "front_bias": error.bias, "front_at_experiment": json.dumps(at.round(6).tolist()),
+            "energy_ratio": energy[1] / energy[0]}
 
 
 def _still_tank_errors(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> dict[str, Any]:

@@ -180,6 +180,11 @@ ACCURACY_ERRORS = {"dam_break": "front_rms", "still_tank": "pressure_rms", "elli
 ERROR_LEVELS = {"dam_break": (0.15, 0.1, 0.06), "still_tank": (0.05, 0.02), "elliptical_drop": (0.02, 0.005),
                 "energy": (0.01, 0.001)}
 NO_EFFECT_KNOBS = ("variant", "sort_every", "precision")
+# What else each case measures, shown beside its error: the dam break's energy at the end over
+# its start (above 1: it gained energy, a blow-up that no NaN shows), the tank's kinetic energy
+# left, the drop's area error.
+SIDE_MEASURES = ("energy_ratio", "kinetic_final", "area_error")
+ENERGY_GAIN = 1.05
 
 
 @dataclass(frozen=True)
@@ -232,10 +237,14 @@ def accuracy_report(study: Study) -> AccuracyReport:
                             high=interval.high if interval else float("nan"),
                             noisy=interval.noisy if interval else True,
                             ns_per_particle_step=float(ok["ns_per_particle_step"].median()) if len(ok) else float("nan"),
-                            error=float(ok["error"].median()) if len(ok) else float("nan")))
+                            error=float(ok["error"].median()) if len(ok) else float("nan"),
+                            **{column: float(pd.to_numeric(ok[column], errors="coerce").median())
+                               if column in ok and len(ok) else float("nan") for column in SIDE_MEASURES}))
     summary = pd.DataFrame(records)
+    gained = summary["energy_ratio"] > ENERGY_GAIN
+    summary.loc[gained & (summary["status"] == "ok"), "status"] = "energy_gain"
     summary["pareto"] = False
-    for case, rows in summary.groupby("case"):
+    for case, rows in summary[summary["status"] == "ok"].groupby("case"):
         summary.loc[rows.index, "pareto"] = pareto_front(rows["time"].to_numpy(), rows["error"].to_numpy())
     convergence, halving = [], []
     along_h = runs[(runs["knob"] == "h") & (runs["status"] == "ok")]

@@ -330,7 +330,12 @@ def accuracy_section(study: Study, result: AccuracyReport) -> str:
                                                    for r in failed.itertuples()))
     lines += ["\n### Every configuration\n",
               _table(summary[["case", "scheme", "knob", "value", "n", "status", "time", "noisy", "ns_per_particle_step",
-                              "error", "pareto"]].rename(columns={"time": "seconds"}))]
+                              "error", "energy_ratio", "kinetic_final", "area_error", "pareto"]]
+                     .rename(columns={"time": "seconds"})),
+              "\n`energy_ratio`: the dam break's kinetic + gravitational energy at the end over its start; above "
+              "1.05 the row's status is `energy_gain`, a blow-up no NaN shows, kept off the Pareto front. "
+              "`kinetic_final`: the still tank's kinetic energy left; `area_error`: the drop's area (convex "
+              "hull) over its start, minus 1."]
     lines += ["\n### The cheapest configuration under an error level\n", _table(result.cheapest)]
     if not result.convergence.empty:
         lines += ["\n### Observed order of the error in h (Theil-Sen, 95% interval; `(self)`: against the finest "

@@ -125,6 +125,10 @@ def test_accuracy_report_on_known_rows(tmp_path) -> None:
                          status="ok", time_to_solution=5.0, ns_per_particle_step=120.0, semi_major_error=-0.0400001))
         rows.append(dict(case="elliptical_drop", scheme="wcsph", knob="cfl", value="0.9", h=0.02, n=2500,
                          status="non_finite", time_to_solution=0.5, ns_per_particle_step=90.0, semi_major_error=None))
+        # Cheap and accurate-looking, but it gained energy: off the front, with its status.
+        rows.append(dict(case="elliptical_drop", scheme="wcsph", knob="alpha", value="0", h=0.02, n=2500,
+                         status="ok", time_to_solution=0.1, ns_per_particle_step=90.0, semi_major_error=0.001,
+                         energy_ratio=7.0))
     study = Study(tmp_path, {"kind": "accuracy", "settings": {}}, pd.DataFrame(rows))
     report = accuracy_report(study)
     order = report.convergence.set_index("case").loc["elliptical_drop"]
@@ -135,6 +139,8 @@ def test_accuracy_report_on_known_rows(tmp_path) -> None:
     assert report.no_effect["difference"].iloc[0] == pytest.approx(1e-7)
     blown = report.summary[report.summary["knob"] == "cfl"].iloc[0]
     assert blown["status"] == "non_finite" and not blown["pareto"]
+    gained = report.summary[report.summary["knob"] == "alpha"].iloc[0]
+    assert gained["status"] == "energy_gain" and not gained["pareto"]
     assert set(report.summary.loc[report.summary["pareto"], "value"]) == {"0.04", "0.02", "0.01"}
     cheapest = report.cheapest[report.cheapest["case"] == "elliptical_drop"].set_index("error_at_most")
     assert cheapest.loc[0.02, "configuration"] == "wcsph h=0.01" and cheapest.loc[0.005, "configuration"] == "none"
