@@ -153,6 +153,11 @@ def plan_configurations(driver: Driver, preset: AccuracyPreset, cases: tuple[str
         configurations += [Configuration("elliptical_drop", with_params(drop, h=h), "h", f"{h:g}",
                                          picture="elliptical_drop" if h == min(preset.drop_hs) else None)
                            for h in preset.drop_hs]
+        # The drop stretches its lattice 3.8x along y, to h/dy = 1.34 at h/dx 2.6: its area then
+        # grows 9% (measured at dx 0.05 and 0.025); more neighbours keep it (0.4% at h/dx 4).
+        configurations.append(Configuration("elliptical_drop", with_params(drop, h=preset.drop_hs[1],
+                                                                           spacing_factor=4.0),
+                                            "spacing_factor", "4"))
     if "energy" in cases:
         conservative = with_effects(with_params(drop, h=preset.drop_hs[1]), ("pressure",))
         configurations += [Configuration("energy", with_params(conservative, cfl=c), "cfl", f"{c:g}")

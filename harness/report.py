@@ -335,7 +335,9 @@ def accuracy_section(study: Study, result: AccuracyReport) -> str:
               "\n`energy_ratio`: the dam break's kinetic + gravitational energy at the end over its start; above "
               "1.05 the row's status is `energy_gain`, a blow-up no NaN shows, kept off the Pareto front. "
               "`kinetic_final`: the still tank's kinetic energy left; `area_error`: the drop's area (convex "
-              "hull) over its start, minus 1."]
+              "hull) over its start, minus 1. The drop stretches its particle lattice 3.8x along y, to about "
+              "1.3 spacings per h at h/dx 2.6, where the SPH divergence misses the stretch and the area grows; "
+              "more neighbours (h/dx 4) keep it."]
     lines += ["\n### The cheapest configuration under an error level\n", _table(result.cheapest)]
     if not result.convergence.empty:
         lines += ["\n### Observed order of the error in h (Theil-Sen, 95% interval; `(self)`: against the finest "

@@ -374,7 +374,12 @@ def test_accuracy_study_end_to_end(tmp_path: Path, harness) -> None:
     runs = pd.read_csv(folder / "runs.csv")
     assert set(runs["case"]) == {"elliptical_drop", "energy"} and (runs["status"] == "ok").all()
     drop = runs[runs["case"] == "elliptical_drop"].sort_values("h")
-    assert list(drop["knob"].unique()) == ["h"] and len(drop) == 3
+    more_neighbours = drop[drop["knob"] == "spacing_factor"]
+    drop = drop[drop["knob"] == "h"]
+    assert len(drop) == 3 and len(more_neighbours) == 1
+    # At h/dx 2.6 the stretched drop's area grows ~9%; at h/dx 4 (same h) it stays within ~1%.
+    same_h = drop.loc[drop["h"] == more_neighbours["h"].iloc[0], "area_error"]
+    assert abs(more_neighbours["area_error"].iloc[0]) < 0.5 * abs(same_h.iloc[0])
     assert drop["semi_major_error"].abs().iloc[0] < 0.01, "the finest drop within 1% of the ODE"
     assert (drop["time_to_solution"] > 0).all() and drop["time_to_solution"].iloc[0] > drop["time_to_solution"].iloc[-1]
     assert runs.loc[runs["case"] == "energy", "energy_drift_per_time"].abs().max() < 0.05
