@@ -124,11 +124,12 @@ bench: system $(VENV_STAMP) all bin/sph-bench
 	$(VENV)/bin/python -m harness bench -- $(BENCH_FLAGS)
 
 # What accuracy costs in time: every case and knob to its physical time, a
-# study folder results/accuracy-<UTC time>/ (ACCURACY=quick, a few minutes, or
-# ACCURACY=full).
+# study folder results/accuracy-<UTC time>/ (ACCURACY=quick, about 5-12
+# minutes, or ACCURACY=full), then the report redrawn from the newest studies.
 accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg
 	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY)
+	$(VENV)/bin/python -m harness report
 
 # reports/ from the newest studies in results/ (the committed reference set
 # on a fresh clone); nothing is rerun.
