@@ -84,7 +84,8 @@ class AccuracyPreset:
 
 
 ACCURACY_PRESETS = {
-    "quick": AccuracyPreset("3-4 resolutions per case at small n, 5 repetitions (about 4 minutes)", 5,
+    "quick": AccuracyPreset("3-4 resolutions per case at small n, 5 repetitions (4 minutes on a 2-core EPYC VM, "
+                            "11 on a 2-core 2.0 GHz Xeon)", 5,
                             (0.05, 0.035, 0.025, 0.018), (0.08, 0.052, 0.037, 0.026), (0.08, 0.05, 0.035),
                             (0.2, 0.13, 0.065)),
     "full": AccuracyPreset("4 resolutions per case up to dx = 0.005, 5 repetitions (about an hour)", 5,

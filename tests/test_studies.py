@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from harness.accuracy_study import ACCURACY_PRESETS, CASES, plan_configurations
 from harness.build import REPO_ROOT
 from harness.study import RUN_COLUMNS, load_study
 from harness.sweep import steps_for
@@ -408,6 +409,25 @@ def test_an_unstable_configuration_is_a_row(tmp_path: Path, binaries, flag_table
     row, _ = run_configuration(Configuration("dam_break", scene, "dt", "5e-3"), Driver.load(binaries["float"]), 0, config)
     assert row["status"] in ("escaped", "non_finite") and row["failed_step"] > 0
     assert "front_rms" not in row
+
+
+@pytest.mark.parametrize("preset", sorted(ACCURACY_PRESETS))
+def test_accuracy_presets_plan_every_case_and_knob(drivers, preset: str) -> None:
+    """Each preset (full included, which no test runs) plans at least 3 resolutions per case and
+    scheme, every knob of the issue, and one picture of each kind."""
+    configurations = plan_configurations(drivers["float"], ACCURACY_PRESETS[preset], CASES)
+    resolutions: dict[tuple[str, str], int] = {}
+    for configuration in configurations:
+        if configuration.knob == "h":
+            key = (configuration.case, configuration.scene.scheme)
+            resolutions[key] = resolutions.get(key, 0) + 1
+    assert resolutions.keys() == {("dam_break", "reference"), ("dam_break", "wcsph"), ("still_tank", "wcsph"),
+                                  ("elliptical_drop", "wcsph")}
+    assert min(resolutions.values()) >= 3
+    assert {c.knob for c in configurations} == {"h", "spacing_factor", "dt", "cfl", "alpha", "delta", "walls",
+                                                "precision", "variant", "sort_every"}
+    assert sorted(c.picture for c in configurations if c.picture) == ["dam_break-reference", "dam_break-wcsph",
+                                                                      "elliptical_drop"]
 
 
 @pytest.mark.parametrize("args, words", [
