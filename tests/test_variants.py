@@ -110,25 +110,28 @@ def test_one_particle(sph, tmp_path: Path, states, variant: str) -> None:
     assert forces["ax"][0] == 0 and forces["ay"][0] == pytest.approx(-9.8)
 
 
-# (fill flags, physics flags) of layouts that stress the bins. The fill is
-# made once in float and read by both builds, so that both see the same bits
-# (at x = 1000 a float ulp is 6e-5, 1e-3 h: rounding a double fill would
-# swamp the comparison).
+# (fill flags, physics flags, status after 20 steps) of layouts that stress
+# the bins. The fill is made once in float and read by both builds, so that
+# both see the same bits (at x = 1000 a float ulp is 6e-5, 1e-3 h: rounding a
+# double fill would swamp the comparison).
 HARD_LAYOUTS = {
-    # 400 particles within one h x h square: one bin holds them all.
-    "all-in-one-bin": (["--box", "0.4,0.4,0.45,0.45", "--spacing-factor", "20"], []),
+    # 400 particles within one h x h square: one bin holds them all. The
+    # reference scheme at h/dx = 20 (stable only near 1.3) gains energy: by
+    # step 16 kinetic + gravitational energy is 96 from a start of 18
+    # (measured), past the guard's 2 x 18 + the Mach-0.1 allowance of 22.
+    "all-in-one-bin": (["--box", "0.4,0.4,0.45,0.45", "--spacing-factor", "20"], [], "energy_growth"),
     # Far from the unit box, walls off.
-    "far-outside-the-box": (["--circle", "1000,-1000,0.2"], ["--effects", "pressure,viscosity"]),
+    "far-outside-the-box": (["--circle", "1000,-1000,0.2"], ["--effects", "pressure,viscosity"], "ok"),
     # h larger than the box: every particle sees every other.
-    "h-larger-than-the-box": (["--box", "0,0,1,1", "--spacing-factor", "20"], ["-s", "2"]),
+    "h-larger-than-the-box": (["--box", "0,0,1,1", "--spacing-factor", "20"], ["-s", "2"], "ok"),
     # One row of particles: a degenerate bounding box.
-    "one-row": (["--box", "0,0.5,1,0.51"], []),
+    "one-row": (["--box", "0,0.5,1,0.51"], [], "ok"),
 }
 
 
 @pytest.mark.parametrize("layout", HARD_LAYOUTS)
 def test_hard_layouts(sph, tmp_path: Path, variant: str, layout: str, oracle: str) -> None:
-    fill, physics = HARD_LAYOUTS[layout]
+    fill, physics, status = HARD_LAYOUTS[layout]
     start = tmp_path / "start.npy"
     made = sph(*fill, *physics, "--init-only", "--out", start)
     assert made.returncode == 0, made.stderr
@@ -136,7 +139,11 @@ def test_hard_layouts(sph, tmp_path: Path, variant: str, layout: str, oracle: st
     assert compare_forces(sph, tmp_path, args, variant, oracle).within_tolerance
     final = tmp_path / "final.npy"
     run = sph(*args, "--variant", variant, "--steps", "20", "--out", final)
-    assert run.returncode == 0 and run.result["status"] == "ok", run.stderr
+    assert run.result["status"] == status, run.stderr
+    if status != "ok":
+        assert run.returncode == 3 and run.result["failed_step"] == 16 and not final.exists()
+        return
+    assert run.returncode == 0, run.stderr
     particles = load_particles(final)
     assert len(particles) == made.result["n"] == run.result["n"]
     assert all(np.all(np.isfinite(particles[field])) for field in ("x", "y", "vx", "vy", "rho"))

@@ -1,5 +1,6 @@
 #include "bins.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -52,7 +53,16 @@ static void choose_geometry(sph_bins *b, const sph_state *s)
     double width = fmax(2 * s->params.h * (1 + WIDTH_MARGIN),
                         sqrt(length[0] * length[1] / (double)s->n));
     int nx = bins_along(length[0], width), ny = bins_along(length[1], width);
-    while ((double)nx * (double)ny > (double)s->n) {
+    /* Each pass widens the bins by at least 6%, so a finite extent (the
+     * readers keep every coordinate within SPH_VALUE_LIMIT) settles within
+     * a few hundred passes; the bound only keeps a non-finite one from
+     * looping, which then gets a single bin. */
+    for (int pass = 0; (double)nx * (double)ny > (double)s->n; ++pass) {
+        if (pass == 2000 || !isfinite(width)) {
+            nx = ny = 1;
+            width = isfinite(width) ? width : DBL_MAX;
+            break;
+        }
         width *= 1.0625 * sqrt((double)nx * (double)ny / (double)s->n);
         nx = bins_along(length[0], width);
         ny = bins_along(length[1], width);

@@ -104,4 +104,8 @@ void sph_normalize_mass(sph_state *s, const sph_variant *variant, void *workspac
         rho2_sum += rho * rho;
     }
     s->mass = (real)(s->params.rho0 * rho_sum / rho2_sum);
+    /* The summation density is linear in m: the state's densities are those
+     * of its mass (the initial frame shows them; the energy guard reads them). */
+    for (size_t i = 0; i < s->n; ++i)
+        s->particles[i].rho *= s->mass;
 }

@@ -31,7 +31,8 @@ sph_state *sph_fill_regions(const sph_region *regions, size_t count, double spac
 
 /* With m = 1 compute densities (with the variant's own density), then
  *   m = rho0 sum(rho) / sum(rho^2),
- * the mass that makes the densities closest to rho0 in least squares. */
+ * the mass that makes the densities closest to rho0 in least squares; the
+ * densities are then those of that mass. */
 void sph_normalize_mass(sph_state *s, const sph_variant *variant, void *workspace);
 
 #endif

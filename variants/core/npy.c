@@ -1,10 +1,14 @@
 #include "npy.h"
 
 #include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
+#include <math.h>
 #include <libgen.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
@@ -33,10 +37,20 @@ static int atomic_open(atomic_file *f, const char *path, char err[SPH_ERROR_SIZE
         snprintf(err, SPH_ERROR_SIZE, "out of memory opening %s", path);
         return -1;
     }
-    sprintf(f->temp_path, "%s.tmp.%ld", path, (long)getpid());
-    f->fp = fopen(f->temp_path, "wb");
+    /* PATH's folder, then a short name of our own, so that a name near
+     * NAME_MAX still gets a temporary beside it. */
+    static unsigned counter;
+    const char *slash = strrchr(path, '/');
+    const int folder_length = slash ? (int)(slash - path + 1) : 0;
+    sprintf(f->temp_path, "%.*s.sph.tmp.%ld.%u", folder_length, path, (long)getpid(), counter++);
+    const int fd = open(f->temp_path, O_WRONLY | O_CREAT | O_EXCL, 0666);
+    f->fp = fd >= 0 ? fdopen(fd, "wb") : NULL;
     if (!f->fp) {
         snprintf(err, SPH_ERROR_SIZE, "cannot write %s: %s", path, strerror(errno));
+        if (fd >= 0) {
+            close(fd);
+            remove(f->temp_path);
+        }
         return -1;
     }
     return 0;
@@ -59,6 +73,16 @@ static int atomic_commit(atomic_file *f, char err[SPH_ERROR_SIZE])
     int failed = ferror(f->fp) != 0;
     failed |= fclose(f->fp) != 0;
     f->fp = NULL;
+    struct stat there;
+    if (!failed && lstat(f->final_path, &there) == 0 && !S_ISREG(there.st_mode)) {
+        snprintf(err, SPH_ERROR_SIZE, "cannot write %s: it is not a regular file, and it is "
+                 "not replaced", f->final_path);
+        remove(f->temp_path);
+        free(f->final_path);
+        free(f->temp_path);
+        f->final_path = f->temp_path = NULL;
+        return -1;
+    }
     if (!failed && rename(f->temp_path, f->final_path) == 0) {
         free(f->final_path);
         free(f->temp_path);
@@ -75,6 +99,26 @@ static int atomic_commit(atomic_file *f, char err[SPH_ERROR_SIZE])
 
 int sph_check_writable(const char *path, char err[SPH_ERROR_SIZE])
 {
+    if (path[0] == '\0' || path[strlen(path) - 1] == '/') {
+        snprintf(err, SPH_ERROR_SIZE, "cannot write '%s': an output needs a file name", path);
+        return -1;
+    }
+    struct stat there;
+    if (lstat(path, &there) == 0 && !S_ISREG(there.st_mode)) {
+        snprintf(err, SPH_ERROR_SIZE,
+                 "cannot write %s: it is %s, not a regular file, and outputs replace only "
+                 "regular files",
+                 path, S_ISDIR(there.st_mode) ? "a folder" : S_ISLNK(there.st_mode) ? "a symbolic link"
+                                                            : "a device, FIFO or socket");
+        return -1;
+    }
+    const char *base = strrchr(path, '/');
+    base = base ? base + 1 : path;
+    if (strlen(base) > NAME_MAX) {
+        snprintf(err, SPH_ERROR_SIZE, "cannot write %.64s...: its name has %zu characters, "
+                 "more than the %d a file name may have", path, strlen(base), NAME_MAX);
+        return -1;
+    }
     char *copy = strdup(path);
     if (!copy) {
         snprintf(err, SPH_ERROR_SIZE, "out of memory");
@@ -475,15 +519,29 @@ static int unpack_particles(const unsigned char *data, const npy_layout *layout,
             break;
         }
         seen[id] = 1;
+        static const char *const names[5] = {"x", "y", "vx", "vy", "rho"};
         double values[5];
-        for (int field = 0; field < 5; ++field) {
+        for (int field = 0; field < 5 && status == 0; ++field) {
             values[field] = get_float(in + 4 + (size_t)field * layout->float_size,
                                       layout->float_size);
-            if (!isfinite(values[field])) {
-                snprintf(err, SPH_ERROR_SIZE, "%s: particle %u has a non-finite value", path, id);
+            /* Checked as the build will hold it: a <f8 1e39 is inf in float. */
+            const double held = (double)(real)values[field];
+            if (!isfinite(held)) {
+                snprintf(err, SPH_ERROR_SIZE, "%s: particle %u has %s = %g, %s", path, id,
+                         names[field], values[field],
+                         isfinite(values[field]) ? "beyond the range of " SPH_PRECISION
+                                                 : "a non-finite value");
+                status = -1;
+            } else if (fabs(held) > SPH_VALUE_LIMIT) {
+                snprintf(err, SPH_ERROR_SIZE,
+                         "%s: particle %u has %s = %g, beyond the limit of +-%g on a particle's "
+                         "values",
+                         path, id, names[field], values[field], SPH_VALUE_LIMIT);
                 status = -1;
             }
         }
+        if (status != 0)
+            break;
         sph_particle *p = &s->particles[id];
         p->id = id;
         p->x = (real)values[0];

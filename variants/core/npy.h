@@ -10,6 +10,10 @@
 #include "state.h"
 
 #define SPH_ERROR_SIZE 512
+/* The largest magnitude a particle file's x, y, vx, vy or rho may have: far
+ * beyond any physical scene, and far enough inside the float range that
+ * extents, squares of speeds and bin counts stay finite. */
+#define SPH_VALUE_LIMIT 1e30
 
 /* Reads a 1-D particle file (either float width is accepted and converted
  * to real). Ids must be a permutation of 0..n-1; the particles are placed in
@@ -36,8 +40,11 @@ int sph_frames_commit(sph_frames_writer *w, char err[SPH_ERROR_SIZE]);
 /* Removes the temporary file (for a run that failed). */
 void sph_frames_abort(sph_frames_writer *w);
 
-/* Whether a file could be created at path (its folder exists and is
- * writable); checked before a run so that it does not fail at the end. */
+/* Whether a file could be created at path: a file name (not "" or a
+ * folder), nothing but a regular file there already (a device node, FIFO,
+ * symbolic link or folder is never replaced), a name that fits NAME_MAX,
+ * and a folder that exists and is writable; checked before a run so that
+ * it does not fail at the end. */
 int sph_check_writable(const char *path, char err[SPH_ERROR_SIZE]);
 
 #endif

@@ -3,10 +3,12 @@
  * observables). This file holds the set-up, the timed step loop and the exit
  * codes; the flags are one table in options.c, the JSON line is record.c.
  * Messages and progress go to stderr. */
+#include <math.h>
 #include <omp.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <unistd.h>
 
 #include "core/effects.h"
@@ -64,13 +66,45 @@ static sph_state *initial_state(const sph_options *o)
     return s;
 }
 
+/* PATH with its folder resolved (symbolic links and .. followed), so that
+ * two spellings of one file compare equal; NULL when the folder is missing. */
+static char *resolved_path(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    char *folder = slash ? strndup(path, (size_t)(slash - path) + 1) : strdup(".");
+    char *real_folder = folder ? realpath(folder, NULL) : NULL;
+    free(folder);
+    if (!real_folder)
+        return NULL;
+    const char *base = slash ? slash + 1 : path;
+    char *joined = malloc(strlen(real_folder) + strlen(base) + 2);
+    if (joined)
+        sprintf(joined, "%s/%s", real_folder, base);
+    free(real_folder);
+    return joined;
+}
+
+/* Every output can be written, and no two outputs are one file. */
 static void check_outputs(const sph_options *o)
 {
     const char *paths[] = {o->out, o->frames_path, o->forces_path};
+    const char *names[] = {"--out", "--frames", "--forces-out"};
+    enum { OUTPUTS = sizeof paths / sizeof paths[0] };
     char err[SPH_ERROR_SIZE];
-    for (size_t i = 0; i < sizeof paths / sizeof paths[0]; ++i)
-        if (paths[i] && sph_check_writable(paths[i], err) != 0)
+    char *resolved[OUTPUTS] = {NULL};
+    for (size_t i = 0; i < OUTPUTS; ++i) {
+        if (!paths[i])
+            continue;
+        if (sph_check_writable(paths[i], err) != 0)
             fail("%s", err);
+        resolved[i] = resolved_path(paths[i]);
+        for (size_t j = 0; j < i; ++j)
+            if (resolved[i] && resolved[j] && strcmp(resolved[i], resolved[j]) == 0)
+                fail("%s and %s are both %s; each output needs its own file", names[j], names[i],
+                     paths[i]);
+    }
+    for (size_t i = 0; i < OUTPUTS; ++i)
+        free(resolved[i]);
 }
 
 /* With walls every fluid particle starts inside the box; with boundary
@@ -130,6 +164,43 @@ static void set_up_wcsph(sph_state *s, const sph_options *o)
             fail("out of memory (or past 32-bit ids) adding the boundary particles");
         sph_hydrostatic_density(s, column.top, (uint32_t)s->fluid_count);
     }
+}
+
+/* A fixed dt beyond the explicit scheme's limits: a wave (c = c0 under
+ * wcsph, sqrt(k) under the reference's p = k (rho - rho0)) or the fastest
+ * particle crossing more than the smoothing length h/2 in one step. A
+ * warning, not a stop: the run then usually ends at the energy guard or the
+ * escape check, and a user probing the limit sees it coming. */
+static void warn_beyond_courant(const sph_state *s)
+{
+    if (s->params.cfl > 0)
+        return;
+    const double l = s->params.h / 2, dt = s->params.dt;
+    if (s->effects & SPH_PRESSURE) {
+        const int wcsph = s->params.scheme == SPH_SCHEME_WCSPH;
+        const double c = wcsph ? s->params.c0 : sqrt(s->params.k);
+        if (c * dt > l)
+            fprintf(stderr,
+                    "sph: warning: dt = %g is beyond the acoustic limit: c dt / (h/2) = %.3g > 1 "
+                    "(c = %s = %g); expect a blow-up; use --dt %.3g or less%s\n",
+                    dt, c * dt / l, wcsph ? "c0" : "sqrt(k)", c, 0.25 * l / c,
+                    wcsph ? " or --cfl 0.2" : "");
+    }
+    const sph_particle *fastest = &s->particles[0];
+    double speed = 0;
+    for (size_t i = 0; i < s->n; ++i) {
+        const sph_particle *p = &s->particles[i];
+        const double v = sqrt((double)p->vx * p->vx + (double)p->vy * p->vy);
+        if (p->id < s->fluid_count && v > speed) {
+            speed = v;
+            fastest = p;
+        }
+    }
+    if (speed * dt > l)
+        fprintf(stderr,
+                "sph: warning: particle %u moves %.3g smoothing lengths (h/2) in one step of dt = "
+                "%g; it can pass through its neighbours and the walls\n",
+                fastest->id, speed * dt / l, dt);
 }
 
 /* ---- the step loop ---- */
@@ -322,6 +393,59 @@ static int frame_due(run_clock *clock, const sph_options *o, long long step, dou
     return 1;
 }
 
+/* The energy guard (--energy-limit F): every ENERGY_CHECK_EVERY steps and
+ * at the last, the total energy (sph_guard_energy; gravitational energy from
+ * the floor of the box, or from the lowest particle without walls) must
+ * stay below F E0 + M (c/10)^2 / 2: F times that of the initial state, plus,
+ * with pressure on, the kinetic energy of the whole fluid moving at Mach 0.1
+ * (c = c0, or sqrt(k) for the reference's p = k (rho - rho0)), the speed a
+ * weakly compressible scheme assumes it stays below. That allowance covers
+ * energy no sum counts: the reference scheme's summation density falls short
+ * at a free surface and sets a fluid at rest moving (blob.toml). Off when F
+ * is 0 or the bound is 0 (no energy, no pressure). Outside the timers: an
+ * O(n) sum, with a pow per particle under wcsph. */
+enum { ENERGY_CHECK_EVERY = 16 };
+
+typedef struct energy_guard {
+    double limit, floor_y, bound;
+} energy_guard;
+
+static energy_guard energy_guard_of(const sph_state *s, double limit)
+{
+    energy_guard guard = {.limit = limit, .floor_y = SPH_BOX_MIN};
+    if (!(s->effects & (SPH_WALLS | SPH_BOUNDARY_PARTICLES))) {
+        guard.floor_y = INFINITY;
+        for (size_t i = 0; i < s->n; ++i)
+            if (s->particles[i].id < s->fluid_count)
+                guard.floor_y = fmin(guard.floor_y, s->particles[i].y);
+    }
+    if (limit > 0) {
+        const int wcsph = s->params.scheme == SPH_SCHEME_WCSPH;
+        const double c = (s->effects & SPH_PRESSURE) ? (wcsph ? s->params.c0 : sqrt(s->params.k)) : 0;
+        const double mach_speed = 0.1 * c;
+        guard.bound = limit * sph_guard_energy(s, guard.floor_y) +
+                      0.5 * (double)s->mass * (double)s->fluid_count * mach_speed * mach_speed;
+    }
+    return guard;
+}
+
+static sph_stability check_energy(const energy_guard *guard, const sph_state *s, long long step,
+                                  int last, uint32_t *failed_particle)
+{
+    if (!(guard->bound > 0) || (step % ENERGY_CHECK_EVERY != 0 && !last))
+        return SPH_STABLE;
+    const double energy = sph_guard_energy(s, guard->floor_y);
+    if (!isfinite(energy)) {
+        *failed_particle = sph_fastest_particle(s);
+        return SPH_NON_FINITE;
+    }
+    if (energy > guard->bound) {
+        *failed_particle = sph_fastest_particle(s);
+        return SPH_ENERGY_GROWTH;
+    }
+    return SPH_STABLE;
+}
+
 /* o->warmup untimed steps, then the timed ones (o->steps, or until --time);
  * frames are written outside the timers. */
 static sph_run_result run_steps(const simulation *sim, const sph_options *o, run_clock *clock,
@@ -333,6 +457,7 @@ static sph_run_result run_steps(const simulation *sim, const sph_options *o, run
     char err[SPH_ERROR_SIZE];
     sph_phase_seconds warmup = {0};
     dt_log dts = {0};
+    energy_guard guard = energy_guard_of(sim->s, o->energy_limit);
     r.timed_pairs_start = sim->s->pairs;
     for (long long step = 1; !run_finished(clock, sim->s, step - 1); ++step) {
         const int timed = step > o->warmup;
@@ -341,6 +466,9 @@ static sph_run_result run_steps(const simulation *sim, const sph_options *o, run
         double landing = -1;
         r.stability = one_step(sim, o, clock, step, snapshot, timed ? &r.phases : &warmup,
                                &landing, &dts, &r.failed_particle);
+        if (r.stability == SPH_STABLE)
+            r.stability = check_energy(&guard, sim->s, step, run_finished(clock, sim->s, step),
+                                       &r.failed_particle);
         if (r.stability != SPH_STABLE) {
             r.failed_step = step;
             break;
@@ -361,8 +489,48 @@ static sph_run_result run_steps(const simulation *sim, const sph_options *o, run
     return r;
 }
 
+/* The JSON line of a run that stopped, and its reason on stderr. */
+static int stop_unstable(const simulation *sim, const sph_run_config *config,
+                         const sph_run_result *r, const char *detail)
+{
+    static const char *const reasons[] = {
+        [SPH_NON_FINITE] = "non-finite value",
+        [SPH_ESCAPED] = "particle outside the box",
+        [SPH_DT_COLLAPSE] = "the adaptive time step collapsed",
+        [SPH_ENERGY_GROWTH] = "the total energy grew past its limit",
+    };
+    sph_print_record(stdout, sim->variant, config, sim->s, r);
+    fprintf(stderr, "sph: unstable: %s at step %lld, particle %u%s\n", reasons[r->stability],
+            r->failed_step, r->failed_particle, detail);
+    return EXIT_UNSTABLE;
+}
+
+/* A state every later number of the JSON line can be made from: a finite,
+ * positive mass, finite particles and finite observables. SPH_STABLE, or
+ * the problem with *detail saying which. */
+static sph_stability check_state(const sph_state *s, uint32_t *particle, const char **detail)
+{
+    *detail = "";
+    if (!(isfinite((double)s->mass) && s->mass > 0)) {
+        *particle = 0;
+        *detail = " (the particle mass is not a finite positive number: h, rho0 or --mass "
+                  "out of range)";
+        return SPH_NON_FINITE;
+    }
+    const sph_stability stability = sph_check_stability(s, particle);
+    if (stability != SPH_STABLE)
+        return stability;
+    const sph_observables observed = sph_observe(s);
+    if (!sph_observables_finite(&observed)) {
+        *particle = sph_fastest_particle(s);
+        *detail = " (an energy, momentum or centre of mass is beyond the range of numbers)";
+        return SPH_NON_FINITE;
+    }
+    return SPH_STABLE;
+}
+
 /* --init-only: the densities of the initial state (the reference's by
- * summation; the wcsph's are set already), written; no steps. */
+ * summation; the wcsph's are set already), checked, written; no steps. */
 static int run_init_only(const simulation *sim, const sph_options *o,
                          const sph_run_config *config)
 {
@@ -371,6 +539,10 @@ static int run_init_only(const simulation *sim, const sph_options *o,
         sph_compute_density(sim->variant, sim->s, sim->workspace);
     sph_run_result r = {.fixed_dt = o->params.dt};
     r.timed_pairs_start = sim->s->pairs;
+    const char *detail;
+    r.stability = check_state(sim->s, &r.failed_particle, &detail);
+    if (r.stability != SPH_STABLE)
+        return stop_unstable(sim, config, &r, detail);
     if (o->out && sph_write_particles(o->out, sim->s, err) != 0)
         fail("%s", err);
     sph_print_record(stdout, sim->variant, config, sim->s, &r);
@@ -394,23 +566,26 @@ static int run_simulation(const simulation *sim, const sph_options *o,
         }
     }
     sph_force_snapshot snapshot = {0};
-    const sph_run_result r = run_steps(sim, o, &clock, frames, o->forces_path ? &snapshot : NULL);
+    sph_run_result r = run_steps(sim, o, &clock, frames, o->forces_path ? &snapshot : NULL);
+    char detail[160] = "";
+    if (r.stability == SPH_DT_COLLAPSE)
+        snprintf(detail, sizeof detail, " (dt below %g of the first step's %g)",
+                 SPH_DT_COLLAPSE_RATIO, clock.first_cfl_dt);
+    if (r.stability == SPH_ENERGY_GROWTH)
+        snprintf(detail, sizeof detail,
+                 " (above %g times its start plus the fluid's kinetic energy at Mach 0.1; "
+                 "--energy-limit)",
+                 o->energy_limit);
+    if (r.stability == SPH_STABLE) {
+        const char *state_detail;
+        r.stability = check_state(sim->s, &r.failed_particle, &state_detail);
+        r.failed_step = r.warmup_done + r.steps_done;
+        snprintf(detail, sizeof detail, "%s", state_detail);
+    }
     if (r.stability != SPH_STABLE) {
-        static const char *const reasons[] = {
-            [SPH_NON_FINITE] = "non-finite value",
-            [SPH_ESCAPED] = "particle outside the box",
-            [SPH_DT_COLLAPSE] = "the adaptive time step collapsed",
-        };
         sph_frames_abort(frames);
         sph_snapshot_free(&snapshot);
-        sph_print_record(stdout, sim->variant, config, sim->s, &r);
-        fprintf(stderr, "sph: unstable: %s at step %lld, particle %u", reasons[r.stability],
-                r.failed_step, r.failed_particle);
-        if (r.stability == SPH_DT_COLLAPSE)
-            fprintf(stderr, " (dt below %g of the first step's %g)", SPH_DT_COLLAPSE_RATIO,
-                    clock.first_cfl_dt);
-        fputc('\n', stderr);
-        return EXIT_UNSTABLE;
+        return stop_unstable(sim, config, &r, detail);
     }
     if (frames && sph_frames_commit(frames, err) != 0)
         fail("%s", err);
@@ -462,8 +637,17 @@ int main(int argc, char **argv)
             sph_normalize_mass(sim.s, variant, sim.workspace);
     }
 
-    const int status = o.init_only ? run_init_only(&sim, &o, &config)
-                                   : run_simulation(&sim, &o, &config);
+    int status;
+    if (!o.init_only && !(isfinite((double)sim.s->mass) && sim.s->mass > 0)) {
+        sph_run_result r = {.fixed_dt = o.params.dt, .stability = SPH_NON_FINITE};
+        const char *detail;
+        check_state(sim.s, &r.failed_particle, &detail);
+        status = stop_unstable(&sim, &config, &r, detail);
+    } else {
+        if (!o.init_only)
+            warn_beyond_courant(sim.s);
+        status = o.init_only ? run_init_only(&sim, &o, &config) : run_simulation(&sim, &o, &config);
+    }
     sph_variant_destroy(variant, sim.workspace);
     sph_state_free(sim.s);
     sph_options_free(&o);

@@ -102,6 +102,10 @@ static const flag flags[] = {
      "T/FRAMES"},
     {NULL, "--warmup", NULL, FLAG_NON_NEGATIVE_COUNT, "W", AT(warmup), "0", NULL,
      "untimed steps before the timed ones"},
+    {NULL, "--energy-limit", NULL, FLAG_NON_NEGATIVE_REAL, "F", AT(energy_limit), "2",
+     "run.energy_limit",
+     "stop (exit 3, energy_growth) when kinetic + gravitational + elastic energy passes F "
+     "times its start, checked every 16 steps; 0: off"},
     {"initial state (without --in, --box or --circle: the reference dam break)", "--in", NULL,
      FLAG_TEXT, "FILE.npy", AT(in), NULL, NULL,
      "read particles (id <u4, x y vx vy rho as <f4 or <f8; ids 0..n-1; wcsph starts from "
@@ -340,8 +344,15 @@ static int check_combination(sph_options *o, const unsigned char *given,
     if (o->time_end > 0 && o->warmup)
         return failure(err, "--warmup counts steps and --time simulated time; with --time "
                             "leave out --warmup");
-    if (o->threads > INT_MAX)
-        return failure(err, "--threads %lld is too large", o->threads);
+    if (o->threads > SPH_MAX_THREADS)
+        return failure(err, "--threads %lld is more than the %d threads a run may use",
+                       o->threads, SPH_MAX_THREADS);
+    if (o->energy_limit > 0 && o->energy_limit <= 1)
+        return failure(err, "--energy-limit must be above 1 (or 0: off), got %g",
+                       o->energy_limit);
+    if (o->init_only && (o->frames_path || o->forces_path))
+        return failure(err, "--init-only writes only --out; --frames and --forces-out need "
+                            "steps (--steps 1 gives the initial frame and forces)");
     if (!o->steps && o->time_end == 0) {
         if (o->frames > LLONG_MAX / o->steps_per_frame)
             return failure(err, "%lld frames (-F) of %lld steps (-f) is too many steps",
@@ -455,8 +466,8 @@ void sph_print_help(FILE *out)
     fputs("  walls and boundary_particles are two kinds of wall: one at a time.\n", out);
     sph_options_free(&defaults);
     fputs("\nExit status: 0 ok; 1 bad input (one line on stderr); 3 the run went unstable (the\n"
-          "JSON line names the problem -- non_finite, escaped or dt_collapse -- the step and\n"
-          "the particle id).\n"
+          "JSON line names the problem -- non_finite, escaped, dt_collapse or energy_growth --\n"
+          "the step and the particle id).\n"
           "JSON keys: variant parallel precision scheme n boundary_particles steps threads dt\n"
           "dt_min dt_median dt_max cfl h rho0 k mu g c0 alpha delta mass effects\n"
           "warmup_steps seconds phases{prepare,density,accel,integrate} ns_per_particle_step\n"

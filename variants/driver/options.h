@@ -12,6 +12,10 @@
 #include "core/npy.h"
 #include "core/params.h"
 
+/* The most OpenMP threads a run may ask for: libgomp overflows its stack or
+ * runs out of memory long before INT_MAX (measured: 100000 segfaults). */
+#define SPH_MAX_THREADS 1024
+
 typedef struct sph_options {
     sph_params params;
     long long frames, steps_per_frame, steps, warmup;
@@ -20,6 +24,7 @@ typedef struct sph_options {
     size_t region_count;
     double spacing_factor, mass; /* mass 0: normalise (reference) or rho0 dx^2 (wcsph) */
     double time_end;             /* --time: simulated time to run to; 0: run --steps */
+    double energy_limit;         /* stop when the total energy passes this times its start; 0: off */
     unsigned effects;
     long long threads, sort_every;
     int init_only;
