@@ -14,7 +14,7 @@ import pandas as pd
 
 from harness.compare import force_errors, max_position_error
 from harness.driver import Driver
-from harness.errors import HarnessInputError, check_positive
+from harness.errors import HarnessInputError, check_timeout
 from harness.particles import load_particles
 from harness.scene import Scene, load_scene
 
@@ -23,7 +23,7 @@ def check_scene(scene_path: Path, binaries: dict[str, Path], variants: tuple[str
                 timeout: float = 3600.0) -> pd.DataFrame:
     if steps < 1:
         raise HarnessInputError(f"--steps must be >= 1, got {steps}")
-    check_positive(("--timeout", timeout))
+    check_timeout(timeout)
     driver, oracle_driver = Driver.load(binaries["float"]), Driver.load(binaries["double"])
     scene = load_scene(Path(scene_path), driver.flags)
     variants = variants or driver.registry.names

@@ -24,7 +24,7 @@ from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.check import check_scene
 from harness.driver import Driver, RunError
 from harness.effects import DEFAULT_SCENES, EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
-from harness.errors import HarnessInputError, check_positive
+from harness.errors import HarnessInputError, check_timeout
 from harness.fit import DEFAULT_MIN_N, fit_variants
 from harness.provenance import physical_cores
 from harness.report import write_report
@@ -227,7 +227,7 @@ def _add_driver_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_command(args: argparse.Namespace) -> int:
-    check_positive(("--timeout", args.timeout))
+    check_timeout(args.timeout)
     record = run_scene(
         args.scene,
         _binary(args),
@@ -328,7 +328,7 @@ def _effects_command(args: argparse.Namespace) -> int:
 
 
 def _accuracy_command(args: argparse.Namespace) -> int:
-    check_positive(("--timeout", args.timeout))
+    check_timeout(args.timeout)
     config = AccuracyConfig(binaries=ensure_built(REPO_ROOT), results_dir=args.results_dir, preset=args.preset,
                             cases=args.cases, repetitions=args.repetitions, name=args.name, timeout=args.timeout)
     folder, rows, interrupted = run_accuracy_study(config, progress=not args.no_progress)
@@ -342,7 +342,7 @@ def _accuracy_command(args: argparse.Namespace) -> int:
 
 
 def _animate_command(args: argparse.Namespace) -> int:
-    check_positive(("--timeout", args.timeout))
+    check_timeout(args.timeout)
     path = animate(args.source, args.out, args.colour, Driver.load(_binary(args)), args.fps,
                    progress=not args.no_progress, timeout=args.timeout)
     print(f"wrote {path}")

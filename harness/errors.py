@@ -16,3 +16,14 @@ def check_positive(*options: tuple[str, float]) -> None:
     for label, value in options:
         if not (math.isfinite(value) and value > 0):
             raise HarnessInputError(f"{label} must be a number > 0, got {value}")
+
+
+# The longest --timeout: about 115 days. Python's clocks refuse timeouts near 2^31 s
+# ("timeout is too large"), and no run of this harness needs more than hours.
+LONGEST_TIMEOUT = 1e7
+
+
+def check_timeout(value: float) -> None:
+    """HarnessInputError unless --timeout is a number of seconds in (0, LONGEST_TIMEOUT]."""
+    if not (math.isfinite(value) and 0 < value <= LONGEST_TIMEOUT):
+        raise HarnessInputError(f"--timeout must be a number of seconds in (0, {LONGEST_TIMEOUT:g}], got {value:g}")

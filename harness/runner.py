@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from harness.build import REPO_ROOT
 from harness.driver import Driver
-from harness.errors import HarnessInputError, check_positive
+from harness.errors import HarnessInputError, check_positive, check_timeout
 from harness.files import portable
 from harness.provenance import physical_cores
 from harness.registry import Registry
@@ -79,7 +79,8 @@ def check_options(options: StudyOptions) -> None:
         raise HarnessInputError(f"--min-steps {options.min_steps} exceeds --max-steps {options.max_steps}")
     if options.steps is not None and options.steps < 1:
         raise HarnessInputError(f"--steps must be >= 1, got {options.steps}")
-    check_positive(("--target-seconds", options.target_seconds), ("--timeout", options.timeout))
+    check_positive(("--target-seconds", options.target_seconds))
+    check_timeout(options.timeout)
     check_study_output(options.name, options.results_dir)
 
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -55,6 +56,12 @@ WALL_EFFECTS = ("walls", "boundary_particles")
 NO_VELOCITY = (0.0, 0.0)
 NO_GRADIENT = ((0.0, 0.0), (0.0, 0.0))
 UNIT_BOX = (0.0, 1.0)
+# The driver's limits on a fill (variants/core/init.c) and on a particle's values
+# (SPH_VALUE_LIMIT, core/npy.h), and its counts' type (long long).
+FARTHEST_FILL_INDEX = 1e15
+VALUE_LIMIT = 1e30
+MOST_PARTICLES = 2**32 - 1
+LARGEST_COUNT = 2**63 - 1
 
 
 class SceneError(HarnessInputError):
@@ -161,6 +168,8 @@ def load_scene(path: Path, flags: FlagTable) -> Scene:
         raise SceneError(f"{path}: cannot read scene file: {exc.strerror or exc}") from exc
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise SceneError(f"{path}: not valid TOML: {exc}") from exc
+    except RecursionError:
+        raise SceneError(f"{path}: not a scene: its arrays or tables nest too deeply to read") from None
     return parse_scene(table, flags, path)
 
 
@@ -229,11 +238,18 @@ def region_has_grid_point(region: Region, spacing: float) -> bool:
 
 
 def validate_geometry(scene: Scene) -> None:
-    """Regions must hold grid points, and lie in the unit box when walls are on."""
+    """Regions must hold grid points, and lie in the unit box when walls are on; the fill must
+    be one the driver can make (a normal spacing, regions within FARTHEST_FILL_INDEX spacings of
+    the origin and within SPH_VALUE_LIMIT, fewer grid points than 32-bit ids), so that a scene
+    that validates runs (variants/core/init.c, core/npy.h)."""
     where = _where(scene.path)
     spacing = scene.spacing
+    if not spacing >= sys.float_info.min:
+        raise where.error("params.h", f"gives a fill spacing h/spacing_factor = {spacing:g}, below the "
+                                      f"smallest normal number; no grid can be laid at it")
     for index, region in enumerate(scene.fluid):
         key = f"fluid[{index}]"
+        _check_fill_reach(region, spacing, key, where)
         if not region_has_grid_point(region, spacing):
             raise SceneError(
                 f"{where.label}: {key}: holds no fill grid point at spacing "
@@ -331,6 +347,8 @@ def _checked_value(flag: Flag, value: Any, label: str, where: _Where) -> float |
             raise where.error(label, f"must be > 0, got {value!r}")
         if value < 0:
             raise where.error(label, f"must be >= 0, got {value!r}")
+        if value > LARGEST_COUNT:
+            raise where.error(label, f"must be at most {LARGEST_COUNT} (the driver's 64-bit counts), got {value}")
         return value
     if flag.kind not in REAL_KINDS:
         raise where.error(label, f"the driver's flag {flag.name} takes {flag.kind}, which no scene key can give")
@@ -339,6 +357,8 @@ def _checked_value(flag: Flag, value: Any, label: str, where: _Where) -> float |
         raise where.error(label, f"must be > 0, got {value!r}")
     if flag.kind == "non_negative_real" and value < 0:
         raise where.error(label, f"must be >= 0, got {value!r}")
+    if value != 0 and abs(value) < sys.float_info.min:
+        raise where.error(label, f"must be 0 or a normal number (at least {sys.float_info.min:g}), got {value!r}")
     return float(value)
 
 
@@ -410,6 +430,26 @@ def _check_real(value: Any, label: str, where: _Where) -> None:
     # bool is a subclass of int; `h = true` is a mistake, not 1.0.
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise where.error(label, f"must be a finite number, got {value!r}")
+
+
+def _check_fill_reach(region: Region, spacing: float, key: str, where: _Where) -> None:
+    if isinstance(region, Box):
+        farthest = max(abs(value) for value in (*region.lo, *region.hi))
+    else:
+        farthest = max(abs(value) for value in region.centre) + region.radius
+    if farthest > VALUE_LIMIT:
+        raise where.error(key, f"reaches {farthest:g} from the origin, beyond the +-{VALUE_LIMIT:g} of a particle's "
+                               f"coordinates")
+    if farthest / spacing >= FARTHEST_FILL_INDEX:
+        raise where.error(key, f"lies {farthest / spacing:.3g} fill spacings (h/spacing_factor = {spacing:g}) from "
+                               f"the origin, beyond the driver's {FARTHEST_FILL_INDEX:g}: its grid indices would "
+                               f"not be exact")
+    width, height = ((region.hi[0] - region.lo[0], region.hi[1] - region.lo[1]) if isinstance(region, Box)
+                     else (2 * region.radius, 2 * region.radius))
+    points = (width / spacing + 3) * (height / spacing + 3)
+    if points > MOST_PARTICLES:
+        raise where.error(key, f"spans about {points:.3g} fill grid points at spacing {spacing:g}, more than "
+                               f"32-bit ids can number")
 
 
 def _first_index_at_or_above(lo: float, spacing: float) -> int:

@@ -532,7 +532,7 @@ static int unpack_particles(const unsigned char *data, const npy_layout *layout,
                          isfinite(values[field]) ? "beyond the range of " SPH_PRECISION
                                                  : "a non-finite value");
                 status = -1;
-            } else if (fabs(held) > SPH_VALUE_LIMIT) {
+            } else if (fabs(values[field]) > SPH_VALUE_LIMIT) {
                 snprintf(err, SPH_ERROR_SIZE,
                          "%s: particle %u has %s = %g, beyond the limit of +-%g on a particle's "
                          "values",

@@ -576,6 +576,9 @@ static int run_simulation(const simulation *sim, const sph_options *o,
                  " (above %g times its start plus the fluid's kinetic energy at Mach 0.1; "
                  "--energy-limit)",
                  o->energy_limit);
+    uint32_t ignored;
+    if (r.stability == SPH_NON_FINITE && sph_check_stability(sim->s, &ignored) == SPH_STABLE)
+        snprintf(detail, sizeof detail, " (the total energy is beyond the range of numbers)");
     if (r.stability == SPH_STABLE) {
         const char *state_detail;
         r.stability = check_state(sim->s, &r.failed_particle, &state_detail);
