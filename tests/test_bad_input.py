@@ -7,16 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from driver_errors import assert_one_line_error
 
-
-def assert_one_line_error(run, *words: str) -> None:
-    assert run.returncode == 1, (run.returncode, run.stderr)
-    lines = run.stderr.strip().splitlines()
-    assert len(lines) == 1, run.stderr
-    assert lines[0].startswith("sph: error: ")
-    for word in words:
-        assert word in lines[0], lines[0]
-    assert run.stdout == ""
 
 
 def run_with_out(sph, tmp_path: Path, *args: str):

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_bad_input import assert_one_line_error
+from driver_errors import assert_one_line_error
 
 FIELDS = ("x", "y", "vx", "vy", "rho")
 
