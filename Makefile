@@ -24,13 +24,18 @@ DRIVER_SOURCES := $(wildcard variants/driver/*.c)
 
 float_FLAGS :=
 double_FLAGS := -DSPH_DOUBLE
+# ASan + UBSan builds of both precisions (make sanitize): no optimisation that
+# hides a frame, every UBSan finding fatal.
+SANITIZE := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
+asan-float_FLAGS := $(SANITIZE)
+asan-double_FLAGS := -DSPH_DOUBLE $(SANITIZE)
 
 VENV := .venv
 VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
 ACCURACY ?= quick
 
-.PHONY: all test sweep report bench accuracy clean system venv
+.PHONY: all test sweep report bench accuracy stress sanitize clean system venv
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
@@ -62,6 +67,16 @@ build/$(1)/libsph.a: $(patsubst variants/%.c,build/$(1)/%.o,$(LIBRARY_SOURCES))
 endef
 $(eval $(call precision_rules,float))
 $(eval $(call precision_rules,double))
+$(eval $(call precision_rules,asan-float))
+$(eval $(call precision_rules,asan-double))
+
+bin/sph-asan: $(patsubst variants/%.c,build/asan-float/%.o,$(DRIVER_SOURCES)) build/asan-float/libsph.a
+	@mkdir -p bin
+	$(CC) $(CFLAGS_COMMON) $(SANITIZE) $^ $(LDLIBS) -o $@
+
+bin/sph-asan-double: $(patsubst variants/%.c,build/asan-double/%.o,$(DRIVER_SOURCES)) build/asan-double/libsph.a
+	@mkdir -p bin
+	$(CC) $(CFLAGS_COMMON) $(SANITIZE) $^ $(LDLIBS) -o $@
 
 bin/sph: $(patsubst variants/%.c,build/float/%.o,$(DRIVER_SOURCES)) build/float/libsph.a
 	@mkdir -p bin
@@ -130,6 +145,20 @@ accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg
 	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY)
 	$(VENV)/bin/python -m harness report
+
+# The stress suite's long form: every hard case for 50x its short steps, every
+# shipped scene for 20,000 steps and a few steps at n = 3e6 (peak memory), into
+# results/stress-<UTC time>/; fails if an outcome is not the one its case states.
+stress: $(VENV_STAMP) all
+	$(VENV)/bin/python -m harness stress --form long
+
+# ASan + UBSan drivers (leak checking on) under the stress suite's short form,
+# the hard cases and the bad-input tests: a sanitizer finding exits 86, which no
+# expected outcome is.
+SANITIZE_TESTS := tests/test_stress.py tests/test_hard_cases.py tests/test_bad_input.py
+sanitize: system $(VENV_STAMP) all bin/sph-asan bin/sph-asan-double
+	SPHBENCH_DRIVERS=asan ASAN_OPTIONS=detect_leaks=1:exitcode=86 UBSAN_OPTIONS=print_stacktrace=1:exitcode=86 \
+		$(VENV)/bin/python -m pytest -n 2 $(SANITIZE_TESTS)
 
 # reports/ from the newest studies in results/ (the committed reference set
 # on a fresh clone); nothing is rerun.

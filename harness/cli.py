@@ -36,6 +36,7 @@ from harness.runner import (
     DEFAULT_TIMEOUT,
     DEFAULT_WARMUP,
 )
+from harness.stress import CASE_NAMES, LONG_SCENE_STEPS, PRECISIONS, StressConfig, outcome_table, run_stress_study
 from harness.study import find_studies, load_study
 from harness.sweep import DEFAULT_HS, DEFAULT_PAIR_BUDGET, PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
 from harness.threads import THREAD_PRESETS, ThreadSweepConfig, default_thread_counts, run_thread_sweep
@@ -148,6 +149,24 @@ def build_parser() -> argparse.ArgumentParser:
                           help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
     accuracy.add_argument("--no-progress", action="store_true", help="no progress bar")
     accuracy.set_defaults(handler=_accuracy_command)
+
+    stress = commands.add_parser("stress", help="the stress suite: hard cases on every variant, scheme and build, "
+                                 "each with its expected outcome; a study folder in results/")
+    stress.add_argument("--form", choices=("short", "long"), default="short",
+                        help="short: each case a few steps (as make test runs it); long (make stress): 50x the "
+                        f"steps, every shipped scene for {LONG_SCENE_STEPS} steps and a few steps at n = 3e6 with "
+                        "peak memory (default: short)")
+    stress.add_argument("--cases", type=_names, default=CASE_NAMES,
+                        help=f"comma list (default: all of {', '.join(CASE_NAMES)})")
+    stress.add_argument("--variants", type=_names, default=(), help="comma list (default: every registered variant)")
+    stress.add_argument("--precisions", type=_names, default=PRECISIONS, help="comma list (default: float,double)")
+    stress.add_argument("--name", default="stress", help="study name: results/<name>-<UTC time>/")
+    stress.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
+                        help="parent of the study folder (default: results/)")
+    stress.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
+                        help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
+    stress.add_argument("--no-progress", action="store_true", help="no progress bar")
+    stress.set_defaults(handler=_stress_command)
 
     film = commands.add_parser("animate", help="a film (MP4 with ffmpeg, else GIF) of a scene's run or a frames file")
     film.add_argument("source", type=Path, help="scene file (.toml, run first) or frames file (.npy)")
@@ -339,6 +358,22 @@ def _accuracy_command(args: argparse.Namespace) -> int:
               .to_string(float_format=lambda value: f"{value:.4g}"))
     print(f"wrote {folder}/runs.csv and meta.json")
     return _fail("interrupted", FAILED_EXIT) if interrupted else 0
+
+
+def _stress_command(args: argparse.Namespace) -> int:
+    check_timeout(args.timeout)
+    config = StressConfig(binaries=ensure_built(REPO_ROOT), results_dir=args.results_dir, form=args.form,
+                          cases=args.cases, variants=args.variants, precisions=args.precisions, name=args.name,
+                          timeout=args.timeout)
+    folder, rows, interrupted = run_stress_study(config, progress=not args.no_progress)
+    if not rows.empty:
+        print(outcome_table(rows).to_string(index=False))
+    mismatches = int((~rows["matches"].astype(bool)).sum()) if not rows.empty else 0
+    print(f"wrote {folder}/runs.csv and meta.json; {len(rows)} runs, {mismatches} not as expected")
+    if interrupted:
+        return _fail("interrupted", FAILED_EXIT)
+    return _fail(f"{mismatches} stress outcomes not as expected (see {folder}/runs.csv)", FAILED_EXIT) \
+        if mismatches else 0
 
 
 def _animate_command(args: argparse.Namespace) -> int:

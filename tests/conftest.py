@@ -11,6 +11,7 @@ joins every test by being registered."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from collections.abc import Callable
@@ -83,7 +84,15 @@ def run_binary(binary: Path, *args: str, timeout: float = 600) -> DriverRun:
 
 @pytest.fixture(scope="session")
 def binaries() -> dict[str, Path]:
-    """{"float": bin/sph, "double": bin/sph-double}, built once per session."""
+    """{"float": bin/sph, "double": bin/sph-double}, built once per session; with
+    SPHBENCH_DRIVERS=asan (make sanitize) the ASan + UBSan builds bin/sph-asan and
+    bin/sph-asan-double instead."""
+    if os.environ.get("SPHBENCH_DRIVERS") == "asan":
+        sanitized = {"float": REPO_ROOT / "bin/sph-asan", "double": REPO_ROOT / "bin/sph-asan-double"}
+        missing = [str(path) for path in sanitized.values() if not path.exists()]
+        if missing:
+            pytest.exit(f"SPHBENCH_DRIVERS=asan but {', '.join(missing)} is missing: run `make sanitize`", 2)
+        return sanitized
     return ensure_built(REPO_ROOT)
 
 

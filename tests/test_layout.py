@@ -17,7 +17,7 @@ from harness.build import REPO_ROOT
 FOUNDATION = {"errors", "files", "provenance", "tolerances", "flags", "registry", "particles", "schedule",
               "scene", "study"}
 ANALYSIS = {"stats", "fit", "compare", "accuracy", "analysis", "plot", "report"}
-MEASUREMENT = {"build", "driver", "points", "runner", "run", "sweep", "threads", "effects", "accuracy_study", "animate", "bench", "check"}
+MEASUREMENT = {"build", "driver", "points", "runner", "run", "sweep", "threads", "effects", "accuracy_study", "animate", "bench", "check", "stress"}
 ENTRY = {"cli", "__main__", "__init__"}
 # What each family may import (besides itself).
 ALLOWED = {

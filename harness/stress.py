@@ -1,0 +1,419 @@
+"""The stress suite: hard cases run on every variant, both schemes and both
+builds, each with the outcome it must have (issue 11).
+
+A case is a row of CASES: driver flags (and, where a fill cannot make it, a
+particle file written here) per scheme, the outcome expected of each scheme
+(`ok`, a clean stop with its status, or `error`: bad input, exit 1), and
+whether its physics is well defined enough to agree with the naive variant
+after its steps. `python -m harness stress` runs them all into
+`results/stress-<UTC time>/` and prints the table case x variant x scheme;
+`--form long` (`make stress`) runs every case for more steps, every shipped
+scene for 20,000 steps, and a few steps at n = 3e6 with the peak memory of
+each process. tests/test_stress.py runs the short form in `make test`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from harness.build import REPO_ROOT
+from harness.driver import Driver
+from harness.errors import HarnessInputError
+from harness.particles import particle_dtype
+from harness.scene import load_scene
+from harness.study import StudyWriter, check_study_output
+
+SCHEMES = ("reference", "wcsph")
+# The driver's default fill spacings h/S per scheme (--spacing-factor).
+SPACING_FACTORS = {"reference": 1.3, "wcsph": 2.6}
+PRECISIONS = ("float", "double")
+H = 0.05
+RHO0 = 1000.0
+# Positions after the short form's steps within this many h of naive's (both
+# from the same bits): the variants sum pairs in other orders, so round-off
+# grows over the steps; measured at most 2e-4 h (float) on these cases.
+AGREEMENT_IN_H = {"float": 5e-3, "double": 1e-9}
+COLUMNS = ("study", "case", "variant", "scheme", "precision", "form", "steps", "expected", "outcome",
+           "matches", "returncode", "failed_step", "failed_particle", "n", "naive_deviation_in_h",
+           "wall_seconds", "peak_memory_mib", "message", "cpu_model", "git_commit")
+
+# (path, precision, fill spacing of the scheme): writes a particle file.
+Writer = Callable[[Path, str, float], None]
+
+
+def _lattice(lo: tuple[float, float], count: tuple[int, int], spacing: float) -> np.ndarray:
+    xs, ys = np.meshgrid(lo[0] + spacing * np.arange(count[0]), lo[1] + spacing * np.arange(count[1]))
+    return np.column_stack([xs.ravel(), ys.ravel()])
+
+
+def _save(path: Path, precision: str, positions: np.ndarray, velocities: np.ndarray | None = None) -> None:
+    particles = np.zeros(len(positions), particle_dtype(precision))
+    particles["id"] = np.arange(len(positions), dtype=np.uint32)
+    particles["x"], particles["y"] = positions[:, 0], positions[:, 1]
+    if velocities is not None:
+        particles["vx"], particles["vy"] = velocities[:, 0], velocities[:, 1]
+    particles["rho"] = RHO0
+    np.save(path, particles)
+
+
+def _coincident(path: Path, precision: str, spacing: float) -> None:
+    """A 6 x 6 block with its last particle moved onto its first."""
+    positions = _lattice((0.4, 0.4), (6, 6), spacing)
+    positions[-1] = positions[0]
+    _save(path, precision, positions)
+
+
+def _on_walls_and_corners(path: Path, precision: str, spacing: float) -> None:
+    """Particles exactly on the four corners and the four wall midpoints, beside a block."""
+    edges = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [0, 0.5], [1, 0.5], [0.5, 0], [0.5, 1]], dtype=float)
+    _save(path, precision, np.vstack([edges, _lattice((0.3, 0.3), (8, 8), spacing)]))
+
+
+def _towards_the_wall(speed: float) -> Writer:
+    """A block near the right wall moving at `speed` towards it."""
+    def write(path: Path, precision: str, spacing: float) -> None:
+        positions = _lattice((0.7, 0.4), (6, 6), spacing)
+        _save(path, precision, positions, np.tile([speed, 0.0], (len(positions), 1)))
+    return write
+
+
+def _flying_apart(path: Path, precision: str, spacing: float) -> None:
+    """A block whose particles move outwards at 10 |r|: walls off, the bins must follow."""
+    positions = _lattice((0.3, 0.3), (12, 12), spacing)
+    outward = 10 * (positions - positions.mean(axis=0))
+    _save(path, precision, positions, outward)
+
+
+def _closing_pair(path: Path, precision: str, spacing: float) -> None:
+    """Two particles 10.002 apart closing at 2 m/s (tests/test_wcsph.py's dt collapse)."""
+    _save(path, precision, np.array([[-5.001, 0.5], [5.001, 0.5]]), np.array([[1.0, 0.0], [-1.0, 0.0]]))
+
+
+def _two_close(path: Path, precision: str, spacing: float) -> None:
+    _save(path, precision, np.array([[0.5, 0.5], [0.5 + 0.3 * H, 0.5]]))
+
+
+@dataclass(frozen=True)
+class StressCase:
+    name: str
+    description: str
+    args: tuple[str, ...]
+    expected: dict[str, str]          # scheme -> ok | error | a stop status
+    writer: Writer | None = None      # writes the --in file where the fill cannot make the case
+    steps: int = 20
+    agrees_with_naive: bool = False
+    scheme_args: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+
+WCSPH_NO_GRAVITY = ("--c0", "20")
+CASES: tuple[StressCase, ...] = (
+    StressCase("coincident", "two particles on one point in a block (walls off)",
+               ("--effects", "pressure,viscosity"), {"reference": "ok", "wcsph": "ok"}, _coincident,
+               agrees_with_naive=True, scheme_args={"wcsph": WCSPH_NO_GRAVITY}),
+    # Reflecting walls for wcsph: boundary particles at h/20 would stand in 20 layers (3e4 of them).
+    StressCase("clump", "400 particles inside one h x h square (h/dx = 20)",
+               ("--box", "0.4,0.4,0.45,0.45", "--spacing-factor", "20"),
+               {"reference": "energy_growth", "wcsph": "ok"},
+               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls")}),
+    StressCase("walls-and-corners", "particles exactly on the corners and walls of the box", (),
+               {"reference": "ok", "wcsph": "error"}, _on_walls_and_corners, agrees_with_naive=True,
+               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,boundary_particles")}),
+    # wcsph at Mach 0.1 (c0 = 2000) with the adaptive dt, for as many steps as take it to the wall: at
+    # its default c0 = 10 sqrt(g H) of a 0.1-high block the impact is supersonic, and whether that
+    # ends in energy_growth depended on the build (measured: float ok, double not).
+    StressCase("wall-fast", "a block hitting the wall at 200 m/s (|v| dt = 0.4 h)", (),
+               {"reference": "ok", "wcsph": "ok"}, _towards_the_wall(200.0),
+               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls", "--c0", "2000", "--cfl",
+                                      "0.2", "--steps", "800")}),
+    StressCase("wall-tunnelling", "a block at 2e4 m/s: 2 box widths per step", (),
+               {"reference": "escaped", "wcsph": "escaped"}, _towards_the_wall(2e4),
+               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls")}),
+    StressCase("dt-beyond-cfl", "the dam break at dt = 1e-2, 100x the reference's step", ("-t", "1e-2"),
+               {"reference": "escaped", "wcsph": "escaped"}, steps=200),
+    # Reflecting walls for wcsph too: boundary particles at h/2.6 = 4e-5 round the unit box would be 3e5.
+    # --cfl is a wcsph knob: the reference refuses it.
+    StressCase("dt-collapse", "an adaptive dt that falls 1e4-fold in one step (c0 = 1e-3, a closing pair)",
+               ("--effects", "pressure,viscosity", "--c0", "0.001", "--cfl", "0.2"),
+               {"reference": "error", "wcsph": "dt_collapse"}, _closing_pair, steps=5),
+    StressCase("tiny-h", "h = 1e-4 in a box of 1e-3", ("--box", "0.5,0.5,0.501,0.501", "-s", "1e-4", "-t", "1e-7"),
+               {"reference": "ok", "wcsph": "ok"}, agrees_with_naive=True,
+               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls")}),
+    # Reflecting walls for wcsph: boundary particles would stand in h/dx = 400 layers.
+    StressCase("huge-h", "h = 100: every particle sees every other",
+               ("--box", "0,0,1,1", "-s", "100", "--spacing-factor", "400"),
+               {"reference": "ok", "wcsph": "ok"}, agrees_with_naive=True,
+               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls")}),
+    StressCase("single", "one particle", ("--box", "0.5,0.5,0.51,0.51"), {"reference": "ok", "wcsph": "ok"},
+               agrees_with_naive=True),
+    StressCase("two", "two particles 0.3 h apart (walls off)", ("--effects", "pressure,viscosity"),
+               {"reference": "ok", "wcsph": "ok"}, _two_close, agrees_with_naive=True,
+               scheme_args={"wcsph": WCSPH_NO_GRAVITY}),
+    StressCase("one-row", "one row of particles", ("--box", "0,0.5,1,0.51"), {"reference": "ok", "wcsph": "ok"},
+               agrees_with_naive=True),
+    StressCase("empty", "a region that holds no grid point", ("--box", "0.51,0.51,0.5101,0.5101"),
+               {"reference": "error", "wcsph": "error"}),
+    StressCase("flying-apart", "walls off, a disc bursting outwards at 10 |r|", ("--effects", "pressure,viscosity"),
+               {"reference": "ok", "wcsph": "ok"}, _flying_apart, agrees_with_naive=True,
+               scheme_args={"wcsph": WCSPH_NO_GRAVITY}),
+    StressCase("stiff", "k = 1e9 (reference) / c0 = 1e5 (wcsph) at the default dt", (),
+               {"reference": "escaped", "wcsph": "escaped"},
+               scheme_args={"reference": ("-k", "1e9"), "wcsph": ("--c0", "1e5")}),
+    StressCase("viscous", "mu = 1e6 (reference) / alpha = 100 (wcsph)", (),
+               {"reference": "escaped", "wcsph": "escaped"},
+               scheme_args={"reference": ("-v", "1e6"), "wcsph": ("--alpha", "100")}),
+    # The reference's walls hold the first 20 steps (g dt^2 = 0.01 per step); wcsph's fixed dt at its
+    # default c0 = 10 sqrt(g H) is 2e4 dt / (h/2) past its acoustic limit.
+    StressCase("gravity-1e6", "g = 1e6", ("-g", "1e6"), {"reference": "ok", "wcsph": "escaped"}),
+    # The reference's k stays 1e3: at rho0 = 1e-6 its pressure is 1e9 times stiffer relative to rho.
+    StressCase("rho0-tiny", "rho0 = 1e-6", ("-d", "1e-6"), {"reference": "escaped", "wcsph": "ok"},
+               agrees_with_naive=True),
+    StressCase("rho0-huge", "rho0 = 1e12", ("-d", "1e12"), {"reference": "ok", "wcsph": "ok"},
+               agrees_with_naive=True),
+    StressCase("sort-every-1", "re-sort every step", ("--sort-every", "1"), {"reference": "ok", "wcsph": "ok"},
+               agrees_with_naive=True),
+    StressCase("sort-never", "--sort-every 1e18", ("--sort-every", "1000000000000000000"),
+               {"reference": "ok", "wcsph": "ok"}, agrees_with_naive=True),
+    StressCase("threads-64", "64 threads on 2 cores", ("--threads", "64"), {"reference": "ok", "wcsph": "ok"},
+               agrees_with_naive=True),
+)
+CASE_NAMES = tuple(case.name for case in CASES)
+
+
+def case_command(case: StressCase, binary: Path, variant: str, scheme: str, folder: Path, precision: str,
+                 steps: int) -> list[str]:
+    """The driver command of `case` (writing its input file into `folder`)."""
+    command = [str(binary), "--scheme", scheme, "--variant", variant, "--steps", str(steps),
+               *case.args, *case.scheme_args.get(scheme, ())]
+    if case.writer is not None:
+        path = folder / f"{case.name}-{scheme}-{precision}.npy"
+        if not path.exists():
+            case.writer(path, precision, H / SPACING_FACTORS[scheme])
+        command += ["--in", str(path)]
+    return command
+
+
+@dataclass(frozen=True)
+class Outcome:
+    outcome: str
+    returncode: int
+    result: dict[str, Any] | None
+    message: str
+    wall_seconds: float
+    peak_memory_mib: float
+
+
+def run_process(command: Sequence[str], timeout: float) -> tuple[subprocess.CompletedProcess[str], float, float]:
+    """Run one process; its wall seconds and its own peak resident memory in MiB (wait4's
+    ru_maxrss of that child alone, not the running maximum over all children)."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        started = time.monotonic()
+        process = subprocess.Popen(command, stdout=out, stderr=err, text=True)
+        timer = threading.Timer(timeout, process.kill)
+        timer.start()
+        try:
+            _, status, usage = os.wait4(process.pid, 0)
+        finally:
+            timer.cancel()
+        process.returncode = os.waitstatus_to_exitcode(status)
+        wall = time.monotonic() - started
+        if wall >= timeout:
+            raise HarnessInputError(f"{' '.join(command)}: no result within --timeout {timeout:g} s")
+        out.seek(0)
+        err.seek(0)
+        return subprocess.CompletedProcess(command, process.returncode, out.read(), err.read()), wall, \
+            usage.ru_maxrss / 1024
+
+
+def outcome_of(command: Sequence[str], timeout: float) -> Outcome:
+    done, wall, peak = run_process(command, timeout)
+    lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
+    result = json.loads(lines[-1]) if lines else None
+    last = done.stderr.strip().splitlines()[-1] if done.stderr.strip() else ""
+    if done.returncode == 1:
+        outcome = "error"
+    elif done.returncode in (0, 3) and result is not None:
+        outcome = result["status"]
+    else:
+        outcome = f"crash (exit {done.returncode})"
+    return Outcome(outcome, done.returncode, result, last, wall, peak)
+
+
+def _final_positions(command: list[str], out: Path, timeout: float) -> tuple[Outcome, np.ndarray | None]:
+    outcome = outcome_of([*command, "--out", str(out)], timeout)
+    if outcome.outcome != "ok":
+        return outcome, None
+    particles = np.load(out)
+    return outcome, np.column_stack([particles["x"], particles["y"]]).astype(np.float64)
+
+
+def run_case(case: StressCase, binaries: dict[str, Path], variant: str, scheme: str, precision: str,
+             folder: Path, form: str = "short", timeout: float = 120.0, oracle: str = "naive") -> dict[str, Any]:
+    """One case on one variant, scheme and build: its row, with the deviation from the oracle."""
+    steps = case.steps * (50 if form == "long" else 1)
+    command = case_command(case, binaries[precision], variant, scheme, folder, precision, steps)
+    outcome, positions = _final_positions(command, folder / f"out-{variant}.npy", timeout)
+    deviation = None
+    if positions is not None and case.agrees_with_naive and variant != oracle:
+        oracle_command = case_command(case, binaries[precision], oracle, scheme, folder, precision, steps)
+        reference, oracle_positions = _final_positions(oracle_command, folder / "out-oracle.npy", timeout)
+        if oracle_positions is not None:
+            deviation = float(np.abs(positions - oracle_positions).max() / float(outcome.result["h"]))
+    expected = case.expected[scheme]
+    matches = outcome.outcome == expected and (
+        deviation is None or deviation <= AGREEMENT_IN_H[precision])
+    result = outcome.result or {}
+    return {"case": case.name, "variant": variant, "scheme": scheme, "precision": precision, "form": form,
+            "steps": steps, "expected": expected, "outcome": outcome.outcome, "matches": matches,
+            "returncode": outcome.returncode, "failed_step": result.get("failed_step"),
+            "failed_particle": result.get("failed_particle"), "n": result.get("n"),
+            "naive_deviation_in_h": deviation, "wall_seconds": outcome.wall_seconds,
+            "peak_memory_mib": outcome.peak_memory_mib, "message": outcome.message}
+
+
+# --form long: every shipped scene this many steps, and a few steps at about this n.
+LONG_SCENE_STEPS = 20_000
+LARGE_N = 3_000_000
+LARGE_N_STEPS = 3
+# Naive runs a shipped scene's 20,000 steps only up to this n (it is O(n^2)).
+NAIVE_LONG_MAX_N = 1000
+
+
+@dataclass(frozen=True, kw_only=True)
+class StressConfig:
+    binaries: dict[str, Path]
+    results_dir: Path
+    form: str = "short"
+    cases: tuple[str, ...] = CASE_NAMES
+    variants: tuple[str, ...] = ()
+    precisions: tuple[str, ...] = PRECISIONS
+    name: str = "stress"
+    timeout: float = 600.0
+    repo_root: Path = REPO_ROOT
+
+    def settings(self) -> dict[str, Any]:
+        return {"form": self.form, "cases": list(self.cases), "variants": list(self.variants),
+                "precisions": list(self.precisions), "timeout": self.timeout}
+
+
+def check_config(config: StressConfig, driver: Driver) -> tuple[str, ...]:
+    """The variants to run; HarnessInputError for an unknown case, variant, precision or form."""
+    if config.form not in ("short", "long"):
+        raise HarnessInputError(f"--form must be short or long, got {config.form!r}")
+    unknown = [name for name in config.cases if name not in CASE_NAMES]
+    if unknown or not config.cases:
+        raise HarnessInputError(f"unknown or no cases {', '.join(unknown) or '(empty)'} "
+                                f"(known: {', '.join(CASE_NAMES)})")
+    variants = config.variants or driver.registry.names
+    missing = [name for name in variants if name not in driver.registry.names]
+    if missing:
+        raise HarnessInputError(f"unknown variant {', '.join(missing)} (known: {', '.join(driver.registry.names)})")
+    if not config.precisions or any(p not in PRECISIONS for p in config.precisions):
+        raise HarnessInputError(f"--precisions must be a list of {', '.join(PRECISIONS)}")
+    check_study_output(config.name, config.results_dir)
+    return tuple(variants)
+
+
+def _shipped_scene_rows(config: StressConfig, driver: Driver, variants: tuple[str, ...], folder: Path,
+                        bar: tqdm) -> list[dict[str, Any]]:
+    rows = []
+    for path in sorted((config.repo_root / "scenes").glob("*.toml")):
+        scene = load_scene(path, driver.flags)
+        initial = driver.initial_state(scene, folder, config.timeout)
+        n = int(np.load(initial).shape[0])
+        for variant in variants:
+            if variant == driver.registry.oracle.name and n > NAIVE_LONG_MAX_N:
+                continue
+            command = driver.command(scene, variant, initial, steps=LONG_SCENE_STEPS, threads=2)
+            bar.set_postfix(case=f"scene {scene.name}", variant=variant)
+            outcome = outcome_of(command, config.timeout)
+            result = outcome.result or {}
+            rows.append({"case": f"scene:{scene.name}", "variant": variant, "scheme": scene.scheme,
+                         "precision": "float", "form": "long", "steps": LONG_SCENE_STEPS, "expected": "ok",
+                         "outcome": outcome.outcome, "matches": outcome.outcome == "ok",
+                         "returncode": outcome.returncode, "failed_step": result.get("failed_step"),
+                         "failed_particle": result.get("failed_particle"), "n": result.get("n"),
+                         "wall_seconds": outcome.wall_seconds, "peak_memory_mib": outcome.peak_memory_mib,
+                         "message": outcome.message})
+    return rows
+
+
+def _large_n_rows(config: StressConfig, variants: tuple[str, ...], bar: tqdm) -> list[dict[str, Any]]:
+    """A few steps of the dam break at n ~ LARGE_N: wall time and the process's peak memory."""
+    rows = []
+    for scheme, spacing_factor in SPACING_FACTORS.items():
+        spacing = (0.25 / LARGE_N) ** 0.5
+        h = spacing_factor * spacing
+        for variant in variants:
+            if variant == "naive":
+                continue
+            command = [str(config.binaries["float"]), "--scheme", scheme, "--variant", variant, "-s", f"{h:.6g}",
+                       "-t", f"{1e-4 * h / 0.05:.6g}", "--steps", str(LARGE_N_STEPS), "--threads", "2"]
+            bar.set_postfix(case=f"n=3e6 {scheme}", variant=variant)
+            outcome = outcome_of(command, config.timeout)
+            result = outcome.result or {}
+            rows.append({"case": "large-n", "variant": variant, "scheme": scheme, "precision": "float",
+                         "form": "long", "steps": LARGE_N_STEPS, "expected": "ok", "outcome": outcome.outcome,
+                         "matches": outcome.outcome == "ok", "returncode": outcome.returncode,
+                         "n": result.get("n"), "wall_seconds": outcome.wall_seconds,
+                         "peak_memory_mib": outcome.peak_memory_mib, "message": outcome.message})
+    return rows
+
+
+def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path, pd.DataFrame, bool]:
+    """Every case x variant x scheme x build (and, long, the shipped scenes and n = 3e6) into
+    results/<name>-<UTC time>/; Ctrl-C leaves the rows so far, marked interrupted."""
+    driver = Driver.load(config.binaries["float"])
+    variants = check_config(config, driver)
+    cases = [case for case in CASES if case.name in config.cases]
+    plan = [(case, variant, scheme, precision) for case in cases for scheme in SCHEMES
+            for precision in config.precisions for variant in variants]
+    writer = StudyWriter(config.results_dir, config.name, "stress", config.settings(), config.repo_root, COLUMNS)
+    rows: list[dict[str, Any]] = []
+    interrupted = False
+    with tempfile.TemporaryDirectory(prefix="sphbench-stress-") as folder, \
+            tqdm(total=len(plan), desc="stress", unit="run", disable=not progress) as bar:
+        try:
+            for case, variant, scheme, precision in plan:
+                bar.set_postfix(case=case.name, variant=variant, scheme=scheme, precision=precision)
+                row = run_case(case, config.binaries, variant, scheme, precision, Path(folder), config.form,
+                               config.timeout, driver.registry.oracle.name)
+                rows.append({"study": config.name, **row})
+                writer.append(rows[-1])
+                bar.update()
+            if config.form == "long":
+                for row in (_shipped_scene_rows(config, driver, variants, Path(folder), bar)
+                            + _large_n_rows(config, variants, bar)):
+                    rows.append({"study": config.name, **row})
+                    writer.append(rows[-1])
+        except KeyboardInterrupt:
+            interrupted = True
+    table = pd.DataFrame(rows)
+    mismatches = int((~table["matches"].astype(bool)).sum()) if not table.empty else 0
+    writer.finish(interrupted, {"mismatches": mismatches})
+    return writer.folder, table, interrupted
+
+
+def outcome_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """case x scheme (x precision) rows, a column per variant: the outcome, with `!` where it
+    is not the expected one and the largest deviation from naive in h where it was measured."""
+    def cell(group: pd.DataFrame) -> str:
+        outcomes = sorted(set(group["outcome"]))
+        text = "/".join(outcomes) + ("" if group["matches"].astype(bool).all() else " !")
+        deviation = pd.to_numeric(group.get("naive_deviation_in_h"), errors="coerce").max()
+        return text + (f" ({deviation:.0e} h)" if pd.notna(deviation) and deviation > 0 else "")
+    table = (rows.groupby(["case", "scheme", "expected", "variant"], sort=False)[list(rows.columns)]
+             .apply(cell).unstack("variant"))
+    return table.reset_index()

@@ -1,0 +1,78 @@
+"""The stress suite's short form (harness/stress.py, issue 11): every hard case
+on every registered variant, both schemes and both builds, with the outcome
+the case states (ok, a clean stop with its status, or a clean error), and,
+where its physics is well defined, the final positions within
+AGREEMENT_IN_H of naive's. `make stress` runs the long form; `make sanitize`
+runs this file under ASan + UBSan drivers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from harness.stress import AGREEMENT_IN_H, CASE_NAMES, CASES, PRECISIONS, SCHEMES, outcome_table, run_case
+
+BY_NAME = {case.name: case for case in CASES}
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("scheme", SCHEMES)
+@pytest.mark.parametrize("case", CASE_NAMES)
+def test_stress_case(binaries, registry, tmp_path: Path, case: str, scheme: str, precision: str,
+                     variant: str) -> None:
+    row = run_case(BY_NAME[case], binaries, variant, scheme, precision, tmp_path, oracle=registry.oracle.name)
+    assert not row["outcome"].startswith("crash"), row
+    assert row["outcome"] == row["expected"], row
+    if row["outcome"] != "ok":
+        # A clean stop names its step and particle; a clean error is one line.
+        assert row["returncode"] == (1 if row["outcome"] == "error" else 3), row
+        assert row["message"].startswith("sph: error: " if row["outcome"] == "error" else "sph: unstable: "), row
+        assert row["outcome"] == "error" or row["failed_step"] is not None
+    deviation = row["naive_deviation_in_h"]
+    assert deviation is None or deviation <= AGREEMENT_IN_H[precision], row
+
+
+def test_every_case_states_both_schemes() -> None:
+    for case in CASES:
+        assert set(case.expected) == set(SCHEMES), case.name
+        assert all(outcome in ("ok", "error", "non_finite", "escaped", "dt_collapse", "energy_growth")
+                   for outcome in case.expected.values()), case.name
+
+
+def test_outcome_table_marks_what_was_not_expected() -> None:
+    rows = pd.DataFrame([
+        {"case": "a", "scheme": "reference", "expected": "ok", "variant": "naive", "outcome": "ok", "matches": True,
+         "naive_deviation_in_h": None},
+        {"case": "a", "scheme": "reference", "expected": "ok", "variant": "binned", "outcome": "escaped",
+         "matches": False, "naive_deviation_in_h": None},
+        {"case": "a", "scheme": "wcsph", "expected": "ok", "variant": "binned", "outcome": "ok", "matches": True,
+         "naive_deviation_in_h": 2e-6},
+    ])
+    table = outcome_table(rows).set_index(["case", "scheme"])
+    assert table.loc[("a", "reference"), "binned"] == "escaped !"
+    assert table.loc[("a", "reference"), "naive"] == "ok"
+    assert table.loc[("a", "wcsph"), "binned"] == "ok (2e-06 h)"
+
+
+def test_stress_study_end_to_end(tmp_path: Path, harness) -> None:
+    done = harness("stress", "--cases", "single,empty", "--variants", "naive,binned", "--precisions", "float",
+                   "--results-dir", tmp_path, "--no-progress")
+    assert done.returncode == 0, done.stderr
+    (folder,) = tmp_path.iterdir()
+    runs = pd.read_csv(folder / "runs.csv")
+    assert len(runs) == 2 * 2 * 2 and runs["matches"].all()
+    assert set(runs["outcome"]) == {"ok", "error"}
+    assert "single" in done.stdout and "0 not as expected" in done.stdout
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--cases", "nope"), "unknown or no cases"),
+    (("--variants", "nope"), "unknown variant"),
+    (("--precisions", "half"), "--precisions"),
+])
+def test_stress_bad_input_is_one_line(tmp_path: Path, harness, one_error_line, args, words) -> None:
+    done = harness("stress", "--results-dir", tmp_path, "--no-progress", *args)
+    assert done.returncode == 2 and words in one_error_line(done)
+    assert not any(tmp_path.iterdir())
