@@ -35,11 +35,12 @@ VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
 ACCURACY ?= quick
 
-.PHONY: all test sweep report bench accuracy stress sanitize clean system venv
+.PHONY: all test sweep report bench accuracy stress sanitize fuzz fuzz-system clean system venv
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
-     build/tests/test_bins build/tests/test_bins-double
+     build/tests/test_bins build/tests/test_bins-double build/tests/npy_fuzz_replay \
+     build/tests/npy_fuzz_replay-double
 
 # One library per precision, so the benchmarks and the tests link exactly the
 # code the driver runs.
@@ -56,6 +57,10 @@ build/$(1)/driver/%.o: variants/driver/%.c
 build/$(1)/driver/record.o: variants/driver/record.c
 	@mkdir -p $$(dir $$@)
 	$$(CC) $$(CFLAGS_COMMON) $$($(1)_FLAGS) -Ivariants $$(call BUILD_DEFINES,$$($(1)_FLAGS)) -MMD -MP -c $$< -o $$@
+
+build/$(1)/fuzz/%.o: tests/fuzz/%.c
+	@mkdir -p $$(dir $$@)
+	$$(CC) $$(CFLAGS_COMMON) $$($(1)_FLAGS) -Ivariants -MMD -MP -c $$< -o $$@
 
 build/$(1)/tests/%.o: tests/c/%.c
 	@mkdir -p $$(dir $$@)
@@ -105,6 +110,37 @@ build/tests/%: build/float/tests/%.o build/float/libsph.a
 build/tests/%-double: build/double/tests/%.o build/double/libsph.a
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
+
+# The NPY fuzz target's verdict over files, without libFuzzer (tests/test_fuzz.py).
+build/tests/npy_fuzz_replay: build/float/tests/npy_fuzz_replay.o build/float/fuzz/npy_fuzz.o build/float/libsph.a
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
+
+build/tests/npy_fuzz_replay-double: build/double/tests/npy_fuzz_replay.o build/double/fuzz/npy_fuzz.o build/double/libsph.a
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_COMMON) $^ $(LDLIBS) -o $@
+
+# libFuzzer on the NPY reader (clang from Debian, installed by the set-up where
+# it can be), each precision FUZZ_SECONDS, new inputs kept in tests/fuzz/npy/;
+# then the property tests of the scene parser and the driver's flags with many
+# more examples (hypothesis, the "fuzz" profile).
+FUZZ_SECONDS ?= 60
+FUZZ_CC ?= clang
+FUZZ_FLAGS := -std=c11 -D_DEFAULT_SOURCE -O1 -g -fsanitize=fuzzer,address,undefined -Ivariants
+build/fuzz/npy_fuzzer-%: tests/fuzz/npy_fuzz.c $(LIBRARY_SOURCES) | fuzz-system
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_FLAGS) $(if $(filter double,$*),-DSPH_DOUBLE) tests/fuzz/npy_fuzz.c $(LIBRARY_SOURCES) -lm -o $@
+
+fuzz-system:
+	@tools/ensure-system.sh --optional clang
+	@command -v $(FUZZ_CC) >/dev/null || { echo "sphbench: make fuzz needs clang (Debian: apt-get install clang)" >&2; exit 1; }
+
+fuzz: $(VENV_STAMP) all build/fuzz/npy_fuzzer-float build/fuzz/npy_fuzzer-double
+	@mkdir -p build/fuzz/new
+	build/fuzz/npy_fuzzer-float -max_total_time=$(FUZZ_SECONDS) -max_len=4096 build/fuzz/new tests/fuzz/npy
+	build/fuzz/npy_fuzzer-double -max_total_time=$(FUZZ_SECONDS) -max_len=4096 build/fuzz/new tests/fuzz/npy
+	build/fuzz/npy_fuzzer-float -merge=1 tests/fuzz/npy build/fuzz/new
+	HYPOTHESIS_PROFILE=fuzz $(VENV)/bin/python -m pytest -n 2 tests/test_fuzz.py
 
 -include $(shell find build -name '*.d' 2>/dev/null)
 

@@ -266,7 +266,9 @@ def run_case(case: StressCase, binaries: dict[str, Path], variant: str, scheme: 
     command = case_command(case, binaries[precision], variant, scheme, folder, precision, steps)
     outcome, positions = _final_positions(command, folder / f"out-{variant}.npy", timeout)
     deviation = None
-    if positions is not None and case.agrees_with_naive and variant != oracle:
+    # Only the short form is compared: over 50x the steps round-off differences between summation
+    # orders grow to O(h) in the cases with a free surface (measured: coincident, walls-and-corners).
+    if positions is not None and case.agrees_with_naive and variant != oracle and form == "short":
         oracle_command = case_command(case, binaries[precision], oracle, scheme, folder, precision, steps)
         reference, oracle_positions = _final_positions(oracle_command, folder / "out-oracle.npy", timeout)
         if oracle_positions is not None:
@@ -332,7 +334,7 @@ def _shipped_scene_rows(config: StressConfig, driver: Driver, variants: tuple[st
     for path in sorted((config.repo_root / "scenes").glob("*.toml")):
         scene = load_scene(path, driver.flags)
         initial = driver.initial_state(scene, folder, config.timeout)
-        n = int(np.load(initial).shape[0])
+        n = driver.particle_count(scene, config.timeout)
         for variant in variants:
             if variant == driver.registry.oracle.name and n > NAIVE_LONG_MAX_N:
                 continue

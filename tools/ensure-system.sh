@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Checks the system tools sphbench needs and installs missing ones with
 # apt-get (Debian) when run as root; otherwise says exactly what to install.
-# `ensure-system.sh --optional ffmpeg` also tries ffmpeg (for MP4 animations;
-# without it they are GIFs), warning instead of failing where it cannot.
+# `ensure-system.sh --optional TOOL...` also tries optional tools (ffmpeg for MP4
+# animations, clang for make fuzz), warning instead of failing where it cannot.
 set -euo pipefail
 
 if [ "${1:-}" = "--optional" ]; then
@@ -20,7 +20,7 @@ if [ "${1:-}" = "--optional" ]; then
       exit 0
     fi
   fi
-  echo "sphbench: warning: optional system packages missing: ${wanted[*]} (Debian: sudo apt-get install ${wanted[*]}); animations will be GIFs" >&2
+  echo "sphbench: warning: optional system packages missing: ${wanted[*]} (Debian: sudo apt-get install ${wanted[*]}); without ffmpeg animations are GIFs, without clang make fuzz cannot run" >&2
   exit 0
 fi
 

@@ -332,45 +332,6 @@ void sph_frames_abort(sph_frames_writer *w)
 
 /* ---- reading ---- */
 
-/* Copies src without white space into dst. */
-static void strip_spaces(const char *src, size_t length, char *dst, size_t size)
-{
-    size_t out = 0;
-    for (size_t i = 0; i < length && out + 1 < size; ++i)
-        if (src[i] != ' ' && src[i] != '\t' && src[i] != '\n')
-            dst[out++] = src[i];
-    dst[out] = '\0';
-}
-
-/* The text of the header's value for key, up to the matching close bracket
- * of its opening one ('[' or '('), or up to the next comma for a word. */
-static const char *header_value(const char *header, const char *key, size_t *length)
-{
-    const char *at = strstr(header, key);
-    if (!at)
-        return NULL;
-    at += strlen(key);
-    while (*at == ' ')
-        ++at;
-    if (*at == '[' || *at == '(') {
-        const char open = *at, close = open == '[' ? ']' : ')';
-        int depth = 0;
-        for (const char *c = at; *c; ++c) {
-            depth += (*c == open) - (*c == close);
-            if (depth == 0) {
-                *length = (size_t)(c - at + 1);
-                return at;
-            }
-        }
-        return NULL;
-    }
-    const char *end = at;
-    while (*end && *end != ',' && *end != '}')
-        ++end;
-    *length = (size_t)(end - at);
-    return at;
-}
-
 typedef struct npy_layout {
     size_t data_offset;
     size_t shape[2];
@@ -378,22 +339,209 @@ typedef struct npy_layout {
     int float_size; /* 4 or 8 */
 } npy_layout;
 
-static int parse_shape(const char *text, size_t length, npy_layout *layout)
+/* The header is a Python dict literal, as numpy's reader (ast.literal_eval)
+ * takes it: {'descr': [...], 'fortran_order': BOOL, 'shape': (...)}, keys in
+ * any order, each exactly once, optional trailing commas, white space
+ * anywhere between tokens, nothing but white space after the closing brace.
+ * Deliberate exceptions, forms numpy reads but never writes: strings with
+ * backslash escapes, integers other than plain decimals (hex, underscores,
+ * a sign) and duplicate keys are refused. */
+typedef struct header_cursor {
+    const char *at, *end;
+} header_cursor;
+
+static void skip_space(header_cursor *c)
 {
-    char shape[128];
-    strip_spaces(text, length, shape, sizeof shape);
+    while (c->at < c->end && (*c->at == ' ' || *c->at == '\t' || *c->at == '\n' ||
+                              *c->at == '\r' || *c->at == '\f' || *c->at == '\v'))
+        ++c->at;
+}
+
+static int take(header_cursor *c, char wanted)
+{
+    skip_space(c);
+    if (c->at < c->end && *c->at == wanted) {
+        ++c->at;
+        return 1;
+    }
+    return 0;
+}
+
+/* A quoted string without escapes into out. */
+static int take_string(header_cursor *c, char *out, size_t size)
+{
+    skip_space(c);
+    if (c->at >= c->end || (*c->at != '\'' && *c->at != '"'))
+        return 0;
+    const char quote = *c->at++;
+    size_t used = 0;
+    while (c->at < c->end && *c->at != quote) {
+        if (*c->at == '\\' || *c->at == '\n' || used + 1 >= size)
+            return 0;
+        out[used++] = *c->at++;
+    }
+    if (c->at >= c->end)
+        return 0;
+    ++c->at;
+    out[used] = '\0';
+    return 1;
+}
+
+static int take_word(header_cursor *c, const char *word)
+{
+    skip_space(c);
+    const size_t length = strlen(word);
+    if ((size_t)(c->end - c->at) < length || strncmp(c->at, word, length) != 0)
+        return 0;
+    const char next = c->at + length < c->end ? c->at[length] : '\0';
+    if ((next >= 'a' && next <= 'z') || (next >= 'A' && next <= 'Z') || (next >= '0' && next <= '9') ||
+        next == '_')
+        return 0;
+    c->at += length;
+    return 1;
+}
+
+/* A plain decimal integer (no leading zeros, as Python requires). */
+static int take_count(header_cursor *c, unsigned long long *value)
+{
+    skip_space(c);
+    const char *start = c->at;
+    while (c->at < c->end && *c->at >= '0' && *c->at <= '9')
+        ++c->at;
+    const size_t digits = (size_t)(c->at - start);
+    if (digits == 0 || (digits > 1 && *start == '0') || digits > 19)
+        return 0;
+    *value = 0;
+    for (const char *d = start; d < c->at; ++d)
+        *value = *value * 10 + (unsigned long long)(*d - '0');
+    return 1;
+}
+
+/* The shape tuple: (), (N,) or (N, M), a one-element tuple needing its comma. */
+static int take_shape(header_cursor *c, npy_layout *layout)
+{
+    if (!take(c, '('))
+        return 0;
     layout->dimensions = 0;
-    const char *c = shape + 1;
-    while (*c && *c != ')') {
-        char *end;
-        errno = 0;
-        unsigned long long value = strtoull(c, &end, 10);
-        if (end == c || errno || layout->dimensions == 2)
-            return -1;
+    int commas = 0;
+    while (!take(c, ')')) {
+        unsigned long long value;
+        if (layout->dimensions == 2 || !take_count(c, &value))
+            return 0;
         layout->shape[layout->dimensions++] = (size_t)value;
-        c = end;
-        if (*c == ',')
-            ++c;
+        if (take(c, ','))
+            ++commas;
+        else if (!take(c, ')'))
+            return 0;
+        else
+            break;
+    }
+    return layout->dimensions != 1 || commas == 1;
+}
+
+/* The particle records' descr: [('id', U4), ('x', F), ...] with U4 and F in
+ * little-endian or native order ('<', '=' or '|'); float_size 4 or 8. */
+static int take_descr(header_cursor *c, int *float_size)
+{
+    static const char *const names[6] = {"id", "x", "y", "vx", "vy", "rho"};
+    if (!take(c, '['))
+        return 0;
+    *float_size = 0;
+    for (int field = 0; field < 6; ++field) {
+        char name[16], type[16];
+        if (!take(c, '(') || !take_string(c, name, sizeof name) || !take(c, ',') ||
+            !take_string(c, type, sizeof type))
+            return 0;
+        take(c, ',');
+        if (!take(c, ')') || strcmp(name, names[field]) != 0 || strlen(type) != 3 ||
+            (type[0] != '<' && type[0] != '=' && type[0] != '|'))
+            return 0;
+        if (field == 0 && strcmp(type + 1, "u4") != 0)
+            return 0;
+        if (field > 0) {
+            const int size = strcmp(type + 1, "f4") == 0 ? 4 : strcmp(type + 1, "f8") == 0 ? 8 : 0;
+            if (size == 0 || (*float_size && size != *float_size))
+                return 0;
+            *float_size = size;
+        }
+        if (field < 5 && !take(c, ','))
+            return 0;
+    }
+    take(c, ',');
+    return take(c, ']');
+}
+
+/* Header text for a message: printable ASCII, the rest as '?', at most 120 characters. */
+static void printable(const char *text, size_t length, char *out, size_t size)
+{
+    size_t used = 0;
+    for (size_t i = 0; i < length && used + 4 < size && used < 120; ++i)
+        out[used++] = text[i] >= 32 && text[i] < 127 ? text[i] : '?';
+    if (length > 120 && used + 4 < size) {
+        memcpy(out + used, "...", 3);
+        used += 3;
+    }
+    out[used] = '\0';
+}
+
+/* 0, or -1 with err naming what is wrong with the header text. */
+static int parse_header(const char *header, size_t length, npy_layout *layout, const char *path,
+                        char err[SPH_ERROR_SIZE])
+{
+    header_cursor c = {header, header + length};
+    int seen[3] = {0, 0, 0}, fortran_order = 0;
+    const char *problem = NULL;
+    if (!take(&c, '{'))
+        problem = "is not a dict";
+    while (!problem && !take(&c, '}')) {
+        char key[32];
+        if (!take_string(&c, key, sizeof key) || !take(&c, ':')) {
+            problem = "has a malformed key";
+            break;
+        }
+        const int which = strcmp(key, "descr") == 0 ? 0 : strcmp(key, "fortran_order") == 0 ? 1
+                        : strcmp(key, "shape") == 0 ? 2 : -1;
+        if (which < 0 || seen[which]) {
+            problem = which < 0 ? "has a key other than descr, fortran_order and shape"
+                                : "repeats a key";
+            break;
+        }
+        seen[which] = 1;
+        if (which == 0 && !take_descr(&c, &layout->float_size)) {
+            char shown[160];
+            printable(c.at, (size_t)(c.end - c.at), shown, sizeof shown);
+            snprintf(err, SPH_ERROR_SIZE,
+                     "%s has dtype %s; expected the particle records id <u4, x y vx vy rho as <f4 "
+                     "or <f8",
+                     path, shown);
+            return -1;
+        }
+        if (which == 1 && !(take_word(&c, "True") ? (fortran_order = 1) : take_word(&c, "False"))) {
+            problem = "has a fortran_order that is neither True nor False";
+            break;
+        }
+        if (which == 2 && !take_shape(&c, layout)) {
+            problem = "has a corrupt shape";
+            break;
+        }
+        if (!take(&c, ',') && !take(&c, '}')) {
+            problem = "is not a dict";
+            break;
+        }
+        if (c.at[-1] == '}')
+            break;
+    }
+    if (!problem && !(seen[0] && seen[1] && seen[2]))
+        problem = "lacks one of descr, fortran_order and shape";
+    skip_space(&c);
+    if (!problem && c.at != c.end)
+        problem = "has text after its dict";
+    /* Fortran order of a 1-D (or empty) array is its C order. */
+    if (!problem && fortran_order && layout->dimensions > 1)
+        problem = "is in Fortran order; expected C order";
+    if (problem) {
+        snprintf(err, SPH_ERROR_SIZE, "%s %s in its NPY header", path, problem);
+        return -1;
     }
     return 0;
 }
@@ -406,18 +554,24 @@ static int read_layout(FILE *fp, const char *path, npy_layout *layout, char err[
         snprintf(err, SPH_ERROR_SIZE, "%s is not an NPY file (no NPY magic at its start)", path);
         return -1;
     }
-    const int major = preamble[NPY_MAGIC_SIZE];
+    /* numpy reads versions 1.0, 2.0 and 3.0 only. */
+    const int major = preamble[NPY_MAGIC_SIZE], minor = preamble[NPY_MAGIC_SIZE + 1];
     unsigned char length_bytes[4] = {0, 0, 0, 0};
     const size_t length_size = major == 1 ? 2 : 4;
-    if (major < 1 || major > 3 || fread(length_bytes, 1, length_size, fp) != length_size) {
-        snprintf(err, SPH_ERROR_SIZE, "%s has an unsupported or corrupt NPY header", path);
+    if (major < 1 || major > 3 || minor != 0) {
+        snprintf(err, SPH_ERROR_SIZE, "%s has NPY format version %d.%d; numpy writes 1.0, 2.0 and 3.0",
+                 path, major, minor);
+        return -1;
+    }
+    if (fread(length_bytes, 1, length_size, fp) != length_size) {
+        snprintf(err, SPH_ERROR_SIZE, "%s is truncated inside its NPY header", path);
         return -1;
     }
     const size_t header_length = (size_t)length_bytes[0] | (size_t)length_bytes[1] << 8 |
                                  (size_t)length_bytes[2] << 16 | (size_t)length_bytes[3] << 24;
     if (header_length == 0 || header_length > NPY_MAX_HEADER) {
-        snprintf(err, SPH_ERROR_SIZE, "%s has a corrupt NPY header (length %zu)", path,
-                 header_length);
+        snprintf(err, SPH_ERROR_SIZE, "%s has an NPY header of %zu bytes; at most %d are read",
+                 path, header_length, NPY_MAX_HEADER);
         return -1;
     }
     char *header = malloc(header_length + 1);
@@ -428,35 +582,14 @@ static int read_layout(FILE *fp, const char *path, npy_layout *layout, char err[
     }
     header[header_length] = '\0';
     layout->data_offset = NPY_MAGIC_SIZE + 2 + length_size + header_length;
-
-    size_t length = 0;
-    const char *descr = header_value(header, "'descr':", &length);
-    char found[512], expected[256], wanted[256];
-    int status = 0;
-    strip_spaces(descr ? descr : "", descr ? length : 0, found, sizeof found);
+    if (memchr(header, '\0', header_length)) {
+        free(header);
+        snprintf(err, SPH_ERROR_SIZE, "%s has a NUL byte in its NPY header", path);
+        return -1;
+    }
     layout->float_size = 0;
-    const char *float_types[2] = {"<f4", "<f8"};
-    for (int i = 0; i < 2; ++i) {
-        particle_descr(float_types[i], expected, sizeof expected);
-        strip_spaces(expected, strlen(expected), wanted, sizeof wanted);
-        if (strcmp(found, wanted) == 0)
-            layout->float_size = 4 << i;
-    }
-    const char *order = header_value(header, "'fortran_order':", &length);
-    const char *shape = header_value(header, "'shape':", &length);
-    if (!layout->float_size) {
-        snprintf(err, SPH_ERROR_SIZE,
-                 "%s has dtype %.200s; expected the particle records id <u4, x y vx vy rho as <f4 "
-                 "or <f8",
-                 path, descr ? found : "(none)");
-        status = -1;
-    } else if (!order || strncmp(order, "False", 5) != 0) {
-        snprintf(err, SPH_ERROR_SIZE, "%s is in Fortran order; expected C order", path);
-        status = -1;
-    } else if (!shape || parse_shape(shape, length, layout) != 0) {
-        snprintf(err, SPH_ERROR_SIZE, "%s has a corrupt shape in its NPY header", path);
-        status = -1;
-    }
+    layout->dimensions = 0;
+    const int status = parse_header(header, header_length, layout, path, err);
     free(header);
     return status;
 }
