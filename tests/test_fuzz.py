@@ -6,7 +6,9 @@ what numpy reads as a 1-D array of our records that a state may hold (n >= 1,
 ids 0..n-1, finite values within SPH_VALUE_LIMIT and, in float, the float
 range). The deliberate exceptions, forms numpy reads but never writes, are
 the files named `exception-*` (duplicate keys, hex or underscored integers):
-numpy must read them and the reader must refuse them."""
+numpy must read them and the reader must refuse them. An input libFuzzer
+found (named by its hash) must never be accepted where numpy would not read a
+state from it."""
 
 from __future__ import annotations
 
@@ -21,6 +23,8 @@ from harness.particles import particle_dtype
 
 CORPUS = REPO_ROOT / "tests" / "fuzz" / "npy"
 VALUE_LIMIT = 1e30
+# The seeds of tools/make_npy_corpus.py, whose verdicts must match numpy's both ways.
+SEED_PREFIXES = ("numpy-", "spelled-", "bad-", "semantic-")
 REPLAY = {"float": REPO_ROOT / "build/tests/npy_fuzz_replay", "double": REPO_ROOT / "build/tests/npy_fuzz_replay-double"}
 
 
@@ -64,9 +68,13 @@ def test_the_reader_agrees_with_numpy(binaries, precision: str) -> None:
         if name.startswith("exception-"):
             assert np.load(CORPUS / name, allow_pickle=False).ndim == 1, name
             assert not accepted, f"{name}: a deliberate exception is refused"
-        elif accepted != numpy_says:
+        elif name.startswith(SEED_PREFIXES) and accepted != numpy_says:
             disagreements.append(f"{name}: reader {'accepts' if accepted else 'refuses'}, numpy "
                                  f"{'reads a state' if numpy_says else 'does not'}")
+        elif accepted and not numpy_says:
+            # What libFuzzer found: never accept what numpy would not read as a state (refusing an
+            # exotic form numpy reads, such as a string escape, is a deliberate exception).
+            disagreements.append(f"{name}: reader accepts what numpy does not read as a state")
     assert not disagreements, disagreements
     assert sum(got.values()) >= 10, "the corpus exercises acceptance too"
 

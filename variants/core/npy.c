@@ -20,7 +20,7 @@
 #define NPY_ALIGN 64
 #define NPY_MAX_HEADER 65536
 
-/* ---- atomic output: write to PATH.tmp.PID, rename when complete ---- */
+/* ---- atomic output: write to .sph.tmp.PID.K beside PATH, rename when complete ---- */
 
 typedef struct atomic_file {
     FILE *fp;
