@@ -140,7 +140,7 @@ fuzz: $(VENV_STAMP) all build/fuzz/npy_fuzzer-float build/fuzz/npy_fuzzer-double
 	build/fuzz/npy_fuzzer-float -max_total_time=$(FUZZ_SECONDS) -max_len=4096 build/fuzz/new tests/fuzz/npy
 	build/fuzz/npy_fuzzer-double -max_total_time=$(FUZZ_SECONDS) -max_len=4096 build/fuzz/new tests/fuzz/npy
 	build/fuzz/npy_fuzzer-float -merge=1 tests/fuzz/npy build/fuzz/new
-	HYPOTHESIS_PROFILE=fuzz $(VENV)/bin/python -m pytest -n 2 tests/test_fuzz.py
+	HYPOTHESIS_PROFILE=fuzz $(VENV)/bin/python -m pytest -n 2 tests/test_fuzz.py tests/test_properties.py
 
 -include $(shell find build -name '*.d' 2>/dev/null)
 
