@@ -142,12 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy.add_argument("--cases", type=_names, default=CASES,
                           help=f"comma list of cases (default: all of {', '.join(CASES)})")
     accuracy.add_argument("--repetitions", type=int, help="fresh processes per configuration (default: the preset's)")
-    accuracy.add_argument("--name", default="accuracy", help="study name: results/<name>-<UTC time>/")
-    accuracy.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
-                          help="parent of the study folder (default: results/)")
-    accuracy.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
-                          help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
-    accuracy.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_study_output_options(accuracy, "accuracy")
     accuracy.set_defaults(handler=_accuracy_command)
 
     stress = commands.add_parser("stress", help="the stress suite: hard cases on every variant, scheme and build, "
@@ -160,12 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"comma list (default: all of {', '.join(CASE_NAMES)})")
     stress.add_argument("--variants", type=_names, default=(), help="comma list (default: every registered variant)")
     stress.add_argument("--precisions", type=_names, default=PRECISIONS, help="comma list (default: float,double)")
-    stress.add_argument("--name", default="stress", help="study name: results/<name>-<UTC time>/")
-    stress.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
-                        help="parent of the study folder (default: results/)")
-    stress.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
-                        help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
-    stress.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_study_output_options(stress, "stress")
     stress.set_defaults(handler=_stress_command)
 
     film = commands.add_parser("animate", help="a film (MP4 with ffmpeg, else GIF) of a scene's run or a frames file")
@@ -234,6 +224,16 @@ def _add_study_options(parser: argparse.ArgumentParser, name: str, variants: str
                         help=f"untimed steps before the timed ones (default: {DEFAULT_WARMUP})")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_driver_options(parser)
+
+
+def _add_study_output_options(parser: argparse.ArgumentParser, name: str) -> None:
+    """--name, --results-dir, --timeout and --no-progress of a study that builds its own drivers."""
+    parser.add_argument("--name", default=name, help="study name: results/<name>-<UTC time>/")
+    parser.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
+                        help="parent of the study folder (default: results/)")
+    parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
+                        help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def _add_driver_options(parser: argparse.ArgumentParser) -> None:

@@ -270,7 +270,7 @@ def run_case(case: StressCase, binaries: dict[str, Path], variant: str, scheme: 
     # orders grow to O(h) in the cases with a free surface (measured: coincident, walls-and-corners).
     if positions is not None and case.agrees_with_naive and variant != oracle and form == "short":
         oracle_command = case_command(case, binaries[precision], oracle, scheme, folder, precision, steps)
-        reference, oracle_positions = _final_positions(oracle_command, folder / "out-oracle.npy", timeout)
+        _, oracle_positions = _final_positions(oracle_command, folder / "out-oracle.npy", timeout)
         if oracle_positions is not None:
             deviation = float(np.abs(positions - oracle_positions).max() / float(outcome.result["h"]))
     expected = case.expected[scheme]
@@ -328,6 +328,17 @@ def check_config(config: StressConfig, driver: Driver) -> tuple[str, ...]:
     return tuple(variants)
 
 
+def _long_row(case: str, variant: str, scheme: str, steps: int, outcome: Outcome) -> dict[str, Any]:
+    """A long-form row of a float run that must end ok (a shipped scene, the large n)."""
+    result = outcome.result or {}
+    return {"case": case, "variant": variant, "scheme": scheme, "precision": "float", "form": "long",
+            "steps": steps, "expected": "ok", "outcome": outcome.outcome, "matches": outcome.outcome == "ok",
+            "returncode": outcome.returncode, "failed_step": result.get("failed_step"),
+            "failed_particle": result.get("failed_particle"), "n": result.get("n"),
+            "wall_seconds": outcome.wall_seconds, "peak_memory_mib": outcome.peak_memory_mib,
+            "message": outcome.message}
+
+
 def _shipped_scene_rows(config: StressConfig, driver: Driver, variants: tuple[str, ...], folder: Path,
                         bar: tqdm) -> list[dict[str, Any]]:
     rows = []
@@ -340,15 +351,8 @@ def _shipped_scene_rows(config: StressConfig, driver: Driver, variants: tuple[st
                 continue
             command = driver.command(scene, variant, initial, steps=LONG_SCENE_STEPS, threads=2)
             bar.set_postfix(case=f"scene {scene.name}", variant=variant)
-            outcome = outcome_of(command, config.timeout)
-            result = outcome.result or {}
-            rows.append({"case": f"scene:{scene.name}", "variant": variant, "scheme": scene.scheme,
-                         "precision": "float", "form": "long", "steps": LONG_SCENE_STEPS, "expected": "ok",
-                         "outcome": outcome.outcome, "matches": outcome.outcome == "ok",
-                         "returncode": outcome.returncode, "failed_step": result.get("failed_step"),
-                         "failed_particle": result.get("failed_particle"), "n": result.get("n"),
-                         "wall_seconds": outcome.wall_seconds, "peak_memory_mib": outcome.peak_memory_mib,
-                         "message": outcome.message})
+            rows.append(_long_row(f"scene:{scene.name}", variant, scene.scheme, LONG_SCENE_STEPS,
+                                  outcome_of(command, config.timeout)))
     return rows
 
 
@@ -364,13 +368,7 @@ def _large_n_rows(config: StressConfig, variants: tuple[str, ...], bar: tqdm) ->
             command = [str(config.binaries["float"]), "--scheme", scheme, "--variant", variant, "-s", f"{h:.6g}",
                        "-t", f"{1e-4 * h / 0.05:.6g}", "--steps", str(LARGE_N_STEPS), "--threads", "2"]
             bar.set_postfix(case=f"n=3e6 {scheme}", variant=variant)
-            outcome = outcome_of(command, config.timeout)
-            result = outcome.result or {}
-            rows.append({"case": "large-n", "variant": variant, "scheme": scheme, "precision": "float",
-                         "form": "long", "steps": LARGE_N_STEPS, "expected": "ok", "outcome": outcome.outcome,
-                         "matches": outcome.outcome == "ok", "returncode": outcome.returncode,
-                         "n": result.get("n"), "wall_seconds": outcome.wall_seconds,
-                         "peak_memory_mib": outcome.peak_memory_mib, "message": outcome.message})
+            rows.append(_long_row("large-n", variant, scheme, LARGE_N_STEPS, outcome_of(command, config.timeout)))
     return rows
 
 
