@@ -10,7 +10,7 @@ ifeq ($(origin CXX),default)
 CXX := g++
 endif
 PYTHON ?= python3
-CFLAGS_COMMON := -std=c11 -D_DEFAULT_SOURCE -O3 -march=native -fopenmp -Wall -Wextra -Wshadow
+CFLAGS_COMMON := -std=c11 -D_DEFAULT_SOURCE -O3 -march=native -fno-math-errno -fopenmp -Wall -Wextra -Wshadow
 LDLIBS := -lm
 COMPILER_ID := $(CC) $(shell $(CC) -dumpfullversion 2>/dev/null)
 BUILD_DEFINES = -DSPH_COMPILER='"$(COMPILER_ID)"' -DSPH_CFLAGS='"$(strip $(CFLAGS_COMMON) $(1))"'
@@ -34,8 +34,10 @@ VENV := .venv
 VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
 ACCURACY ?= quick
+PEERS ?= quick
+PEERS_FLAGS ?=
 
-.PHONY: all test sweep report bench accuracy stress sanitize fuzz fuzz-system clean system venv
+.PHONY: all test sweep report bench accuracy peers stress sanitize fuzz fuzz-system clean system venv
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
@@ -89,13 +91,15 @@ bin/sph: $(patsubst variants/%.c,build/float/%.o,$(DRIVER_SOURCES)) build/float/
 
 # The kernel microbenchmarks (Google Benchmark, from Debian's libbenchmark-dev),
 # linking the very library the driver runs; its JSON context records the
-# library's compiler and flags, as the driver's JSON line does.
+# library's compiler and flags, as the driver's JSON line does. bench_machine.cc
+# adds the roofline's triad bandwidth and peak flop-rate benchmarks (docs/roofline.md).
 CXXFLAGS_BENCH := -std=c++17 -O3 -march=native -fopenmp -Wall -Wextra
-bin/sph-bench: variants/bench/bench_kernels.cc build/float/libsph.a | system
+BENCH_SOURCES := variants/bench/bench_kernels.cc variants/bench/bench_machine.cc
+bin/sph-bench: $(BENCH_SOURCES) build/float/libsph.a | system
 	@mkdir -p bin
 	$(CXX) $(CXXFLAGS_BENCH) -Ivariants $(call BUILD_DEFINES,$(float_FLAGS)) \
 		-DSPH_BENCH_COMPILER='"$(CXX) $(shell $(CXX) -dumpfullversion 2>/dev/null)"' \
-		-DSPH_BENCH_FLAGS='"$(CXXFLAGS_BENCH)"' $< build/float/libsph.a \
+		-DSPH_BENCH_FLAGS='"$(CXXFLAGS_BENCH)"' $(BENCH_SOURCES) build/float/libsph.a \
 		-lbenchmark -lpthread -lm -o $@
 
 bin/sph-double: $(patsubst variants/%.c,build/double/%.o,$(DRIVER_SOURCES)) build/double/libsph.a
@@ -180,6 +184,20 @@ bench: system $(VENV_STAMP) all bin/sph-bench
 accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg
 	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY)
+	$(VENV)/bin/python -m harness report
+
+# sphbench's wcsph dam break beside PySPH's dam_break_2d example (docs/peers.md):
+# PySPH 1.0b2 and its dependencies, all pinned in requirements-peers.txt, built
+# into the main venv (it builds against its numpy 2.4.6) by tools/ensure-peers.sh,
+# which says in one line why when it cannot; then the study (PEERS=quick, about
+# 4 minutes, or PEERS=full, about 12; PEERS_FLAGS adds options, e.g. "--dx 0.03
+# --repetitions 1") and the report. make test never needs PySPH.
+PEERS_STAMP := $(VENV)/.peers-installed
+$(PEERS_STAMP): requirements-peers.txt $(VENV_STAMP)
+	@tools/ensure-peers.sh $(VENV)
+
+peers: system $(VENV_STAMP) all $(PEERS_STAMP)
+	$(VENV)/bin/python -m harness peers --preset $(PEERS) $(PEERS_FLAGS)
 	$(VENV)/bin/python -m harness report
 
 # The stress suite's long form: every hard case for 50x its short steps, every

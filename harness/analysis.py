@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from harness.fit import DEFAULT_MIN_N, AmdahlFit, FitError, SlopeFit, amdahl_fit, fit_variants, karp_flatt, loglog_slope
+from harness.roofline import MACHINE_KERNELS
 from harness.stats import median_interval
 from harness.study import Study, StudyError
 
@@ -118,6 +119,8 @@ def bench_report(study: Study) -> BenchReport:
     ok = study.ok_runs
     if ok.empty or "kernel" not in ok.columns:
         raise StudyError(f"{study.folder}: no successful benchmark runs to report")
+    # The triad and peak rows measure the machine (the roofline's roofs, harness/roofline.py).
+    ok = ok[~ok["kernel"].isin(MACHINE_KERNELS)]
     records = []
     for key, rows in ok.groupby(["kernel", "variant", "scene", "n", "threads"], sort=True):
         interval = median_interval(rows["seconds_per_step"].to_numpy())

@@ -17,15 +17,20 @@ from typing import Any
 from harness.build import REPO_ROOT
 from harness.errors import HarnessInputError
 from harness.files import portable
+from harness.roofline import MACHINE_KERNELS
 from harness.study import StudyWriter
 
 BENCH_COLUMNS = (
     "study", "kernel", "variant", "scene", "n", "threads", "repetition", "status", "iterations",
     "seconds_per_step", "ns_per_particle", "ns_per_candidate", "ns_per_interaction",
     "candidates_per_call", "interactions_per_call", "pair_candidates_per_second",
-    "pair_interactions_per_second", "items_per_second", "run_name", "cpu_model", "git_commit",
+    "pair_interactions_per_second", "items_per_second", "precision", "bytes_per_second",
+    "stream_bytes_per_second", "flops_per_second", "run_name", "cpu_model", "git_commit",
 )
 NAME = re.compile(r"^(?P<kernel>[^/]+)/(?P<variant>[^/]+)/(?P<scene>[^/]+)/n:(?P<target>\d+)/threads:(?P<threads>\d+)")
+# The roofline's machine benchmarks (variants/bench/bench_machine.cc): the triad's
+# bandwidth and the peak flop rates, KERNEL/PRECISION/threads:T[/min_time:...]/real_time.
+MACHINE_NAME = re.compile(rf"^(?P<kernel>{'|'.join(MACHINE_KERNELS)})/(?P<precision>float|double)/threads:(?P<threads>\d+)/")
 
 
 class BenchError(RuntimeError):
@@ -104,6 +109,9 @@ def bench_row(entry: dict[str, Any]) -> dict[str, Any] | None:
     """One iteration run as a row; None for the library's aggregates."""
     if entry.get("run_type") != "iteration":
         return None
+    machine = MACHINE_NAME.match(entry.get("run_name", entry.get("name", "")))
+    if machine:
+        return machine_row(entry, machine)
     match = NAME.match(entry.get("run_name", entry.get("name", "")))
     if not match:
         return None
@@ -123,6 +131,22 @@ def bench_row(entry: dict[str, Any]) -> dict[str, Any] | None:
         "pair_candidates_per_second": entry.get("pair_candidates"),
         "pair_interactions_per_second": entry.get("pair_interactions"),
         "items_per_second": entry.get("items_per_second"), "run_name": entry.get("run_name"),
+    }
+
+
+def machine_row(entry: dict[str, Any], match: re.Match[str]) -> dict[str, Any]:
+    """A triad or peak benchmark repetition: no variant, scene or pairs; its rates
+    (bytes_per_second counts the triad's write-allocate read, docs/roofline.md)."""
+    return {
+        "study": "bench", "kernel": match["kernel"], "precision": match["precision"],
+        "n": int(round(entry.get("n", 0))), "threads": int(match["threads"]),
+        "repetition": int(entry.get("repetition_index", 0)),
+        "status": "ok" if not entry.get("error_occurred") else "error",
+        "iterations": entry.get("iterations"),
+        "seconds_per_step": _seconds(entry["real_time"], entry.get("time_unit", "ns")),
+        "bytes_per_second": entry.get("bytes_per_second"),
+        "stream_bytes_per_second": entry.get("stream_bytes_per_second"),
+        "flops_per_second": entry.get("flops"), "run_name": entry.get("run_name"),
     }
 
 

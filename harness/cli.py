@@ -1,6 +1,6 @@
 """Command line: `python -m harness SUBCOMMAND ...`.
 
-Subcommands: run, sweep-n, sweep-threads, sweep-effects, accuracy, animate, check, fit, bench, report.
+Subcommands: run, sweep-n, sweep-threads, sweep-effects, accuracy, peers, animate, check, fit, bench, report.
 Exit status: 0 success; 1 the build or a driver run failed, a run went unstable,
 a sweep could not fit a variant or was interrupted (its outputs are still
 written), or `check` found a variant outside the tolerances; 2 bad input to the
@@ -26,6 +26,9 @@ from harness.driver import Driver, RunError
 from harness.effects import DEFAULT_SCENES, EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
 from harness.errors import HarnessInputError, check_timeout
 from harness.fit import DEFAULT_MIN_N, fit_variants
+from harness.peer_report import peer_summary
+from harness.peers import DEFAULT_PYTHON, PEERS_PRESETS, PYSPH_WARMUP, PeersConfig, run_peers_study
+from harness.peers import DEFAULT_TARGET_SECONDS as PEERS_TARGET_SECONDS
 from harness.provenance import physical_cores
 from harness.report import write_report
 from harness.run import run_scene, summarise
@@ -37,7 +40,7 @@ from harness.runner import (
     DEFAULT_WARMUP,
 )
 from harness.stress import CASE_NAMES, LONG_SCENE_STEPS, PRECISIONS, StressConfig, outcome_table, run_stress_study
-from harness.study import find_studies, load_study
+from harness.study import find_studies, latest_study, load_study, require_kind
 from harness.sweep import DEFAULT_HS, DEFAULT_PAIR_BUDGET, PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
 from harness.threads import THREAD_PRESETS, ThreadSweepConfig, default_thread_counts, run_thread_sweep
 
@@ -167,6 +170,37 @@ def build_parser() -> argparse.ArgumentParser:
     _add_driver_options(film)
     film.set_defaults(handler=_animate_command)
 
+    peers = commands.add_parser("peers", help="sphbench's wcsph dam break beside PySPH's dam_break_2d at the same "
+                                "n and neighbours; a study folder in results/ (make peers)")
+    peers.add_argument("--preset", choices=sorted(PEERS_PRESETS), default="quick",
+                       help="; ".join(f"{name}: {p.description}" for name, p in PEERS_PRESETS.items())
+                       + " (default: quick)")
+    peers.add_argument("--dx", dest="dxs", type=_floats, help="comma list of PySPH particle spacings (its --dx; "
+                       "sphbench runs at dx/4 in its unit box) (default: the preset's)")
+    peers.add_argument("--threads", dest="thread_counts", type=_ints, default=(1, 2),
+                       help="comma list of thread counts (default: 1,2)")
+    peers.add_argument("--repetitions", type=int, help="fresh processes per point and code (default: the preset's)")
+    peers.add_argument("--variant", help="sphbench variant (default: gather if the driver has it, else parallel3)")
+    peers.add_argument("--python", type=Path, default=DEFAULT_PYTHON,
+                       help="interpreter that imports PySPH (default: .venv/bin/python, where make peers installs it)")
+    peers.add_argument("--pysph-steps", type=int, help="PySPH's timed steps per run (default: the preset's)")
+    peers.add_argument("--pysph-warmup", type=int, default=PYSPH_WARMUP,
+                       help=f"PySPH's untimed steps before the timed ones (default: {PYSPH_WARMUP})")
+    peers.add_argument("--steps", type=int, help="sphbench's timed steps per run (default: from a pilot run per "
+                       "resolution, aiming at --target-seconds)")
+    peers.add_argument("--target-seconds", type=float, default=PEERS_TARGET_SECONDS,
+                       help=f"timed seconds each sphbench run aims at (default: {PEERS_TARGET_SECONDS:g})")
+    peers.add_argument("--warmup", type=int, default=DEFAULT_WARMUP,
+                       help=f"sphbench's untimed steps before the timed ones (default: {DEFAULT_WARMUP})")
+    peers.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break_wcsph.toml",
+                       help="sphbench's scene, given PySPH's geometry (default: scenes/dam_break_wcsph.toml)")
+    peers.add_argument("--name", default="peers", help="study name: results/<name>-<UTC time>/ (default: peers)")
+    peers.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
+                       help="parent of the study folder (default: results/)")
+    peers.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_driver_options(peers)
+    peers.set_defaults(handler=_peers_command)
+
     check = commands.add_parser("check", help="every variant vs the double-precision oracle on a scene")
     check.add_argument("scene", type=Path, help="scene file (TOML)")
     check.add_argument("--variants", type=_names, default=(), help="comma list (default: all)")
@@ -197,6 +231,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--bench", type=Path, help="benchmark study folder (default: the newest)")
     report.add_argument("--effects", type=Path, help="effect-sweep study folder (default: the newest)")
     report.add_argument("--accuracy", type=Path, help="accuracy study folder (default: the newest)")
+    report.add_argument("--peers", type=Path, help="peers study folder (default: the newest)")
     report.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
                         help="output folder (default: reports/)")
     report.set_defaults(handler=_report_command)
@@ -376,6 +411,24 @@ def _stress_command(args: argparse.Namespace) -> int:
         if mismatches else 0
 
 
+def _peers_command(args: argparse.Namespace) -> int:
+    preset = PEERS_PRESETS[args.preset]
+    config = PeersConfig(
+        scene_path=args.scene, binary=_binary(args), results_dir=args.results_dir, name=args.name,
+        repetitions=preset.repetitions if args.repetitions is None else args.repetitions, steps=args.steps,
+        target_seconds=args.target_seconds, warmup=args.warmup, timeout=args.timeout, python=args.python,
+        dxs=preset.dxs if args.dxs is None else args.dxs, thread_counts=args.thread_counts, variant=args.variant,
+        pysph_steps=preset.pysph_steps if args.pysph_steps is None else args.pysph_steps,
+        pysph_warmup=args.pysph_warmup)
+    folder, _, interrupted = run_peers_study(config, progress=not args.no_progress)
+    study = load_study(folder)
+    if study.ok_runs.empty:
+        return _fail(f"no successful runs: see {folder}/runs.csv", FAILED_EXIT)
+    print(peer_summary(study.runs).to_string(index=False, float_format=lambda value: f"{value:.4g}"))
+    print(f"wrote {folder}/runs.csv and meta.json")
+    return _fail("interrupted", FAILED_EXIT) if interrupted else 0
+
+
 def _animate_command(args: argparse.Namespace) -> int:
     check_timeout(args.timeout)
     path = animate(args.source, args.out, args.colour, Driver.load(_binary(args)), args.fps,
@@ -403,6 +456,9 @@ def _fit_command(args: argparse.Namespace) -> int:
     if study.kind == "effect_sweep":
         print(effect_report(study).summary.to_string(index=False))
         return 0
+    if study.kind == "peers":
+        print(peer_summary(study.runs).to_string(index=False))
+        return 0
     _print_threads(thread_report(study), ["variant", "threads", "median", "speedup_vs_own", "karp_flatt"])
     return 0
 
@@ -416,7 +472,9 @@ def _bench_command(args: argparse.Namespace) -> int:
 def _report_command(args: argparse.Namespace) -> int:
     n_study, thread_study, bench_study, effect_study, accuracy_study = find_studies(
         args.results_dir, args.n_sweep, args.thread_sweep, args.bench, args.effects, args.accuracy)
-    for path in write_report(n_study, thread_study, args.reports_dir, bench_study, effect_study, accuracy_study):
+    peer_study = require_kind(load_study(args.peers) if args.peers else latest_study(args.results_dir, "peers"), "peers")
+    for path in write_report(n_study, thread_study, args.reports_dir, bench_study, effect_study, accuracy_study,
+                             peer_study=peer_study):
         print(f"wrote {path}")
     return 0
 

@@ -284,3 +284,73 @@ def plot_drop(frame: np.ndarray, meta: dict, path: Path) -> None:
     axes.set_title(f"elliptical drop, h = {meta['h']:g}, t = {meta['t']:.4f}", fontsize="small")
     axes.legend(fontsize="x-small", loc="upper right")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=100))
+
+
+def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, path: Path) -> None:
+    """Log-log GFLOP/s against arithmetic intensity (flop/byte): per measured thread count the
+    bandwidth slope and the flat peak (harness/roofline.py machine_roofs: kernel, precision,
+    threads, rate), the scalar ceiling dotted where measured, and each variant x scheme x
+    threads point (harness/roofline.py roofline_report's points), labelled."""
+    figure = Figure(figsize=(10.0, 6.0), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.add_subplot()
+    intensities = points["intensity"].to_numpy(dtype=float) if not points.empty else np.array([])
+    intensities = intensities[np.isfinite(intensities) & (intensities > 0)]
+    ridges = []
+    triad = roofs[roofs["kernel"] == "triad"] if not roofs.empty else roofs
+    for row in triad.itertuples(index=False):
+        peak = roofs[(roofs["kernel"] == "peak_fma") & (roofs["precision"] == precision)
+                     & (roofs["threads"] == row.threads)]
+        if not peak.empty:
+            ridges.append(float(peak["rate"].iloc[0]) / row.rate)
+    low = min([*intensities, *ridges, 1.0]) / 4
+    high = max([*intensities, *ridges, 1.0]) * 4
+    x = np.geomspace(low, high, 200)
+    for index, row in enumerate(triad.sort_values("threads").itertuples(index=False)):
+        colour = f"C{index % 10}"
+        threads = f"{row.threads} thread{'s' if row.threads > 1 else ''}"
+        peak = roofs[(roofs["kernel"] == "peak_fma") & (roofs["precision"] == precision)
+                     & (roofs["threads"] == row.threads)]
+        bandwidth = row.rate / 1e9
+        if peak.empty:
+            axes.plot(x, x * bandwidth, color=colour, linewidth=1.5, label=f"{threads}: triad {bandwidth:.3g} GB/s")
+            continue
+        top = float(peak["rate"].iloc[0]) / 1e9
+        axes.plot(x, np.minimum(top, x * bandwidth), color=colour, linewidth=1.8,
+                  linestyle="-" if row.threads == 1 else "--",
+                  label=f"{threads}: triad {bandwidth:.3g} GB/s, {precision} FMA peak {top:.3g} GFLOP/s")
+        scalar = roofs[(roofs["kernel"] == "peak_scalar") & (roofs["precision"] == precision)
+                       & (roofs["threads"] == row.threads)]
+        if not scalar.empty:
+            ceiling = float(scalar["rate"].iloc[0]) / 1e9
+            axes.plot(x, np.minimum(ceiling, x * bandwidth), color=colour, linewidth=1.0, linestyle=":",
+                      label=f"{threads}: scalar mul+add ceiling {ceiling:.3g} GFLOP/s")
+    markers = {"reference": "o", "wcsph": "s"}
+    variants = sorted(set(points["variant"])) if not points.empty else []
+    placed: list[tuple[float, float]] = []
+    for row in points.sort_values(["achieved_gflops", "intensity"]).itertuples(index=False):
+        if not (np.isfinite(row.intensity) and row.achieved_gflops > 0):
+            continue
+        colour = f"C{(variants.index(row.variant) + 2) % 10}"
+        axes.scatter([row.intensity], [row.achieved_gflops], s=40, marker=markers.get(row.scheme, "^"),
+                     color=colour if row.threads == 1 else "none", edgecolors=colour, linewidths=1.4, zorder=3)
+        label = f"{row.variant} {row.scheme}" + (f" {row.threads}t" if row.threads > 1 else "")
+        # Points at nearly the same place (binned and sorted share their intensity) get their
+        # labels stacked upwards, in the order of the points, rather than over each other.
+        where = (float(np.log10(row.intensity)), float(np.log10(row.achieved_gflops)))
+        crowd = sum(abs(where[0] - x) < 0.3 and abs(where[1] - y) < 0.05 for x, y in placed)
+        placed.append(where)
+        axes.annotate(label, (row.intensity, row.achieved_gflops), textcoords="offset points",
+                      xytext=(5, 3 + 9 * crowd), fontsize="x-small", color=colour)
+    axes.set_xscale("log")
+    axes.set_yscale("log")
+    axes.set_xlabel("arithmetic intensity [flop / DRAM byte] (model)")
+    axes.set_ylabel("GFLOP/s")
+    axes.set_title(f"roofline ({precision}): points are the model's flops over the measured time per "
+                   "particle-step; filled 1 thread, hollow more", fontsize="small")
+    axes.grid(True, which="both", alpha=0.25)
+    if triad.empty and points.empty:
+        axes.text(0.5, 0.5, "nothing to plot", transform=axes.transAxes, ha="center")
+    elif not triad.empty:
+        axes.legend(fontsize="x-small", loc="upper left")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))

@@ -3,7 +3,7 @@
 Takes the studies (the newest of each kind under results/, or the folders
 given), has harness/analysis.py recompute every statistic from their
 runs.csv, and renders n_sweep.png, threads.png, phases.png, bench.png,
-effects.png and REPORT.md. Nothing is rerun.
+effects.png, roofline.png (harness/roofline.py) and REPORT.md. Nothing is rerun.
 """
 
 from __future__ import annotations
@@ -31,16 +31,18 @@ from harness.analysis import (
 from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, write_text_atomically
 from harness.plot import (plot_accuracy, plot_bench, plot_convergence, plot_dam_break_strip, plot_drop,
-                          plot_effects, plot_n_sweep, plot_phases, plot_threads)
+                          plot_effects, plot_n_sweep, plot_phases, plot_roofline, plot_threads)
+from harness.peer_report import peer_section
+from harness.roofline import RooflineReport, roofline_report
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study
 
 
 def write_report(n_study: Study | None, thread_study: Study | None, reports_dir: Path,
                  bench_study: Study | None = None, effect_study: Study | None = None,
-                 accuracy_study: Study | None = None) -> list[Path]:
+                 accuracy_study: Study | None = None, peer_study: Study | None = None) -> list[Path]:
     """Write the plots and REPORT.md; returns the files written."""
-    if all(study is None for study in (n_study, thread_study, bench_study, effect_study, accuracy_study)):
+    if all(study is None for study in (n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study)):
         raise HarnessInputError("no study to report: run `make sweep` (or name results folders)")
     try:
         check_writable_dir(Path(reports_dir))
@@ -52,8 +54,10 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
     n_result = n_sweep_report(n_study) if n_study is not None else None
     thread_result = thread_report(thread_study) if thread_study is not None else None
     bench_result = bench_report(bench_study) if bench_study is not None else None
+    roofline_result = roofline_report(bench_study, n_study, thread_study)
     effect_result = effect_report(effect_study) if effect_study is not None else None
     accuracy_result = accuracy_report(accuracy_study) if accuracy_study is not None else None
+    peer_text = peer_section(peer_study, _table)  # says how to make one when there is none
     if n_study is not None:
         ok = n_study.ok_runs
         path = Path(reports_dir) / "n_sweep.png"
@@ -83,7 +87,7 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
             draw(Path(reports_dir) / name)
             written.append(Path(reports_dir) / name)
         written += _accuracy_pictures(accuracy_study, Path(reports_dir))
-    study_for_machine = n_study or thread_study or bench_study or effect_study or accuracy_study
+    study_for_machine = n_study or thread_study or bench_study or effect_study or accuracy_study or peer_study
     sections.append(machine_section(study_for_machine))
     if n_study is not None:
         sections.append(n_sweep_section(n_study, n_result))
@@ -91,10 +95,16 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
         sections.append(thread_section(thread_study, thread_result))
     if bench_study is not None:
         sections.append(bench_section(bench_study, bench_result, n_result))
+    if roofline_result is not None:
+        path = Path(reports_dir) / "roofline.png"
+        plot_roofline(roofline_result.roofs, roofline_result.points, roofline_result.precision, path)
+        written.append(path)
+        sections.append(roofline_section(roofline_result, bench_study, n_study, thread_study))
     if effect_study is not None:
         sections.append(effect_section(effect_study, effect_result))
     if accuracy_study is not None:
         sections.append(accuracy_section(accuracy_study, accuracy_result))
+    sections.append(peer_text)
     report = Path(reports_dir) / "REPORT.md"
     write_text_atomically(report, "\n".join(sections))
     written.append(report)
@@ -248,6 +258,76 @@ def bench_section(study: Study, result: BenchReport, n_result: NSweepReport | No
     if not result.fits.empty:
         lines += ["\n### Slopes of time per call against n (Theil-Sen, 95% interval; the library's BigO beside, "
                   "which fits no intercept)\n", _table(result.fits)]
+    return "\n".join(lines) + "\n"
+
+
+def roofline_section(result: RooflineReport, bench_study: Study | None, n_study: Study | None,
+                     thread_study: Study | None) -> str:
+    """The roofs of the newest bench study and the points of the newest n sweep (and thread
+    sweep), with the model of docs/roofline.md."""
+    lines = ["## Roofline\n",
+             "The model of [docs/roofline.md](../docs/roofline.md): flops per particle-step from the pair "
+             "counts (candidates and interactions) times the flops of each pair term, plus the per-particle "
+             "work; bytes per particle-step the DRAM traffic of the variant's passes over its arrays if they "
+             "stream from memory (larger than the caches: at an n whose state fits the last-level cache the "
+             "real traffic is lower and the slope does not bind). Intensity = flops / bytes; achieved = the "
+             "model's flops / the measured ns per particle-step; attainable = min(peak, intensity x "
+             "bandwidth) at the point's thread count; distance = attainable / achieved.\n"]
+    sources = []
+    if bench_study is not None and result.has_roofs:
+        sources.append(f"roofs from the bench study `{bench_study.folder.name}` (`make bench`: the triad and the "
+                       "peak benchmarks, medians over repetitions)")
+    if n_study is not None:
+        sources.append(f"points from the n sweep `{n_study.folder.name}` (each variant, scheme and thread count at "
+                       "its largest n)")
+    if thread_study is not None and (result.points["source"] == "thread sweep").any():
+        sources.append(f"and from the thread sweep `{thread_study.folder.name}` (parallel variants at their "
+                       "highest thread count within the cores)")
+    if sources:
+        lines.append("Sources: " + "; ".join(sources) + ".\n")
+    if not result.has_roofs:
+        where = f"the bench study `{bench_study.folder.name}` has" if bench_study is not None else "there is"
+        lines.append(f"No roofs: {where} no triad and peak rows. Run `make bench` (it runs them, "
+                     "`triad/...` and `peak_fma/...`), then `python -m harness report`; attainable and distance "
+                     "stay empty until then.\n")
+    lines.append("![roofline](roofline.png)\n")
+    roofs = result.roofs
+    if result.has_roofs:
+        rows = []
+        for threads in sorted(set(roofs["threads"])):
+            def rate(kernel: str, precision: str | None = None) -> float:
+                match = roofs[(roofs["kernel"] == kernel) & (roofs["threads"] == threads)
+                              & ((roofs["precision"] == precision) if precision else True)]
+                return float(match["rate"].iloc[0]) if not match.empty else float("nan")
+            bandwidth = rate("triad") / 1e9
+            peak = rate("peak_fma", result.precision) / 1e9
+            rows.append({"threads": int(threads), "triad GB/s (4 arrays)": bandwidth,
+                         "STREAM GB/s (3 arrays)": 0.75 * bandwidth,
+                         f"{result.precision} FMA peak GFLOP/s": peak,
+                         "scalar mul+add GFLOP/s": rate("peak_scalar", result.precision) / 1e9,
+                         "ridge flop/byte": peak / bandwidth})
+        lines += [f"### Roofs ({result.precision})\n", _table(pd.DataFrame(rows)),
+                  "\nThe triad's bytes count the write-allocate read of the stored array (4 arrays x 8 B per "
+                  "element), as the byte model counts writes; STREAM's convention (3 arrays) beside it. The "
+                  "scalar ceiling is the rate of scalar multiplies and adds, the kind of code the variants' pair "
+                  "loops compile to where they do not vectorise (no FMA contraction in ISO C mode).\n"]
+    points = result.points
+    if points.empty:
+        lines.append("No points: run `make sweep` (or `python -m harness sweep-n`) for an n sweep with pair counts.")
+        return "\n".join(lines) + "\n"
+    table = points.rename(columns={"flops_per_particle_step": "flops/particle-step",
+                                   "bytes_per_particle_step": "bytes/particle-step",
+                                   "intensity": "intensity flop/B", "achieved_gflops": "achieved GFLOP/s",
+                                   "attainable_gflops": "attainable GFLOP/s"})
+    columns = ["variant", "scheme", "threads", "n", "flops/particle-step", "bytes/particle-step",
+               "intensity flop/B", "achieved GFLOP/s", "attainable GFLOP/s", "bound", "distance"]
+    lines += ["### Points\n", _table(table[columns])]
+    assumed = sorted(set(points.loc[points["assumed_layout"].astype(bool), "variant"]))
+    if assumed:
+        lines.append(f"\n{', '.join(assumed)}: not in the layout table of `harness/roofline.py` (LAYOUTS); "
+                     "their bytes assume an array-of-structs cell list gathering from both sides, as binned.")
+    for note in result.notes:
+        lines.append(f"\nNote: {note}.")
     return "\n".join(lines) + "\n"
 
 

@@ -35,7 +35,7 @@ RUN_COLUMNS = (
     "coincident_pairs", "pair_candidates", "pair_interactions", "failed_step", "failed_particle",
     "wall_seconds", "date", "build_compiler", "build_flags", "cpu_model", "git_commit",
 )
-KINDS = ("n_sweep", "thread_sweep", "bench", "effect_sweep", "accuracy", "stress")
+KINDS = ("n_sweep", "thread_sweep", "bench", "effect_sweep", "accuracy", "stress", "peers")
 
 
 class StudyError(HarnessInputError):

@@ -235,3 +235,29 @@ def test_pair_counts_follow_each_variant_s_scheme(sph, registry) -> None:
         assert other_interactions == info.pair_visits * interactions, info.name
         if info.cost_exponent == 1:
             assert other_candidates < candidates / 3, info.name
+
+
+def test_a_blob_leaving_the_last_grid_keeps_its_pairs(sph, tmp_path: Path, variant: str, oracle: str) -> None:
+    """A blob that jumps past the bounding box of the step before (gather picks
+    a step's cells from the previous sort's box and clamps what lies outside
+    into the edge cells): its pairs must all still be found. Two blobs, the
+    upper one moving up at 40 m/s, dt 1e-3 (two cell widths a step); after 3
+    steps every velocity agrees with the oracle's to within 1e-4 of the
+    velocity change the pressure forces make (a missed pair would be of order
+    one)."""
+    fill = tmp_path / "fill.npy"
+    made = sph("--box", "0.2,0.2,0.4,0.4", "--box", "0.2,0.6,0.4,0.8", "-s", "0.02", "--init-only", "--out", fill)
+    assert made.returncode == 0, made.stderr
+    particles = load_particles(fill)
+    upper = particles["y"] > 0.5
+    particles["vy"][upper] = 40.0
+    start = save(tmp_path / "start.npy", particles)
+    args = ["--in", str(start), "--effects", "pressure,viscosity", "-s", "0.02", "--dt", "1e-3", "--steps", "3"]
+    got_path, oracle_path = tmp_path / "got.npy", tmp_path / "oracle.npy"
+    assert sph(*args, "--variant", variant, "--out", got_path).returncode == 0
+    assert sph(*args, "--variant", oracle, "--out", oracle_path, precision="double").returncode == 0
+    got, expected = load_particles(got_path), load_particles(oracle_path)
+    change = np.hypot(expected["vx"] - particles["vx"], expected["vy"] - particles["vy"]).max()
+    assert change > 0.1, "the pressure forces should move the blobs"
+    error = max(np.abs(got["vx"] - expected["vx"]).max(), np.abs(got["vy"] - expected["vy"]).max())
+    assert error < 1e-4 * change, (error, change)

@@ -4,7 +4,9 @@
  * or more apart) never write the same particle, and the pair loops need no
  * locks and no atomics. Within a pass each particle is written by one column
  * only, in a fixed order, so the result does not depend on the thread count.
- * The integrator loop runs as `omp for` (core/integrate.c). */
+ * Binning and the re-sort run in parallel too (a stable parallel counting
+ * sort, core/counting_sort.h), making the same bins and order as the serial
+ * ones; the integrator loop runs as `omp for` (core/integrate.c). */
 #include "core/variant.h"
 #include "symmetric.h"
 
@@ -45,35 +47,43 @@ static void parallel3_density(sph_state *s, void *workspace)
     sph_add_pair_counts(s, &total);
 }
 
+/* Called by every thread of a parallel region with terms a literal
+ * constant: the region is outside the dispatch (an `omp parallel` inside it
+ * would be outlined once, before inlining, with terms a run-time value),
+ * so each case is compiled with its own terms. Each thread counts its own
+ * pairs and adds them to *total at the end. */
 SPH_INLINE void parallel3_accel_pairs(const unsigned terms, sph_state *s,
-                                      sph_cell_workspace *w, const sph_kernel_constants *c)
+                                      sph_cell_workspace *w, const sph_kernel_constants *c,
+                                      sph_pair_counts *total)
 {
     const sph_bins *bins = &w->bins;
-    long long candidates = 0, interactions = 0, coincident = 0;
-    double max_mu = 0;
-    clear_seen(s, w->seen);
+    sph_pair_counts counts = {0};
     for (int pass = 0; pass < 3; ++pass) {
-#pragma omp parallel for schedule(dynamic, 1) reduction(+ : candidates, interactions, coincident) \
-    reduction(max : max_mu)
+#pragma omp for schedule(dynamic, 1)
         for (int column = pass; column < bins->nx; column += 3) {
-            sph_pair_counts counts = {0};
             FOR_EACH_IN_COLUMN(bins, s->particles, column, i)
             sph_symmetric_accel_of(terms, s, bins, w->seen, i, c, &counts);
-            candidates += counts.candidates;
-            interactions += counts.interactions;
-            coincident += counts.coincident;
-            max_mu = counts.max_mu > max_mu ? counts.max_mu : max_mu;
         }
     }
-    const sph_pair_counts total = {candidates, interactions, coincident, max_mu};
-    sph_add_pair_counts(s, &total);
+#pragma omp critical(parallel3_counts)
+    {
+        total->candidates += counts.candidates;
+        total->interactions += counts.interactions;
+        total->coincident += counts.coincident;
+        total->max_mu = counts.max_mu > total->max_mu ? counts.max_mu : total->max_mu;
+    }
 }
 
 static void parallel3_accel(sph_state *s, void *workspace)
 {
+    sph_cell_workspace *w = workspace;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_pair_counts total = {0};
     sph_accel_start(s, &c, 1);
-    SPH_DISPATCH_PAIR_TERMS(s, parallel3_accel_pairs, s, workspace, &c);
+    clear_seen(s, w->seen);
+#pragma omp parallel
+    SPH_DISPATCH_PAIR_TERMS(s, parallel3_accel_pairs, s, w, &c, &total);
+    sph_add_pair_counts(s, &total);
 }
 
 const sph_variant sph_variant_parallel3 = {
@@ -82,7 +92,7 @@ const sph_variant sph_variant_parallel3 = {
                    "pass, no locks",
     .parallel = 1,
     .pair_visits = 1,
-    SPH_SORTED_CELL_LIST,
+    SPH_PARALLEL_SORTED_CELL_LIST,
     .density = parallel3_density,
     .accel = parallel3_accel,
 };

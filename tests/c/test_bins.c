@@ -2,13 +2,19 @@
  * every particle in exactly one bin, bins never outnumbering particles, the
  * neighbour bins of a particle covering every particle within h (checked by
  * brute force, with particles placed exactly on bin edges and in the last
- * column and row), and a sort leaving each bin contiguous. Prints one line
- * per failure and a closing "N passed, N failed". */
+ * column and row), and a sort leaving each bin contiguous; the parallel
+ * counting sort (core/counting_sort.c) giving the serial stable order on 1,
+ * 2, 3 and 8 threads, and the parallel bin build (parallel3's) the serial
+ * build's lists. Prints one line per failure and a closing "N passed, N
+ * failed". */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include <omp.h>
+
 #include "core/bins.h"
+#include "core/counting_sort.h"
 #include "core/effects.h"
 
 static int passed, failed;
@@ -146,6 +152,8 @@ static void check_sort(sph_state *s, sph_bins *b, const char *label)
     free(spare);
 }
 
+static void check_parallel_build(const sph_state *s, int threads, const char *label);
+
 static void run_case(size_t n, double cx, double cy, double spread, double h,
                      unsigned long long seed)
 {
@@ -166,12 +174,109 @@ static void run_case(size_t n, double cx, double cy, double spread, double h,
     check_sort(s, &b, label);
     check_membership(s, &b, label);
     check_neighbours(s, &b, label);
+    check_parallel_build(s, 3, label);
     sph_bins_free(&b);
     sph_state_free(s);
 }
 
+/* The parallel counting sort against the serial stable one: the same
+ * starts and every particle placed after the earlier ones of its key. */
+static void check_counting_sort(size_t n, uint32_t keys, int threads, unsigned long long seed)
+{
+    char label[96];
+    snprintf(label, sizeof label, "counting sort n=%zu keys=%u threads=%d", n, keys, threads);
+    uint32_t *key = malloc(n * sizeof *key), *start = malloc((keys + 1) * sizeof *start);
+    uint32_t *place = malloc(n * sizeof *place), *expected = malloc(n * sizeof *expected);
+    uint32_t *seen = calloc(keys + 1, sizeof *seen);
+    sph_counting_sort sort;
+    if (!key || !start || !place || !expected || !seen ||
+        sph_counting_sort_init(&sort, keys, threads) != 0) {
+        check(0, "out of memory", label);
+        return;
+    }
+    for (size_t i = 0; i < n; ++i)
+        key[i] = (uint32_t)(uniform(&seed) * keys) % keys;
+    for (size_t i = 0; i < n; ++i)
+        ++seen[key[i] + 1];
+    for (uint32_t k = 0; k < keys; ++k)
+        seen[k + 1] += seen[k];
+    for (size_t i = 0; i < n; ++i)
+        expected[i] = seen[key[i]]++;
+#pragma omp parallel num_threads(threads)
+    {
+        sph_counting_sort_count(&sort, key, n, keys, start);
+        const int thread = omp_get_thread_num();
+        size_t first, end;
+        sph_counting_sort_chunk(n, thread, omp_get_num_threads(), &first, &end);
+        for (size_t i = first; i < end; ++i)
+            place[i] = sph_counting_sort_place(&sort, thread, key[i]);
+    }
+    int same = start[keys] == n;
+    for (size_t i = 0; i < n; ++i)
+        same &= place[i] == expected[i];
+    check(same, "the parallel sort is not the serial stable one", label);
+    sph_counting_sort_free(&sort);
+    free(key);
+    free(start);
+    free(place);
+    free(expected);
+    free(seen);
+}
+
+/* parallel3's parallel prepare against the serial one, on copies of one
+ * state: the same sorted records and the same bins, lists and heads, on a
+ * sort step and on the rebin-only step after it. */
+static void check_parallel_build(const sph_state *s, int threads, const char *label)
+{
+    const sph_run_config config = {.threads = threads, .sort_every = 2};
+    sph_state *serial = sph_state_create(s->n, s->params, s->effects);
+    sph_state *parallel = sph_state_create(s->n, s->params, s->effects);
+    int ok_serial = 0, ok_parallel = 0;
+    sph_cell_workspace *ws = serial ? sph_cell_workspace_create(serial, &config, &ok_serial) : NULL;
+    sph_cell_workspace *wp = parallel ? sph_cell_workspace_create_parallel(parallel, &config, &ok_parallel) : NULL;
+    if (!ok_serial || !ok_parallel) {
+        check(0, "out of memory", label);
+    } else {
+        int same = 1;
+        for (int step = 0; step < 2; ++step) {
+            memcpy(serial->particles, s->particles, s->n * sizeof *s->particles);
+            memcpy(parallel->particles, s->particles, s->n * sizeof *s->particles);
+            if (step == 1) { /* move the particles a little: the rebin sees a new order */
+                for (size_t i = 0; i < s->n; ++i) {
+                    serial->particles[i].x = parallel->particles[i].x = s->particles[s->n - 1 - i].x;
+                    serial->particles[i].y = parallel->particles[i].y = s->particles[s->n - 1 - i].y;
+                }
+            }
+            sph_cell_prepare_sorted(serial, ws);
+            sph_cell_prepare_sorted_parallel(parallel, wp);
+            const size_t bins = (size_t)ws->bins.nx * (size_t)ws->bins.ny;
+            same &= ws->bins.nx == wp->bins.nx && ws->bins.ny == wp->bins.ny;
+            for (size_t k = 0; same && k < bins; ++k)
+                same &= ws->bins.head[k] == wp->bins.head[k];
+            for (size_t i = 0; same && i < s->n; ++i)
+                same &= serial->particles[i].id == parallel->particles[i].id &&
+                        serial->particles[i].next == parallel->particles[i].next &&
+                        ws->bins.bin_of[i] == wp->bins.bin_of[i];
+        }
+        check(same, "the parallel build differs from the serial one", label);
+    }
+    sph_cell_workspace_destroy(ws);
+    sph_cell_workspace_destroy(wp);
+    sph_state_free(serial);
+    sph_state_free(parallel);
+}
+
 int main(void)
 {
+    const int thread_counts[] = {1, 2, 3, 8};
+    unsigned long long sort_seed = 99;
+    for (size_t t = 0; t < sizeof thread_counts / sizeof thread_counts[0]; ++t) {
+        check_counting_sort(1, 1, thread_counts[t], sort_seed++);
+        check_counting_sort(5, 7, thread_counts[t], sort_seed++);  /* fewer particles than threads */
+        check_counting_sort(1000, 1, thread_counts[t], sort_seed++);
+        check_counting_sort(5000, 4999, thread_counts[t], sort_seed++);
+        check_counting_sort(20000, 300, thread_counts[t], sort_seed++);
+    }
     const double hs[] = {0.01, 0.05, 0.3, 2.0};
     const size_t sizes[] = {1, 2, 17, 400, 3000};
     unsigned long long seed = 1;

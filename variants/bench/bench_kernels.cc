@@ -166,9 +166,15 @@ void run_kernel(Kernel kernel, Setup &setup)
     case Kernel::accel:
         v->accel(s, setup.workspace);
         break;
-    case Kernel::integrate:
-        sph_leapfrog_step(s, sph_variant_integrates_in_parallel(v, &setup.config));
+    case Kernel::integrate: {
+        // The leapfrog with the walls and the check it fuses; a verdict
+        // other than stable would show in the particles, which the
+        // benchmark does not read.
+        uint32_t failed_particle;
+        benchmark::DoNotOptimize(
+            sph_leapfrog_step(s, sph_variant_integrates_in_parallel(v, &setup.config), &failed_particle));
         break;
+    }
     }
 }
 

@@ -8,6 +8,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "counting_sort.h"
 #include "state.h"
 #include "variant.h"
 
@@ -52,9 +53,18 @@ typedef struct sph_cell_workspace {
     unsigned char *seen;     /* pair-once flags (symmetric variants) */
     long long sort_every;    /* the run's sort schedule (sph_run_config) */
     long long prepare_calls; /* steps seen, for the sort schedule */
+    /* The parallel build and sort only (sph_cell_workspace_create_parallel):
+     * the counting sort of indices by bin, its order (sorted position ->
+     * array index) and each bin's first sorted position (bins + 1). */
+    sph_counting_sort sort;
+    uint32_t *order;
+    uint32_t *start;
 } sph_cell_workspace;
 
 void *sph_cell_workspace_create(const sph_state *s, const sph_run_config *config, int *ok);
+/* With the parallel build's arrays, for config->threads threads. */
+void *sph_cell_workspace_create_parallel(const sph_state *s, const sph_run_config *config,
+                                         int *ok);
 void sph_cell_workspace_destroy(void *workspace);
 
 /* Rebins every step (binned). */
@@ -62,6 +72,10 @@ void sph_cell_prepare_rebin(sph_state *s, void *workspace);
 /* Rebins every step and re-sorts every sort_every calls, first at the first
  * (the variants with `sorts` set: sorted, symmetric, parallel3). */
 void sph_cell_prepare_sorted(sph_state *s, void *workspace);
+/* sph_cell_prepare_sorted in parallel (parallel3): the same bins, lists and
+ * sorted order, built by OpenMP threads (the workspace of
+ * sph_cell_workspace_create_parallel). */
+void sph_cell_prepare_sorted_parallel(sph_state *s, void *workspace);
 /* The counting sort of binned particles and the rebin that must follow it
  * (the benchmarks time it alone). */
 void sph_cell_sort(sph_state *s, void *workspace);
@@ -75,5 +89,9 @@ void sph_cell_sort(sph_state *s, void *workspace);
 #define SPH_SORTED_CELL_LIST                                                               \
     .sorts = 1, .cost_exponent = 1, .create = sph_cell_workspace_create,                  \
     .destroy = sph_cell_workspace_destroy, .prepare = sph_cell_prepare_sorted
+/* The same, binned and sorted in parallel (parallel3). */
+#define SPH_PARALLEL_SORTED_CELL_LIST                                                      \
+    .sorts = 1, .cost_exponent = 1, .create = sph_cell_workspace_create_parallel,         \
+    .destroy = sph_cell_workspace_destroy, .prepare = sph_cell_prepare_sorted_parallel
 
 #endif

@@ -9,81 +9,10 @@ static real kick_of(const sph_state *s)
     return (real)((s->dt_previous + s->params.dt) / 2);
 }
 
-static void finish_step(sph_state *s, int parallel)
+static void advance_clock(sph_state *s)
 {
     s->time += s->params.dt;
     s->dt_previous = s->params.dt;
-    sph_apply_walls(s, parallel);
-}
-
-/* wcsph: the same leapfrog for v and rho alike; boundary particles (ids from
- * fluid_count on) keep their place and zero velocity, only their density
- * moves. start: vh = v + a dt/2, v += a dt, x += vh dt (rho likewise);
- * step: vh += a kick, v = vh + a dt/2, x += vh dt. */
-static void wcsph_leapfrog(sph_state *s, int start, int parallel)
-{
-    const real dt = (real)s->params.dt;
-    const real kick = start ? dt / 2 : kick_of(s);
-    const uint32_t fluid = (uint32_t)s->fluid_count;
-    sph_particle *p = s->particles;
-    const long long n = (long long)s->n;
-#pragma omp parallel for schedule(static) if (parallel)
-    for (long long i = 0; i < n; ++i) {
-        p[i].rhoh = (start ? p[i].rho : p[i].rhoh) + p[i].drho * kick;
-        p[i].rho = p[i].rhoh + p[i].drho * dt / 2;
-        if (p[i].id >= fluid)
-            continue;
-        p[i].vhx = (start ? p[i].vx : p[i].vhx) + p[i].ax * kick;
-        p[i].vhy = (start ? p[i].vy : p[i].vhy) + p[i].ay * kick;
-        p[i].vx = p[i].vhx + p[i].ax * dt / 2;
-        p[i].vy = p[i].vhy + p[i].ay * dt / 2;
-        p[i].x += p[i].vhx * dt;
-        p[i].y += p[i].vhy * dt;
-    }
-    finish_step(s, parallel);
-}
-
-void sph_leapfrog_start(sph_state *s, int parallel)
-{
-    if (s->params.scheme == SPH_SCHEME_WCSPH) {
-        wcsph_leapfrog(s, 1, parallel);
-        return;
-    }
-    const real dt = (real)s->params.dt;
-    sph_particle *p = s->particles;
-    const long long n = (long long)s->n;
-#pragma omp parallel for schedule(static) if (parallel)
-    for (long long i = 0; i < n; ++i) {
-        p[i].vhx = p[i].vx + p[i].ax * dt / 2;
-        p[i].vhy = p[i].vy + p[i].ay * dt / 2;
-        p[i].vx += p[i].ax * dt;
-        p[i].vy += p[i].ay * dt;
-        p[i].x += p[i].vhx * dt;
-        p[i].y += p[i].vhy * dt;
-    }
-    finish_step(s, parallel);
-}
-
-void sph_leapfrog_step(sph_state *s, int parallel)
-{
-    if (s->params.scheme == SPH_SCHEME_WCSPH) {
-        wcsph_leapfrog(s, 0, parallel);
-        return;
-    }
-    const real dt = (real)s->params.dt;
-    const real kick = kick_of(s);
-    sph_particle *p = s->particles;
-    const long long n = (long long)s->n;
-#pragma omp parallel for schedule(static) if (parallel)
-    for (long long i = 0; i < n; ++i) {
-        p[i].vhx += p[i].ax * kick;
-        p[i].vhy += p[i].ay * kick;
-        p[i].vx = p[i].vhx + p[i].ax * dt / 2;
-        p[i].vy = p[i].vhy + p[i].ay * dt / 2;
-        p[i].x += p[i].vhx * dt;
-        p[i].y += p[i].vhy * dt;
-    }
-    finish_step(s, parallel);
 }
 
 /* The particle crossed the wall at `barrier` along axis `axis` (0: x, 1: y)
@@ -112,23 +41,95 @@ static void damp_reflect(int axis, real barrier, sph_particle *p)
     p->vhy *= damp;
 }
 
+/* The walls on one particle, per axis and per wall crossed. */
+static inline void reflect(sph_particle *p)
+{
+    const real low = (real)SPH_BOX_MIN;
+    const real high = (real)SPH_BOX_MAX;
+    if (p->x < low)
+        damp_reflect(0, low, p);
+    if (p->x > high)
+        damp_reflect(0, high, p);
+    if (p->y < low)
+        damp_reflect(1, low, p);
+    if (p->y > high)
+        damp_reflect(1, high, p);
+}
+
+/* One particle's leapfrog, per scheme and per first or later step:
+ *   reference start: vh = v + a dt/2;  v += a dt;  x += vh dt
+ *   reference step:  vh += a kick;  v = vh + a dt/2;  x += vh dt
+ *   wcsph: the same for v and rho alike (rho from drho/dt); boundary
+ *   particles (ids from fluid_count on) keep their place and zero velocity,
+ *   only their density moves. */
+static inline void move(sph_particle *p, int wcsph, int start, real dt, real kick, uint32_t fluid)
+{
+    if (wcsph) {
+        p->rhoh = (start ? p->rho : p->rhoh) + p->drho * kick;
+        p->rho = p->rhoh + p->drho * dt / 2;
+        if (p->id >= fluid)
+            return;
+        p->vhx = (start ? p->vx : p->vhx) + p->ax * kick;
+        p->vhy = (start ? p->vy : p->vhy) + p->ay * kick;
+        p->vx = p->vhx + p->ax * dt / 2;
+        p->vy = p->vhy + p->ay * dt / 2;
+    } else if (start) {
+        p->vhx = p->vx + p->ax * dt / 2;
+        p->vhy = p->vy + p->ay * dt / 2;
+        p->vx += p->ax * dt;
+        p->vy += p->ay * dt;
+    } else {
+        p->vhx += p->ax * kick;
+        p->vhy += p->ay * kick;
+        p->vx = p->vhx + p->ax * dt / 2;
+        p->vy = p->vhy + p->ay * dt / 2;
+    }
+    p->x += p->vhx * dt;
+    p->y += p->vhy * dt;
+}
+
+/* One pass: each particle moved, reflected by the walls and checked, so the
+ * step reads and writes every record once. The first failing particle in
+ * array order is found by a min reduction, as sph_check_stability does. */
+static sph_stability leapfrog(sph_state *s, int start, int parallel, uint32_t *failed_particle)
+{
+    const int wcsph = s->params.scheme == SPH_SCHEME_WCSPH;
+    const int walls = (s->effects & SPH_WALLS) != 0;
+    const real dt = (real)s->params.dt;
+    const real kick = start ? dt / 2 : kick_of(s);
+    const uint32_t fluid = (uint32_t)s->fluid_count;
+    sph_particle *p = s->particles;
+    const long long n = (long long)s->n;
+    long long first = n;
+#pragma omp parallel for schedule(static) if (parallel) reduction(min : first)
+    for (long long i = 0; i < n; ++i) {
+        move(&p[i], wcsph, start, dt, kick, fluid);
+        if (walls)
+            reflect(&p[i]);
+        if (sph_particle_stability(s, &p[i]) != SPH_STABLE && i < first)
+            first = i;
+    }
+    advance_clock(s);
+    return sph_stability_of(s, first, failed_particle);
+}
+
+sph_stability sph_leapfrog_start(sph_state *s, int parallel, uint32_t *failed_particle)
+{
+    return leapfrog(s, 1, parallel, failed_particle);
+}
+
+sph_stability sph_leapfrog_step(sph_state *s, int parallel, uint32_t *failed_particle)
+{
+    return leapfrog(s, 0, parallel, failed_particle);
+}
+
 void sph_apply_walls(sph_state *s, int parallel)
 {
     if (!(s->effects & SPH_WALLS))
         return;
-    const real low = (real)SPH_BOX_MIN;
-    const real high = (real)SPH_BOX_MAX;
     sph_particle *p = s->particles;
     const long long n = (long long)s->n;
 #pragma omp parallel for schedule(static) if (parallel)
-    for (long long i = 0; i < n; ++i) {
-        if (p[i].x < low)
-            damp_reflect(0, low, &p[i]);
-        if (p[i].x > high)
-            damp_reflect(0, high, &p[i]);
-        if (p[i].y < low)
-            damp_reflect(1, low, &p[i]);
-        if (p[i].y > high)
-            damp_reflect(1, high, &p[i]);
-    }
+    for (long long i = 0; i < n; ++i)
+        reflect(&p[i]);
 }

@@ -4,18 +4,23 @@
 #ifndef SPH_INTEGRATE_H
 #define SPH_INTEGRATE_H
 
+#include "observe.h"
 #include "state.h"
 
 /* First step, from full-step velocities, with dt = s->params.dt:
  *   vh = v + a dt/2;  v += a dt;  x += vh dt;  then the walls.
  * In the wcsph scheme rho moves the same way with drho/dt, and boundary
- * particles keep their place. */
-void sph_leapfrog_start(sph_state *s, int parallel);
+ * particles keep their place. Each particle is moved, reflected and checked
+ * (sph_particle_stability) in one pass over the records; returns the verdict
+ * of sph_check_stability on the moved state, the failing id in
+ * *failed_particle. */
+sph_stability sph_leapfrog_start(sph_state *s, int parallel, uint32_t *failed_particle);
 
 /* Every later step (kick-drift-kick, which takes a varying dt):
- *   vh += a (dt_previous + dt)/2;  v = vh + a dt/2;  x += vh dt;  then the walls.
- * With a fixed dt the kick is a dt, the reference code's step. */
-void sph_leapfrog_step(sph_state *s, int parallel);
+ *   vh += a (dt_previous + dt)/2;  v = vh + a dt/2;  x += vh dt;  then the walls
+ * and the check, as sph_leapfrog_start. With a fixed dt the kick is a dt,
+ * the reference code's step. */
+sph_stability sph_leapfrog_step(sph_state *s, int parallel, uint32_t *failed_particle);
 
 /* Damped reflection off the box [SPH_BOX_MIN, SPH_BOX_MAX]^2, per axis and
  * per wall crossed. Does nothing unless the walls effect is on. */

@@ -42,15 +42,6 @@ void sph_density_start(sph_state *s, const sph_kernel_constants *c, int parallel
         p[i].rho = c->density_self;
 }
 
-/* p / rho^2 with p = B ((rho/rho0)^7 - 1), the power by multiplications. */
-static inline real tait_pressure_term(const sph_kernel_constants *c, real rho)
-{
-    const real ratio = rho * c->inv_rho0;
-    const real ratio2 = ratio * ratio;
-    const real ratio7 = ratio2 * ratio2 * ratio2 * ratio;
-    return c->tait_b * (ratio7 - 1) / (rho * rho);
-}
-
 void sph_accel_start(sph_state *s, const sph_kernel_constants *c, int parallel)
 {
     sph_particle *p = s->particles;
@@ -63,7 +54,7 @@ void sph_accel_start(sph_state *s, const sph_kernel_constants *c, int parallel)
         p[i].ay = c->gravity_y;
         if (wcsph) {
             p[i].drho = 0;
-            p[i].pressure_term = tait_pressure_term(c, p[i].rho);
+            p[i].pressure_term = sph_tait_pressure_term(c, p[i].rho);
         }
     }
 }

@@ -56,7 +56,18 @@ SPH_INLINE real sph_density_pair(const sph_kernel_constants *c, real r2)
     return c->density_scale * z * z * z;
 }
 
-/* What a pair term reads of particle i, loaded once per i. */
+/* wcsph: p / rho^2 with the Tait equation p = B ((rho/rho0)^7 - 1), the
+ * power by multiplications. */
+SPH_INLINE real sph_tait_pressure_term(const sph_kernel_constants *c, real rho)
+{
+    const real ratio = rho * c->inv_rho0;
+    const real ratio2 = ratio * ratio;
+    const real ratio7 = ratio2 * ratio2 * ratio2 * ratio;
+    return c->tait_b * (ratio7 - 1) / (rho * rho);
+}
+
+/* What a pair term reads of one particle: loaded once per i from its record,
+ * and for j from its record (sph_pair_self_of) or from a variant's arrays. */
 typedef struct sph_pair_self {
     real vx, vy, rho, pressure_term;
 } sph_pair_self;
@@ -75,35 +86,40 @@ typedef struct sph_pair_sums {
 } sph_pair_sums;
 
 /* What one pair gives: f is i's acceleration (j's is -f in both schemes);
- * drho_i and drho_j the density rates (wcsph). */
+ * drho_i and drho_j the density rates (wcsph); abs_mu = |mu_ij| (wcsph with
+ * viscosity); coincident = 1 when the reference pressure term was dropped.
+ * The terms are written without branches: a dropped term is computed and
+ * then replaced by 0 (a select, not a conditional expression the compiler
+ * may not speculate under -ftrapping-math), so a loop over j of them
+ * vectorises. */
 typedef struct sph_pair_term {
-    real fx, fy, drho_i, drho_j;
+    real fx, fy, drho_i, drho_j, abs_mu;
+    int coincident;
 } sph_pair_term;
 
 /* Reference acceleration of i due to j (r2 < h^2). With q = r/h, u = 1 - q,
  * w0 = m/(pi h^4) u/(rho_i rho_j):
  *   f_ij = w0 (15k (rho_i + rho_j - 2 rho0) (u/q) (x_i - x_j) - 40 mu (v_i - v_j)) */
 SPH_INLINE sph_pair_term sph_reference_pair(const unsigned terms, const sph_kernel_constants *c,
-                                            const sph_pair_self *i, const sph_particle *pj,
-                                            real dx, real dy, real r2, sph_pair_sums *sums)
+                                            const sph_pair_self *i, const sph_pair_self *j,
+                                            real dx, real dy, real r2)
 {
-    sph_pair_term t = {0, 0, 0, 0};
+    sph_pair_term t = {0, 0, 0, 0, 0, 0};
     const real q = real_sqrt(r2) * c->inv_h;
     const real u = 1 - q;
-    const real w0 = c->w0_scale * u / (i->rho * pj->rho);
+    const real w0 = c->w0_scale * u / (i->rho * j->rho);
     if (terms & SPH_PRESSURE) {
-        if (r2 > c->coincident_r2) {
-            const real wp = w0 * c->pressure_scale * (i->rho + pj->rho - 2 * c->rho0) * u / q;
-            t.fx += wp * dx;
-            t.fy += wp * dy;
-        } else {
-            ++sums->coincident;
-        }
+        const int apart = r2 > c->coincident_r2;
+        const real wp = w0 * c->pressure_scale * (i->rho + j->rho - 2 * c->rho0) * u / q;
+        const real px = wp * dx, py = wp * dy;
+        t.fx += apart ? px : 0;
+        t.fy += apart ? py : 0;
+        t.coincident = !apart;
     }
     if (terms & SPH_VISCOSITY) {
         const real wv = w0 * c->viscosity_scale;
-        t.fx += wv * (i->vx - pj->vx);
-        t.fy += wv * (i->vy - pj->vy);
+        t.fx += wv * (i->vx - j->vx);
+        t.fy += wv * (i->vy - j->vy);
     }
     return t;
 }
@@ -116,30 +132,29 @@ SPH_INLINE sph_pair_term sph_reference_pair(const unsigned terms, const sph_kern
  *   viscosity   Pi_ij = -alpha c0 mu_ij / rho_bar when v_ij . x_ij < 0,
  *               mu_ij = l v_ij . x_ij / (r^2 + eta^2), rho_bar = (rho_i + rho_j)/2 */
 SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_constants *c,
-                                        const sph_pair_self *i, const sph_particle *pj, real dx,
-                                        real dy, real r2, sph_pair_sums *sums)
+                                        const sph_pair_self *i, const sph_pair_self *j, real dx,
+                                        real dy, real r2)
 {
-    sph_pair_term t;
+    sph_pair_term t = {0, 0, 0, 0, 0, 0};
     const real fall = 1 - real_sqrt(r2) * c->inv_h;
     const real gradient = c->gradient_scale * fall * fall * fall;
-    const real vx = i->vx - pj->vx, vy = i->vy - pj->vy;
+    const real vx = i->vx - j->vx, vy = i->vy - j->vy;
     const real v_dot_x = vx * dx + vy * dy;
     t.drho_i = t.drho_j = c->mass * v_dot_x * gradient;
     if (terms & SPH_DENSITY_DIFFUSION) {
         const real psi = c->diffusion_scale * c->mass * gradient * r2 / (r2 + c->eta2);
-        const real difference = i->rho - pj->rho;
-        t.drho_i += psi * difference / pj->rho;
+        const real difference = i->rho - j->rho;
+        t.drho_i += psi * difference / j->rho;
         t.drho_j -= psi * difference / i->rho;
     }
     real scalar = 0;
     if (terms & SPH_PRESSURE)
-        scalar += i->pressure_term + pj->pressure_term;
+        scalar += i->pressure_term + j->pressure_term;
     if (terms & SPH_VISCOSITY) {
         const real mu = c->smoothing_length * v_dot_x / (r2 + c->eta2);
-        if (v_dot_x < 0)
-            scalar -= 2 * c->viscosity_wcsph * mu / (i->rho + pj->rho);
-        const real abs_mu = mu < 0 ? -mu : mu;
-        sums->max_mu = abs_mu > sums->max_mu ? abs_mu : sums->max_mu;
+        const real viscous = 2 * c->viscosity_wcsph * mu / (i->rho + j->rho);
+        scalar -= v_dot_x < 0 ? viscous : 0;
+        t.abs_mu = mu < 0 ? -mu : mu;
     }
     const real w = -c->mass * scalar * gradient;
     t.fx = w * dx;
@@ -148,12 +163,19 @@ SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_c
 }
 
 SPH_INLINE sph_pair_term sph_pair(const unsigned terms, const sph_kernel_constants *c,
-                                  const sph_pair_self *i, const sph_particle *pj, real dx,
-                                  real dy, real r2, sph_pair_sums *sums)
+                                  const sph_pair_self *i, const sph_pair_self *j, real dx,
+                                  real dy, real r2)
 {
     if (terms & SPH_TERMS_WCSPH)
-        return sph_wcsph_pair(terms, c, i, pj, dx, dy, r2, sums);
-    return sph_reference_pair(terms, c, i, pj, dx, dy, r2, sums);
+        return sph_wcsph_pair(terms, c, i, j, dx, dy, r2);
+    return sph_reference_pair(terms, c, i, j, dx, dy, r2);
+}
+
+/* A pair's counts into i's sums. */
+SPH_INLINE void sph_pair_count(const sph_pair_term *t, sph_pair_sums *sums)
+{
+    sums->coincident += t->coincident;
+    sums->max_mu = t->abs_mu > sums->max_mu ? t->abs_mu : sums->max_mu;
 }
 
 /* i's share of the pair (i, j), for the gather variants that meet every pair
@@ -164,7 +186,9 @@ SPH_INLINE void sph_pair_gather(const unsigned terms, const sph_kernel_constants
 {
     if (!(terms & (SPH_PAIR_EFFECTS | SPH_TERMS_WCSPH)))
         return;
-    const sph_pair_term t = sph_pair(terms, c, i, pj, dx, dy, r2, sums);
+    const sph_pair_self j = sph_pair_self_of(pj);
+    const sph_pair_term t = sph_pair(terms, c, i, &j, dx, dy, r2);
+    sph_pair_count(&t, sums);
     sums->ax += t.fx;
     sums->ay += t.fy;
     if (terms & SPH_TERMS_WCSPH)
@@ -179,7 +203,9 @@ SPH_INLINE void sph_pair_both(const unsigned terms, const sph_kernel_constants *
 {
     if (!(terms & (SPH_PAIR_EFFECTS | SPH_TERMS_WCSPH)))
         return;
-    const sph_pair_term t = sph_pair(terms, c, i, pj, dx, dy, r2, sums);
+    const sph_pair_self j = sph_pair_self_of(pj);
+    const sph_pair_term t = sph_pair(terms, c, i, &j, dx, dy, r2);
+    sph_pair_count(&t, sums);
     sums->ax += t.fx;
     sums->ay += t.fy;
     pj->ax -= t.fx;

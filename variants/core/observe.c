@@ -31,47 +31,23 @@ sph_observables sph_observe(const sph_state *s)
     return o;
 }
 
-/* How far outside the box a particle may be after the walls have acted.
- * A particle that crosses two walls in one step (a corner) is mirrored in the
- * first and then pulled back along its path by v (1 - DAMP) tb for the
- * second, which can leave it just across the first wall again, by at most
- * about |v| dt / 3; the next step's walls bring it back. Anything beyond
- * min(|v| dt, h) is a lost particle. */
-static int outside_box(const sph_particle *p, double dt, double h)
+sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id, int parallel)
 {
-    const double slack = fmin((fabs((double)p->vx) + fabs((double)p->vy)) * dt, h);
-    return p->x < SPH_BOX_MIN - slack || p->x > SPH_BOX_MAX + slack ||
-           p->y < SPH_BOX_MIN - slack || p->y > SPH_BOX_MAX + slack;
+    const long long n = (long long)s->n;
+    long long first = n;
+#pragma omp parallel for schedule(static) if (parallel) reduction(min : first)
+    for (long long i = 0; i < n; ++i)
+        if (sph_particle_stability(s, &s->particles[i]) != SPH_STABLE && i < first)
+            first = i;
+    return sph_stability_of(s, first, particle_id);
 }
 
-/* Boundary particles stand in K >= h/dx layers outside the box: a fluid
- * particle beyond h outside it has gone through them. */
-static int through_boundary(const sph_particle *p, double h)
+sph_stability sph_stability_of(const sph_state *s, long long first, uint32_t *particle_id)
 {
-    return p->x < SPH_BOX_MIN - h || p->x > SPH_BOX_MAX + h || p->y < SPH_BOX_MIN - h ||
-           p->y > SPH_BOX_MAX + h;
-}
-
-sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id)
-{
-    const int walls = (s->effects & SPH_WALLS) != 0;
-    const int boundary = (s->effects & SPH_BOUNDARY_PARTICLES) != 0;
-    for (size_t i = 0; i < s->n; ++i) {
-        const sph_particle *p = &s->particles[i];
-        if (!isfinite(p->x) || !isfinite(p->y) || !isfinite(p->vx) || !isfinite(p->vy) ||
-            !isfinite(p->rho)) {
-            *particle_id = p->id;
-            return SPH_NON_FINITE;
-        }
-        if (p->id >= s->fluid_count)
-            continue;
-        if ((walls && outside_box(p, s->params.dt, s->params.h)) ||
-            (boundary && through_boundary(p, s->params.h))) {
-            *particle_id = p->id;
-            return SPH_ESCAPED;
-        }
-    }
-    return SPH_STABLE;
+    if (first >= (long long)s->n)
+        return SPH_STABLE;
+    *particle_id = s->particles[first].id;
+    return sph_particle_stability(s, &s->particles[first]);
 }
 
 const char *sph_stability_name(sph_stability stability)

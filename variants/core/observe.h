@@ -2,6 +2,10 @@
 #ifndef SPH_OBSERVE_H
 #define SPH_OBSERVE_H
 
+#include <math.h>
+
+#include "effects.h"
+#include "params.h"
 #include "state.h"
 
 typedef struct sph_observables {
@@ -28,12 +32,55 @@ typedef enum {
 } sph_stability;
 #define SPH_DT_COLLAPSE_RATIO 1e-3
 
-/* A particle with a non-finite position, velocity or density, or, with the
- * walls on, a fluid particle still outside the box after the walls have
- * acted (beyond the slack a corner bounce leaves, see observe.c), or, with
- * boundary particles, one more than h outside the box (through the layers). Returns
- * SPH_STABLE, or the problem and the first offending particle's id. */
-sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id);
+/* How far outside the box a particle may be after the walls have acted.
+ * A particle that crosses two walls in one step (a corner) is mirrored in the
+ * first and then pulled back along its path by v (1 - DAMP) tb for the
+ * second, which can leave it just across the first wall again, by at most
+ * about |v| dt / 3; the next step's walls bring it back. Anything beyond
+ * min(|v| dt, h) is a lost particle. */
+static inline int sph_outside_box(const sph_particle *p, double dt, double h)
+{
+    const double speed = fabs((double)p->vx) + fabs((double)p->vy);
+    const double slack = speed * dt < h ? speed * dt : h;
+    return p->x < SPH_BOX_MIN - slack || p->x > SPH_BOX_MAX + slack ||
+           p->y < SPH_BOX_MIN - slack || p->y > SPH_BOX_MAX + slack;
+}
+
+/* Boundary particles stand in K >= h/dx layers outside the box: a fluid
+ * particle beyond h outside it has gone through them. */
+static inline int sph_through_boundary(const sph_particle *p, double h)
+{
+    return p->x < SPH_BOX_MIN - h || p->x > SPH_BOX_MAX + h || p->y < SPH_BOX_MIN - h ||
+           p->y > SPH_BOX_MAX + h;
+}
+
+/* One particle's verdict: SPH_NON_FINITE for a non-finite position,
+ * velocity or density; SPH_ESCAPED, with the walls on, for a fluid particle
+ * still outside the box after the walls have acted (beyond the slack a
+ * corner bounce leaves), or, with boundary particles, for one more than h
+ * outside the box (through the layers); else SPH_STABLE. Inline: the
+ * leapfrog checks each particle in the pass that moves it. */
+static inline sph_stability sph_particle_stability(const sph_state *s, const sph_particle *p)
+{
+    if (!isfinite(p->x) || !isfinite(p->y) || !isfinite(p->vx) || !isfinite(p->vy) ||
+        !isfinite(p->rho))
+        return SPH_NON_FINITE;
+    if (p->id >= s->fluid_count)
+        return SPH_STABLE;
+    if (((s->effects & SPH_WALLS) && sph_outside_box(p, s->params.dt, s->params.h)) ||
+        ((s->effects & SPH_BOUNDARY_PARTICLES) && sph_through_boundary(p, s->params.h)))
+        return SPH_ESCAPED;
+    return SPH_STABLE;
+}
+
+/* The first particle in array order whose verdict is not SPH_STABLE
+ * (the same one on any thread count: a min reduction over the index with
+ * parallel set). Returns SPH_STABLE, or the problem and that particle's id. */
+sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id, int parallel);
+
+/* The verdict of the particle at array index first (SPH_STABLE when first
+ * >= n), its id into *particle_id: the end of a search for the first. */
+sph_stability sph_stability_of(const sph_state *s, long long first, uint32_t *particle_id);
 
 const char *sph_stability_name(sph_stability stability);
 

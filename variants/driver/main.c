@@ -370,12 +370,11 @@ static sph_stability one_step(const simulation *sim, const sph_options *o, run_c
     sph_stability stability = choose_dt(sim, o, clock, step, landing, dts, failed_particle);
     if (stability == SPH_STABLE) {
         if (step == 1)
-            sph_leapfrog_start(s, sim->parallel_integrator);
+            stability = sph_leapfrog_start(s, sim->parallel_integrator, failed_particle);
         else
-            sph_leapfrog_step(s, sim->parallel_integrator);
+            stability = sph_leapfrog_step(s, sim->parallel_integrator, failed_particle);
         if (*landing >= 0)
             s->time = *landing;
-        stability = sph_check_stability(s, failed_particle);
     }
     phases->integrate += sph_seconds_now() - t0;
     return stability;
@@ -517,7 +516,7 @@ static sph_stability check_state(const sph_state *s, uint32_t *particle, const c
                   "out of range)";
         return SPH_NON_FINITE;
     }
-    const sph_stability stability = sph_check_stability(s, particle);
+    const sph_stability stability = sph_check_stability(s, particle, 0);
     if (stability != SPH_STABLE)
         return stability;
     const sph_observables observed = sph_observe(s);
@@ -577,7 +576,7 @@ static int run_simulation(const simulation *sim, const sph_options *o,
                  "--energy-limit)",
                  o->energy_limit);
     uint32_t ignored;
-    if (r.stability == SPH_NON_FINITE && sph_check_stability(sim->s, &ignored) == SPH_STABLE)
+    if (r.stability == SPH_NON_FINITE && sph_check_stability(sim->s, &ignored, 0) == SPH_STABLE)
         snprintf(detail, sizeof detail, " (the total energy is beyond the range of numbers)");
     if (r.stability == SPH_STABLE) {
         const char *state_detail;

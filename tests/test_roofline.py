@@ -1,0 +1,356 @@
+"""The roofline (docs/roofline.md): the flop and byte model on known counts,
+the bound min(peak, intensity x bandwidth) and the distance to it, the bench
+ingestion of the triad and peak benchmarks, the report section and the plot
+from synthetic studies, and a short run of the machine benchmarks whose
+counters must agree with their own definitions (never their values: the
+machine is shared)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from harness.analysis import bench_report
+from harness.bench import BENCH_COLUMNS, ingest
+from harness.build import REPO_ROOT
+from harness.plot import plot_roofline
+from harness.report import write_report
+from harness.roofline import (DEFAULT_EFFECTS, DEFAULT_LAYOUT, LAYOUTS, attainable, distance, from_driver_record,
+                              layout_of, machine_roofs, measured_points, pair_term_flops, record_bytes,
+                              roof_at, roofline_report, step_model)
+from harness.study import Study, StudyWriter, load_study
+
+REFERENCE_ALL = DEFAULT_EFFECTS["reference"]
+WCSPH_ALL = DEFAULT_EFFECTS["wcsph"]
+
+
+# --- the flop model ---------------------------------------------------------
+
+def test_pair_term_flops_are_the_documented_counts() -> None:
+    # Reference: density 5, acceleration 6 common + 10 pressure + 7 viscosity + 2 sums;
+    # applied to both particles: +1 (rho_j) and +2 (a_j).
+    assert pair_term_flops("reference", REFERENCE_ALL, pair_once=False) == {"density": 5, "accel": 25}
+    assert pair_term_flops("reference", REFERENCE_ALL, pair_once=True) == {"density": 6, "accel": 27}
+    assert pair_term_flops("reference", ("gravity", "pressure", "walls"), pair_once=False)["accel"] == 18
+    # wcsph: 13 common + 4 force + 3 sums + 1 shared r^2 + eta^2 + 7 diffusion + 2 pressure + 6 viscosity;
+    # both particles: +3 sums, +2 diffusion.
+    assert pair_term_flops("wcsph", WCSPH_ALL, pair_once=False) == {"accel": 36}
+    assert pair_term_flops("wcsph", WCSPH_ALL, pair_once=True) == {"accel": 41}
+    no_diffusion = ("gravity", "pressure", "viscosity", "boundary_particles")
+    assert pair_term_flops("wcsph", no_diffusion, pair_once=False) == {"accel": 29}
+    assert pair_term_flops("wcsph", ("gravity", "pressure", "boundary_particles"), pair_once=False) == {"accel": 22}
+
+
+def test_record_size_is_the_particle_struct() -> None:
+    assert record_bytes("float") == 56 and record_bytes("double") == 104
+
+
+def test_a_gather_cell_list_on_known_counts() -> None:
+    """binned, reference: 50 candidates and 8 interactions per particle-step (the density and
+    acceleration passes together) give 50 x 5 + 8 x (5 + 25) / 2 + 16 + 4 + 2 x 11 + 4 flops and
+    11 records + 4 words of traffic."""
+    model = step_model("binned", "reference", "gravity,pressure,viscosity,walls", "float", n=1000, steps=10,
+                       candidates=500_000, interactions=80_000)
+    assert model.candidates == 50 and model.interactions == 8
+    assert model.flops == pytest.approx(250 + 120 + 16 + 4 + 22 + 4)
+    assert model.bytes == pytest.approx(11 * 56 + 16)
+    assert model.intensity == pytest.approx(416 / 632)
+    double = step_model("binned", "reference", None, "double", 1000, 10, 500_000, 80_000)
+    assert double.flops == model.flops and double.bytes == pytest.approx(11 * 104 + 16)
+
+
+def test_pair_once_and_branch_free_variants_on_known_counts() -> None:
+    symmetric = step_model("symmetric", "reference", None, "float", 100, 1, 2600, 400)
+    # 26 x 5 + 4 x (6 + 27) / 2 + 46; 13 records, 4 words, the seen flags (8 B) and the sort every 200 steps
+    assert symmetric.flops == pytest.approx(130 + 66 + 46)
+    assert symmetric.bytes == pytest.approx(13 * 56 + 16 + 8 + (6 * 56 + 24) / 200)
+    # gather evaluates the pair terms over its neighbour lists only: 60 x 5 + 8 x 30 / 2 + 16 + 4 + 4;
+    # 10 records, 92 B of keys and arrays, the density's lists written and read back (18 words)
+    gather = step_model("gather", "reference", None, "float", 100, 1, 6000, 800)
+    assert gather.flops == pytest.approx(300 + 120 + 24)
+    assert gather.bytes == pytest.approx(10 * 56 + 92 + 18 * 4)
+    assert layout_of("gather").layout == "structure of arrays"
+
+
+def test_wcsph_with_boundary_particles_on_known_counts() -> None:
+    """n = 1000 fluid and 200 boundary particles: 100 candidates and 20 interactions per fluid
+    particle-step; every array pass touches 1.2 particles per fluid particle."""
+    model = step_model("binned", "wcsph", ",".join(WCSPH_ALL), "float", 1000, 2, 200_000, 40_000,
+                       boundary_particles=200)
+    assert model.flops == pytest.approx(100 * 5 + 20 * 36 + 31 + 0.2 * 17 + 1.2 * (11 + 4))
+    # no density pass: 9 records + 4 words per array particle
+    assert model.bytes == pytest.approx(1.2 * (9 * 56 + 16))
+
+
+def test_no_pair_effect_is_the_integrator_alone() -> None:
+    model = step_model("binned", "reference", "gravity,walls", "float", 1000, 1, 0, 0)
+    assert model.flops == 16 + 4  # the leapfrog, the sums and the escape test of the walls
+    assert model.bytes == pytest.approx(4 * 56)  # accel start, and the one pass of leapfrog, walls and check
+
+
+def test_the_driver_json_line_gives_the_same_model() -> None:
+    record = {"variant": "sorted", "scheme": "reference", "effects": list(REFERENCE_ALL), "precision": "float",
+              "n": 4356, "steps": 200, "boundary_particles": 0, "pair_candidates": 4356 * 200 * 52,
+              "pair_interactions": 4356 * 200 * 8}
+    assert from_driver_record(record) == step_model("sorted", "reference", ",".join(REFERENCE_ALL), "float",
+                                                    4356, 200, 4356 * 200 * 52, 4356 * 200 * 8)
+
+
+def test_an_unknown_variant_gets_the_default_layout() -> None:
+    assert layout_of("not-a-variant") is DEFAULT_LAYOUT and DEFAULT_LAYOUT.assumed
+    assert not any(layout.assumed for layout in LAYOUTS.values())
+
+
+def test_the_layout_table_agrees_with_the_registry(registry) -> None:
+    for info in registry:
+        if info.name in LAYOUTS:
+            assert LAYOUTS[info.name].pair_visits == info.pair_visits, info.name
+
+
+def test_the_docs_byte_table_is_the_model() -> None:
+    """docs/roofline.md's bytes per array particle and step (float, every effect on) are LAYOUTS'."""
+    text = (REPO_ROOT / "docs" / "roofline.md").read_text()
+    for variant in LAYOUTS:
+        line = next(line for line in text.splitlines() if line.startswith(f"| `{variant}` |"))
+        cells = [cell.strip() for cell in line.strip("|").split("|")]
+        for scheme, cell in zip(("reference", "wcsph"), cells[1:3]):
+            model = step_model(variant, scheme, None, "float", 1, 1, 0, 0)
+            assert float(cell) == pytest.approx(model.bytes), (variant, scheme)
+
+
+# --- the bound --------------------------------------------------------------
+
+def test_attainable_is_the_lower_of_the_two_roofs() -> None:
+    assert attainable(0.5, peak=100e9, bandwidth=10e9) == pytest.approx(5e9)
+    assert attainable(20.0, peak=100e9, bandwidth=10e9) == pytest.approx(100e9)
+    assert attainable(10.0, peak=100e9, bandwidth=10e9) == pytest.approx(100e9)  # the ridge
+    assert np.allclose(attainable(np.array([0.1, 1, 100]), 50e9, 10e9), [1e9, 10e9, 50e9])
+
+
+def test_distance_is_attainable_over_achieved() -> None:
+    assert distance(5.0, 2.5) == pytest.approx(2.0)
+    assert distance(5.0, 5.0) == 1.0
+    assert distance(5.0, 0.0) == float("inf")
+
+
+# --- bench ingestion --------------------------------------------------------
+
+def _iteration(name: str, repetition: int, real_time: float, unit: str = "ms", **counters) -> dict:
+    return {"name": name, "run_name": name, "run_type": "iteration", "repetitions": 2,
+            "repetition_index": repetition, "threads": 1, "iterations": 3, "real_time": real_time,
+            "cpu_time": real_time, "time_unit": unit, **counters}
+
+
+def synthetic_bench_json(path: Path) -> Path:
+    """Triad and peak rows as bin/sph-bench writes them (a peak's name carries its min_time),
+    their aggregates, and one kernel row."""
+    benchmarks = []
+    for threads, bandwidth, peak in ((1, 10e9, 100e9), (2, 18e9, 190e9)):
+        for repetition, scale in enumerate((1.0, 1.1)):
+            benchmarks.append(_iteration(f"triad/double/threads:{threads}/real_time", repetition, 50.0,
+                                         bytes_per_second=bandwidth * scale, stream_bytes_per_second=0.75 * bandwidth * scale,
+                                         n=16777216.0, bytes_per_call=536870912.0))
+            benchmarks.append(_iteration(f"peak_fma/float/threads:{threads}/min_time:0.050/real_time", repetition,
+                                         8.0, flops=peak * scale, flops_per_call=768e6, n=384.0))
+        benchmarks.append({"name": f"triad/double/threads:{threads}/real_time_median", "run_type": "aggregate",
+                           "aggregate_name": "median", "real_time": 50.0, "time_unit": "ms",
+                           "bytes_per_second": 1.0})
+    benchmarks.append(_iteration("peak_scalar/float/threads:1/min_time:0.050/real_time", 0, 9.0, flops=4e9,
+                                 flops_per_call=32e6, n=16.0))
+    benchmarks.append(_iteration("density/binned/dam_break/n:1000/threads:1/real_time", 0, 100.0, unit="us",
+                                 n=1024.0, candidates_per_call=26000.0, interactions_per_call=4000.0,
+                                 items_per_second=1024 / 1e-4))
+    document = {"context": {"library_version": "v1.7.1", "sph_compiler": "gcc", "sph_flags": "-O3"},
+                "benchmarks": benchmarks}
+    path.write_text(json.dumps(document))
+    return path
+
+
+@pytest.fixture
+def bench_study(tmp_path: Path) -> Study:
+    writer = StudyWriter(tmp_path / "results", "bench", "bench", {"flags": []}, REPO_ROOT, columns=BENCH_COLUMNS)
+    ingest(synthetic_bench_json(tmp_path / "bench.json"), writer)
+    return load_study(writer.folder)
+
+
+def test_bench_ingests_triad_and_peak_rows(bench_study: Study) -> None:
+    runs = bench_study.runs
+    triad = runs[runs["kernel"] == "triad"]
+    assert len(triad) == 4 and set(triad["threads"]) == {1, 2} and set(triad["precision"]) == {"double"}
+    assert triad["bytes_per_second"].max() == pytest.approx(18e9 * 1.1)
+    assert (triad["n"] == 16777216).all() and triad["variant"].isna().all()
+    peak = runs[runs["kernel"] == "peak_fma"]
+    assert len(peak) == 4 and set(peak["precision"]) == {"float"}
+    assert sorted(peak["flops_per_second"]) == pytest.approx([100e9, 110e9, 190e9, 209e9])
+    assert peak["seconds_per_step"].iloc[0] == pytest.approx(8e-3)
+    assert (runs["kernel"] == "peak_scalar").sum() == 1
+    assert len(runs) == 4 + 4 + 1 + 1  # the aggregates are not rows
+    kernel = runs[runs["kernel"] == "density"].iloc[0]
+    assert kernel["variant"] == "binned" and kernel["ns_per_candidate"] == pytest.approx(1e5 / 26000)
+    # the kernel tables leave the machine rows out
+    summary = bench_report(bench_study).summary
+    assert set(summary["kernel"]) == {"density"}
+
+
+def test_machine_roofs_are_medians_per_thread_count(bench_study: Study) -> None:
+    roofs = machine_roofs(bench_study)
+    triad = roofs[roofs["kernel"] == "triad"].set_index("threads")["rate"]
+    assert triad[1] == pytest.approx(10.5e9) and triad[2] == pytest.approx(18.9e9)
+    assert roof_at(roofs, "peak_fma", "float", 1) == pytest.approx(105e9)
+    assert roof_at(roofs, "peak_fma", "float", 4) == pytest.approx(199.5e9)  # above 2: the all-thread roof
+    assert roof_at(roofs, "triad", "float", 1) == pytest.approx(10.5e9)  # bandwidth is any precision's
+    assert np.isnan(roof_at(roofs, "peak_fma", "double", 1))
+    assert machine_roofs(None).empty
+    # a bench study from before the machine benchmarks: no rows, no columns of theirs
+    old = bench_study.runs[~bench_study.runs["kernel"].isin(["triad", "peak_fma", "peak_scalar"])]
+    old = old.drop(columns=["precision", "bytes_per_second", "stream_bytes_per_second", "flops_per_second"])
+    assert machine_roofs(Study(bench_study.folder, bench_study.meta, old)).empty
+
+
+# --- the points, the report section and the plot ----------------------------
+
+def synthetic_n_sweep(folder: Path, cpu: str = "Intel(R) Xeon(R) Processor @ 2.00GHz") -> Study:
+    """binned (100 ns per particle-step, 50 candidates and 8 interactions) and symmetric (90 ns,
+    26 and 4) at n = 1000, 4000, 16000, 3 repetitions, one thread, reference scheme."""
+    rows = []
+    for variant, ns, candidates, interactions in (("binned", 100.0, 50, 8), ("symmetric", 90.0, 26, 4)):
+        for n in (1000, 4000, 16000):
+            for repetition in range(3):
+                seconds = 10 * n * ns * 1e-9
+                rows.append(dict(study="n_sweep", variant=variant, scene="dam_break", scheme="reference",
+                                 effects="gravity,pressure,viscosity,walls", h=0.01, n=n, boundary_particles=0,
+                                 threads=1, oversubscribed=False, steps=10, repetition=repetition, status="ok",
+                                 seconds=seconds, seconds_per_step=seconds / 10, ns_per_particle_step=ns,
+                                 phases_prepare=seconds / 4, phases_density=seconds / 4, phases_accel=seconds / 4,
+                                 phases_integrate=seconds / 4, precision="float", parallel=False,
+                                 pair_candidates=candidates * n * 10, pair_interactions=interactions * n * 10))
+    meta = {"kind": "n_sweep", "settings": {"min_n": 0}, "machine": {"cpu_model": cpu}}
+    return Study(folder / "n_sweep-20260101T000000Z", meta, pd.DataFrame(rows))
+
+
+def test_points_at_the_largest_n_with_the_bound(bench_study: Study, tmp_path: Path) -> None:
+    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path))
+    points = result.points.set_index("variant")
+    assert set(points["n"]) == {16000} and set(points["threads"]) == {1}
+    binned = points.loc["binned"]
+    assert binned["flops_per_particle_step"] == pytest.approx(416)
+    assert binned["achieved_gflops"] == pytest.approx(4.16)
+    assert binned["attainable_gflops"] == pytest.approx(416 / 632 * 10.5)
+    assert binned["bound"] == "memory"
+    assert binned["distance"] == pytest.approx(416 / 632 * 10.5 / 4.16)
+    symmetric = points.loc["symmetric"]
+    assert symmetric["achieved_gflops"] == pytest.approx(242 / 90)
+    assert result.has_roofs and result.precision == "float"
+
+
+def test_a_study_without_scheme_or_effects_columns_is_the_reference_scheme(tmp_path: Path) -> None:
+    old = synthetic_n_sweep(tmp_path).runs.drop(columns=["scheme", "effects", "boundary_particles", "precision"])
+    points = measured_points(old, "n sweep")
+    assert set(points["scheme"]) == {"reference"} and set(points["precision"]) == {"float"}
+    assert measured_points(old.drop(columns=["pair_candidates"]), "n sweep").empty
+
+
+def test_thread_sweep_points_are_the_highest_thread_count_within_the_cores(tmp_path: Path) -> None:
+    runs = synthetic_n_sweep(tmp_path).runs
+    runs = pd.concat([runs.assign(threads=t, oversubscribed=t > 2, variant="parallel3", parallel=True)
+                      for t in (1, 2, 3)], ignore_index=True)
+    points = measured_points(runs, "thread sweep", threads="max")
+    assert points["threads"].tolist() == [2]
+
+
+def test_nothing_to_show_gives_no_section() -> None:
+    assert roofline_report(None, None) is None
+
+
+def test_report_has_the_roofline_section_and_plot(bench_study: Study, tmp_path: Path) -> None:
+    reports = tmp_path / "reports"
+    reports.mkdir()
+    written = write_report(synthetic_n_sweep(tmp_path), None, reports, bench_study=bench_study)
+    assert reports / "roofline.png" in written
+    assert (reports / "roofline.png").read_bytes()[:4] == b"\x89PNG"
+    text = (reports / "REPORT.md").read_text()
+    section = text[text.index("## Roofline"):]
+    assert "![roofline](roofline.png)" in section and bench_study.folder.name in section
+    assert "| variant | scheme | threads | n | flops/particle-step | bytes/particle-step" in section
+    binned = next(line for line in section.splitlines() if line.startswith("| binned |"))
+    cells = [cell.strip() for cell in binned.strip("|").split("|")]
+    assert cells[:4] == ["binned", "reference", "1", "16000"]
+    assert float(cells[4]) == pytest.approx(416) and float(cells[5]) == pytest.approx(632)
+    assert float(cells[8]) == pytest.approx(416 / 632 * 10.5, rel=1e-3) and cells[9] == "memory"
+    assert "| 1 | 10.5 |" in section  # the roofs table: triad GB/s at one thread
+
+
+def test_report_says_what_is_missing(bench_study: Study, tmp_path: Path) -> None:
+    no_bench = tmp_path / "no_bench"
+    no_bench.mkdir()
+    write_report(synthetic_n_sweep(tmp_path), None, no_bench)
+    text = (no_bench / "REPORT.md").read_text()
+    assert "## Roofline" in text and "No roofs" in text and "make bench" in text
+    assert (no_bench / "roofline.png").exists()
+    only_bench = tmp_path / "only_bench"
+    only_bench.mkdir()
+    write_report(None, None, only_bench, bench_study=bench_study)
+    text = (only_bench / "REPORT.md").read_text()
+    assert "No points" in text and "### Roofs" in text
+
+
+def test_different_machines_are_flagged(bench_study: Study, tmp_path: Path) -> None:
+    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu="AMD EPYC"))
+    assert any("different machine" in note for note in result.notes)
+    same = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu=bench_study.meta["machine"]["cpu_model"]))
+    assert not any("different machine" in note for note in same.notes)
+
+
+def test_the_plot_is_written_with_and_without_points(bench_study: Study, tmp_path: Path) -> None:
+    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path))
+    path = tmp_path / "roofline.png"
+    plot_roofline(result.roofs, result.points, "float", path)
+    assert path.read_bytes()[:4] == b"\x89PNG"
+    empty = tmp_path / "empty.png"
+    plot_roofline(result.roofs, result.points.iloc[0:0], "float", empty)
+    assert empty.read_bytes()[:4] == b"\x89PNG"
+
+
+# --- the machine benchmarks in bin/sph-bench ---------------------------------
+
+@pytest.fixture(scope="module")
+def bench_binary(binaries) -> Path:
+    done = subprocess.run(["make", "-s", "bin/sph-bench"], cwd=REPO_ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    return REPO_ROOT / "bin" / "sph-bench"
+
+
+def _run(binary: Path, pattern: str) -> list[dict]:
+    done = subprocess.run([str(binary), f"--benchmark_filter={pattern}", "--benchmark_min_time=0.01",
+                           "--benchmark_format=json"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)["benchmarks"]
+
+
+def test_the_machine_benchmarks_are_listed_at_one_and_all_threads(bench_binary: Path) -> None:
+    listing = subprocess.run([str(bench_binary), "--benchmark_list_tests=true", "--benchmark_filter=^(triad|peak)"],
+                             capture_output=True, text=True)
+    names = listing.stdout.split()
+    for family in ("triad/double", "peak_fma/float", "peak_fma/double", "peak_scalar/float"):
+        assert any(name.startswith(f"{family}/threads:1/") for name in names), family
+    threads = {int(name.split("threads:")[1].split("/")[0]) for name in names}
+    assert threads == {1, len(os.sched_getaffinity(0))}  # 1 and all the CPUs this process may use
+
+
+def test_the_counters_agree_with_their_definitions(bench_binary: Path) -> None:
+    (peak,) = _run(bench_binary, "^peak_scalar/float/threads:1/")
+    seconds = peak["real_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}[peak["time_unit"]]
+    assert peak["flops_per_call"] == 2 * 16 * 1_000_000  # 16 chains, a multiply and an add each
+    assert peak["flops"] == pytest.approx(peak["flops_per_call"] / seconds, rel=0.05)
+    (triad,) = _run(bench_binary, "^triad/double/threads:1/")
+    seconds = triad["real_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}[triad["time_unit"]]
+    assert triad["n"] >= 2**24 and triad["bytes_per_call"] == 4 * 8 * triad["n"]
+    assert triad["bytes_per_second"] == pytest.approx(triad["bytes_per_call"] / seconds, rel=0.05)
+    assert triad["stream_bytes_per_second"] == pytest.approx(0.75 * triad["bytes_per_second"])
+    assert "error_occurred" not in triad

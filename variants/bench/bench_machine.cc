@@ -1,0 +1,231 @@
+// The machine's two roofs for the roofline (docs/roofline.md), as Google
+// Benchmark benchmarks in bin/sph-bench beside the kernel benchmarks:
+//
+//   triad/double/threads:T        a[i] = b[i] + s c[i] over three arrays of
+//                                 doubles far beyond the last-level cache
+//                                 (STREAM's triad), on 1 and on all threads;
+//   peak_fma/PRECISION/threads:T  independent chains x = fma(x, a, b), the
+//                                 machine's vector FMA peak;
+//   peak_scalar/float/threads:T   the same chains as scalar multiplies and
+//                                 adds, the ceiling of code like the variants'
+//                                 pair loops (scalar, and no FMA contraction in
+//                                 the library's ISO C mode).
+//
+// Bytes: bytes_per_second (SetBytesProcessed) counts the DRAM traffic of the
+// triad, 4 arrays x elements x 8 bytes per call: b and c read, a written back
+// and, as the store misses the cache, first read for ownership
+// (write-allocate; the loop uses ordinary stores). The STREAM convention,
+// which does not count the write-allocate read, is the counter
+// stream_bytes_per_second, 3/4 of it.
+// Flops: the counter flops (a rate, flops per second of real time): 2 per
+// FMA, 1 per multiply or add.
+// Threads are OpenMP threads inside one benchmark (real time), as for the
+// parallel variants' kernels.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <vector>
+
+#include <omp.h>
+#include <unistd.h>
+
+namespace {
+
+// Three arrays of at least 2^24 doubles (128 MiB each), and together at least
+// 8 times the last-level cache, capped at 2^27 (1 GiB) each.
+long triad_elements()
+{
+    long last_level = 0;
+#ifdef _SC_LEVEL3_CACHE_SIZE
+    last_level = std::max(last_level, sysconf(_SC_LEVEL3_CACHE_SIZE));
+#endif
+    for (const auto &cache : benchmark::CPUInfo::Get().caches)
+        last_level = std::max(last_level, static_cast<long>(cache.size));
+    long elements = 1L << 24;
+    while (elements < (1L << 27) && 3 * elements * static_cast<long>(sizeof(double)) < 8 * last_level)
+        elements *= 2;
+    return elements;
+}
+
+struct FreeDeleter {
+    void operator()(double *p) const { std::free(p); }
+};
+using Array = std::unique_ptr<double[], FreeDeleter>;
+
+Array allocate(long elements)
+{
+    void *memory = nullptr;
+    if (posix_memalign(&memory, 64, static_cast<size_t>(elements) * sizeof(double)) != 0) {
+        std::fprintf(stderr, "sph-bench: out of memory for the triad arrays (%ld doubles)\n", elements);
+        std::exit(1);
+    }
+    return Array(static_cast<double *>(memory));
+}
+
+// Allocated once and first touched by the loop's own static schedule on all
+// threads (pages land where the threads run on a NUMA machine).
+struct TriadArrays {
+    long n;
+    Array a, b, c;
+    TriadArrays() : n(triad_elements()), a(allocate(n)), b(allocate(n)), c(allocate(n))
+    {
+        double *pa = a.get(), *pb = b.get(), *pc = c.get();
+#pragma omp parallel for schedule(static) num_threads(omp_get_num_procs())
+        for (long i = 0; i < n; ++i) {
+            pa[i] = 0.0;
+            pb[i] = 1.0;
+            pc[i] = 2.0;
+        }
+    }
+};
+
+TriadArrays &triad_arrays()
+{
+    static TriadArrays arrays;
+    return arrays;
+}
+
+__attribute__((noinline)) void triad(double *__restrict a, const double *__restrict b,
+                                     const double *__restrict c, double s, long n, int threads)
+{
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i)
+        a[i] = b[i] + s * c[i];
+}
+
+void bench_triad(benchmark::State &state)
+{
+    const int threads = static_cast<int>(state.range(0));
+    TriadArrays &arrays = triad_arrays();
+    const long n = arrays.n;
+    for (auto _ : state) {
+        triad(arrays.a.get(), arrays.b.get(), arrays.c.get(), 3.0, n, threads);
+        benchmark::ClobberMemory();
+    }
+    const double element = static_cast<double>(sizeof(double));
+    state.SetBytesProcessed(state.iterations() * 4 * n * static_cast<long>(sizeof(double)));
+    state.counters["stream_bytes_per_second"] =
+        benchmark::Counter(static_cast<double>(state.iterations()) * 3 * n * element, benchmark::Counter::kIsRate);
+    state.counters["n"] = benchmark::Counter(static_cast<double>(n));
+    state.counters["bytes_per_call"] = benchmark::Counter(4 * n * element);
+    if (arrays.a[n / 2] != 1.0 + 3.0 * 2.0)
+        state.SkipWithError("triad: wrong result");
+}
+
+// 24 independent vector chains: enough to cover the FMA latency on every
+// port with 512-bit vectors (16 floats, 8 doubles) and still fit the 32
+// vector registers of AVX-512 with a and b beside them.
+constexpr int kVectorChains = 24;
+template <typename T>
+constexpr int kLanes = kVectorChains * 64 / static_cast<int>(sizeof(T));
+// Scalar chains: enough for the two scalar multiply/add ports' latency.
+constexpr int kScalarChains = 16;
+
+// x = fma(x, a, b) on kLanes independent chains. prefer-vector-width=512
+// lets the vectoriser use the full AVX-512 width (-march=native prefers 256
+// bits); the unroll pragma keeps every chain in a register.
+template <typename T>
+__attribute__((noinline, target("prefer-vector-width=512"))) T fma_chains(long repeats, T a, T b)
+{
+    T x[kLanes<T>];
+    for (int k = 0; k < kLanes<T>; ++k)
+        x[k] = static_cast<T>(k) * static_cast<T>(1e-3);
+    for (long r = 0; r < repeats; ++r) {
+#pragma GCC unroll 64
+        for (int k = 0; k < kLanes<T>; ++k)
+            x[k] = std::fma(x[k], a, b);
+    }
+    T sum = 0;
+    for (int k = 0; k < kLanes<T>; ++k)
+        sum += x[k];
+    return sum;
+}
+
+// The same recurrence as a multiply and an add (no contraction in ISO mode),
+// kept scalar.
+template <typename T>
+__attribute__((noinline, optimize("no-tree-vectorize", "no-tree-slp-vectorize", "fp-contract=off")))
+T scalar_chains(long repeats, T a, T b)
+{
+    T x[kScalarChains];
+    for (int k = 0; k < kScalarChains; ++k)
+        x[k] = static_cast<T>(k) * static_cast<T>(1e-3);
+    for (long r = 0; r < repeats; ++r) {
+#pragma GCC unroll 64
+        for (int k = 0; k < kScalarChains; ++k)
+            x[k] = x[k] * a + b;
+    }
+    T sum = 0;
+    for (int k = 0; k < kScalarChains; ++k)
+        sum += x[k];
+    return sum;
+}
+
+enum class Peak { fma, scalar };
+
+// One call: `repeats` rounds of every chain on each of `threads` threads, a
+// few milliseconds (7-10 ms on one 2 GHz AVX-512 core), so that starting
+// and joining the threads is a small part of a call.
+// a < 1 and b > 0 keep x near b / (1 - a): no overflow, no subnormals.
+template <typename T>
+void bench_peak(benchmark::State &state, Peak kind)
+{
+    const int threads = static_cast<int>(state.range(0));
+    const long repeats = 1000000;
+    const int lanes = kind == Peak::fma ? kLanes<T> : kScalarChains;
+    const double flops_per_lane = 2.0; // one FMA, or one multiply and one add
+    std::vector<T> sums(static_cast<size_t>(threads));
+    const T a = static_cast<T>(0.999999), b = static_cast<T>(1e-6);
+    for (auto _ : state) {
+#pragma omp parallel num_threads(threads)
+        {
+            const int me = omp_get_thread_num();
+            sums[static_cast<size_t>(me)] = kind == Peak::fma ? fma_chains<T>(repeats, a, b)
+                                                              : scalar_chains<T>(repeats, a, b);
+        }
+        benchmark::DoNotOptimize(sums.data());
+        benchmark::ClobberMemory();
+    }
+    const double per_call = flops_per_lane * lanes * static_cast<double>(repeats) * threads;
+    state.counters["flops"] = benchmark::Counter(per_call * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate);
+    state.counters["flops_per_call"] = benchmark::Counter(per_call);
+    state.counters["n"] = benchmark::Counter(static_cast<double>(lanes));
+    if (!std::isfinite(static_cast<double>(sums[0])))
+        state.SkipWithError("peak: non-finite chains");
+}
+
+std::vector<long> thread_counts()
+{
+    const long all = std::max(1, omp_get_num_procs());
+    return all > 1 ? std::vector<long>{1, all} : std::vector<long>{1};
+}
+
+benchmark::internal::Benchmark *apply_threads(benchmark::internal::Benchmark *bench)
+{
+    bench->ArgNames({"threads"});
+    for (long threads : thread_counts())
+        bench->Arg(threads);
+    return bench->UseRealTime()->Unit(benchmark::kMillisecond);
+}
+
+// The peaks are compute-bound and steady: 0.05 s per repetition (this
+// overrides --benchmark_min_time) keeps all of these benchmarks to a few
+// seconds under make bench's 5 repetitions.
+constexpr double kPeakMinTime = 0.05;
+
+// Registered at static initialisation, before bench_kernels.cc's main
+// registers the kernel benchmarks.
+const bool registered = [] {
+    apply_threads(benchmark::RegisterBenchmark("triad/double", bench_triad));
+    apply_threads(benchmark::RegisterBenchmark("peak_fma/float", bench_peak<float>, Peak::fma))->MinTime(kPeakMinTime);
+    apply_threads(benchmark::RegisterBenchmark("peak_fma/double", bench_peak<double>, Peak::fma))->MinTime(kPeakMinTime);
+    apply_threads(benchmark::RegisterBenchmark("peak_scalar/float", bench_peak<float>, Peak::scalar))
+        ->MinTime(kPeakMinTime);
+    return true;
+}();
+
+} // namespace
