@@ -126,10 +126,14 @@ def test_sweep_with_a_target_n_list(binaries, tmp_path: Path, harness) -> None:
 
 
 def test_sweep_of_two_variants_skips_what_is_over_budget(binaries, tmp_path: Path, harness, registry) -> None:
-    """The all-pairs variant is skipped past a tiny point budget; a cell list, ~n, runs every point."""
+    """The all-pairs variant is skipped past a small point budget; a cell list, ~n, runs every point.
+    At the largest n (38809) the all-pairs variant's 10 steps were predicted at 42.5 s and the
+    cell list's took 0.22 s, measured beside two busy loops on the 2-core machine, so a 1 s
+    budget separates them with a wide margin either way (a 0.05 s budget at n <= 4225 once
+    skipped the cell list under load, in CI)."""
     names = pair_of(registry)
-    harness("sweep-n", "--variants", f"{names['all_pairs']},{names['cell_list']}", "--h", "0.05,0.02,0.01", "--repetitions", "2",
-            "--point-budget", "0.05", "--target-seconds", "0.01", "--min-n", "0",
+    harness("sweep-n", "--variants", f"{names['all_pairs']},{names['cell_list']}", "--h", "0.05,0.01,0.0033", "--repetitions", "2",
+            "--point-budget", "1", "--target-seconds", "0.01", "--min-n", "0",
             "--results-dir", tmp_path, "--binary", binaries["float"], "--no-progress")
     runs = pd.read_csv(only_study(tmp_path) / "runs.csv")
     assert len(runs) == 3 * 2 * 2
