@@ -122,14 +122,3 @@ sph_stability sph_leapfrog_step(sph_state *s, int parallel, uint32_t *failed_par
 {
     return leapfrog(s, 0, parallel, failed_particle);
 }
-
-void sph_apply_walls(sph_state *s, int parallel)
-{
-    if (!(s->effects & SPH_WALLS))
-        return;
-    sph_particle *p = s->particles;
-    const long long n = (long long)s->n;
-#pragma omp parallel for schedule(static) if (parallel)
-    for (long long i = 0; i < n; ++i)
-        reflect(&p[i]);
-}

@@ -1,6 +1,7 @@
-/* Leapfrog time integration and the damped-reflection walls. With parallel
- * set, each loop runs as `omp parallel for` (the parallel variants on more
- * than one thread, sph_variant_integrates_in_parallel). */
+/* Leapfrog time integration, the damped-reflection walls and the stability
+ * check, one pass over the particles. With parallel set, the pass runs as
+ * `omp parallel for` (the parallel variants on more than one thread,
+ * sph_variant_integrates_in_parallel). */
 #ifndef SPH_INTEGRATE_H
 #define SPH_INTEGRATE_H
 
@@ -21,9 +22,5 @@ sph_stability sph_leapfrog_start(sph_state *s, int parallel, uint32_t *failed_pa
  * and the check, as sph_leapfrog_start. With a fixed dt the kick is a dt,
  * the reference code's step. */
 sph_stability sph_leapfrog_step(sph_state *s, int parallel, uint32_t *failed_particle);
-
-/* Damped reflection off the box [SPH_BOX_MIN, SPH_BOX_MAX]^2, per axis and
- * per wall crossed. Does nothing unless the walls effect is on. */
-void sph_apply_walls(sph_state *s, int parallel);
 
 #endif

@@ -31,14 +31,11 @@ sph_observables sph_observe(const sph_state *s)
     return o;
 }
 
-sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id, int parallel)
+sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id)
 {
-    const long long n = (long long)s->n;
-    long long first = n;
-#pragma omp parallel for schedule(static) if (parallel) reduction(min : first)
-    for (long long i = 0; i < n; ++i)
-        if (sph_particle_stability(s, &s->particles[i]) != SPH_STABLE && i < first)
-            first = i;
+    long long first = 0;
+    while (first < (long long)s->n && sph_particle_stability(s, &s->particles[first]) == SPH_STABLE)
+        ++first;
     return sph_stability_of(s, first, particle_id);
 }
 

@@ -73,10 +73,10 @@ static inline sph_stability sph_particle_stability(const sph_state *s, const sph
     return SPH_STABLE;
 }
 
-/* The first particle in array order whose verdict is not SPH_STABLE
- * (the same one on any thread count: a min reduction over the index with
- * parallel set). Returns SPH_STABLE, or the problem and that particle's id. */
-sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id, int parallel);
+/* The first particle in array order whose verdict is not SPH_STABLE (the
+ * driver's checks of a whole state; each step's check is fused into the
+ * leapfrog). Returns SPH_STABLE, or the problem and that particle's id. */
+sph_stability sph_check_stability(const sph_state *s, uint32_t *particle_id);
 
 /* The verdict of the particle at array index first (SPH_STABLE when first
  * >= n), its id into *particle_id: the end of a search for the first. */

@@ -516,7 +516,7 @@ static sph_stability check_state(const sph_state *s, uint32_t *particle, const c
                   "out of range)";
         return SPH_NON_FINITE;
     }
-    const sph_stability stability = sph_check_stability(s, particle, 0);
+    const sph_stability stability = sph_check_stability(s, particle);
     if (stability != SPH_STABLE)
         return stability;
     const sph_observables observed = sph_observe(s);
@@ -576,7 +576,7 @@ static int run_simulation(const simulation *sim, const sph_options *o,
                  "--energy-limit)",
                  o->energy_limit);
     uint32_t ignored;
-    if (r.stability == SPH_NON_FINITE && sph_check_stability(sim->s, &ignored, 0) == SPH_STABLE)
+    if (r.stability == SPH_NON_FINITE && sph_check_stability(sim->s, &ignored) == SPH_STABLE)
         snprintf(detail, sizeof detail, " (the total energy is beyond the range of numbers)");
     if (r.stability == SPH_STABLE) {
         const char *state_detail;
