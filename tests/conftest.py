@@ -145,9 +145,11 @@ def sph(binaries: dict[str, Path]) -> Callable[..., DriverRun]:
 
 @pytest.fixture(scope="session")
 def harness() -> Callable[..., subprocess.CompletedProcess[str]]:
-    """harness(*args): `python -m harness ARGS` from the repository root."""
+    """harness(*args): `python -m harness ARGS` from the repository root. The timeout only
+    stops a hang: the slowest call (the report from the committed studies) took 69 s beside
+    six busy loops on the 2-core machine, so a tighter limit fails on a loaded machine."""
 
-    def run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    def run(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
         return subprocess.run([sys.executable, "-m", "harness", *map(str, args)], cwd=REPO_ROOT,
                               capture_output=True, text=True, timeout=timeout, check=False)
 

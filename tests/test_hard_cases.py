@@ -236,7 +236,7 @@ def test_scenes_the_driver_cannot_run_are_one_line(tmp_path: Path, harness, one_
                                                    lo: float, hi: float, words: str) -> None:
     scene = tmp_path / "hard.toml"
     scene.write_text(BOX_AT.format(params=params, lo=lo, hi=hi))
-    done = harness("run", scene, "--steps", "2", "--out-dir", tmp_path / "out", timeout=60)
+    done = harness("run", scene, "--steps", "2", "--out-dir", tmp_path / "out")
     assert done.returncode == 2, done.stderr
     line = one_error_line(done)
     assert str(scene) in line and words in line, line

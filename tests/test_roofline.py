@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 import os
+import platform
+import re
 import subprocess
 from pathlib import Path
 
@@ -20,6 +22,7 @@ from harness.analysis import bench_report
 from harness.bench import BENCH_COLUMNS, ingest
 from harness.build import REPO_ROOT
 from harness.plot import plot_roofline
+from harness.provenance import cpu_model
 from harness.report import write_report
 from harness.roofline import (DEFAULT_EFFECTS, DEFAULT_LAYOUT, LAYOUTS, attainable, distance, from_driver_record,
                               layout_of, machine_roofs, measured_points, pair_term_flops, record_bytes,
@@ -215,9 +218,10 @@ def test_machine_roofs_are_medians_per_thread_count(bench_study: Study) -> None:
 
 # --- the points, the report section and the plot ----------------------------
 
-def synthetic_n_sweep(folder: Path, cpu: str = "Intel(R) Xeon(R) Processor @ 2.00GHz") -> Study:
+def synthetic_n_sweep(folder: Path, cpu: str | None = None) -> Study:
     """binned (100 ns per particle-step, 50 candidates and 8 interactions) and symmetric (90 ns,
-    26 and 4) at n = 1000, 4000, 16000, 3 repetitions, one thread, reference scheme."""
+    26 and 4) at n = 1000, 4000, 16000, 3 repetitions, one thread, reference scheme; measured on
+    this machine (its CPU model, as the bench fixture records it) unless cpu names another."""
     rows = []
     for variant, ns, candidates, interactions in (("binned", 100.0, 50, 8), ("symmetric", 90.0, 26, 4)):
         for n in (1000, 4000, 16000):
@@ -230,7 +234,7 @@ def synthetic_n_sweep(folder: Path, cpu: str = "Intel(R) Xeon(R) Processor @ 2.0
                                  phases_prepare=seconds / 4, phases_density=seconds / 4, phases_accel=seconds / 4,
                                  phases_integrate=seconds / 4, precision="float", parallel=False,
                                  pair_candidates=candidates * n * 10, pair_interactions=interactions * n * 10))
-    meta = {"kind": "n_sweep", "settings": {"min_n": 0}, "machine": {"cpu_model": cpu}}
+    meta = {"kind": "n_sweep", "settings": {"min_n": 0}, "machine": {"cpu_model": cpu or cpu_model()}}
     return Study(folder / "n_sweep-20260101T000000Z", meta, pd.DataFrame(rows))
 
 
@@ -301,9 +305,11 @@ def test_report_says_what_is_missing(bench_study: Study, tmp_path: Path) -> None
 
 
 def test_different_machines_are_flagged(bench_study: Study, tmp_path: Path) -> None:
-    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu="AMD EPYC"))
+    # The other machine is derived from this one, so it differs on every machine the suite runs on.
+    this_cpu = bench_study.meta["machine"]["cpu_model"]
+    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu=f"{this_cpu} (another machine)"))
     assert any("different machine" in note for note in result.notes)
-    same = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu=bench_study.meta["machine"]["cpu_model"]))
+    same = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu=this_cpu))
     assert not any("different machine" in note for note in same.notes)
 
 
@@ -354,3 +360,60 @@ def test_the_counters_agree_with_their_definitions(bench_binary: Path) -> None:
     assert triad["bytes_per_second"] == pytest.approx(triad["bytes_per_call"] / seconds, rel=0.05)
     assert triad["stream_bytes_per_second"] == pytest.approx(0.75 * triad["bytes_per_second"])
     assert "error_occurred" not in triad
+
+
+# --- the peak's chains stay in registers on every target --------------------
+
+VECTOR_BYTES = {"xmm": 16, "ymm": 32, "zmm": 64}
+
+
+def _functions(disassembly: str) -> dict[str, list[tuple[int, str]]]:
+    """objdump -d's functions: name -> [(address, instruction text)]."""
+    functions: dict[str, list[tuple[int, str]]] = {}
+    current: list[tuple[int, str]] | None = None
+    for line in disassembly.splitlines():
+        header = re.match(r"^[0-9a-f]+ <(.*)>:$", line)
+        if header:
+            current = functions.setdefault(header.group(1), [])
+            continue
+        instruction = re.match(r"^\s+([0-9a-f]+):\s+(.*)$", line)
+        if instruction and current is not None:
+            current.append((int(instruction.group(1), 16), instruction.group(2).strip()))
+    return functions
+
+
+def _hottest_loop(body: list[tuple[int, str]]) -> list[str]:
+    """The instructions of the backward jump's loop with the most FMAs in it."""
+    loops = []
+    for address, text in body:
+        jump = re.match(r"^j\w+\s+([0-9a-f]+) <", text)
+        if jump and int(jump.group(1), 16) <= address:
+            start = int(jump.group(1), 16)
+            loops.append([t for a, t in body if start <= a <= address])
+    return max(loops, key=lambda loop: sum(t.startswith("vfmadd") for t in loop), default=[])
+
+
+@pytest.mark.parametrize("precision, size", [("float", 4), ("double", 8)])
+def test_the_peak_chains_are_registers_and_its_counter(bench_binary: Path, precision: str, size: int) -> None:
+    """fma_chains keeps one vector register per chain, with no load or store in its round loop, on
+    whatever vector width -march=native gives (zmm with AVX-512, ymm with AVX2), and the peak's `n`
+    counter is those registers' lanes. 24 chains of 64 bytes spilled on an AVX2 machine once: 70
+    of the loop's 96 FMAs went through the stack and the float peak measured 60% of the
+    machine's."""
+    if platform.machine() != "x86_64":
+        pytest.skip(f"reads x86-64 disassembly; this machine is {platform.machine()}")
+    if " fma " not in f" {Path('/proc/cpuinfo').read_text()} ".replace("\n", " "):
+        pytest.skip("this CPU has no FMA instructions (x86 before AVX2): peak_fma calls libm's fma")
+    done = subprocess.run(["objdump", "-d", "--no-show-raw-insn", "-C", str(bench_binary)],
+                          capture_output=True, text=True, check=True)
+    (name,) = [name for name in _functions(done.stdout) if f"fma_chains<{precision}>(" in name]
+    loop = _hottest_loop(_functions(done.stdout)[name])
+    fmas = [text for text in loop if text.startswith("vfmadd")]
+    assert fmas, loop
+    assert not [text for text in loop if "(%" in text], loop  # every operand a register
+    chains = {text.split(",")[-1] for text in fmas}  # AT&T: the destination is the last operand
+    widths = {VECTOR_BYTES[register.lstrip("%")[:3]] for register in chains}
+    assert len(widths) == 1 and len(fmas) % len(chains) == 0, fmas
+    assert len(chains) >= 8  # the FMA latency (4 cycles) x 2 FMA ports of current x86 cores
+    (peak,) = _run(bench_binary, f"^peak_fma/{precision}/threads:1/")
+    assert peak["n"] == len(chains) * widths.pop() // size

@@ -13,6 +13,7 @@ import pytest
 
 from harness.accuracy_study import ACCURACY_PRESETS, CASES, plan_configurations
 from harness.build import REPO_ROOT
+from harness.schedule import StepSchedule
 from harness.study import RUN_COLUMNS, load_study
 from harness.sweep import steps_for
 
@@ -125,28 +126,62 @@ def test_sweep_with_a_target_n_list(binaries, tmp_path: Path, harness) -> None:
     assert "warning: 1 repetitions" in done.stderr
 
 
+def replay_schedule(study: Path) -> pd.DataFrame:
+    """The first repetition's rows of an n sweep beside what harness/schedule.py decides for each
+    point when fed the times those rows recorded, in the order the sweep ran them: columns
+    planned_steps (NaN where skipped) and planned_reason."""
+    settings = json.loads((study / "meta.json").read_text())["settings"]
+    runs = pd.read_csv(study / "runs.csv")
+    first = runs[runs["repetition"] == 0].copy()
+    schedule = StepSchedule(
+        target_seconds=settings["target_seconds"], point_budget=settings["point_budget"],
+        min_steps=settings["min_steps"], max_steps=settings["max_steps"], fixed_steps=settings["steps"],
+        first_point_steps=steps_for(int(first["n"].min()), settings["pair_budget"], settings["min_steps"],
+                                    settings["max_steps"]))
+    steps, reasons = [], []
+    for row in first.itertuples(index=False):
+        plan = schedule.plan(row.variant, int(row.n))
+        steps.append(plan.steps if plan.steps is not None else float("nan"))
+        reasons.append(plan.reason)
+        if row.status == "ok":
+            schedule.record(row.variant, int(row.n), float(row.seconds_per_step))
+    return first.assign(planned_steps=steps, planned_reason=reasons)
+
+
 def test_sweep_of_two_variants_skips_what_is_over_budget(binaries, tmp_path: Path, harness, registry) -> None:
-    """The all-pairs variant is skipped past a small point budget; a cell list, ~n, runs every point.
-    At the largest n (38809) the all-pairs variant's 10 steps were predicted at 42.5 s and the
-    cell list's took 0.22 s, measured beside two busy loops on the 2-core machine, so a 1 s
-    budget separates them with a wide margin either way (a 0.05 s budget at n <= 4225 once
-    skipped the cell list under load, in CI)."""
+    """A point is skipped when the variant's own smaller points predict it over the point budget,
+    and so is every larger point of that variant (harness/schedule.py). The predictions rest on
+    times measured on a machine that may be busy, so the test does not say which points a cell
+    list runs: it replays the schedule on the times the sweep recorded, which must give exactly
+    the rows the sweep wrote, quiet or loaded. (Beside six busy loops on the 2-core machine the
+    cell list's n = 169 step took 180 us; one point extrapolates with slope 2, the worst case, so
+    n = 4356 was predicted at 1.19 s for 10 steps and skipped under the 1 s budget.) What load
+    cannot undo is asserted too: every variant's first point runs, having nothing to predict
+    from, and the all-pairs variant is over the budget at n = 38809, where its 10 steps were
+    predicted at 42.5 s on a quiet machine (load only raises that)."""
     names = pair_of(registry)
     harness("sweep-n", "--variants", f"{names['all_pairs']},{names['cell_list']}", "--h", "0.05,0.01,0.0033", "--repetitions", "2",
             "--point-budget", "1", "--target-seconds", "0.01", "--min-n", "0",
             "--results-dir", tmp_path, "--binary", binaries["float"], "--no-progress")
-    runs = pd.read_csv(only_study(tmp_path) / "runs.csv")
+    study = only_study(tmp_path)
+    runs = pd.read_csv(study / "runs.csv")
     assert len(runs) == 3 * 2 * 2
-    cell_list = runs[runs["variant"] == names["cell_list"]]
-    assert (cell_list["status"] == "ok").all()
-    all_pairs = runs[runs["variant"] == names["all_pairs"]]
-    skipped = all_pairs[all_pairs["status"] == "skipped"]
-    assert len(skipped) >= 2 and skipped["skip_reason"].str.contains("budget").all()
-    # What was skipped once is skipped in every repetition, and larger n stay skipped.
-    assert set(skipped["n"]) == set(all_pairs.loc[all_pairs["n"] >= skipped["n"].min(), "n"])
-    ok = runs[runs["status"] == "ok"]
-    assert (ok.groupby(["variant", "n"])["steps"].nunique() == 1).all()
+    replayed = replay_schedule(study)
+    skipped = replayed["status"] == "skipped"
+    assert (skipped == replayed["planned_steps"].isna()).all(), replayed[["variant", "n", "status", "planned_reason"]]
+    assert (replayed.loc[skipped, "skip_reason"] == replayed.loc[skipped, "planned_reason"]).all()
+    assert (replayed.loc[~skipped, "status"] == "ok").all()
+    assert (replayed.loc[~skipped, "steps"] == replayed.loc[~skipped, "planned_steps"]).all()
+    # Every repetition repeats the first one's decisions.
+    decisions = runs.pivot(index=["variant", "n"], columns="repetition", values="steps")
+    assert (decisions.nunique(axis=1, dropna=False) == 1).all(), decisions
+    smallest = runs[runs["n"] == runs["n"].min()]
+    assert (smallest["status"] == "ok").all()
+    largest_all_pairs = runs[(runs["variant"] == names["all_pairs"]) & (runs["n"] == runs["n"].max())]
+    assert len(largest_all_pairs) == 2 and (largest_all_pairs["status"] == "skipped").all()
+    assert largest_all_pairs["skip_reason"].str.contains("budget").all()
     # dt shrinks with h: dt = 1e-4 * h / 0.05.
+    ok = runs[runs["status"] == "ok"]
     assert ok["dt"].to_numpy() == pytest.approx((1e-4 * ok["h"] / 0.05).to_numpy())
 
 

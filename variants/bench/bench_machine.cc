@@ -115,18 +115,35 @@ void bench_triad(benchmark::State &state)
         state.SkipWithError("triad: wrong result");
 }
 
-// 24 independent vector chains: enough to cover the FMA latency on every
-// port with 512-bit vectors (16 floats, 8 doubles) and still fit the 32
-// vector registers of AVX-512 with a and b beside them.
-constexpr int kVectorChains = 24;
+// The vector registers of the build's target: 32 of 64 bytes with AVX-512
+// (Intel Xeon since Skylake-SP, AMD Zen 4), 16 of 32 bytes with AVX2 (AMD
+// Zen 1-3, older Intel), 16 of 16 bytes with SSE only.
+#if defined(__AVX512F__)
+constexpr int kVectorBytes = 64, kVectorRegisters = 32;
+#elif defined(__AVX__)
+constexpr int kVectorBytes = 32, kVectorRegisters = 16;
+#else
+constexpr int kVectorBytes = 16, kVectorRegisters = 16;
+#endif
+// Independent vector chains: at least the FMA latency times the FMA ports (4
+// x 2 = 8 on current x86 cores), at most 24, and every one in a register with
+// a, b and two spare registers beside them: 24 with AVX-512, 12 with AVX2.
+// More chains than registers spill to the stack and measure the loads and
+// stores instead (24 chains of 64 bytes on AVX2 are 48 ymm registers of 16:
+// 48.8 GFLOP/s float on one AMD EPYC core, 2026-12-17).
+constexpr int kVectorChains = std::min(24, kVectorRegisters - 4);
 template <typename T>
-constexpr int kLanes = kVectorChains * 64 / static_cast<int>(sizeof(T));
+constexpr int kLanes = kVectorChains * kVectorBytes / static_cast<int>(sizeof(T));
+// Rounds per call: the same flops per call on every target (10^6 rounds of
+// 24 chains of 64 bytes).
+constexpr long kPeakRepeats = 1000000L * 24 * 64 / (kVectorChains * kVectorBytes);
 // Scalar chains: enough for the two scalar multiply/add ports' latency.
 constexpr int kScalarChains = 16;
 
 // x = fma(x, a, b) on kLanes independent chains. prefer-vector-width=512
-// lets the vectoriser use the full AVX-512 width (-march=native prefers 256
-// bits); the unroll pragma keeps every chain in a register.
+// lets the vectoriser use the full AVX-512 width where there is one
+// (-march=native prefers 256 bits; without AVX-512 it changes nothing); the
+// unroll pragma keeps every chain in a register.
 template <typename T>
 __attribute__((noinline, target("prefer-vector-width=512"))) T fma_chains(long repeats, T a, T b)
 {
@@ -166,15 +183,15 @@ T scalar_chains(long repeats, T a, T b)
 
 enum class Peak { fma, scalar };
 
-// One call: `repeats` rounds of every chain on each of `threads` threads, a
-// few milliseconds (7-10 ms on one 2 GHz AVX-512 core), so that starting
+// One call: kPeakRepeats rounds of every chain on each of `threads` threads,
+// a few milliseconds (7-10 ms on one 2 GHz AVX-512 core), so that starting
 // and joining the threads is a small part of a call.
 // a < 1 and b > 0 keep x near b / (1 - a): no overflow, no subnormals.
 template <typename T>
 void bench_peak(benchmark::State &state, Peak kind)
 {
     const int threads = static_cast<int>(state.range(0));
-    const long repeats = 1000000;
+    const long repeats = kind == Peak::fma ? kPeakRepeats : 1000000;
     const int lanes = kind == Peak::fma ? kLanes<T> : kScalarChains;
     const double flops_per_lane = 2.0; // one FMA, or one multiply and one add
     std::vector<T> sums(static_cast<size_t>(threads));
