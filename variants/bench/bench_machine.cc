@@ -130,7 +130,8 @@ constexpr int kVectorBytes = 16, kVectorRegisters = 16;
 // a, b and two spare registers beside them: 24 with AVX-512, 12 with AVX2.
 // More chains than registers spill to the stack and measure the loads and
 // stores instead (24 chains of 64 bytes on AVX2 are 48 ymm registers of 16:
-// 48.8 GFLOP/s float on one AMD EPYC core, 2026-12-17).
+// 53.6 GFLOP/s float on one AMD EPYC core, where 12 chains give 98.2;
+// docs/roofline.md).
 constexpr int kVectorChains = std::min(24, kVectorRegisters - 4);
 template <typename T>
 constexpr int kLanes = kVectorChains * kVectorBytes / static_cast<int>(sizeof(T));
@@ -183,9 +184,10 @@ T scalar_chains(long repeats, T a, T b)
 
 enum class Peak { fma, scalar };
 
-// One call: kPeakRepeats rounds of every chain on each of `threads` threads,
-// a few milliseconds (7-10 ms on one 2 GHz AVX-512 core), so that starting
-// and joining the threads is a small part of a call.
+// One call: kPeakRepeats rounds of every vector chain (10^6 of the scalar
+// ones) on each of `threads` threads, a few milliseconds (7-10 ms on one
+// 2 GHz AVX-512 core, 8 ms on a 3 GHz AVX2 EPYC core), so that starting and
+// joining the threads is a small part of a call.
 // a < 1 and b > 0 keep x near b / (1 - a): no overflow, no subnormals.
 template <typename T>
 void bench_peak(benchmark::State &state, Peak kind)
