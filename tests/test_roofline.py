@@ -382,6 +382,15 @@ def _functions(disassembly: str) -> dict[str, list[tuple[int, str]]]:
     return functions
 
 
+def _cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> set[str]:
+    """The first CPU's feature flags."""
+    for line in cpuinfo.read_text().splitlines():
+        key, _, value = line.partition(":")
+        if key.strip() == "flags":
+            return set(value.split())
+    return set()
+
+
 def _hottest_loop(body: list[tuple[int, str]]) -> list[str]:
     """The instructions of the backward jump's loop with the most FMAs in it."""
     loops = []
@@ -398,16 +407,19 @@ def test_the_peak_chains_are_registers_and_its_counter(bench_binary: Path, preci
     """fma_chains keeps one vector register per chain, with no load or store in its round loop, on
     whatever vector width -march=native gives (zmm with AVX-512, ymm with AVX2), and the peak's `n`
     counter is those registers' lanes. 24 chains of 64 bytes spilled on an AVX2 machine once: 70
-    of the loop's 96 FMAs went through the stack and the float peak measured 60% of the
-    machine's."""
+    of the loop's 96 FMAs went through the stack and the float peak measured 55% of what 12
+    chains in registers give."""
     if platform.machine() != "x86_64":
-        pytest.skip(f"reads x86-64 disassembly; this machine is {platform.machine()}")
-    if " fma " not in f" {Path('/proc/cpuinfo').read_text()} ".replace("\n", " "):
-        pytest.skip("this CPU has no FMA instructions (x86 before AVX2): peak_fma calls libm's fma")
+        pytest.skip(f"the check reads x86-64 instructions (vfmadd on xmm/ymm/zmm); this machine is "
+                    f"{platform.machine()}")
+    if "fma" not in _cpu_flags():
+        pytest.skip("this CPU has no FMA instructions (x86 before Haswell and Piledriver), so -march=native "
+                    "builds no vector FMA loop for peak_fma, and there is none to check")
     done = subprocess.run(["objdump", "-d", "--no-show-raw-insn", "-C", str(bench_binary)],
                           capture_output=True, text=True, check=True)
-    (name,) = [name for name in _functions(done.stdout) if f"fma_chains<{precision}>(" in name]
-    loop = _hottest_loop(_functions(done.stdout)[name])
+    functions = _functions(done.stdout)
+    (name,) = [name for name in functions if f"fma_chains<{precision}>(" in name]
+    loop = _hottest_loop(functions[name])
     fmas = [text for text in loop if text.startswith("vfmadd")]
     assert fmas, loop
     assert not [text for text in loop if "(%" in text], loop  # every operand a register
