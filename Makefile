@@ -169,7 +169,7 @@ sweep: $(VENV_STAMP) all
 	$(VENV)/bin/python -m harness sweep-n --preset $(SWEEP)
 	$(VENV)/bin/python -m harness sweep-threads --preset $(SWEEP)
 	$(VENV)/bin/python -m harness sweep-effects --preset $(SWEEP)
-	$(VENV)/bin/python -m harness report
+	$(VENV)/bin/python -m harness report --readme README.md
 
 # Every kernel of every variant under Google Benchmark, with repetitions,
 # aggregates and random interleaving; JSON into results/bench-<time>/, then
@@ -184,7 +184,7 @@ bench: system $(VENV_STAMP) all bin/sph-bench
 accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg
 	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY)
-	$(VENV)/bin/python -m harness report
+	$(VENV)/bin/python -m harness report --readme README.md
 
 # sphbench's wcsph dam break beside PySPH's dam_break_2d example (docs/peers.md):
 # PySPH 1.0b2 and its dependencies, all pinned in requirements-peers.txt, built
@@ -198,7 +198,7 @@ $(PEERS_STAMP): requirements-peers.txt $(VENV_STAMP)
 
 peers: system $(VENV_STAMP) all $(PEERS_STAMP)
 	$(VENV)/bin/python -m harness peers --preset $(PEERS) $(PEERS_FLAGS)
-	$(VENV)/bin/python -m harness report
+	$(VENV)/bin/python -m harness report --readme README.md
 
 # The stress suite's long form: every hard case for 50x its short steps, every
 # shipped scene for 20,000 steps and a few steps at n = 3e6 (peak memory), into
@@ -217,7 +217,7 @@ sanitize: system $(VENV_STAMP) all bin/sph-asan bin/sph-asan-double
 # reports/ from the newest studies in results/ (the committed reference set
 # on a fresh clone); nothing is rerun.
 report: $(VENV_STAMP)
-	$(VENV)/bin/python -m harness report
+	$(VENV)/bin/python -m harness report --readme README.md
 
 clean:
 	rm -rf build bin

@@ -1,11 +1,14 @@
 """Accuracy metrics computed from frames and final states: the dam break's
-surge front (the farthest particle, or the connected leading edge near the
-floor) against Martin & Moyce (1952), the still tank's pressure against
-hydrostatics, the elliptical drop against Monaghan's (1994) ODE for its
-semi-axes, the Tait fluid's stored elastic energy, and the Pareto front of
-cost against error (the building blocks of issue 10's accuracy study).
-Tests check each metric on synthetic states with known answers
-(tests/test_accuracy.py); docs/physics.md quotes what they measure."""
+column as the run filled it, its surge front (the farthest particle, or the
+connected leading edge near the floor) and its residual height at the back
+wall against Martin & Moyce (1952), the still tank's pressure against
+hydrostatics in the interior and the corners, the elliptical drop's
+semi-axes and area from the cloud's second moments and its distance from
+the exact linear map against Monaghan's (1994) ODE, the Tait fluid's stored
+elastic energy, and the Pareto front of cost against errors (the building
+blocks of the accuracy study, harness/cases.py). Tests check each metric on
+synthetic states with known answers (tests/test_accuracy.py);
+docs/accuracy.md says what they measure."""
 
 from __future__ import annotations
 
@@ -43,10 +46,7 @@ def surge_front(frames: np.ndarray, column_width: float) -> np.ndarray:
 def front_error(times: np.ndarray, front: np.ndarray, experiment: np.ndarray, gravity: float,
                 column_width: float) -> ErrorSummary:
     """Z(T) interpolated at the experiment's rows (T, Z), T = t sqrt(g / a), minus Z."""
-    dimensionless = np.asarray(times) * np.sqrt(gravity / column_width)
-    if experiment[:, 0].max() > dimensionless.max():
-        raise ValueError("the frames end before the last experimental time")
-    return ErrorSummary.of(np.interp(experiment[:, 0], dimensionless, front) - experiment[:, 1])
+    return ErrorSummary.of(at_experiment(times, front, experiment, gravity, column_width) - experiment[:, 1])
 
 
 def tait_pressure(rho: np.ndarray, rho0: float, c0: float) -> np.ndarray:
@@ -56,15 +56,28 @@ def tait_pressure(rho: np.ndarray, rho0: float, c0: float) -> np.ndarray:
 
 
 def hydrostatic_error(particles: np.ndarray, rho0: float, gravity: float, c0: float, top: float,
-                      depth_from: float) -> ErrorSummary:
+                      depth_from: float, where: np.ndarray | None = None) -> ErrorSummary:
     """(p - rho0 g (top - y)) / (rho0 g top) over the particles deeper than depth_from
-    below the surface `top` (the surface layer, where the kernel is cut, is left out)."""
+    below the surface `top` (the surface layer, where the kernel is cut, is left out), and
+    among those only the ones `where` marks when given."""
     y = particles["y"].astype(np.float64)
     deep = y < top - depth_from
+    if where is not None:
+        deep &= where
     if not deep.any():
-        raise ValueError("no particle lies deeper than depth_from below the surface")
+        raise ValueError("no particle lies deeper than depth_from below the surface (in the region asked)")
     pressure = tait_pressure(particles["rho"][deep], rho0, c0)
     return ErrorSummary.of((pressure - rho0 * gravity * (top - y[deep])) / (rho0 * gravity * top))
+
+
+def tank_regions(particles: np.ndarray, width: float, band: float) -> tuple[np.ndarray, np.ndarray]:
+    """(interior, corners) masks of a tank [0, width] x [0, ...]: the interior farther than
+    `band` from the floor and both side walls; the corners within `band` of the floor and of a
+    side wall, where the boundary particles' pressure is least like the fluid's."""
+    x, y = particles["x"].astype(np.float64), particles["y"].astype(np.float64)
+    near_side = (x < band) | (x > width - band)
+    interior = ~near_side & (y > band)
+    return interior, near_side & (y < band)
 
 
 def ellipse_semi_axes(time: float) -> tuple[float, float]:
@@ -79,33 +92,91 @@ def ellipse_semi_axes(time: float) -> tuple[float, float]:
     return minor, 1.0 / minor
 
 
-def semi_major_axis(particles: np.ndarray, spacing: float, stretch: float) -> float:
-    """The drop's extent along y: the farthest particle plus the half spacing a particle
-    stands for, stretched as the drop is (the fill's points lie up to spacing/2 inside
-    the disc it fills)."""
-    return float(np.abs(particles["y"].astype(np.float64)).max() + stretch * spacing / 2)
+@dataclass(frozen=True)
+class Column:
+    """A fluid column as the run filled it, every particle standing for its spacing x spacing
+    cell: the back wall's x, the width from the wall to the front face of the first particle
+    column, and the height from the floor (y = floor) to the top face of the top row."""
+
+    wall: float
+    floor: float
+    width: float
+    height: float
+
+    @classmethod
+    def of(cls, initial: np.ndarray, spacing: float, wall: float, floor: float) -> Column:
+        return cls(wall, floor, float(initial["x"].astype(np.float64).max() + spacing / 2 - wall),
+                   float(initial["y"].astype(np.float64).max() + spacing / 2 - floor))
 
 
-def floor_front(frames: np.ndarray, column_width: float, spacing: float, band: float | None = None,
+def floor_front(frames: np.ndarray, column: Column, spacing: float, band: float | None = None,
                 neighbours: int = 2) -> np.ndarray:
-    """Z = x_front / a per frame: the farthest fluid particle lower than `band` (default two
-    fill spacings) above the floor that has at least `neighbours` other particles within
-    1.5 spacings. The surge's connected leading edge, unlike surge_front's farthest particle,
-    which a droplet thrown ahead decides; and unlike a percentile of x, it does not lag the
-    tip by a share of the surge's length."""
+    """Z = (x_front - wall) / width per frame, x_front being the front face (+ spacing/2) of
+    the farthest fluid particle lower than `band` (default two fill spacings) above the floor
+    that has at least `neighbours` other particles within 1.5 spacings: the surge's connected
+    leading edge, unlike surge_front's farthest particle, which a droplet thrown ahead decides;
+    and unlike a percentile of x, it does not lag the tip by a share of the surge's length.
+    At t = 0 it is 1 exactly (the column's own front face)."""
     band = 2 * spacing if band is None else band
     fronts = np.full(len(frames), np.nan)
     for index, frame in enumerate(frames):
         points = np.column_stack([frame["x"], frame["y"]]).astype(np.float64)
-        low = points[:, 1] < band
+        low = points[:, 1] < column.floor + band
         if not low.any():
             continue
         counts = np.array([len(found) - 1 for found in
                            cKDTree(points).query_ball_point(points[low], 1.5 * spacing)])
         connected = points[low][counts >= neighbours]
         if connected.size:
-            fronts[index] = connected[:, 0].max()
-    return fronts / column_width
+            fronts[index] = connected[:, 0].max() + spacing / 2
+    return (fronts - column.wall) / column.width
+
+
+def residual_height(frames: np.ndarray, column: Column, spacing: float) -> np.ndarray:
+    """H / H0 per frame: the top face (+ spacing/2) of the column left at the back wall, over
+    the column's initial height. The column is the particles within two spacings of the wall
+    (x < wall + 2 spacing), climbed from the floor and cut at the first vertical gap wider than
+    two spacings, so that a film or droplets stuck higher up the wall do not count; 0 when
+    nothing stands within two spacings of the floor. Martin & Moyce's second measurement,
+    sharper than the front, which the experiment's gate biases."""
+    heights = np.zeros(len(frames))
+    for index, frame in enumerate(frames):
+        near = frame["x"].astype(np.float64) < column.wall + 2 * spacing
+        ys = np.sort(frame["y"].astype(np.float64)[near])
+        if ys.size == 0 or ys[0] > column.floor + 2 * spacing:
+            continue
+        gaps = np.flatnonzero(np.diff(ys) > 2 * spacing)
+        top = ys[gaps[0]] if gaps.size else ys[-1]
+        heights[index] = top + spacing / 2 - column.floor
+    return heights / column.height
+
+
+def at_experiment(times: np.ndarray, values: np.ndarray, experiment: np.ndarray, gravity: float,
+                  length: float) -> np.ndarray:
+    """A per-frame series interpolated at the experiment's rows' T, T = t sqrt(g / length)."""
+    dimensionless = np.asarray(times) * np.sqrt(gravity / length)
+    if experiment[:, 0].max() > dimensionless.max() * (1 + 1e-9):
+        raise ValueError("the frames end before the last experimental time")
+    return np.interp(experiment[:, 0], dimensionless, values)
+
+
+def cloud_axes(frame: np.ndarray) -> tuple[float, float]:
+    """(smaller, larger) semi-axis of the ellipse with the particle cloud's second moments:
+    a uniform ellipse of semi-axes a, b has covariance eigenvalues a^2/4 and b^2/4, so each
+    semi-axis is 2 sqrt(eigenvalue). Every particle counts, none decides alone (unlike the
+    farthest particle, which carries the fill's shortfall at the edge)."""
+    points = np.column_stack([frame["x"], frame["y"]]).astype(np.float64)
+    eigenvalues = np.linalg.eigvalsh(np.cov(points, rowvar=False, bias=True))
+    return float(2 * np.sqrt(eigenvalues[0])), float(2 * np.sqrt(eigenvalues[1]))
+
+
+def linear_map_distance(initial: np.ndarray, frame: np.ndarray, stretch: tuple[float, float],
+                        radius: float) -> float:
+    """RMS distance of the particles (matched by id) from where the exact flow takes their
+    start, over the radius: the drop's exact flow is linear, x(t) = diag(sx, sy) x0."""
+    dx = frame["x"].astype(np.float64) - stretch[0] * initial["x"].astype(np.float64)
+    dy = frame["y"].astype(np.float64) - stretch[1] * initial["y"].astype(np.float64)
+    return float(np.sqrt(np.mean(dx**2 + dy**2)) / radius)
 
 
 def elastic_energy(rho: np.ndarray, mass: float, rho0: float, c0: float) -> float:
@@ -120,16 +191,27 @@ def elastic_energy(rho: np.ndarray, mass: float, rho0: float, c0: float) -> floa
     return float(mass * per_mass.sum())
 
 
-def pareto_front(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
-    """Which points no other point beats in both cost and error (lower is better in both;
-    ties keep both); non-finite points are never on the front."""
-    cost, error = np.asarray(cost, dtype=np.float64), np.asarray(error, dtype=np.float64)
-    usable = np.isfinite(cost) & np.isfinite(error)
+# Errors within this share of each other are a tie: knobs that change nothing but round-off
+# (the variant, --sort-every, the double build move the dam-break front by ~1e-7) must not
+# land on the Pareto front by beating their base in the seventh digit.
+PARETO_TIE = 1e-3
+
+
+def pareto_front(cost: np.ndarray, error: np.ndarray, tie: float = PARETO_TIE) -> np.ndarray:
+    """Which points no other point beats (lower is better in cost and in every error: `error`
+    is one error per point, or a (points, errors) array). A point is beaten by one no more
+    expensive and no worse in any error, and cheaper or better in one; errors within `tie`
+    (relative) of each other count as equal, costs are compared as they are. Exact ties keep
+    both; non-finite points are never on the front."""
+    cost = np.asarray(cost, dtype=np.float64)
+    errors = np.asarray(error, dtype=np.float64).reshape(len(cost), -1)
+    usable = np.isfinite(cost) & np.isfinite(errors).all(axis=1)
     front = np.zeros(cost.shape, dtype=bool)
     for index in np.flatnonzero(usable):
         others = usable.copy()
         others[index] = False
-        dominated = others & (cost <= cost[index]) & (error <= error[index]) & (
-            (cost < cost[index]) | (error < error[index]))
-        front[index] = not dominated.any()
+        own = errors[index]
+        no_worse = (cost <= cost[index]) & (errors <= own * (1 + tie)).all(axis=1)
+        better = (cost < cost[index]) | (errors < own * (1 - tie)).any(axis=1)
+        front[index] = not (others & no_worse & better).any()
     return front

@@ -12,7 +12,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from harness.fit import DEFAULT_MIN_N, AmdahlFit, FitError, SlopeFit, amdahl_fit, fit_variants, karp_flatt, loglog_slope
+from harness.accuracy import pareto_front
+from harness.cases import CASES, ENERGY_GAIN, case_named
+from harness.fit import (DEFAULT_MIN_N, AmdahlFit, FitError, SlopeFit, amdahl_fit, fit_variants, karp_flatt,
+                         loglog_slope, order_fit, richardson_order)
 from harness.roofline import MACHINE_KERNELS
 from harness.stats import median_interval
 from harness.study import Study, StudyError
@@ -176,27 +179,23 @@ def effect_report(study: Study, full_set: str = "all") -> EffectReport:
     return EffectReport(summary.reset_index(drop=True))
 
 
-# The error each accuracy case is judged by, and the error levels its cheapest-configuration
-# table asks for.
-ACCURACY_ERRORS = {"dam_break": "front_rms", "still_tank": "pressure_rms", "elliptical_drop": "semi_major_error",
-                   "energy": "energy_drift_per_time"}
-ERROR_LEVELS = {"dam_break": (0.15, 0.1, 0.06), "still_tank": (0.05, 0.02), "elliptical_drop": (0.02, 0.005),
-                "energy": (0.01, 0.001)}
 NO_EFFECT_KNOBS = ("variant", "sort_every", "precision")
-# What else each case measures, shown beside its error: the dam break's energy at the end over
-# its start (above 1: it gained energy, a blow-up that no NaN shows), the tank's kinetic energy
-# left, the drop's area error.
-SIDE_MEASURES = ("energy_ratio", "kinetic_final", "area_error")
-ENERGY_GAIN = 1.05
+# Two repetitions of one configuration give the same error when they agree to this share:
+# the runs are deterministic (one thread, a fixed fill), so any spread is a defect.
+REPEAT_TOLERANCE = 1e-12
 
 
 @dataclass(frozen=True)
 class AccuracyReport:
     """summary: per configuration (case, scheme, knob, value) the median time to solution with
-    its interval, the median error (its case's, as a magnitude), n and whether every run was ok,
-    and whether it is on its case's Pareto front. convergence: per (case, scheme) the observed
-    order of error in h with its interval (none from fewer than 3 resolutions); halving: the
-    factor in time to solution that halves the error along h, where the error falls with h; cheapest: per case and error level the cheapest configuration under it;
+    its interval, the errors of its case (one value: the first repetition's; `repeats` says
+    whether every repetition gave it), `error` the main one's magnitude, n, status and whether
+    it is on its case's Pareto front over time and all its errors. convergence: per (case,
+    scheme, measure) along h the least-squares order over one error per resolution with its
+    t-interval from 4 resolutions on, and for a case's quantities the self-convergence (against
+    the finest run) with Richardson's order from the three finest. halving: the factor in time
+    to solution that halves an error along h, only where its order's interval excludes 0.
+    cheapest: per case and error level the cheapest configuration under it (main error).
     no_effect: the knobs that must not change the error, against their base."""
 
     summary: pd.DataFrame
@@ -206,83 +205,124 @@ class AccuracyReport:
     no_effect: pd.DataFrame
 
 
-def _self_convergence(rows: pd.DataFrame) -> pd.DataFrame | None:
-    """Dam break rows with `error` replaced by the RMS distance of their front, at the
-    experiment's times, from the finest run's (self-convergence); None for other cases."""
-    if "front_at_experiment" not in rows or rows["front_at_experiment"].isna().all():
-        return None
-    finest = rows.loc[rows["h"].idxmin()]
-    reference = np.array(json.loads(finest["front_at_experiment"]))
-    coarser = rows[rows["h"] > finest["h"]].copy()
-    coarser["error"] = [float(np.sqrt(np.mean((np.array(json.loads(text)) - reference) ** 2)))
-                        for text in coarser["front_at_experiment"]]
-    return coarser
+def _numbers(rows: pd.DataFrame, column: str) -> np.ndarray:
+    if column not in rows:
+        return np.full(len(rows), np.nan)
+    return pd.to_numeric(rows[column], errors="coerce").to_numpy(dtype=float)
+
+
+def _repeats(rows: pd.DataFrame, columns: tuple[str, ...]) -> bool:
+    """Whether every ok repetition gave the first one's value of every column."""
+    for column in columns:
+        values = _numbers(rows, column)
+        if values.size and not np.allclose(values, values[0], rtol=REPEAT_TOLERANCE, atol=0, equal_nan=True):
+            return False
+    return True
+
+
+def _configuration_summary(runs: pd.DataFrame) -> pd.DataFrame:
+    records = []
+    for (name, scheme, knob, value), rows in runs.groupby(["case", "scheme", "knob", "value"], sort=False):
+        case = case_named(str(name))
+        ok = rows[rows["status"] == "ok"].sort_values("repetition") if "repetition" in rows else rows[
+            rows["status"] == "ok"]
+        times = ok["time_to_solution"].to_numpy(dtype=float)
+        interval = median_interval(times) if times.size else None
+        # The energy ratio, where a case records one, is the blow-up check of every configuration.
+        measured = (*case.errors, *case.side, *case.floors.values(), *(("energy_ratio",) if "energy_ratio" in rows else ()))
+        record: dict[str, Any] = dict(
+            case=name, scheme=scheme, knob=knob, value=str(value), h=float(rows["h"].iloc[0]), n=int(rows["n"].iloc[0]),
+            runs=len(rows), status="ok" if len(ok) == len(rows) else ",".join(sorted(set(rows["status"]) - {"ok"})),
+            time=interval.median if interval else float("nan"), low=interval.low if interval else float("nan"),
+            high=interval.high if interval else float("nan"), noisy=interval.noisy if interval else True,
+            ns_per_particle_step=float(ok["ns_per_particle_step"].median()) if len(ok) else float("nan"),
+            repeats=_repeats(ok, measured) if len(ok) else False)
+        for column in dict.fromkeys(measured):
+            record[column] = float(_numbers(ok, column)[0]) if len(ok) else float("nan")
+        record["error"] = abs(record[case.errors[0]])
+        records.append(record)
+    summary = pd.DataFrame(records)
+    if "energy_ratio" in summary:
+        gained = summary["energy_ratio"] > ENERGY_GAIN
+        summary.loc[gained & (summary["status"] == "ok"), "status"] = "energy_gain"
+    summary["pareto"] = False
+    for name, rows in summary[summary["status"] == "ok"].groupby("case"):
+        case = case_named(str(name))
+        errors = np.abs(rows[list(case.errors)].to_numpy(dtype=float))
+        summary.loc[rows.index, "pareto"] = pareto_front(rows["time"].to_numpy(), errors)
+    return summary
+
+
+def _series(rows: pd.DataFrame, column: str) -> list[np.ndarray]:
+    return [np.atleast_1d(np.asarray(json.loads(text) if isinstance(text, str) else text, dtype=float))
+            for text in rows[column]]
+
+
+def _orders(along_h: pd.DataFrame, runs: pd.DataFrame) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """The convergence and halving rows of every (case, scheme) along h: one point per h."""
+    convergence, halving = [], []
+    first = runs[runs["status"] == "ok"].sort_values("repetition") if "repetition" in runs else runs
+    for (name, scheme), rows in along_h.groupby(["case", "scheme"], sort=False):
+        case = case_named(str(name))
+        rows = rows.sort_values("h", ascending=False)
+        measures: list[tuple[str, np.ndarray, np.ndarray, np.ndarray, float]] = []
+        for column in case.errors:
+            measures.append((column, rows["h"].to_numpy(), np.abs(rows[column].to_numpy(dtype=float)),
+                             rows["time"].to_numpy(), float("nan")))
+        for column in case.quantities:
+            picked = first[(first["case"] == name) & (first["scheme"] == scheme) & (first["knob"] == "h")]
+            picked = picked.drop_duplicates("value").sort_values("h", ascending=False)
+            if len(picked) < 2 or column not in picked:
+                continue
+            values = _series(picked, column)
+            distance = np.array([np.sqrt(np.mean((value - values[-1]) ** 2)) for value in values[:-1]])
+            times = rows.set_index("value").loc[picked["value"].astype(str), "time"].to_numpy()[:-1]
+            measures.append((f"{column} (self)", picked["h"].to_numpy()[:-1], distance, times,
+                             richardson_order(picked["h"].to_numpy(), values)))
+        for measure, h, error, times, richardson in measures:
+            try:
+                order = order_fit(h, error)
+            except FitError:
+                continue
+            convergence.append(dict(case=name, scheme=scheme, measure=measure, order=order.order, low=order.low,
+                                    high=order.high, resolutions=order.resolutions, h_from=order.h_from,
+                                    h_to=order.h_to, richardson=richardson))
+            falls = order.excludes_zero and order.low > 0
+            cost = None
+            if falls:
+                try:
+                    cost = order_fit(error, times)
+                except FitError:
+                    cost = None
+            halving.append(dict(case=name, scheme=scheme, measure=measure, falls_with_h=falls,
+                                halving_factor=2.0 ** -cost.order if cost else float("nan"),
+                                low=2.0 ** -cost.high if cost and cost.has_interval else float("nan"),
+                                high=2.0 ** -cost.low if cost and cost.has_interval else float("nan")))
+    return convergence, halving
 
 
 def accuracy_report(study: Study) -> AccuracyReport:
-    from harness.accuracy import pareto_front
-
     runs = study.runs.copy()
     if runs.empty:
         raise StudyError(f"{study.folder}: no runs to report")
-    runs["error"] = [abs(float(row[ACCURACY_ERRORS[row["case"]]])) if row["status"] == "ok" else float("nan")
-                     for _, row in runs.iterrows()]
-    records = []
-    for (case, scheme, knob, value), rows in runs.groupby(["case", "scheme", "knob", "value"], sort=False):
-        ok = rows[rows["status"] == "ok"]
-        times = ok["time_to_solution"].to_numpy(dtype=float)
-        interval = median_interval(times) if times.size else None
-        records.append(dict(case=case, scheme=scheme, knob=knob, value=str(value), h=float(rows["h"].iloc[0]),
-                            n=int(rows["n"].iloc[0]), runs=len(rows), status="ok" if len(ok) == len(rows) else
-                            ",".join(sorted(set(rows["status"]) - {"ok"})),
-                            time=interval.median if interval else float("nan"),
-                            low=interval.low if interval else float("nan"),
-                            high=interval.high if interval else float("nan"),
-                            noisy=interval.noisy if interval else True,
-                            ns_per_particle_step=float(ok["ns_per_particle_step"].median()) if len(ok) else float("nan"),
-                            error=float(ok["error"].median()) if len(ok) else float("nan"),
-                            **{column: float(pd.to_numeric(ok[column], errors="coerce").median())
-                               if column in ok and len(ok) else float("nan") for column in SIDE_MEASURES}))
-    summary = pd.DataFrame(records)
-    gained = summary["energy_ratio"] > ENERGY_GAIN
-    summary.loc[gained & (summary["status"] == "ok"), "status"] = "energy_gain"
-    summary["pareto"] = False
-    for case, rows in summary[summary["status"] == "ok"].groupby("case"):
-        summary.loc[rows.index, "pareto"] = pareto_front(rows["time"].to_numpy(), rows["error"].to_numpy())
-    convergence, halving = [], []
-    along_h = runs[(runs["knob"] == "h") & (runs["status"] == "ok")]
-    for (case, scheme), rows in along_h.groupby(["case", "scheme"]):
-        for label, frame in ((case, rows), (f"{case} (self)", _self_convergence(rows))):
-            if frame is None:
-                continue
-            try:
-                order = loglog_slope(frame, x="h", y="error", min_n=0)
-                cost = loglog_slope(frame, x="error", y="time_to_solution", min_n=0)
-            except FitError:
-                continue
-            # Two resolutions give a slope but no interval (repetitions repeat the same error).
-            resolutions = int(frame["h"].nunique())
-            interval = resolutions >= 3
-            falls = interval and order.ci_low > 0
-            convergence.append(dict(case=label, scheme=scheme, order=order.slope,
-                                    low=order.ci_low if interval else float("nan"),
-                                    high=order.ci_high if interval else float("nan"),
-                                    resolutions=resolutions, h_from=order.n_min, h_to=order.n_max))
-            # Time ~ error^k along h: halving the error costs 2^-k, where the error falls with h at all.
-            halving.append(dict(case=label, scheme=scheme, falls_with_h=falls,
-                                halving_factor=2.0 ** -cost.slope if falls else float("nan"),
-                                low=2.0 ** -cost.ci_high if falls else float("nan"),
-                                high=2.0 ** -cost.ci_low if falls else float("nan")))
+    summary = _configuration_summary(runs)
+    along_h = summary[(summary["knob"] == "h") & (summary["status"] == "ok")]
+    convergence, halving = _orders(along_h, runs)
     cheapest = []
-    for case, levels in ERROR_LEVELS.items():
-        rows = summary[(summary["case"] == case) & (summary["status"] == "ok")]
-        for level in levels:
+    for case in CASES:
+        rows = summary[(summary["case"] == case.name) & (summary["status"] == "ok")]
+        if rows.empty:
+            continue
+        for level in case.levels:
             under = rows[rows["error"] <= level]
             best = under.loc[under["time"].idxmin()] if not under.empty else None
-            cheapest.append(dict(case=case, error_at_most=level,
-                                 configuration=f"{best['scheme']} {best['knob']}={best['value']}" if best is not None else "none",
+            cheapest.append(dict(case=case.name, error=case.errors[0], error_at_most=level,
+                                 configuration=f"{best['scheme']} {best['knob']}={best['value']}"
+                                 if best is not None else "none",
                                  time=best["time"] if best is not None else float("nan"),
-                                 error=best["error"] if best is not None else float("nan")))
+                                 # Every error of the case, so that one met by dissipation shows the other.
+                                 **{column: abs(best[column]) if best is not None else float("nan")
+                                    for column in case.errors}))
     no_effect = []
     for _, row in summary[summary["knob"].isin(NO_EFFECT_KNOBS)].iterrows():
         base = summary[(summary["case"] == row["case"]) & (summary["scheme"] == row["scheme"]) &

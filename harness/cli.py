@@ -16,7 +16,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from harness.accuracy_study import ACCURACY_PRESETS, CASES, AccuracyConfig, run_accuracy_study
+from harness.accuracy_study import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
+from harness.cases import CASE_NAMES as ACCURACY_CASES
+from harness.cases import CASES as ACCURACY_CASE_LIST
 from harness.analysis import ThreadReport, bench_report, effect_report, thread_report
 from harness.animate import COLOURS, animate
 from harness.bench import BenchError, run_bench
@@ -30,7 +32,7 @@ from harness.peer_report import peer_summary
 from harness.peers import DEFAULT_PYTHON, PEERS_PRESETS, PYSPH_WARMUP, PeersConfig, run_peers_study
 from harness.peers import DEFAULT_TARGET_SECONDS as PEERS_TARGET_SECONDS
 from harness.provenance import physical_cores
-from harness.report import write_report
+from harness.report import write_readme_summary, write_report
 from harness.run import run_scene, summarise
 from harness.runner import (
     DEFAULT_MAX_STEPS,
@@ -142,8 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy.add_argument("--preset", choices=sorted(ACCURACY_PRESETS), default="quick",
                           help="; ".join(f"{name}: {p.description}" for name, p in ACCURACY_PRESETS.items())
                           + " (default: quick)")
-    accuracy.add_argument("--cases", type=_names, default=CASES,
-                          help=f"comma list of cases (default: all of {', '.join(CASES)})")
+    accuracy.add_argument("--cases", type=_names, default=ACCURACY_CASES,
+                          help=f"comma list of cases (default: all of {', '.join(ACCURACY_CASES)})")
     accuracy.add_argument("--repetitions", type=int, help="fresh processes per configuration (default: the preset's)")
     _add_study_output_options(accuracy, "accuracy")
     accuracy.set_defaults(handler=_accuracy_command)
@@ -234,6 +236,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--peers", type=Path, help="peers study folder (default: the newest)")
     report.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
                         help="output folder (default: reports/)")
+    report.add_argument("--readme", type=Path, help="also rewrite this README's accuracy summary block from the "
+                        "accuracy study (make report: README.md)")
     report.set_defaults(handler=_report_command)
     return parser
 
@@ -386,8 +390,8 @@ def _accuracy_command(args: argparse.Namespace) -> int:
     config = AccuracyConfig(binaries=ensure_built(REPO_ROOT), results_dir=args.results_dir, preset=args.preset,
                             cases=args.cases, repetitions=args.repetitions, name=args.name, timeout=args.timeout)
     folder, rows, interrupted = run_accuracy_study(config, progress=not args.no_progress)
-    columns = [c for c in ("case", "knob", "value", "scheme", "n", "status", "time_to_solution", "front_rms",
-                           "pressure_rms", "semi_major_error", "energy_drift_per_time") if c in rows]
+    errors = dict.fromkeys(column for case in ACCURACY_CASE_LIST for column in case.errors)
+    columns = [c for c in ("case", "knob", "value", "scheme", "n", "status", "time_to_solution", *errors) if c in rows]
     if not rows.empty:
         print(rows[columns].groupby(["case", "knob", "value", "scheme"], sort=False).median(numeric_only=True)
               .to_string(float_format=lambda value: f"{value:.4g}"))
@@ -476,6 +480,10 @@ def _report_command(args: argparse.Namespace) -> int:
     for path in write_report(n_study, thread_study, args.reports_dir, bench_study, effect_study, accuracy_study,
                              peer_study=peer_study):
         print(f"wrote {path}")
+    if args.readme is not None and accuracy_study is not None:
+        print(f"wrote {write_readme_summary(args.readme, accuracy_study)}")
+    elif args.readme is not None:
+        print(f"{args.readme}: its accuracy summary left as it is (no accuracy study; `make accuracy` makes one)")
     return 0
 
 

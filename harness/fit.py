@@ -183,3 +183,77 @@ def karp_flatt(speedup: np.ndarray | float, threads: np.ndarray | float) -> np.n
     speedup, threads = np.asarray(speedup, dtype=float), np.asarray(threads, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(threads > 1, (1 / speedup - 1 / threads) / (1 - 1 / threads), np.nan)
+
+
+# An order's interval needs a fit with at least two degrees of freedom left: from three
+# resolutions a "95% interval" is only the spread of three pairwise slopes (issue 18).
+MIN_RESOLUTIONS_FOR_INTERVAL = 4
+
+
+@dataclass(frozen=True)
+class OrderFit:
+    """log(error) = intercept + order * log(h) over one error per resolution (least squares),
+    with the t-interval of the slope from MIN_RESOLUTIONS_FOR_INTERVAL resolutions on (NaN
+    below: a point estimate without an interval)."""
+
+    order: float
+    low: float
+    high: float
+    resolutions: int
+    h_from: float
+    h_to: float
+
+    @property
+    def has_interval(self) -> bool:
+        return bool(np.isfinite(self.low) and np.isfinite(self.high))
+
+    @property
+    def excludes_zero(self) -> bool:
+        """Whether the interval shows the error changes with h at all (false without one)."""
+        return self.has_interval and (self.low > 0 or self.high < 0)
+
+
+def order_fit(h: np.ndarray, error: np.ndarray, confidence: float = 0.95) -> OrderFit:
+    """Least squares of log |error| on log h, one point per resolution. Deterministic errors
+    repeat exactly, so the caller passes each resolution once: copies would shrink the
+    interval without adding information. The slope's t-interval (n - 2 degrees of freedom)
+    is valid for few points if the log residuals are roughly normal, unlike Theil-Sen's,
+    whose distribution-free interval needs many."""
+    h, error = np.asarray(h, dtype=float), np.abs(np.asarray(error, dtype=float))
+    usable = np.isfinite(h) & np.isfinite(error) & (h > 0) & (error > 0)
+    h, error = h[usable], error[usable]
+    if np.unique(h).size != h.size:
+        raise FitError("order_fit takes one error per resolution; repeated h values are copies")
+    if h.size < 2:
+        raise FitError(f"{h.size} usable resolution(s): an order needs two")
+    fit = stats.linregress(np.log(h), np.log(error))
+    low = high = float("nan")
+    if h.size >= MIN_RESOLUTIONS_FOR_INTERVAL:
+        half = float(stats.t.ppf(0.5 + confidence / 2, h.size - 2)) * float(fit.stderr)
+        low, high = float(fit.slope) - half, float(fit.slope) + half
+    return OrderFit(float(fit.slope), low, high, int(h.size), float(h.max()), float(h.min()))
+
+
+def richardson_order(h: np.ndarray, values: list[np.ndarray]) -> float:
+    """The observed order p from the three finest resolutions h1 > h2 > h3 of a quantity f
+    (a number or a series, e.g. the front at the experiment's times), with f(h) = f* + C h^p:
+    ||f1 - f2|| / ||f2 - f3|| = (h1^p - h2^p) / (h2^p - h3^p), solved for p (for a constant
+    ratio r it is log(||f1 - f2|| / ||f2 - f3||) / log r). NaN when the differences do not
+    shrink (no positive p fits) or fewer than three resolutions are given."""
+    from scipy.optimize import brentq
+
+    order = np.argsort(np.asarray(h, dtype=float))[::-1]
+    if order.size < 3:
+        return float("nan")
+    (h1, f1), (h2, f2), (h3, f3) = [(float(h[i]), np.asarray(values[i], dtype=float)) for i in order[-3:]]
+    ratio = float(np.linalg.norm(np.atleast_1d(f1 - f2)) / np.linalg.norm(np.atleast_1d(f2 - f3)))
+    if not np.isfinite(ratio) or ratio <= 0:
+        return float("nan")
+
+    def mismatch(p: float) -> float:
+        return np.log((h1**p - h2**p) / (h2**p - h3**p)) - np.log(ratio)
+
+    low, high = 1e-6, 20.0
+    if mismatch(low) * mismatch(high) > 0:
+        return float("nan")
+    return float(brentq(mismatch, low, high, xtol=1e-10))

@@ -78,11 +78,14 @@ class Flag:
 
 @dataclass(frozen=True)
 class Scheme:
-    """A physics scheme: the effects it defines and what "all" means in it."""
+    """A physics scheme: the effects it defines, what "all" means in it, and how it fills
+    its regions ("lattice": points (i dx, j dx); "cells": cell centres from the regions'
+    low corner; variants/core/params.h)."""
 
     name: str
     effects: tuple[str, ...]
     all: tuple[str, ...]
+    fill: str = "lattice"
 
 
 @dataclass(frozen=True)
@@ -97,7 +100,7 @@ class FlagTable:
             flags = tuple(Flag(**{field: entry.get(field) for field in Flag.__dataclass_fields__})
                           for entry in document["flags"])
             effects = tuple(str(name) for name in document["effects"])
-            schemes = tuple(Scheme(str(name), tuple(entry["effects"]), tuple(entry["all"]))
+            schemes = tuple(Scheme(str(name), tuple(entry["effects"]), tuple(entry["all"]), str(entry["fill"]))
                             for name, entry in document["schemes"].items())
         except (KeyError, TypeError, AttributeError) as exc:
             raise FlagTableError(f"not a flag table: {exc}") from None

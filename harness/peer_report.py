@@ -143,8 +143,8 @@ def peer_section(study: Study | None, table: Any) -> str:
     lines += [
         "\n### What differs\n",
         "- Geometry: the same column and tank, scaled (PySPH's 1 x 2 m column in a 4 x 4 m tank; sphbench's "
-        "column of about 0.25 x 0.5 in the unit box at dx/4), with as many lattice columns and rows as "
-        "PySPH's block, so the same fluid n (PySPH stretches its block to span the column exactly, a spacing up "
+        "column of about 0.25 x 0.5 in the unit box at dx/4), with as many cells a side as "
+        "PySPH's block has particles, so the same fluid n (PySPH stretches its block to span the column exactly, a spacing up "
         "to 1% above dx). PySPH's walls are 4 layers of boundary particles with an open top; sphbench's "
         "ceil(h/dx) = 3 layers on all four sides.",
         "- Physics: both weakly compressible (Tait, gamma 7), continuity density, Monaghan viscosity alpha 0.1, "

@@ -19,8 +19,8 @@ boundary <- fluid), the particle itself left out.
 sphbench. scenes/dam_break_wcsph.toml with PySPH's geometry in the unit
 box: its 4 x 4 tank scaled by 1/4, so the 1 x 2 column becomes about
 [0, 0.25] x [0, 0.5], at dx/4 and h = spacing_factor * dx/4 (2.6 dx/4, the
-same 21 neighbours), with as many lattice columns and rows as PySPH's block
-(the same fluid n; PySPH stretches its block to span the column exactly).
+same 21 neighbours), with as many cells a side as PySPH's block has particles
+(the same fluid n, in whole cells; PySPH stretches its block to span the column exactly).
 The variant is the fastest registered one (`gather` when the driver has it,
 else `parallel3`), its steps chosen by an untimed pilot per resolution, its
 time the driver's timed step loop (after its warm-up steps).
@@ -179,15 +179,16 @@ def pysph_fluid_shape(dx: float) -> tuple[int, int]:
 
 def matched_scene(scene: Scene, dx: float) -> Scene:
     """sphbench's scene at PySPH's dx: the tank scaled into the unit box (1/4), spacing dx / 4,
-    and a column from the origin holding as many lattice columns and rows as PySPH's block
-    (so the same fluid n; it spans (columns - 1) dx / 4, up to 1/4 dx narrower than PySPH's 1/4)."""
+    and a column from the origin holding as many cells a side as PySPH's block has columns and
+    rows of particles (so the same fluid n; its cells span columns dx / 4, as PySPH's particles,
+    each standing for its dx cell, span its side plus dx, scaled by 1/4)."""
     if scene.scheme != "wcsph" or "boundary_particles" not in scene.effects:
         raise HarnessInputError(f"{scene.path or scene.name}: the peers study needs a wcsph scene with "
                                 "boundary_particles (scenes/dam_break_wcsph.toml)")
     spacing = dx / PYSPH_TANK
     at_h = scene_at_h(scene, spacing * scene.params["spacing_factor"])
     columns, rows = pysph_fluid_shape(dx)
-    column = Box((0.0, 0.0), ((columns - 0.5) * spacing, (rows - 0.5) * spacing))
+    column = Box((0.0, 0.0), (columns * spacing, rows * spacing))
     matched = dataclasses.replace(at_h, fluid=(column,))
     validate_geometry(matched)
     return matched

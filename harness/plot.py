@@ -192,57 +192,95 @@ def plot_effects(summary: pd.DataFrame, path: Path) -> None:
 SCHEME_MARKERS = {"reference": "o", "wcsph": "s"}
 
 
-def plot_accuracy(summary: pd.DataFrame, path: Path) -> None:
-    """Per case, error against time to solution (log-log): a marker per scheme, a colour per
-    knob, blow-ups drawn as crosses at the top, the Pareto front as a step line."""
-    cases = list(dict.fromkeys(summary["case"])) if not summary.empty else []
-    figure = Figure(figsize=(5.0 * max(len(cases), 1), 4.5), layout="constrained")
+def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Path) -> None:
+    """Per (case, error) panel, the error's magnitude against time to solution (log-log): a
+    marker per scheme, a colour per knob, blow-ups drawn as crosses at the top, the case's
+    Pareto front (over time and all its errors) ringed."""
+    columns = min(max(len(panels), 1), 4)
+    rows_of_panels = -(-max(len(panels), 1) // columns)
+    figure = Figure(figsize=(4.6 * columns, 4.2 * rows_of_panels), layout="constrained")
     FigureCanvasAgg(figure)
-    axes_list = figure.subplots(1, max(len(cases), 1), squeeze=False)[0]
+    axes_list = list(figure.subplots(rows_of_panels, columns, squeeze=False).ravel())
+    for unused in axes_list[len(panels):]:
+        unused.set_visible(False)
     knobs = list(dict.fromkeys(summary["knob"])) if not summary.empty else []
     colours = {knob: f"C{index % 10}" for index, knob in enumerate(knobs)}
-    for axes, case in zip(axes_list, cases):
-        rows = summary[summary["case"] == case]
-        ok = rows[(rows["status"] == "ok") & (rows["error"] > 0)]
+    for axes, (case, column) in zip(axes_list, panels):
+        rows = summary[summary["case"] == case].assign(magnitude=lambda frame: frame[column].abs())
+        ok = rows[(rows["status"] == "ok") & (rows["magnitude"] > 0)]
         for (scheme, knob), group in ok.groupby(["scheme", "knob"], sort=False):
-            axes.scatter(group["time"], group["error"], marker=SCHEME_MARKERS.get(scheme, "^"), color=colours[knob],
-                         s=30, label=f"{scheme}: {knob}")
-        front = ok[ok["pareto"]].sort_values("time")
+            axes.scatter(group["time"], group["magnitude"], marker=SCHEME_MARKERS.get(scheme, "^"),
+                         color=colours[knob], s=30, label=f"{scheme}: {knob}")
+        front = ok[ok["pareto"]]
         if not front.empty:
-            axes.step(front["time"], front["error"], where="post", color="black", linewidth=1, label="Pareto front")
+            axes.scatter(front["time"], front["magnitude"], s=110, facecolors="none", edgecolors="black",
+                         linewidths=0.8, label="Pareto front (all errors)")
         failed = rows[rows["status"] != "ok"]
         if not failed.empty and not ok.empty:
-            axes.scatter(failed["time"].fillna(ok["time"].max()), np.full(len(failed), ok["error"].max() * 2),
+            axes.scatter(failed["time"].fillna(ok["time"].max()), np.full(len(failed), ok["magnitude"].max() * 2),
                          marker="x", color="red", label="blew up")
         axes.set_xscale("log")
         axes.set_yscale("log")
-        axes.set_title(case)
+        axes.set_title(f"{case}: {column}", fontsize="small")
         axes.set_xlabel("time to solution [s]")
         axes.grid(True, which="both", alpha=0.25)
         axes.legend(fontsize="xx-small")
-    axes_list[0].set_ylabel("error (the case's, magnitude)")
+    for axes in axes_list[::columns]:
+        axes.set_ylabel("error (magnitude)")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
 
 
-def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, path: Path) -> None:
-    """Error against h along each case's h knob, with the fitted order in the legend."""
-    rows = summary[(summary["knob"] == "h") & (summary["status"] == "ok") & (summary["error"] > 0)]
-    figure = Figure(figsize=(6.5, 4.5), layout="constrained")
+def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: list[tuple[str, str]],
+                     path: Path) -> None:
+    """Each (case, error) along h, a line per scheme, one point per resolution, with the
+    least-squares order in the legend and its t-interval where 4 or more resolutions give one."""
+    rows = summary[(summary["knob"] == "h") & (summary["status"] == "ok")]
+    figure = Figure(figsize=(7.0, 4.8), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.add_subplot()
-    orders = {(row["case"], row["scheme"]): row for _, row in convergence.iterrows()} if not convergence.empty else {}
-    for index, ((case, scheme), group) in enumerate(rows.groupby(["case", "scheme"], sort=False)):
-        group = group.sort_values("h")
-        fit = orders.get((case, scheme))
-        label = f"{case}, {scheme}" + (f": order {fit['order']:.2f} [{fit['low']:.2f}, {fit['high']:.2f}]"
-                                       if fit is not None else "")
-        axes.plot(group["h"], group["error"], marker=SCHEME_MARKERS.get(scheme, "^"), color=f"C{index % 10}",
-                  label=label)
+    orders = ({(row["case"], row["scheme"], row["measure"]): row for _, row in convergence.iterrows()}
+              if not convergence.empty else {})
+    index = 0
+    for case, column in panels:
+        for scheme, group in rows[rows["case"] == case].groupby("scheme", sort=False):
+            group = group.assign(magnitude=group[column].abs()).sort_values("h")
+            group = group[group["magnitude"] > 0]
+            if group.empty:
+                continue
+            fit = orders.get((case, scheme, column))
+            label = f"{case} {column}, {scheme}"
+            if fit is not None:
+                label += f": order {fit['order']:.2f}" + (f" [{fit['low']:.2f}, {fit['high']:.2f}]"
+                                                          if np.isfinite(fit["low"]) else " (no interval)")
+            axes.plot(group["h"], group["magnitude"], marker=SCHEME_MARKERS.get(scheme, "^"),
+                      color=f"C{index % 10}", label=label)
+            index += 1
     axes.set_xscale("log")
     axes.set_yscale("log")
     axes.set_xlabel("h")
-    axes.set_ylabel("error (the case's, magnitude)")
-    axes.set_title("error against resolution (95% intervals of the order)")
+    axes.set_ylabel("error (magnitude)")
+    axes.set_title("error against resolution (least squares; 95% t-intervals from 4 resolutions)",
+                   fontsize="small")
+    axes.grid(True, which="both", alpha=0.25)
+    axes.legend(fontsize="xx-small")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
+
+
+def plot_tank_energy(curves: list[tuple[str, np.ndarray, np.ndarray]], window_from: float, path: Path) -> None:
+    """The still tank's kinetic energy against time, one line per resolution (label, t, E),
+    the measurement window shaded."""
+    figure = Figure(figsize=(6.5, 4.0), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.add_subplot()
+    for index, (label, times, energy) in enumerate(curves):
+        axes.plot(times[1:], energy[1:], color=f"C{index % 10}", label=label)
+    if curves:
+        axes.axvspan(window_from, max(float(times[-1]) for _, times, _ in curves), color="grey", alpha=0.15,
+                     label="pressure measured")
+    axes.set_yscale("log")
+    axes.set_xlabel("t [s]")
+    axes.set_ylabel("kinetic energy [J/m]")
+    axes.set_title("still tank: the start-up slosh and where the pressure is measured", fontsize="small")
     axes.grid(True, which="both", alpha=0.25)
     axes.legend(fontsize="x-small")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
@@ -257,12 +295,22 @@ def plot_dam_break_strip(strips: list[tuple[np.ndarray, dict]], path: Path) -> N
     grid = figure.subplots(len(strips), columns, squeeze=False)
     for row, (frames, meta) in zip(grid, strips):
         width = meta["column_width"]
-        for axes, frame, t, front, experiment in zip(row, frames, meta["T"], meta["front_Z"], meta["experiment_Z"]):
+        wall, height = meta.get("wall", 0.0), meta.get("column_height", width)
+        heights = meta.get("height_H", [None] * len(frames))
+        measured_h = meta.get("experiment_H", [None] * len(frames))
+        for axes, frame, t, front, experiment, residual, residual_experiment in zip(
+                row, frames, meta["T"], meta["front_Z"], meta["experiment_Z"], heights, measured_h):
             axes.scatter(frame["x"], frame["y"], s=1, color="C0")
-            axes.axvline(front * width, color="black", linewidth=1, label=f"front Z = {front:.2f}")
+            axes.axvline(wall + front * width, color="black", linewidth=1, label=f"front Z = {front:.2f}")
             if experiment is not None:
-                axes.axvline(experiment * width, color="red", linestyle="--", linewidth=1,
-                             label=f"Martin & Moyce {experiment:.2f}")
+                axes.axvline(wall + experiment * width, color="red", linestyle="--", linewidth=1,
+                             label=f"Martin & Moyce Z {experiment:.2f}")
+            if residual is not None:
+                axes.plot([wall, wall + 0.15], [residual * height] * 2, color="black", linewidth=1.5,
+                          label=f"residual H = {residual:.2f}")
+            if residual_experiment is not None:
+                axes.plot([wall, wall + 0.15], [residual_experiment * height] * 2, color="red", linestyle="--",
+                          linewidth=1.5, label=f"Martin & Moyce H {residual_experiment:.2f}")
             axes.set_xlim(0, 1)
             axes.set_ylim(0, 1)
             axes.set_aspect("equal")
@@ -280,6 +328,10 @@ def plot_drop(frame: np.ndarray, meta: dict, path: Path) -> None:
     angle = np.linspace(0, 2 * np.pi, 200)
     axes.plot(meta["minor"] * np.cos(angle), meta["major"] * np.sin(angle), color="red", linewidth=1,
               label=f"exact: {meta['minor']:.3f} x {meta['major']:.3f}")
+    if "measured_minor" in meta:
+        axes.plot(meta["measured_minor"] * np.cos(angle), meta["measured_major"] * np.sin(angle), color="black",
+                  linewidth=1, linestyle="--",
+                  label=f"second moments: {meta['measured_minor']:.3f} x {meta['measured_major']:.3f}")
     axes.set_aspect("equal")
     axes.set_title(f"elliptical drop, h = {meta['h']:g}, t = {meta['t']:.4f}", fontsize="small")
     axes.legend(fontsize="x-small", loc="upper right")

@@ -17,6 +17,7 @@ import pandas as pd
 
 from harness.analysis import (
     PHASES,
+    REPEAT_TOLERANCE,
     AccuracyReport,
     BenchReport,
     EffectReport,
@@ -28,10 +29,12 @@ from harness.analysis import (
     n_sweep_report,
     thread_report,
 )
+from harness.cases import CASES, TANK_END, TANK_WINDOW, AccuracyCase
 from harness.errors import HarnessInputError
+from harness.fit import MIN_RESOLUTIONS_FOR_INTERVAL
 from harness.files import check_writable_dir, write_text_atomically
 from harness.plot import (plot_accuracy, plot_bench, plot_convergence, plot_dam_break_strip, plot_drop,
-                          plot_effects, plot_n_sweep, plot_phases, plot_roofline, plot_threads)
+                          plot_effects, plot_n_sweep, plot_phases, plot_roofline, plot_tank_energy, plot_threads)
 from harness.peer_report import peer_section
 from harness.roofline import RooflineReport, roofline_report
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
@@ -81,9 +84,10 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
         plot_effects(effect_result.summary, path)
         written.append(path)
     if accuracy_result is not None:
-        for name, draw in (("accuracy.png", lambda path: plot_accuracy(accuracy_result.summary, path)),
-                           ("convergence.png", lambda path: plot_convergence(accuracy_result.summary,
-                                                                             accuracy_result.convergence, path))):
+        panels = accuracy_panels(accuracy_result.summary)
+        for name, draw in (("accuracy.png", lambda path: plot_accuracy(accuracy_result.summary, panels, path)),
+                           ("convergence.png", lambda path: plot_convergence(
+                               accuracy_result.summary, accuracy_result.convergence, panels, path))):
             draw(Path(reports_dir) / name)
             written.append(Path(reports_dir) / name)
         written += _accuracy_pictures(accuracy_study, Path(reports_dir))
@@ -360,6 +364,12 @@ def effect_section(study: Study, result: EffectReport) -> str:
     return "\n".join(lines)
 
 
+def accuracy_panels(summary: pd.DataFrame) -> list[tuple[str, str]]:
+    """(case, error) for every error of every case the study ran, in case order."""
+    ran = set(summary["case"]) if not summary.empty else set()
+    return [(case.name, column) for case in CASES if case.name in ran for column in case.errors]
+
+
 def _pictures(study: Study, name: str) -> tuple[np.ndarray, dict] | None:
     """The frames and their JSON that an accuracy study kept under frames/, or None."""
     folder = study.folder / "frames"
@@ -367,6 +377,20 @@ def _pictures(study: Study, name: str) -> tuple[np.ndarray, dict] | None:
         return np.load(folder / f"{name}.npy", allow_pickle=False), json.loads((folder / f"{name}.json").read_text())
     except (OSError, ValueError):
         return None
+
+
+def tank_curves(runs: pd.DataFrame) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The still tank's kinetic energy per frame along h (the first ok repetition of each), its
+    frames evenly spaced to the case's end."""
+    rows = runs[(runs["case"] == "still_tank") & (runs["knob"] == "h") & (runs["status"] == "ok")]
+    if rows.empty or "kinetic_curve" not in rows:
+        return []
+    curves = []
+    for _, row in rows.sort_values("repetition").drop_duplicates("value").sort_values("h", ascending=False).iterrows():
+        energy = np.asarray(json.loads(row["kinetic_curve"]), dtype=float)
+        curves.append((f"h = {float(row['h']):.4g}, n = {int(row['n'])}",
+                       np.linspace(0.0, TANK_END, len(energy)), energy))
+    return curves
 
 
 def _accuracy_pictures(study: Study, reports_dir: Path) -> list[Path]:
@@ -379,7 +403,83 @@ def _accuracy_pictures(study: Study, reports_dir: Path) -> list[Path]:
     if drop:
         plot_drop(drop[0][-1], drop[1], reports_dir / "elliptical_drop.png")
         written.append(reports_dir / "elliptical_drop.png")
+    curves = tank_curves(study.runs)
+    if curves:
+        plot_tank_energy(curves, (1 - TANK_WINDOW) * TANK_END, reports_dir / "still_tank_energy.png")
+        written.append(reports_dir / "still_tank_energy.png")
     return written
+
+
+def _repetition_statement(summary: pd.DataFrame) -> str:
+    ok = summary[summary["status"] == "ok"]
+    repeated = ok[ok["runs"] > 1]
+    if repeated.empty:
+        return "Each configuration ran once: nothing shows whether its errors repeat."
+    differ = repeated[~repeated["repeats"]]
+    if differ.empty:
+        return (f"Repetitions measure time only: in all {len(repeated)} repeated configurations every repetition "
+                f"gave the same errors (to {REPEAT_TOLERANCE:g} relative), so each error below is one value per "
+                "configuration, and every fit takes one point per resolution.")
+    return (f"In {len(differ)} of {len(repeated)} repeated configurations the repetitions' errors differ (beyond "
+            f"{REPEAT_TOLERANCE:g} relative): " + ", ".join(f"{r.case} {r.scheme} {r.knob}={r.value}"
+                                                            for r in differ.itertuples())
+            + "; the first repetition's error is shown.")
+
+
+def _interval(low: float, high: float, resolutions: int) -> str:
+    if np.isfinite(low) and np.isfinite(high):
+        return f"[{low:.2f}, {high:.2f}]"
+    return f"none ({resolutions} resolutions; an interval needs {MIN_RESOLUTIONS_FOR_INTERVAL})"
+
+
+def _richardson(measure: str, order: float) -> str:
+    if not measure.endswith("(self)"):
+        return ""
+    return f"{order:.2f}" if np.isfinite(order) else "none (no positive order fits the three finest)"
+
+
+def _case_section(case: AccuracyCase, summary: pd.DataFrame, result: AccuracyReport) -> list[str]:
+    rows = summary[summary["case"] == case.name]
+    lines = [f"\n### {case.name}\n", f"Error: {case.description}.\n"]
+    along = rows[rows["knob"] == "h"].sort_values(["scheme", "h"], ascending=[True, False])
+    shown = [column for column in dict.fromkeys((*case.errors, *case.side, *case.floors.values())) if column in rows]
+    if not along.empty:
+        lines += ["Per resolution (one value per h; the time is the median of the repetitions):\n",
+                  _table(along[["scheme", "h", "n", "status", "time", *shown]].rename(columns={"time": "seconds"}))]
+    orders = result.convergence[result.convergence["case"] == case.name] if not result.convergence.empty else None
+    if orders is not None and not orders.empty:
+        table = orders.assign(interval=[_interval(r.low, r.high, r.resolutions) for r in orders.itertuples()],
+                              richardson=[_richardson(r.measure, r.richardson) for r in orders.itertuples()])
+        lines += ["\nObserved order in h (least squares over one error per resolution, 95% t-interval; "
+                  "`(self)`: the distance from the finest run, with Richardson's order from the three finest):\n",
+                  _table(table[["scheme", "measure", "order", "interval", "resolutions", "h_from", "h_to",
+                                "richardson"]])]
+    halving = result.halving[(result.halving["case"] == case.name) & result.halving["falls_with_h"]] \
+        if not result.halving.empty else pd.DataFrame()
+    if orders is not None and not orders.empty:
+        if halving.empty:
+            lines.append("\nWhat halving an error costs along h: not given, as no order's interval excludes 0 (or "
+                         "none has an interval): resolution is not shown to buy accuracy here.")
+        else:
+            lines += ["\nWhat halving an error costs along h (the factor in time to solution, 2^-k with k the "
+                      "least-squares slope of log time on log error; only where the order's interval excludes 0):\n",
+                      _table(halving[["scheme", "measure", "halving_factor", "low", "high"]])]
+    cheapest = result.cheapest[result.cheapest["case"] == case.name] if not result.cheapest.empty else None
+    if cheapest is not None and not cheapest.empty:
+        lines += [f"\nThe cheapest configuration with {case.errors[0]} at most a level (every error of the case "
+                  "beside it):\n", _table(cheapest[["error_at_most", "configuration", "time", *case.errors]]
+                                           .rename(columns={"time": "seconds"}))]
+    front = rows[rows["pareto"]].sort_values("time")
+    if not front.empty:
+        lines += [f"\nPareto front over time and {', '.join(case.errors)} (no other configuration is no worse in "
+                  "all and better in one; errors within 0.1% of each other tie):\n",
+                  _table(front[["scheme", "knob", "value", "n", "time", "low", "high", *case.errors]]
+                         .rename(columns={"time": "seconds"}))]
+    failed = rows[rows["status"] != "ok"]
+    if not failed.empty:
+        lines.append("\nBlew up: " + ", ".join(f"{r.scheme} {r.knob}={r.value} ({r.status})"
+                                                 for r in failed.itertuples()))
+    return lines
 
 
 def accuracy_section(study: Study, result: AccuracyReport) -> str:
@@ -387,46 +487,96 @@ def accuracy_section(study: Study, result: AccuracyReport) -> str:
     lines = ["## What accuracy costs\n",
              f"Study `{study.folder.name}` (`make accuracy`, `python -m harness accuracy`): every case to its physical "
              "time with each knob varied from the case's base, one thread, in fresh processes. Time to solution is "
-             "the driver's timed step loop (median, 95% interval); the error is the case's (dam break: RMS of the "
-             "connected surge front against Martin & Moyce 1952, rows with Z <= 2, whose own uncertainty is about "
-             "0.05 in T; still tank: RMS pressure error below 2h of the surface over rho0 g H; elliptical drop: "
-             "relative semi-major axis error against Monaghan's ODE; energy: relative drift of kinetic + "
-             "gravitational + elastic energy per unit time without dissipation). A configuration that blew up is a "
-             "row with its status.\n",
+             "the driver's timed step loop (median, 95% interval). Every metric takes the geometry from the run's "
+             "initial state (docs/accuracy.md). A configuration that blew up is a row with its status.\n",
+             _repetition_statement(summary) + "\n",
              "![accuracy](accuracy.png)\n", "![convergence](convergence.png)\n"]
     if (study.folder / "frames").is_dir():
         lines += ["The dam break at Martin & Moyce's times (the base resolution of each scheme), the measured "
-                  "front solid, the experiment's dashed; the elliptical drop's last frame under the exact "
-                  "ellipse:\n", "![dam break frames](dam_break_frames.png)\n",
+                  "front and residual height solid, the experiment's dashed; the elliptical drop's last frame under "
+                  "the exact ellipse and the second moments' ellipse:\n", "![dam break frames](dam_break_frames.png)\n",
                   "![elliptical drop](elliptical_drop.png)\n"]
-    for case, rows in summary.groupby("case", sort=False):
-        front = rows[rows["pareto"]].sort_values("time")
-        lines += [f"\n### {case}: the Pareto front\n",
-                  _table(front[["scheme", "knob", "value", "n", "time", "low", "high", "error"]]
-                         .rename(columns={"time": "seconds"}))]
-        failed = rows[rows["status"] != "ok"]
-        if not failed.empty:
-            lines.append("\nBlew up: " + ", ".join(f"{r.scheme} {r.knob}={r.value} ({r.status})"
-                                                   for r in failed.itertuples()))
-    lines += ["\n### Every configuration\n",
-              _table(summary[["case", "scheme", "knob", "value", "n", "status", "time", "noisy", "ns_per_particle_step",
-                              "error", "energy_ratio", "kinetic_final", "area_error", "pareto"]]
-                     .rename(columns={"time": "seconds"})),
-              "\n`energy_ratio`: the dam break's kinetic + gravitational energy at the end over its start; above "
-              "1.05 the row's status is `energy_gain`, a blow-up no NaN shows, kept off the Pareto front. "
-              "`kinetic_final`: the still tank's kinetic energy left; `area_error`: the drop's area (convex "
-              "hull) over its start, minus 1. The drop stretches its particle lattice 3.8x along y, to about "
-              "1.3 spacings per h at h/dx 2.6, where the SPH divergence misses the stretch and the area grows; "
-              "more neighbours (h/dx 4) keep it."]
-    lines += ["\n### The cheapest configuration under an error level\n", _table(result.cheapest)]
-    if not result.convergence.empty:
-        lines += ["\n### Observed order of the error in h (Theil-Sen, 95% interval; `(self)`: against the finest "
-                  "run of the same scheme)\n", _table(result.convergence)]
-    if not result.halving.empty:
-        lines += ["\n### What halving the error costs along h (factor in time to solution; none where the error "
-                  "does not fall with h, and huge where its order is near 0: resolution buys almost nothing "
-                  "there)\n", _table(result.halving)]
+    if tank_curves(study.runs):
+        lines += ["The still tank's kinetic energy (the start-up slosh) and the window its pressure is measured "
+                  "in:\n", "![still tank energy](still_tank_energy.png)\n"]
+    for case in CASES:
+        if case.name in set(summary["case"]):
+            lines += _case_section(case, summary, result)
     if not result.no_effect.empty:
         lines += ["\n### Knobs that must not change the error (against the base at the same h)\n",
                   _table(result.no_effect)]
+    lines += ["\n### Every configuration\n",
+              _table(summary[["case", "scheme", "knob", "value", "n", "status", "time", "noisy", "ns_per_particle_step",
+                              "error", "repeats", "pareto"]].rename(columns={"time": "seconds"})),
+              "\n`error`: the magnitude of the case's main error; `repeats`: every repetition gave the same errors. "
+              "A dam break whose kinetic + gravitational energy ends above 1.05 of its start has status "
+              "`energy_gain`, a blow-up no NaN shows, kept off the Pareto front."]
     return "\n".join(lines) + "\n"
+
+
+# README.md's accuracy figures lie between these lines; `make report` (`report --readme`)
+# rewrites them from the study, and tests/test_readme_figures.py checks them against it.
+SUMMARY_BEGIN = "<!-- accuracy summary: generated by `make report` from the study it names; do not edit -->"
+SUMMARY_END = "<!-- accuracy summary: end -->"
+
+
+def _order_text(row: pd.Series) -> str:
+    text = f"{row['measure']} {row['order']:+.2f}"
+    if np.isfinite(row["low"]):
+        text += f" [{row['low']:+.2f}, {row['high']:+.2f}]"
+    else:
+        text += f" (no interval: {int(row['resolutions'])} resolutions)"
+    if np.isfinite(row.get("richardson", float("nan"))):
+        text += f", Richardson {row['richardson']:.2f}"
+    return text
+
+
+def accuracy_summary(study: Study, result: AccuracyReport) -> str:
+    """The README's bullet of accuracy figures: per case and scheme its errors at the finest
+    resolution and its orders in h (with their intervals, or none), and what halving an error
+    costs where its order's interval excludes 0; every number from the study."""
+    summary = result.summary
+    along = summary[(summary["knob"] == "h") & (summary["status"] == "ok")]
+    preset = study.meta.get("settings", {}).get("preset", "?")
+    lines = [f"- What accuracy costs (`results/{study.folder.name}`, `make accuracy` preset {preset}; one error "
+             "per resolution, the orders least squares with 95% t-intervals from 4 resolutions, "
+             "[docs/accuracy.md](docs/accuracy.md)):"]
+    for case in CASES:
+        for scheme, rows in along[along["case"] == case.name].groupby("scheme", sort=True):
+            finest = rows.loc[rows["h"].idxmin()]
+            errors = ", ".join(f"{column} {finest[column]:+.3g}" for column in case.errors)
+            orders = result.convergence[(result.convergence["case"] == case.name)
+                                        & (result.convergence["scheme"] == scheme)] if not result.convergence.empty \
+                else pd.DataFrame()
+            halving = result.halving[(result.halving["case"] == case.name) & (result.halving["scheme"] == scheme)
+                                     & result.halving["falls_with_h"]] if not result.halving.empty else pd.DataFrame()
+            text = (f"  - {case.name}, {scheme}, finest h = {finest['h']:.4g} (n = {int(finest['n'])}): {errors}; "
+                    "order in h: " + ("; ".join(_order_text(row) for _, row in orders.iterrows()) or "none"))
+            if not halving.empty:
+                text += "; halving " + ", ".join(f"{row['measure']} costs {row['halving_factor']:.3g}x"
+                                                 for _, row in halving.iterrows())
+            lines.append(text)
+    return "\n".join(lines)
+
+
+def readme_with_summary(readme: str, summary: str) -> str:
+    """README's text with the block between SUMMARY_BEGIN and SUMMARY_END replaced."""
+    if SUMMARY_BEGIN not in readme or SUMMARY_END not in readme:
+        raise HarnessInputError(f"the README has no accuracy summary block ({SUMMARY_BEGIN!r} ... {SUMMARY_END!r})")
+    head, rest = readme.split(SUMMARY_BEGIN, 1)
+    _, tail = rest.split(SUMMARY_END, 1)
+    return f"{head}{SUMMARY_BEGIN}\n{summary}\n{SUMMARY_END}{tail}"
+
+
+def readme_summary(readme: str) -> str:
+    """The block README.md holds between the markers (without them)."""
+    if SUMMARY_BEGIN not in readme or SUMMARY_END not in readme:
+        raise HarnessInputError("the README has no accuracy summary block")
+    return readme.split(SUMMARY_BEGIN, 1)[1].split(SUMMARY_END, 1)[0].strip("\n")
+
+
+def write_readme_summary(readme_path: Path, study: Study) -> Path:
+    """Rewrite README's accuracy block from the study (atomically)."""
+    text = Path(readme_path).read_text(encoding="utf-8")
+    write_text_atomically(Path(readme_path), readme_with_summary(text, accuracy_summary(study, accuracy_report(study))))
+    return Path(readme_path)

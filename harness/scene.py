@@ -228,13 +228,35 @@ def scene_at_h(scene: Scene, h: float) -> Scene:
     return with_params(scene, h=h, dt=scene.params["dt"] * h / scene.params["h"])
 
 
-def region_has_grid_point(region: Region, spacing: float) -> bool:
-    """Whether any fill point (i*spacing, j*spacing) lies in `region`."""
+# A fill point within this many spacings (or sizes of the region, where smaller) of a region's
+# edge counts as on it (SPH_FILL_TOLERANCE, variants/core/params.h), so that rounding never adds
+# or drops a line.
+FILL_TOLERANCE = 1e-6
+
+
+def fill_origin(scene: Scene) -> tuple[float, float]:
+    """Where the scheme's fill grid starts (variants/core/init.c): the origin for the
+    lattice, the first cell centre from the regions' low corner for cells."""
+    assert scene.flags is not None, "a scene made by load_scene or parse_scene"
+    if scene.flags.scheme(scene.scheme).fill != "cells":
+        return (0.0, 0.0)
+    lows = [region.lo if isinstance(region, Box) else (region.centre[0] - region.radius,
+                                                        region.centre[1] - region.radius)
+            for region in scene.fluid]
+    return (min(low[0] for low in lows) + scene.spacing / 2, min(low[1] for low in lows) + scene.spacing / 2)
+
+
+def region_has_grid_point(region: Region, spacing: float, origin: tuple[float, float] = (0.0, 0.0)) -> bool:
+    """Whether any fill point (origin + i*spacing, origin + j*spacing) lies in `region`,
+    as the driver's fill decides (within FILL_TOLERANCE spacings of an edge is on it)."""
+    size = min(region.hi[0] - region.lo[0], region.hi[1] - region.lo[1]) if isinstance(region, Box) else region.radius
+    eps = FILL_TOLERANCE * min(spacing, size)
     if isinstance(region, Box):
         return all(
-            _first_index_at_or_above(lo, spacing) * spacing < hi for lo, hi in zip(region.lo, region.hi)
+            start + _first_index_at_or_above(lo - eps - start, spacing) * spacing < hi - eps
+            for lo, hi, start in zip(region.lo, region.hi, origin)
         )
-    return _circle_has_grid_point(region, spacing)
+    return _circle_has_grid_point(region, spacing, origin, eps)
 
 
 def validate_geometry(scene: Scene) -> None:
@@ -248,9 +270,11 @@ def validate_geometry(scene: Scene) -> None:
         raise where.error("params.h", f"gives a fill spacing h/spacing_factor = {spacing:g}, below the "
                                       f"smallest normal number; no grid can be laid at it")
     for index, region in enumerate(scene.fluid):
+        _check_fill_reach(region, spacing, f"fluid[{index}]", where)
+    origin = fill_origin(scene)
+    for index, region in enumerate(scene.fluid):
         key = f"fluid[{index}]"
-        _check_fill_reach(region, spacing, key, where)
-        if not region_has_grid_point(region, spacing):
+        if not region_has_grid_point(region, spacing, origin):
             raise SceneError(
                 f"{where.label}: {key}: holds no fill grid point at spacing "
                 f"h/spacing_factor = {spacing:.6g}"
@@ -462,16 +486,18 @@ def _first_index_at_or_above(lo: float, spacing: float) -> int:
     return index
 
 
-def _circle_has_grid_point(circle: Circle, spacing: float) -> bool:
+def _circle_has_grid_point(circle: Circle, spacing: float, origin: tuple[float, float], eps: float) -> bool:
     # Any open disc wider than the lattice's covering radius (spacing/sqrt 2)
     # holds a point; only small discs need a search, and that search is tiny.
-    if circle.radius > spacing:
+    if circle.radius - eps > spacing:
         return True
-    cx, cy = circle.centre
-    r = circle.radius
-    for i in range(math.floor((cx - r) / spacing), math.ceil((cx + r) / spacing) + 1):
-        for j in range(math.floor((cy - r) / spacing), math.ceil((cy + r) / spacing) + 1):
-            if math.hypot(i * spacing - cx, j * spacing - cy) < r:
+    (cx, cy), (ox, oy) = circle.centre, origin
+    r = circle.radius - eps
+    if r <= 0:
+        return False
+    for i in range(math.floor((cx - r - ox) / spacing), math.ceil((cx + r - ox) / spacing) + 1):
+        for j in range(math.floor((cy - r - oy) / spacing), math.ceil((cy + r - oy) / spacing) + 1):
+            if (ox + i * spacing - cx) ** 2 + (oy + j * spacing - cy) ** 2 < r * r:
                 return True
     return False
 

@@ -128,8 +128,10 @@ CASES: tuple[StressCase, ...] = (
                ("--box", "0.4,0.4,0.45,0.45", "--spacing-factor", "20"),
                {"reference": "energy_growth", "wcsph": "ok"},
                scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls")}),
+    # Under wcsph the boundary particles are cell centres outside the box, their first layer half a
+    # spacing beyond each wall, so a particle on a wall or corner lies inside it and runs.
     StressCase("walls-and-corners", "particles exactly on the corners and walls of the box", (),
-               {"reference": "ok", "wcsph": "error"}, _on_walls_and_corners, agrees_with_naive=True,
+               {"reference": "ok", "wcsph": "ok"}, _on_walls_and_corners, agrees_with_naive=True,
                scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,boundary_particles")}),
     # wcsph at Mach 0.1 (c0 = 2000) with the adaptive dt, for as many steps as take it to the wall: at
     # its default c0 = 10 sqrt(g H) of a 0.1-high block the impact is supersonic, and whether that

@@ -16,7 +16,7 @@ from harness.build import REPO_ROOT
 # Every harness module belongs to one family; a new module must be placed.
 FOUNDATION = {"errors", "files", "provenance", "tolerances", "flags", "registry", "particles", "schedule",
               "scene", "study"}
-ANALYSIS = {"stats", "fit", "compare", "accuracy", "analysis", "plot", "report", "roofline", "peer_report"}
+ANALYSIS = {"stats", "fit", "compare", "accuracy", "cases", "analysis", "plot", "report", "roofline", "peer_report"}
 MEASUREMENT = {"build", "driver", "points", "runner", "run", "sweep", "threads", "effects", "accuracy_study", "animate", "bench", "check", "stress", "peers"}
 ENTRY = {"cli", "__main__", "__init__"}
 # What each family may import (besides itself).

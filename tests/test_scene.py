@@ -4,6 +4,7 @@ and the driver command carries every setting."""
 from __future__ import annotations
 
 import math
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -256,25 +257,55 @@ def test_numbers_round_trip_exactly(tmp_path: Path, drivers, flag_table) -> None
 
 
 def grid_count(scene) -> int:
-    """Fill points of the union of the scene's regions, in double precision like bin/sph-double."""
+    """Fill points of the union of the scene's regions, in double precision like bin/sph-double:
+    lattice points (i hh, j hh), or under a cells fill the cell centres from the union's low
+    corner; a point within 1e-6 hh (or of the region's size) of an edge counts as on it."""
     hh = scene.spacing
+    bounds = [(region.lo, region.hi) if isinstance(region, Box) else
+              ((region.centre[0] - region.radius, region.centre[1] - region.radius),
+               (region.centre[0] + region.radius, region.centre[1] + region.radius)) for region in scene.fluid]
+    cells = scene.flags.scheme(scene.scheme).fill == "cells"
+    ox = min(lo[0] for lo, _ in bounds) + hh / 2 if cells else 0.0
+    oy = min(lo[1] for lo, _ in bounds) + hh / 2 if cells else 0.0
     points = set()
-    for region in scene.fluid:
-        if isinstance(region, Box):
-            (x0, y0), (x1, y1) = region.lo, region.hi
-        else:
-            (cx, cy), r = region.centre, region.radius
-            x0, y0, x1, y1 = cx - r, cy - r, cx + r, cy + r
-        for i in range(math.floor(x0 / hh) - 1, math.ceil(x1 / hh) + 2):
-            for j in range(math.floor(y0 / hh) - 1, math.ceil(y1 / hh) + 2):
-                x, y = i * hh, j * hh
+    for region, ((x0, y0), (x1, y1)) in zip(scene.fluid, bounds):
+        eps = 1e-6 * min(hh, x1 - x0, y1 - y0) if isinstance(region, Box) else 1e-6 * min(hh, region.radius)
+        for i in range(math.floor((x0 - ox) / hh) - 1, math.ceil((x1 - ox) / hh) + 2):
+            for j in range(math.floor((y0 - oy) / hh) - 1, math.ceil((y1 - oy) / hh) + 2):
+                x, y = ox + i * hh, oy + j * hh
                 if isinstance(region, Box):
-                    inside = x0 <= x < x1 and y0 <= y < y1
+                    inside = x0 - eps <= x < x1 - eps and y0 - eps <= y < y1 - eps
                 else:
-                    inside = math.hypot(x - cx, y - cy) < r
+                    inside = math.hypot(x - region.centre[0], y - region.centre[1]) < region.radius - eps
                 if inside:
                     points.add((i, j))
     return len(points)
+
+
+@pytest.mark.parametrize("scheme", ["reference", "wcsph"])
+def test_a_column_holds_its_lines_whatever_the_rounding(binaries, tmp_path: Path, scheme: str) -> None:
+    """Issue 18: at dx = L / N the square column of side L holds exactly N lines a side (at
+    h = 0.052 = 2.6 * 0.5/25 the half-open box used to take a 26th by rounding), and its
+    particles, each standing for its dx cell, span L; at any other dx round(L/dx) cells under
+    wcsph, the lattice's ceil(L/dx) lines under the reference."""
+    side = 0.5
+    factor = 2.6 if scheme == "wcsph" else 1.3
+    spacings = [side / lines for lines in range(5, 131)] + [side / (lines + 0.3) for lines in range(5, 60, 7)]
+    for dx in spacings:
+        out = tmp_path / "init.npy"
+        subprocess.run([str(binaries["double"]), "--scheme", scheme, "-s", repr(dx * factor),
+                        "--spacing-factor", repr(factor), "--box", f"0,0,{side!r},{side!r}", "--effects",
+                        "none", "--init-only", "--out", str(out)], check=True, capture_output=True, timeout=60)
+        particles = np.load(out)
+        xs, ys = np.unique(particles["x"]), np.unique(particles["y"])
+        exact = side / dx
+        lines = round(exact) if scheme == "wcsph" else math.ceil(exact - 1e-6)
+        assert len(xs) == len(ys) == lines and len(particles) == lines**2, (scheme, dx, len(xs))
+        if abs(exact - round(exact)) < 1e-9:
+            assert xs.max() - xs.min() + dx == pytest.approx(side, rel=1e-12), (scheme, dx)
+            assert ys.max() - ys.min() + dx == pytest.approx(side, rel=1e-12), (scheme, dx)
+        if scheme == "wcsph":
+            assert xs.min() == pytest.approx(dx / 2, rel=1e-12) and ys.min() == pytest.approx(dx / 2, rel=1e-12)
 
 
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)

@@ -11,7 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.accuracy_study import ACCURACY_PRESETS, CASES, plan_configurations
+from harness.accuracy_study import ACCURACY_PRESETS, plan_configurations
+from harness.cases import CASE_NAMES
 from harness.build import REPO_ROOT
 from harness.schedule import StepSchedule
 from harness.study import RUN_COLUMNS, load_study
@@ -416,11 +417,13 @@ def test_accuracy_study_end_to_end(tmp_path: Path, harness) -> None:
     drop = runs[runs["case"] == "elliptical_drop"].sort_values("h")
     more_neighbours = drop[drop["knob"] == "spacing_factor"]
     drop = drop[drop["knob"] == "h"]
-    assert len(drop) == 3 and len(more_neighbours) == 1
-    # At h/dx 2.6 the stretched drop's area grows ~9%; at h/dx 4 (same h) it stays within ~1%.
-    same_h = drop.loc[drop["h"] == more_neighbours["h"].iloc[0], "area_error"]
-    assert abs(more_neighbours["area_error"].iloc[0]) < 0.5 * abs(same_h.iloc[0])
-    assert drop["semi_major_error"].abs().iloc[0] < 0.01, "the finest drop within 1% of the ODE"
+    assert len(drop) == 4 and len(more_neighbours) == 1
+    # At h/dx 2.6 the stretched drop's minor axis is ~11% wide; at h/dx 4 (same h) within ~2%.
+    same_h = drop.loc[drop["h"] == more_neighbours["h"].iloc[0], "minor_error"]
+    assert abs(more_neighbours["minor_error"].iloc[0]) < 0.5 * abs(same_h.iloc[0])
+    assert drop["major_error"].abs().max() < 0.01, "the major axis within 1% of the ODE at every h"
+    # The floors: the second moments of the initial circle give radius 1 within the fill's resolution.
+    assert drop["major_floor"].abs().max() < 0.02 and (drop["map_rms"] > 0).all()
     assert (drop["time_to_solution"] > 0).all() and drop["time_to_solution"].iloc[0] > drop["time_to_solution"].iloc[-1]
     assert runs.loc[runs["case"] == "energy", "energy_drift_per_time"].abs().max() < 0.05
     assert json.loads((folder / "meta.json").read_text())["kind"] == "accuracy"
@@ -428,12 +431,13 @@ def test_accuracy_study_end_to_end(tmp_path: Path, harness) -> None:
     done = harness("report", "--results-dir", results, "--reports-dir", reports)
     assert done.returncode == 0, done.stderr
     assert json.loads((folder / "frames" / "elliptical_drop.json").read_text())["major"] == pytest.approx(1.9445, abs=1e-3)
-    assert np.load(folder / "frames" / "elliptical_drop.npy").shape == (1, 5013)
+    base = runs[(runs["case"] == "elliptical_drop") & (runs["knob"] == "h")].sort_values("h").iloc[2]
+    assert np.load(folder / "frames" / "elliptical_drop.npy").shape == (1, base["n"])
     for name in ("accuracy.png", "convergence.png", "elliptical_drop.png"):
         assert (reports / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     text = (reports / "REPORT.md").read_text()
-    for needle in ("## What accuracy costs", "### elliptical_drop: the Pareto front", "Observed order",
-                   "The cheapest configuration"):
+    for needle in ("## What accuracy costs", "### elliptical_drop", "Observed order in h", "Pareto front over time",
+                   "The cheapest configuration", "Each configuration ran once"):
         assert needle in text, needle
 
 
@@ -452,17 +456,23 @@ def test_an_unstable_configuration_is_a_row(tmp_path: Path, binaries, flag_table
 
 @pytest.mark.parametrize("preset", sorted(ACCURACY_PRESETS))
 def test_accuracy_presets_plan_every_case_and_knob(drivers, preset: str) -> None:
-    """Each preset (full included, which no test runs) plans at least 3 resolutions per case and
-    scheme, every knob of the issue, and one picture of each kind."""
-    configurations = plan_configurations(drivers["float"], ACCURACY_PRESETS[preset], CASES)
+    """Each preset (full included, which no test runs) plans at least 4 resolutions per case and
+    scheme (an order's interval needs 4), every knob, and one picture of each kind; every
+    resolution's fill holds whole cells across the column (a dense list of them is
+    tests/test_scene.py's)."""
+    configurations = plan_configurations(drivers["float"], preset, CASE_NAMES)
     resolutions: dict[tuple[str, str], int] = {}
     for configuration in configurations:
         if configuration.knob == "h":
             key = (configuration.case, configuration.scene.scheme)
             resolutions[key] = resolutions.get(key, 0) + 1
+            region = configuration.scene.fluid[0]
+            width = region.hi[0] - region.lo[0] if hasattr(region, "hi") else 2 * region.radius
+            cells = width / configuration.scene.spacing
+            assert cells == pytest.approx(round(cells), abs=1e-9), (configuration.case, configuration.value)
     assert resolutions.keys() == {("dam_break", "reference"), ("dam_break", "wcsph"), ("still_tank", "wcsph"),
                                   ("elliptical_drop", "wcsph")}
-    assert min(resolutions.values()) >= 3
+    assert min(resolutions.values()) >= 4
     assert {c.knob for c in configurations} == {"h", "spacing_factor", "dt", "cfl", "alpha", "delta", "walls",
                                                 "precision", "variant", "sort_every"}
     assert sorted(c.picture for c in configurations if c.picture) == ["dam_break-reference", "dam_break-wcsph",

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.accuracy import ellipse_semi_axes, hydrostatic_error, semi_major_axis
+from harness.accuracy import cloud_axes, ellipse_semi_axes, hydrostatic_error
 from harness.compare import force_errors, max_position_error
 from harness.particles import load_particles, momentum, particle_dtype
 from harness.scene import load_scene, with_params
@@ -160,9 +160,9 @@ def test_still_tank_settles_hydrostatic(sph, tmp_path: Path, parallel_variant: s
     assert kinetic[-1] < 0.25 * kinetic.max()
 
 
-# Monaghan's elliptical drop at h = 0.065 (dx = 0.025, n = 5013) to t = 0.0076:
-# measured semi-major axis 1.9417 against the ODE's 1.9445 (-0.14%); at
-# h = 0.13 -1.1%. Allowed 1%.
+# Monaghan's elliptical drop at h = 0.065 (dx = 0.025, n = 5024) to t = 0.0076:
+# the cloud's second moments give a semi-major axis 0.33% over the ODE's
+# 1.9445, 0.20-0.24% at h = 0.2 to 0.087 (the accuracy study). Allowed 1%.
 ELLIPSE_TOLERANCE = 0.01
 
 
@@ -174,7 +174,7 @@ def test_elliptical_drop_follows_the_ode(drivers, flag_table, tmp_path: Path, li
     result = driver.run(driver.command(scene, linear_variant, start, out=final), timeout=300)
     assert result["status"] == "ok" and result["time"] == pytest.approx(0.0076)
     _, exact = ellipse_semi_axes(result["time"])
-    measured = semi_major_axis(load_particles(final), scene.spacing, exact)
+    _, measured = cloud_axes(load_particles(final))
     assert abs(measured - exact) / exact < ELLIPSE_TOLERANCE
 
 

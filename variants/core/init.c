@@ -10,19 +10,26 @@ sph_region sph_reference_dam_break(void)
     return box;
 }
 
-static int region_holds(const sph_region *r, double x, double y)
+/* The tolerance is SPH_FILL_TOLERANCE of the spacing, or of the region's
+ * size where that is smaller (a spacing wider than the region would
+ * otherwise shrink it to nothing). */
+static int region_holds(const sph_region *r, double x, double y, double hh)
 {
+    const double size = r->kind == SPH_REGION_BOX ? fmin(r->b[0] - r->a[0], r->b[1] - r->a[1]) : r->b[0];
+    const double eps = SPH_FILL_TOLERANCE * fmin(hh, size);
     if (r->kind == SPH_REGION_BOX)
-        return x >= r->a[0] && x < r->b[0] && y >= r->a[1] && y < r->b[1];
+        return x >= r->a[0] - eps && x < r->b[0] - eps && y >= r->a[1] - eps &&
+               y < r->b[1] - eps;
     const double dx = x - r->a[0];
     const double dy = y - r->a[1];
-    return dx * dx + dy * dy < r->b[0] * r->b[0];
+    const double radius = r->b[0] - eps;
+    return radius > 0 && dx * dx + dy * dy < radius * radius;
 }
 
-static int union_holds(const sph_region *regions, size_t count, double x, double y)
+static int union_holds(const sph_region *regions, size_t count, double x, double y, double hh)
 {
     for (size_t i = 0; i < count; ++i)
-        if (region_holds(&regions[i], x, y))
+        if (region_holds(&regions[i], x, y, hh))
             return 1;
     return 0;
 }
@@ -40,9 +47,11 @@ static void region_bounds(const sph_region *r, double low[2], double high[2])
     }
 }
 
-/* Visits the grid over the union's bounding box; with store == NULL it only
+/* Visits the fill's points over the union's bounding box: x = i hh for the
+ * lattice, x = low + (i + 1/2) hh for cells; with store == NULL it only
  * counts the points inside. */
-static size_t visit_grid(const sph_region *regions, size_t count, double hh, sph_particle *store)
+static size_t visit_grid(const sph_region *regions, size_t count, double hh, sph_fill fill,
+                         sph_particle *store)
 {
     double low[2] = {INFINITY, INFINITY}, high[2] = {-INFINITY, -INFINITY};
     for (size_t r = 0; r < count; ++r) {
@@ -59,13 +68,18 @@ static size_t visit_grid(const sph_region *regions, size_t count, double hh, sph
     if (!(columns * rows <= (double)UINT32_MAX) || !(fabs(low[0]) / hh < 1e15) ||
         !(fabs(low[1]) / hh < 1e15) || !(fabs(high[0]) / hh < 1e15) || !(fabs(high[1]) / hh < 1e15))
         return SIZE_MAX;
-    const long long i0 = (long long)floor(low[0] / hh) - 1, i1 = (long long)ceil(high[0] / hh) + 1;
-    const long long j0 = (long long)floor(low[1] / hh) - 1, j1 = (long long)ceil(high[1] / hh) + 1;
+    const int cells = fill == SPH_FILL_CELLS;
+    const double origin[2] = {cells ? low[0] + hh / 2 : 0, cells ? low[1] + hh / 2 : 0};
+    long long first[2], last[2];
+    for (int axis = 0; axis < 2; ++axis) {
+        first[axis] = (long long)floor((low[axis] - origin[axis]) / hh) - 1;
+        last[axis] = (long long)ceil((high[axis] - origin[axis]) / hh) + 1;
+    }
     size_t found = 0;
-    for (long long i = i0; i <= i1; ++i) {
-        for (long long j = j0; j <= j1; ++j) {
-            const double x = (double)i * hh, y = (double)j * hh;
-            if (!union_holds(regions, count, x, y))
+    for (long long i = first[0]; i <= last[0]; ++i) {
+        for (long long j = first[1]; j <= last[1]; ++j) {
+            const double x = origin[0] + (double)i * hh, y = origin[1] + (double)j * hh;
+            if (!union_holds(regions, count, x, y, hh))
                 continue;
             if (store) {
                 store[found].x = (real)x;
@@ -81,7 +95,8 @@ sph_state *sph_fill_regions(const sph_region *regions, size_t count, double spac
                             sph_params params, unsigned effects, size_t *n)
 {
     const double hh = params.h / spacing_factor;
-    *n = visit_grid(regions, count, hh, NULL);
+    const sph_fill fill = sph_scheme_fill(params.scheme);
+    *n = visit_grid(regions, count, hh, fill, NULL);
     if (*n == 0 || *n == SIZE_MAX)
         return NULL;
     sph_state *s = sph_state_create(*n, params, effects);
@@ -89,7 +104,7 @@ sph_state *sph_fill_regions(const sph_region *regions, size_t count, double spac
         *n = SIZE_MAX - 1;
         return NULL;
     }
-    visit_grid(regions, count, hh, s->particles);
+    visit_grid(regions, count, hh, fill, s->particles);
     return s;
 }
 

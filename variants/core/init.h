@@ -20,10 +20,14 @@ typedef struct sph_region {
 /* The reference dam break: the box [0, 0.5) x [0, 0.5). */
 sph_region sph_reference_dam_break(void);
 
-/* Grid points x = i hh, y = j hh (hh = h/spacing_factor; index times
- * spacing, never accumulated; computed in double whatever the build) that lie
- * in the union of the regions, each point once, at rest, ordered by i then j,
- * ids 0..n-1. Returns NULL with *n = 0 when no point is inside, with
+/* The fill points of the scheme's kind (params.h, sph_fill) that lie in the
+ * union of the regions: lattice points x = i hh, y = j hh, or cell centres
+ * x = x0 + (i + 1/2) hh, y = y0 + (j + 1/2) hh from the union's low corner
+ * (x0, y0) (hh = h/spacing_factor; index times spacing, never accumulated;
+ * computed in double whatever the build). A point within 1e-6 hh (or 1e-6
+ * of the region's size, where smaller) of a region's edge counts as on it,
+ * so rounding never adds or drops a line.
+ * Each point once, at rest, ordered by i then j, ids 0..n-1. Returns NULL with *n = 0 when no point is inside, with
  * *n = SIZE_MAX when the grid over the regions would hold more points than
  * 32-bit ids can number, and with *n = SIZE_MAX - 1 when memory runs out. */
 sph_state *sph_fill_regions(const sph_region *regions, size_t count, double spacing_factor,

@@ -6,6 +6,20 @@
 
 typedef enum { SPH_SCHEME_REFERENCE = 0, SPH_SCHEME_WCSPH = 1, SPH_SCHEME_COUNT } sph_scheme;
 
+/* How a scheme fills its fluid regions (core/init.h): the seed's lattice
+ * points (i dx, j dx), or the centres ((i + 1/2) dx, (j + 1/2) dx) of the
+ * cells that tile the regions' bounding box from its low corner, as PySPH
+ * and DualSPHysics fill, so that a box of side L holds round(L/dx) cells a
+ * side and its particles, each standing for its cell, span exactly their
+ * count times dx. */
+typedef enum { SPH_FILL_LATTICE = 0, SPH_FILL_CELLS = 1 } sph_fill;
+
+/* A fill point within this many spacings of a region's edge counts as on
+ * it: a box of side L = k dx then holds the same k lines whichever way k dx
+ * rounds (without it, 26 * 0.01923... can fall just below 0.5 and the
+ * half-open box takes a 27th line). */
+#define SPH_FILL_TOLERANCE 1e-6
+
 typedef struct sph_params {
     sph_scheme scheme;
     double h;    /* cut-off radius in both schemes: pairs closer than h interact */
@@ -33,6 +47,10 @@ sph_params sph_default_params(void);
  * (-1 when unknown). */
 const char *sph_scheme_name(sph_scheme scheme);
 int sph_scheme_of(const char *name);
+
+/* The scheme's fill, and its name ("lattice", "cells"). */
+sph_fill sph_scheme_fill(sph_scheme scheme);
+const char *sph_fill_name(sph_fill fill);
 
 /* base at kernel radius h with the time step scaled with it,
  *   dt = base.dt * h / base.h,

@@ -39,40 +39,38 @@ void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id)
     }
 }
 
-/* Lattice indices of the first boundary layer on each side along one axis:
- * the last index below SPH_BOX_MIN and the first at or above SPH_BOX_MAX. */
-static void first_layers(double spacing, long long *low, long long *high)
+/* The box's cells a side: as many as a cell fill of the box holds (core/init.c),
+ * the centres (i + 1/2) spacing below SPH_BOX_MAX by more than the fill's
+ * tolerance, so that a layer filling the box's width meets both walls (a
+ * half-integer width in spacings rounds down in both). */
+static long long box_cells(double spacing)
 {
-    *low = (long long)ceil(SPH_BOX_MIN / spacing) - 1;
-    *high = (long long)ceil(SPH_BOX_MAX / spacing);
+    return (long long)ceil((SPH_BOX_MAX - SPH_BOX_MIN) / spacing - 0.5 - SPH_FILL_TOLERANCE);
 }
 
 void sph_boundary_limits(double spacing, double *low, double *high)
 {
-    long long first_low, first_high;
-    first_layers(spacing, &first_low, &first_high);
-    *low = (double)first_low * spacing;
-    *high = (double)first_high * spacing;
+    *low = SPH_BOX_MIN - spacing / 2;
+    *high = SPH_BOX_MIN + ((double)box_cells(spacing) + 0.5) * spacing;
 }
 
-/* Writes every lattice point of the boundary layers to out (when not NULL);
+/* Writes every cell centre of the boundary layers to out (when not NULL);
  * returns how many there are. */
 static size_t boundary_lattice(const sph_state *s, double spacing, sph_particle *out)
 {
     const long long layers = (long long)ceil(s->params.h / spacing);
-    long long first_low, first_high;
-    first_layers(spacing, &first_low, &first_high);
-    const long long low = first_low - layers + 1, high = first_high + layers - 1;
+    const long long cells = box_cells(spacing);
+    const long long low = -layers, high = cells + layers - 1;
     size_t count = 0;
     for (long long i = low; i <= high; ++i) {
         for (long long j = low; j <= high; ++j) {
-            if (i > first_low && i < first_high && j > first_low && j < first_high)
+            if (i >= 0 && i < cells && j >= 0 && j < cells)
                 continue;
             if (out) {
                 sph_particle *p = &out[count];
                 *p = (sph_particle){0};
-                p->x = (real)((double)i * spacing);
-                p->y = (real)((double)j * spacing);
+                p->x = (real)(SPH_BOX_MIN + ((double)i + 0.5) * spacing);
+                p->y = (real)(SPH_BOX_MIN + ((double)j + 0.5) * spacing);
                 p->rho = (real)s->params.rho0;
                 p->id = (uint32_t)(s->fluid_count + count);
             }

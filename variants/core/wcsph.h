@@ -26,19 +26,19 @@ double sph_default_sound_speed(const sph_state *s, double spacing);
 void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id);
 
 /* The box's walls as fixed particles (the dynamic boundary condition,
- * Crespo et al. 2007): the points (i spacing, j spacing) of the fill
- * lattice outside it, K = ceil(h / spacing) layers on each side, corners
- * filled. The first layer on each side is the lattice's last column (row)
- * below SPH_BOX_MIN and its first at or above SPH_BOX_MAX, so a fill of the
- * half-open box sits exactly one spacing from every wall's first layer and
- * sees a full kernel; the effective walls lie half a spacing outside the
- * fill's extreme points. At rest, ids from fluid_count on, appended to the
- * particle array (which is reallocated). Returns 0, or -1 when out of
- * memory or past 32-bit ids. */
+ * Crespo et al. 2007): the centres ((i + 1/2) spacing, (j + 1/2) spacing)
+ * of the cells outside the box, K = ceil(h / spacing) layers on each side,
+ * corners filled, the box being M = round(1 / spacing) cells a side from
+ * SPH_BOX_MIN. The walls lie on the cells' faces, at SPH_BOX_MIN and
+ * SPH_BOX_MIN + M spacing (1 when the spacing divides it): a cell fill of a
+ * box from the floor sits half a spacing from the wall, as its first layer
+ * does on the other side, and sees a full kernel. At rest, ids from
+ * fluid_count on, appended to the particle array (which is reallocated).
+ * Returns 0, or -1 when out of memory or past 32-bit ids. */
 int sph_add_boundary_particles(sph_state *s, double spacing);
 
-/* The positions of the first boundary layers along each axis (low < 0,
- * high >= 1): a fluid particle must lie strictly between them. */
+/* The positions of the first boundary layers along each axis (low = -spacing/2,
+ * high = (M + 1/2) spacing): a fluid particle must lie strictly between them. */
 void sph_boundary_limits(double spacing, double *low, double *high);
 
 /* The CFL time step of the last force evaluation,

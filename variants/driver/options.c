@@ -514,6 +514,8 @@ void sph_print_flags_json(FILE *out)
         sph_json_effects(out, sph_scheme_effects((sph_scheme)scheme));
         fputs(", \"all\": ", out);
         sph_json_effects(out, sph_scheme_all_effects((sph_scheme)scheme));
+        fputs(", \"fill\": ", out);
+        sph_json_string(out, sph_fill_name(sph_scheme_fill((sph_scheme)scheme)));
         fputs("}", out);
     }
     fputs("}}\n", out);

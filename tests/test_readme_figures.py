@@ -1,0 +1,64 @@
+"""Every accuracy figure in README.md and reports/REPORT.md comes from the committed
+study it names: the README's summary block and the report's "What accuracy costs"
+section are regenerated here from that study's runs.csv and must match word for word
+(`make report` rewrites both; a hand edit, or a study changed without the report
+regenerated, fails here)."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from harness.analysis import accuracy_report
+from harness.build import REPO_ROOT
+from harness.report import accuracy_section, accuracy_summary, readme_summary, readme_with_summary
+from harness.study import load_study
+
+README = REPO_ROOT / "README.md"
+REPORT = REPO_ROOT / "reports" / "REPORT.md"
+
+
+def named_study(text: str) -> str:
+    found = re.findall(r"results/(accuracy-\d{8}T\d{6}Z(?:-\d+)?)", text)
+    assert found, "the block names no accuracy study"
+    assert len(set(found)) == 1, f"the block names several studies: {sorted(set(found))}"
+    return found[0]
+
+
+def test_readme_accuracy_figures_are_the_committed_studys() -> None:
+    block = readme_summary(README.read_text(encoding="utf-8"))
+    study = load_study(REPO_ROOT / "results" / named_study(block))
+    assert block == accuracy_summary(study, accuracy_report(study))
+
+
+def test_report_accuracy_section_is_the_committed_studys() -> None:
+    text = REPORT.read_text(encoding="utf-8")
+    start = text.index("## What accuracy costs")
+    following = text.find("\n## ", start + 1)
+    section = text[start:following + 1 if following >= 0 else len(text)]
+    name = re.search(r"Study `(accuracy-[^`]+)`", section)
+    assert name, "the section names no study"
+    study = load_study(REPO_ROOT / "results" / name.group(1))
+    assert section.rstrip("\n") == accuracy_section(study, accuracy_report(study)).rstrip("\n")
+
+
+def test_a_changed_figure_is_caught() -> None:
+    """The check can fail: one digit changed in the block is a different block."""
+    block = readme_summary(README.read_text(encoding="utf-8"))
+    digit = re.search(r"\d", block)
+    assert digit
+    changed = block[:digit.start()] + str((int(digit.group()) + 1) % 10) + block[digit.end():]
+    study = load_study(REPO_ROOT / "results" / named_study(block))
+    assert changed != accuracy_summary(study, accuracy_report(study))
+    # And the block is rewritten in place, the rest of the README kept.
+    readme = README.read_text(encoding="utf-8")
+    rewritten = readme_with_summary(readme, changed)
+    assert readme_summary(rewritten) == changed and rewritten.replace(changed, block) == readme
+
+
+def test_a_readme_without_the_block_is_one_clear_error() -> None:
+    from harness.errors import HarnessInputError
+
+    with pytest.raises(HarnessInputError, match="no accuracy summary block"):
+        readme_with_summary("# a README\n", "- figures\n")
