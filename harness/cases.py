@@ -271,7 +271,7 @@ CASES: tuple[AccuracyCase, ...] = (
         name="dam_break",
         description="the connected surge front and the residual height at the back wall against Martin & "
                     "Moyce (1952), RMS over their rows (front: Z up to the far wall; height: T > 0 to T = 3)",
-        series=(Series("dam_break", {"quick": (13, 18, 26, 36), "full": (13, 32, 65, 130)}, scale_dt=True,
+        series=(Series("dam_break", {"quick": (13, 18, 26, 36), "full": (13, 26, 52, 104)}, scale_dt=True,
                        picture="dam_break-reference"),
                 Series("dam_break_wcsph", {"quick": (16, 25, 36, 50), "full": (25, 50, 72, 100)},
                        picture="dam_break-wcsph")),
