@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -87,7 +88,7 @@ class AccuracyConfig:
                 "name": self.name, "timeout": self.timeout}
 
 
-def plan_case(case: AccuracyCase, preset: str, load: Any) -> list[Configuration]:
+def plan_case(case: AccuracyCase, preset: str, load: Callable[[str], Scene]) -> list[Configuration]:
     """A case's configurations: each series along h (value: its h), then each variation
     off its series' base resolution."""
     configurations: list[Configuration] = []

@@ -305,6 +305,15 @@ def accuracy_report(study: Study) -> AccuracyReport:
     runs = study.runs.copy()
     if runs.empty:
         raise StudyError(f"{study.folder}: no runs to report")
+    unknown = sorted(set(runs["case"].astype(str)) - set(case.name for case in CASES))
+    if unknown:
+        raise StudyError(f"{study.folder}: cases {', '.join(unknown)} are not this sphbench's "
+                         f"({', '.join(case.name for case in CASES)}): a study from another version?")
+    missing = sorted({column for case in CASES if case.name in set(runs["case"]) for column in case.errors}
+                     - set(runs.columns))
+    if missing:
+        raise StudyError(f"{study.folder}: no column {', '.join(missing)}: a study from an older sphbench, "
+                         "whose metrics this one does not report (rerun `make accuracy`)")
     summary = _configuration_summary(runs)
     along_h = summary[(summary["knob"] == "h") & (summary["status"] == "ok")]
     convergence, halving = _orders(along_h, runs)

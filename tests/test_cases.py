@@ -244,3 +244,16 @@ def test_every_case_is_one_entry_with_its_metric() -> None:
                 cells = series.cells[preset]
                 assert list(cells) == sorted(cells) and (len(cells) >= 4 or not series.along_h), (case.name, preset)
     assert len(metric_columns()) == len(set(metric_columns()))
+
+
+def test_a_study_of_another_version_is_one_clear_error(tmp_path) -> None:
+    """An accuracy study from before issue 18 (its drop judged by `semi_major_error`) or with a
+    case this version does not know is refused with a reason, not reported with NaNs."""
+    from harness.study import StudyError
+
+    old = [dict(case="elliptical_drop", scheme="wcsph", knob="h", value="0.13", h=0.13, n=1245, status="ok",
+                repetition=0, time_to_solution=1.0, ns_per_particle_step=1.0, semi_major_error=0.01)]
+    with pytest.raises(StudyError, match="older sphbench"):
+        report_of(old, tmp_path)
+    with pytest.raises(StudyError, match="tsunami"):
+        report_of([{**old[0], "case": "tsunami"}], tmp_path)
