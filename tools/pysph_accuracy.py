@@ -1,0 +1,169 @@
+"""PySPH 1.0b2's own applications on sphbench's accuracy problems, their frames
+converted to sphbench's particle records so that harness/cases.py's metrics measure
+both codes with the same code (issue 18, item 4; a first measurement, not yet part
+of the accuracy study):
+
+- `--case dam_break`: dam_break_2d on the square column (1 x 1 m in a 2 x 2 m tank,
+  Froude-similar to sphbench's 0.5 in the unit box) to T = t sqrt(g / a) = 3;
+- `--case elliptical_drop`: elliptical_drop as it is (its --nx = cells / 2, the
+  cells across the drop's diameter 2), to t = 0.0076.
+
+    .venv/bin/python tools/pysph_accuracy.py --case dam_break --cells 25 --out DIR
+
+run from the repository root after `make peers` (PySPH in the venv). The scheme is
+PySPH's WCSPH scheme as the example configures it (WendlandQuintic, PEC, adaptive
+dt, c0 = 10 sqrt(2 g 2) of the example's 2 m column); what changes:
+
+1. The geometry: the example builds its 1 x 2 column and 4 x 4 tank with centres
+   written into create_particles; here the same calls build a 1 x 1 column (its
+   particles from dx to 1, as the example's) in a 2 x 2 tank of 4 layers.
+2. h and m follow --dx, as tools/pysph_dam_break.py explains (the example gives
+   every particle the module's h and m for dx = 0.03).
+3. Frames at 60 evenly spaced times (Solver.set_output_at_times), converted: the
+   wall's face is at x = dx/2 (the fluid starts one dx from the innermost wall
+   layer, at x = 0), so x and y are shifted by -dx/2 and everything is scaled into
+   the unit box (lengths x 1/2, times x 1/sqrt 2, speeds x 1/sqrt 2).
+
+The drop runs unchanged but for its frames (the start and the end are all its
+metrics read). It prints one JSON line: the seconds PySPH's solve took (set-up
+and compilation not counted), one thread unless OMP_NUM_THREADS says otherwise,
+the fluid n, and the case's metrics of harness/cases.py on the converted frames.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pysph.base.utils import get_particle_array  # noqa: E402
+from pysph.examples import dam_break_2d  # noqa: E402
+from pysph.examples.dam_break_2d import DamBreak2D  # noqa: E402
+from pysph.solver.utils import iter_output  # noqa: E402
+from pysph.tools.geometry import get_2d_block, get_2d_tank  # noqa: E402
+
+from harness.build import REPO_ROOT  # noqa: E402
+from harness.particles import particle_dtype  # noqa: E402
+from harness.scene import load_scene, with_params  # noqa: E402
+
+SIDE, TANK, G = 1.0, 2.0, 9.81
+SCALE = 0.5  # PySPH's metres into sphbench's unit box
+FRAMES = 60
+END_T = 3.0
+
+
+class SquareDamBreak2D(DamBreak2D):
+    """The example with a square column in a tank twice its side (change 1) and h and m
+    following --dx (change 2)."""
+
+    def create_particles(self):
+        xt, yt = get_2d_tank(dx=self.dx, length=TANK, height=TANK, base_center=[TANK / 2, 0], num_layers=4)
+        xf, yf = get_2d_block(dx=self.dx, length=SIDE, height=SIDE, center=[SIDE / 2, SIDE / 2])
+        xf += self.dx
+        yf += self.dx
+        h, m = self.hdx * self.dx, dam_break_2d.ro * self.dx**2
+        fluid = get_particle_array(name="fluid", x=xf, y=yf, h=h, m=m, rho=dam_break_2d.ro)
+        boundary = get_particle_array(name="boundary", x=xt, y=yt, h=h, m=m, rho=dam_break_2d.ro)
+        self.scheme.setup_properties([fluid, boundary])
+        return [fluid, boundary]
+
+
+def frames_of(output_files: list[str], dx: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """(times in sphbench's units, frames as particle records, the mass in sphbench's units)."""
+    times, frames, mass = [], [], 0.0
+    for solver_data, fluid in iter_output(output_files, "fluid"):
+        order = np.argsort(fluid.get("gid"))
+        record = np.zeros(order.size, particle_dtype("double"))
+        record["id"] = np.arange(order.size, dtype=np.uint32)
+        record["x"] = (fluid.get("x")[order] - dx / 2) * SCALE
+        record["y"] = (fluid.get("y")[order] - dx / 2) * SCALE
+        record["vx"] = fluid.get("u")[order] * np.sqrt(SCALE)
+        record["vy"] = fluid.get("v")[order] * np.sqrt(SCALE)
+        record["rho"] = fluid.get("rho")[order]
+        mass = float(fluid.get("m")[0]) * SCALE**2
+        times.append(float(solver_data["t"]) * np.sqrt(SCALE))
+        frames.append(record)
+    return np.asarray(times), np.stack(frames), mass
+
+
+def drop_frames(output_files: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(times, frames as particle records) of the elliptical drop, unscaled."""
+    times, frames = [], []
+    for solver_data, fluid in iter_output(output_files, "fluid"):
+        order = np.argsort(fluid.get("gid"))
+        record = np.zeros(order.size, particle_dtype("double"))
+        record["id"] = np.arange(order.size, dtype=np.uint32)
+        for ours, theirs in (("x", "x"), ("y", "y"), ("vx", "u"), ("vy", "v"), ("rho", "rho")):
+            record[ours] = fluid.get(theirs)[order]
+        times.append(float(solver_data["t"]))
+        frames.append(record)
+    return np.asarray(times), np.stack(frames)
+
+
+def run_dam_break(cells: int, out: Path) -> dict:
+    from harness.cases import dam_break_metrics
+
+    dx = SIDE / cells
+    end = float(END_T * np.sqrt(SIDE / G))
+    app = SquareDamBreak2D(fname="dam_break_2d")
+    app.setup(["--dx", repr(dx), "--openmp", "--tf", repr(end), "--pfreq", "100000000", "-q", "-d", str(out)])
+    app.solver.set_output_at_times(np.linspace(0.0, end, FRAMES + 1)[1:])
+    started = time.monotonic()
+    app.solve()
+    seconds = time.monotonic() - started
+    times, frames, mass = frames_of(app.output_files, dx)
+    if not np.allclose(times, np.linspace(0.0, times[-1], len(times)), rtol=0, atol=1e-9):
+        raise SystemExit(f"PySPH's frames are not evenly spaced: {times}")
+    # The sphbench scene at the same spacing in the unit box: the metrics read its spacing only.
+    scene = with_params(load_scene(REPO_ROOT / "scenes/dam_break_wcsph.toml", flags()), h=2.6 * dx * SCALE)
+    metrics = dam_break_metrics(scene, {"time": float(times[-1]), "g": G, "mass": mass}, frames)
+    return {"seconds": seconds, "n": int(frames.shape[1]), "frames": int(len(frames)), **metrics}
+
+
+def run_drop(cells: int, out: Path) -> dict:
+    from pysph.examples.elliptical_drop import EllipticalDrop
+
+    from harness.cases import drop_metrics
+
+    app = EllipticalDrop(fname="elliptical_drop")
+    app.setup(["--nx", str(cells // 2), "--openmp", "--pfreq", "100000000", "-q", "-d", str(out)])
+    started = time.monotonic()
+    app.solve()
+    seconds = time.monotonic() - started
+    times, frames = drop_frames(app.output_files)
+    scene = load_scene(REPO_ROOT / "scenes/elliptical_drop.toml", flags())
+    metrics = drop_metrics(scene, {"time": float(times[-1])}, frames[[0, -1]])
+    return {"seconds": seconds, "n": int(frames.shape[1]), "last_t": float(times[-1]), **metrics}
+
+
+def flags():
+    import subprocess
+
+    from harness.flags import FlagTable
+
+    listing = subprocess.run([str(REPO_ROOT / "bin/sph"), "--list-flags"], capture_output=True, text=True, check=True)
+    return FlagTable.from_json(json.loads(listing.stdout))
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", choices=("dam_break", "elliptical_drop"), required=True)
+    parser.add_argument("--cells", type=int, required=True,
+                        help="spacings across the column (dam break: dx = 1 m / cells) or the drop's diameter")
+    parser.add_argument("--out", type=Path, required=True, help="PySPH's output folder")
+    args = parser.parse_args(argv)
+    measured = (run_dam_break if args.case == "dam_break" else run_drop)(args.cells, args.out)
+    print(json.dumps({"code": "pysph", "case": args.case, "cells": args.cells,
+                      **{key: value for key, value in measured.items()
+                         if not key.endswith("_experiment") and key != "axes"}}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
