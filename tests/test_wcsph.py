@@ -118,7 +118,7 @@ def test_free_blob_conserves_momentum(sph, tmp_path: Path, moving_blob: Path, va
 
 # The dam break with boundary particles to T = 3, where the reference scheme
 # blows up above h/dx = 1.3. Measured kinetic + gravitational energy at T = 3
-# over its start: 0.80 at h/dx = 2.6, 0.81 at 4.0 (viscosity and the impact
+# over its start: 0.81 at h/dx = 2.6, 0.82 at 4.0 (viscosity and the impact
 # take energy out; the reference scheme at h = 0.05 ends at 30x at 1.6, 179x
 # at 2.6, 490x at 4.0); every particle stays in the box.
 @pytest.mark.parametrize("spacing_factor", ["2.6", "4.0"])
@@ -136,9 +136,10 @@ def test_dam_break_is_stable_to_t3(sph, linear_variant: str, spacing_factor: str
 
 # The still tank with boundary particles, h = 0.05, to t = 3 (parallel3 on 2
 # threads): measured pressure error below 2h of the surface,
-# (p - rho0 g (H - y)) / (rho0 g H): RMS 0.033, max 0.12; kinetic energy
-# peaks at 0.016 (3.8e-5 of the potential energy) near t = 1.7 and is down to
-# 0.0022 (0.13 of the peak) at t = 3. Allowed: RMS 0.05, peak 1e-4 of the
+# (p - rho0 g (H - y)) / (rho0 g H): RMS 0.032, max 0.12; kinetic energy
+# peaks at 0.017 (3.8e-5 of the potential energy) near t = 1.7 and is down to
+# 0.0017 (0.10 of the peak) at t = 3 (the cell fill of issue 18; 0.033 and
+# 0.13 of the peak with the lattice before). Allowed: RMS 0.05, peak 1e-4 of the
 # potential energy, and the last frame below a quarter of the peak (a margin
 # of 2: a slow slosh dying away, not a tank at rest).
 HYDROSTATIC_RMS_BOUND = 0.05
