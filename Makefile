@@ -179,8 +179,9 @@ bench: system $(VENV_STAMP) all bin/sph-bench
 	$(VENV)/bin/python -m harness bench -- $(BENCH_FLAGS)
 
 # What accuracy costs in time: every case and knob to its physical time, a
-# study folder results/accuracy-<UTC time>/ (ACCURACY=quick, about 5-12
-# minutes, or ACCURACY=full), then the report redrawn from the newest studies.
+# study folder results/accuracy-<UTC time>/ (ACCURACY=quick, about 7
+# minutes here, or ACCURACY=full, about an hour), then the report and README's
+# accuracy summary redrawn from the newest studies.
 accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg
 	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY)

@@ -66,7 +66,7 @@ class AccuracyPreset:
 
 ACCURACY_PRESETS = {
     "quick": AccuracyPreset("4 resolutions per case at small n (dam break up to 50 spacings across the column), "
-                            "5 repetitions (about 12 minutes on a 2-core EPYC VM)", 5),
+                            "5 repetitions (about 7 minutes on a 2-core EPYC VM)", 5),
     "full": AccuracyPreset("4 resolutions per case up to 100-104 spacings across the dam-break column, "
                            "5 repetitions (about an hour on a 2-core EPYC VM)", 5),
 }
