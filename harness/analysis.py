@@ -236,7 +236,8 @@ def _configuration_summary(runs: pd.DataFrame) -> pd.DataFrame:
             time=interval.median if interval else float("nan"), low=interval.low if interval else float("nan"),
             high=interval.high if interval else float("nan"), noisy=interval.noisy if interval else True,
             ns_per_particle_step=float(ok["ns_per_particle_step"].median()) if len(ok) else float("nan"),
-            repeats=_repeats(ok, measured) if len(ok) else False)
+            # Whether the repetitions agree; with one run there is nothing to compare (False).
+            repeats=_repeats(ok, measured) if len(ok) > 1 else False)
         for column in dict.fromkeys(measured):
             record[column] = float(_numbers(ok, column)[0]) if len(ok) else float("nan")
         record["error"] = abs(record[case.errors[0]])
@@ -272,9 +273,14 @@ def _orders(along_h: pd.DataFrame, runs: pd.DataFrame) -> tuple[list[dict[str, A
         for column in case.quantities:
             picked = first[(first["case"] == name) & (first["scheme"] == scheme) & (first["knob"] == "h")]
             picked = picked.drop_duplicates("value").sort_values("h", ascending=False)
+            # Only the resolutions whose every repetition was ok (a blow-up or an energy gain is
+            # no point of the fit), and a series the same length at each (the same experiment rows).
+            picked = picked[picked["value"].astype(str).isin(set(rows["value"].astype(str)))]
             if len(picked) < 2 or column not in picked:
                 continue
             values = _series(picked, column)
+            if len({value.size for value in values}) != 1:
+                continue
             distance = np.array([np.sqrt(np.mean((value - values[-1]) ** 2)) for value in values[:-1]])
             times = rows.set_index("value").loc[picked["value"].astype(str), "time"].to_numpy()[:-1]
             measures.append((f"{column} (self)", picked["h"].to_numpy()[:-1], distance, times,

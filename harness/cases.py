@@ -135,10 +135,15 @@ def _frame_times(result: dict[str, Any], frames: np.ndarray) -> np.ndarray:
     return np.linspace(0.0, float(result["time"]), len(frames))
 
 
-def _front_rows_in_box(column: Column) -> np.ndarray:
-    """The front rows that fit before the box's far wall, Z <= (1 - wall) / width."""
+def _front_rows_in_box(scene: Scene, column: Column) -> np.ndarray:
+    """The front rows that fit before the box's far wall, Z <= (1 - wall) / a with a the
+    scene's column width: the same rows at every resolution (the run's own width, a little
+    narrower in the reference lattice, would let a coarse run keep one more row), so that
+    the front series of two resolutions compare point by point."""
+    region = scene.fluid[0]
+    assert isinstance(region, Box), "the dam break's column is a box"
     rows = surge_front_rows()
-    return rows[rows[:, 1] <= (UNIT_BOX[1] - column.wall) / column.width]
+    return rows[rows[:, 1] <= (UNIT_BOX[1] - column.wall) / (region.hi[0] - region.lo[0])]
 
 
 def dam_break_column(frames: np.ndarray, spacing: float) -> Column:
@@ -159,7 +164,7 @@ def dam_break_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarray) 
     spacing = scene.spacing
     column = dam_break_column(frames, spacing)
     times = _frame_times(result, frames)
-    front_rows = _front_rows_in_box(column)
+    front_rows = _front_rows_in_box(scene, column)
     front = at_experiment(times, floor_front(frames, column, spacing), front_rows, result["g"], column.width)
     height_rows = residual_height_rows()
     height_rows = height_rows[(height_rows[:, 0] > 0) & (height_rows[:, 0] <= times[-1] * np.sqrt(
@@ -198,7 +203,7 @@ def dam_break_picture(scene: Scene, result: dict[str, Any], frames: np.ndarray) 
 
     return frames[picked], {"T": [float(dimensionless[i]) for i in picked], "front_Z": [float(z) for z in fronts],
                             "height_H": [float(value) for value in heights],
-                            "experiment_Z": experiment(_front_rows_in_box(column)),
+                            "experiment_Z": experiment(_front_rows_in_box(scene, column)),
                             "experiment_H": experiment(residual_height_rows()),
                             "column_width": column.width, "column_height": column.height,
                             "wall": column.wall, "scheme": scene.scheme, "h": scene.params["h"]}
@@ -254,10 +259,11 @@ def drop_picture(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> tu
 
 
 def energy_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> dict[str, Any]:
-    """Kinetic + gravitational + elastic energy drift per unit time, relative to the start."""
+    """Kinetic + elastic energy drift per unit time, relative to the start (the drop has no
+    gravity: its gravitational energy is 0)."""
     def total(frame: np.ndarray) -> float:
-        return (float(kinetic_energy(frame, result["mass"])) + float(potential_energy(frame, result["mass"], 0.0))
-                + elastic_energy(frame["rho"], result["mass"], result["rho0"], result["c0"]))
+        return float(kinetic_energy(frame, result["mass"])) + elastic_energy(frame["rho"], result["mass"],
+                                                                             result["rho0"], result["c0"])
 
     start, end = total(frames[0]), total(frames[-1])
     return {"energy_drift_per_time": (end - start) / start / result["time"]}
@@ -319,15 +325,16 @@ CASES: tuple[AccuracyCase, ...] = (
         end=lambda scene: float(scene.run["time"]), frames=4, metrics=drop_metrics,
         columns=("major_error", "minor_error", "area_error", "major_floor", "minor_floor", "area_floor", "map_rms",
                  "axes"),
-        # The minor axis first: the major is within 0.5% at every h, the minor 11-13% wide (the
-        # lattice stretched 3.8x along y leaves too few neighbours across it; h/dx 4 keeps it).
+        # The minor axis first: the major is within 0.5% at every h, the minor 11-13% wide down to
+        # h = 0.065 and 4% at 0.0325 (the lattice stretched 3.8x along y leaves too few neighbours
+        # across it; h/dx 4 keeps it within 2%).
         errors=("minor_error", "major_error"), levels=(0.12, 0.02),
         floors={"major_error": "major_floor", "minor_error": "minor_floor", "area_error": "area_floor"},
         quantities=("axes",), side=("area_error", "map_rms", "minor_floor", "major_floor"), picture=drop_picture),
     AccuracyCase(
         name="energy",
-        description="relative drift of kinetic + gravitational + elastic energy per unit time of the drop with "
-                    "pressure only (no viscosity, no diffusion, no walls)",
+        description="relative drift of kinetic + elastic energy per unit time of the drop with pressure only "
+                    "(no gravity, viscosity, diffusion or walls)",
         series=(Series("elliptical_drop", DROP_CELLS, along_h=False),),
         variations=tuple(Variation(0, "cfl", f"{c:g}", lambda s, c=c: with_params(with_effects(s, ("pressure",)),
                                                                                   cfl=c))

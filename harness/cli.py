@@ -32,7 +32,7 @@ from harness.peer_report import peer_summary
 from harness.peers import DEFAULT_PYTHON, PEERS_PRESETS, PYSPH_WARMUP, PeersConfig, run_peers_study
 from harness.peers import DEFAULT_TARGET_SECONDS as PEERS_TARGET_SECONDS
 from harness.provenance import physical_cores
-from harness.report import write_readme_summary, write_report
+from harness.report import check_readme, write_readme_summary, write_report
 from harness.run import run_scene, summarise
 from harness.runner import (
     DEFAULT_MAX_STEPS,
@@ -477,6 +477,8 @@ def _report_command(args: argparse.Namespace) -> int:
     n_study, thread_study, bench_study, effect_study, accuracy_study = find_studies(
         args.results_dir, args.n_sweep, args.thread_sweep, args.bench, args.effects, args.accuracy)
     peer_study = require_kind(load_study(args.peers) if args.peers else latest_study(args.results_dir, "peers"), "peers")
+    if args.readme is not None and accuracy_study is not None:
+        check_readme(args.readme)  # before anything is written: a README without the block is bad input
     for path in write_report(n_study, thread_study, args.reports_dir, bench_study, effect_study, accuracy_study,
                              peer_study=peer_study):
         print(f"wrote {path}")

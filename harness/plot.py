@@ -262,7 +262,10 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: l
     axes.set_title("error against resolution (least squares; 95% t-intervals from 4 resolutions)",
                    fontsize="small")
     axes.grid(True, which="both", alpha=0.25)
-    axes.legend(fontsize="xx-small")
+    if index:
+        axes.legend(fontsize="xx-small")
+    else:
+        axes.text(0.5, 0.5, "no case ran along h", transform=axes.transAxes, ha="center")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
 
 

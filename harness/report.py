@@ -490,6 +490,9 @@ def accuracy_section(study: Study, result: AccuracyReport) -> str:
              "the driver's timed step loop (median, 95% interval). Every metric takes the geometry from the run's "
              "initial state (docs/accuracy.md). A configuration that blew up is a row with its status.\n",
              _repetition_statement(summary) + "\n",
+             *([f"With {int(summary['runs'].min())} repetition(s) per configuration, fewer than "
+                f"{MIN_REPETITIONS_FOR_INTERVAL}, the time intervals are [min, max] with less than 95% coverage "
+                "(or none, from one run).\n"] if int(summary["runs"].min()) < MIN_REPETITIONS_FOR_INTERVAL else []),
              "![accuracy](accuracy.png)\n", "![convergence](convergence.png)\n"]
     if (study.folder / "frames").is_dir():
         lines += ["The dam break at Martin & Moyce's times (the base resolution of each scheme), the measured "
@@ -539,8 +542,8 @@ def accuracy_summary(study: Study, result: AccuracyReport) -> str:
     along = summary[(summary["knob"] == "h") & (summary["status"] == "ok")]
     preset = study.meta.get("settings", {}).get("preset", "?")
     lines = [f"- What accuracy costs (`results/{study.folder.name}`, `make accuracy` preset {preset}; one error "
-             "per resolution, the orders least squares with 95% t-intervals from 4 resolutions, "
-             "[docs/accuracy.md](docs/accuracy.md)):"]
+             "per resolution, the orders least squares with 95% t-intervals from 4 resolutions, so none for "
+             "the self-convergence, which leaves out the finest run; [docs/accuracy.md](docs/accuracy.md)):"]
     for case in CASES:
         for scheme, rows in along[along["case"] == case.name].groupby("scheme", sort=True):
             finest = rows.loc[rows["h"].idxmin()]
@@ -553,8 +556,10 @@ def accuracy_summary(study: Study, result: AccuracyReport) -> str:
             text = (f"  - {case.name}, {scheme}, finest h = {finest['h']:.4g} (n = {int(finest['n'])}): {errors}; "
                     "order in h: " + ("; ".join(_order_text(row) for _, row in orders.iterrows()) or "none"))
             if not halving.empty:
-                text += "; halving " + ", ".join(f"{row['measure']} costs {row['halving_factor']:.3g}x"
-                                                 for _, row in halving.iterrows())
+                text += "; halving " + ", ".join(
+                    f"{row['measure']} costs {row['halving_factor']:.3g}x"
+                    + (f" [{row['low']:.3g}, {row['high']:.3g}]" if np.isfinite(row["low"]) else "")
+                    for _, row in halving.iterrows())
             lines.append(text)
     return "\n".join(lines)
 
@@ -573,6 +578,16 @@ def readme_summary(readme: str) -> str:
     if SUMMARY_BEGIN not in readme or SUMMARY_END not in readme:
         raise HarnessInputError("the README has no accuracy summary block")
     return readme.split(SUMMARY_BEGIN, 1)[1].split(SUMMARY_END, 1)[0].strip("\n")
+
+
+def check_readme(readme_path: Path) -> None:
+    """HarnessInputError (one line) unless the README can be read and holds the block."""
+    try:
+        readme_summary(Path(readme_path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise HarnessInputError(f"--readme {readme_path}: cannot read it: {exc.strerror or exc}") from None
+    except HarnessInputError as exc:
+        raise HarnessInputError(f"--readme {readme_path}: {exc}") from None
 
 
 def write_readme_summary(readme_path: Path, study: Study) -> Path:

@@ -257,3 +257,18 @@ def test_a_study_of_another_version_is_one_clear_error(tmp_path) -> None:
         report_of(old, tmp_path)
     with pytest.raises(StudyError, match="tsunami"):
         report_of([{**old[0], "case": "tsunami"}], tmp_path)
+
+
+def test_a_resolution_that_blew_up_leaves_the_fits_to_the_rest(tmp_path) -> None:
+    """One resolution gaining energy (or failing one repetition) is off every fit, the
+    self-convergence's included, and the report still reports: the others remain."""
+    rows = accuracy_rows(2)
+    for row in rows:
+        if row.get("value") == "0.04" and row["knob"] == "h":
+            row["energy_ratio"] = 1.2
+    report = report_of(rows, tmp_path)
+    orders = report.convergence.set_index("measure")
+    assert orders.loc["minor_error", "resolutions"] == 3 and orders.loc["axes (self)", "resolutions"] == 2
+    failed = accuracy_rows(2)
+    next(row for row in failed if row.get("value") == "0.02" and row["repetition"] == 1)["status"] = "non_finite"
+    assert report_of(failed, tmp_path).convergence.set_index("measure").loc["minor_error", "resolutions"] == 3

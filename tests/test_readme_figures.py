@@ -62,3 +62,15 @@ def test_a_readme_without_the_block_is_one_clear_error() -> None:
 
     with pytest.raises(HarnessInputError, match="no accuracy summary block"):
         readme_with_summary("# a README\n", "- figures\n")
+
+
+def test_report_with_a_readme_without_the_block_writes_nothing(tmp_path, harness, one_error_line) -> None:
+    """`report --readme FILE` checks FILE before anything is written: one line, exit 2, no
+    report, the file untouched."""
+    readme = tmp_path / "README.md"
+    readme.write_text("# no block here\n")
+    reports = tmp_path / "reports"
+    done = harness("report", "--results-dir", REPO_ROOT / "results", "--reports-dir", reports, "--readme", readme)
+    assert done.returncode == 2 and "no accuracy summary block" in one_error_line(done)
+    assert not reports.exists() or not any(reports.iterdir())
+    assert readme.read_text() == "# no block here\n"
