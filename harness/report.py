@@ -564,20 +564,24 @@ def accuracy_summary(study: Study, result: AccuracyReport) -> str:
     return "\n".join(lines)
 
 
-def readme_with_summary(readme: str, summary: str) -> str:
-    """README's text with the block between SUMMARY_BEGIN and SUMMARY_END replaced."""
+def _split_readme(readme: str) -> tuple[str, str, str]:
+    """(before the block, the block, after it); HarnessInputError without the markers."""
     if SUMMARY_BEGIN not in readme or SUMMARY_END not in readme:
         raise HarnessInputError(f"the README has no accuracy summary block ({SUMMARY_BEGIN!r} ... {SUMMARY_END!r})")
     head, rest = readme.split(SUMMARY_BEGIN, 1)
-    _, tail = rest.split(SUMMARY_END, 1)
+    block, tail = rest.split(SUMMARY_END, 1)
+    return head, block, tail
+
+
+def readme_with_summary(readme: str, summary: str) -> str:
+    """README's text with the block between SUMMARY_BEGIN and SUMMARY_END replaced."""
+    head, _, tail = _split_readme(readme)
     return f"{head}{SUMMARY_BEGIN}\n{summary}\n{SUMMARY_END}{tail}"
 
 
 def readme_summary(readme: str) -> str:
     """The block README.md holds between the markers (without them)."""
-    if SUMMARY_BEGIN not in readme or SUMMARY_END not in readme:
-        raise HarnessInputError("the README has no accuracy summary block")
-    return readme.split(SUMMARY_BEGIN, 1)[1].split(SUMMARY_END, 1)[0].strip("\n")
+    return _split_readme(readme)[1].strip("\n")
 
 
 def check_readme(readme_path: Path) -> None:

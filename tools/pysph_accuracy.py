@@ -74,36 +74,23 @@ class SquareDamBreak2D(DamBreak2D):
         return [fluid, boundary]
 
 
-def frames_of(output_files: list[str], dx: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """(times in sphbench's units, frames as particle records, the mass in sphbench's units)."""
+def pysph_frames(output_files: list[str], shift: float = 0.0, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, float]:
+    """(times, frames as particle records ordered by gid, the mass), each length shifted by
+    `shift` then multiplied by `scale`, times and speeds by sqrt(scale) (Froude similarity)."""
     times, frames, mass = [], [], 0.0
     for solver_data, fluid in iter_output(output_files, "fluid"):
         order = np.argsort(fluid.get("gid"))
         record = np.zeros(order.size, particle_dtype("double"))
         record["id"] = np.arange(order.size, dtype=np.uint32)
-        record["x"] = (fluid.get("x")[order] - dx / 2) * SCALE
-        record["y"] = (fluid.get("y")[order] - dx / 2) * SCALE
-        record["vx"] = fluid.get("u")[order] * np.sqrt(SCALE)
-        record["vy"] = fluid.get("v")[order] * np.sqrt(SCALE)
+        record["x"] = (fluid.get("x")[order] - shift) * scale
+        record["y"] = (fluid.get("y")[order] - shift) * scale
+        record["vx"] = fluid.get("u")[order] * np.sqrt(scale)
+        record["vy"] = fluid.get("v")[order] * np.sqrt(scale)
         record["rho"] = fluid.get("rho")[order]
-        mass = float(fluid.get("m")[0]) * SCALE**2
-        times.append(float(solver_data["t"]) * np.sqrt(SCALE))
+        mass = float(fluid.get("m")[0]) * scale**2
+        times.append(float(solver_data["t"]) * np.sqrt(scale))
         frames.append(record)
     return np.asarray(times), np.stack(frames), mass
-
-
-def drop_frames(output_files: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """(times, frames as particle records) of the elliptical drop, unscaled."""
-    times, frames = [], []
-    for solver_data, fluid in iter_output(output_files, "fluid"):
-        order = np.argsort(fluid.get("gid"))
-        record = np.zeros(order.size, particle_dtype("double"))
-        record["id"] = np.arange(order.size, dtype=np.uint32)
-        for ours, theirs in (("x", "x"), ("y", "y"), ("vx", "u"), ("vy", "v"), ("rho", "rho")):
-            record[ours] = fluid.get(theirs)[order]
-        times.append(float(solver_data["t"]))
-        frames.append(record)
-    return np.asarray(times), np.stack(frames)
 
 
 def run_dam_break(cells: int, out: Path) -> dict:
@@ -117,7 +104,7 @@ def run_dam_break(cells: int, out: Path) -> dict:
     started = time.monotonic()
     app.solve()
     seconds = time.monotonic() - started
-    times, frames, mass = frames_of(app.output_files, dx)
+    times, frames, mass = pysph_frames(app.output_files, shift=dx / 2, scale=SCALE)
     if not np.allclose(times, np.linspace(0.0, times[-1], len(times)), rtol=0, atol=1e-9):
         raise SystemExit(f"PySPH's frames are not evenly spaced: {times}")
     # The sphbench scene at the same spacing in the unit box: the metrics read its spacing only.
@@ -136,7 +123,7 @@ def run_drop(cells: int, out: Path) -> dict:
     started = time.monotonic()
     app.solve()
     seconds = time.monotonic() - started
-    times, frames = drop_frames(app.output_files)
+    times, frames, _ = pysph_frames(app.output_files)
     scene = load_scene(REPO_ROOT / "scenes/elliptical_drop.toml", flags())
     metrics = drop_metrics(scene, {"time": float(times[-1])}, frames[[0, -1]])
     return {"seconds": seconds, "n": int(frames.shape[1]), "last_t": float(times[-1]), **metrics}
