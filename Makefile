@@ -34,6 +34,7 @@ VENV := .venv
 VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
 ACCURACY ?= quick
+PYSPH ?= auto
 PEERS ?= quick
 PEERS_FLAGS ?=
 
@@ -181,10 +182,13 @@ bench: system $(VENV_STAMP) all bin/sph-bench
 # What accuracy costs in time: every case and knob to its physical time, a
 # study folder results/accuracy-<UTC time>/ (ACCURACY=quick, about 7
 # minutes here, or ACCURACY=full, about an hour), then the report and README's
-# accuracy summary redrawn from the newest studies.
+# accuracy summary redrawn from the newest studies. Where `make peers` has
+# installed PySPH, its own dam break and drop run beside them (PYSPH=auto; the
+# quick preset's about 3 more minutes, the full one's about 15); PYSPH=no
+# leaves them out, PYSPH=yes fails without PySPH.
 accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg
-	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY)
+	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY) --pysph $(PYSPH)
 	$(VENV)/bin/python -m harness report --readme README.md
 
 # sphbench's wcsph dam break beside PySPH's dam_break_2d example (docs/peers.md):

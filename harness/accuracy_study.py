@@ -9,11 +9,21 @@ row with its status, never a crash of the study. The cases, their
 resolutions, knobs and metrics are data in harness/cases.py; this module only
 plans and runs them. Repetitions measure time: the errors are deterministic,
 and the report checks that every repetition gave the same.
+
+A case's peers (PySPH 1.0b2's own applications, harness/cases.py PeerSeries) run
+after every repetition of sphbench, once per resolution, when the interpreter
+imports PySPH (`make peers`): tools/pysph_accuracy.py runs the application, one
+thread, and measures its frames with the case's metrics, the same code; its row
+has code `pysph` and the time PySPH's solve took. Without PySPH the study runs
+sphbench alone and says so in one line.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -26,11 +36,12 @@ import pandas as pd
 from tqdm import tqdm
 
 from harness.build import REPO_ROOT
-from harness.cases import BASE, CASE_NAMES, CASES, AccuracyCase, case_named, metric_columns
+from harness.cases import BASE, CASE_NAMES, CASES, SPHBENCH, AccuracyCase, PeerSeries, case_named, metric_columns
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
 from harness.files import write_atomically, write_text_atomically
 from harness.particles import load_particles
+from harness.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
 from harness.points import flatten_result
 from harness.provenance import utc_now
 from harness.runner import run_plan
@@ -38,7 +49,9 @@ from harness.scene import Scene, load_scene
 from harness.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, StudyWriter, check_study_output
 
-ACCURACY_COLUMNS = (*RUN_COLUMNS, "case", "knob", "value", "variant_knob", "sort_every", "time_to_solution",
+PYSPH_TOOL = REPO_ROOT / "tools" / "pysph_accuracy.py"
+PYSPH_MODES = ("auto", "yes", "no")
+ACCURACY_COLUMNS = (*RUN_COLUMNS, "code", "case", "knob", "value", "variant_knob", "sort_every", "time_to_solution",
                     *metric_columns())
 
 
@@ -54,6 +67,17 @@ class Configuration:
     variant: str = "symmetric"
     options: dict[str, Any] = field(default_factory=dict)
     picture: str | None = None  # keep frames under this name for the report's pictures (first repetition)
+
+
+@dataclass(frozen=True)
+class PeerRun:
+    """A peer's application at one resolution: `cells` across its sphbench series' first
+    region, and that series' h there."""
+
+    case: str
+    peer: PeerSeries
+    cells: int
+    h: float
 
 
 @dataclass(frozen=True)
@@ -81,11 +105,13 @@ class AccuracyConfig:
     repetitions: int | None = None
     name: str = "accuracy"
     timeout: float = 3600.0
+    pysph: str = "auto"  # PYSPH_MODES: run the peers when `python` imports PySPH, always (else fail), never
+    python: Path = DEFAULT_PYTHON
     repo_root: Path = REPO_ROOT
 
     def settings(self) -> dict[str, Any]:
         return {"preset": self.preset, "cases": list(self.cases), "repetitions": self.repetitions,
-                "name": self.name, "timeout": self.timeout}
+                "name": self.name, "timeout": self.timeout, "pysph": self.pysph}
 
 
 def plan_case(case: AccuracyCase, preset: str, load: Callable[[str], Scene]) -> list[Configuration]:
@@ -110,6 +136,16 @@ def plan_case(case: AccuracyCase, preset: str, load: Callable[[str], Scene]) -> 
     return configurations
 
 
+def plan_peers(case: AccuracyCase, preset: str, load: Callable[[str], Scene]) -> list[PeerRun]:
+    """A case's peer runs: each peer at every resolution of its sphbench series."""
+    runs = []
+    for peer in case.peers:
+        series = case.series[peer.series]
+        scene = load(series.scene)
+        runs += [PeerRun(case.name, peer, cells, series.h(scene, cells)) for cells in series.cells[preset]]
+    return runs
+
+
 def plan_configurations(driver: Driver, preset: str, cases: tuple[str, ...],
                         scenes_dir: Path = REPO_ROOT / "scenes") -> list[Configuration]:
     """Every configuration of the preset, case by case."""
@@ -117,6 +153,30 @@ def plan_configurations(driver: Driver, preset: str, cases: tuple[str, ...],
         return load_scene(scenes_dir / f"{name}.toml", driver.flags)
 
     return [configuration for case in CASES if case.name in cases for configuration in plan_case(case, preset, load)]
+
+
+def plan_peer_runs(driver: Driver, preset: str, cases: tuple[str, ...],
+                   scenes_dir: Path = REPO_ROOT / "scenes") -> list[PeerRun]:
+    """Every peer run of the preset, case by case."""
+    def load(name: str) -> Scene:
+        return load_scene(scenes_dir / f"{name}.toml", driver.flags)
+
+    return [run for case in CASES if case.name in cases for run in plan_peers(case, preset, load)]
+
+
+def pysph_version(config: AccuracyConfig) -> str | None:
+    """PySPH's version when the study runs its peers, else None (having said why, in auto)."""
+    if config.pysph not in PYSPH_MODES:
+        raise HarnessInputError(f"--pysph must be one of {', '.join(PYSPH_MODES)}, got {config.pysph!r}")
+    if config.pysph == "no" or not any(case.peers for case in CASES if case.name in config.cases):
+        return None
+    try:
+        return check_pysph(config.python)
+    except PeersUnavailable as exc:
+        if config.pysph == "yes":
+            raise
+        print(f"note: {exc}; the accuracy study runs sphbench alone", file=sys.stderr)
+        return None
 
 
 def run_accuracy_study(config: AccuracyConfig, progress: bool = True) -> tuple[Path, pd.DataFrame, bool]:
@@ -133,22 +193,33 @@ def run_accuracy_study(config: AccuracyConfig, progress: bool = True) -> tuple[P
     check_study_output(config.name, config.results_dir)
     drivers = {precision: Driver.load(binary) for precision, binary in config.binaries.items()}
     configurations = plan_configurations(drivers["float"], config.preset, config.cases)
+    version = pysph_version(config)
+    peer_runs = plan_peer_runs(drivers["float"], config.preset, config.cases) if version else []
     warn_few_repetitions(repetitions)
-    plan = [(repetition, item) for repetition in range(repetitions) for item in configurations]
+    plan: list[tuple[int, Configuration | PeerRun]] = [
+        *((repetition, item) for repetition in range(repetitions) for item in configurations),
+        *((0, run) for run in peer_runs)]
     writer = StudyWriter(config.results_dir, config.name, "accuracy",
-                         {**config.settings(), "repetitions": repetitions, "configurations": len(configurations)},
+                         {**config.settings(), "repetitions": repetitions, "configurations": len(configurations),
+                          "peer_runs": len(peer_runs), "pysph_version": version},
                          config.repo_root, ACCURACY_COLUMNS)
 
     pictures = writer.folder / "frames"
 
-    def run_one(item: tuple[int, Configuration], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
-        repetition, configuration = item
-        keep = pictures if repetition == 0 and configuration.picture else None
-        return run_configuration(configuration, drivers[configuration.precision], repetition, config, bar, keep)
+    def run_one(item: tuple[int, Configuration | PeerRun], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
+        repetition, planned = item
+        if isinstance(planned, PeerRun):
+            return run_peer(planned, config, bar), None
+        keep = pictures if repetition == 0 and planned.picture else None
+        return run_configuration(planned, drivers[planned.precision], repetition, config, bar, keep)
 
-    rows, interrupted = run_plan(writer, plan, run_one,
-                                 lambda item: dict(case=item[1].case, knob=item[1].knob, value=item[1].value,
-                                                   rep=item[0]), progress)
+    def label(item: tuple[int, Configuration | PeerRun]) -> dict[str, Any]:
+        repetition, planned = item
+        if isinstance(planned, PeerRun):
+            return dict(case=planned.case, code=planned.peer.code, cells=planned.cells)
+        return dict(case=planned.case, knob=planned.knob, value=planned.value, rep=repetition)
+
+    rows, interrupted = run_plan(writer, plan, run_one, label, progress)
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 
@@ -180,13 +251,49 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
             result, errors = exc.result, {}
     wall = time.monotonic() - started
     row = flatten_result(result)
-    row.update(study=config.name, scene=scene.name, case=configuration.case, knob=configuration.knob,
+    row.update(study=config.name, code=SPHBENCH, scene=scene.name, case=configuration.case, knob=configuration.knob,
                value=configuration.value, variant_knob=configuration.variant,
                sort_every=configuration.options.get("sort_every"), repetition=repetition, threads=1,
                h=scene.params["h"], time_to_solution=result.get("seconds"), wall_seconds=wall,
                seconds_per_step=result["seconds"] / result["steps"] if result.get("steps") else float("nan"),
                date=utc_now().isoformat(timespec="seconds"), **errors)
     return row, result.get("build")
+
+
+def pysph_command(config: AccuracyConfig, run: PeerRun, out: Path) -> list[str]:
+    return [str(config.python), str(PYSPH_TOOL), "--case", run.peer.application, "--cells", str(run.cells),
+            "--out", str(out)]
+
+
+def run_peer(run: PeerRun, config: AccuracyConfig, bar: tqdm | None = None) -> dict[str, Any]:
+    """One run of a peer's application (a fresh process, one thread) and its row: the case's
+    metrics on its frames, its solve's seconds as the time to solution. A run that fails
+    or times out is a row with its status and the reason, and a warning line."""
+    row: dict[str, Any] = dict(study=config.name, code=run.peer.code, scheme=run.peer.code, case=run.case,
+                               scene=run.peer.application, knob="h", value=f"{run.h:g}", h=run.h, repetition=0,
+                               threads=1, precision="double", date=utc_now().isoformat(timespec="seconds"))
+    started = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="sphbench-pysph-accuracy-") as folder:
+        command = pysph_command(config, run, Path(folder) / "out")
+        try:
+            done = subprocess.run(command, capture_output=True, text=True, timeout=config.timeout, check=False,
+                                  env={**os.environ, **openmp_environment(1)})
+        except subprocess.TimeoutExpired:
+            done = None
+    row["wall_seconds"] = time.monotonic() - started
+    lines = [] if done is None else [line for line in done.stdout.splitlines() if line.startswith("{")]
+    if done is None or done.returncode != 0 or not lines:
+        reason = (f"timed out after {config.timeout:g} s" if done is None else
+                  next((line.strip() for line in reversed(done.stderr.splitlines()) if line.strip()),
+                       f"exit {done.returncode}, no result line"))
+        (bar.write if bar else print)(f"warning: {run.case} {run.peer.code} cells={run.cells}: {reason}")
+        return {**row, "status": "timeout" if done is None else "failed", "skip_reason": reason}
+    measured = json.loads(lines[-1])
+    steps, n, seconds = int(measured["steps"]), int(measured["n"]), float(measured["seconds"])
+    metrics = {column: measured[column] for column in case_named(run.case).columns if column in measured}
+    return {**row, **metrics, "status": measured.get("status", "ok"), "n": n, "steps": steps, "seconds": seconds,
+            "time_to_solution": seconds, "seconds_per_step": seconds / steps if steps else float("nan"),
+            "ns_per_particle_step": 1e9 * seconds / (steps * n) if steps and n else float("nan")}
 
 
 def keep_pictures(stem: Path, frames: np.ndarray, meta: dict[str, Any]) -> None:

@@ -6,14 +6,14 @@ rendering is harness/report.py and harness/plot.py."""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from harness.accuracy import pareto_front
-from harness.cases import CASES, ENERGY_GAIN, case_named
+from harness.cases import CASES, ENERGY_GAIN, SPHBENCH, case_named
 from harness.fit import (DEFAULT_MIN_N, AmdahlFit, FitError, SlopeFit, amdahl_fit, fit_variants, karp_flatt,
                          loglog_slope, order_fit, richardson_order)
 from harness.roofline import MACHINE_KERNELS
@@ -187,22 +187,27 @@ REPEAT_TOLERANCE = 1e-12
 
 @dataclass(frozen=True)
 class AccuracyReport:
-    """summary: per configuration (case, scheme, knob, value) the median time to solution with
-    its interval, the errors of its case (one value: the first repetition's; `repeats` says
+    """summary: per configuration (case, code, scheme, knob, value) the median time to solution
+    with its interval, the errors of its case (one value: the first repetition's; `repeats` says
     whether every repetition gave it), `error` the main one's magnitude, n, status and whether
     it is on its case's Pareto front over time and all its errors. convergence: per (case,
     scheme, measure) along h the least-squares order over one error per resolution with its
     t-interval from 4 resolutions on, and for a case's quantities the self-convergence (against
     the finest run) with Richardson's order from the three finest. halving: the factor in time
     to solution that halves an error along h, only where its order's interval excludes 0.
-    cheapest: per case and error level the cheapest configuration under it (main error).
-    no_effect: the knobs that must not change the error, against their base."""
+    cheapest: per case, error level and code the cheapest configuration under it (main error).
+    no_effect: the knobs that must not change the error, against their base. codes: where a
+    case has a peer's rows, per error of the case and level each code's cheapest configuration
+    under it on that error (every error beside it) and which code is cheaper, by how much.
+    equal: the runs along h of every code at the h where a peer ran (the same spacing)."""
 
     summary: pd.DataFrame
     convergence: pd.DataFrame
     halving: pd.DataFrame
     cheapest: pd.DataFrame
     no_effect: pd.DataFrame
+    codes: pd.DataFrame = field(default_factory=pd.DataFrame)
+    equal: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
 def _numbers(rows: pd.DataFrame, column: str) -> np.ndarray:
@@ -222,7 +227,8 @@ def _repeats(rows: pd.DataFrame, columns: tuple[str, ...]) -> bool:
 
 def _configuration_summary(runs: pd.DataFrame) -> pd.DataFrame:
     records = []
-    for (name, scheme, knob, value), rows in runs.groupby(["case", "scheme", "knob", "value"], sort=False):
+    for (name, code, scheme, knob, value), rows in runs.groupby(["case", "code", "scheme", "knob", "value"],
+                                                                sort=False):
         case = case_named(str(name))
         ok = rows[rows["status"] == "ok"].sort_values("repetition") if "repetition" in rows else rows[
             rows["status"] == "ok"]
@@ -231,7 +237,8 @@ def _configuration_summary(runs: pd.DataFrame) -> pd.DataFrame:
         # The energy ratio, where a case records one, is the blow-up check of every configuration.
         measured = (*case.errors, *case.side, *case.floors.values(), *(("energy_ratio",) if "energy_ratio" in rows else ()))
         record: dict[str, Any] = dict(
-            case=name, scheme=scheme, knob=knob, value=str(value), h=float(rows["h"].iloc[0]), n=int(rows["n"].iloc[0]),
+            case=name, code=code, scheme=scheme, knob=knob, value=str(value), h=float(rows["h"].iloc[0]),
+            n=int(rows["n"].iloc[0]) if np.isfinite(rows["n"].iloc[0]) else 0,
             runs=len(rows), status="ok" if len(ok) == len(rows) else ",".join(sorted(set(rows["status"]) - {"ok"})),
             time=interval.median if interval else float("nan"), low=interval.low if interval else float("nan"),
             high=interval.high if interval else float("nan"), noisy=interval.noisy if interval else True,
@@ -307,10 +314,54 @@ def _orders(along_h: pd.DataFrame, runs: pd.DataFrame) -> tuple[list[dict[str, A
     return convergence, halving
 
 
+def _cheapest(rows: pd.DataFrame, column: str, level: float) -> pd.Series | None:
+    under = rows[np.abs(rows[column]) <= level]
+    return under.loc[under["time"].idxmin()] if not under.empty else None
+
+
+def _configuration(row: pd.Series | None) -> str:
+    return f"{row['scheme']} {row['knob']}={row['value']}" if row is not None else "none"
+
+
+def code_comparison(summary: pd.DataFrame) -> tuple[list[dict[str, Any]], pd.DataFrame]:
+    """Per case with a peer's rows: per error and level each code's cheapest configuration
+    under it and the cheaper code (`ratio`: the other's time over its); and the runs of
+    every code along h at the h the peers ran."""
+    versus, equal = [], []
+    ok = summary[summary["status"] == "ok"]
+    for case in CASES:
+        rows = ok[ok["case"] == case.name]
+        codes = list(dict.fromkeys(rows["code"]))
+        if len(codes) < 2:
+            continue
+        peer_h = summary[(summary["case"] == case.name) & (summary["code"] != SPHBENCH)]["h"].to_numpy()
+        along = summary[(summary["case"] == case.name) & (summary["knob"] == "h")]
+        equal.append(along[np.isclose(along["h"].to_numpy()[:, None], peer_h[None, :], rtol=1e-9).any(axis=1)])
+        for column in case.errors:
+            for level in case.levels:
+                best = {code: _cheapest(rows[rows["code"] == code], column, level) for code in codes}
+                met = sorted((row["time"], code) for code, row in best.items() if row is not None)
+                record: dict[str, Any] = dict(case=case.name, error=column, error_at_most=level,
+                                              cheaper=met[0][1] if met else "neither",
+                                              ratio=met[1][0] / met[0][0] if len(met) > 1 else float("nan"))
+                for code, row in best.items():
+                    record[f"{code}_configuration"] = _configuration(row)
+                    record[f"{code}_seconds"] = row["time"] if row is not None else float("nan")
+                    for other in case.errors:
+                        record[f"{code}_{other}"] = abs(row[other]) if row is not None else float("nan")
+                versus.append(record)
+    frame = pd.concat(equal, ignore_index=True).sort_values(["case", "h", "code"], ascending=[True, False, True]) \
+        if equal else pd.DataFrame()
+    return versus, frame
+
+
 def accuracy_report(study: Study) -> AccuracyReport:
     runs = study.runs.copy()
     if runs.empty:
         raise StudyError(f"{study.folder}: no runs to report")
+    if "code" not in runs:
+        runs["code"] = SPHBENCH  # a study from before the peers ran in it: sphbench's rows only
+    runs["code"] = runs["code"].fillna(SPHBENCH).astype(str)
     unknown = sorted(set(runs["case"].astype(str)) - set(case.name for case in CASES))
     if unknown:
         raise StudyError(f"{study.folder}: cases {', '.join(unknown)} are not this sphbench's "
@@ -329,15 +380,14 @@ def accuracy_report(study: Study) -> AccuracyReport:
         if rows.empty:
             continue
         for level in case.levels:
-            under = rows[rows["error"] <= level]
-            best = under.loc[under["time"].idxmin()] if not under.empty else None
-            cheapest.append(dict(case=case.name, error=case.errors[0], error_at_most=level,
-                                 configuration=f"{best['scheme']} {best['knob']}={best['value']}"
-                                 if best is not None else "none",
-                                 time=best["time"] if best is not None else float("nan"),
-                                 # Every error of the case, so that one met by dissipation shows the other.
-                                 **{column: abs(best[column]) if best is not None else float("nan")
-                                    for column in case.errors}))
+            for code, coded in rows.groupby("code", sort=False):
+                best = _cheapest(coded, case.errors[0], level)
+                cheapest.append(dict(case=case.name, code=code, error=case.errors[0], error_at_most=level,
+                                     configuration=_configuration(best),
+                                     time=best["time"] if best is not None else float("nan"),
+                                     # Every error of the case, so that one met by dissipation shows the other.
+                                     **{column: abs(best[column]) if best is not None else float("nan")
+                                        for column in case.errors}))
     no_effect = []
     for _, row in summary[summary["knob"].isin(NO_EFFECT_KNOBS)].iterrows():
         base = summary[(summary["case"] == row["case"]) & (summary["scheme"] == row["scheme"]) &
@@ -346,5 +396,6 @@ def accuracy_report(study: Study) -> AccuracyReport:
             no_effect.append(dict(case=row["case"], scheme=row["scheme"], knob=row["knob"], value=row["value"],
                                   error=row["error"], base_error=float(base["error"].iloc[0]),
                                   difference=abs(row["error"] - float(base["error"].iloc[0]))))
+    versus, equal = code_comparison(summary)
     return AccuracyReport(summary, pd.DataFrame(convergence), pd.DataFrame(halving), pd.DataFrame(cheapest),
-                          pd.DataFrame(no_effect))
+                          pd.DataFrame(no_effect), pd.DataFrame(versus), equal)

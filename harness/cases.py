@@ -41,6 +41,8 @@ TANK_END = 3.0
 TANK_WINDOW = 1 / 3
 # The drop's frames for its distance from the exact map: the start, and then FRAMES more.
 SYMMETRIC = "symmetric"
+# The code of the study's own rows; a peer's rows name theirs (PeerSeries.code).
+SPHBENCH = "sphbench"
 ENERGY_GAIN = 1.05
 
 
@@ -83,6 +85,19 @@ class Variation:
     options: Mapping[str, Any] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class PeerSeries:
+    """Another code's own application on a case, its scheme untouched (docs/accuracy.md,
+    "PySPH on the same problems"): `code` names it in the rows, `application` is its
+    --case in tools/pysph_accuracy.py; it runs at every resolution of the sphbench series
+    `series`, at the same spacing, and its rows take that series' h, so that the report
+    pairs them. It runs once per resolution: its time is one measurement."""
+
+    code: str
+    application: str
+    series: int
+
+
 Metrics = Callable[[Scene, dict[str, Any], np.ndarray], dict[str, Any]]
 Picture = Callable[[Scene, dict[str, Any], np.ndarray], tuple[np.ndarray, dict[str, Any]]]
 
@@ -110,6 +125,7 @@ class AccuracyCase:
     quantities: tuple[str, ...] = ()
     side: tuple[str, ...] = ()
     picture: Picture | None = None
+    peers: tuple[PeerSeries, ...] = ()
 
 
 # The variations' base: each series' second resolution.
@@ -300,7 +316,8 @@ CASES: tuple[AccuracyCase, ...] = (
                  "height_at_experiment", "column_width", "column_height", "energy_ratio"),
         errors=("front_rms", "height_rms"), levels=(0.15, 0.1, 0.06),
         quantities=("front_at_experiment", "height_at_experiment"),
-        side=("front_bias", "height_bias", "column_width", "energy_ratio"), picture=dam_break_picture),
+        side=("front_bias", "height_bias", "column_width", "energy_ratio"), picture=dam_break_picture,
+        peers=(PeerSeries("pysph", "dam_break", series=1),)),
     AccuracyCase(
         name="still_tank",
         description="pressure against rho0 g (H - y) over rho0 g H, deeper than h below the surface, in the "
@@ -330,7 +347,8 @@ CASES: tuple[AccuracyCase, ...] = (
         # across it; h/dx 4 keeps it within 2%).
         errors=("minor_error", "major_error"), levels=(0.12, 0.02),
         floors={"major_error": "major_floor", "minor_error": "minor_floor", "area_error": "area_floor"},
-        quantities=("axes",), side=("area_error", "map_rms", "minor_floor", "major_floor"), picture=drop_picture),
+        quantities=("axes",), side=("area_error", "map_rms", "minor_floor", "major_floor"), picture=drop_picture,
+        peers=(PeerSeries("pysph", "elliptical_drop", series=0),)),
     AccuracyCase(
         name="energy",
         description="relative drift of kinetic + elastic energy per unit time of the drop with pressure only "

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from harness.accuracy_study import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
+from harness.accuracy_study import ACCURACY_PRESETS, PYSPH_MODES, AccuracyConfig, run_accuracy_study
 from harness.cases import CASE_NAMES as ACCURACY_CASES
 from harness.cases import CASES as ACCURACY_CASE_LIST
 from harness.analysis import ThreadReport, bench_report, effect_report, thread_report
@@ -147,6 +147,11 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy.add_argument("--cases", type=_names, default=ACCURACY_CASES,
                           help=f"comma list of cases (default: all of {', '.join(ACCURACY_CASES)})")
     accuracy.add_argument("--repetitions", type=int, help="fresh processes per configuration (default: the preset's)")
+    accuracy.add_argument("--pysph", choices=PYSPH_MODES, default="auto",
+                          help="run PySPH's own applications beside the cases that have them: auto (when --python "
+                          "imports PySPH, `make peers`), yes (fail without it), no (default: auto)")
+    accuracy.add_argument("--python", type=Path, default=DEFAULT_PYTHON,
+                          help="interpreter that imports PySPH (default: .venv/bin/python)")
     _add_study_output_options(accuracy, "accuracy")
     accuracy.set_defaults(handler=_accuracy_command)
 
@@ -388,12 +393,14 @@ def _effects_command(args: argparse.Namespace) -> int:
 def _accuracy_command(args: argparse.Namespace) -> int:
     check_timeout(args.timeout)
     config = AccuracyConfig(binaries=ensure_built(REPO_ROOT), results_dir=args.results_dir, preset=args.preset,
-                            cases=args.cases, repetitions=args.repetitions, name=args.name, timeout=args.timeout)
+                            cases=args.cases, repetitions=args.repetitions, name=args.name, timeout=args.timeout,
+                            pysph=args.pysph, python=args.python)
     folder, rows, interrupted = run_accuracy_study(config, progress=not args.no_progress)
     errors = dict.fromkeys(column for case in ACCURACY_CASE_LIST for column in case.errors)
-    columns = [c for c in ("case", "knob", "value", "scheme", "n", "status", "time_to_solution", *errors) if c in rows]
+    columns = [c for c in ("case", "code", "knob", "value", "scheme", "n", "status", "time_to_solution", *errors)
+               if c in rows]
     if not rows.empty:
-        print(rows[columns].groupby(["case", "knob", "value", "scheme"], sort=False).median(numeric_only=True)
+        print(rows[columns].groupby(["case", "code", "knob", "value", "scheme"], sort=False).median(numeric_only=True)
               .to_string(float_format=lambda value: f"{value:.4g}"))
     print(f"wrote {folder}/runs.csv and meta.json")
     return _fail("interrupted", FAILED_EXIT) if interrupted else 0

@@ -189,12 +189,13 @@ def plot_effects(summary: pd.DataFrame, path: Path) -> None:
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
 
 
-SCHEME_MARKERS = {"reference": "o", "wcsph": "s"}
+# sphbench's schemes, and PySPH's own applications (its rows' scheme is the code's name).
+SCHEME_MARKERS = {"reference": "o", "wcsph": "s", "pysph": "D"}
 
 
 def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Path) -> None:
     """Per (case, error) panel, the error's magnitude against time to solution (log-log): a
-    marker per scheme, a colour per knob, blow-ups drawn as crosses at the top, the case's
+    marker per scheme (PySPH's its own), a colour per code and knob, blow-ups drawn as crosses at the top, the case's
     Pareto front (over time and all its errors) ringed."""
     columns = min(max(len(panels), 1), 4)
     rows_of_panels = -(-max(len(panels), 1) // columns)
@@ -203,14 +204,17 @@ def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Pa
     axes_list = list(figure.subplots(rows_of_panels, columns, squeeze=False).ravel())
     for unused in axes_list[len(panels):]:
         unused.set_visible(False)
-    knobs = list(dict.fromkeys(summary["knob"])) if not summary.empty else []
+    # A colour per code and knob: a peer's runs along h stand apart from sphbench's.
+    codes = summary["code"] if "code" in summary else pd.Series("", index=summary.index)
+    knobs = list(dict.fromkeys(zip(codes, summary["knob"]))) if not summary.empty else []
     colours = {knob: f"C{index % 10}" for index, knob in enumerate(knobs)}
     for axes, (case, column) in zip(axes_list, panels):
-        rows = summary[summary["case"] == case].assign(magnitude=lambda frame: frame[column].abs())
+        rows = summary[summary["case"] == case].assign(magnitude=lambda frame: frame[column].abs(),
+                                                       code=codes)
         ok = rows[(rows["status"] == "ok") & (rows["magnitude"] > 0)]
-        for (scheme, knob), group in ok.groupby(["scheme", "knob"], sort=False):
+        for (code, scheme, knob), group in ok.groupby(["code", "scheme", "knob"], sort=False):
             axes.scatter(group["time"], group["magnitude"], marker=SCHEME_MARKERS.get(scheme, "^"),
-                         color=colours[knob], s=30, label=f"{scheme}: {knob}")
+                         color=colours[(code, knob)], s=30, label=f"{scheme}: {knob}")
         front = ok[ok["pareto"]]
         if not front.empty:
             axes.scatter(front["time"], front["magnitude"], s=110, facecolors="none", edgecolors="black",

@@ -438,6 +438,32 @@ def _richardson(measure: str, order: float) -> str:
     return f"{order:.2f}" if np.isfinite(order) else "none (no positive order fits the three finest)"
 
 
+def _codes_section(case: AccuracyCase, result: AccuracyReport) -> list[str]:
+    """The case against its peers: both codes at the same spacing, and per error and level
+    which code reaches it in less time."""
+    equal = result.equal[result.equal["case"] == case.name] if not result.equal.empty else pd.DataFrame()
+    versus = result.codes[result.codes["case"] == case.name] if not result.codes.empty else pd.DataFrame()
+    if equal.empty and versus.empty:
+        return []
+    peers = sorted({peer.code for peer in case.peers})
+    lines = [f"\n#### Against {', '.join(peers)} (its own application, its scheme untouched, one thread; one run "
+             "per resolution, its time the solve's, set-up and compilation left out; the same metrics, the same "
+             "code: docs/accuracy.md)\n"]
+    if not equal.empty:
+        shown = [column for column in dict.fromkeys((*case.errors, *case.side)) if column in equal]
+        lines += ["At the same spacing (h is sphbench's at that spacing):\n",
+                  _table(equal[["h", "code", "scheme", "n", "status", "time", *shown]]
+                         .rename(columns={"time": "seconds"}))]
+    if not versus.empty:
+        codes = list(dict.fromkeys(result.summary[result.summary["case"] == case.name]["code"]))
+        columns = ["error", "error_at_most", *(f"{code}_{what}" for code in codes for what in ("configuration", "seconds")),
+                   "cheaper", "ratio"]
+        lines += ["\nWhich code is cheaper, per error and level: each code's cheapest configuration with that error "
+                  "at most the level (any knob; `ratio`: the other code's seconds over the cheaper's):\n",
+                  _table(versus[columns])]
+    return lines
+
+
 def _case_section(case: AccuracyCase, summary: pd.DataFrame, result: AccuracyReport) -> list[str]:
     rows = summary[summary["case"] == case.name]
     lines = [f"\n### {case.name}\n", f"Error: {case.description}.\n"]
@@ -466,9 +492,10 @@ def _case_section(case: AccuracyCase, summary: pd.DataFrame, result: AccuracyRep
                       _table(halving[["scheme", "measure", "halving_factor", "low", "high"]])]
     cheapest = result.cheapest[result.cheapest["case"] == case.name] if not result.cheapest.empty else None
     if cheapest is not None and not cheapest.empty:
-        lines += [f"\nThe cheapest configuration with {case.errors[0]} at most a level (every error of the case "
-                  "beside it):\n", _table(cheapest[["error_at_most", "configuration", "time", *case.errors]]
-                                           .rename(columns={"time": "seconds"}))]
+        lines += [f"\nThe cheapest configuration of each code with {case.errors[0]} at most a level (every error "
+                  "of the case beside it):\n", _table(cheapest[["error_at_most", "code", "configuration", "time",
+                                                                *case.errors]].rename(columns={"time": "seconds"}))]
+    lines += _codes_section(case, result)
     front = rows[rows["pareto"]].sort_values("time")
     if not front.empty:
         lines += [f"\nPareto front over time and {', '.join(case.errors)} (no other configuration is no worse in "
@@ -561,6 +588,14 @@ def accuracy_summary(study: Study, result: AccuracyReport) -> str:
                     + (f" [{row['low']:.3g}, {row['high']:.3g}]" if np.isfinite(row["low"]) else "")
                     for _, row in halving.iterrows())
             lines.append(text)
+        versus = result.codes[result.codes["case"] == case.name] if not result.codes.empty else pd.DataFrame()
+        if not versus.empty:
+            lines.append(f"  - {case.name}, the code that reaches each error level in less time, and how many "
+                         "times faster than the other's cheapest configuration there: " + "; ".join(
+                             f"{row['error']} <= {row['error_at_most']:g}: {row['cheaper']}"
+                             + (f" {row['ratio']:.3g}x" if np.isfinite(row["ratio"]) else
+                                "" if row["cheaper"] == "neither" else " (the only one)")
+                             for _, row in versus.iterrows()))
     return "\n".join(lines)
 
 

@@ -175,3 +175,37 @@ def unstable_scene(tmp_path: Path) -> Path:
     path = tmp_path / "unstable.toml"
     path.write_text(UNSTABLE_SCENE)
     return path
+
+
+FAKE_PYSPH_TOOL = '''
+import json, sys
+args = dict(zip(sys.argv[2::2], sys.argv[3::2]))
+if {fail!r}:
+    sys.exit("pysph: something went wrong")
+cells = int(args["--cells"])
+print("PySPH's own chatter")
+print(json.dumps({{"code": "pysph", "case": args["--case"], "cells": cells, "seconds": cells / 10,
+                  "steps": 10 * cells, "n": cells * cells, "status": "ok",
+                  "minor_error": 1 / cells, "major_error": -0.2 / cells, "area_error": 0.5 / cells,
+                  "major_floor": 0.001, "minor_floor": -0.001, "area_floor": 0.0, "map_rms": 0.5 / cells,
+                  "axes": json.dumps([0.5 + 1 / cells, 1.9 - 1 / cells])}}))
+'''
+
+
+@pytest.fixture
+def fake_pysph(tmp_path: Path) -> Callable[..., Path]:
+    """fake_pysph(fail=False): an interpreter that says it imports PySPH 1.0b2 and answers
+    tools/pysph_accuracy.py with a JSON line of known drop metrics (minor error 1/cells,
+    seconds cells/10), or fails with one line on stderr."""
+
+    def make(fail: bool = False) -> Path:
+        folder = tmp_path / ("fake-pysph-failing" if fail else "fake-pysph")
+        folder.mkdir(exist_ok=True)
+        tool, python = folder / "tool.py", folder / "python"
+        tool.write_text(FAKE_PYSPH_TOOL.format(fail=fail))
+        python.write_text(f'#!/bin/sh\nif [ "$1" = "-c" ]; then echo 1.0b2; exit 0; fi\n'
+                          f'exec {sys.executable} {tool} "$@"\n')
+        python.chmod(0o755)
+        return python
+
+    return make

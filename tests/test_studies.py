@@ -404,17 +404,26 @@ def test_effect_sweep_bad_input_is_one_line(tmp_path: Path, harness, one_error_l
     assert not any(tmp_path.iterdir()), "nothing half-written"
 
 
-def test_accuracy_study_end_to_end(tmp_path: Path, harness) -> None:
-    """A small accuracy study: a row per configuration with its errors and time to solution."""
+def test_accuracy_study_end_to_end(tmp_path: Path, harness, fake_pysph) -> None:
+    """A small accuracy study: a row per configuration with its errors and time to solution,
+    and PySPH's rows (a stand-in interpreter, tests/conftest.py) at the drop's resolutions."""
     results = tmp_path / "results"
     results.mkdir()
     done = harness("accuracy", "--cases", "elliptical_drop,energy", "--repetitions", "1", "--results-dir", results,
-                   "--no-progress", timeout=300)
+                   "--no-progress", "--pysph", "yes", "--python", fake_pysph(), timeout=300)
     assert done.returncode == 0, done.stderr
     folder = only_study(results)
     runs = pd.read_csv(folder / "runs.csv")
     assert set(runs["case"]) == {"elliptical_drop", "energy"} and (runs["status"] == "ok").all()
-    drop = runs[runs["case"] == "elliptical_drop"].sort_values("h")
+    peer = runs[runs["code"] == "pysph"].sort_values("h")
+    sphbench = runs[runs["code"] == "sphbench"]
+    assert set(peer["case"]) == {"elliptical_drop"} and len(peer) == 4 and (peer["scheme"] == "pysph").all()
+    assert sorted(peer["h"]) == sorted(sphbench.loc[(sphbench["case"] == "elliptical_drop")
+                                                    & (sphbench["knob"] == "h"), "h"])
+    # The stand-in's minor error is 1/cells and its time cells/10: h = 2.6 * 2 / cells.
+    assert peer["minor_error"].to_numpy() == pytest.approx(peer["h"].to_numpy() / 5.2)
+    assert peer["time_to_solution"].to_numpy() == pytest.approx(0.52 / peer["h"].to_numpy())
+    drop = sphbench[sphbench["case"] == "elliptical_drop"].sort_values("h")
     more_neighbours = drop[drop["knob"] == "spacing_factor"]
     drop = drop[drop["knob"] == "h"]
     assert len(drop) == 4 and len(more_neighbours) == 1
@@ -431,13 +440,14 @@ def test_accuracy_study_end_to_end(tmp_path: Path, harness) -> None:
     done = harness("report", "--results-dir", results, "--reports-dir", reports)
     assert done.returncode == 0, done.stderr
     assert json.loads((folder / "frames" / "elliptical_drop.json").read_text())["major"] == pytest.approx(1.9445, abs=1e-3)
-    base = runs[(runs["case"] == "elliptical_drop") & (runs["knob"] == "h")].sort_values("h").iloc[2]
+    base = drop[drop["knob"] == "h"].sort_values("h").iloc[2]
     assert np.load(folder / "frames" / "elliptical_drop.npy").shape == (1, base["n"])
     for name in ("accuracy.png", "convergence.png", "elliptical_drop.png"):
         assert (reports / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     text = (reports / "REPORT.md").read_text()
     for needle in ("## What accuracy costs", "### elliptical_drop", "Observed order in h", "Pareto front over time",
-                   "The cheapest configuration", "Each configuration ran once"):
+                   "The cheapest configuration", "Each configuration ran once", "#### Against pysph",
+                   "At the same spacing", "Which code is cheaper"):
         assert needle in text, needle
 
 

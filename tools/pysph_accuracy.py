@@ -1,7 +1,7 @@
 """PySPH 1.0b2's own applications on sphbench's accuracy problems, their frames
 converted to sphbench's particle records so that harness/cases.py's metrics measure
-both codes with the same code (issue 18, item 4; a first measurement, not yet part
-of the accuracy study):
+both codes with the same code. The accuracy study runs it for each case's PySPH
+series (harness/accuracy_study.py, run_peer); by hand:
 
 - `--case dam_break`: dam_break_2d on the square column (1 x 1 m in a 2 x 2 m tank,
   Froude-similar to sphbench's 0.5 in the unit box) to T = t sqrt(g / a) = 3;
@@ -27,7 +27,9 @@ dt, c0 = 10 sqrt(2 g 2) of the example's 2 m column); what changes:
 The drop runs unchanged but for its frames (the start and the end are all its
 metrics read). It prints one JSON line: the seconds PySPH's solve took (set-up
 and compilation not counted), one thread unless OMP_NUM_THREADS says otherwise,
-the fluid n, and the case's metrics of harness/cases.py on the converted frames.
+its steps, the fluid n, the status (`ok`, or `unstable` when the last frame holds a
+non-finite position) and the case's metrics of harness/cases.py on the converted
+frames.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ from harness.build import REPO_ROOT  # noqa: E402
 from harness.particles import particle_dtype  # noqa: E402
 from harness.scene import load_scene, with_params  # noqa: E402
 
-SIDE, TANK, G = 1.0, 2.0, 9.81
+SIDE, TANK, G = 1.0, 2.0, 9.81  # dam_break_2d's g
 SCALE = 0.5  # PySPH's metres into sphbench's unit box
 FRAMES = 60
 END_T = 3.0
@@ -108,9 +110,11 @@ def run_dam_break(cells: int, out: Path) -> dict:
     if not np.allclose(times, np.linspace(0.0, times[-1], len(times)), rtol=0, atol=1e-9):
         raise SystemExit(f"PySPH's frames are not evenly spaced: {times}")
     # The sphbench scene at the same spacing in the unit box: the metrics read its spacing only.
-    scene = with_params(load_scene(REPO_ROOT / "scenes/dam_break_wcsph.toml", flags()), h=2.6 * dx * SCALE)
+    scene = load_scene(REPO_ROOT / "scenes/dam_break_wcsph.toml", flags())
+    scene = with_params(scene, h=float(scene.params["spacing_factor"]) * dx * SCALE)
     metrics = dam_break_metrics(scene, {"time": float(times[-1]), "g": G, "mass": mass}, frames)
-    return {"seconds": seconds, "n": int(frames.shape[1]), "frames": int(len(frames)), **metrics}
+    return {"seconds": seconds, "steps": int(app.solver.count), "n": int(frames.shape[1]),
+            "status": _status(frames), **metrics}
 
 
 def run_drop(cells: int, out: Path) -> dict:
@@ -126,7 +130,12 @@ def run_drop(cells: int, out: Path) -> dict:
     times, frames, _ = pysph_frames(app.output_files)
     scene = load_scene(REPO_ROOT / "scenes/elliptical_drop.toml", flags())
     metrics = drop_metrics(scene, {"time": float(times[-1])}, frames[[0, -1]])
-    return {"seconds": seconds, "n": int(frames.shape[1]), "last_t": float(times[-1]), **metrics}
+    return {"seconds": seconds, "steps": int(app.solver.count), "n": int(frames.shape[1]), "last_t": float(times[-1]),
+            "status": _status(frames), **metrics}
+
+
+def _status(frames: np.ndarray) -> str:
+    return "ok" if np.isfinite(frames[-1]["x"]).all() and np.isfinite(frames[-1]["y"]).all() else "unstable"
 
 
 def flags():
@@ -146,9 +155,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--out", type=Path, required=True, help="PySPH's output folder")
     args = parser.parse_args(argv)
     measured = (run_dam_break if args.case == "dam_break" else run_drop)(args.cells, args.out)
-    print(json.dumps({"code": "pysph", "case": args.case, "cells": args.cells,
-                      **{key: value for key, value in measured.items()
-                         if not key.endswith("_experiment") and key != "axes"}}))
+    print(json.dumps({"code": "pysph", "case": args.case, "cells": args.cells, **measured}))
     return 0
 
 
