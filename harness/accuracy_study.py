@@ -72,10 +72,11 @@ class Configuration:
 @dataclass(frozen=True)
 class PeerRun:
     """A peer's application at one resolution: `cells` across its sphbench series' first
-    region, and that series' h there."""
+    region, that series' scene (the problem both codes solve) and its h there."""
 
     case: str
     peer: PeerSeries
+    scene: str
     cells: int
     h: float
 
@@ -142,7 +143,7 @@ def plan_peers(case: AccuracyCase, preset: str, load: Callable[[str], Scene]) ->
     for peer in case.peers:
         series = case.series[peer.series]
         scene = load(series.scene)
-        runs += [PeerRun(case.name, peer, cells, series.h(scene, cells)) for cells in series.cells[preset]]
+        runs += [PeerRun(case.name, peer, series.scene, cells, series.h(scene, cells)) for cells in series.cells[preset]]
     return runs
 
 
@@ -270,7 +271,7 @@ def run_peer(run: PeerRun, config: AccuracyConfig, bar: tqdm | None = None) -> d
     metrics on its frames, its solve's seconds as the time to solution. A run that fails
     or times out is a row with its status and the reason, and a warning line."""
     row: dict[str, Any] = dict(study=config.name, code=run.peer.code, scheme=run.peer.code, case=run.case,
-                               scene=run.peer.application, knob="h", value=f"{run.h:g}", h=run.h, repetition=0,
+                               scene=run.scene, variant=run.peer.application, knob="h", value=f"{run.h:g}", h=run.h, repetition=0,
                                threads=1, precision="double", date=utc_now().isoformat(timespec="seconds"))
     started = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="sphbench-pysph-accuracy-") as folder:

@@ -199,7 +199,8 @@ class AccuracyReport:
     no_effect: the knobs that must not change the error, against their base. codes: where a
     case has a peer's rows, per error of the case and level each code's cheapest configuration
     under it on that error (every error beside it) and which code is cheaper, by how much.
-    equal: the runs along h of every code at the h where a peer ran (the same spacing)."""
+    equal: the runs along h of every code at the scene and h where a peer ran (the same problem
+    at the same spacing)."""
 
     summary: pd.DataFrame
     convergence: pd.DataFrame
@@ -237,7 +238,8 @@ def _configuration_summary(runs: pd.DataFrame) -> pd.DataFrame:
         # The energy ratio, where a case records one, is the blow-up check of every configuration.
         measured = (*case.errors, *case.side, *case.floors.values(), *(("energy_ratio",) if "energy_ratio" in rows else ()))
         record: dict[str, Any] = dict(
-            case=name, code=code, scheme=scheme, knob=knob, value=str(value), h=float(rows["h"].iloc[0]),
+            case=name, code=code, scheme=scheme, scene=str(rows["scene"].iloc[0]) if "scene" in rows else "", knob=knob, value=str(value),
+            h=float(rows["h"].iloc[0]),
             n=int(rows["n"].iloc[0]) if np.isfinite(rows["n"].iloc[0]) else 0,
             runs=len(rows), status="ok" if len(ok) == len(rows) else ",".join(sorted(set(rows["status"]) - {"ok"})),
             time=interval.median if interval else float("nan"), low=interval.low if interval else float("nan"),
@@ -326,7 +328,7 @@ def _configuration(row: pd.Series | None) -> str:
 def code_comparison(summary: pd.DataFrame) -> tuple[list[dict[str, Any]], pd.DataFrame]:
     """Per case with a peer's rows: per error and level each code's cheapest configuration
     under it and the cheaper code (`ratio`: the other's time over its); and the runs of
-    every code along h at the h the peers ran."""
+    every code along h of the scene and h a peer ran (the same problem and spacing)."""
     versus, equal = [], []
     ok = summary[summary["status"] == "ok"]
     for case in CASES:
@@ -334,9 +336,13 @@ def code_comparison(summary: pd.DataFrame) -> tuple[list[dict[str, Any]], pd.Dat
         codes = list(dict.fromkeys(rows["code"]))
         if len(codes) < 2:
             continue
-        peer_h = summary[(summary["case"] == case.name) & (summary["code"] != SPHBENCH)]["h"].to_numpy()
+        # The same problem at the same spacing: the peer's scene (its sphbench series') and h.
         along = summary[(summary["case"] == case.name) & (summary["knob"] == "h")]
-        equal.append(along[np.isclose(along["h"].to_numpy()[:, None], peer_h[None, :], rtol=1e-9).any(axis=1)])
+        peer = along[along["code"] != SPHBENCH]
+        same = np.zeros(len(along), dtype=bool)
+        for scene, h in zip(peer["scene"], peer["h"]):
+            same |= (along["scene"].to_numpy() == scene) & np.isclose(along["h"].to_numpy(), h, rtol=1e-9)
+        equal.append(along[same])
         for column in case.errors:
             for level in case.levels:
                 best = {code: _cheapest(rows[rows["code"] == code], column, level) for code in codes}

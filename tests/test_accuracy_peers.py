@@ -64,12 +64,13 @@ def test_needing_pysph_without_it_is_one_line(tmp_path: Path, harness, one_error
 
 def _drop_run(cells: int = 26) -> PeerRun:
     case = case_named("elliptical_drop")
-    return PeerRun(case.name, case.peers[0], cells, 5.2 / cells)
+    return PeerRun(case.name, case.peers[0], "elliptical_drop", cells, 5.2 / cells)
 
 
 def test_a_peer_run_is_a_row_with_the_cases_metrics(tmp_path: Path, fake_pysph) -> None:
     row = run_peer(_drop_run(), _config(tmp_path, fake_pysph()))
     assert row["status"] == "ok" and row["code"] == row["scheme"] == "pysph" and row["knob"] == "h"
+    assert row["scene"] == "elliptical_drop" and row["variant"] == "elliptical_drop"
     assert row["value"] == f"{5.2 / 26:g}" and row["n"] == 26 * 26 and row["steps"] == 260
     assert row["minor_error"] == pytest.approx(1 / 26) and row["time_to_solution"] == pytest.approx(2.6)
     assert row["ns_per_particle_step"] == pytest.approx(1e9 * 2.6 / (260 * 676))
@@ -85,8 +86,9 @@ def test_a_failed_peer_run_is_a_row_with_its_reason(tmp_path: Path, fake_pysph, 
 
 def _summary(rows: list[tuple[str, str, str, float, float, float, float]]) -> pd.DataFrame:
     """Configurations of the dam break: (code, knob, value, h, seconds, front, height)."""
-    return pd.DataFrame([dict(case="dam_break", code=code, scheme="pysph" if code == "pysph" else "wcsph", knob=knob,
-                              value=value, h=h, n=100, status="ok", time=seconds, front_rms=front, height_rms=height)
+    return pd.DataFrame([dict(case="dam_break", code=code, scheme="pysph" if code == "pysph" else "wcsph",
+                              scene="dam_break_wcsph", knob=knob, value=value, h=h, n=100, status="ok", time=seconds,
+                              front_rms=front, height_rms=height)
                          for code, knob, value, h, seconds, front, height in rows])
 
 
@@ -98,6 +100,9 @@ def test_the_cheaper_code_per_error_level() -> None:
         ("pysph", "h", "0.05", 0.05, 4.0, 0.09, 0.045),
         ("pysph", "h", "0.025", 0.025, 30.0, 0.11, 0.04),
     ])
+    # The reference scheme's own scene at PySPH's h is another spacing: not paired.
+    summary = pd.concat([summary, _summary([("sphbench", "h", "0.05", 0.05, 0.2, 0.2, 0.2)]).assign(
+        scheme="reference", scene="dam_break")], ignore_index=True)
     versus, equal = code_comparison(summary)
     table = pd.DataFrame(versus).set_index(["error", "error_at_most"])
     # front <= 0.15: sphbench in 1 s against PySPH's 4 s.
@@ -109,7 +114,8 @@ def test_the_cheaper_code_per_error_level() -> None:
     assert table.loc[("front_rms", 0.06), "cheaper"] == "neither" and np.isnan(table.loc[("front_rms", 0.06), "ratio"])
     # height <= 0.06: both; sphbench's alpha run again, and every error of each code's pick beside it.
     assert table.loc[("height_rms", 0.06), "pysph_front_rms"] == pytest.approx(0.09)
-    # The runs along h at PySPH's h: both codes at each, the variation left out.
+    # The runs along h at PySPH's scene and h: both codes at each, the variation and the
+    # reference scheme left out.
     assert sorted(zip(equal["h"], equal["code"])) == [(0.025, "pysph"), (0.025, "sphbench"), (0.05, "pysph"),
                                                       (0.05, "sphbench")]
 
