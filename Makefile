@@ -181,10 +181,10 @@ bench: system $(VENV_STAMP) all bin/sph-bench
 
 # What accuracy costs in time: every case and knob to its physical time, a
 # study folder results/accuracy-<UTC time>/ (ACCURACY=quick, about 7
-# minutes here, or ACCURACY=full, about an hour), then the report and README's
+# minutes here, or ACCURACY=full, about 50), then the report and README's
 # accuracy summary redrawn from the newest studies. Where `make peers` has
 # installed PySPH, its own dam break and drop run beside them (PYSPH=auto; the
-# quick preset's about 3 more minutes, the full one's about 15); PYSPH=no
+# quick preset then takes about 8 minutes, the full one about 75); PYSPH=no
 # leaves them out, PYSPH=yes fails without PySPH.
 accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg

@@ -91,9 +91,9 @@ class AccuracyPreset:
 
 ACCURACY_PRESETS = {
     "quick": AccuracyPreset("4 resolutions per case at small n (dam break up to 50 spacings across the column), "
-                            "5 repetitions (about 7 minutes on a 2-core EPYC VM)", 5),
+                            "5 repetitions (about 7 minutes on a 2-core EPYC VM, 8 with PySPH)", 5),
     "full": AccuracyPreset("4 resolutions per case up to 100-104 spacings across the dam-break column, "
-                           "5 repetitions (about an hour on a 2-core EPYC VM)", 5),
+                           "5 repetitions (about 50 minutes on a 2-core EPYC VM, 75 with PySPH)", 5),
 }
 
 
@@ -292,7 +292,11 @@ def run_peer(run: PeerRun, config: AccuracyConfig, bar: tqdm | None = None) -> d
     measured = json.loads(lines[-1])
     steps, n, seconds = int(measured["steps"]), int(measured["n"]), float(measured["seconds"])
     metrics = {column: measured[column] for column in case_named(run.case).columns if column in measured}
-    return {**row, **metrics, "status": measured.get("status", "ok"), "n": n, "steps": steps, "seconds": seconds,
+    if measured.get("reason"):
+        (bar.write if bar else print)(f"warning: {run.case} {run.peer.code} cells={run.cells}: "
+                                      f"{measured.get('status')}: {measured['reason']}")
+    return {**row, **metrics, "status": measured.get("status", "ok"), "skip_reason": measured.get("reason"),
+            "n": n, "steps": steps, "seconds": seconds,
             "time_to_solution": seconds, "seconds_per_step": seconds / steps if steps else float("nan"),
             "ns_per_particle_step": 1e9 * seconds / (steps * n) if steps and n else float("nan")}
 

@@ -183,6 +183,10 @@ args = dict(zip(sys.argv[2::2], sys.argv[3::2]))
 if {fail!r}:
     sys.exit("pysph: something went wrong")
 cells = int(args["--cells"])
+if {collapse!r}:
+    print(json.dumps({{"seconds": 5.0, "steps": 1234, "n": cells * cells, "status": "unstable",
+                      "reason": "its adaptive dt stayed below 1/100 of its largest"}}))
+    sys.exit(0)
 print("PySPH's own chatter")
 print(json.dumps({{"code": "pysph", "case": args["--case"], "cells": cells, "seconds": cells / 10,
                   "steps": 10 * cells, "n": cells * cells, "status": "ok",
@@ -194,15 +198,16 @@ print(json.dumps({{"code": "pysph", "case": args["--case"], "cells": cells, "sec
 
 @pytest.fixture
 def fake_pysph(tmp_path: Path) -> Callable[..., Path]:
-    """fake_pysph(fail=False): an interpreter that says it imports PySPH 1.0b2 and answers
-    tools/pysph_accuracy.py with a JSON line of known drop metrics (minor error 1/cells,
-    seconds cells/10), or fails with one line on stderr."""
+    """fake_pysph(fail=False, collapse=False): an interpreter that says it imports PySPH 1.0b2
+    and answers tools/pysph_accuracy.py with a JSON line of known drop metrics (minor error
+    1/cells, seconds cells/10), or fails with one line on stderr, or reports a run whose dt
+    collapsed (status unstable, a reason, no metrics)."""
 
-    def make(fail: bool = False) -> Path:
-        folder = tmp_path / ("fake-pysph-failing" if fail else "fake-pysph")
+    def make(fail: bool = False, collapse: bool = False) -> Path:
+        folder = tmp_path / f"fake-pysph-{int(fail)}{int(collapse)}"
         folder.mkdir(exist_ok=True)
         tool, python = folder / "tool.py", folder / "python"
-        tool.write_text(FAKE_PYSPH_TOOL.format(fail=fail))
+        tool.write_text(FAKE_PYSPH_TOOL.format(fail=fail, collapse=collapse))
         python.write_text(f'#!/bin/sh\nif [ "$1" = "-c" ]; then echo 1.0b2; exit 0; fi\n'
                           f'exec {sys.executable} {tool} "$@"\n')
         python.chmod(0o755)

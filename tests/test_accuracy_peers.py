@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -84,6 +85,12 @@ def test_a_failed_peer_run_is_a_row_with_its_reason(tmp_path: Path, fake_pysph, 
     assert "warning: elliptical_drop pysph cells=26: pysph: something went wrong" in capsys.readouterr().out
 
 
+def test_a_peer_run_whose_dt_collapsed_is_an_unstable_row(tmp_path: Path, fake_pysph, capsys) -> None:
+    row = run_peer(_drop_run(), _config(tmp_path, fake_pysph(collapse=True)))
+    assert row["status"] == "unstable" and "adaptive dt" in row["skip_reason"] and row["steps"] == 1234
+    assert "minor_error" not in row and "unstable: its adaptive dt" in capsys.readouterr().out
+
+
 def _summary(rows: list[tuple[str, str, str, float, float, float, float]]) -> pd.DataFrame:
     """Configurations of the dam break: (code, knob, value, h, seconds, front, height)."""
     return pd.DataFrame([dict(case="dam_break", code=code, scheme="pysph" if code == "pysph" else "wcsph",
@@ -131,6 +138,30 @@ def _pysph_installed() -> bool:
     except PeersUnavailable:
         return False
     return True
+
+
+@pytest.mark.skipif(not _pysph_installed(), reason="PySPH is optional: `make peers` installs it")
+def test_the_dt_guard_stops_a_collapse_not_a_short_step() -> None:
+    """tools/pysph_accuracy.py's DtGuard: one step cut short to land on an output, however
+    short, passes; dt held below 1/100 of its largest for `steps` steps stops the run."""
+    sys.path.insert(0, str(REPO_ROOT / "tools"))
+    try:
+        from pysph_accuracy import DtCollapse, DtGuard
+    finally:
+        sys.path.remove(str(REPO_ROOT / "tools"))
+
+    class Solver:
+        dt, t, count = 1e-4, 0.0, 0
+
+    guard, solver = DtGuard(factor=100, steps=5), Solver()
+    for dt in (1e-4, 1e-9, 1e-4, *[5e-7] * 4, 1e-4):
+        solver.dt = dt
+        guard(solver)
+    solver.dt = 5e-7
+    for _ in range(4):
+        guard(solver)
+    with pytest.raises(DtCollapse, match=r"below 1/100 of its largest \(0.0001 s\) for 5 steps"):
+        guard(solver)
 
 
 @pytest.mark.skipif(not _pysph_installed(), reason="PySPH is optional: `make peers` installs it")

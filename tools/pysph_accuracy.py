@@ -27,9 +27,9 @@ dt, c0 = 10 sqrt(2 g 2) of the example's 2 m column); what changes:
 The drop runs unchanged but for its frames (the start and the end are all its
 metrics read). It prints one JSON line: the seconds PySPH's solve took (set-up
 and compilation not counted), one thread unless OMP_NUM_THREADS says otherwise,
-its steps, the fluid n, the status (`ok`, or `unstable` when the last frame holds a
-non-finite position) and the case's metrics of harness/cases.py on the converted
-frames.
+its steps, the fluid n, the status (`ok`; `unstable` when the last frame holds a
+non-finite position, or when its adaptive dt collapsed, DtGuard, with the reason and
+no metrics) and the case's metrics of harness/cases.py on the converted frames.
 """
 
 from __future__ import annotations
@@ -76,6 +76,44 @@ class SquareDamBreak2D(DamBreak2D):
         return [fluid, boundary]
 
 
+class DtCollapse(Exception):
+    """PySPH's run stopped by DtGuard: its message says when and how far dt fell."""
+
+
+class DtGuard:
+    """A post-step callback that stops a run whose adaptive dt has collapsed: below 1/factor
+    of the largest it has had, `steps` steps in a row. One step before an output may be cut
+    short to land on its time; a blow-up's dt stays down. PySPH's dam_break_2d at 72 cells
+    across does so after t = 0.89 s (T = 2.9): its dt, 8.5e-5 s through the flow, is
+    2.6e-9 s when the guard stops it at t = 0.9008 s (without it, 10 minutes brought the
+    run no nearer its next frame, 0.016 s on)."""
+
+    def __init__(self, factor: float = 100.0, steps: int = 1000) -> None:
+        self.factor, self.steps = factor, steps
+        self.largest, self.low = 0.0, 0
+
+    def __call__(self, solver) -> None:
+        self.largest = max(self.largest, float(solver.dt))
+        self.low = self.low + 1 if solver.dt < self.largest / self.factor else 0
+        if self.low >= self.steps:
+            raise DtCollapse(f"its adaptive dt stayed below 1/{self.factor:g} of its largest ({self.largest:.3g} s) "
+                             f"for {self.steps} steps, at {float(solver.dt):.3g} s by t = {float(solver.t):.4g} s "
+                             f"(step {solver.count})")
+
+
+def solve(app) -> tuple[float, dict | None]:
+    """(seconds of app.solve(), None), or, where DtGuard stopped it, the row of an unstable run."""
+    app.solver.add_post_step_callback(DtGuard())
+    started = time.monotonic()
+    try:
+        app.solve()
+    except DtCollapse as exc:
+        fluid = next(array for array in app.particles if array.name == "fluid")
+        return time.monotonic() - started, {"status": "unstable", "reason": str(exc), "steps": int(app.solver.count),
+                                            "n": int(fluid.get_number_of_particles())}
+    return time.monotonic() - started, None
+
+
 def pysph_frames(output_files: list[str], shift: float = 0.0, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, float]:
     """(times, frames as particle records ordered by gid, the mass), each length shifted by
     `shift` then multiplied by `scale`, times and speeds by sqrt(scale) (Froude similarity)."""
@@ -103,9 +141,9 @@ def run_dam_break(cells: int, out: Path) -> dict:
     app = SquareDamBreak2D(fname="dam_break_2d")
     app.setup(["--dx", repr(dx), "--openmp", "--tf", repr(end), "--pfreq", "100000000", "-q", "-d", str(out)])
     app.solver.set_output_at_times(np.linspace(0.0, end, FRAMES + 1)[1:])
-    started = time.monotonic()
-    app.solve()
-    seconds = time.monotonic() - started
+    seconds, stopped = solve(app)
+    if stopped:
+        return {"seconds": seconds, **stopped}
     times, frames, mass = pysph_frames(app.output_files, shift=dx / 2, scale=SCALE)
     if not np.allclose(times, np.linspace(0.0, times[-1], len(times)), rtol=0, atol=1e-9):
         raise SystemExit(f"PySPH's frames are not evenly spaced: {times}")
@@ -124,9 +162,9 @@ def run_drop(cells: int, out: Path) -> dict:
 
     app = EllipticalDrop(fname="elliptical_drop")
     app.setup(["--nx", str(cells // 2), "--openmp", "--pfreq", "100000000", "-q", "-d", str(out)])
-    started = time.monotonic()
-    app.solve()
-    seconds = time.monotonic() - started
+    seconds, stopped = solve(app)
+    if stopped:
+        return {"seconds": seconds, **stopped}
     times, frames, _ = pysph_frames(app.output_files)
     scene = load_scene(REPO_ROOT / "scenes/elliptical_drop.toml", flags())
     metrics = drop_metrics(scene, {"time": float(times[-1])}, frames[[0, -1]])
