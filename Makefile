@@ -184,7 +184,7 @@ bench: system $(VENV_STAMP) all bin/sph-bench
 # minutes here, or ACCURACY=full, about 50), then the report and README's
 # accuracy summary redrawn from the newest studies. Where `make peers` has
 # installed PySPH, its own dam break and drop run beside them (PYSPH=auto; the
-# quick preset then takes about 8 minutes, the full one about 75); PYSPH=no
+# quick preset then takes about 8 minutes, the full one about 70); PYSPH=no
 # leaves them out, PYSPH=yes fails without PySPH.
 accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg

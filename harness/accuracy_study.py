@@ -93,7 +93,7 @@ ACCURACY_PRESETS = {
     "quick": AccuracyPreset("4 resolutions per case at small n (dam break up to 50 spacings across the column), "
                             "5 repetitions (about 7 minutes on a 2-core EPYC VM, 8 with PySPH)", 5),
     "full": AccuracyPreset("4 resolutions per case up to 100-104 spacings across the dam-break column, "
-                           "5 repetitions (about 50 minutes on a 2-core EPYC VM, 75 with PySPH)", 5),
+                           "5 repetitions (about 50 minutes on a 2-core EPYC VM, 70 with PySPH)", 5),
 }
 
 

@@ -246,7 +246,10 @@ def _configuration_summary(runs: pd.DataFrame) -> pd.DataFrame:
             high=interval.high if interval else float("nan"), noisy=interval.noisy if interval else True,
             ns_per_particle_step=float(ok["ns_per_particle_step"].median()) if len(ok) else float("nan"),
             # Whether the repetitions agree; with one run there is nothing to compare (False).
-            repeats=_repeats(ok, measured) if len(ok) > 1 else False)
+            repeats=_repeats(ok, measured) if len(ok) > 1 else False,
+            # Why a run that did not finish stopped, where its row says (a peer's failure).
+            reason=next((text for text in rows[rows["status"] != "ok"].get("skip_reason", pd.Series(dtype=object))
+                         if isinstance(text, str) and text), ""))
         for column in dict.fromkeys(measured):
             record[column] = float(_numbers(ok, column)[0]) if len(ok) else float("nan")
         record["error"] = abs(record[case.errors[0]])
@@ -325,6 +328,12 @@ def _configuration(row: pd.Series | None) -> str:
     return f"{row['scheme']} {row['knob']}={row['value']}" if row is not None else "none"
 
 
+def _coarsest(rows: pd.DataFrame, row: pd.Series) -> bool:
+    """Whether `row` is the coarsest run along h of its code and scheme."""
+    series = rows[(rows["code"] == row["code"]) & (rows["scheme"] == row["scheme"]) & (rows["knob"] == "h")]
+    return row["knob"] == "h" and not series.empty and bool(np.isclose(row["h"], series["h"].max()))
+
+
 def code_comparison(summary: pd.DataFrame) -> tuple[list[dict[str, Any]], pd.DataFrame]:
     """Per case with a peer's rows: per error and level each code's cheapest configuration
     under it and the cheaper code (`ratio`: the other's time over its); and the runs of
@@ -348,8 +357,13 @@ def code_comparison(summary: pd.DataFrame) -> tuple[list[dict[str, Any]], pd.Dat
                 best = {code: _cheapest(rows[rows["code"] == code], column, level) for code in codes}
                 met = sorted((row["time"], code) for code, row in best.items() if row is not None)
                 record: dict[str, Any] = dict(case=case.name, error=column, error_at_most=level,
-                                              cheaper=met[0][1] if met else "neither",
-                                              ratio=met[1][0] / met[0][0] if len(met) > 1 else float("nan"))
+                                              cheaper=met[0][1] if len(met) > 1 else f"only {met[0][1]}" if met
+                                              else "neither",
+                                              ratio=met[1][0] / met[0][0] if len(met) > 1 else float("nan"),
+                                              # A pick at its series' coarsest run: that code was not tried
+                                              # coarser, so the ratio bounds the comparison, one way.
+                                              at_coarsest=", ".join(code for code, row in best.items()
+                                                                    if row is not None and _coarsest(rows, row)))
                 for code, row in best.items():
                     record[f"{code}_configuration"] = _configuration(row)
                     record[f"{code}_seconds"] = row["time"] if row is not None else float("nan")

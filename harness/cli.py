@@ -149,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy.add_argument("--repetitions", type=int, help="fresh processes per configuration (default: the preset's)")
     accuracy.add_argument("--pysph", choices=PYSPH_MODES, default="auto",
                           help="run PySPH's own applications beside the cases that have them: auto (when --python "
-                          "imports PySPH, `make peers`), yes (fail without it), no (default: auto)")
+                          "imports PySPH, `make peers`), yes (fail without it) or no (never); default: auto")
     accuracy.add_argument("--python", type=Path, default=DEFAULT_PYTHON,
                           help="interpreter that imports PySPH (default: .venv/bin/python)")
     _add_study_output_options(accuracy, "accuracy")

@@ -10,6 +10,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from harness.cases import SPHBENCH
 from harness.files import write_atomically
 from harness.fit import AmdahlFit, SlopeFit
 
@@ -204,10 +205,11 @@ def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Pa
     axes_list = list(figure.subplots(rows_of_panels, columns, squeeze=False).ravel())
     for unused in axes_list[len(panels):]:
         unused.set_visible(False)
-    # A colour per code and knob: a peer's runs along h stand apart from sphbench's.
-    codes = summary["code"] if "code" in summary else pd.Series("", index=summary.index)
-    knobs = list(dict.fromkeys(zip(codes, summary["knob"]))) if not summary.empty else []
-    colours = {knob: f"C{index % 10}" for index, knob in enumerate(knobs)}
+    # A colour per sphbench knob; a peer's runs in black, apart from every knob's colour.
+    codes = summary["code"] if "code" in summary else pd.Series(SPHBENCH, index=summary.index)
+    knobs = list(dict.fromkeys(summary.loc[codes == SPHBENCH, "knob"])) if not summary.empty else []
+    colours = {(SPHBENCH, knob): f"C{index % 10}" for index, knob in enumerate(knobs)}
+    colours.update({(code, knob): "black" for code, knob in zip(codes, summary["knob"]) if code != SPHBENCH})
     for axes, (case, column) in zip(axes_list, panels):
         rows = summary[summary["case"] == case].assign(magnitude=lambda frame: frame[column].abs(),
                                                        code=codes)

@@ -29,7 +29,7 @@ from harness.analysis import (
     n_sweep_report,
     thread_report,
 )
-from harness.cases import CASES, TANK_END, TANK_WINDOW, AccuracyCase
+from harness.cases import CASES, SPHBENCH, TANK_END, TANK_WINDOW, AccuracyCase
 from harness.errors import HarnessInputError
 from harness.fit import MIN_RESOLUTIONS_FOR_INTERVAL
 from harness.files import check_writable_dir, write_text_atomically
@@ -456,11 +456,14 @@ def _codes_section(case: AccuracyCase, result: AccuracyReport) -> list[str]:
                          .rename(columns={"time": "seconds"}))]
     if not versus.empty:
         codes = list(dict.fromkeys(result.summary[result.summary["case"] == case.name]["code"]))
-        columns = ["error", "error_at_most", *(f"{code}_{what}" for code in codes for what in ("configuration", "seconds")),
-                   "cheaper", "ratio"]
+        columns = ["error", "error_at_most",
+                   *(f"{code}_{what}" for code in codes for what in ("configuration", "seconds", *case.errors)),
+                   "cheaper", "ratio", "at_coarsest"]
         lines += ["\nWhich code is cheaper, per error and level: each code's cheapest configuration with that error "
-                  "at most the level (any knob; `ratio`: the other code's seconds over the cheaper's):\n",
-                  _table(versus[columns])]
+                  "at most the level (any knob), its errors beside it (the others are not held to the level); "
+                  "`ratio`: the other code's seconds over the cheaper's; `at_coarsest`: the codes whose pick is "
+                  "their coarsest run, not tried coarser, so that the ratio is a bound:\n",
+                  _table(versus[[column for column in columns if column in versus]])]
     return lines
 
 
@@ -504,22 +507,30 @@ def _case_section(case: AccuracyCase, summary: pd.DataFrame, result: AccuracyRep
                          .rename(columns={"time": "seconds"}))]
     failed = rows[rows["status"] != "ok"]
     if not failed.empty:
-        lines.append("\nBlew up: " + ", ".join(f"{r.scheme} {r.knob}={r.value} ({r.status})"
-                                                 for r in failed.itertuples()))
+        lines.append("\nBlew up or did not finish: " + ", ".join(
+            f"{r.scheme} {r.knob}={r.value} ({r.status}" + (f": {r.reason}" if getattr(r, "reason", "") else "") + ")"
+            for r in failed.itertuples()))
     return lines
 
 
 def accuracy_section(study: Study, result: AccuracyReport) -> str:
     summary = result.summary
+    # Repetitions are sphbench's: a peer's application runs once per resolution.
+    own = summary[summary["code"] == SPHBENCH] if "code" in summary else summary
+    repetitions = int(own["runs"].min()) if not own.empty else 0
+    peers = sorted(set(summary["code"]) - {SPHBENCH}) if "code" in summary else []
     lines = ["## What accuracy costs\n",
              f"Study `{study.folder.name}` (`make accuracy`, `python -m harness accuracy`): every case to its physical "
              "time with each knob varied from the case's base, one thread, in fresh processes. Time to solution is "
-             "the driver's timed step loop (median, 95% interval). Every metric takes the geometry from the run's "
-             "initial state (docs/accuracy.md). A configuration that blew up is a row with its status.\n",
-             _repetition_statement(summary) + "\n",
-             *([f"With {int(summary['runs'].min())} repetition(s) per configuration, fewer than "
+             "the driver's timed step loop (median, 95% interval; frame output left out). Every metric takes the "
+             "geometry from the run's initial state (docs/accuracy.md). A configuration that blew up is a row with "
+             "its status.\n",
+             _repetition_statement(own) + "\n",
+             *([f"With {repetitions} repetition(s) per configuration, fewer than "
                 f"{MIN_REPETITIONS_FOR_INTERVAL}, the time intervals are [min, max] with less than 95% coverage "
-                "(or none, from one run).\n"] if int(summary["runs"].min()) < MIN_REPETITIONS_FOR_INTERVAL else []),
+                "(or none, from one run).\n"] if repetitions < MIN_REPETITIONS_FOR_INTERVAL else []),
+             *([f"{', '.join(peers)} ran once per resolution: its time is one measurement, that of its solve "
+                "(set-up and compilation left out, its output files in).\n"] if peers else []),
              "![accuracy](accuracy.png)\n", "![convergence](convergence.png)\n"]
     if (study.folder / "frames").is_dir():
         lines += ["The dam break at Martin & Moyce's times (the base resolution of each scheme), the measured "
@@ -561,6 +572,14 @@ def _order_text(row: pd.Series) -> str:
     return text
 
 
+def _coarsest_text(codes: str) -> str:
+    """Which codes' picks were their coarsest runs (the ratio a bound), for README's line."""
+    named = [code for code in codes.split(", ") if code]
+    if not named:
+        return ""
+    return " (both at their coarsest runs)" if len(named) > 1 else f" ({named[0]} at its coarsest run)"
+
+
 def accuracy_summary(study: Study, result: AccuracyReport) -> str:
     """The README's bullet of accuracy figures: per case and scheme its errors at the finest
     resolution and its orders in h (with their intervals, or none), and what halving an error
@@ -591,10 +610,11 @@ def accuracy_summary(study: Study, result: AccuracyReport) -> str:
         versus = result.codes[result.codes["case"] == case.name] if not result.codes.empty else pd.DataFrame()
         if not versus.empty:
             lines.append(f"  - {case.name}, the code that reaches each error level in less time, and how many "
-                         "times faster than the other's cheapest configuration there: " + "; ".join(
+                         "times faster than the other's cheapest configuration there (that error alone; "
+                         "REPORT.md gives the others beside it): " + "; ".join(
                              f"{row['error']} <= {row['error_at_most']:g}: {row['cheaper']}"
-                             + (f" {row['ratio']:.3g}x" if np.isfinite(row["ratio"]) else
-                                "" if row["cheaper"] == "neither" else " (the only one)")
+                             + (f" {row['ratio']:.3g}x" if np.isfinite(row["ratio"]) else "")
+                             + _coarsest_text(row["at_coarsest"])
                              for _, row in versus.iterrows()))
     return "\n".join(lines)
 

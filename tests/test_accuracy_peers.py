@@ -114,9 +114,12 @@ def test_the_cheaper_code_per_error_level() -> None:
     table = pd.DataFrame(versus).set_index(["error", "error_at_most"])
     # front <= 0.15: sphbench in 1 s against PySPH's 4 s.
     assert table.loc[("front_rms", 0.15), "cheaper"] == "sphbench" and table.loc[("front_rms", 0.15), "ratio"] == 4
+    # Both picks are their series' coarsest runs: the ratio is a bound.
+    assert table.loc[("front_rms", 0.15), "at_coarsest"] == "sphbench, pysph"
     # front <= 0.1: sphbench's alpha 0.05 (1.2 s), PySPH at h 0.05 (4 s).
     row = table.loc[("front_rms", 0.1)]
     assert row["sphbench_configuration"] == "wcsph alpha=0.05" and row["ratio"] == pytest.approx(4 / 1.2)
+    assert row["at_coarsest"] == "pysph", "a knob variation is no coarsest run"
     # front <= 0.06: neither code reaches it.
     assert table.loc[("front_rms", 0.06), "cheaper"] == "neither" and np.isnan(table.loc[("front_rms", 0.06), "ratio"])
     # height <= 0.06: both; sphbench's alpha run again, and every error of each code's pick beside it.

@@ -84,7 +84,7 @@ class DtGuard:
     """A post-step callback that stops a run whose adaptive dt has collapsed: below 1/factor
     of the largest it has had, `steps` steps in a row. One step before an output may be cut
     short to land on its time; a blow-up's dt stays down. PySPH's dam_break_2d at 72 cells
-    across does so after t = 0.89 s (T = 2.9): its dt, 8.5e-5 s through the flow, is
+    across does so after t = 0.89 s (T = 2.8): its dt, 8.5e-5 s through the flow, is
     2.6e-9 s when the guard stops it at t = 0.9008 s (without it, 10 minutes brought the
     run no nearer its next frame, 0.016 s on)."""
 
@@ -192,6 +192,8 @@ def main(argv: list[str]) -> int:
                         help="spacings across the column (dam break: dx = 1 m / cells) or the drop's diameter")
     parser.add_argument("--out", type=Path, required=True, help="PySPH's output folder")
     args = parser.parse_args(argv)
+    if args.case == "elliptical_drop" and args.cells % 2:
+        parser.error(f"--cells {args.cells}: the drop's cells must be even (its --nx is cells / 2)")
     measured = (run_dam_break if args.case == "dam_break" else run_drop)(args.cells, args.out)
     print(json.dumps({"code": "pysph", "case": args.case, "cells": args.cells, **measured}))
     return 0
