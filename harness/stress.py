@@ -262,8 +262,9 @@ def _final_positions(command: list[str], out: Path, timeout: float) -> tuple[Out
 
 
 def run_case(case: StressCase, binaries: dict[str, Path], variant: str, scheme: str, precision: str,
-             folder: Path, form: str = "short", timeout: float = 120.0, oracle: str = "naive") -> dict[str, Any]:
-    """One case on one variant, scheme and build: its row, with the deviation from the oracle."""
+             folder: Path, oracle: str, form: str = "short", timeout: float = 120.0) -> dict[str, Any]:
+    """One case on one variant, scheme and build: its row, with the deviation from the oracle
+    (the registry's, `Registry.oracle`)."""
     steps = case.steps * (50 if form == "long" else 1)
     command = case_command(case, binaries[precision], variant, scheme, folder, precision, steps)
     outcome, positions = _final_positions(command, folder / f"out-{variant}.npy", timeout)
@@ -358,14 +359,17 @@ def _shipped_scene_rows(config: StressConfig, driver: Driver, variants: tuple[st
     return rows
 
 
-def _large_n_rows(config: StressConfig, variants: tuple[str, ...], bar: tqdm) -> list[dict[str, Any]]:
-    """A few steps of the dam break at n ~ LARGE_N: wall time and the process's peak memory."""
+def _large_n_rows(config: StressConfig, variants: tuple[str, ...], linear: tuple[str, ...],
+                  bar: tqdm) -> list[dict[str, Any]]:
+    """A few steps of the dam break at n ~ LARGE_N: wall time and the process's peak memory, for
+    the variants whose work grows as n (`linear`, the registry's cost exponent 1): an O(n^2)
+    one would take hours there."""
     rows = []
     for scheme, spacing_factor in SPACING_FACTORS.items():
         spacing = (0.25 / LARGE_N) ** 0.5
         h = spacing_factor * spacing
         for variant in variants:
-            if variant == "naive":
+            if variant not in linear:
                 continue
             command = [str(config.binaries["float"]), "--scheme", scheme, "--variant", variant, "-s", f"{h:.6g}",
                        "-t", f"{1e-4 * h / 0.05:.6g}", "--steps", str(LARGE_N_STEPS), "--threads", "2"]
@@ -390,14 +394,14 @@ def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path,
         try:
             for case, variant, scheme, precision in plan:
                 bar.set_postfix(case=case.name, variant=variant, scheme=scheme, precision=precision)
-                row = run_case(case, config.binaries, variant, scheme, precision, Path(folder), config.form,
-                               config.timeout, driver.registry.oracle.name)
+                row = run_case(case, config.binaries, variant, scheme, precision, Path(folder),
+                               driver.registry.oracle.name, config.form, config.timeout)
                 rows.append({"study": config.name, **row})
                 writer.append(rows[-1])
                 bar.update()
             if config.form == "long":
                 for row in (_shipped_scene_rows(config, driver, variants, Path(folder), bar)
-                            + _large_n_rows(config, variants, bar)):
+                            + _large_n_rows(config, variants, driver.registry.linear(), bar)):
                     rows.append({"study": config.name, **row})
                     writer.append(rows[-1])
         except KeyboardInterrupt:

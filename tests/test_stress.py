@@ -76,3 +76,24 @@ def test_stress_bad_input_is_one_line(tmp_path: Path, harness, one_error_line, a
     done = harness("stress", "--results-dir", tmp_path, "--no-progress", *args)
     assert done.returncode == 2 and words in one_error_line(done)
     assert not any(tmp_path.iterdir())
+
+
+def test_the_large_n_rows_run_only_the_linear_variants(monkeypatch, registry, tmp_path: Path) -> None:
+    """n = 3e6 is for the variants whose work grows as n: the registry's trait, not a name."""
+    from tqdm import tqdm
+
+    import harness.stress as stress
+
+    commands: list[list[str]] = []
+
+    def record(command, timeout):
+        commands.append(list(command))
+        return stress.Outcome("ok", 0, {"steps": stress.LARGE_N_STEPS}, "", 0.0, 0.0)
+
+    monkeypatch.setattr(stress, "outcome_of", record)
+    config = stress.StressConfig(binaries={"float": Path("sph")}, results_dir=tmp_path)
+    with tqdm(disable=True) as bar:
+        rows = stress._large_n_rows(config, registry.names, registry.linear(), bar)
+    run = {command[command.index("--variant") + 1] for command in commands}
+    assert run == set(registry.linear()) and len(rows) == len(commands) == len(SCHEMES) * len(run)
+    assert registry.oracle.name not in run, "the O(n^2) oracle never runs at n = 3e6"
