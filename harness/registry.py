@@ -21,9 +21,11 @@ class VariantInfo:
     description: str
     parallel: bool
     pair_visits: int
-    sorts: bool
+    reorders: bool       # the particle array's order changes during a run
+    sorted_cells: bool   # its workspace is the sorted cell list, re-sorted every --sort-every steps
     cost_exponent: int
     oracle: bool
+    recommended: bool    # bin/sph's default
     setup: bool
 
 
@@ -59,6 +61,11 @@ class Registry:
     def oracle(self) -> VariantInfo:
         """The variant whose double build every variant is checked against."""
         return next((variant for variant in self.variants if variant.oracle), self.variants[0])
+
+    @property
+    def recommended(self) -> VariantInfo:
+        """The variant bin/sph runs when none is named."""
+        return next((variant for variant in self.variants if variant.recommended), self.oracle)
 
     @property
     def setup(self) -> VariantInfo:

@@ -5,7 +5,7 @@ the harness, and the parametrisation over the registry.
 The variant list has one source, the driver's registry (`bin/sph
 --list-variants --json`, read once at start-up): a test taking `variant` runs
 once per registered variant, one taking `parallel_variant` or
-`sorting_variant` once per variant with that property, so a new variant
+`reordering_variant` once per variant with that property, so a new variant
 joins every test by being registered."""
 
 from __future__ import annotations
@@ -49,13 +49,13 @@ def pytest_configure(config: pytest.Config) -> None:
 
 def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
     """`variant` runs once per registered variant; `parallel_variant`,
-    `sorting_variant` and `linear_variant` (cost exponent 1: the long runs)
+    `reordering_variant` and `linear_variant` (cost exponent 1: the long runs)
     once per variant with that property."""
     registry = metafunc.config.stash[REGISTRY]
     choices = {
         "variant": registry.names,
         "parallel_variant": tuple(v.name for v in registry if v.parallel),
-        "sorting_variant": tuple(v.name for v in registry if v.sorts),
+        "reordering_variant": tuple(v.name for v in registry if v.reorders),
         "linear_variant": tuple(v.name for v in registry if v.cost_exponent == 1),
     }
     for argument, names in choices.items():

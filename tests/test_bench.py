@@ -33,7 +33,7 @@ def test_every_variant_has_its_kernels(bench_binary: Path, registry) -> None:
             for scene in ("dam_break", "random_cloud"):
                 assert any(name.startswith(f"{kernel}/{info.name}/{scene}/n:1000/") for name in names), (kernel, info)
         sorts = any(name.startswith(f"sort/{info.name}/") for name in names)
-        assert sorts == info.sorts, info.name
+        assert sorts == info.sorted_cells, info.name
         two_threads = any(name.startswith(f"density/{info.name}/") and "threads:2" in name for name in names)
         assert two_threads == info.parallel, info.name
         large = any(name.startswith(f"density/{info.name}/") and "n:100000/" in name for name in names)

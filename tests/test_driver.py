@@ -25,7 +25,9 @@ def test_no_arguments_runs_the_reference_dam_break(sph) -> None:
     assert len(run.stdout.splitlines()) == 1
     result = run.result
     assert REQUIRED_KEYS <= set(result)
-    assert result["variant"] == "naive" and result["precision"] == "float"
+    recommended = [row["name"] for row in json.loads(sph("--list-variants", "--json").stdout)["variants"]
+                   if row["recommended"]]
+    assert [result["variant"]] == recommended and result["precision"] == "float"
     assert result["steps"] == 400 * 100 and result["n"] == 13 * 13
     assert result["h"] == 0.05 and result["dt"] == 1e-4
     assert result["effects"] == ["gravity", "pressure", "viscosity", "walls"]

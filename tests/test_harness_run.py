@@ -24,14 +24,14 @@ REPO = Path(__file__).resolve().parents[1]
 BLOB = REPO / "scenes" / "blob.toml"
 
 
-def test_run_writes_run_json_and_final_state(binaries: dict[str, Path], tmp_path: Path, harness) -> None:
+def test_run_writes_run_json_and_final_state(binaries: dict[str, Path], drivers, tmp_path: Path, harness) -> None:
     out = tmp_path / "run"
     done = harness("run", BLOB, "--steps", "20", "--out-dir", out, "--binary", binaries["float"])
     assert done.returncode == 0, done.stderr
     assert "blob" in done.stdout and "status ok" in done.stdout
     record = json.loads((out / "run.json").read_text())
     result = record["result"]
-    assert result["status"] == "ok" and result["steps"] == 20 and result["variant"] == "naive"
+    assert result["status"] == "ok" and result["steps"] == 20 and result["variant"] == drivers["float"].registry.recommended.name
     assert record["scene"] == "blob" and record["scene_file"].endswith("blob.toml")
     assert record["command"][0] == str(binaries["float"]) and "--circle" in record["command"]
     for key in ("date", "hostname", "cpu_model", "git_commit", "git_dirty", "wall_seconds"):
@@ -53,11 +53,11 @@ def test_run_takes_the_scene_s_run_length(binaries: dict[str, Path], tmp_path: P
         assert json.loads((tmp_path / path.stem / "run.json").read_text())["result"]["steps"] == steps
 
 
-def test_run_double_build_and_default_folder(binaries: dict[str, Path], tmp_path: Path, harness) -> None:
+def test_run_double_build_and_default_folder(binaries: dict[str, Path], drivers, tmp_path: Path, harness) -> None:
     done = harness("run", BLOB, "--steps", "5", "--results-dir", tmp_path, "--binary", binaries["double"])
     assert done.returncode == 0, done.stderr
     (folder,) = (tmp_path / "runs").iterdir()
-    assert folder.name.startswith("blob-naive-") and folder.name.endswith("Z")
+    assert folder.name.startswith(f"blob-{drivers['double'].registry.recommended.name}-") and folder.name.endswith("Z")
     assert load_particles(folder / "final.npy").dtype == particle_dtype("double")
     assert json.loads((folder / "run.json").read_text())["result"]["precision"] == "double"
 

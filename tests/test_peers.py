@@ -143,7 +143,8 @@ def test_the_matched_scene_needs_boundary_particles(binaries: dict[str, Path]) -
 
 def _registry(*names: str) -> Registry:
     return Registry.from_json({"variants": [dict(name=name, description="", parallel=True, pair_visits=1,
-                                                 sorts=True, cost_exponent=1, oracle=False, setup=False)
+                                                 reorders=True, sorted_cells=True, cost_exponent=1, oracle=False,
+                                                 recommended=False, setup=False)
                                             for name in names]})
 
 

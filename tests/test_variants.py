@@ -190,19 +190,20 @@ def test_sorting_changes_memory_order_only(sph, tmp_path: Path) -> None:
     assert finals["binned"].read_bytes() == finals["sorted"].read_bytes()
 
 
-def test_forces_out_survives_re_sorting(sph, tmp_path: Path, sorting_variant: str) -> None:
+def test_forces_out_survives_re_sorting(sph, tmp_path: Path, reordering_variant: str) -> None:
     """--forces-out is the first force evaluation, by id, however often the variant re-sorts after it."""
     short, long = tmp_path / "short.npy", tmp_path / "long.npy"
     for path, steps in ((short, "1"), (long, "300")):
-        run = sph("-s", "0.02", "--variant", sorting_variant, "--sort-every", "1", "--steps", steps,
+        run = sph("-s", "0.02", "--variant", reordering_variant, "--sort-every", "1", "--steps", steps,
                   "--forces-out", path)
         assert run.returncode == 0, run.stderr
     assert short.read_bytes() == long.read_bytes()
 
 
-@pytest.mark.parametrize("program", ["test_bins", "test_bins-double"])
-def test_cell_list_structure(binaries, program: str) -> None:
-    """The C structure tests of the bins (tests/c/test_bins.c)."""
+@pytest.mark.parametrize("program", ["test_bins", "test_bins-double", "test_traits", "test_traits-double"])
+def test_c_structure_programs(binaries, program: str) -> None:
+    """The C structure tests of the bins (tests/c/test_bins.c) and of each variant's traits
+    against what it does (tests/c/test_traits.c)."""
     done = subprocess.run([str(REPO_ROOT / "build/tests" / program)], capture_output=True, text=True)
     assert done.returncode == 0, done.stdout
     assert done.stdout.strip().splitlines()[-1].endswith(" 0 failed")

@@ -279,7 +279,7 @@ def test_boundary_layers_and_a_restart(sph, tmp_path: Path) -> None:
     ([*WCSPH, "--c0", "0"], "--c0 must be positive"),
     ([*WCSPH, "--cfl", "0"], "--cfl must be positive"),
     ([*WCSPH, "--cfl", "1.5"], "--cfl must be in (0, 1]"),
-    (["--cfl", "0.2"], "--cfl is a knob of the wcsph scheme"),
+    (["--cfl", "0.2"], "--cfl is a knob of a scheme with an adaptive dt (add --scheme wcsph)"),
     ([*WCSPH, "--time", "1", "--steps", "5"], "--time and --steps"),
     ([*WCSPH, "--effects", "pressure"], "needs --c0"),
     ([*WCSPH, "--time", "1", "--warmup", "2"], "with --time leave out --warmup"),

@@ -143,7 +143,7 @@ static void gather_prepare(sph_state *s, void *workspace)
     const sph_grid *g = &w->grid;
     const uint32_t cells = (uint32_t)g->nx * (uint32_t)g->ny;
     const long long n = (long long)s->n;
-    const int wcsph = s->params.scheme == SPH_SCHEME_WCSPH;
+    const int tait = sph_scheme_of_state(s)->tait;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     const sph_particle *p = s->particles;
     sph_particle *target = w->spare;
@@ -169,7 +169,7 @@ static void gather_prepare(sph_state *s, void *workspace)
             w->y[k] = p[i].y;
             w->vx[k] = p[i].vx;
             w->vy[k] = p[i].vy;
-            if (wcsph) {
+            if (tait) {
                 w->rho[k] = p[i].rho;
                 w->pressure_term[k] = sph_tait_pressure_term(&c, p[i].rho);
             }
@@ -534,7 +534,11 @@ const sph_variant sph_variant_gather = {
                    "OpenMP over cell rows",
     .parallel = 1,
     .pair_visits = 2,
-    .sorts = 0,
+    /* It reorders the particles every step, by its own counting sort, not
+     * the sorted cell list's. The fastest: bin/sph runs it by default. */
+    .reorders = 1,
+    .sorted_cells = 0,
+    .recommended = 1,
     .cost_exponent = 1,
     .create = gather_create,
     .destroy = gather_destroy,

@@ -209,7 +209,7 @@ void register_all()
         for (Kernel kernel : {Kernel::rebin, Kernel::sort, Kernel::density, Kernel::accel, Kernel::integrate}) {
             if (kernel == Kernel::rebin && !variant->prepare)
                 continue;
-            if (kernel == Kernel::sort && !variant->sorts)
+            if (kernel == Kernel::sort && !variant->sorted_cells)
                 continue;
             for (Scene scene : {Scene::dam_break, Scene::random_cloud}) {
                 const std::string name =

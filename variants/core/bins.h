@@ -70,7 +70,7 @@ void sph_cell_workspace_destroy(void *workspace);
 /* Rebins every step (binned). */
 void sph_cell_prepare_rebin(sph_state *s, void *workspace);
 /* Rebins every step and re-sorts every sort_every calls, first at the first
- * (the variants with `sorts` set: sorted, symmetric, parallel3). */
+ * (the variants with `sorted_cells` set: sorted, symmetric, parallel3). */
 void sph_cell_prepare_sorted(sph_state *s, void *workspace);
 /* sph_cell_prepare_sorted in parallel (parallel3): the same bins, lists and
  * sorted order, built by OpenMP threads (the workspace of
@@ -82,16 +82,19 @@ void sph_cell_sort(sph_state *s, void *workspace);
 
 /* The registry fields of a variant on the cell list: its workspace and its
  * per-step preparation, rebinning every step (SPH_CELL_LIST) or re-sorting on
- * the run's schedule too (SPH_SORTED_CELL_LIST, which is what `sorts` means). */
+ * the run's schedule too (SPH_SORTED_CELL_LIST: `sorted_cells`, and the
+ * particle array reordered). */
 #define SPH_CELL_LIST                                                                      \
     .cost_exponent = 1, .create = sph_cell_workspace_create,                              \
     .destroy = sph_cell_workspace_destroy, .prepare = sph_cell_prepare_rebin
 #define SPH_SORTED_CELL_LIST                                                               \
-    .sorts = 1, .cost_exponent = 1, .create = sph_cell_workspace_create,                  \
+    .reorders = 1, .sorted_cells = 1, .cost_exponent = 1,                                 \
+    .create = sph_cell_workspace_create,                                                   \
     .destroy = sph_cell_workspace_destroy, .prepare = sph_cell_prepare_sorted
 /* The same, binned and sorted in parallel (parallel3). */
 #define SPH_PARALLEL_SORTED_CELL_LIST                                                      \
-    .sorts = 1, .cost_exponent = 1, .create = sph_cell_workspace_create_parallel,         \
+    .reorders = 1, .sorted_cells = 1, .cost_exponent = 1,                                 \
+    .create = sph_cell_workspace_create_parallel,                                          \
     .destroy = sph_cell_workspace_destroy, .prepare = sph_cell_prepare_sorted_parallel
 
 #endif

@@ -64,25 +64,16 @@ int sph_parse_effects(const char *list, unsigned *mask, char *bad, unsigned long
     return 0;
 }
 
-unsigned sph_scheme_effects(sph_scheme scheme)
-{
-    return scheme == SPH_SCHEME_WCSPH ? SPH_WCSPH_EFFECTS : SPH_REFERENCE_EFFECTS;
-}
-
-unsigned sph_scheme_all_effects(sph_scheme scheme)
-{
-    return scheme == SPH_SCHEME_WCSPH ? SPH_WCSPH_ALL : SPH_REFERENCE_EFFECTS;
-}
-
 int sph_resolve_effects(sph_scheme scheme, unsigned *mask, char *err, unsigned long err_size)
 {
+    const sph_scheme_row *row = sph_scheme_at(scheme);
     if (*mask & SPH_ALL_PENDING)
-        *mask = sph_scheme_all_effects(scheme);
-    const unsigned foreign = *mask & ~sph_scheme_effects(scheme);
+        *mask = row->all;
+    const unsigned foreign = *mask & ~row->effects;
     if (foreign) {
         const unsigned bit = foreign & -foreign;
         snprintf(err, err_size, "effect '%s' is not defined by the %s scheme", sph_effect_name(bit),
-                 sph_scheme_name(scheme));
+                 row->name);
         return -1;
     }
     if ((*mask & SPH_WALLS) && (*mask & SPH_BOUNDARY_PARTICLES)) {

@@ -6,6 +6,7 @@
 #define SPH_EFFECTS_H
 
 #include "params.h"
+#include "scheme.h"
 
 enum {
     SPH_GRAVITY = 1u << 0,
@@ -33,10 +34,6 @@ enum {
  * success; on failure writes the offending name into bad (size bad_size). */
 int sph_parse_effects(const char *list, unsigned *mask, char *bad, unsigned long bad_size);
 
-/* The effects a scheme defines, and its "all". */
-unsigned sph_scheme_effects(sph_scheme scheme);
-unsigned sph_scheme_all_effects(sph_scheme scheme);
-
 /* Replaces "all" by the scheme's and checks the mask against the scheme
  * (an effect it does not define; walls together with boundary particles).
  * Returns 0, or -1 with one line in err. */
@@ -58,7 +55,7 @@ const char *sph_effect_name(unsigned bit);
     do {                                                                                   \
         const unsigned dispatch_terms_ =                                                   \
             ((s)->effects & (SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION)) |      \
-            ((s)->params.scheme == SPH_SCHEME_WCSPH ? SPH_TERMS_WCSPH : 0u);               \
+            sph_scheme_of_state((s))->terms;                                               \
         switch (dispatch_terms_) {                                                         \
         case SPH_PRESSURE | SPH_VISCOSITY:                                                 \
             loop(SPH_PRESSURE | SPH_VISCOSITY, __VA_ARGS__);                               \

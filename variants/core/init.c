@@ -4,6 +4,8 @@
 #include <stdint.h>
 #include <stdlib.h>
 
+#include "scheme.h"
+
 sph_region sph_reference_dam_break(void)
 {
     sph_region box = {.kind = SPH_REGION_BOX, .a = {0, 0}, .b = {0.5, 0.5}};
@@ -95,7 +97,7 @@ sph_state *sph_fill_regions(const sph_region *regions, size_t count, double spac
                             sph_params params, unsigned effects, size_t *n)
 {
     const double hh = params.h / spacing_factor;
-    const sph_fill fill = sph_scheme_fill(params.scheme);
+    const sph_fill fill = sph_scheme_at(params.scheme)->fill;
     *n = visit_grid(regions, count, hh, fill, NULL);
     if (*n == 0 || *n == SIZE_MAX)
         return NULL;

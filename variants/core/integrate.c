@@ -59,12 +59,13 @@ static inline void reflect(sph_particle *p)
 /* One particle's leapfrog, per scheme and per first or later step:
  *   reference start: vh = v + a dt/2;  v += a dt;  x += vh dt
  *   reference step:  vh += a kick;  v = vh + a dt/2;  x += vh dt
- *   wcsph: the same for v and rho alike (rho from drho/dt); boundary
+ *   a scheme that integrates its density (wcsph): the same for v and rho
+ *   alike (rho from drho/dt); boundary
  *   particles (ids from fluid_count on) keep their place and zero velocity,
  *   only their density moves. */
-static inline void move(sph_particle *p, int wcsph, int start, real dt, real kick, uint32_t fluid)
+static inline void move(sph_particle *p, int integrates_density, int start, real dt, real kick, uint32_t fluid)
 {
-    if (wcsph) {
+    if (integrates_density) {
         p->rhoh = (start ? p->rho : p->rhoh) + p->drho * kick;
         p->rho = p->rhoh + p->drho * dt / 2;
         if (p->id >= fluid)
@@ -93,7 +94,7 @@ static inline void move(sph_particle *p, int wcsph, int start, real dt, real kic
  * array order is found by a min reduction, as sph_check_stability does. */
 static sph_stability leapfrog(sph_state *s, int start, int parallel, uint32_t *failed_particle)
 {
-    const int wcsph = s->params.scheme == SPH_SCHEME_WCSPH;
+    const int integrates_density = !sph_scheme_of_state(s)->sums_density;
     const int walls = (s->effects & SPH_WALLS) != 0;
     const real dt = (real)s->params.dt;
     const real kick = start ? dt / 2 : kick_of(s);
@@ -103,7 +104,7 @@ static sph_stability leapfrog(sph_state *s, int start, int parallel, uint32_t *f
     long long first = n;
 #pragma omp parallel for schedule(static) if (parallel) reduction(min : first)
     for (long long i = 0; i < n; ++i) {
-        move(&p[i], wcsph, start, dt, kick, fluid);
+        move(&p[i], integrates_density, start, dt, kick, fluid);
         if (walls)
             reflect(&p[i]);
         if (sph_particle_stability(s, &p[i]) != SPH_STABLE && i < first)

@@ -46,13 +46,13 @@ void sph_accel_start(sph_state *s, const sph_kernel_constants *c, int parallel)
 {
     sph_particle *p = s->particles;
     const long long n = (long long)s->n;
-    const int wcsph = s->params.scheme == SPH_SCHEME_WCSPH;
+    const int tait = sph_scheme_of_state(s)->tait;
     s->max_mu = 0;
 #pragma omp parallel for schedule(static) if (parallel)
     for (long long i = 0; i < n; ++i) {
         p[i].ax = 0;
         p[i].ay = c->gravity_y;
-        if (wcsph) {
+        if (tait) {
             p[i].drho = 0;
             p[i].pressure_term = sph_tait_pressure_term(c, p[i].rho);
         }

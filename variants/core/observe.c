@@ -68,7 +68,7 @@ double sph_guard_energy(const sph_state *s, double floor_y)
 {
     const double m = s->mass;
     const double g = (s->effects & SPH_GRAVITY) ? s->params.g : 0;
-    const int elastic = s->params.scheme == SPH_SCHEME_WCSPH && (s->effects & SPH_PRESSURE);
+    const int elastic = sph_scheme_of_state(s)->tait && (s->effects & SPH_PRESSURE);
     const double rho0 = s->params.rho0;
     const double b = s->params.c0 * s->params.c0 * rho0 / SPH_TAIT_GAMMA;
     const double rho0_power = pow(rho0, SPH_TAIT_GAMMA - 1);

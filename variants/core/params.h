@@ -4,6 +4,7 @@
 #ifndef SPH_PARAMS_H
 #define SPH_PARAMS_H
 
+/* A scheme is an index into the table of core/scheme.h. */
 typedef enum { SPH_SCHEME_REFERENCE = 0, SPH_SCHEME_WCSPH = 1, SPH_SCHEME_COUNT } sph_scheme;
 
 /* How a scheme fills its fluid regions (core/init.h): the seed's lattice
@@ -43,13 +44,8 @@ typedef struct sph_params {
 
 sph_params sph_default_params(void);
 
-/* The scheme's name ("reference", "wcsph"), and the scheme of a name
- * (-1 when unknown). */
-const char *sph_scheme_name(sph_scheme scheme);
-int sph_scheme_of(const char *name);
-
-/* The scheme's fill, and its name ("lattice", "cells"). */
-sph_fill sph_scheme_fill(sph_scheme scheme);
+/* A fill's name ("lattice", "cells"). A scheme's name, fill and traits
+ * are its row (core/scheme.h). */
 const char *sph_fill_name(sph_fill fill);
 
 /* base at kernel radius h with the time step scaled with it,

@@ -38,6 +38,14 @@ const sph_variant *sph_variant_oracle(void)
     return registry[0];
 }
 
+const sph_variant *sph_variant_recommended(void)
+{
+    for (size_t i = 0; i < sph_variant_count(); ++i)
+        if (registry[i]->recommended)
+            return registry[i];
+    return sph_variant_oracle();
+}
+
 const sph_variant *sph_variant_for_setup(void)
 {
     for (size_t i = 0; i < sph_variant_count(); ++i)

@@ -40,7 +40,7 @@ void sph_phase_prepare(const sph_variant *v, sph_state *s, void *workspace)
 
 void sph_phase_density(const sph_variant *v, sph_state *s, void *workspace)
 {
-    if (sph_needs_pairs(s) && s->params.scheme == SPH_SCHEME_REFERENCE)
+    if (sph_needs_pairs(s) && sph_scheme_of_state(s)->sums_density)
         v->density(s, workspace);
 }
 

@@ -22,15 +22,20 @@ typedef struct sph_variant {
      * the pair-once variants, 2 for a gather that sees a pair from both of
      * its particles. Divides the coincident-pair count of the JSON line. */
     int pair_visits;
-    /* Re-sorts the particle array by bin every config->sort_every steps;
-     * its workspace is an sph_cell_workspace (core/bins.h). */
-    int sorts;
+    /* Reorders the particle array during a run (ids stay with their
+     * records): a user of the array must go by id, never by index. */
+    int reorders;
+    /* Its workspace is the sorted cell list, sph_cell_workspace (core/bins.h),
+     * re-sorted by bin every config->sort_every steps. */
+    int sorted_cells;
     /* Work per step grows as n^cost_exponent: 2 for all pairs, 1 for a cell
      * list. The benchmarks cap n and the thread sweep leaves out by it. */
     int cost_exponent;
     /* The reference: its double build is the oracle every variant is checked
      * against. */
     int oracle;
+    /* The one to run when none is named: bin/sph's default. */
+    int recommended;
     /* Private workspace (bins, sorted copies, ...) for a state of s->n
      * particles; NULL is a valid workspace for a variant that needs none.
      * *ok is set to 0 when allocation fails. May be NULL. */
@@ -50,6 +55,8 @@ const sph_variant *sph_variant_at(size_t index);
 const sph_variant *sph_variant_find(const char *name);
 /* The variant whose double build is the oracle. */
 const sph_variant *sph_variant_oracle(void);
+/* The recommended variant (the oracle when no row says so). */
+const sph_variant *sph_variant_recommended(void);
 /* The variant that makes initial states (fill, mass normalisation) for the
  * harness and the benchmarks: the first serial variant with cost exponent 1,
  * as an O(n^2) density would dominate set-up at large n; the oracle when no

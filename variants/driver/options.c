@@ -8,6 +8,8 @@
 #include <string.h>
 
 #include "core/effects.h"
+#include "core/scheme.h"
+#include "core/variant.h"
 #include "json.h"
 
 /* What a flag's value is; the names are --list-flags' "kind". */
@@ -49,8 +51,6 @@ typedef struct flag {
     const char *default_text;
     const char *scene_key; /* the scene-file key the harness fills it from */
     const char *help;
-    /* The default under the wcsph scheme where it differs, or NULL. */
-    const char *wcsph_default_text;
 } flag;
 
 #define AT(field) offsetof(sph_options, field)
@@ -58,9 +58,11 @@ typedef struct flag {
  * (core/params.c) for every user of the library. */
 static const char core_default[] = "core default";
 #define CORE_DEFAULT core_default
+/* The registry's recommended variant (core/variant.h), a trait of its row. */
+static const char recommended[] = "recommended";
+#define RECOMMENDED recommended
 
-/* Rows that name no wcsph default leave the last field out: NULL. */
-#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+/* A scheme's own defaults are its row's (core/scheme.h). */
 static const flag flags[] = {
     {"physics (defaults of the reference code)", "--scheme", NULL, FLAG_SCHEME, "NAME",
      AT(params.scheme), "reference", "scheme",
@@ -115,8 +117,7 @@ static const flag flags[] = {
     {NULL, "--circle", NULL, FLAG_CIRCLE, "CX,CY,R", AT(regions), NULL, "fluid.circle",
      "fill grid points with |p - c| < R (repeatable)"},
     {NULL, "--spacing-factor", NULL, FLAG_POSITIVE_REAL, "S", AT(spacing_factor), "1.3",
-     "params.spacing_factor", "grid spacing h/S for the fill, points at (i h/S, j h/S)",
-     "2.6"},
+     "params.spacing_factor", "grid spacing h/S for the fill, points at (i h/S, j h/S)"},
     {"outputs (written to a temporary name, renamed when complete)", "--out", NULL, FLAG_TEXT,
      "FILE.npy", AT(out), NULL, NULL, "final state, in id order"},
     {NULL, "--frames", NULL, FLAG_TEXT, "FILE.npy", AT(frames_path), NULL, NULL,
@@ -127,7 +128,7 @@ static const flag flags[] = {
     {NULL, "--init-only", NULL, FLAG_SWITCH, NULL, AT(init_only), NULL, NULL,
      "fill, set the mass and rho (reference: by summation; wcsph: hydrostatic), write --out; "
      "no steps"},
-    {"execution", "--variant", NULL, FLAG_TEXT, "NAME", AT(variant), "naive", NULL,
+    {"execution", "--variant", NULL, FLAG_TEXT, "NAME", AT(variant), RECOMMENDED, NULL,
      "variant to run; see --list-variants"},
     {NULL, "--threads", NULL, FLAG_COUNT, "N", AT(threads), "1", NULL,
      "OpenMP threads, for the parallel variants"},
@@ -286,9 +287,10 @@ static int apply(const flag *f, const char *typed, const char *text, sph_options
         return 0;
     case FLAG_SCHEME: {
         const int scheme = sph_scheme_of(text);
+        char known[128];
+        sph_scheme_names(known, sizeof known);
         if (scheme < 0)
-            return failure(err, "unknown scheme '%s' in %s (known: %s, %s)", text, typed,
-                           sph_scheme_name(SPH_SCHEME_REFERENCE), sph_scheme_name(SPH_SCHEME_WCSPH));
+            return failure(err, "unknown scheme '%s' in %s (known: %s)", text, typed, known);
         *(sph_scheme *)target = (sph_scheme)scheme;
         return 0;
     }
@@ -312,22 +314,43 @@ static void set_defaults(sph_options *o)
     o->params = sph_default_params();
     char err[SPH_ERROR_SIZE];
     for (size_t i = 0; i < FLAG_COUNT_IN_TABLE; ++i)
-        if (flags[i].default_text && flags[i].default_text != CORE_DEFAULT)
+        if (flags[i].default_text && flags[i].default_text != CORE_DEFAULT &&
+            flags[i].default_text != RECOMMENDED)
             apply(&flags[i], flags[i].name, flags[i].default_text, o, err);
+}
+
+/* The scheme's own default for flag f, or NULL. */
+static const char *scheme_default(const sph_scheme_row *scheme, const flag *f)
+{
+    for (int i = 0; i < SPH_SCHEME_MAX_DEFAULTS && scheme->defaults[i].flag; ++i)
+        if (strcmp(scheme->defaults[i].flag, f->name) == 0)
+            return scheme->defaults[i].value;
+    return NULL;
+}
+
+/* The name of the first scheme with an adaptive dt, for a message. */
+static const char *adaptive_scheme(void)
+{
+    for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme)
+        if (sph_scheme_at((sph_scheme)scheme)->adaptive_dt)
+            return sph_scheme_name((sph_scheme)scheme);
+    return "none";
 }
 
 /* The scheme's defaults for the flags not given, then its effects. */
 static int apply_scheme(sph_options *o, const unsigned char *given, char err[SPH_ERROR_SIZE])
 {
-    if (o->params.scheme == SPH_SCHEME_WCSPH)
-        for (size_t i = 0; i < FLAG_COUNT_IN_TABLE; ++i)
-            if (flags[i].wcsph_default_text && !given[i] &&
-                apply(&flags[i], flags[i].name, flags[i].wcsph_default_text, o, err) != 0)
-                return -1;
+    const sph_scheme_row *scheme = sph_scheme_at(o->params.scheme);
+    for (size_t i = 0; i < FLAG_COUNT_IN_TABLE; ++i) {
+        const char *value = scheme_default(scheme, &flags[i]);
+        if (value && !given[i] && apply(&flags[i], flags[i].name, value, o, err) != 0)
+            return -1;
+    }
     if (sph_resolve_effects(o->params.scheme, &o->effects, err, SPH_ERROR_SIZE) != 0)
         return -1;
-    if (o->params.cfl > 0 && o->params.scheme != SPH_SCHEME_WCSPH)
-        return failure(err, "--cfl is a knob of the wcsph scheme (add --scheme wcsph)");
+    if (o->params.cfl > 0 && !scheme->adaptive_dt)
+        return failure(err, "--cfl is a knob of a scheme with an adaptive dt (add --scheme %s)",
+                       adaptive_scheme());
     if (o->params.cfl > 1)
         return failure(err, "--cfl must be in (0, 1], got %g", o->params.cfl);
     return 0;
@@ -424,6 +447,8 @@ static void default_of(const flag *f, const sph_options *defaults, char *text, s
     text[0] = '\0';
     if (f->default_text == CORE_DEFAULT)
         format_real(*(const double *)((const char *)defaults + f->offset), text, size);
+    else if (f->default_text == RECOMMENDED)
+        snprintf(text, size, "%s", sph_variant_recommended()->name);
     else if (f->default_text)
         snprintf(text, size, "%s", f->default_text);
 }
@@ -450,17 +475,22 @@ void sph_print_help(FILE *out)
         fprintf(out, "  %-30s %s", usage, f->help);
         if (f->kind == FLAG_EFFECTS)
             fprintf(out, " of %s", known);
-        if (f->wcsph_default_text)
-            fprintf(out, " (%s; wcsph %s)\n", value, f->wcsph_default_text);
-        else
-            fprintf(out, value[0] ? " (%s)\n" : "%s\n", value);
+        char own[128] = "";
+        for (int scheme = 0, used = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
+            const char *text = scheme_default(sph_scheme_at((sph_scheme)scheme), f);
+            if (text)
+                used += snprintf(own + used, sizeof own - (size_t)used, "; %s %s",
+                                 sph_scheme_name((sph_scheme)scheme), text);
+        }
+        fprintf(out, value[0] ? " (%s%s)\n" : "%s%s\n", value, own);
     }
     fputs("\nEffects by scheme ('all' is the scheme's own list):\n", out);
     for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
+        const sph_scheme_row *row = sph_scheme_at((sph_scheme)scheme);
         char list[256];
-        effect_list(sph_scheme_effects((sph_scheme)scheme), list, sizeof list);
-        fprintf(out, "  %-10s %s", sph_scheme_name((sph_scheme)scheme), list);
-        effect_list(sph_scheme_all_effects((sph_scheme)scheme), list, sizeof list);
+        effect_list(row->effects, list, sizeof list);
+        fprintf(out, "  %-10s %s", row->name, list);
+        effect_list(row->all, list, sizeof list);
         fprintf(out, "; all: %s\n", list);
     }
     fputs("  walls and boundary_particles are two kinds of wall: one at a time.\n", out);
@@ -494,13 +524,17 @@ void sph_print_flags_json(FILE *out)
         sph_json_string_field(out, "default", value[0] ? value : NULL, 0);
         sph_json_string_field(out, "scene_key", f->scene_key, 0);
         fputs("\"scheme_defaults\": ", out);
-        if (f->wcsph_default_text) {
-            fputs("{\"wcsph\": ", out);
-            sph_json_string(out, f->wcsph_default_text);
-            fputs("}, ", out);
-        } else {
-            fputs("null, ", out);
+        int own = 0;
+        for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
+            const char *text = scheme_default(sph_scheme_at((sph_scheme)scheme), f);
+            if (!text)
+                continue;
+            fputs(own++ ? ", " : "{", out);
+            sph_json_string(out, sph_scheme_name((sph_scheme)scheme));
+            fputs(": ", out);
+            sph_json_string(out, text);
         }
+        fputs(own ? "}, " : "null, ", out);
         sph_json_string_field(out, "help", f->help, 1);
         fputs("}", out);
     }
@@ -508,15 +542,27 @@ void sph_print_flags_json(FILE *out)
     sph_json_effects(out, SPH_KNOWN_EFFECTS);
     fputs(", \"schemes\": {", out);
     for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
+        const sph_scheme_row *row = sph_scheme_at((sph_scheme)scheme);
         fputs(scheme ? ", " : "", out);
-        sph_json_string(out, sph_scheme_name((sph_scheme)scheme));
-        fputs(": {\"effects\": ", out);
-        sph_json_effects(out, sph_scheme_effects((sph_scheme)scheme));
+        sph_json_string(out, row->name);
+        fputs(": {", out);
+        sph_json_string_field(out, "description", row->description, 0);
+        fputs("\"effects\": ", out);
+        sph_json_effects(out, row->effects);
         fputs(", \"all\": ", out);
-        sph_json_effects(out, sph_scheme_all_effects((sph_scheme)scheme));
-        fputs(", \"fill\": ", out);
-        sph_json_string(out, sph_fill_name(sph_scheme_fill((sph_scheme)scheme)));
-        fputs("}", out);
+        sph_json_effects(out, row->all);
+        fputs(", ", out);
+        sph_json_string_field(out, "fill", sph_fill_name(row->fill), 0);
+        sph_json_bool_field(out, "sums_density", row->sums_density, 0);
+        sph_json_bool_field(out, "tait", row->tait, 0);
+        sph_json_bool_field(out, "adaptive_dt", row->adaptive_dt, 0);
+        sph_json_string_field(out, "sound_speed", row->sound_speed_name, 0);
+        fputs("\"knobs\": [", out);
+        for (const char *const *knob = row->knobs; *knob; ++knob) {
+            fputs(knob == row->knobs ? "" : ", ", out);
+            sph_json_string(out, *knob);
+        }
+        fputs("]}", out);
     }
     fputs("}}\n", out);
     sph_options_free(&defaults);

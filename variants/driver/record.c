@@ -1,6 +1,7 @@
 #include "record.h"
 
 #include "core/effects.h"
+#include "core/scheme.h"
 #include "json.h"
 
 #ifndef SPH_COMPILER
@@ -42,15 +43,15 @@ static void time_step_fields(FILE *out, const sph_state *s, const sph_run_result
     fputs(", ", out);
 }
 
-/* The wcsph knobs; null under the reference scheme, which has none. */
-static void wcsph_fields(FILE *out, const sph_state *s)
+/* The knobs of one scheme (its row's), null under a scheme that reads none of them. */
+static void knob_fields(FILE *out, const sph_state *s)
 {
-    const int wcsph = s->params.scheme == SPH_SCHEME_WCSPH;
+    const sph_scheme_row *scheme = sph_scheme_of_state(s);
     const char *keys[] = {"c0", "alpha", "delta"};
     const double values[] = {s->params.c0, s->params.alpha, s->params.delta};
     for (int i = 0; i < 3; ++i) {
         fprintf(out, "\"%s\": ", keys[i]);
-        if (wcsph)
+        if (sph_scheme_reads(scheme, keys[i]))
             sph_json_number(out, values[i]);
         else
             fputs("null", out);
@@ -109,7 +110,7 @@ void sph_print_record(FILE *out, const sph_variant *variant, const sph_run_confi
     sph_json_number_field(out, "k", s->params.k, 0);
     sph_json_number_field(out, "mu", s->params.mu, 0);
     sph_json_number_field(out, "g", s->params.g, 0);
-    wcsph_fields(out, s);
+    knob_fields(out, s);
     sph_json_number_field(out, "mass", s->mass, 0);
     effects_field(out, s->effects);
     fprintf(out, "\"warmup_steps\": %lld, ", r->warmup_done);
@@ -130,4 +131,12 @@ void sph_print_record(FILE *out, const sph_variant *variant, const sph_run_confi
     sph_json_string_field(out, "flags", SPH_CFLAGS, 1);
     fputs("}}\n", out);
     fflush(out);
+}
+
+void sph_print_unstable(FILE *out, const sph_variant *variant, const sph_run_config *config,
+                        const sph_state *s, const sph_run_result *r)
+{
+    sph_print_record(out, variant, config, s, r);
+    fprintf(stderr, "sph: unstable: %s at step %lld, particle %u%s\n",
+            sph_stability_reason(r->stability), r->failed_step, r->failed_particle, r->detail);
 }

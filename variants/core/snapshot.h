@@ -3,7 +3,7 @@
 #ifndef SPH_SNAPSHOT_H
 #define SPH_SNAPSHOT_H
 
-#include "core/npy.h"
+#include "npy.h"
 
 typedef struct sph_force_snapshot {
     real *values; /* rho, ax, ay, drho per fluid particle, by id */

@@ -1,0 +1,19 @@
+/* The driver's set-up, between the parsed options and the run: the outputs
+ * checked, the initial state (a file or a fill) checked and set up by its
+ * scheme's row (core/scheme.h), and the variant's workspace. Each problem
+ * ends the driver with one line (fail.h). */
+#ifndef SPH_SETUP_H
+#define SPH_SETUP_H
+
+#include "core/variant.h"
+#include "options.h"
+
+/* Every output can be written, and no two outputs are one file. */
+void sph_check_outputs(const sph_options *o);
+
+/* The initial state, set up by its scheme up to its mass, with the
+ * variant's workspace in *workspace. */
+sph_state *sph_set_up(const sph_options *o, const sph_variant *variant,
+                      const sph_run_config *config, void **workspace);
+
+#endif
