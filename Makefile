@@ -153,10 +153,12 @@ fuzz: $(VENV_STAMP) all build/fuzz/npy_fuzzer-float build/fuzz/npy_fuzzer-double
 system:
 	@tools/ensure-system.sh
 
-$(VENV_STAMP): requirements.txt
+# The pinned packages, then the harness itself, editable: the `sphbench` command.
+$(VENV_STAMP): requirements.txt pyproject.toml
 	@tools/ensure-system.sh
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check --no-deps --editable .
 	@touch $@
 
 venv: $(VENV_STAMP)

@@ -36,7 +36,8 @@ import pandas as pd
 from tqdm import tqdm
 
 from harness.build import REPO_ROOT
-from harness.cases import BASE, CASE_NAMES, CASES, SPHBENCH, AccuracyCase, PeerSeries, case_named, metric_columns
+from harness.cases import (BASE, CASE_NAMES, CASES, SPHBENCH, SYMMETRIC, AccuracyCase, PeerSeries, case_named,
+                           metric_columns)
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
 from harness.files import write_atomically, write_text_atomically
@@ -64,7 +65,7 @@ class Configuration:
     knob: str
     value: str
     precision: str = "float"
-    variant: str = "symmetric"
+    variant: str = SYMMETRIC  # the study's variant, chosen once in harness/cases.py
     options: dict[str, Any] = field(default_factory=dict)
     picture: str | None = None  # keep frames under this name for the report's pictures (first repetition)
 

@@ -56,9 +56,11 @@ def animate(source: Path, out: Path | None, colour: str, driver: Driver, fps: in
             raise ParticleFileError(f"{source}: a frames file has shape (frames, n), got {frames.shape}")
     else:
         raise HarnessInputError(f"{source}: expected a scene (.toml) or a frames file (.npy)")
-    path = Path(out) if out is not None else source.with_suffix(film_suffix())
+    # Into the working folder unless --out says where: never beside the scene.
+    path = Path(out) if out is not None else Path.cwd() / source.name
     path = path.with_suffix(film_suffix())
-    values = _colour_values(frames, colour, result)
+    tait = result is not None and driver.flags.scheme(str(result["scheme"])).tait
+    values = _colour_values(frames, colour, result, tait)
     _write_film(frames, values, colour, path, fps, progress)
     return path
 
@@ -73,14 +75,15 @@ def _run_scene(path: Path, driver: Driver, timeout: float) -> tuple[np.ndarray, 
         return load_particles(frames_path), result
 
 
-def _colour_values(frames: np.ndarray, colour: str, result: dict[str, Any] | None) -> np.ndarray:
+def _colour_values(frames: np.ndarray, colour: str, result: dict[str, Any] | None, tait: bool) -> np.ndarray:
+    """Speed, or the pressure of the run's scheme: Tait's where its row says so, else the
+    reference's k (rho - rho0) (Bindel's equation of state)."""
     if colour == "speed":
         return np.hypot(frames["vx"].astype(np.float64), frames["vy"].astype(np.float64))
     assert result is not None
     rho = frames["rho"].astype(np.float64)
-    if result.get("scheme") == "wcsph":
+    if tait:
         return tait_pressure(rho, result["rho0"], result["c0"])
-    # The reference scheme's pressure, k (rho - rho0) (Bindel's equation of state).
     return result["k"] * (rho - result["rho0"])
 
 

@@ -1,4 +1,4 @@
-"""Command line: `python -m harness SUBCOMMAND ...`.
+"""Command line: `sphbench SUBCOMMAND ...` (the console script pyproject.toml installs), or `python -m harness SUBCOMMAND ...`.
 
 Subcommands: run, sweep-n, sweep-threads, sweep-effects, accuracy, peers, animate, check, fit, bench, report.
 Exit status: 0 success; 1 the build or a driver run failed, a run went unstable,
@@ -73,7 +73,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog="python -m harness", description="sphbench harness")
+    parser = OneLineParser(prog="sphbench", description="sphbench: performance studies of 2D SPH variants")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = commands.add_parser("run", help="run one scene and store run.json + final.npy")
@@ -170,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     film = commands.add_parser("animate", help="a film (MP4 with ffmpeg, else GIF) of a scene's run or a frames file")
     film.add_argument("source", type=Path, help="scene file (.toml, run first) or frames file (.npy)")
-    film.add_argument("--out", type=Path, help="film path (default: the source's, .mp4 or .gif)")
+    film.add_argument("--out", type=Path, help="film path (default: the source's name in the working folder, .mp4 or .gif)")
     film.add_argument("--colour", choices=COLOURS, default="speed", help="what colours the particles (default: speed)")
     film.add_argument("--fps", type=int, default=20, help="frames per second (default: 20)")
     film.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -22,11 +22,12 @@ from tqdm import tqdm
 from harness.build import REPO_ROOT
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
+from harness.flags import Scheme
 from harness.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.registry import Registry
 from harness.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, run_plan
-from harness.scene import Scene, load_scene, scene_at_h, with_effects, with_params
+from harness.scene import WALL_EFFECTS, Scene, load_scene, scene_at_h, with_effects, with_params
 from harness.schedule import clamp_steps
 from harness.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, StudyWriter
@@ -34,25 +35,33 @@ from harness.study import RUN_COLUMNS, StudyWriter
 PILOT_STEPS = 5
 COLUMNS = (*RUN_COLUMNS, "effect_set")
 FULL_SET = "all"
+BODY_FORCE = "gravity"
 
-# The subsets of each scheme's effects worth timing, by name; "all" first, the base of the shares.
-EFFECT_SETS: dict[str, dict[str, tuple[str, ...]]] = {
-    "reference": {
-        FULL_SET: ("gravity", "pressure", "viscosity", "walls"),
-        "no viscosity": ("gravity", "pressure", "walls"),
-        "no pressure": ("gravity", "viscosity", "walls"),
-        "gravity+walls": ("gravity", "walls"),
-        "none": (),
-    },
-    "wcsph": {
-        FULL_SET: ("gravity", "pressure", "viscosity", "density_diffusion", "boundary_particles"),
-        "no density_diffusion": ("gravity", "pressure", "viscosity", "boundary_particles"),
-        "no viscosity": ("gravity", "pressure", "density_diffusion", "boundary_particles"),
-        "walls for boundary_particles": ("gravity", "pressure", "viscosity", "density_diffusion", "walls"),
-        "gravity+walls": ("gravity", "walls"),
-        "none": (),
-    },
-}
+
+
+def effect_sets(scheme: Scheme) -> dict[str, tuple[str, ...]]:
+    """The subsets of a scheme's effects worth timing, by name, from its row of the driver's
+    table (--list-flags): "all" first (its own "all", the base of the shares); each pair term
+    left out in turn, but not pressure where boundary particles are the walls (they act only
+    through it: without it the fluid falls through them); the scheme's other kind of wall in
+    place of its own; the body force and walls alone (no pair loop runs); none."""
+    full = scheme.all
+    sets: dict[str, tuple[str, ...]] = {FULL_SET: full}
+    for effect in full:
+        if effect == BODY_FORCE or effect in WALL_EFFECTS:
+            continue
+        if effect == "pressure" and "boundary_particles" in full:
+            continue
+        sets[f"no {effect}"] = tuple(other for other in full if other != effect)
+    for wall in (kind for kind in WALL_EFFECTS if kind in full):
+        for other in (kind for kind in WALL_EFFECTS if kind != wall and kind in scheme.effects):
+            sets[f"{other} for {wall}"] = tuple(other if effect == wall else effect for effect in full)
+    if "walls" in scheme.effects:
+        sets[f"{BODY_FORCE}+walls"] = (BODY_FORCE, "walls")
+    sets["none"] = ()
+    return sets
+
+
 DEFAULT_SCENES = (REPO_ROOT / "scenes/dam_break.toml", REPO_ROOT / "scenes/dam_break_wcsph.toml")
 
 
@@ -63,9 +72,10 @@ class EffectPreset:
     description: str
 
 
+# Fill spacings of 197 and 407 points a side in the dam breaks' 0.5-wide column.
 EFFECT_PRESETS = {
-    "quick": EffectPreset(0.0033 / 1.3, DEFAULT_REPETITIONS, "dam breaks of n = 38809, 5 repetitions"),
-    "full": EffectPreset(0.0016 / 1.3, 7, "dam breaks of n = 165649, 7 repetitions"),
+    "quick": EffectPreset(2.5385e-3, DEFAULT_REPETITIONS, "dam breaks of n = 38809, 5 repetitions"),
+    "full": EffectPreset(1.2308e-3, 7, "dam breaks of n = 165649, 7 repetitions"),
 }
 
 
@@ -100,17 +110,18 @@ def run_effect_sweep(config: EffectSweepConfig, progress: bool = True) -> tuple[
     driver, scenes, variants = _set_up(config)
     warn_few_repetitions(config.repetitions)
     cases = [_pilot(config, driver, scene, variant) for scene in scenes for variant in variants]
+    sets = {scene.scheme: effect_sets(driver.flags.scheme(scene.scheme)) for scene in scenes}
     plan = [(repetition, case, label) for repetition in range(config.repetitions) for case in cases
-            for label in EFFECT_SETS[case.scene.scheme]]
+            for label in sets[case.scene.scheme]]
     settings = {**config.settings(), "cores": physical_cores(),
-                "effect_sets": {scheme: {k: list(v) for k, v in sets.items()} for scheme, sets in EFFECT_SETS.items()},
+                "effect_sets": {scheme: {k: list(v) for k, v in labelled.items()} for scheme, labelled in sets.items()},
                 "steps": {f"{case.scene.name}/{case.variant}": case.steps for case in cases}}
     writer = StudyWriter(config.results_dir, config.name, "effect_sweep", settings, config.repo_root, COLUMNS)
     cores = physical_cores()
 
     def run_one(item: tuple[int, _Case, str], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
         repetition, case, label = item
-        scene = with_effects(case.scene, EFFECT_SETS[case.scene.scheme][label])
+        scene = with_effects(case.scene, sets[case.scene.scheme][label])
         if case.c0 is not None:
             scene = with_params(scene, c0=case.c0)
         point = Point(config.name, scene, case.variant, scene.params["h"], case.n, 1, case.steps,
@@ -136,8 +147,6 @@ def _set_up(config: EffectSweepConfig) -> tuple[Driver, list[Scene], tuple[str, 
     scenes = []
     for path in config.scene_paths:
         scene = load_scene(Path(path), driver.flags)
-        if scene.scheme not in EFFECT_SETS:
-            raise HarnessInputError(f"{path}: no effect sets for the {scene.scheme} scheme")
         scenes.append(scene_at_h(scene, config.spacing * scene.params["spacing_factor"]))
     variants = config.variants or default_variants(driver.registry)
     driver.registry.check(variants)

@@ -78,14 +78,21 @@ class Flag:
 
 @dataclass(frozen=True)
 class Scheme:
-    """A physics scheme: the effects it defines, what "all" means in it, and how it fills
-    its regions ("lattice": points (i dx, j dx); "cells": cell centres from the regions'
-    low corner; variants/core/params.h)."""
+    """A physics scheme, its row of variants/core/scheme.c: the effects it defines, what "all"
+    means in it, how it fills its regions ("lattice": points (i dx, j dx); "cells": cell
+    centres from the regions' low corner; variants/core/params.h) and its traits. The harness
+    asks these, never the scheme's name."""
 
     name: str
     effects: tuple[str, ...]
     all: tuple[str, ...]
     fill: str = "lattice"
+    description: str = ""
+    sums_density: bool = True   # a density pass by summation (else drho/dt, integrated)
+    tait: bool = False          # Tait's equation of state: p = B ((rho/rho0)^7 - 1)
+    adaptive_dt: bool = False   # takes --cfl
+    sound_speed: str = "sqrt(k)"
+    knobs: tuple[str, ...] = ()  # the parameters only it reads (c0, alpha, delta)
 
 
 @dataclass(frozen=True)
@@ -100,7 +107,9 @@ class FlagTable:
             flags = tuple(Flag(**{field: entry.get(field) for field in Flag.__dataclass_fields__})
                           for entry in document["flags"])
             effects = tuple(str(name) for name in document["effects"])
-            schemes = tuple(Scheme(str(name), tuple(entry["effects"]), tuple(entry["all"]), str(entry["fill"]))
+            schemes = tuple(Scheme(str(name), tuple(entry["effects"]), tuple(entry["all"]), str(entry["fill"]),
+                                   str(entry["description"]), bool(entry["sums_density"]), bool(entry["tait"]),
+                                   bool(entry["adaptive_dt"]), str(entry["sound_speed"]), tuple(entry["knobs"]))
                             for name, entry in document["schemes"].items())
         except (KeyError, TypeError, AttributeError) as exc:
             raise FlagTableError(f"not a flag table: {exc}") from None

@@ -69,7 +69,6 @@ PYSPH_APP = REPO_ROOT / "tools" / "pysph_dam_break.py"
 DEFAULT_PYTHON = REPO_ROOT / ".venv" / "bin" / "python"
 DEFAULT_SCENE = REPO_ROOT / "scenes" / "dam_break_wcsph.toml"
 CODES = ("pysph", "sphbench")
-PREFERRED_VARIANTS = ("gather", "parallel3")
 
 # PySPH's dam_break_2d geometry (metres): a 1 x 2 column in a 4 x 4 tank.
 PYSPH_TANK = 4.0
@@ -164,11 +163,8 @@ def plan_runs(dxs: tuple[float, ...], thread_counts: tuple[int, ...], repetition
 
 
 def default_variant(registry: Registry) -> str:
-    """The fastest sphbench variant the driver has: gather, else parallel3."""
-    for name in PREFERRED_VARIANTS:
-        if name in registry.names:
-            return name
-    raise HarnessInputError(f"the driver has none of {', '.join(PREFERRED_VARIANTS)}: name one with --variant")
+    """The registry's recommended variant (bin/sph's default, a trait of its row)."""
+    return registry.recommended.name
 
 
 def pysph_fluid_shape(dx: float) -> tuple[int, int]:
@@ -182,7 +178,7 @@ def matched_scene(scene: Scene, dx: float) -> Scene:
     and a column from the origin holding as many cells a side as PySPH's block has columns and
     rows of particles (so the same fluid n; its cells span columns dx / 4, as PySPH's particles,
     each standing for its dx cell, span its side plus dx, scaled by 1/4)."""
-    if scene.scheme != "wcsph" or "boundary_particles" not in scene.effects:
+    if "boundary_particles" not in scene.effects:
         raise HarnessInputError(f"{scene.path or scene.name}: the peers study needs a wcsph scene with "
                                 "boundary_particles (scenes/dam_break_wcsph.toml)")
     spacing = dx / PYSPH_TANK
@@ -275,14 +271,16 @@ def pysph_command(python: Path, dx: float, hdx: float, steps: int, warmup: int, 
             "--tf", f"{PYSPH_END_TIME:g}", "--disable-output", "-q", "-v", "debug", "-d", str(out_dir)]
 
 
-def pysph_row(log: PysphLog, result: dict[str, Any], run: PlannedRun, warmup: int, cores: int) -> dict[str, Any]:
-    """The runs.csv row of one PySPH run: n is its fluid count (the headline divides by it)."""
+def pysph_row(log: PysphLog, result: dict[str, Any], run: PlannedRun, warmup: int, cores: int,
+              scheme: str) -> dict[str, Any]:
+    """The runs.csv row of one PySPH run: n is its fluid count (the headline divides by it);
+    `scheme` is the sphbench scene's, the scheme PySPH's WCSPH is compared with."""
     steps, seconds = timed_span(log.iterations, warmup)
     n, boundary = int(result["fluid"]), int(result["boundary"])
     interactions = int(sum(result["neighbours"].values()))
     timed = log.iterations[log.iterations["iteration"] >= warmup]
     return dict(
-        code="pysph", variant="pysph", scene="dam_break_2d", scheme="wcsph", resolution=run.dx, dx=float(result["dx"]),
+        code="pysph", variant="pysph", scene="dam_break_2d", scheme=scheme, resolution=run.dx, dx=float(result["dx"]),
         h=float(result["h"]), n=n, boundary_particles=boundary, total_particles=n + boundary, threads=run.threads,
         oversubscribed=run.threads > cores, steps=steps, warmup_steps=warmup, repetition=run.repetition,
         status=result["status"], seconds=seconds, seconds_per_step=seconds / steps,
@@ -359,7 +357,7 @@ def run_peers_study(config: PeersConfig, progress: bool = True) -> tuple[Path, p
             log_copy = writer.folder / "pysph-logs" / f"rep{run.repetition}-dx{run.dx:g}-t{run.threads}.log"
             log, result = run_pysph(config, run.dx, hdx, run.threads, config.pysph_steps, config.pysph_warmup,
                                     log_copy)
-            row = pysph_row(log, result, run, config.pysph_warmup, cores)
+            row = pysph_row(log, result, run, config.pysph_warmup, cores, scene.scheme)
             row.update(log=portable(log_copy, config.repo_root), wall_seconds=time.monotonic() - begun, date=date)
             if row["status"] != "ok":
                 bar.write(f"harness: warning: PySPH dx={run.dx:g} rep {run.repetition}: {row['status']}",

@@ -190,8 +190,20 @@ def plot_effects(summary: pd.DataFrame, path: Path) -> None:
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
 
 
-# sphbench's schemes, and PySPH's own applications (its rows' scheme is the code's name).
-SCHEME_MARKERS = {"reference": "o", "wcsph": "s", "pysph": "D"}
+MARKERS = ("o", "s", "^", "v", "P", "X")
+PEER_MARKER = "D"
+
+
+def scheme_markers(rows: pd.DataFrame) -> dict[str, str]:
+    """A marker per sphbench scheme in the rows, in name order, whatever the schemes are; a
+    peer code's rows (their scheme is the code's name) take PEER_MARKER."""
+    if rows.empty or "scheme" not in rows:
+        return {}
+    codes = rows["code"] if "code" in rows else pd.Series(SPHBENCH, index=rows.index)
+    ours = sorted(set(rows.loc[codes == SPHBENCH, "scheme"].dropna()))
+    markers = {scheme: MARKERS[index % len(MARKERS)] for index, scheme in enumerate(ours)}
+    markers.update({scheme: PEER_MARKER for scheme in set(rows.loc[codes != SPHBENCH, "scheme"].dropna())})
+    return markers
 
 
 def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Path) -> None:
@@ -210,12 +222,13 @@ def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Pa
     knobs = list(dict.fromkeys(summary.loc[codes == SPHBENCH, "knob"])) if not summary.empty else []
     colours = {(SPHBENCH, knob): f"C{index % 10}" for index, knob in enumerate(knobs)}
     colours.update({(code, knob): "black" for code, knob in zip(codes, summary["knob"]) if code != SPHBENCH})
+    markers = scheme_markers(summary)
     for axes, (case, column) in zip(axes_list, panels):
         rows = summary[summary["case"] == case].assign(magnitude=lambda frame: frame[column].abs(),
                                                        code=codes)
         ok = rows[(rows["status"] == "ok") & (rows["magnitude"] > 0)]
         for (code, scheme, knob), group in ok.groupby(["code", "scheme", "knob"], sort=False):
-            axes.scatter(group["time"], group["magnitude"], marker=SCHEME_MARKERS.get(scheme, "^"),
+            axes.scatter(group["time"], group["magnitude"], marker=markers[scheme],
                          color=colours[(code, knob)], s=30, label=f"{scheme}: {knob}")
         front = ok[ok["pareto"]]
         if not front.empty:
@@ -247,6 +260,7 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: l
     orders = ({(row["case"], row["scheme"], row["measure"]): row for _, row in convergence.iterrows()}
               if not convergence.empty else {})
     index = 0
+    markers = scheme_markers(rows)
     for case, column in panels:
         for scheme, group in rows[rows["case"] == case].groupby("scheme", sort=False):
             group = group.assign(magnitude=group[column].abs()).sort_values("h")
@@ -258,7 +272,7 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: l
             if fit is not None:
                 label += f": order {fit['order']:.2f}" + (f" [{fit['low']:.2f}, {fit['high']:.2f}]"
                                                           if np.isfinite(fit["low"]) else " (no interval)")
-            axes.plot(group["h"], group["magnitude"], marker=SCHEME_MARKERS.get(scheme, "^"),
+            axes.plot(group["h"], group["magnitude"], marker=markers[scheme],
                       color=f"C{index % 10}", label=label)
             index += 1
     axes.set_xscale("log")
@@ -386,14 +400,14 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
             ceiling = float(scalar["rate"].iloc[0]) / 1e9
             axes.plot(x, np.minimum(ceiling, x * bandwidth), color=colour, linewidth=1.0, linestyle=":",
                       label=f"{threads}: scalar mul+add ceiling {ceiling:.3g} GFLOP/s")
-    markers = {"reference": "o", "wcsph": "s"}
+    markers = scheme_markers(points)
     variants = sorted(set(points["variant"])) if not points.empty else []
     placed: list[tuple[float, float]] = []
     for row in points.sort_values(["achieved_gflops", "intensity"]).itertuples(index=False):
         if not (np.isfinite(row.intensity) and row.achieved_gflops > 0):
             continue
         colour = f"C{(variants.index(row.variant) + 2) % 10}"
-        axes.scatter([row.intensity], [row.achieved_gflops], s=40, marker=markers.get(row.scheme, "^"),
+        axes.scatter([row.intensity], [row.achieved_gflops], s=40, marker=markers[row.scheme],
                      color=colour if row.threads == 1 else "none", edgecolors=colour, linewidths=1.4, zorder=3)
         label = f"{row.variant} {row.scheme}" + (f" {row.threads}t" if row.threads > 1 else "")
         # Points at nearly the same place (binned and sorted share their intensity) get their

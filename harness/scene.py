@@ -118,7 +118,7 @@ class Scene:
     params: Mapping[str, float]
     run: Mapping[str, int | None]
     fluid: tuple[Region, ...]
-    scheme: str = "reference"
+    scheme: str  # a scheme of the driver's table (the file's, or the --scheme default)
     path: Path | None = field(default=None, compare=False)
     flags: FlagTable | None = field(default=None, compare=False, repr=False)  # what validated it
 

@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -32,15 +32,12 @@ from tqdm import tqdm
 from harness.build import REPO_ROOT
 from harness.driver import Driver
 from harness.errors import HarnessInputError
+from harness.flags import FlagTable
 from harness.particles import particle_dtype
 from harness.scene import load_scene
 from harness.study import StudyWriter, check_study_output
 
-SCHEMES = ("reference", "wcsph")
-# The driver's default fill spacings h/S per scheme (--spacing-factor).
-SPACING_FACTORS = {"reference": 1.3, "wcsph": 2.6}
 PRECISIONS = ("float", "double")
-H = 0.05
 RHO0 = 1000.0
 # Positions after the short form's steps within this many h of naive's (both
 # from the same bits): the variants sum pairs in other orders, so round-off
@@ -50,8 +47,16 @@ COLUMNS = ("study", "case", "variant", "scheme", "precision", "form", "steps", "
            "matches", "returncode", "failed_step", "failed_particle", "n", "naive_deviation_in_h",
            "wall_seconds", "peak_memory_mib", "message", "cpu_model", "git_commit")
 
-# (path, precision, fill spacing of the scheme): writes a particle file.
-Writer = Callable[[Path, str, float], None]
+
+class Fill(NamedTuple):
+    """Where a case's particles go: the fill spacing and h of the driver's defaults under a scheme."""
+
+    spacing: float
+    h: float
+
+
+# (path, precision, fill of the scheme): writes a particle file.
+Writer = Callable[[Path, str, Fill], None]
 
 
 def _lattice(lo: tuple[float, float], count: tuple[int, int], spacing: float) -> np.ndarray:
@@ -69,41 +74,41 @@ def _save(path: Path, precision: str, positions: np.ndarray, velocities: np.ndar
     np.save(path, particles)
 
 
-def _coincident(path: Path, precision: str, spacing: float) -> None:
+def _coincident(path: Path, precision: str, fill: Fill) -> None:
     """A 6 x 6 block with its last particle moved onto its first."""
-    positions = _lattice((0.4, 0.4), (6, 6), spacing)
+    positions = _lattice((0.4, 0.4), (6, 6), fill.spacing)
     positions[-1] = positions[0]
     _save(path, precision, positions)
 
 
-def _on_walls_and_corners(path: Path, precision: str, spacing: float) -> None:
+def _on_walls_and_corners(path: Path, precision: str, fill: Fill) -> None:
     """Particles exactly on the four corners and the four wall midpoints, beside a block."""
     edges = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [0, 0.5], [1, 0.5], [0.5, 0], [0.5, 1]], dtype=float)
-    _save(path, precision, np.vstack([edges, _lattice((0.3, 0.3), (8, 8), spacing)]))
+    _save(path, precision, np.vstack([edges, _lattice((0.3, 0.3), (8, 8), fill.spacing)]))
 
 
 def _towards_the_wall(speed: float) -> Writer:
     """A block near the right wall moving at `speed` towards it."""
-    def write(path: Path, precision: str, spacing: float) -> None:
-        positions = _lattice((0.7, 0.4), (6, 6), spacing)
+    def write(path: Path, precision: str, fill: Fill) -> None:
+        positions = _lattice((0.7, 0.4), (6, 6), fill.spacing)
         _save(path, precision, positions, np.tile([speed, 0.0], (len(positions), 1)))
     return write
 
 
-def _flying_apart(path: Path, precision: str, spacing: float) -> None:
+def _flying_apart(path: Path, precision: str, fill: Fill) -> None:
     """A block whose particles move outwards at 10 |r|: walls off, the bins must follow."""
-    positions = _lattice((0.3, 0.3), (12, 12), spacing)
+    positions = _lattice((0.3, 0.3), (12, 12), fill.spacing)
     outward = 10 * (positions - positions.mean(axis=0))
     _save(path, precision, positions, outward)
 
 
-def _closing_pair(path: Path, precision: str, spacing: float) -> None:
+def _closing_pair(path: Path, precision: str, fill: Fill) -> None:
     """Two particles 10.002 apart closing at 2 m/s (tests/test_wcsph.py's dt collapse)."""
     _save(path, precision, np.array([[-5.001, 0.5], [5.001, 0.5]]), np.array([[1.0, 0.0], [-1.0, 0.0]]))
 
 
-def _two_close(path: Path, precision: str, spacing: float) -> None:
-    _save(path, precision, np.array([[0.5, 0.5], [0.5 + 0.3 * H, 0.5]]))
+def _two_close(path: Path, precision: str, fill: Fill) -> None:
+    _save(path, precision, np.array([[0.5, 0.5], [0.5 + 0.3 * fill.h, 0.5]]))
 
 
 @dataclass(frozen=True)
@@ -194,15 +199,22 @@ CASES: tuple[StressCase, ...] = (
 CASE_NAMES = tuple(case.name for case in CASES)
 
 
+def default_fill(flags: FlagTable, scheme: str) -> Fill:
+    """The fill of the driver's defaults under `scheme`: its --h, and h over its --spacing-factor."""
+    h = float(flags.by_key("h").default_for(scheme))
+    return Fill(h / float(flags.by_key("spacing_factor").default_for(scheme)), h)
+
+
 def case_command(case: StressCase, binary: Path, variant: str, scheme: str, folder: Path, precision: str,
-                 steps: int) -> list[str]:
-    """The driver command of `case` (writing its input file into `folder`)."""
+                 steps: int, flags: FlagTable) -> list[str]:
+    """The driver command of `case` (writing its input file into `folder`, laid out at the
+    driver's default fill spacing of `scheme`)."""
     command = [str(binary), "--scheme", scheme, "--variant", variant, "--steps", str(steps),
                *case.args, *case.scheme_args.get(scheme, ())]
     if case.writer is not None:
         path = folder / f"{case.name}-{scheme}-{precision}.npy"
         if not path.exists():
-            case.writer(path, precision, H / SPACING_FACTORS[scheme])
+            case.writer(path, precision, default_fill(flags, scheme))
         command += ["--in", str(path)]
     return command
 
@@ -262,17 +274,17 @@ def _final_positions(command: list[str], out: Path, timeout: float) -> tuple[Out
 
 
 def run_case(case: StressCase, binaries: dict[str, Path], variant: str, scheme: str, precision: str,
-             folder: Path, oracle: str, form: str = "short", timeout: float = 120.0) -> dict[str, Any]:
+             folder: Path, oracle: str, flags: FlagTable, form: str = "short", timeout: float = 120.0) -> dict[str, Any]:
     """One case on one variant, scheme and build: its row, with the deviation from the oracle
     (the registry's, `Registry.oracle`)."""
     steps = case.steps * (50 if form == "long" else 1)
-    command = case_command(case, binaries[precision], variant, scheme, folder, precision, steps)
+    command = case_command(case, binaries[precision], variant, scheme, folder, precision, steps, flags)
     outcome, positions = _final_positions(command, folder / f"out-{variant}.npy", timeout)
     deviation = None
     # Only the short form is compared: over 50x the steps round-off differences between summation
     # orders grow to O(h) in the cases with a free surface (measured: coincident, walls-and-corners).
     if positions is not None and case.agrees_with_naive and variant != oracle and form == "short":
-        oracle_command = case_command(case, binaries[precision], oracle, scheme, folder, precision, steps)
+        oracle_command = case_command(case, binaries[precision], oracle, scheme, folder, precision, steps, flags)
         _, oracle_positions = _final_positions(oracle_command, folder / "out-oracle.npy", timeout)
         if oracle_positions is not None:
             deviation = float(np.abs(positions - oracle_positions).max() / float(outcome.result["h"]))
@@ -359,20 +371,22 @@ def _shipped_scene_rows(config: StressConfig, driver: Driver, variants: tuple[st
     return rows
 
 
-def _large_n_rows(config: StressConfig, variants: tuple[str, ...], linear: tuple[str, ...],
+def _large_n_rows(config: StressConfig, flags: FlagTable, variants: tuple[str, ...], linear: tuple[str, ...],
                   bar: tqdm) -> list[dict[str, Any]]:
     """A few steps of the dam break at n ~ LARGE_N: wall time and the process's peak memory, for
     the variants whose work grows as n (`linear`, the registry's cost exponent 1): an O(n^2)
     one would take hours there."""
     rows = []
-    for scheme, spacing_factor in SPACING_FACTORS.items():
+    for scheme in (known.name for known in flags.schemes):
         spacing = (0.25 / LARGE_N) ** 0.5
-        h = spacing_factor * spacing
+        h = float(flags.by_key("spacing_factor").default_for(scheme)) * spacing
+        # The driver's default dt scaled with h, the sweeps' rule (harness/scene.py, scene_at_h).
+        dt = float(flags.by_key("dt").default_for(scheme)) * h / float(flags.by_key("h").default_for(scheme))
         for variant in variants:
             if variant not in linear:
                 continue
             command = [str(config.binaries["float"]), "--scheme", scheme, "--variant", variant, "-s", f"{h:.6g}",
-                       "-t", f"{1e-4 * h / 0.05:.6g}", "--steps", str(LARGE_N_STEPS), "--threads", "2"]
+                       "-t", f"{dt:.6g}", "--steps", str(LARGE_N_STEPS), "--threads", "2"]
             bar.set_postfix(case=f"n=3e6 {scheme}", variant=variant)
             rows.append(_long_row("large-n", variant, scheme, LARGE_N_STEPS, outcome_of(command, config.timeout)))
     return rows
@@ -384,7 +398,7 @@ def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path,
     driver = Driver.load(config.binaries["float"])
     variants = check_config(config, driver)
     cases = [case for case in CASES if case.name in config.cases]
-    plan = [(case, variant, scheme, precision) for case in cases for scheme in SCHEMES
+    plan = [(case, variant, scheme.name, precision) for case in cases for scheme in driver.flags.schemes
             for precision in config.precisions for variant in variants]
     writer = StudyWriter(config.results_dir, config.name, "stress", config.settings(), config.repo_root, COLUMNS)
     rows: list[dict[str, Any]] = []
@@ -395,13 +409,13 @@ def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path,
             for case, variant, scheme, precision in plan:
                 bar.set_postfix(case=case.name, variant=variant, scheme=scheme, precision=precision)
                 row = run_case(case, config.binaries, variant, scheme, precision, Path(folder),
-                               driver.registry.oracle.name, config.form, config.timeout)
+                               driver.registry.oracle.name, driver.flags, config.form, config.timeout)
                 rows.append({"study": config.name, **row})
                 writer.append(rows[-1])
                 bar.update()
             if config.form == "long":
                 for row in (_shipped_scene_rows(config, driver, variants, Path(folder), bar)
-                            + _large_n_rows(config, variants, driver.registry.linear(), bar)):
+                            + _large_n_rows(config, driver.flags, variants, driver.registry.linear(), bar)):
                     rows.append({"study": config.name, **row})
                     writer.append(rows[-1])
         except KeyboardInterrupt:

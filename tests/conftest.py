@@ -26,6 +26,7 @@ from harness.flags import FlagTable
 from harness.registry import Registry
 
 REGISTRY = pytest.StashKey[Registry]()
+FLAGS = pytest.StashKey[FlagTable]()
 
 # A dam break at dt = 0.01, a hundred times the stable step: particles leave
 # the box within a few steps.
@@ -44,15 +45,19 @@ max = [0.5, 0.5]
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.stash[REGISTRY] = Driver.load(ensure_built(REPO_ROOT)["float"]).registry
+    driver = Driver.load(ensure_built(REPO_ROOT)["float"])
+    config.stash[REGISTRY] = driver.registry
+    config.stash[FLAGS] = driver.flags
 
 
 def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
     """`variant` runs once per registered variant; `parallel_variant`,
     `reordering_variant` and `linear_variant` (cost exponent 1: the long runs)
-    once per variant with that property."""
+    once per variant with that property; `driver_scheme` once per scheme of the
+    driver's table."""
     registry = metafunc.config.stash[REGISTRY]
     choices = {
+        "driver_scheme": tuple(scheme.name for scheme in metafunc.config.stash[FLAGS].schemes),
         "variant": registry.names,
         "parallel_variant": tuple(v.name for v in registry if v.parallel),
         "reordering_variant": tuple(v.name for v in registry if v.reorders),
@@ -145,12 +150,12 @@ def sph(binaries: dict[str, Path]) -> Callable[..., DriverRun]:
 
 @pytest.fixture(scope="session")
 def harness() -> Callable[..., subprocess.CompletedProcess[str]]:
-    """harness(*args): `python -m harness ARGS` from the repository root. The timeout only
+    """harness(*args): `python -m harness ARGS` from the repository root (or cwd). The timeout only
     stops a hang: the slowest call (the report from the committed studies) took 69 s beside
     six busy loops on the 2-core machine, so a tighter limit fails on a loaded machine."""
 
-    def run(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([sys.executable, "-m", "harness", *map(str, args)], cwd=REPO_ROOT,
+    def run(*args: str, timeout: float = 600, cwd: Path = REPO_ROOT) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "harness", *map(str, args)], cwd=cwd,
                               capture_output=True, text=True, timeout=timeout, check=False)
 
     return run

@@ -4,6 +4,8 @@ particle-file checks the harness relies on (the studies: tests/test_studies.py).
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -137,3 +139,15 @@ def test_unstable_run_keeps_run_json_and_exits_1(binaries: dict[str, Path], tmp_
     result = json.loads((tmp_path / "run" / "run.json").read_text())["result"]
     assert result["status"] in ("escaped", "non_finite")
     assert result["failed_step"] is not None and result["failed_particle"] is not None
+
+
+def test_sphbench_command_works_from_any_folder(binaries: dict[str, Path], tmp_path: Path) -> None:
+    """The set-up installs the harness editable: .venv/bin/sphbench runs from another folder."""
+    command = Path(sys.executable).parent / "sphbench"
+    done = subprocess.run([command, "--help"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("usage: sphbench") and "sweep-n" in done.stdout
+    done = subprocess.run([command, "run", BLOB, "--steps", "3", "--out-dir", "here", "--binary", binaries["float"]],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert json.loads((tmp_path / "here" / "run.json").read_text())["result"]["steps"] == 3

@@ -64,7 +64,7 @@ def test_a_log_without_iterations_is_a_run_error(sample) -> None:
 
 def test_a_pysph_row_divides_by_the_fluid_particles(sample) -> None:
     log, result = parse_pysph_log(sample[0]), sample[1]
-    row = pysph_row(log, result, PlannedRun(3, 0.03, 1, "pysph"), warmup=2, cores=2)
+    row = pysph_row(log, result, PlannedRun(3, 0.03, 1, "pysph"), warmup=2, cores=2, scheme="wcsph")
     assert set(row) <= set(COLUMNS)
     assert (row["code"], row["variant"], row["resolution"], row["repetition"], row["status"]) == \
         ("pysph", "pysph", 0.03, 3, "ok")
@@ -79,7 +79,8 @@ def test_a_pysph_row_divides_by_the_fluid_particles(sample) -> None:
 
 def test_a_blown_up_pysph_run_keeps_its_status(sample) -> None:
     result = {**sample[1], "status": "non_finite"}
-    row = pysph_row(parse_pysph_log(sample[0]), result, PlannedRun(0, 0.03, 2, "pysph"), warmup=2, cores=1)
+    row = pysph_row(parse_pysph_log(sample[0]), result, PlannedRun(0, 0.03, 2, "pysph"), warmup=2, cores=1,
+                    scheme="wcsph")
     assert row["status"] == "non_finite" and row["oversubscribed"] is True
 
 
@@ -141,18 +142,17 @@ def test_the_matched_scene_needs_boundary_particles(binaries: dict[str, Path]) -
         matched_scene(load_scene(REPO_ROOT / "scenes" / "dam_break.toml", driver.flags), 0.03)
 
 
-def _registry(*names: str) -> Registry:
+def _registry(*names: str, recommended: str | None = None) -> Registry:
     return Registry.from_json({"variants": [dict(name=name, description="", parallel=True, pair_visits=1,
-                                                 reorders=True, sorted_cells=True, cost_exponent=1, oracle=False,
-                                                 recommended=False, setup=False)
-                                            for name in names]})
+                                                 reorders=True, sorted_cells=True, cost_exponent=1,
+                                                 oracle=index == 0, recommended=name == recommended, setup=False)
+                                            for index, name in enumerate(names)]})
 
 
-def test_the_default_variant_is_gather_else_parallel3() -> None:
-    assert default_variant(_registry("naive", "parallel3", "gather")) == "gather"
-    assert default_variant(_registry("naive", "parallel3")) == "parallel3"
-    with pytest.raises(HarnessInputError, match="--variant"):
-        default_variant(_registry("naive", "binned"))
+def test_the_default_variant_is_the_recommended_one() -> None:
+    """A trait of the registry's rows, whatever the names: the recommended row, else the oracle."""
+    assert default_variant(_registry("first", "second", "third", recommended="second")) == "second"
+    assert default_variant(_registry("first", "second")) == "first"
 
 
 @pytest.fixture

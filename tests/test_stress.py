@@ -12,17 +12,17 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness.stress import AGREEMENT_IN_H, CASE_NAMES, CASES, PRECISIONS, SCHEMES, outcome_table, run_case
+from harness.stress import AGREEMENT_IN_H, CASE_NAMES, CASES, PRECISIONS, outcome_table, run_case
 
 BY_NAME = {case.name: case for case in CASES}
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-@pytest.mark.parametrize("scheme", SCHEMES)
 @pytest.mark.parametrize("case", CASE_NAMES)
-def test_stress_case(binaries, registry, tmp_path: Path, case: str, scheme: str, precision: str,
+def test_stress_case(binaries, registry, flag_table, tmp_path: Path, case: str, driver_scheme: str, precision: str,
                      variant: str) -> None:
-    row = run_case(BY_NAME[case], binaries, variant, scheme, precision, tmp_path, oracle=registry.oracle.name)
+    row = run_case(BY_NAME[case], binaries, variant, driver_scheme, precision, tmp_path, oracle=registry.oracle.name,
+                   flags=flag_table)
     assert not row["outcome"].startswith("crash"), row
     assert row["outcome"] == row["expected"], row
     if row["outcome"] != "ok":
@@ -34,9 +34,9 @@ def test_stress_case(binaries, registry, tmp_path: Path, case: str, scheme: str,
     assert deviation is None or deviation <= AGREEMENT_IN_H[precision], row
 
 
-def test_every_case_states_both_schemes() -> None:
+def test_every_case_states_every_scheme(flag_table) -> None:
     for case in CASES:
-        assert set(case.expected) == set(SCHEMES), case.name
+        assert set(case.expected) == {scheme.name for scheme in flag_table.schemes}, case.name
         assert all(outcome in ("ok", "error", "non_finite", "escaped", "dt_collapse", "energy_growth")
                    for outcome in case.expected.values()), case.name
 
@@ -78,7 +78,7 @@ def test_stress_bad_input_is_one_line(tmp_path: Path, harness, one_error_line, a
     assert not any(tmp_path.iterdir())
 
 
-def test_the_large_n_rows_run_only_the_linear_variants(monkeypatch, registry, tmp_path: Path) -> None:
+def test_the_large_n_rows_run_only_the_linear_variants(monkeypatch, registry, flag_table, tmp_path: Path) -> None:
     """n = 3e6 is for the variants whose work grows as n: the registry's trait, not a name."""
     from tqdm import tqdm
 
@@ -93,7 +93,7 @@ def test_the_large_n_rows_run_only_the_linear_variants(monkeypatch, registry, tm
     monkeypatch.setattr(stress, "outcome_of", record)
     config = stress.StressConfig(binaries={"float": Path("sph")}, results_dir=tmp_path)
     with tqdm(disable=True) as bar:
-        rows = stress._large_n_rows(config, registry.names, registry.linear(), bar)
+        rows = stress._large_n_rows(config, flag_table, registry.names, registry.linear(), bar)
     run = {command[command.index("--variant") + 1] for command in commands}
-    assert run == set(registry.linear()) and len(rows) == len(commands) == len(SCHEMES) * len(run)
+    assert run == set(registry.linear()) and len(rows) == len(commands) == len(flag_table.schemes) * len(run)
     assert registry.oracle.name not in run, "the O(n^2) oracle never runs at n = 3e6"

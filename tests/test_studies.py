@@ -364,7 +364,8 @@ def test_bad_harness_numbers_exit_2(binaries, tmp_path: Path, command: tuple[str
 def test_effect_sweep_times_every_subset_and_reports_it(tmp_path: Path, binaries, harness, registry) -> None:
     """sweep-effects: both schemes, every effect subset, the same steps per (scheme, variant);
     the subsets without a pair effect run no pair loop; the report gets its section."""
-    from harness.effects import EFFECT_SETS
+    from harness.driver import Driver
+    from harness.effects import effect_sets
 
     results, reports = tmp_path / "results", tmp_path / "reports"
     results.mkdir()
@@ -376,8 +377,10 @@ def test_effect_sweep_times_every_subset_and_reports_it(tmp_path: Path, binaries
     runs = pd.read_csv(folder / "runs.csv")
     assert (runs["status"] == "ok").all() and (runs["steps"] == 3).all()
     assert set(runs["scheme"]) == {"reference", "wcsph"}
-    for scheme, sets in EFFECT_SETS.items():
-        rows = runs[runs["scheme"] == scheme]
+    flags = Driver.load(binaries["float"]).flags
+    for scheme in flags.schemes:
+        sets = effect_sets(scheme)
+        rows = runs[runs["scheme"] == scheme.name]
         assert set(rows["effect_set"]) == set(sets) and len(rows) == 2 * len(sets)
         for label, effects in sets.items():
             recorded = rows.loc[rows["effect_set"] == label, "effects"].fillna("")
@@ -527,9 +530,12 @@ def test_animate_a_frames_file_and_a_scene(tmp_path: Path, sph, harness) -> None
     scene.write_text('name = "short"\nscheme = "wcsph"\neffects = ["gravity", "pressure", "boundary_particles"]\n'
                      '[params]\ncfl = 0.2\n[run]\ntime = 0.02\nframes = 3\n'
                      '[[fluid]]\ntype = "box"\nmin = [0.0, 0.0]\nmax = [0.3, 0.3]\n')
-    done = harness("animate", scene, "--colour", "pressure", "--no-progress")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    done = harness("animate", scene, "--colour", "pressure", "--no-progress", cwd=elsewhere)
     assert done.returncode == 0, done.stderr
-    assert magic in scene.with_suffix(suffix).read_bytes()[:12]
+    assert magic in (elsewhere / scene.name).with_suffix(suffix).read_bytes()[:12]
+    assert not scene.with_suffix(suffix).exists()  # into the working folder, never beside the scene
 
 
 @pytest.mark.parametrize("make_source, args, words", [
