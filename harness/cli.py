@@ -33,6 +33,7 @@ from harness.peers import DEFAULT_PYTHON, PEERS_PRESETS, PYSPH_WARMUP, PeersConf
 from harness.peers import DEFAULT_TARGET_SECONDS as PEERS_TARGET_SECONDS
 from harness.provenance import physical_cores
 from harness.report import check_readme, write_readme_summary, write_report
+from harness.roofline import RooflineModel, RooflineModelError
 from harness.run import run_scene, summarise
 from harness.runner import (
     DEFAULT_MAX_STEPS,
@@ -487,13 +488,25 @@ def _report_command(args: argparse.Namespace) -> int:
     if args.readme is not None and accuracy_study is not None:
         check_readme(args.readme)  # before anything is written: a README without the block is bad input
     for path in write_report(n_study, thread_study, args.reports_dir, bench_study, effect_study, accuracy_study,
-                             peer_study=peer_study):
+                             peer_study=peer_study, roofline_model=_roofline_model()):
         print(f"wrote {path}")
     if args.readme is not None and accuracy_study is not None:
         print(f"wrote {write_readme_summary(args.readme, accuracy_study)}")
     elif args.readme is not None:
         print(f"{args.readme}: its accuracy summary left as it is (no accuracy study; `make accuracy` makes one)")
     return 0
+
+
+def _roofline_model() -> RooflineModel | None:
+    """The driver's description of its variants and builds, for the roofline's points; None
+    (the report says so) when the driver cannot be built here."""
+    try:
+        drivers = {precision: Driver.load(path) for precision, path in ensure_built(REPO_ROOT).items()}
+        first = next(iter(drivers.values()))
+        return RooflineModel.from_driver(first.flags, {precision: driver.registry for precision, driver in drivers.items()})
+    except (BuildError, RunError, RooflineModelError) as exc:
+        print(f"harness: warning: no roofline points: {exc}", file=sys.stderr)
+        return None
 
 
 def _binary(args: argparse.Namespace) -> Path:

@@ -77,6 +77,19 @@ class Flag:
 
 
 @dataclass(frozen=True)
+class FlopTerm:
+    """One term of a scheme's pair flops (variants/core/kernel.h, SPH_FLOPS_*): the pass it
+    runs in ("density" or "accel"), i's share, what applying it to j as well adds, and the
+    effects any of which switch it on (empty: always)."""
+
+    name: str
+    pass_name: str
+    flops: float
+    pair_once_extra: float
+    when: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class Scheme:
     """A physics scheme, its row of variants/core/scheme.c: the effects it defines, what "all"
     means in it, how it fills its regions ("lattice": points (i dx, j dx); "cells": cell
@@ -93,6 +106,9 @@ class Scheme:
     adaptive_dt: bool = False   # takes --cfl
     sound_speed: str = "sqrt(k)"
     knobs: tuple[str, ...] = ()  # the parameters only it reads (c0, alpha, delta)
+    pair_flops: tuple[FlopTerm, ...] = ()
+    particle_flops: float = 0       # per fluid particle and step
+    boundary_particle_flops: float = 0
 
 
 @dataclass(frozen=True)
@@ -107,10 +123,7 @@ class FlagTable:
             flags = tuple(Flag(**{field: entry.get(field) for field in Flag.__dataclass_fields__})
                           for entry in document["flags"])
             effects = tuple(str(name) for name in document["effects"])
-            schemes = tuple(Scheme(str(name), tuple(entry["effects"]), tuple(entry["all"]), str(entry["fill"]),
-                                   str(entry["description"]), bool(entry["sums_density"]), bool(entry["tait"]),
-                                   bool(entry["adaptive_dt"]), str(entry["sound_speed"]), tuple(entry["knobs"]))
-                            for name, entry in document["schemes"].items())
+            schemes = tuple(_scheme(str(name), entry) for name, entry in document["schemes"].items())
         except (KeyError, TypeError, AttributeError) as exc:
             raise FlagTableError(f"not a flag table: {exc}") from None
         return cls(flags, effects, schemes)
@@ -146,6 +159,15 @@ class FlagTable:
             elif value is not None:
                 arguments += [flag.name, flag.text(value)]
         return arguments
+
+
+def _scheme(name: str, entry: Any) -> Scheme:
+    flops = tuple(FlopTerm(str(term["name"]), str(term["pass"]), float(term["flops"]),
+                           float(term["pair_once_extra"]), tuple(term["when"])) for term in entry["pair_flops"])
+    return Scheme(name, tuple(entry["effects"]), tuple(entry["all"]), str(entry["fill"]), str(entry["description"]),
+                  bool(entry["sums_density"]), bool(entry["tait"]), bool(entry["adaptive_dt"]),
+                  str(entry["sound_speed"]), tuple(entry["knobs"]), flops, float(entry["particle_flops"]),
+                  float(entry["boundary_particle_flops"]))
 
 
 def scene_name(flag: Flag) -> str:

@@ -16,6 +16,79 @@ class RegistryError(RuntimeError):
 
 
 @dataclass(frozen=True)
+class Traffic:
+    """What one pass moves per particle: whole records, reals, 32-bit words, raw bytes."""
+
+    records: float = 0
+    reals: float = 0
+    words: float = 0
+    raw: float = 0
+
+    @classmethod
+    def from_json(cls, entry: Any) -> Traffic:
+        return cls(float(entry["records"]), float(entry["reals"]), float(entry["words"]), float(entry["raw"]))
+
+    def text(self) -> str:
+        parts = [f"{amount:g} {unit}" for amount, unit in
+                 ((self.records, "rec"), (self.reals, "real"), (self.words, "word"), (self.raw, "B")) if amount]
+        return " + ".join(parts) or "0"
+
+
+@dataclass(frozen=True)
+class Pass:
+    """One loop over every particle of a variant's step: what it reads (write-allocate reads
+    included) and writes back per particle; `when` it runs ("always", "pairs", "no_pairs",
+    "density_pairs": a pair effect in a scheme that sums its density, "tait", "tait_pairs");
+    `per_sort`: once every --sort-every steps."""
+
+    name: str
+    read: Traffic
+    write: Traffic
+    when: str
+    per_sort: bool
+
+    @classmethod
+    def from_json(cls, entry: Any) -> Pass:
+        return cls(str(entry["name"]), Traffic.from_json(entry["read"]), Traffic.from_json(entry["write"]),
+                   str(entry["when"]), bool(entry["per_sort"]))
+
+
+@dataclass(frozen=True)
+class MemoryModel:
+    """A variant's roofline model, its row's (variants/core/variant.h, sph_memory_model)."""
+
+    layout: str
+    terms_per_candidate: bool
+    lookup_flops: float
+    prepare_flops: float
+    note: str
+    passes: tuple[Pass, ...]
+
+    @classmethod
+    def from_json(cls, entry: Any) -> MemoryModel:
+        return cls(str(entry["layout"]), bool(entry["terms_per_candidate"]), float(entry["lookup_flops"]),
+                   float(entry["prepare_flops"]), str(entry["note"]),
+                   tuple(Pass.from_json(item) for item in entry["passes"]))
+
+
+@dataclass(frozen=True)
+class BuildFacts:
+    """What one build says of itself for the roofline: sizeof(sph_particle), sizeof(real), an
+    index word, and the flops of a candidate's distance and of the walls' escape test."""
+
+    record_bytes: int
+    real_bytes: int
+    word_bytes: int
+    distance_flops: float
+    escape_flops: float
+
+    @classmethod
+    def from_json(cls, document: Any) -> BuildFacts:
+        return cls(int(document["record_bytes"]), int(document["real_bytes"]), int(document["word_bytes"]),
+                   float(document["flops"]["distance"]), float(document["flops"]["escape_test"]))
+
+
+@dataclass(frozen=True)
 class VariantInfo:
     name: str
     description: str
@@ -27,22 +100,33 @@ class VariantInfo:
     oracle: bool
     recommended: bool    # bin/sph's default
     setup: bool
+    memory: MemoryModel | None = None  # its roofline model (every registered variant has one)
+
+
+_PLAIN_FIELDS = tuple(name for name in VariantInfo.__dataclass_fields__ if name != "memory")
+
+
+def _variant(entry: Any) -> VariantInfo:
+    memory = entry.get("memory")
+    return VariantInfo(**{field: entry[field] for field in _PLAIN_FIELDS},
+                       memory=MemoryModel.from_json(memory) if memory else None)
 
 
 @dataclass(frozen=True)
 class Registry:
     variants: tuple[VariantInfo, ...]
+    build: BuildFacts | None = None
 
     @classmethod
     def from_json(cls, document: Any) -> Registry:
         try:
-            variants = tuple(VariantInfo(**{field: entry[field] for field in VariantInfo.__dataclass_fields__})
-                             for entry in document["variants"])
-        except (KeyError, TypeError) as exc:
+            variants = tuple(_variant(entry) for entry in document["variants"])
+            build = BuildFacts.from_json(document) if "record_bytes" in document else None
+        except (KeyError, TypeError, ValueError) as exc:
             raise RegistryError(f"not a variant registry: {exc}") from None
         if not variants:
             raise RegistryError("the driver registers no variant")
-        return cls(variants)
+        return cls(variants, build)
 
     def __iter__(self) -> Iterator[VariantInfo]:
         return iter(self.variants)
@@ -50,6 +134,9 @@ class Registry:
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(variant.name for variant in self.variants)
+
+    def get(self, name: str) -> VariantInfo | None:
+        return next((variant for variant in self.variants if variant.name == name), None)
 
     def __getitem__(self, name: str) -> VariantInfo:
         for variant in self.variants:

@@ -36,15 +36,17 @@ from harness.files import check_writable_dir, write_text_atomically
 from harness.plot import (plot_accuracy, plot_bench, plot_convergence, plot_dam_break_strip, plot_drop,
                           plot_effects, plot_n_sweep, plot_phases, plot_roofline, plot_tank_energy, plot_threads)
 from harness.peer_report import peer_section
-from harness.roofline import RooflineReport, roofline_report
+from harness.roofline import RooflineModel, RooflineReport, roofline_report
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study
 
 
 def write_report(n_study: Study | None, thread_study: Study | None, reports_dir: Path,
                  bench_study: Study | None = None, effect_study: Study | None = None,
-                 accuracy_study: Study | None = None, peer_study: Study | None = None) -> list[Path]:
-    """Write the plots and REPORT.md; returns the files written."""
+                 accuracy_study: Study | None = None, peer_study: Study | None = None,
+                 roofline_model: RooflineModel | None = None) -> list[Path]:
+    """Write the plots and REPORT.md; returns the files written. The roofline's points need
+    the driver's model of its variants (RooflineModel); without it the section says so."""
     if all(study is None for study in (n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study)):
         raise HarnessInputError("no study to report: run `make sweep` (or name results folders)")
     try:
@@ -57,7 +59,7 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
     n_result = n_sweep_report(n_study) if n_study is not None else None
     thread_result = thread_report(thread_study) if thread_study is not None else None
     bench_result = bench_report(bench_study) if bench_study is not None else None
-    roofline_result = roofline_report(bench_study, n_study, thread_study)
+    roofline_result = roofline_report(bench_study, n_study, thread_study, roofline_model)
     effect_result = effect_report(effect_study) if effect_study is not None else None
     accuracy_result = accuracy_report(accuracy_study) if accuracy_study is not None else None
     peer_text = peer_section(peer_study, _table)  # says how to make one when there is none
@@ -317,7 +319,8 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
                   "loops compile to where they do not vectorise (no FMA contraction in ISO C mode).\n"]
     points = result.points
     if points.empty:
-        lines.append("No points: run `make sweep` (or `python -m harness sweep-n`) for an n sweep with pair counts.")
+        lines.append("No points: run `make sweep` (or `sphbench sweep-n`) for an n sweep with pair counts.")
+        lines += [f"\nNote: {note}." for note in result.notes]
         return "\n".join(lines) + "\n"
     table = points.rename(columns={"flops_per_particle_step": "flops/particle-step",
                                    "bytes_per_particle_step": "bytes/particle-step",
@@ -326,10 +329,6 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
     columns = ["variant", "scheme", "threads", "n", "flops/particle-step", "bytes/particle-step",
                "intensity flop/B", "achieved GFLOP/s", "attainable GFLOP/s", "bound", "distance"]
     lines += ["### Points\n", _table(table[columns])]
-    assumed = sorted(set(points.loc[points["assumed_layout"].astype(bool), "variant"]))
-    if assumed:
-        lines.append(f"\n{', '.join(assumed)}: not in the layout table of `harness/roofline.py` (LAYOUTS); "
-                     "their bytes assume an array-of-structs cell list gathering from both sides, as binned.")
     for note in result.notes:
         lines.append(f"\nNote: {note}.")
     return "\n".join(lines) + "\n"

@@ -6,281 +6,68 @@ variant's measured point from an n sweep (and a thread sweep): its intensity
 particle-step), the attainable bound min(peak, intensity x bandwidth) and
 the distance to it (attainable / achieved).
 
-Flops come from the pair counts the kernels count themselves (candidates:
-distances computed; interactions: pair terms evaluated), times the flops of
-each term as written in variants/core/kernel.h (FLOPS_* below), plus the
-per-particle work. Bytes come from LAYOUTS, a per-variant table of the passes
-one step makes over the particles and what each pass streams. Nothing here
-runs anything."""
+Every number of the model is the driver's: flops come from the pair counts
+the kernels count themselves (candidates: distances computed; interactions:
+pair terms evaluated), times each scheme's flops per pair term
+(`--list-flags`, variants/core/kernel.h's SPH_FLOPS_*), plus the per-particle
+work; bytes from each variant's memory model (`--list-variants --json`,
+its row's sph_memory_model), with the build's sizeof(sph_particle) and
+sizeof(real), and the re-sort's schedule the driver's default --sort-every
+(the studies do not record it). No table here is keyed by a variant or a
+scheme; a variant the driver does not describe gets no point, never a
+default. Nothing here runs anything."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from harness.flags import FlagTable, Scheme
+from harness.registry import BuildFacts, MemoryModel, Pass, Registry, Traffic, VariantInfo
 from harness.stats import median_interval
 from harness.study import Study
 
 # The bench study's kernels that measure the machine, not a variant.
 MACHINE_KERNELS = ("triad", "peak_fma", "peak_scalar")
-
-REAL_BYTES = {"float": 4, "double": 8}
-WORD_BYTES = 4  # uint32 index arrays: bin of each particle, heads, cell keys, starts
-
-
-def record_bytes(precision: str) -> int:
-    """sizeof(sph_particle) (variants/core/state.h): 12 reals, the id and next (uint32)."""
-    return 12 * REAL_BYTES[precision] + 2 * WORD_BYTES
-
-
-# ---------------------------------------------------------------------------
-# Flops, counted from variants/core/kernel.h as written: every + - * / and
-# sqrt is one flop (a sqrt and a divide count one each); comparisons, selects,
-# abs and max count none; a product of constants only is hoisted out of the
-# loop and not counted; a subexpression written twice in one term counts once.
-
-FLOPS_DISTANCE = 5  # per candidate: dx, dy, dx*dx, dy*dy, their sum
-
-# Reference scheme, per pair term evaluated, i's share (a gather meets each
-# pair from both sides); PAIR_ONCE_EXTRA: applying it to j as well.
-FLOPS_REFERENCE = {
-    "density": 5,            # z = h^2 - r^2; scale*z*z*z; rho_i +=
-    "accel_common": 6,       # q = sqrt(r2)*inv_h; u = 1 - q; w0 = scale*u/(rho_i*rho_j)
-    "pressure": 10,          # wp = w0*15k*(rho_i + rho_j - 2rho0)*u/q (6); fx, fy += wp*dx, wp*dy (4)
-    "viscosity": 7,          # wv = w0*(-40mu) (1); fx, fy += wv*(v_i - v_j) (6)
-    "accumulate": 2,         # sums ax, ay +=
-}
-PAIR_ONCE_EXTRA_REFERENCE = {"density": 1, "accumulate": 2}  # rho_j +=; a_j -= f
-
-# wcsph, per pair term (one loop: the acceleration's, which also sums drho).
-FLOPS_WCSPH = {
-    "common": 13,            # fall = 1 - sqrt(r2)*inv_h (3); F = scale*fall^3 (3); v_ij (2);
-                             # v.x (3); drho = m*v.x*F (2)
-    "denominator": 1,        # r2 + eta2, shared by diffusion and viscosity
-    "density_diffusion": 7,  # psi = (2 delta l c0 m)*F*r2/(r2 + eta2) (3); rho_i - rho_j (1);
-                             # drho_i += psi*diff/rho_j (3)
-    "pressure": 2,           # scalar += p_i/rho_i^2 + p_j/rho_j^2
-    "viscosity": 6,          # mu = l*v.x/(r2 + eta2) (2); scalar -= (2 alpha c0)*mu/(rho_i + rho_j) (4)
-    "force": 4,              # w = -m*scalar*F (2); fx, fy = w*dx, w*dy (2)
-    "accumulate": 3,         # sums ax, ay, drho +=
-}
-PAIR_ONCE_EXTRA_WCSPH = {"density_diffusion": 2, "accumulate": 3}  # drho_j -= psi*diff/rho_i; a_j, drho_j
-
-# Per particle and step, the shared code (variants/core/integrate.c, kernel.c).
-FLOPS_PER_PARTICLE = {
-    # leapfrog: vh += a*kick (2 x 2), v = vh + a*dt/2 (2 x 3), x += vh*dt (2 x 2); the
-    # acceleration sums added to the record (2). The walls only compare (a reflection is rare).
-    "reference": 16,
-    # Tait p/rho^2 (9: rho/rho0, ^2, ^7 by 3 products, - 1, * B, rho^2, /); the sums into the
-    # record (3); leapfrog of v and x (14) and of rho (rhoh += drho*kick, rho = rhoh + drho*dt/2: 5)
-    "wcsph": 31,
-}
-# A boundary particle (wcsph) does the Tait term, the sums and the rho leapfrog only.
-FLOPS_PER_BOUNDARY_PARTICLE = 17
-# With the walls on, the escape test of each particle (variants/core/observe.h):
-# |vx| + |vy|, times dt, and the box widened by that slack on both sides.
-FLOPS_ESCAPE_TEST = 4
-
-DEFAULT_EFFECTS = {
-    "reference": ("gravity", "pressure", "viscosity", "walls"),
-    "wcsph": ("gravity", "pressure", "viscosity", "density_diffusion", "boundary_particles"),
-}
 PAIR_EFFECTS = {"pressure", "viscosity", "density_diffusion", "boundary_particles"}
 
 
-def pair_term_flops(scheme: str, effects: Iterable[str], pair_once: bool) -> dict[str, float]:
-    """Flops of one pair term evaluated in each pass that evaluates them:
-    {"density": ..., "accel": ...} (wcsph has no density pass)."""
+class RooflineModelError(RuntimeError):
+    """The driver did not describe what the model needs (an older build)."""
+
+
+def traffic_bytes(traffic: Traffic, build: BuildFacts) -> float:
+    """records x sizeof(sph_particle) + reals x sizeof(real) + words x 4 + raw bytes, of one build."""
+    return (traffic.records * build.record_bytes + traffic.reals * build.real_bytes
+            + traffic.words * build.word_bytes + traffic.raw)
+
+
+def pass_runs(step: Pass, scheme: Scheme, effects: set[str]) -> bool:
+    """Whether a pass runs under the scheme's traits and the effects on."""
+    pairs = bool(effects & PAIR_EFFECTS)
+    return {"always": True, "pairs": pairs, "no_pairs": not pairs,
+            "density_pairs": pairs and scheme.sums_density, "tait": scheme.tait,
+            "tait_pairs": pairs and scheme.tait}[step.when]
+
+
+def pair_term_flops(scheme: Scheme, effects: set[str] | tuple[str, ...], pair_once: bool) -> dict[str, float]:
+    """Flops of one pair term evaluated in each pass that evaluates them, from the scheme's
+    row: {"density": ..., "accel": ...} (a scheme that integrates its density has no density
+    pass)."""
     on = set(effects)
-    if scheme == "wcsph":
-        flops = FLOPS_WCSPH["common"] + FLOPS_WCSPH["force"] + FLOPS_WCSPH["accumulate"]
-        if on & {"density_diffusion", "viscosity"}:
-            flops += FLOPS_WCSPH["denominator"]
-        for term in ("density_diffusion", "pressure", "viscosity"):
-            if term in on:
-                flops += FLOPS_WCSPH[term]
-        if pair_once:
-            flops += PAIR_ONCE_EXTRA_WCSPH["accumulate"]
-            flops += PAIR_ONCE_EXTRA_WCSPH["density_diffusion"] if "density_diffusion" in on else 0
-        return {"accel": float(flops)}
-    density = FLOPS_REFERENCE["density"] + (PAIR_ONCE_EXTRA_REFERENCE["density"] if pair_once else 0)
-    accel = FLOPS_REFERENCE["accumulate"] + (PAIR_ONCE_EXTRA_REFERENCE["accumulate"] if pair_once else 0)
-    if on & {"pressure", "viscosity"}:
-        accel += FLOPS_REFERENCE["accel_common"]
-    for term in ("pressure", "viscosity"):
-        if term in on:
-            accel += FLOPS_REFERENCE[term]
-    return {"density": float(density), "accel": float(accel)}
-
-
-# ---------------------------------------------------------------------------
-# Bytes: the DRAM traffic of one step if the particle arrays stream from
-# memory in every pass (they are larger than the caches) while the caches
-# hold the few neighbour cells a particle's pairs read. Each pass reads every
-# particle's data it touches once and writes back what it dirties once; a
-# pass that touches any field of an array-of-structs record moves the whole
-# record (its cache lines); a write to a line the pass did not read first
-# also reads it (write-allocate), counted among the reads.
-
-
-@dataclass(frozen=True)
-class Bytes:
-    """records x sizeof(sph_particle) + reals x sizeof(real) + words x 4 + raw bytes."""
-
-    records: float = 0
-    reals: float = 0
-    words: float = 0
-    raw: float = 0
-
-    def value(self, precision: str) -> float:
-        return (self.records * record_bytes(precision) + self.reals * REAL_BYTES[precision]
-                + self.words * WORD_BYTES + self.raw)
-
-    def text(self) -> str:
-        parts = [f"{amount:g} {unit}" for amount, unit in
-                 ((self.records, "rec"), (self.reals, "real"), (self.words, "word"), (self.raw, "B")) if amount]
-        return " + ".join(parts) or "0"
-
-
-@dataclass(frozen=True)
-class Pass:
-    """One loop over every particle: what it reads (write-allocate reads included)
-    and writes back per particle; `when` names the scheme or effect it runs under
-    ("always"; "pairs": some pair effect on; "no_pairs"; "reference" and "wcsph_pairs": that
-    scheme with a pair effect; "wcsph"; "walls");
-    `every`: it runs once every this many steps (the sort)."""
-
-    name: str
-    read: Bytes
-    write: Bytes = Bytes()
-    when: str = "always"
-    every: float = 1.0
-
-    def runs(self, scheme: str, effects: set[str]) -> bool:
-        pairs = bool(effects & PAIR_EFFECTS)
-        return {"always": True, "pairs": pairs, "reference": pairs and scheme == "reference",
-                "wcsph": scheme == "wcsph", "walls": "walls" in effects,
-                "wcsph_pairs": pairs and scheme == "wcsph", "no_pairs": not pairs}[self.when]
-
-
-# The default --sort-every (variants/core/variant.h); the studies do not record it.
-SORT_EVERY = 200
-
-_BBOX = Pass("bounding box (bins)", Bytes(records=1), when="pairs")
-# insert: x, y read and `next` written in the record; bin_of written (write-allocate), head read and written
-_INSERT = Pass("bin insert", Bytes(records=1, words=2), Bytes(records=1, words=2), when="pairs")
-_DENSITY = Pass("density pairs", Bytes(records=1), Bytes(records=1), when="reference")
-_DENSITY_START = Pass("density start", Bytes(records=1), Bytes(records=1), when="reference")
-_ACCEL_START = Pass("accel start", Bytes(records=1), Bytes(records=1))
-_ACCEL = Pass("accel pairs", Bytes(records=1), Bytes(records=1), when="pairs")
-# one pass moves each particle, reflects it off the walls and checks it (variants/core/integrate.c)
-_INTEGRATE = Pass("leapfrog + walls + stability check", Bytes(records=1), Bytes(records=1))
-# the counting sort by bin: bin_of counted and read, records copied to the spare array
-# (write-allocate), then the bins rebuilt (bounding box and insert again)
-_SORT = Pass("counting sort + rebin", Bytes(records=4, words=4), Bytes(records=2, words=2),
-             when="pairs", every=SORT_EVERY)
-# the pair-once variants' seen flags: cleared (write-allocate), read and set in the pair pass
-_SEEN_DENSITY = Pass("seen flags (density)", Bytes(raw=2), Bytes(raw=2), when="reference")
-_SEEN_ACCEL = Pass("seen flags (accel)", Bytes(raw=2), Bytes(raw=2), when="pairs")
-
-
-@dataclass(frozen=True)
-class Layout:
-    """What the roofline needs to know of a variant beyond its pair counts."""
-
-    layout: str                  # "array of structs" or "structure of arrays"
-    pair_visits: int             # 1: each pair applied to both particles; 2: a gather from both sides
-    passes: tuple[Pass, ...]
-    # "interaction": the pair terms run for pairs within h only (a branch); "candidate":
-    # branch-free loops evaluate them for every candidate and select
-    pair_terms_per: str = "interaction"
-    lookup_flops: float = 11     # per particle and pair pass: the cell-list bin lookup
-    prepare_flops: float = 4     # per particle and step: its bin, (x - x0)/w, (y - y0)/w
-    note: str = ""
-    assumed: bool = False        # the default row, for a variant this table does not know
-
-    def passes_for(self, scheme: str, effects: set[str]) -> list[Pass]:
-        return [p for p in self.passes if p.runs(scheme, effects)]
-
-
-_CELL_LIST = (_BBOX, _INSERT, _DENSITY, _ACCEL_START, _ACCEL, _INTEGRATE)
-_SORTED = _CELL_LIST + (_SORT,)
-_SYMMETRIC = (_BBOX, _INSERT, _DENSITY_START, _SEEN_DENSITY, _DENSITY, _ACCEL_START, _SEEN_ACCEL, _ACCEL,
-              _INTEGRATE, _SORT)
-
-DEFAULT_LAYOUT = Layout("array of structs", 2, _CELL_LIST,
-                        note="default: an array-of-structs cell list gathering from both sides, as binned",
-                        assumed=True)
-
-LAYOUTS: dict[str, Layout] = {
-    "naive": Layout("array of structs", 1,
-                    (_DENSITY_START, _DENSITY, _ACCEL_START, _ACCEL, _INTEGRATE),
-                    lookup_flops=0, prepare_flops=0,
-                    note="all pairs i < j: the j loop re-reads the array from cache (it fits the "
-                         "last-level cache at every n the sweeps run it)"),
-    "binned": Layout("array of structs", 2, _CELL_LIST, note="linked-list bins rebuilt every step"),
-    "sorted": Layout("array of structs", 2, _SORTED, note="binned + the counting sort every 200 steps"),
-    "symmetric": Layout("array of structs", 1, _SYMMETRIC,
-                        note="sorted + the density start pass and the seen flags; pairs once"),
-    "parallel3": Layout(
-        "array of structs", 1,
-        (
-            _BBOX,
-            # the parallel build (variants/core/bins.c): each particle's bin, a counting sort of
-            # the indices by bin (order, cell starts), the lists threaded through order, the heads
-            Pass("bin of each particle", Bytes(records=1, words=1), Bytes(words=1), when="pairs"),
-            Pass("count", Bytes(words=2), Bytes(words=1), when="pairs"),
-            Pass("place indices", Bytes(words=2), Bytes(words=1), when="pairs"),
-            Pass("thread the lists", Bytes(records=1, words=3), Bytes(records=1), when="pairs"),
-            Pass("bin heads", Bytes(words=3), Bytes(words=1), when="pairs"),
-            _DENSITY_START, _SEEN_DENSITY, _DENSITY, _ACCEL_START, _SEEN_ACCEL, _ACCEL, _INTEGRATE,
-            # the parallel sort: records gathered through order into the spare array, lists renumbered
-            Pass("parallel counting sort", Bytes(records=3, words=3), Bytes(records=2, words=1), when="pairs",
-                 every=SORT_EVERY),
-        ),
-        note="symmetric's pair loops, its bins built and sorted in parallel through index arrays"),
-    "gather": Layout(
-        "structure of arrays", 2,
-        (
-            # cell keys and the bounding box in one pass: x, y of the record; keys written
-            Pass("cell keys + box", Bytes(records=1, words=1), Bytes(words=1), when="pairs"),
-            # the counting sort's count: keys read, cell starts written
-            Pass("count", Bytes(words=2), Bytes(words=1), when="pairs"),
-            # each record to its sorted place (spare array: write-allocate) and x, y, vx, vy
-            # into the arrays (write-allocate)
-            Pass("scatter", Bytes(records=2, words=1, reals=4), Bytes(records=1, reals=4), when="pairs"),
-            # wcsph: also rho and p/rho^2 into the arrays
-            Pass("scatter rho, p/rho^2", Bytes(reals=2), Bytes(reals=2), when="wcsph_pairs"),
-            # x, y read; rho written to its array (write-allocate) and the record; each particle's
-            # neighbour list kept for the acceleration: its count and ~5 slots (the reference dam
-            # break's ~4.4 neighbours; slot k of all particles is one column, write-allocate)
-            Pass("density pairs", Bytes(records=1, reals=3, words=6), Bytes(records=1, reals=1, words=6),
-                 when="reference"),
-            # reference: the density's lists read back (count and ~5 slots)
-            Pass("accel lists", Bytes(words=6), when="reference"),
-            # x, y, vx, vy, rho read (wcsph: p/rho^2 too, below); ax, ay (drho) into the record
-            Pass("accel pairs", Bytes(records=1, reals=5), Bytes(records=1), when="pairs"),
-            Pass("accel p/rho^2", Bytes(reals=1), when="wcsph_pairs"),
-            # with no pair effect the body force is set by the shared accel start
-            Pass("accel start", Bytes(records=1), Bytes(records=1), when="no_pairs"),
-            _INTEGRATE,
-        ),
-        lookup_flops=0,
-        note="re-sorted by cell every step into x, y, vx, vy, rho (p/rho^2) arrays; neighbours listed "
-             "(branch-free), then the pair terms over the list; the reference acceleration reuses "
-             "the density's lists (variants/gather.c)"),
-}
-
-
-def layout_of(variant: str) -> Layout:
-    return LAYOUTS.get(variant, DEFAULT_LAYOUT)
-
-
-# ---------------------------------------------------------------------------
-# One particle-step of a variant, from its pair counts.
+    passes: dict[str, float] = {}
+    for term in scheme.pair_flops:
+        if term.pass_name == "density" and not scheme.sums_density:
+            continue
+        passes.setdefault(term.pass_name, 0.0)
+        if term.when and not on & set(term.when):
+            continue
+        passes[term.pass_name] += term.flops + (term.pair_once_extra if pair_once else 0)
+    return passes
 
 
 @dataclass(frozen=True)
@@ -295,55 +82,89 @@ class StepModel:
         return self.flops / self.bytes if self.bytes > 0 else float("nan")
 
 
-def _effects(value: Any, scheme: str) -> set[str]:
+def _effects(value: Any, scheme: Scheme) -> set[str]:
     if isinstance(value, (list, tuple, set)):
         return {str(v) for v in value}
     if isinstance(value, str) and value.strip():
         return {part.strip() for part in value.split(",") if part.strip()}
-    return set(DEFAULT_EFFECTS.get(scheme, DEFAULT_EFFECTS["reference"]))
+    return set(scheme.all)
 
 
-def step_model(variant: str, scheme: str, effects: Any, precision: str, n: float, steps: float,
-               candidates: float, interactions: float, boundary_particles: float = 0) -> StepModel:
-    """Flops and bytes per fluid particle-step of a run that counted `candidates`
-    and `interactions` over `steps` timed steps of n fluid particles (and
-    boundary_particles beside them, which the pair counts include)."""
-    per_step = float(n) * float(steps)
-    return particle_step_model(variant, scheme, effects, precision, float(candidates) / per_step,
-                               float(interactions) / per_step, float(boundary_particles) / float(n))
+@dataclass(frozen=True)
+class RooflineModel:
+    """What the driver says the model needs: its schemes (flops per pair term and particle),
+    its variants (memory models, pair visits) and each build's sizes, by precision."""
 
+    schemes: Mapping[str, Scheme]
+    registry: Registry
+    builds: Mapping[str, BuildFacts]
+    sort_every: int
+    default_scheme: str  # the rows of a study from before the scheme column ran it
 
-def particle_step_model(variant: str, scheme: str, effects: Any, precision: str, candidates: float,
-                        interactions: float, boundary_per_fluid: float = 0) -> StepModel:
-    """The model from the counts per fluid particle-step (candidates, interactions) and the
-    boundary particles per fluid particle."""
-    scheme = scheme if scheme in DEFAULT_EFFECTS else "reference"
-    on = _effects(effects, scheme)
-    layout = layout_of(variant)
-    particles = 1.0 + boundary_per_fluid  # particles in the arrays per fluid particle
-    pairs = bool(on & PAIR_EFFECTS)
-    terms = pair_term_flops(scheme, on, pair_once=layout.pair_visits == 1) if pairs else {}
-    # The reference scheme's two pair passes meet the same candidates and interactions and
-    # count both: each pass has half of the counts.
-    share = 1.0 / len(terms) if terms else 0.0
-    evaluated = candidates if layout.pair_terms_per == "candidate" else interactions
-    flops = candidates * FLOPS_DISTANCE + sum(evaluated * share * value for value in terms.values())
-    flops += FLOPS_PER_PARTICLE[scheme] + (FLOPS_ESCAPE_TEST if "walls" in on else 0)
-    if scheme == "wcsph":
-        flops += boundary_per_fluid * FLOPS_PER_BOUNDARY_PARTICLE
-    if pairs:
-        flops += particles * (layout.lookup_flops * len(terms) + layout.prepare_flops)
-    traffic = particles * sum((p.read.value(precision) + p.write.value(precision)) / p.every
-                              for p in layout.passes_for(scheme, on))
-    return StepModel(flops, traffic, candidates, interactions)
+    @classmethod
+    def from_driver(cls, flags: FlagTable, registries: Mapping[str, Registry]) -> RooflineModel:
+        """From the flag table and the registry of each build ({"float": ..., "double": ...})."""
+        builds = {precision: registry.build for precision, registry in registries.items()}
+        missing = [precision for precision, build in builds.items() if build is None]
+        if missing or not builds:
+            raise RooflineModelError(f"the {', '.join(missing) or 'given'} build does not describe its records "
+                                     "(an older driver): rebuild it")
+        first = next(iter(registries.values()))
+        return cls({scheme.name: scheme for scheme in flags.schemes}, first,
+                   {precision: build for precision, build in builds.items() if build is not None},
+                   int(flags.by_key("sort_every").default_value or 1), str(flags.by_key("scheme").default_value))
 
+    def variant(self, name: str) -> VariantInfo | None:
+        """The variant and its memory model, or None where the driver has none of them."""
+        info = self.registry.get(name)
+        return info if info is not None and info.memory is not None else None
 
-def from_driver_record(record: dict[str, Any]) -> StepModel:
-    """The model of one run from the driver's JSON line (docs/driver.md)."""
-    return step_model(record["variant"], record.get("scheme", "reference"), record.get("effects"),
-                      record.get("precision", "float"), record["n"], record["steps"],
-                      record["pair_candidates"], record["pair_interactions"],
-                      record.get("boundary_particles", 0) or 0)
+    def layout(self, name: str) -> MemoryModel:
+        info = self.variant(name)
+        if info is None or info.memory is None:
+            raise KeyError(f"the driver has no memory model of variant {name!r}")
+        return info.memory
+
+    def particle_step(self, variant: str, scheme: str, effects: Any, precision: str, candidates: float,
+                      interactions: float, boundary_per_fluid: float = 0) -> StepModel:
+        """The model from the counts per fluid particle-step (candidates, interactions) and the
+        boundary particles per fluid particle."""
+        info = self.variant(variant)
+        if info is None or info.memory is None:
+            raise KeyError(f"the driver has no memory model of variant {variant!r}")
+        row, build, memory = self.schemes[scheme], self.builds[precision], info.memory
+        on = _effects(effects, row)
+        particles = 1.0 + boundary_per_fluid  # particles in the arrays per fluid particle
+        pairs = bool(on & PAIR_EFFECTS)
+        terms = pair_term_flops(row, on, pair_once=info.pair_visits == 1) if pairs else {}
+        # A scheme with two pair passes meets the same candidates and interactions in both and
+        # counts both: each pass has half of the counts.
+        share = 1.0 / len(terms) if terms else 0.0
+        evaluated = candidates if memory.terms_per_candidate else interactions
+        flops = candidates * build.distance_flops + sum(evaluated * share * value for value in terms.values())
+        flops += row.particle_flops + (build.escape_flops if "walls" in on else 0)
+        flops += boundary_per_fluid * row.boundary_particle_flops
+        if pairs:
+            flops += particles * (memory.lookup_flops * len(terms) + memory.prepare_flops)
+        traffic = particles * sum(
+            (traffic_bytes(step.read, build) + traffic_bytes(step.write, build)) / (self.sort_every if step.per_sort else 1)
+            for step in memory.passes if pass_runs(step, row, on))
+        return StepModel(flops, traffic, candidates, interactions)
+
+    def step(self, variant: str, scheme: str, effects: Any, precision: str, n: float, steps: float,
+             candidates: float, interactions: float, boundary_particles: float = 0) -> StepModel:
+        """Flops and bytes per fluid particle-step of a run that counted `candidates` and
+        `interactions` over `steps` timed steps of n fluid particles (and boundary_particles
+        beside them, which the pair counts include)."""
+        per_step = float(n) * float(steps)
+        return self.particle_step(variant, scheme, effects, precision, float(candidates) / per_step,
+                                  float(interactions) / per_step, float(boundary_particles) / float(n))
+
+    def from_driver_record(self, record: dict[str, Any]) -> StepModel:
+        """The model of one run from the driver's JSON line (docs/driver.md)."""
+        return self.step(record["variant"], record["scheme"], record.get("effects"), record["precision"],
+                         record["n"], record["steps"], record["pair_candidates"], record["pair_interactions"],
+                         record.get("boundary_particles", 0) or 0)
 
 
 # ---------------------------------------------------------------------------
@@ -397,17 +218,18 @@ def _column(frame: pd.DataFrame, name: str, default: Any) -> pd.Series:
     return frame[name] if name in frame.columns else pd.Series(default, index=frame.index)
 
 
-def measured_points(runs: pd.DataFrame, source: str, threads: str = "all") -> pd.DataFrame:
+def measured_points(runs: pd.DataFrame, source: str, default_scheme: str, threads: str = "all") -> pd.DataFrame:
     """Per (variant, scheme, threads) at its largest n: medians over the repetitions of ns per
     particle-step and the pair counts per particle-step. threads="max" keeps only each variant's
-    highest thread count within the cores (no oversubscribed runs)."""
+    highest thread count within the cores (no oversubscribed runs). Rows of a study from before
+    the scheme column ran `default_scheme`."""
     needed = {"variant", "n", "steps", "ns_per_particle_step", "pair_candidates", "pair_interactions"}
     columns = ["source", "variant", "scheme", "threads", "n", "effects", "precision", "boundary_particles",
                "samples", "ns_per_particle_step", "candidates_per_particle_step", "interactions_per_particle_step"]
     if runs.empty or not needed <= set(runs.columns):
         return pd.DataFrame(columns=columns)
     ok = runs[(runs["status"] == "ok") & (pd.to_numeric(runs["steps"], errors="coerce") > 0)].copy()
-    ok["scheme"] = _column(ok, "scheme", "reference").fillna("reference")
+    ok["scheme"] = _column(ok, "scheme", default_scheme).fillna(default_scheme)
     ok["effects"] = _column(ok, "effects", "").fillna("")
     ok["precision"] = _column(ok, "precision", "float").fillna("float")
     ok["boundary_particles"] = pd.to_numeric(_column(ok, "boundary_particles", 0), errors="coerce").fillna(0)
@@ -447,45 +269,55 @@ class RooflineReport:
 
 POINT_COLUMNS = ["source", "variant", "layout", "scheme", "threads", "n", "flops_per_particle_step",
                  "bytes_per_particle_step", "intensity", "achieved_gflops", "peak_gflops", "bandwidth_gbs",
-                 "attainable_gflops", "bound", "distance", "assumed_layout"]
+                 "attainable_gflops", "bound", "distance"]
 
 
-def roofline_report(bench_study: Study | None, n_study: Study | None,
-                    thread_study: Study | None = None) -> RooflineReport | None:
+def roofline_report(bench_study: Study | None, n_study: Study | None, thread_study: Study | None,
+                    model: RooflineModel | None) -> RooflineReport | None:
     """The roofs of the bench study and the points of the n sweep (every variant x scheme x
     thread count it ran, at its largest n) and of the thread sweep (its parallel variants at
-    their highest thread count within the cores); None when there is neither a roof nor a point."""
+    their highest thread count within the cores); None when there is neither a roof nor a point.
+    Without a model of the driver's (no build) there are no points, and a note says so; a
+    variant or scheme the driver does not describe gets no point, and a note names it."""
     roofs = machine_roofs(bench_study)
     frames = []
+    default_scheme = model.default_scheme if model is not None else ""
     if n_study is not None:
-        frames.append(measured_points(n_study.runs, "n sweep"))
+        frames.append(measured_points(n_study.runs, "n sweep", default_scheme))
     if thread_study is not None:
-        frames.append(measured_points(thread_study.runs, "thread sweep", threads="max"))
+        frames.append(measured_points(thread_study.runs, "thread sweep", default_scheme, threads="max"))
     frames = [frame for frame in frames if not frame.empty]
     measured = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     if roofs.empty and measured.empty:
         return None
     records = []
-    for row in measured.itertuples(index=False):
-        model = particle_step_model(row.variant, row.scheme, row.effects, row.precision,
-                                    row.candidates_per_particle_step, row.interactions_per_particle_step,
-                                    row.boundary_particles / row.n)
-        achieved = model.flops / row.ns_per_particle_step  # flops per ns = GFLOP/s
+    unmodelled: set[str] = set()
+    for row in (measured.itertuples(index=False) if model is not None else ()):
+        if model.variant(row.variant) is None or row.scheme not in model.schemes or row.precision not in model.builds:
+            unmodelled.add(f"{row.variant} ({row.scheme}, {row.precision})")
+            continue
+        step = model.particle_step(row.variant, row.scheme, row.effects, row.precision,
+                                   row.candidates_per_particle_step, row.interactions_per_particle_step,
+                                   row.boundary_particles / row.n)
+        achieved = step.flops / row.ns_per_particle_step  # flops per ns = GFLOP/s
         peak = roof_at(roofs, "peak_fma", row.precision, row.threads) / 1e9
         bandwidth = roof_at(roofs, "triad", row.precision, row.threads) / 1e9
-        bound = float(attainable(model.intensity, peak, bandwidth))
-        layout = layout_of(row.variant)
+        bound = float(attainable(step.intensity, peak, bandwidth))
         records.append(dict(
-            source=row.source, variant=row.variant, layout=layout.layout, scheme=row.scheme, threads=row.threads,
-            n=row.n, flops_per_particle_step=model.flops, bytes_per_particle_step=model.bytes,
-            intensity=model.intensity, achieved_gflops=achieved, peak_gflops=peak, bandwidth_gbs=bandwidth,
+            source=row.source, variant=row.variant, layout=model.layout(row.variant).layout, scheme=row.scheme,
+            threads=row.threads, n=row.n, flops_per_particle_step=step.flops, bytes_per_particle_step=step.bytes,
+            intensity=step.intensity, achieved_gflops=achieved, peak_gflops=peak, bandwidth_gbs=bandwidth,
             attainable_gflops=bound,
-            bound=("" if not np.isfinite(bound) else "memory" if model.intensity * bandwidth < peak else "compute"),
-            distance=distance(bound, achieved) if np.isfinite(bound) else float("nan"),
-            assumed_layout=layout.assumed))
+            bound=("" if not np.isfinite(bound) else "memory" if step.intensity * bandwidth < peak else "compute"),
+            distance=distance(bound, achieved) if np.isfinite(bound) else float("nan")))
     points = pd.DataFrame(records, columns=POINT_COLUMNS)
     precisions = sorted(set(measured["precision"])) if not measured.empty else ["float"]
     notes = []
+    if model is None and not measured.empty:
+        notes.append("no model of the driver (it could not be built): the points are left out")
+    if unmodelled:
+        notes.append(f"the driver describes no memory model of {', '.join(sorted(unmodelled))} (a variant or "
+                     "build this driver does not have): those points are left out, never modelled by another's")
     if len(precisions) > 1:
         notes.append(f"points of several precisions ({', '.join(precisions)}): each uses its own peak")
     notes += _warnings(roofs, points, bench_study, [s for s in (n_study, thread_study) if s is not None])

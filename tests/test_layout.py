@@ -125,3 +125,33 @@ def test_section_citations_point_at_sections_that_exist() -> None:
                 f"{source.relative_to(REPO_ROOT)} cites {name} section {section}, which it does not have"
             cited += 1
     assert cited > 0
+
+
+def _name_uses(names: tuple[str, ...], text: str, keyed: tuple[str, ...]) -> list[str]:
+    """Comparisons with a name (== "x", "x" !=, in ("x", ...), .startswith("x"), strcmp(.., "x"))
+    and, for the names in `keyed`, dictionaries keyed by them ("x": ...)."""
+    found = []
+    for name in names:
+        quoted = rf"""["']{re.escape(name)}["']"""
+        patterns = [rf"(==|!=)\s*{quoted}", rf"{quoted}\s*(==|!=)", rf"\bin\s*[\(\[{{]\s*{quoted}",
+                    rf"startswith\(\s*{quoted}", rf'strcmp\([^)]*"{re.escape(name)}"']
+        if name in keyed:
+            patterns.append(rf"[\{{,]\s*{quoted}\s*:")
+        for pattern in patterns:
+            found += [match.group(0) for match in re.finditer(pattern, text)]
+    return found
+
+
+def test_no_variant_or_scheme_name_is_compared_outside_the_tests(registry, flag_table) -> None:
+    """Traits, not names: nothing in harness/ or variants/driver/ asks "is this naive?" or "is
+    this wcsph?" (it asks the registry's or the scheme row's traits), and no harness table is
+    keyed by a variant's name (a variant's numbers come from the driver)."""
+    schemes = tuple(scheme.name for scheme in flag_table.schemes)
+    names = registry.names + schemes
+    sources = sorted((REPO_ROOT / "harness").rglob("*.py")) + sorted((REPO_ROOT / "variants/driver").glob("*.[ch]"))
+    offenders = {str(path.relative_to(REPO_ROOT)): uses for path in sources
+                 if (uses := _name_uses(names, path.read_text(encoding="utf-8"), registry.names))}
+    assert not offenders, offenders
+    # The check can fail: it finds the comparisons it is there to find.
+    probe = 'if variant == "naive" or scheme != "wcsph": pass\nLAYOUTS = {"gather": 1}'
+    assert sorted(_name_uses(names, probe, registry.names)) == sorted(['== "naive"', '!= "wcsph"', '{"gather":'])

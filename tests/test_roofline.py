@@ -24,107 +24,156 @@ from harness.build import REPO_ROOT
 from harness.plot import plot_roofline
 from harness.provenance import cpu_model
 from harness.report import write_report
-from harness.roofline import (DEFAULT_EFFECTS, DEFAULT_LAYOUT, LAYOUTS, attainable, distance, from_driver_record,
-                              layout_of, machine_roofs, measured_points, pair_term_flops, record_bytes,
-                              roof_at, roofline_report, step_model)
+from harness.registry import MemoryModel, Pass, Registry, Traffic
+from harness.roofline import (RooflineModel, attainable, distance, machine_roofs, measured_points, pair_term_flops,
+                              roof_at, roofline_report)
 from harness.study import Study, StudyWriter, load_study
 
-REFERENCE_ALL = DEFAULT_EFFECTS["reference"]
-WCSPH_ALL = DEFAULT_EFFECTS["wcsph"]
+REFERENCE_ALL = ("gravity", "pressure", "viscosity", "walls")
+WCSPH_ALL = ("gravity", "pressure", "viscosity", "density_diffusion", "boundary_particles")
+
+
+@pytest.fixture(scope="module")
+def model(drivers) -> RooflineModel:
+    """The model as the report makes it: the driver's flag table and both builds' registries."""
+    return RooflineModel.from_driver(drivers["float"].flags, {precision: driver.registry
+                                                              for precision, driver in drivers.items()})
 
 
 # --- the flop model ---------------------------------------------------------
 
-def test_pair_term_flops_are_the_documented_counts() -> None:
+def test_pair_term_flops_are_the_documented_counts(model: RooflineModel) -> None:
+    reference, wcsph = model.schemes["reference"], model.schemes["wcsph"]
+    assert reference.all == REFERENCE_ALL and wcsph.all == WCSPH_ALL
     # Reference: density 5, acceleration 6 common + 10 pressure + 7 viscosity + 2 sums;
     # applied to both particles: +1 (rho_j) and +2 (a_j).
-    assert pair_term_flops("reference", REFERENCE_ALL, pair_once=False) == {"density": 5, "accel": 25}
-    assert pair_term_flops("reference", REFERENCE_ALL, pair_once=True) == {"density": 6, "accel": 27}
-    assert pair_term_flops("reference", ("gravity", "pressure", "walls"), pair_once=False)["accel"] == 18
+    assert pair_term_flops(reference, REFERENCE_ALL, pair_once=False) == {"density": 5, "accel": 25}
+    assert pair_term_flops(reference, REFERENCE_ALL, pair_once=True) == {"density": 6, "accel": 27}
+    assert pair_term_flops(reference, ("gravity", "pressure", "walls"), pair_once=False)["accel"] == 18
     # wcsph: 13 common + 4 force + 3 sums + 1 shared r^2 + eta^2 + 7 diffusion + 2 pressure + 6 viscosity;
     # both particles: +3 sums, +2 diffusion.
-    assert pair_term_flops("wcsph", WCSPH_ALL, pair_once=False) == {"accel": 36}
-    assert pair_term_flops("wcsph", WCSPH_ALL, pair_once=True) == {"accel": 41}
+    assert pair_term_flops(wcsph, WCSPH_ALL, pair_once=False) == {"accel": 36}
+    assert pair_term_flops(wcsph, WCSPH_ALL, pair_once=True) == {"accel": 41}
     no_diffusion = ("gravity", "pressure", "viscosity", "boundary_particles")
-    assert pair_term_flops("wcsph", no_diffusion, pair_once=False) == {"accel": 29}
-    assert pair_term_flops("wcsph", ("gravity", "pressure", "boundary_particles"), pair_once=False) == {"accel": 22}
+    assert pair_term_flops(wcsph, no_diffusion, pair_once=False) == {"accel": 29}
+    assert pair_term_flops(wcsph, ("gravity", "pressure", "boundary_particles"), pair_once=False) == {"accel": 22}
 
 
-def test_record_size_is_the_particle_struct() -> None:
-    assert record_bytes("float") == 56 and record_bytes("double") == 104
+def test_the_bytes_follow_the_build_s_record_size(model: RooflineModel) -> None:
+    """A record's bytes are the build's sizeof(sph_particle), as the driver reports it: a build
+    with 8 more bytes per record moves 8 more per record a step streams."""
+    import dataclasses
+
+    build = model.builds["float"]
+    assert model.builds["double"].record_bytes > build.record_bytes and build.real_bytes == 4
+    wider = dataclasses.replace(model, builds={"float": dataclasses.replace(build, record_bytes=build.record_bytes + 8)})
+    base = model.step("binned", "reference", None, "float", 1000, 10, 500_000, 80_000)
+    grown = wider.step("binned", "reference", None, "float", 1000, 10, 500_000, 80_000)
+    assert grown.bytes - base.bytes == pytest.approx(11 * 8) and grown.flops == base.flops
 
 
-def test_a_gather_cell_list_on_known_counts() -> None:
+def test_a_gather_cell_list_on_known_counts(model: RooflineModel) -> None:
     """binned, reference: 50 candidates and 8 interactions per particle-step (the density and
     acceleration passes together) give 50 x 5 + 8 x (5 + 25) / 2 + 16 + 4 + 2 x 11 + 4 flops and
     11 records + 4 words of traffic."""
-    model = step_model("binned", "reference", "gravity,pressure,viscosity,walls", "float", n=1000, steps=10,
-                       candidates=500_000, interactions=80_000)
-    assert model.candidates == 50 and model.interactions == 8
-    assert model.flops == pytest.approx(250 + 120 + 16 + 4 + 22 + 4)
-    assert model.bytes == pytest.approx(11 * 56 + 16)
-    assert model.intensity == pytest.approx(416 / 632)
-    double = step_model("binned", "reference", None, "double", 1000, 10, 500_000, 80_000)
-    assert double.flops == model.flops and double.bytes == pytest.approx(11 * 104 + 16)
+    record = model.builds["float"].record_bytes
+    step = model.step("binned", "reference", "gravity,pressure,viscosity,walls", "float", n=1000, steps=10,
+                      candidates=500_000, interactions=80_000)
+    assert step.candidates == 50 and step.interactions == 8
+    assert step.flops == pytest.approx(250 + 120 + 16 + 4 + 22 + 4)
+    assert step.bytes == pytest.approx(11 * record + 16)
+    assert step.intensity == pytest.approx(416 / (11 * record + 16))
+    double = model.step("binned", "reference", None, "double", 1000, 10, 500_000, 80_000)
+    assert double.flops == step.flops
+    assert double.bytes == pytest.approx(11 * model.builds["double"].record_bytes + 16)
 
 
-def test_pair_once_and_branch_free_variants_on_known_counts() -> None:
-    symmetric = step_model("symmetric", "reference", None, "float", 100, 1, 2600, 400)
-    # 26 x 5 + 4 x (6 + 27) / 2 + 46; 13 records, 4 words, the seen flags (8 B) and the sort every 200 steps
+def test_pair_once_and_branch_free_variants_on_known_counts(model: RooflineModel) -> None:
+    record = model.builds["float"].record_bytes
+    symmetric = model.step("symmetric", "reference", None, "float", 100, 1, 2600, 400)
+    # 26 x 5 + 4 x (6 + 27) / 2 + 46; 13 records, 4 words, the seen flags (8 B) and the sort every
+    # --sort-every steps (the driver's default)
     assert symmetric.flops == pytest.approx(130 + 66 + 46)
-    assert symmetric.bytes == pytest.approx(13 * 56 + 16 + 8 + (6 * 56 + 24) / 200)
+    assert symmetric.bytes == pytest.approx(13 * record + 16 + 8 + (6 * record + 24) / model.sort_every)
     # gather evaluates the pair terms over its neighbour lists only: 60 x 5 + 8 x 30 / 2 + 16 + 4 + 4;
     # 10 records, 92 B of keys and arrays, the density's lists written and read back (18 words)
-    gather = step_model("gather", "reference", None, "float", 100, 1, 6000, 800)
+    gather = model.step("gather", "reference", None, "float", 100, 1, 6000, 800)
     assert gather.flops == pytest.approx(300 + 120 + 24)
-    assert gather.bytes == pytest.approx(10 * 56 + 92 + 18 * 4)
-    assert layout_of("gather").layout == "structure of arrays"
+    assert gather.bytes == pytest.approx(10 * record + 92 + 18 * 4)
+    assert model.layout("gather").layout == "structure of arrays"
 
 
-def test_wcsph_with_boundary_particles_on_known_counts() -> None:
+def test_wcsph_with_boundary_particles_on_known_counts(model: RooflineModel) -> None:
     """n = 1000 fluid and 200 boundary particles: 100 candidates and 20 interactions per fluid
     particle-step; every array pass touches 1.2 particles per fluid particle."""
-    model = step_model("binned", "wcsph", ",".join(WCSPH_ALL), "float", 1000, 2, 200_000, 40_000,
-                       boundary_particles=200)
-    assert model.flops == pytest.approx(100 * 5 + 20 * 36 + 31 + 0.2 * 17 + 1.2 * (11 + 4))
+    step = model.step("binned", "wcsph", ",".join(WCSPH_ALL), "float", 1000, 2, 200_000, 40_000,
+                      boundary_particles=200)
+    assert step.flops == pytest.approx(100 * 5 + 20 * 36 + 31 + 0.2 * 17 + 1.2 * (11 + 4))
     # no density pass: 9 records + 4 words per array particle
-    assert model.bytes == pytest.approx(1.2 * (9 * 56 + 16))
+    assert step.bytes == pytest.approx(1.2 * (9 * model.builds["float"].record_bytes + 16))
 
 
-def test_no_pair_effect_is_the_integrator_alone() -> None:
-    model = step_model("binned", "reference", "gravity,walls", "float", 1000, 1, 0, 0)
-    assert model.flops == 16 + 4  # the leapfrog, the sums and the escape test of the walls
-    assert model.bytes == pytest.approx(4 * 56)  # accel start, and the one pass of leapfrog, walls and check
+def test_no_pair_effect_is_the_integrator_alone(model: RooflineModel) -> None:
+    step = model.step("binned", "reference", "gravity,walls", "float", 1000, 1, 0, 0)
+    assert step.flops == 16 + 4  # the leapfrog, the sums and the escape test of the walls
+    assert step.bytes == pytest.approx(4 * model.builds["float"].record_bytes)  # accel start; leapfrog, walls, check
 
 
-def test_the_driver_json_line_gives_the_same_model() -> None:
+def test_the_driver_json_line_gives_the_same_model(model: RooflineModel) -> None:
     record = {"variant": "sorted", "scheme": "reference", "effects": list(REFERENCE_ALL), "precision": "float",
               "n": 4356, "steps": 200, "boundary_particles": 0, "pair_candidates": 4356 * 200 * 52,
               "pair_interactions": 4356 * 200 * 8}
-    assert from_driver_record(record) == step_model("sorted", "reference", ",".join(REFERENCE_ALL), "float",
-                                                    4356, 200, 4356 * 200 * 52, 4356 * 200 * 8)
+    assert model.from_driver_record(record) == model.step("sorted", "reference", ",".join(REFERENCE_ALL), "float",
+                                                          4356, 200, 4356 * 200 * 52, 4356 * 200 * 8)
 
 
-def test_an_unknown_variant_gets_the_default_layout() -> None:
-    assert layout_of("not-a-variant") is DEFAULT_LAYOUT and DEFAULT_LAYOUT.assumed
-    assert not any(layout.assumed for layout in LAYOUTS.values())
-
-
-def test_the_layout_table_agrees_with_the_registry(registry) -> None:
+def test_every_registered_variant_has_its_own_memory_model(registry) -> None:
+    """No variant is modelled by another's: the driver exports each row's model."""
     for info in registry:
-        if info.name in LAYOUTS:
-            assert LAYOUTS[info.name].pair_visits == info.pair_visits, info.name
+        assert info.memory is not None and info.memory.passes, info.name
+        assert info.memory.layout in ("array of structs", "structure of arrays"), info.name
+        assert all(step.when in ("always", "pairs", "no_pairs", "density_pairs", "tait", "tait_pairs")
+                   for step in info.memory.passes), info.name
 
 
-def test_the_docs_byte_table_is_the_model() -> None:
-    """docs/roofline.md's bytes per array particle and step (float, every effect on) are LAYOUTS'."""
+def _with_dummy(model: RooflineModel) -> RooflineModel:
+    """The model with a test-only variant whose row is its own: one pass of 3 records read and
+    written every step, pairs met once."""
+    import dataclasses
+
+    dummy = dataclasses.replace(model.registry["binned"], name="dummy", pair_visits=1, memory=MemoryModel(
+        "structure of arrays", False, 0.0, 0.0, "a test-only variant",
+        (Pass("everything", Traffic(records=3), Traffic(records=3), "always", False),)))
+    return dataclasses.replace(model, registry=Registry((*model.registry.variants, dummy), model.registry.build))
+
+
+def test_a_dummy_variant_appears_in_the_roofline_with_its_own_layout(model: RooflineModel, bench_study: Study,
+                                                                     tmp_path: Path) -> None:
+    runs = synthetic_n_sweep(tmp_path).runs
+    runs = pd.concat([runs, runs[runs["variant"] == "binned"].assign(variant="dummy")], ignore_index=True)
+    study = Study(tmp_path / "n_sweep-dummy", {"kind": "n_sweep", "machine": {"cpu_model": cpu_model()}}, runs)
+    points = roofline_report(bench_study, study, None, _with_dummy(model)).points.set_index("variant")
+    dummy = points.loc["dummy"]
+    assert dummy["layout"] == "structure of arrays"
+    assert dummy["bytes_per_particle_step"] == pytest.approx(6 * model.builds["float"].record_bytes)
+    # pair-once: its pair terms carry the extra flops of applying each pair to both particles
+    assert dummy["flops_per_particle_step"] == pytest.approx(50 * 5 + 8 * (6 + 27) / 2 + 16 + 4)
+    # without its row the driver does not describe it: no point, and a note names it
+    plain = roofline_report(bench_study, study, None, model)
+    assert "dummy" not in set(plain.points["variant"])
+    assert any("dummy" in note and "never modelled by another" in note for note in plain.notes)
+
+
+def test_the_docs_byte_table_is_the_model(model: RooflineModel, registry) -> None:
+    """docs/roofline.md's bytes per array particle and step (float, every effect on) are the
+    driver's models'."""
     text = (REPO_ROOT / "docs" / "roofline.md").read_text()
-    for variant in LAYOUTS:
-        line = next(line for line in text.splitlines() if line.startswith(f"| `{variant}` |"))
+    for info in registry:
+        line = next(line for line in text.splitlines() if line.startswith(f"| `{info.name}` |"))
         cells = [cell.strip() for cell in line.strip("|").split("|")]
         for scheme, cell in zip(("reference", "wcsph"), cells[1:3]):
-            model = step_model(variant, scheme, None, "float", 1, 1, 0, 0)
-            assert float(cell) == pytest.approx(model.bytes), (variant, scheme)
+            step = model.step(info.name, scheme, None, "float", 1, 1, 0, 0)
+            assert float(cell) == pytest.approx(step.bytes), (info.name, scheme)
 
 
 # --- the bound --------------------------------------------------------------
@@ -238,44 +287,45 @@ def synthetic_n_sweep(folder: Path, cpu: str | None = None) -> Study:
     return Study(folder / "n_sweep-20260101T000000Z", meta, pd.DataFrame(rows))
 
 
-def test_points_at_the_largest_n_with_the_bound(bench_study: Study, tmp_path: Path) -> None:
-    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path))
+def test_points_at_the_largest_n_with_the_bound(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
+    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path), None, model)
     points = result.points.set_index("variant")
     assert set(points["n"]) == {16000} and set(points["threads"]) == {1}
     binned = points.loc["binned"]
     assert binned["flops_per_particle_step"] == pytest.approx(416)
     assert binned["achieved_gflops"] == pytest.approx(4.16)
-    assert binned["attainable_gflops"] == pytest.approx(416 / 632 * 10.5)
+    bytes_ = 11 * model.builds["float"].record_bytes + 16
+    assert binned["attainable_gflops"] == pytest.approx(416 / bytes_ * 10.5)
     assert binned["bound"] == "memory"
-    assert binned["distance"] == pytest.approx(416 / 632 * 10.5 / 4.16)
+    assert binned["distance"] == pytest.approx(416 / bytes_ * 10.5 / 4.16)
     symmetric = points.loc["symmetric"]
     assert symmetric["achieved_gflops"] == pytest.approx(242 / 90)
     assert result.has_roofs and result.precision == "float"
 
 
-def test_a_study_without_scheme_or_effects_columns_is_the_reference_scheme(tmp_path: Path) -> None:
+def test_a_study_without_scheme_or_effects_columns_is_the_default_scheme(tmp_path: Path) -> None:
     old = synthetic_n_sweep(tmp_path).runs.drop(columns=["scheme", "effects", "boundary_particles", "precision"])
-    points = measured_points(old, "n sweep")
+    points = measured_points(old, "n sweep", "reference")
     assert set(points["scheme"]) == {"reference"} and set(points["precision"]) == {"float"}
-    assert measured_points(old.drop(columns=["pair_candidates"]), "n sweep").empty
+    assert measured_points(old.drop(columns=["pair_candidates"]), "n sweep", "reference").empty
 
 
 def test_thread_sweep_points_are_the_highest_thread_count_within_the_cores(tmp_path: Path) -> None:
     runs = synthetic_n_sweep(tmp_path).runs
     runs = pd.concat([runs.assign(threads=t, oversubscribed=t > 2, variant="parallel3", parallel=True)
                       for t in (1, 2, 3)], ignore_index=True)
-    points = measured_points(runs, "thread sweep", threads="max")
+    points = measured_points(runs, "thread sweep", "reference", threads="max")
     assert points["threads"].tolist() == [2]
 
 
 def test_nothing_to_show_gives_no_section() -> None:
-    assert roofline_report(None, None) is None
+    assert roofline_report(None, None, None, None) is None
 
 
-def test_report_has_the_roofline_section_and_plot(bench_study: Study, tmp_path: Path) -> None:
+def test_report_has_the_roofline_section_and_plot(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
     reports = tmp_path / "reports"
     reports.mkdir()
-    written = write_report(synthetic_n_sweep(tmp_path), None, reports, bench_study=bench_study)
+    written = write_report(synthetic_n_sweep(tmp_path), None, reports, bench_study=bench_study, roofline_model=model)
     assert reports / "roofline.png" in written
     assert (reports / "roofline.png").read_bytes()[:4] == b"\x89PNG"
     text = (reports / "REPORT.md").read_text()
@@ -285,15 +335,16 @@ def test_report_has_the_roofline_section_and_plot(bench_study: Study, tmp_path: 
     binned = next(line for line in section.splitlines() if line.startswith("| binned |"))
     cells = [cell.strip() for cell in binned.strip("|").split("|")]
     assert cells[:4] == ["binned", "reference", "1", "16000"]
-    assert float(cells[4]) == pytest.approx(416) and float(cells[5]) == pytest.approx(632)
-    assert float(cells[8]) == pytest.approx(416 / 632 * 10.5, rel=1e-3) and cells[9] == "memory"
+    bytes_ = 11 * model.builds["float"].record_bytes + 16
+    assert float(cells[4]) == pytest.approx(416) and float(cells[5]) == pytest.approx(bytes_)
+    assert float(cells[8]) == pytest.approx(416 / bytes_ * 10.5, rel=1e-3) and cells[9] == "memory"
     assert "| 1 | 10.5 |" in section  # the roofs table: triad GB/s at one thread
 
 
-def test_report_says_what_is_missing(bench_study: Study, tmp_path: Path) -> None:
+def test_report_says_what_is_missing(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
     no_bench = tmp_path / "no_bench"
     no_bench.mkdir()
-    write_report(synthetic_n_sweep(tmp_path), None, no_bench)
+    write_report(synthetic_n_sweep(tmp_path), None, no_bench, roofline_model=model)
     text = (no_bench / "REPORT.md").read_text()
     assert "## Roofline" in text and "No roofs" in text and "make bench" in text
     assert (no_bench / "roofline.png").exists()
@@ -302,19 +353,24 @@ def test_report_says_what_is_missing(bench_study: Study, tmp_path: Path) -> None
     write_report(None, None, only_bench, bench_study=bench_study)
     text = (only_bench / "REPORT.md").read_text()
     assert "No points" in text and "### Roofs" in text
+    no_model = tmp_path / "no_model"
+    no_model.mkdir()
+    write_report(synthetic_n_sweep(tmp_path), None, no_model, bench_study=bench_study)
+    assert "no model of the driver" in (no_model / "REPORT.md").read_text()
 
 
-def test_different_machines_are_flagged(bench_study: Study, tmp_path: Path) -> None:
+def test_different_machines_are_flagged(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
     # The other machine is derived from this one, so it differs on every machine the suite runs on.
     this_cpu = bench_study.meta["machine"]["cpu_model"]
-    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu=f"{this_cpu} (another machine)"))
+    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu=f"{this_cpu} (another machine)"), None,
+                             model)
     assert any("different machine" in note for note in result.notes)
-    same = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu=this_cpu))
+    same = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu=this_cpu), None, model)
     assert not any("different machine" in note for note in same.notes)
 
 
-def test_the_plot_is_written_with_and_without_points(bench_study: Study, tmp_path: Path) -> None:
-    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path))
+def test_the_plot_is_written_with_and_without_points(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
+    result = roofline_report(bench_study, synthetic_n_sweep(tmp_path), None, model)
     path = tmp_path / "roofline.png"
     plot_roofline(result.roofs, result.points, "float", path)
     assert path.read_bytes()[:4] == b"\x89PNG"

@@ -6,6 +6,7 @@
 #include "core/bins.h"
 #include "core/kernel.h"
 #include "core/variant.h"
+#include "core/traffic.h"
 
 /* rho_i = 4m/(pi h^2) + sum_{j in nearby bins, j != i, r < h} 4m/(pi h^8) (h^2 - r^2)^3 */
 void sph_binned_density(sph_state *s, void *workspace)
@@ -77,12 +78,22 @@ void sph_binned_accel(sph_state *s, void *workspace)
     SPH_DISPATCH_PAIR_TERMS(s, binned_accel_gather, s, bins, &c);
 }
 
+static const sph_memory_model memory = {
+    .layout = "array of structs",
+    .lookup_flops = SPH_CELL_LOOKUP_FLOPS,
+    .prepare_flops = SPH_CELL_PREPARE_FLOPS,
+    .note = "linked-list bins rebuilt every step",
+    .passes = {SPH_PASS_BOUNDING_BOX, SPH_PASS_BIN_INSERT, SPH_PASS_DENSITY, SPH_PASS_ACCEL_START,
+               SPH_PASS_ACCEL, SPH_PASS_INTEGRATE},
+};
+
 const sph_variant sph_variant_binned = {
     .name = "binned",
     .description = "bins of width >= 2h as linked lists; each particle gathers from the <= 4 "
                    "bins its h-circle touches",
     .pair_visits = 2,
     SPH_CELL_LIST,
+    .memory = &memory,
     .density = sph_binned_density,
     .accel = sph_binned_accel,
 };

@@ -33,6 +33,7 @@
 #include "core/grid.h"
 #include "core/kernel.h"
 #include "core/variant.h"
+#include "core/traffic.h"
 
 /* Cells are this much wider than h, so that rounding in the cell
  * coordinates can never put a pair within h two cells apart. */
@@ -527,6 +528,42 @@ static void gather_accel(sph_state *s, void *workspace)
     sph_add_pair_counts(s, &totals);
 }
 
+/* Re-sorted by cell every step into x, y, vx, vy, rho (p/rho^2) arrays;
+ * neighbours listed (branch-free), then the pair terms over the list; the
+ * reference acceleration reuses the density's lists. */
+static const sph_memory_model memory = {
+    .layout = "structure of arrays",
+    .prepare_flops = SPH_CELL_PREPARE_FLOPS,
+    .note = "re-sorted by cell every step into x, y, vx, vy, rho (p/rho^2) arrays; neighbours "
+            "listed (branch-free), then the pair terms over the list; the reference acceleration "
+            "reuses the density's lists (variants/gather.c)",
+    .passes = {
+        /* cell keys and the bounding box in one pass: x, y of the record; keys written */
+        {"cell keys + box", {1, 0, 1, 0}, {0, 0, 1, 0}, SPH_PASS_PAIRS, 0},
+        /* the counting sort's count: keys read, cell starts written */
+        {"count", {0, 0, 2, 0}, {0, 0, 1, 0}, SPH_PASS_PAIRS, 0},
+        /* each record to its sorted place (spare array: write-allocate) and
+         * x, y, vx, vy into the arrays (write-allocate) */
+        {"scatter", {2, 4, 1, 0}, {1, 4, 0, 0}, SPH_PASS_PAIRS, 0},
+        /* Tait: also rho and p/rho^2 into the arrays */
+        {"scatter rho, p/rho^2", {0, 2, 0, 0}, {0, 2, 0, 0}, SPH_PASS_TAIT_PAIRS, 0},
+        /* x, y read; rho written to its array (write-allocate) and the
+         * record; each particle's neighbour list kept for the acceleration:
+         * its count and ~5 slots (the reference dam break's ~4.4 neighbours;
+         * slot k of all particles is one column, write-allocate) */
+        {"density pairs", {1, 3, 6, 0}, {1, 1, 6, 0}, SPH_PASS_DENSITY_PAIRS, 0},
+        /* a summed density: the density's lists read back (count and ~5 slots) */
+        {"accel lists", {0, 0, 6, 0}, {0, 0, 0, 0}, SPH_PASS_DENSITY_PAIRS, 0},
+        /* x, y, vx, vy, rho read (Tait: p/rho^2 too, below); ax, ay (drho)
+         * into the record */
+        {"accel pairs", {1, 5, 0, 0}, {1, 0, 0, 0}, SPH_PASS_PAIRS, 0},
+        {"accel p/rho^2", {0, 1, 0, 0}, {0, 0, 0, 0}, SPH_PASS_TAIT_PAIRS, 0},
+        /* with no pair effect the body force is set by the shared accel start */
+        {"accel start", {1, 0, 0, 0}, {1, 0, 0, 0}, SPH_PASS_NO_PAIRS, 0},
+        SPH_PASS_INTEGRATE,
+    },
+};
+
 const sph_variant sph_variant_gather = {
     .name = "gather",
     .description = "structure of arrays re-sorted by cell every step (parallel counting sort), "
@@ -539,6 +576,7 @@ const sph_variant sph_variant_gather = {
     .reorders = 1,
     .sorted_cells = 0,
     .recommended = 1,
+    .memory = &memory,
     .cost_exponent = 1,
     .create = gather_create,
     .destroy = gather_destroy,

@@ -2,6 +2,7 @@
  * and applied to both particles, exactly as in Bindel's reference code. */
 #include "core/kernel.h"
 #include "core/variant.h"
+#include "core/traffic.h"
 
 /* rho_i = 4m/(pi h^2) + sum_{j != i, r < h} 4m/(pi h^8) (h^2 - r^2)^3 */
 static void naive_density(sph_state *s, void *workspace)
@@ -69,12 +70,23 @@ static void naive_accel(sph_state *s, void *workspace)
     SPH_DISPATCH_PAIR_TERMS(s, naive_accel_pairs, s, &c);
 }
 
+/* All pairs i < j: the j loop re-reads the array from cache (it fits the
+ * last-level cache at every n the sweeps run it). */
+static const sph_memory_model memory = {
+    .layout = "array of structs",
+    .note = "all pairs i < j: the j loop re-reads the array from cache (it fits the last-level "
+            "cache at every n the sweeps run it)",
+    .passes = {SPH_PASS_DENSITY_START, SPH_PASS_DENSITY, SPH_PASS_ACCEL_START, SPH_PASS_ACCEL,
+               SPH_PASS_INTEGRATE},
+};
+
 const sph_variant sph_variant_naive = {
     .name = "naive",
     .description = "all pairs i<j, each applied to both particles: O(n^2) reference and oracle",
     .pair_visits = 1,
     .cost_exponent = 2,
     .oracle = 1,
+    .memory = &memory,
     .density = naive_density,
     .accel = naive_accel,
 };

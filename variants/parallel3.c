@@ -9,6 +9,7 @@
  * ones; the integrator loop runs as `omp for` (core/integrate.c). */
 #include "core/variant.h"
 #include "symmetric.h"
+#include "core/traffic.h"
 
 static void clear_seen(sph_state *s, unsigned char *seen)
 {
@@ -86,6 +87,35 @@ static void parallel3_accel(sph_state *s, void *workspace)
     sph_add_pair_counts(s, &total);
 }
 
+/* symmetric's pair loops, its bins built and sorted in parallel through
+ * index arrays (core/bins.c). */
+static const sph_memory_model memory = {
+    .layout = "array of structs",
+    .lookup_flops = SPH_CELL_LOOKUP_FLOPS,
+    .prepare_flops = SPH_CELL_PREPARE_FLOPS,
+    .note = "symmetric's pair loops, its bins built and sorted in parallel through index arrays",
+    .passes = {
+        SPH_PASS_BOUNDING_BOX,
+        /* each particle's bin, a counting sort of the indices by bin (order,
+         * cell starts), the lists threaded through order, the heads */
+        {"bin of each particle", {1, 0, 1, 0}, {0, 0, 1, 0}, SPH_PASS_PAIRS, 0},
+        {"count", {0, 0, 2, 0}, {0, 0, 1, 0}, SPH_PASS_PAIRS, 0},
+        {"place indices", {0, 0, 2, 0}, {0, 0, 1, 0}, SPH_PASS_PAIRS, 0},
+        {"thread the lists", {1, 0, 3, 0}, {1, 0, 0, 0}, SPH_PASS_PAIRS, 0},
+        {"bin heads", {0, 0, 3, 0}, {0, 0, 1, 0}, SPH_PASS_PAIRS, 0},
+        SPH_PASS_DENSITY_START,
+        SPH_PASS_SEEN_DENSITY,
+        SPH_PASS_DENSITY,
+        SPH_PASS_ACCEL_START,
+        SPH_PASS_SEEN_ACCEL,
+        SPH_PASS_ACCEL,
+        SPH_PASS_INTEGRATE,
+        /* the parallel sort: records gathered through order into the spare
+         * array, lists renumbered */
+        {"parallel counting sort", {3, 0, 3, 0}, {2, 0, 1, 0}, SPH_PASS_PAIRS, 1},
+    },
+};
+
 const sph_variant sph_variant_parallel3 = {
     .name = "parallel3",
     .description = "symmetric with OpenMP: bin columns in three passes, every third column per "
@@ -93,6 +123,7 @@ const sph_variant sph_variant_parallel3 = {
     .parallel = 1,
     .pair_visits = 1,
     SPH_PARALLEL_SORTED_CELL_LIST,
+    .memory = &memory,
     .density = parallel3_density,
     .accel = parallel3_accel,
 };

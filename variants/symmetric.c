@@ -4,6 +4,7 @@
 
 #include "core/variant.h"
 #include "symmetric.h"
+#include "core/traffic.h"
 
 static void symmetric_density(sph_state *s, void *workspace)
 {
@@ -34,12 +35,23 @@ static void symmetric_accel(sph_state *s, void *workspace)
     SPH_DISPATCH_PAIR_TERMS(s, symmetric_accel_pairs, s, workspace, &c);
 }
 
+static const sph_memory_model memory = {
+    .layout = "array of structs",
+    .lookup_flops = SPH_CELL_LOOKUP_FLOPS,
+    .prepare_flops = SPH_CELL_PREPARE_FLOPS,
+    .note = "sorted + the density start pass and the seen flags; pairs once",
+    .passes = {SPH_PASS_BOUNDING_BOX, SPH_PASS_BIN_INSERT, SPH_PASS_DENSITY_START,
+               SPH_PASS_SEEN_DENSITY, SPH_PASS_DENSITY, SPH_PASS_ACCEL_START, SPH_PASS_SEEN_ACCEL,
+               SPH_PASS_ACCEL, SPH_PASS_INTEGRATE, SPH_PASS_CELL_SORT},
+};
+
 const sph_variant sph_variant_symmetric = {
     .name = "symmetric",
     .description = "sorted plus each pair computed once (seen flag) and applied to both "
                    "particles",
     .pair_visits = 1,
     SPH_SORTED_CELL_LIST,
+    .memory = &memory,
     .density = symmetric_density,
     .accel = symmetric_accel,
 };

@@ -124,6 +124,27 @@ SPH_INLINE sph_pair_term sph_reference_pair(const unsigned terms, const sph_kern
     return t;
 }
 
+/* The flops of the terms above and below as written, for the roofline
+ * (docs/roofline.md; the scheme rows of core/scheme.c list them): every
+ * + - * / and sqrt is one flop; comparisons, selects, abs and max none; a
+ * product of constants only is hoisted out of the loop and not counted; a
+ * subexpression written twice in one term counts once. Each is i's share
+ * of a pair; _ONCE is what applying it to j as well adds (pair-once
+ * variants, sph_pair_both). */
+#define SPH_FLOPS_DISTANCE 5 /* per candidate: dx, dy, dx*dx, dy*dy, their sum */
+/* Reference: z = h^2 - r^2; scale*z*z*z; rho_i += (rho_j += once). */
+#define SPH_FLOPS_REFERENCE_DENSITY 5
+#define SPH_FLOPS_REFERENCE_DENSITY_ONCE 1
+/* q = sqrt(r2)*inv_h; u = 1 - q; w0 = scale*u/(rho_i*rho_j) */
+#define SPH_FLOPS_REFERENCE_COMMON 6
+/* wp = w0*15k*(rho_i + rho_j - 2rho0)*u/q (6); fx, fy += wp*dx, wp*dy (4) */
+#define SPH_FLOPS_REFERENCE_PRESSURE 10
+/* wv = w0*(-40mu) (1); fx, fy += wv*(v_i - v_j) (6) */
+#define SPH_FLOPS_REFERENCE_VISCOSITY 7
+/* the sums ax, ay += (a_j -= f once) */
+#define SPH_FLOPS_REFERENCE_ACCUMULATE 2
+#define SPH_FLOPS_REFERENCE_ACCUMULATE_ONCE 2
+
 /* wcsph pair (r2 < h^2), with the Wendland C2 gradient grad_i W_ij = F_ij x_ij,
  * F_ij = -5 aD (1 - r/h)^3 / l^2, x_ij = x_i - x_j, v_ij = v_i - v_j:
  *   continuity  drho_i += m v_ij . x_ij F_ij (the same for j)
@@ -161,6 +182,37 @@ SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_c
     t.fy = w * dy;
     return t;
 }
+
+/* wcsph flops (see the reference's above): fall = 1 - sqrt(r2)*inv_h (3);
+ * F = scale*fall^3 (3); v_ij (2); v.x (3); drho = m*v.x*F (2) */
+#define SPH_FLOPS_WCSPH_COMMON 13
+#define SPH_FLOPS_WCSPH_DENOMINATOR 1 /* r2 + eta2, shared by diffusion and viscosity */
+/* psi = (2 delta l c0 m)*F*r2/(r2 + eta2) (3); rho_i - rho_j (1); drho_i +=
+ * psi*diff/rho_j (3); drho_j -= psi*diff/rho_i once (2) */
+#define SPH_FLOPS_WCSPH_DIFFUSION 7
+#define SPH_FLOPS_WCSPH_DIFFUSION_ONCE 2
+#define SPH_FLOPS_WCSPH_PRESSURE 2 /* scalar += p_i/rho_i^2 + p_j/rho_j^2 */
+/* mu = l*v.x/(r2 + eta2) (2); scalar -= (2 alpha c0)*mu/(rho_i + rho_j) (4) */
+#define SPH_FLOPS_WCSPH_VISCOSITY 6
+#define SPH_FLOPS_WCSPH_FORCE 4 /* w = -m*scalar*F (2); fx, fy = w*dx, w*dy (2) */
+/* the sums ax, ay, drho += (a_j, drho_j once) */
+#define SPH_FLOPS_WCSPH_ACCUMULATE 3
+#define SPH_FLOPS_WCSPH_ACCUMULATE_ONCE 3
+
+/* Per particle and step, the shared code (core/integrate.c, core/kernel.c).
+ * Reference: leapfrog vh += a*kick (2 x 2), v = vh + a*dt/2 (2 x 3),
+ * x += vh*dt (2 x 2); the acceleration sums added to the record (2). The
+ * walls only compare (a reflection is rare). */
+#define SPH_FLOPS_REFERENCE_PARTICLE 16
+/* wcsph: Tait p/rho^2 (9: rho/rho0, ^2, ^7 by 3 products, - 1, * B, rho^2,
+ * /); the sums into the record (3); leapfrog of v and x (14) and of rho
+ * (rhoh += drho*kick, rho = rhoh + drho*dt/2: 5). A boundary particle does
+ * the Tait term, the sums and the rho leapfrog only. */
+#define SPH_FLOPS_WCSPH_PARTICLE 31
+#define SPH_FLOPS_WCSPH_BOUNDARY_PARTICLE 17
+/* With the walls on, each particle's escape test (core/observe.h): |vx| +
+ * |vy|, times dt, and the box widened by that slack on both sides. */
+#define SPH_FLOPS_ESCAPE_TEST 4
 
 SPH_INLINE sph_pair_term sph_pair(const unsigned terms, const sph_kernel_constants *c,
                                   const sph_pair_self *i, const sph_pair_self *j, real dx,

@@ -6,6 +6,7 @@
 
 #include "effects.h"
 #include "init.h"
+#include "kernel.h"
 #include "wcsph.h"
 
 /* ---- the reference scheme (Bindel's teaching code, docs/design.md section 2) ---- */
@@ -108,6 +109,14 @@ static const sph_scheme_row schemes[SPH_SCHEME_COUNT] = {
         .sound_speed_name = "sqrt(k)",
         .sound_speed = reference_sound_speed,
         .knobs = no_knobs,
+        .pair_flops = {
+            {"density", 1, SPH_FLOPS_REFERENCE_DENSITY, SPH_FLOPS_REFERENCE_DENSITY_ONCE, 0},
+            {"accumulate", 0, SPH_FLOPS_REFERENCE_ACCUMULATE, SPH_FLOPS_REFERENCE_ACCUMULATE_ONCE, 0},
+            {"common", 0, SPH_FLOPS_REFERENCE_COMMON, 0, SPH_PRESSURE | SPH_VISCOSITY},
+            {"pressure", 0, SPH_FLOPS_REFERENCE_PRESSURE, 0, SPH_PRESSURE},
+            {"viscosity", 0, SPH_FLOPS_REFERENCE_VISCOSITY, 0, SPH_VISCOSITY},
+        },
+        .particle_flops = SPH_FLOPS_REFERENCE_PARTICLE,
         .set_mass = reference_mass,
     },
     [SPH_SCHEME_WCSPH] = {
@@ -124,6 +133,18 @@ static const sph_scheme_row schemes[SPH_SCHEME_COUNT] = {
         .sound_speed = wcsph_sound_speed,
         .knobs = wcsph_knobs,
         .defaults = {{"--spacing-factor", "2.6"}},
+        .pair_flops = {
+            {"common", 0, SPH_FLOPS_WCSPH_COMMON, 0, 0},
+            {"force", 0, SPH_FLOPS_WCSPH_FORCE, 0, 0},
+            {"accumulate", 0, SPH_FLOPS_WCSPH_ACCUMULATE, SPH_FLOPS_WCSPH_ACCUMULATE_ONCE, 0},
+            {"denominator", 0, SPH_FLOPS_WCSPH_DENOMINATOR, 0, SPH_DENSITY_DIFFUSION | SPH_VISCOSITY},
+            {"density_diffusion", 0, SPH_FLOPS_WCSPH_DIFFUSION, SPH_FLOPS_WCSPH_DIFFUSION_ONCE,
+             SPH_DENSITY_DIFFUSION},
+            {"pressure", 0, SPH_FLOPS_WCSPH_PRESSURE, 0, SPH_PRESSURE},
+            {"viscosity", 0, SPH_FLOPS_WCSPH_VISCOSITY, 0, SPH_VISCOSITY},
+        },
+        .particle_flops = SPH_FLOPS_WCSPH_PARTICLE,
+        .boundary_particle_flops = SPH_FLOPS_WCSPH_BOUNDARY_PARTICLE,
         .set_up = wcsph_set_up,
         .set_mass = wcsph_mass,
     },

@@ -12,6 +12,50 @@ typedef struct sph_run_config {
     long long sort_every; /* steps between re-sorts by bin, for variants that sort */
 } sph_run_config;
 
+/* The roofline's memory model of a variant (docs/roofline.md): the DRAM
+ * traffic of one step if the particle arrays stream from memory in every
+ * pass while the caches hold the few neighbour cells a particle's pairs
+ * read. Each pass reads every particle's data it touches once and writes
+ * back what it dirties once; a pass that touches any field of an
+ * array-of-structs record moves the whole record (its cache lines); a write
+ * to a line the pass did not read first also reads it (write-allocate),
+ * counted among the reads. Per particle: whole records, reals, 32-bit words
+ * and raw bytes. */
+typedef struct sph_traffic {
+    double records, reals, words, raw;
+} sph_traffic;
+
+/* When a pass runs, by the scheme's traits (core/scheme.h) and the effects. */
+typedef enum {
+    SPH_PASS_ALWAYS,
+    SPH_PASS_PAIRS,         /* some pair effect on */
+    SPH_PASS_NO_PAIRS,      /* no pair effect on */
+    SPH_PASS_DENSITY_PAIRS, /* some pair effect on, in a scheme that sums its density */
+    SPH_PASS_TAIT,          /* a scheme with Tait's equation of state */
+    SPH_PASS_TAIT_PAIRS,    /* the same, some pair effect on */
+    SPH_PASS_WHEN_COUNT
+} sph_pass_when;
+
+typedef struct sph_pass {
+    const char *name; /* NULL ends a model's list */
+    sph_traffic read, write;
+    sph_pass_when when;
+    int per_sort; /* runs once per re-sort, every --sort-every steps */
+} sph_pass;
+
+enum { SPH_MAX_PASSES = 16 };
+
+typedef struct sph_memory_model {
+    const char *layout; /* "array of structs" or "structure of arrays" */
+    /* The pair terms run for every candidate (branch-free loops that
+     * select), not for the pairs within h only. */
+    int terms_per_candidate;
+    double lookup_flops;  /* per particle and pair pass: the cell-list bin lookup */
+    double prepare_flops; /* per particle and step: its bin */
+    const char *note;
+    sph_pass passes[SPH_MAX_PASSES];
+} sph_memory_model;
+
 typedef struct sph_variant {
     const char *name;
     const char *description;
@@ -36,6 +80,9 @@ typedef struct sph_variant {
     int oracle;
     /* The one to run when none is named: bin/sph's default. */
     int recommended;
+    /* Its memory model for the roofline; every variant has one (a test
+     * checks), so that none is ever modelled by another's. */
+    const sph_memory_model *memory;
     /* Private workspace (bins, sorted copies, ...) for a state of s->n
      * particles; NULL is a valid workspace for a variant that needs none.
      * *ok is set to 0 when allocation fails. May be NULL. */

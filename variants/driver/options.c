@@ -562,7 +562,22 @@ void sph_print_flags_json(FILE *out)
             fputs(knob == row->knobs ? "" : ", ", out);
             sph_json_string(out, *knob);
         }
-        fputs("]}", out);
+        fputs("], \"pair_flops\": [", out);
+        for (int t = 0; t < SPH_SCHEME_MAX_FLOP_TERMS && row->pair_flops[t].name; ++t) {
+            const sph_flop_term *term = &row->pair_flops[t];
+            fputs(t ? ", {" : "{", out);
+            sph_json_string_field(out, "name", term->name, 0);
+            sph_json_string_field(out, "pass", term->density_pass ? "density" : "accel", 0);
+            sph_json_number_field(out, "flops", term->flops, 0);
+            sph_json_number_field(out, "pair_once_extra", term->pair_once_extra, 0);
+            fputs("\"when\": ", out);
+            sph_json_effects(out, term->when);
+            fputs("}", out);
+        }
+        fputs("], ", out);
+        sph_json_number_field(out, "particle_flops", row->particle_flops, 0);
+        sph_json_number_field(out, "boundary_particle_flops", row->boundary_particle_flops, 1);
+        fputs("}", out);
     }
     fputs("}}\n", out);
     sph_options_free(&defaults);
