@@ -11,14 +11,16 @@ A flag's key is its long name without the dashes, `-` read as `_`
 (`--sort-every` is `sort_every`); `FlagTable.arguments(sort_every=10)` is
 `["--sort-every", "10"]`.
 
-The table also names the physics schemes, each with the effects it defines
-and its "all"; a flag whose default depends on the scheme carries it in
-`scheme_defaults` (`--spacing-factor` is 1.3, or 2.6 under wcsph).
+The table also names the physics schemes, each with the effects it defines,
+its "all" and its traits; a flag whose default depends on the scheme carries
+it in `scheme_defaults`, each with the flags that, given, keep the plain
+default instead (`--spacing-factor` is 1.3, or 2.6 under wcsph; `--cfl` has
+none, or 0.2 under wcsph unless `--dt` is given).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,7 +41,8 @@ class Flag:
     default: str | None
     scene_key: str | None
     help: str
-    scheme_defaults: dict[str, str] | None = None
+    # scheme -> {"value": text, "unless": [flag names that, given, keep the plain default]}
+    scheme_defaults: dict[str, dict[str, Any]] | None = None
 
     @property
     def key(self) -> str:
@@ -50,9 +53,13 @@ class Flag:
         """The default read as the flag's kind (a number for the numeric kinds)."""
         return self._read(self.default)
 
-    def default_for(self, scheme: str) -> float | int | str | None:
-        """The default under `scheme`, where the table gives the scheme its own."""
-        return self._read((self.scheme_defaults or {}).get(scheme, self.default))
+    def default_for(self, scheme: str, given: Iterable[str] = ()) -> float | int | str | None:
+        """The default under `scheme`, where the table gives the scheme its own and none of the
+        flags (long names) its `unless` names is among `given`."""
+        own = (self.scheme_defaults or {}).get(scheme)
+        if own is None or set(own["unless"]) & set(given):
+            return self._read(self.default)
+        return self._read(own["value"])
 
     def _read(self, text: str | None) -> float | int | str | None:
         if text is None:

@@ -354,10 +354,12 @@ def _effects(table: dict[str, Any], flags: FlagTable, scheme: str, where: _Where
 
 def _section(table: dict[str, Any], flags: tuple[Flag, ...], section: str, scheme: str,
              where: _Where) -> Mapping[str, Any]:
-    """A [params] or [run] table: each key checked by its flag's kind, the scheme's defaults filled in."""
+    """A [params] or [run] table: each key checked by its flag's kind, the scheme's defaults filled in
+    (a scheme default the given keys override, as --dt overrides wcsph's --cfl, left out)."""
     by_key = {scene_name(flag): flag for flag in flags}
     _check_keys(table, tuple(by_key), section + ".", where)
-    values = {key: flag.default_for(scheme) for key, flag in by_key.items()}
+    given = [by_key[key].name for key in table]
+    values = {key: flag.default_for(scheme, given) for key, flag in by_key.items()}
     for key, value in table.items():
         values[key] = _checked_value(by_key[key], value, f"{section}.{key}", where)
     return MappingProxyType(values)

@@ -124,6 +124,7 @@ class StressCase:
 
 
 WCSPH_NO_GRAVITY = ("--c0", "20")
+FIXED_DT = ("-t", "1e-4")
 CASES: tuple[StressCase, ...] = (
     StressCase("coincident", "two particles on one point in a block (walls off)",
                ("--effects", "pressure,viscosity"), {"reference": "ok", "wcsph": "ok"}, _coincident,
@@ -175,15 +176,19 @@ CASES: tuple[StressCase, ...] = (
     StressCase("flying-apart", "walls off, a disc bursting outwards at 10 |r|", ("--effects", "pressure,viscosity"),
                {"reference": "ok", "wcsph": "ok"}, _flying_apart, agrees_with_naive=True,
                scheme_args={"wcsph": WCSPH_NO_GRAVITY}),
-    StressCase("stiff", "k = 1e9 (reference) / c0 = 1e5 (wcsph) at the default dt", (),
+    # A fixed dt of 1e-4 (the reference's default; wcsph's default is the CFL's, which holds these).
+    StressCase("stiff", "k = 1e9 (reference) / c0 = 1e5 (wcsph) at a fixed dt = 1e-4", FIXED_DT,
                {"reference": "escaped", "wcsph": "escaped"},
                scheme_args={"reference": ("-k", "1e9"), "wcsph": ("--c0", "1e5")}),
-    StressCase("viscous", "mu = 1e6 (reference) / alpha = 100 (wcsph)", (),
+    StressCase("stiff-adaptive", "c0 = 1e5 (wcsph) at its default, the CFL's dt", (),
+               {"reference": "ok", "wcsph": "ok"}, scheme_args={"wcsph": ("--c0", "1e5")}),
+    StressCase("viscous", "mu = 1e6 (reference) / alpha = 100 (wcsph) at a fixed dt = 1e-4", FIXED_DT,
                {"reference": "escaped", "wcsph": "escaped"},
                scheme_args={"reference": ("-v", "1e6"), "wcsph": ("--alpha", "100")}),
     # The reference's walls hold the first 20 steps (g dt^2 = 0.01 per step); wcsph's fixed dt at its
     # default c0 = 10 sqrt(g H) is 2e4 dt / (h/2) past its acoustic limit.
-    StressCase("gravity-1e6", "g = 1e6", ("-g", "1e6"), {"reference": "ok", "wcsph": "escaped"}),
+    StressCase("gravity-1e6", "g = 1e6 at a fixed dt = 1e-4", ("-g", "1e6", *FIXED_DT),
+               {"reference": "ok", "wcsph": "escaped"}),
     # The reference's k stays 1e3: at rho0 = 1e-6 its pressure is 1e9 times stiffer relative to rho.
     StressCase("rho0-tiny", "rho0 = 1e-6", ("-d", "1e-6"), {"reference": "escaped", "wcsph": "ok"},
                agrees_with_naive=True),

@@ -52,10 +52,14 @@ def test_help_documents_every_flag(sph) -> None:
         line = next(line for line in run.stdout.splitlines() if re.search(rf"(^|\s){re.escape(flag['name'])}(\s|$)", line))
         if flag["short"]:
             assert line.split()[0] == flag["short"] + ",", line
+        own = (flag["scheme_defaults"] or {}).get("wcsph")
+        unless = " unless " + " or ".join(own["unless"]) if own and own["unless"] else ""
+        wcsph = f"wcsph {own['value']}{unless}" if own else ""
         if flag["default"] is not None:
-            wcsph = (flag["scheme_defaults"] or {}).get("wcsph")
-            expected = f"({flag['default']}; wcsph {wcsph})" if wcsph else f"({flag['default']})"
+            expected = f"({flag['default']}; {wcsph})" if wcsph else f"({flag['default']})"
             assert line.rstrip().endswith(expected), line
+        elif wcsph:
+            assert line.rstrip().endswith(f"({wcsph})"), line
 
 
 def registry_def_names() -> list[str]:
@@ -93,10 +97,13 @@ def test_list_flags_is_the_table_the_parser_reads(sph) -> None:
         for name in filter(None, (flag["name"], flag["short"])):
             run = sph(name, flag["default"], "--steps", "1", "--box", "0.1,0.1,0.3,0.3")
             assert run.returncode == 0, (name, run.stderr)
-            if flag["scheme_defaults"]:
-                run = sph(name, flag["scheme_defaults"]["wcsph"], "--scheme", "wcsph", "--steps", "1",
-                          "--box", "0.1,0.1,0.3,0.3")
-                assert run.returncode == 0, (name, run.stderr)
+    # Each scheme's own defaults are accepted by their flags, on a small box (the run length
+    # the scheme's own, --time 1 under wcsph).
+    for flag in table["flags"]:
+        for scheme, own in (flag["scheme_defaults"] or {}).items():
+            assert set(own["unless"]) <= {other["name"] for other in table["flags"]}, flag["name"]
+            run = sph(flag["name"], own["value"], "--scheme", scheme, "--box", "0.1,0.1,0.3,0.3", "--h", "0.1")
+            assert run.returncode == 0, (flag["name"], run.stderr)
     # Values away from the defaults, each read back from the JSON line (the keys are the long names).
     values = {"--h": "0.04", "--dt": "5e-05", "--rho0": "990", "--k": "900", "--mu": "0.2", "--g": "9.5",
               "--mass": "1.25", "--threads": "2", "--warmup": "3", "--variant": "binned"}

@@ -340,3 +340,20 @@ def test_wcsph_scene_takes_the_scheme_s_defaults(flag_table) -> None:
     scene = load_scene(REPO / "scenes" / "dam_break_wcsph.toml", flag_table)
     assert scene.scheme == "wcsph" and scene.params["spacing_factor"] == 2.6
     assert load_scene(REPO / "scenes" / "dam_break.toml", flag_table).scheme == "reference"
+
+
+def test_a_scheme_s_defaults_yield_to_the_keys_that_override_them(flag_table) -> None:
+    """As in the driver: wcsph's cfl 0.2 unless the scene sets dt, its run time 1 unless it sets
+    run.steps; the reference scheme has neither default."""
+    from harness.scene import parse_scene
+
+    def scene(scheme: str, params: dict, run: dict):
+        return parse_scene({"name": "s", "scheme": scheme, "effects": ["gravity"], "params": params, "run": run,
+                            "fluid": [{"type": "box", "min": [0.1, 0.1], "max": [0.3, 0.3]}]}, flag_table)
+
+    default = scene("wcsph", {}, {})
+    assert default.params["cfl"] == 0.2 and default.run["time"] == 1.0
+    fixed = scene("wcsph", {"dt": 1e-4}, {"steps": 5})
+    assert fixed.params["cfl"] is None and fixed.run["time"] is None and fixed.run["steps"] == 5
+    reference = scene("reference", {}, {})
+    assert reference.params["cfl"] is None and reference.run["time"] is None

@@ -291,3 +291,13 @@ def test_bad_scheme_input_is_one_line(sph, args: list[str], words: str) -> None:
     assert run.returncode == 1
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("sph: error: ") and words in lines[0], run.stderr
+
+
+def test_wcsph_defaults_to_an_adaptive_step_and_one_simulated_second(sph) -> None:
+    """The scheme row's defaults: --cfl 0.2 unless --dt is given, --time 1 unless --steps is."""
+    default = sph("--scheme", "wcsph", "--box", "0.1,0.1,0.3,0.3", "--h", "0.1").result
+    assert default["cfl"] == 0.2 and default["time"] == pytest.approx(1.0) and default["dt_min"] < default["dt_max"]
+    fixed = sph("--scheme", "wcsph", "--dt", "1e-4", "--steps", "3", "--box", "0.1,0.1,0.3,0.3").result
+    assert fixed["cfl"] is None and fixed["steps"] == 3 and fixed["dt"] == 1e-4
+    reference = sph("--steps", "3", "--box", "0.1,0.1,0.3,0.3").result
+    assert reference["cfl"] is None and reference["dt"] == 1e-4

@@ -264,6 +264,10 @@ static sph_stability choose_dt(const sph_run_plan *plan, const run_clock *clock,
     double dt = plan->fixed_dt;
     if (s->params.cfl > 0) {
         dt = sph_cfl_dt(s, plan->parallel_integrator);
+        /* Nothing bounds the step (no force, no sound speed: a fluid at
+         * rest without gravity or pressure): the fixed one. */
+        if (!isfinite(dt))
+            dt = plan->fixed_dt;
         if (step == 1)
             r->first_cfl_dt = dt;
         if (!(dt >= SPH_DT_COLLAPSE_RATIO * r->first_cfl_dt)) {

@@ -45,8 +45,10 @@ static int wcsph_set_up(sph_state *s, const sph_setup *setup, char err[SPH_ERROR
     if (s->params.c0 == 0) {
         s->params.c0 = sph_default_sound_speed(s, setup->spacing);
         /* c0 is read by the pair terms and the CFL step only (and by the
-         * hydrostatic start, which needs no c0 without gravity). */
-        if (!(s->params.c0 > 0) && setup->steps && (sph_needs_pairs(s) || s->params.cfl > 0)) {
+         * hydrostatic start, which needs no c0 without gravity); without
+         * pairs and gravity nothing bounds the CFL step, which then takes
+         * the fixed --dt (core/run.c). */
+        if (!(s->params.c0 > 0) && setup->steps && sph_needs_pairs(s)) {
             snprintf(err, SPH_ERROR_SIZE, "the wcsph scheme needs --c0 here: its default "
                                           "10 sqrt(g H) is 0 without gravity");
             return -1;
@@ -132,7 +134,13 @@ static const sph_scheme_row schemes[SPH_SCHEME_COUNT] = {
         .sound_speed_name = "c0",
         .sound_speed = wcsph_sound_speed,
         .knobs = wcsph_knobs,
-        .defaults = {{"--spacing-factor", "2.6"}},
+        /* Its fill is finer (a support of 2.6 spacings, as PySPH's hdx = 1.3),
+         * its step adaptive (the CFL's, a fixed one being a trap: at -s
+         * 0.0042 the reference's dt blows up at step 14), and its run one
+         * simulated second, not 40,000 steps. */
+        .defaults = {{"--spacing-factor", "2.6", {NULL}},
+                     {"--cfl", "0.2", {"--dt", NULL}},
+                     {"--time", "1", {"--steps", "--warmup"}}},
         .pair_flops = {
             {"common", 0, SPH_FLOPS_WCSPH_COMMON, 0, 0},
             {"force", 0, SPH_FLOPS_WCSPH_FORCE, 0, 0},

@@ -23,10 +23,15 @@ typedef struct sph_setup {
 } sph_setup;
 
 /* A driver flag whose default differs under this scheme, as the flag would
- * take it ("--spacing-factor", "2.6"). */
+ * take it ("--spacing-factor", "2.6"), unless one of the flags `unless`
+ * names (NULL-padded) is given: "--cfl" 0.2 unless "--dt" says the user
+ * wants a fixed step. */
+enum { SPH_SCHEME_MAX_UNLESS = 2 };
+
 typedef struct sph_scheme_default {
     const char *flag;
     const char *value;
+    const char *unless[SPH_SCHEME_MAX_UNLESS];
 } sph_scheme_default;
 
 enum { SPH_SCHEME_MAX_DEFAULTS = 4 };

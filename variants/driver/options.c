@@ -320,12 +320,35 @@ static void set_defaults(sph_options *o)
 }
 
 /* The scheme's own default for flag f, or NULL. */
-static const char *scheme_default(const sph_scheme_row *scheme, const flag *f)
+static const sph_scheme_default *scheme_default_row(const sph_scheme_row *scheme, const flag *f)
 {
     for (int i = 0; i < SPH_SCHEME_MAX_DEFAULTS && scheme->defaults[i].flag; ++i)
         if (strcmp(scheme->defaults[i].flag, f->name) == 0)
-            return scheme->defaults[i].value;
+            return &scheme->defaults[i];
     return NULL;
+}
+
+/* " unless --dt" (or "unless --steps or --warmup"), or "". */
+static void unless_text(const sph_scheme_default *row, char *text, size_t size)
+{
+    size_t used = 0;
+    text[0] = '\0';
+    for (int i = 0; i < SPH_SCHEME_MAX_UNLESS && row->unless[i] && used < size; ++i)
+        used += (size_t)snprintf(text + used, size - used, "%s%s", i ? " or " : " unless ",
+                                 row->unless[i]);
+}
+
+static const flag *find_flag(const char *typed);
+
+/* Whether a flag `unless` names was given. */
+static int overridden(const sph_scheme_default *row, const unsigned char *given)
+{
+    for (int i = 0; i < SPH_SCHEME_MAX_UNLESS && row->unless[i]; ++i) {
+        const flag *other = find_flag(row->unless[i]);
+        if (other && given[other - flags])
+            return 1;
+    }
+    return 0;
 }
 
 /* The name of the first scheme with an adaptive dt, for a message. */
@@ -342,8 +365,9 @@ static int apply_scheme(sph_options *o, const unsigned char *given, char err[SPH
 {
     const sph_scheme_row *scheme = sph_scheme_at(o->params.scheme);
     for (size_t i = 0; i < FLAG_COUNT_IN_TABLE; ++i) {
-        const char *value = scheme_default(scheme, &flags[i]);
-        if (value && !given[i] && apply(&flags[i], flags[i].name, value, o, err) != 0)
+        const sph_scheme_default *row = scheme_default_row(scheme, &flags[i]);
+        if (row && !given[i] && !overridden(row, given) &&
+            apply(&flags[i], flags[i].name, row->value, o, err) != 0)
             return -1;
     }
     if (sph_resolve_effects(o->params.scheme, &o->effects, err, SPH_ERROR_SIZE) != 0)
@@ -475,14 +499,21 @@ void sph_print_help(FILE *out)
         fprintf(out, "  %-30s %s", usage, f->help);
         if (f->kind == FLAG_EFFECTS)
             fprintf(out, " of %s", known);
-        char own[128] = "";
+        char own[160] = "";
         for (int scheme = 0, used = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
-            const char *text = scheme_default(sph_scheme_at((sph_scheme)scheme), f);
-            if (text)
-                used += snprintf(own + used, sizeof own - (size_t)used, "; %s %s",
-                                 sph_scheme_name((sph_scheme)scheme), text);
+            const sph_scheme_default *row = scheme_default_row(sph_scheme_at((sph_scheme)scheme), f);
+            char unless[64];
+            if (!row)
+                continue;
+            unless_text(row, unless, sizeof unless);
+            used += snprintf(own + used, sizeof own - (size_t)used, "%s%s %s%s",
+                             value[0] || used ? "; " : "", sph_scheme_name((sph_scheme)scheme),
+                             row->value, unless);
         }
-        fprintf(out, value[0] ? " (%s%s)\n" : "%s%s\n", value, own);
+        if (value[0] || own[0])
+            fprintf(out, " (%s%s)\n", value, own);
+        else
+            fputc('\n', out);
     }
     fputs("\nEffects by scheme ('all' is the scheme's own list):\n", out);
     for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
@@ -526,13 +557,19 @@ void sph_print_flags_json(FILE *out)
         fputs("\"scheme_defaults\": ", out);
         int own = 0;
         for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
-            const char *text = scheme_default(sph_scheme_at((sph_scheme)scheme), f);
-            if (!text)
+            const sph_scheme_default *row = scheme_default_row(sph_scheme_at((sph_scheme)scheme), f);
+            if (!row)
                 continue;
             fputs(own++ ? ", " : "{", out);
             sph_json_string(out, sph_scheme_name((sph_scheme)scheme));
-            fputs(": ", out);
-            sph_json_string(out, text);
+            fputs(": {", out);
+            sph_json_string_field(out, "value", row->value, 0);
+            fputs("\"unless\": [", out);
+            for (int u = 0; u < SPH_SCHEME_MAX_UNLESS && row->unless[u]; ++u) {
+                fputs(u ? ", " : "", out);
+                sph_json_string(out, row->unless[u]);
+            }
+            fputs("]}", out);
         }
         fputs(own ? "}, " : "null, ", out);
         sph_json_string_field(out, "help", f->help, 1);
