@@ -1,4 +1,4 @@
-"""`python -m harness accuracy`: what accuracy costs in time.
+"""`sphbench accuracy`: what accuracy costs in time.
 
 Every configuration runs a case to its physical time in fresh processes, with
 repetitions, and becomes rows of `results/accuracy-<UTC time>/runs.csv`: the

@@ -1,4 +1,4 @@
-"""`python -m harness animate SCENE.toml|FRAMES.npy`: a film of a run.
+"""`sphbench animate SCENE.toml|FRAMES.npy`: a film of a run.
 
 A scene is run first (its own run length, the setup variant, its frames in a
 temporary folder); a frames file (shape (frames, n), harness/particles.py) is

@@ -1,4 +1,4 @@
-"""`python -m harness bench`: run the Google Benchmark kernel benchmarks
+"""`sphbench bench`: run the Google Benchmark kernel benchmarks
 (bin/sph-bench) and ingest their JSON into a study folder
 `results/bench-<UTC time>/`: `bench.json` as the library wrote it, `runs.csv`
 with one row per benchmark repetition in the sweeps' long format, and

@@ -1,4 +1,4 @@
-"""`python -m harness check SCENE`: every variant against the double-precision
+"""`sphbench check SCENE`: every variant against the double-precision
 oracle on any scene, as a table of deviations: one force evaluation (rho, a)
 and the state after a short run (positions, kinetic energy). Both builds
 start from the same float state, so the table shows arithmetic, not the

@@ -1,4 +1,4 @@
-"""`python -m harness sweep-effects`: what each effect costs. Every variant
+"""`sphbench sweep-effects`: what each effect costs. Every variant
 runs the dam break of each scheme with each meaningful subset of that
 scheme's effects, at one particle count, in fresh processes with
 repetitions, so that the report can show the cost of every effect and that

@@ -103,7 +103,7 @@ def peer_section(study: Study | None, table: Any) -> str:
     summary = peer_summary(study.runs)
     fewest = int(summary["samples"].min()) if not summary.empty else 0
     lines += [
-        f"Study `{study.folder.name}` (`make peers`, `python -m harness peers`; "
+        f"Study `{study.folder.name}` (`make peers`, `sphbench peers`; "
         f"[docs/peers.md](../docs/peers.md)): PySPH {settings.get('pysph_version')}'s `dam_break_2d` example "
         f"(WCSPH, Wendland quintic, h = {settings.get('pysph_hdx', 1.3):g} dx, `--openmp`, double precision) "
         f"beside sphbench's wcsph dam break (variant `{settings.get('variant')}`, the "

@@ -1,4 +1,4 @@
-"""`python -m harness peers` (`make peers`): sphbench's WCSPH dam break beside
+"""`sphbench peers` (`make peers`): sphbench's WCSPH dam break beside
 PySPH's dam_break_2d example at the same particles and neighbours, on each
 thread count, in one study folder of kind `peers` (docs/peers.md).
 

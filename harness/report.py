@@ -1,4 +1,4 @@
-"""`python -m harness report`: regenerate reports/ from results alone.
+"""`sphbench report`: regenerate reports/ from results alone.
 
 Takes the studies (the newest of each kind under results/, or the folders
 given), has harness/analysis.py recompute every statistic from their
@@ -294,7 +294,7 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
     if not result.has_roofs:
         where = f"the bench study `{bench_study.folder.name}` has" if bench_study is not None else "there is"
         lines.append(f"No roofs: {where} no triad and peak rows. Run `make bench` (it runs them, "
-                     "`triad/...` and `peak_fma/...`), then `python -m harness report`; attainable and distance "
+                     "`triad/...` and `peak_fma/...`), then `sphbench report`; attainable and distance "
                      "stay empty until then.\n")
     lines.append("![roofline](roofline.png)\n")
     roofs = result.roofs
@@ -337,7 +337,7 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
 def effect_section(study: Study, result: EffectReport) -> str:
     summary = result.summary
     lines = ["## What each effect costs\n",
-             f"Study `{study.folder.name}` (`python -m harness sweep-effects`): every variant on the dam break "
+             f"Study `{study.folder.name}` (`sphbench sweep-effects`): every variant on the dam break "
              "of each scheme with each subset of its effects, one thread, the same steps for every subset of a "
              "variant; medians over fresh processes with their 95% interval. A left-out effect costs nothing: "
              "with no pair effect on (`gravity+walls`, `none`) no binning, no density and no neighbour loop run, "
@@ -519,7 +519,7 @@ def accuracy_section(study: Study, result: AccuracyReport) -> str:
     repetitions = int(own["runs"].min()) if not own.empty else 0
     peers = sorted(set(summary["code"]) - {SPHBENCH}) if "code" in summary else []
     lines = ["## What accuracy costs\n",
-             f"Study `{study.folder.name}` (`make accuracy`, `python -m harness accuracy`): every case to its physical "
+             f"Study `{study.folder.name}` (`make accuracy`, `sphbench accuracy`): every case to its physical "
              "time with each knob varied from the case's base, one thread, in fresh processes. Time to solution is "
              "the driver's timed step loop (median, 95% interval; frame output left out). Every metric takes the "
              "geometry from the run's initial state (docs/accuracy.md). A configuration that blew up is a row with "

@@ -1,4 +1,4 @@
-"""`python -m harness run`: one scene in one driver process, stored with its provenance.
+"""`sphbench run`: one scene in one driver process, stored with its provenance.
 
 A run folder holds `run.json` (the driver's JSON line under "result", plus the
 scene file, the exact command, commit, host, CPU and date) and `final.npy`

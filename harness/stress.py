@@ -5,7 +5,7 @@ A case is a row of CASES: driver flags (and, where a fill cannot make it, a
 particle file written here) per scheme, the outcome expected of each scheme
 (`ok`, a clean stop with its status, or `error`: bad input, exit 1), and
 whether its physics is well defined enough to agree with the naive variant
-after its steps. `python -m harness stress` runs them all into
+after its steps. `sphbench stress` runs them all into
 `results/stress-<UTC time>/` and prints the table case x variant x scheme;
 `--form long` (`make stress`) runs every case for more steps, every shipped
 scene for 20,000 steps, and a few steps at n = 3e6 with the peak memory of

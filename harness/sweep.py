@@ -1,4 +1,4 @@
-"""`python -m harness sweep-n`: time per step against particle count.
+"""`sphbench sweep-n`: time per step against particle count.
 
 The scene (the dam break by default) is run at several kernel radii h (or at
 h chosen for a list of target n); the fill spacing is h/1.3, so n grows like

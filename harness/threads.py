@@ -1,4 +1,4 @@
-"""`python -m harness sweep-threads`: time per step against thread count at
+"""`sphbench sweep-threads`: time per step against thread count at
 one size. Parallel variants run at every thread count; serial variants run
 at one thread, as the baseline "best serial variant" that speedups are
 measured against (besides each parallel variant's own one-thread run).

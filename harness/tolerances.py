@@ -1,6 +1,6 @@
 """Tolerances of the cross-variant checks, measured on this code (the tests
 in tests/test_physics.py and tests/test_variants.py state how) and shared by
-the tests and `python -m harness check`."""
+the tests and `sphbench check`."""
 
 # One force evaluation, float variant vs the double naive oracle: max relative
 # rho error and max |a - a_oracle| / max |a_oracle|.

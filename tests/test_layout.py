@@ -155,3 +155,11 @@ def test_no_variant_or_scheme_name_is_compared_outside_the_tests(registry, flag_
     # The check can fail: it finds the comparisons it is there to find.
     probe = 'if variant == "naive" or scheme != "wcsph": pass\nLAYOUTS = {"gather": 1}'
     assert sorted(_name_uses(names, probe, registry.names)) == sorted(['== "naive"', '!= "wcsph"', '{"gather":'])
+
+
+def test_the_readme_is_short_and_its_numbers_generated() -> None:
+    """README.md is at most 150 lines: the two commands first, the rest a map; its figures are
+    the generated accuracy block (tests/test_readme_figures.py) and plots, not a typed log."""
+    lines = (REPO_ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    assert len(lines) <= 150, len(lines)
+    assert any("make sweep" in line for line in lines[:25]) and any("make test" in line for line in lines[:25])

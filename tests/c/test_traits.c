@@ -3,8 +3,10 @@
  *     --sort-every 1), and stays 0..n-1 when the trait is off;
  *   a serial variant's result does not depend on the thread count: its
  *     state after the steps is bitwise the same on 1 and 3 threads.
- * On the reference dam break at h = 0.04, both schemes. Prints one line per
- * failure and a closing "N passed, N failed". */
+ * On the reference dam break at h = 0.04, both schemes. And the generated
+ * effect dispatch (core/effects.h): every subset of every scheme's effects
+ * reaches the pair loop compiled for exactly its scheme and term effects.
+ * Prints one line per failure and a closing "N passed, N failed". */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -103,8 +105,40 @@ static int same_by_id(const sph_state *a, const sph_state *b)
     return same;
 }
 
+/* A "pair loop" that records the constant it was compiled for. */
+static inline __attribute__((always_inline)) void record_terms(const unsigned terms, unsigned *seen)
+{
+    *seen = terms;
+}
+
+static void check_dispatch(void)
+{
+    for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
+        const sph_scheme_row *row = sph_scheme_at((sph_scheme)scheme);
+        sph_params params = sph_default_params();
+        params.scheme = (sph_scheme)scheme;
+        sph_state *s = sph_state_create(1, params, 0);
+        check(s != NULL, "a one-particle state", "dispatch", row->name);
+        if (!s)
+            continue;
+        check((row->terms_mask & ~row->effects) == 0, "its term effects are its own", "dispatch",
+              row->name);
+        for (unsigned effects = 0; effects <= SPH_KNOWN_EFFECTS; ++effects) {
+            if (effects & ~row->effects)
+                continue;
+            s->effects = effects;
+            unsigned seen = ~0u;
+            SPH_DISPATCH_PAIR_TERMS(s, record_terms, &seen);
+            check(seen == ((effects & row->terms_mask) | row->terms),
+                  "a subset of its effects reached another loop", "dispatch", row->name);
+        }
+        sph_state_free(s);
+    }
+}
+
 int main(void)
 {
+    check_dispatch();
     for (size_t i = 0; i < sph_variant_count(); ++i) {
         const sph_variant *v = sph_variant_at(i);
         for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {

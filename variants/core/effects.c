@@ -7,12 +7,9 @@ static const struct {
     unsigned bit;
     const char *name;
 } effect_names[] = {
-    {SPH_GRAVITY, "gravity"},
-    {SPH_PRESSURE, "pressure"},
-    {SPH_VISCOSITY, "viscosity"},
-    {SPH_WALLS, "walls"},
-    {SPH_DENSITY_DIFFUSION, "density_diffusion"},
-    {SPH_BOUNDARY_PARTICLES, "boundary_particles"},
+#define SPH_EFFECT(NAME, name, pairs) {SPH_##NAME, name},
+#include "effects.def"
+#undef SPH_EFFECT
 };
 
 const char *sph_effect_name(unsigned bit)

@@ -8,24 +8,32 @@
 #include "params.h"
 #include "scheme.h"
 
+/* The effects' indices and bits, one per row of effects.def. */
 enum {
-    SPH_GRAVITY = 1u << 0,
-    SPH_PRESSURE = 1u << 1,
-    SPH_VISCOSITY = 1u << 2,
-    SPH_WALLS = 1u << 3,
-    SPH_DENSITY_DIFFUSION = 1u << 4,    /* wcsph: delta-SPH */
-    SPH_BOUNDARY_PARTICLES = 1u << 5,   /* wcsph: fixed particles outside the box */
-    SPH_KNOWN_EFFECTS = (1u << 6) - 1,
+#define SPH_EFFECT(NAME, name, pairs) SPH_EFFECT_INDEX_##NAME,
+#include "effects.def"
+#undef SPH_EFFECT
+    SPH_EFFECT_COUNT
+};
+
+enum {
+#define SPH_EFFECT(NAME, name, pairs) SPH_##NAME = 1u << SPH_EFFECT_INDEX_##NAME,
+#include "effects.def"
+#undef SPH_EFFECT
+    SPH_KNOWN_EFFECTS = (1u << SPH_EFFECT_COUNT) - 1,
+    /* The effects computed in the pair loops: with none of them on, there is
+     * no binning, no density and no neighbour loop. */
+    SPH_PAIR_EFFECTS = 0u
+#define SPH_EFFECT(NAME, name, pairs) | ((pairs) ? SPH_##NAME : 0u)
+#include "effects.def"
+#undef SPH_EFFECT
+    ,
     /* What each scheme defines ("all" of the reference is all four). */
     SPH_REFERENCE_EFFECTS = SPH_GRAVITY | SPH_PRESSURE | SPH_VISCOSITY | SPH_WALLS,
     SPH_WCSPH_EFFECTS = SPH_GRAVITY | SPH_PRESSURE | SPH_VISCOSITY | SPH_WALLS |
                         SPH_DENSITY_DIFFUSION | SPH_BOUNDARY_PARTICLES,
     /* "all" in wcsph: boundary particles are its walls. */
     SPH_WCSPH_ALL = SPH_WCSPH_EFFECTS & ~SPH_WALLS,
-    /* The effects computed in the pair loops: with none of them on, there is
-     * no binning, no density and no neighbour loop. Boundary particles only
-     * act through the pair terms, so they count as one too. */
-    SPH_PAIR_EFFECTS = SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION | SPH_BOUNDARY_PARTICLES,
     /* Stands for "all" until the scheme is known (sph_resolve_effects). */
     SPH_ALL_PENDING = 1u << 30,
 };
@@ -47,53 +55,49 @@ const char *sph_effect_name(unsigned bit);
  * wcsph scheme, so one constant picks the scheme and its terms. */
 #define SPH_TERMS_WCSPH (1u << 16)
 
-/* Calls loop(TERMS, ...) with TERMS a literal constant naming the scheme and
- * its pair effects; loop must be an always-inline function so that each
- * case is a separately compiled pair loop with the dead terms removed.
- * Boundary particles change no pair term, so they select no case. */
+/* Each scheme's pair-term effects, the effects that change a pair term
+ * (core/kernel.h): SPH_SUBSETS_<count>(its bit in TERMS, its term effects,
+ * loop, ...) gives a case for every subset of them. A new term effect is one
+ * more argument in its schemes' lines (and SPH_SUBSETS_<count + 1> where
+ * none has as many yet); the masks are the schemes' rows' too
+ * (core/scheme.c, terms_mask). */
+#define SPH_REFERENCE_TERMS (SPH_PRESSURE | SPH_VISCOSITY)
+#define SPH_WCSPH_TERMS (SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION)
+#define SPH_SCHEME_TERM_CASES(loop, ...)                                                  \
+    SPH_SUBSETS_2(0u, SPH_PRESSURE, SPH_VISCOSITY, loop, __VA_ARGS__)                     \
+    SPH_SUBSETS_3(SPH_TERMS_WCSPH, SPH_PRESSURE, SPH_VISCOSITY, SPH_DENSITY_DIFFUSION,    \
+                  loop, __VA_ARGS__)
+
+/* A case per subset of the term bits t1..tk over base, each calling loop
+ * with its constant. */
+#define SPH_TERMS_CASE(terms, loop, ...)                                                  \
+    case (terms):                                                                         \
+        loop((terms), __VA_ARGS__);                                                       \
+        break;
+#define SPH_SUBSETS_0(base, loop, ...) SPH_TERMS_CASE(base, loop, __VA_ARGS__)
+#define SPH_SUBSETS_1(base, t1, loop, ...)                                                \
+    SPH_SUBSETS_0(base, loop, __VA_ARGS__) SPH_SUBSETS_0((base) | (t1), loop, __VA_ARGS__)
+#define SPH_SUBSETS_2(base, t1, t2, loop, ...)                                            \
+    SPH_SUBSETS_1(base, t1, loop, __VA_ARGS__)                                            \
+    SPH_SUBSETS_1((base) | (t2), t1, loop, __VA_ARGS__)
+#define SPH_SUBSETS_3(base, t1, t2, t3, loop, ...)                                        \
+    SPH_SUBSETS_2(base, t1, t2, loop, __VA_ARGS__)                                        \
+    SPH_SUBSETS_2((base) | (t3), t1, t2, loop, __VA_ARGS__)
+
+/* Calls loop(TERMS, ...) with TERMS a constant naming the scheme and its
+ * pair-term effects on; loop must be an always-inline function so that each
+ * case is a separately compiled pair loop with the dead terms removed. The
+ * switch's value is the state's effects within its scheme's term effects,
+ * plus its scheme's bit: always one of the generated cases. */
 #define SPH_DISPATCH_PAIR_TERMS(s, loop, ...)                                              \
     do {                                                                                   \
+        const sph_scheme_row *dispatch_scheme_ = sph_scheme_of_state((s));                 \
         const unsigned dispatch_terms_ =                                                   \
-            ((s)->effects & (SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION)) |      \
-            sph_scheme_of_state((s))->terms;                                               \
+            ((s)->effects & dispatch_scheme_->terms_mask) | dispatch_scheme_->terms;       \
         switch (dispatch_terms_) {                                                         \
-        case SPH_PRESSURE | SPH_VISCOSITY:                                                 \
-            loop(SPH_PRESSURE | SPH_VISCOSITY, __VA_ARGS__);                               \
-            break;                                                                         \
-        case SPH_PRESSURE:                                                                 \
-            loop(SPH_PRESSURE, __VA_ARGS__);                                               \
-            break;                                                                         \
-        case SPH_VISCOSITY:                                                                \
-            loop(SPH_VISCOSITY, __VA_ARGS__);                                              \
-            break;                                                                         \
-        case SPH_TERMS_WCSPH | SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION:       \
-            loop(SPH_TERMS_WCSPH | SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION,    \
-                 __VA_ARGS__);                                                             \
-            break;                                                                         \
-        case SPH_TERMS_WCSPH | SPH_PRESSURE | SPH_VISCOSITY:                               \
-            loop(SPH_TERMS_WCSPH | SPH_PRESSURE | SPH_VISCOSITY, __VA_ARGS__);             \
-            break;                                                                         \
-        case SPH_TERMS_WCSPH | SPH_PRESSURE | SPH_DENSITY_DIFFUSION:                       \
-            loop(SPH_TERMS_WCSPH | SPH_PRESSURE | SPH_DENSITY_DIFFUSION, __VA_ARGS__);     \
-            break;                                                                         \
-        case SPH_TERMS_WCSPH | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION:                      \
-            loop(SPH_TERMS_WCSPH | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION, __VA_ARGS__);    \
-            break;                                                                         \
-        case SPH_TERMS_WCSPH | SPH_PRESSURE:                                               \
-            loop(SPH_TERMS_WCSPH | SPH_PRESSURE, __VA_ARGS__);                             \
-            break;                                                                         \
-        case SPH_TERMS_WCSPH | SPH_VISCOSITY:                                              \
-            loop(SPH_TERMS_WCSPH | SPH_VISCOSITY, __VA_ARGS__);                            \
-            break;                                                                         \
-        case SPH_TERMS_WCSPH | SPH_DENSITY_DIFFUSION:                                      \
-            loop(SPH_TERMS_WCSPH | SPH_DENSITY_DIFFUSION, __VA_ARGS__);                    \
-            break;                                                                         \
-        case SPH_TERMS_WCSPH:                                                              \
-            loop(SPH_TERMS_WCSPH, __VA_ARGS__);                                            \
-            break;                                                                         \
+            SPH_SCHEME_TERM_CASES(loop, __VA_ARGS__)                                       \
         default:                                                                           \
-            loop(0u, __VA_ARGS__);                                                         \
-            break;                                                                         \
+            __builtin_unreachable();                                                       \
         }                                                                                  \
     } while (0)
 

@@ -57,6 +57,9 @@ typedef struct sph_scheme_row {
     /* Its bit in the pair-term constant of SPH_DISPATCH_PAIR_TERMS, which
      * picks its pair terms (core/kernel.h): 0 or SPH_TERMS_WCSPH. */
     unsigned terms;
+    /* Its effects that change a pair term (SPH_<SCHEME>_TERMS, effects.h):
+     * every subset of them has its own compiled pair loop. */
+    unsigned terms_mask;
     /* The density is a sum over neighbours, a pass of its own before the
      * accelerations (rho_i = sum_j m W_ij); otherwise it is integrated from
      * drho/dt, which the acceleration's pair loop computes. */
