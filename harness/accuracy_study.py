@@ -41,6 +41,7 @@ from harness.cases import (BASE, CASE_NAMES, CASES, SPHBENCH, SYMMETRIC, Accurac
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
 from harness.files import write_atomically, write_text_atomically
+from harness.options import names, option
 from harness.particles import load_particles
 from harness.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
 from harness.points import flatten_result
@@ -101,14 +102,21 @@ ACCURACY_PRESETS = {
 @dataclass(frozen=True, kw_only=True)
 class AccuracyConfig:
     binaries: dict[str, Path]
-    results_dir: Path
-    preset: str = "quick"
-    cases: tuple[str, ...] = CASE_NAMES
-    repetitions: int | None = None
-    name: str = "accuracy"
-    timeout: float = 3600.0
-    pysph: str = "auto"  # PYSPH_MODES: run the peers when `python` imports PySPH, always (else fail), never
-    python: Path = DEFAULT_PYTHON
+    results_dir: Path = option("--results-dir", "parent of the study folder", default=REPO_ROOT / "results",
+                               parse=Path, default_text="results/")
+    preset: str = "quick"  # --preset (harness/options.py): ACCURACY_PRESETS' name
+    cases: tuple[str, ...] = option("--cases", "comma list of cases", default=CASE_NAMES, parse=names,
+                                    default_text=f"all of {', '.join(CASE_NAMES)}")
+    repetitions: int | None = option("--repetitions", "fresh processes per configuration", default=None, parse=int,
+                                     default_text="the preset's")
+    name: str = option("--name", "study name: results/<name>-<UTC time>/", default="accuracy")
+    timeout: float = option("--timeout", "seconds per driver run", default=3600.0, parse=float)
+    # PYSPH_MODES: run the peers when `python` imports PySPH, always (else fail), never
+    pysph: str = option("--pysph", "run PySPH's own applications beside the cases that have them: auto (when "
+                        "--python imports PySPH, `make peers`), yes (fail without it) or no (never)", default="auto",
+                        choices=PYSPH_MODES)
+    python: Path = option("--python", "interpreter that imports PySPH", default=DEFAULT_PYTHON, parse=Path,
+                          default_text=".venv/bin/python")
     repo_root: Path = REPO_ROOT
 
     def settings(self) -> dict[str, Any]:

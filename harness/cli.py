@@ -12,40 +12,32 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from harness.accuracy_study import ACCURACY_PRESETS, PYSPH_MODES, AccuracyConfig, run_accuracy_study
-from harness.cases import CASE_NAMES as ACCURACY_CASES
-from harness.cases import CASES as ACCURACY_CASE_LIST
+from harness.accuracy_study import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
 from harness.analysis import ThreadReport, bench_report, effect_report, thread_report
 from harness.animate import COLOURS, animate
 from harness.bench import BenchError, run_bench
 from harness.build import REPO_ROOT, BuildError, ensure_built
+from harness.cases import CASES as ACCURACY_CASE_LIST
 from harness.check import check_scene
 from harness.driver import Driver, RunError
-from harness.effects import DEFAULT_SCENES, EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
+from harness.effects import EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
 from harness.errors import HarnessInputError, check_timeout
 from harness.fit import DEFAULT_MIN_N, fit_variants
+from harness.options import add_options, config_from, names
 from harness.peer_report import peer_summary
-from harness.peers import DEFAULT_PYTHON, PEERS_PRESETS, PYSPH_WARMUP, PeersConfig, run_peers_study
-from harness.peers import DEFAULT_TARGET_SECONDS as PEERS_TARGET_SECONDS
-from harness.provenance import physical_cores
+from harness.peers import PEERS_PRESETS, PeersConfig, run_peers_study
 from harness.report import check_readme, write_readme_summary, write_report
 from harness.roofline import RooflineModel, RooflineModelError
 from harness.run import run_scene, summarise
-from harness.runner import (
-    DEFAULT_MAX_STEPS,
-    DEFAULT_MIN_STEPS,
-    DEFAULT_TARGET_SECONDS,
-    DEFAULT_TIMEOUT,
-    DEFAULT_WARMUP,
-)
-from harness.stress import CASE_NAMES, LONG_SCENE_STEPS, PRECISIONS, StressConfig, outcome_table, run_stress_study
+from harness.runner import DEFAULT_TIMEOUT
+from harness.stress import StressConfig, outcome_table, run_stress_study
 from harness.study import find_studies, latest_study, load_study, require_kind
-from harness.sweep import DEFAULT_HS, DEFAULT_PAIR_BUDGET, PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
-from harness.threads import THREAD_PRESETS, ThreadSweepConfig, default_thread_counts, run_thread_sweep
+from harness.sweep import PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
+from harness.threads import THREAD_PRESETS, ThreadSweepConfig, run_thread_sweep
 
 BAD_INPUT_EXIT = 2
 FAILED_EXIT = 1
@@ -89,84 +81,28 @@ def build_parser() -> argparse.ArgumentParser:
     _add_driver_options(run)
     run.set_defaults(handler=_run_command)
 
+    # The studies: each option is a field of the study's config (harness/options.py).
     sweep = commands.add_parser("sweep-n", help="time per step vs n over several h; a study folder in results/")
-    sweep.add_argument("--preset", choices=sorted(PRESETS), default="quick",
-                       help="sweep size: " + "; ".join(f"{name}: {p.description}" for name, p in PRESETS.items())
-                       + " (default: quick)")
-    sweep.add_argument("--h", dest="hs", type=_floats,
-                       help=f"comma list of h (default: the preset's; quick: {','.join(map(str, DEFAULT_HS))})")
-    sweep.add_argument("--n", dest="ns", type=_floats,
-                       help="comma list of target particle counts instead of --h (h is chosen to give about n)")
-    sweep.add_argument("--threads", type=int, default=1, help="threads per run (default: 1)")
-    sweep.add_argument("--point-budget", type=float,
-                       help="skip a point whose predicted timed seconds exceed this, and the larger points "
-                       "of that variant (default: the preset's; quick: 6)")
-    sweep.add_argument("--pair-budget", type=float, default=DEFAULT_PAIR_BUDGET,
-                       help="steps of a variant's first (smallest) point = clamp(budget / n^2); later points "
-                       f"are predicted from the earlier ones (default: {DEFAULT_PAIR_BUDGET:g})")
-    sweep.add_argument("--min-steps", type=int, default=DEFAULT_MIN_STEPS,
-                       help=f"lower clamp on steps (default: {DEFAULT_MIN_STEPS})")
-    sweep.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS,
-                       help=f"upper clamp on steps (default: {DEFAULT_MAX_STEPS})")
-    sweep.add_argument("--min-n", type=float, default=DEFAULT_MIN_N,
-                       help=f"fit only n >= this (default: {DEFAULT_MIN_N})")
-    _add_study_options(sweep, "n_sweep", variants="every registered variant",
-                       steps="fixed timed steps for every point (default: from the schedule)")
+    _add_study(sweep, SweepConfig, PRESETS, driver=True)
     sweep.set_defaults(handler=_sweep_command)
 
     threads = commands.add_parser("sweep-threads", help="time per step vs threads at one n; a study folder")
-    threads.add_argument("--preset", choices=sorted(THREAD_PRESETS), default="quick",
-                         help="; ".join(f"{name}: {p.description}" for name, p in THREAD_PRESETS.items())
-                         + " (default: quick)")
-    threads.add_argument("--h", type=float, help="h of the scene (default: the preset's)")
-    threads.add_argument("--threads", dest="thread_counts", type=_ints,
-                         help="comma list of thread counts, including 1 (default: 1, 2, 3, the cores, powers "
-                         "of two up to twice the cores)")
-    _add_study_options(threads, "threads", variants="every O(n) variant, by the registry's cost_exponent",
-                       steps="timed steps per run (default: from a pilot run per variant)")
+    _add_study(threads, ThreadSweepConfig, THREAD_PRESETS, driver=True)
     threads.set_defaults(handler=_threads_command)
 
     effects = commands.add_parser("sweep-effects", help="time per step of every effect subset, both schemes; "
                                   "a study folder")
-    effects.add_argument("--preset", choices=sorted(EFFECT_PRESETS), default="quick",
-                         help="; ".join(f"{name}: {p.description}" for name, p in EFFECT_PRESETS.items())
-                         + " (default: quick)")
-    effects.add_argument("--scenes", type=_paths, default=DEFAULT_SCENES,
-                         help="comma list of scene files, one per scheme (default: scenes/dam_break.toml,"
-                         "scenes/dam_break_wcsph.toml)")
-    effects.add_argument("--spacing", type=float,
-                         help="fill spacing h/spacing_factor, the same n in every scheme (default: the preset's)")
-    _add_study_options(effects, "effects", variants="every O(n) variant, by the registry's cost_exponent",
-                       steps="timed steps per run (default: from a pilot run per scheme and variant)", scene=False)
+    _add_study(effects, EffectSweepConfig, EFFECT_PRESETS, driver=True)
     effects.set_defaults(handler=_effects_command)
 
     accuracy = commands.add_parser("accuracy", help="error and time to solution of every case and knob; "
                                    "a study folder in results/")
-    accuracy.add_argument("--preset", choices=sorted(ACCURACY_PRESETS), default="quick",
-                          help="; ".join(f"{name}: {p.description}" for name, p in ACCURACY_PRESETS.items())
-                          + " (default: quick)")
-    accuracy.add_argument("--cases", type=_names, default=ACCURACY_CASES,
-                          help=f"comma list of cases (default: all of {', '.join(ACCURACY_CASES)})")
-    accuracy.add_argument("--repetitions", type=int, help="fresh processes per configuration (default: the preset's)")
-    accuracy.add_argument("--pysph", choices=PYSPH_MODES, default="auto",
-                          help="run PySPH's own applications beside the cases that have them: auto (when --python "
-                          "imports PySPH, `make peers`), yes (fail without it) or no (never); default: auto")
-    accuracy.add_argument("--python", type=Path, default=DEFAULT_PYTHON,
-                          help="interpreter that imports PySPH (default: .venv/bin/python)")
-    _add_study_output_options(accuracy, "accuracy")
+    _add_study(accuracy, AccuracyConfig, ACCURACY_PRESETS)
     accuracy.set_defaults(handler=_accuracy_command)
 
     stress = commands.add_parser("stress", help="the stress suite: hard cases on every variant, scheme and build, "
                                  "each with its expected outcome; a study folder in results/")
-    stress.add_argument("--form", choices=("short", "long"), default="short",
-                        help="short: each case a few steps (as make test runs it); long (make stress): 50x the "
-                        f"steps, every shipped scene for {LONG_SCENE_STEPS} steps and a few steps at n = 3e6 with "
-                        "peak memory (default: short)")
-    stress.add_argument("--cases", type=_names, default=CASE_NAMES,
-                        help=f"comma list (default: all of {', '.join(CASE_NAMES)})")
-    stress.add_argument("--variants", type=_names, default=(), help="comma list (default: every registered variant)")
-    stress.add_argument("--precisions", type=_names, default=PRECISIONS, help="comma list (default: float,double)")
-    _add_study_output_options(stress, "stress")
+    _add_study(stress, StressConfig)
     stress.set_defaults(handler=_stress_command)
 
     film = commands.add_parser("animate", help="a film (MP4 with ffmpeg, else GIF) of a scene's run or a frames file")
@@ -180,38 +116,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     peers = commands.add_parser("peers", help="sphbench's wcsph dam break beside PySPH's dam_break_2d at the same "
                                 "n and neighbours; a study folder in results/ (make peers)")
-    peers.add_argument("--preset", choices=sorted(PEERS_PRESETS), default="quick",
-                       help="; ".join(f"{name}: {p.description}" for name, p in PEERS_PRESETS.items())
-                       + " (default: quick)")
-    peers.add_argument("--dx", dest="dxs", type=_floats, help="comma list of PySPH particle spacings (its --dx; "
-                       "sphbench runs at dx/4 in its unit box) (default: the preset's)")
-    peers.add_argument("--threads", dest="thread_counts", type=_ints, default=(1, 2),
-                       help="comma list of thread counts (default: 1,2)")
-    peers.add_argument("--repetitions", type=int, help="fresh processes per point and code (default: the preset's)")
-    peers.add_argument("--variant", help="sphbench variant (default: gather if the driver has it, else parallel3)")
-    peers.add_argument("--python", type=Path, default=DEFAULT_PYTHON,
-                       help="interpreter that imports PySPH (default: .venv/bin/python, where make peers installs it)")
-    peers.add_argument("--pysph-steps", type=int, help="PySPH's timed steps per run (default: the preset's)")
-    peers.add_argument("--pysph-warmup", type=int, default=PYSPH_WARMUP,
-                       help=f"PySPH's untimed steps before the timed ones (default: {PYSPH_WARMUP})")
-    peers.add_argument("--steps", type=int, help="sphbench's timed steps per run (default: from a pilot run per "
-                       "resolution, aiming at --target-seconds)")
-    peers.add_argument("--target-seconds", type=float, default=PEERS_TARGET_SECONDS,
-                       help=f"timed seconds each sphbench run aims at (default: {PEERS_TARGET_SECONDS:g})")
-    peers.add_argument("--warmup", type=int, default=DEFAULT_WARMUP,
-                       help=f"sphbench's untimed steps before the timed ones (default: {DEFAULT_WARMUP})")
-    peers.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break_wcsph.toml",
-                       help="sphbench's scene, given PySPH's geometry (default: scenes/dam_break_wcsph.toml)")
-    peers.add_argument("--name", default="peers", help="study name: results/<name>-<UTC time>/ (default: peers)")
-    peers.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
-                       help="parent of the study folder (default: results/)")
-    peers.add_argument("--no-progress", action="store_true", help="no progress bar")
-    _add_driver_options(peers)
+    _add_study(peers, PeersConfig, PEERS_PRESETS, driver=True)
     peers.set_defaults(handler=_peers_command)
 
     check = commands.add_parser("check", help="every variant vs the double-precision oracle on a scene")
     check.add_argument("scene", type=Path, help="scene file (TOML)")
-    check.add_argument("--variants", type=_names, default=(), help="comma list (default: all)")
+    check.add_argument("--variants", type=names, default=(), help="comma list (default: all)")
     check.add_argument("--steps", type=int, default=50, help="steps of the short run (default: 50)")
     check.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
                        help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
@@ -248,44 +158,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_study_options(parser: argparse.ArgumentParser, name: str, variants: str, steps: str,
-                       scene: bool = True) -> None:
-    """The options every sweep shares (StudyOptions, harness/runner.py), progress and the driver;
-    `variants` and `steps` say what the study does without them; `scene` adds --scene."""
-    parser.add_argument("--variants", type=_names, default=(), help=f"comma list (default: {variants})")
-    parser.add_argument("--repetitions", type=int,
-                        help="fresh processes per point (default: the preset's; quick: 5, the fewest that give "
-                        "a median interval)")
-    parser.add_argument("--steps", type=int, help=steps)
-    parser.add_argument("--target-seconds", type=float, default=DEFAULT_TARGET_SECONDS,
-                        help=f"timed seconds each run aims at (default: {DEFAULT_TARGET_SECONDS:g})")
-    if scene:
-        parser.add_argument("--scene", type=Path, default=REPO_ROOT / "scenes" / "dam_break.toml",
-                            help="scene (default: scenes/dam_break.toml)")
-    parser.add_argument("--name", default=name, help=f"study name: results/<name>-<UTC time>/ (default: {name})")
-    parser.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
-                        help="parent of the study folder (default: results/)")
-    parser.add_argument("--warmup", type=int, default=DEFAULT_WARMUP,
-                        help=f"untimed steps before the timed ones (default: {DEFAULT_WARMUP})")
+def _add_study(parser: argparse.ArgumentParser, config_type: type, presets: Mapping[str, Any] | None = None,
+               driver: bool = False) -> None:
+    """A study's options (its config's fields), progress, and with `driver` the build it runs."""
+    add_options(parser, config_type, presets)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    _add_driver_options(parser)
+    if driver:
+        _add_build_options(parser)
 
 
-def _add_study_output_options(parser: argparse.ArgumentParser, name: str) -> None:
-    """--name, --results-dir, --timeout and --no-progress of a study that builds its own drivers."""
-    parser.add_argument("--name", default=name, help="study name: results/<name>-<UTC time>/")
-    parser.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
-                        help="parent of the study folder (default: results/)")
-    parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
-                        help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _add_driver_options(parser: argparse.ArgumentParser) -> None:
+def _add_build_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--precision", choices=("float", "double"), default="float",
                         help="which build to run (default: float)")
     parser.add_argument("--binary", type=Path,
                         help="driver to run, skipping `make` (default: build, then bin/sph or bin/sph-double)")
+
+
+def _add_driver_options(parser: argparse.ArgumentParser) -> None:
+    _add_build_options(parser)
     parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
                         help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
 
@@ -313,35 +203,8 @@ def _run_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _study_options(args: argparse.Namespace, preset_repetitions: int) -> dict[str, Any]:
-    """The StudyOptions every sweep takes, from the options _add_study_options adds."""
-    return dict(
-        scene_path=getattr(args, "scene", None),
-        binary=_binary(args),
-        results_dir=args.results_dir,
-        variants=args.variants,
-        repetitions=preset_repetitions if args.repetitions is None else args.repetitions,
-        steps=args.steps,
-        target_seconds=args.target_seconds,
-        warmup=args.warmup,
-        name=args.name,
-        timeout=args.timeout,
-    )
-
-
 def _sweep_command(args: argparse.Namespace) -> int:
-    preset = PRESETS[args.preset]
-    config = SweepConfig(
-        **_study_options(args, preset.repetitions),
-        hs=preset.hs if args.hs is None else args.hs,
-        ns=args.ns or (),
-        point_budget=preset.point_budget if args.point_budget is None else args.point_budget,
-        threads=args.threads,
-        pair_budget=args.pair_budget,
-        min_steps=args.min_steps,
-        max_steps=args.max_steps,
-        min_n=args.min_n,
-    )
+    config = config_from(args, SweepConfig, PRESETS, binary=_binary(args))
     outcome = run_n_sweep(config, progress=not args.no_progress)
     print(describe_outcome(outcome))
     print(f"wrote {outcome.folder}/runs.csv and meta.json")
@@ -354,12 +217,7 @@ def _sweep_command(args: argparse.Namespace) -> int:
 
 
 def _threads_command(args: argparse.Namespace) -> int:
-    preset = THREAD_PRESETS[args.preset]
-    config = ThreadSweepConfig(
-        **_study_options(args, preset.repetitions),
-        h=preset.h if args.h is None else args.h,
-        thread_counts=default_thread_counts(physical_cores()) if args.thread_counts is None else args.thread_counts,
-    )
+    config = config_from(args, ThreadSweepConfig, THREAD_PRESETS, binary=_binary(args))
     folder, _, interrupted = run_thread_sweep(config, progress=not args.no_progress)
     study = load_study(folder)
     if study.ok_runs.empty:
@@ -377,9 +235,7 @@ def _print_threads(result: ThreadReport, columns: list[str]) -> None:
 
 
 def _effects_command(args: argparse.Namespace) -> int:
-    preset = EFFECT_PRESETS[args.preset]
-    config = EffectSweepConfig(**_study_options(args, preset.repetitions), scene_paths=args.scenes,
-                               spacing=preset.spacing if args.spacing is None else args.spacing)
+    config = config_from(args, EffectSweepConfig, EFFECT_PRESETS, binary=_binary(args))
     folder, _, interrupted = run_effect_sweep(config, progress=not args.no_progress)
     study = load_study(folder)
     if study.ok_runs.empty:
@@ -392,10 +248,8 @@ def _effects_command(args: argparse.Namespace) -> int:
 
 
 def _accuracy_command(args: argparse.Namespace) -> int:
-    check_timeout(args.timeout)
-    config = AccuracyConfig(binaries=ensure_built(REPO_ROOT), results_dir=args.results_dir, preset=args.preset,
-                            cases=args.cases, repetitions=args.repetitions, name=args.name, timeout=args.timeout,
-                            pysph=args.pysph, python=args.python)
+    config = config_from(args, AccuracyConfig, ACCURACY_PRESETS, binaries=ensure_built(REPO_ROOT))
+    check_timeout(config.timeout)
     folder, rows, interrupted = run_accuracy_study(config, progress=not args.no_progress)
     errors = dict.fromkeys(column for case in ACCURACY_CASE_LIST for column in case.errors)
     columns = [c for c in ("case", "code", "knob", "value", "scheme", "n", "status", "time_to_solution", *errors)
@@ -408,10 +262,8 @@ def _accuracy_command(args: argparse.Namespace) -> int:
 
 
 def _stress_command(args: argparse.Namespace) -> int:
-    check_timeout(args.timeout)
-    config = StressConfig(binaries=ensure_built(REPO_ROOT), results_dir=args.results_dir, form=args.form,
-                          cases=args.cases, variants=args.variants, precisions=args.precisions, name=args.name,
-                          timeout=args.timeout)
+    config = config_from(args, StressConfig, binaries=ensure_built(REPO_ROOT))
+    check_timeout(config.timeout)
     folder, rows, interrupted = run_stress_study(config, progress=not args.no_progress)
     if not rows.empty:
         print(outcome_table(rows).to_string(index=False))
@@ -424,14 +276,7 @@ def _stress_command(args: argparse.Namespace) -> int:
 
 
 def _peers_command(args: argparse.Namespace) -> int:
-    preset = PEERS_PRESETS[args.preset]
-    config = PeersConfig(
-        scene_path=args.scene, binary=_binary(args), results_dir=args.results_dir, name=args.name,
-        repetitions=preset.repetitions if args.repetitions is None else args.repetitions, steps=args.steps,
-        target_seconds=args.target_seconds, warmup=args.warmup, timeout=args.timeout, python=args.python,
-        dxs=preset.dxs if args.dxs is None else args.dxs, thread_counts=args.thread_counts, variant=args.variant,
-        pysph_steps=preset.pysph_steps if args.pysph_steps is None else args.pysph_steps,
-        pysph_warmup=args.pysph_warmup)
+    config = config_from(args, PeersConfig, PEERS_PRESETS, binary=_binary(args))
     folder, _, interrupted = run_peers_study(config, progress=not args.no_progress)
     study = load_study(folder)
     if study.ok_runs.empty:
@@ -513,28 +358,6 @@ def _binary(args: argparse.Namespace) -> Path:
     if args.binary is not None:
         return args.binary
     return ensure_built(REPO_ROOT)[args.precision]
-
-
-def _paths(text: str) -> tuple[Path, ...]:
-    return tuple(Path(item.strip()) for item in text.split(",") if item.strip())
-
-
-def _names(text: str) -> tuple[str, ...]:
-    return tuple(name.strip() for name in text.split(",") if name.strip())
-
-
-def _ints(text: str) -> tuple[int, ...]:
-    try:
-        return tuple(int(item) for item in text.split(",") if item.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a comma list of whole numbers: {text!r}") from None
-
-
-def _floats(text: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(item) for item in text.split(",") if item.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a comma list of numbers: {text!r}") from None
 
 
 def _fail(message: str, status: int) -> int:

@@ -23,6 +23,7 @@ from harness.build import REPO_ROOT
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
 from harness.flags import Scheme
+from harness.options import names, option, paths
 from harness.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.registry import Registry
@@ -83,10 +84,17 @@ EFFECT_PRESETS = {
 class EffectSweepConfig(StudyOptions):
     """scene_paths replaces StudyOptions' one scene: one dam break per scheme."""
 
-    name: str = "effects"
+    name: str = option("--name", "study name: results/<name>-<UTC time>/", default="effects")
+    variants: tuple[str, ...] = option("--variants", "comma list", default=(), parse=names,
+                                       default_text="every O(n) variant, by the registry's cost_exponent")
+    steps: int | None = option("--steps", "timed steps per run", default=None, parse=int,
+                               default_text="from a pilot run per scheme and variant")
     scene_path: Path | None = None
-    scene_paths: tuple[Path, ...] = DEFAULT_SCENES
-    spacing: float
+    scene_paths: tuple[Path, ...] = option("--scenes", "comma list of scene files, one per scheme",
+                                           default=DEFAULT_SCENES, parse=paths,
+                                           default_text="scenes/dam_break.toml,scenes/dam_break_wcsph.toml")
+    spacing: float = option("--spacing", "fill spacing h/spacing_factor, the same n in every scheme", parse=float,
+                            preset=True)
 
 
 def default_variants(registry: Registry) -> tuple[str, ...]:

@@ -58,7 +58,8 @@ from harness.files import portable
 from harness.points import Point, run_point
 from harness.provenance import physical_cores, utc_now
 from harness.registry import Registry
-from harness.runner import StudyOptions, check_options, run_plan
+from harness.options import floats, ints, option
+from harness.runner import DEFAULT_REPETITIONS, DEFAULT_WARMUP, StudyOptions, check_options, run_plan
 from harness.scene import Box, Scene, load_scene, scene_at_h, validate_geometry
 from harness.schedule import clamp_steps
 from harness.stats import warn_few_repetitions
@@ -112,15 +113,30 @@ PEERS_PRESETS = {
 class PeersConfig(StudyOptions):
     """StudyOptions' scene is the sphbench scene; `steps` fixes sphbench's timed steps."""
 
-    name: str = "peers"
-    scene_path: Path = DEFAULT_SCENE
-    python: Path = DEFAULT_PYTHON
-    dxs: tuple[float, ...] = PEERS_PRESETS["quick"].dxs
-    thread_counts: tuple[int, ...] = (1, 2)
-    variant: str | None = None
-    pysph_steps: int = PEERS_PRESETS["quick"].pysph_steps
-    pysph_warmup: int = PYSPH_WARMUP
-    target_seconds: float = DEFAULT_TARGET_SECONDS
+    name: str = option("--name", "study name: results/<name>-<UTC time>/", default="peers")
+    scene_path: Path = option("--scene", "sphbench's scene, given PySPH's geometry", default=DEFAULT_SCENE,
+                              parse=Path, default_text="scenes/dam_break_wcsph.toml")
+    variants: tuple[str, ...] = ()  # one variant: --variant
+    repetitions: int = option("--repetitions", "fresh processes per point and code", default=DEFAULT_REPETITIONS,
+                              parse=int, preset=True)
+    steps: int | None = option("--steps", "sphbench's timed steps per run", default=None, parse=int,
+                               default_text="from a pilot run per resolution, aiming at --target-seconds")
+    target_seconds: float = option("--target-seconds", "timed seconds each sphbench run aims at",
+                                   default=DEFAULT_TARGET_SECONDS, parse=float)
+    warmup: int = option("--warmup", "sphbench's untimed steps before the timed ones", default=DEFAULT_WARMUP,
+                         parse=int)
+    python: Path = option("--python", "interpreter that imports PySPH", default=DEFAULT_PYTHON, parse=Path,
+                          default_text=".venv/bin/python, where make peers installs it")
+    dxs: tuple[float, ...] = option("--dx", "comma list of PySPH particle spacings (its --dx; sphbench runs at "
+                                    "dx/4 in its unit box)", default=PEERS_PRESETS["quick"].dxs, parse=floats,
+                                    preset=True)
+    thread_counts: tuple[int, ...] = option("--threads", "comma list of thread counts", default=(1, 2), parse=ints)
+    variant: str | None = option("--variant", "sphbench variant", default=None,
+                                 default_text="the registry's recommended one")
+    pysph_steps: int = option("--pysph-steps", "PySPH's timed steps per run", default=PEERS_PRESETS["quick"].pysph_steps,
+                              parse=int, preset=True)
+    pysph_warmup: int = option("--pysph-warmup", "PySPH's untimed steps before the timed ones",
+                               default=PYSPH_WARMUP, parse=int)
     max_steps: int = DEFAULT_MAX_STEPS
 
 

@@ -19,6 +19,7 @@ from harness.build import REPO_ROOT
 from harness.driver import Driver
 from harness.errors import HarnessInputError, check_positive, check_timeout
 from harness.files import portable
+from harness.options import names, option
 from harness.provenance import physical_cores
 from harness.registry import Registry
 from harness.scene import Scene, load_scene
@@ -31,26 +32,34 @@ DEFAULT_MIN_STEPS = 10
 DEFAULT_MAX_STEPS = 2000
 DEFAULT_WARMUP = 2
 DEFAULT_TIMEOUT = 3600.0
+DEFAULT_SCENE = REPO_ROOT / "scenes" / "dam_break.toml"
 
 Item = TypeVar("Item")
 
 
 @dataclass(frozen=True, kw_only=True)
 class StudyOptions:
-    """The options of every study; a study's config adds its own."""
+    """The options of every study; a study's config adds its own, and redefines a field where
+    its default or its help differs (harness/options.py: each field is its option)."""
 
-    scene_path: Path
+    scene_path: Path = option("--scene", "scene", default=DEFAULT_SCENE, parse=Path,
+                              default_text="scenes/dam_break.toml")
     binary: Path
-    results_dir: Path
-    name: str
-    variants: tuple[str, ...] = ()
-    repetitions: int = DEFAULT_REPETITIONS
-    steps: int | None = None
-    target_seconds: float = DEFAULT_TARGET_SECONDS
+    results_dir: Path = option("--results-dir", "parent of the study folder", default=REPO_ROOT / "results",
+                               parse=Path, default_text="results/")
+    name: str = option("--name", "study name: results/<name>-<UTC time>/", default="study")
+    variants: tuple[str, ...] = option("--variants", "comma list", default=(), parse=names,
+                                       default_text="every registered variant")
+    repetitions: int = option("--repetitions", "fresh processes per point", default=DEFAULT_REPETITIONS, parse=int,
+                              preset=True)
+    steps: int | None = option("--steps", "fixed timed steps for every point", default=None, parse=int,
+                               default_text="from the schedule")
+    target_seconds: float = option("--target-seconds", "timed seconds each run aims at",
+                                   default=DEFAULT_TARGET_SECONDS, parse=float)
     min_steps: int = DEFAULT_MIN_STEPS
     max_steps: int = DEFAULT_MAX_STEPS
-    warmup: int = DEFAULT_WARMUP
-    timeout: float = DEFAULT_TIMEOUT
+    warmup: int = option("--warmup", "untimed steps before the timed ones", default=DEFAULT_WARMUP, parse=int)
+    timeout: float = option("--timeout", "seconds per driver run", default=DEFAULT_TIMEOUT, parse=float)
     repo_root: Path = REPO_ROOT
 
     def settings(self) -> dict[str, Any]:

@@ -33,6 +33,7 @@ from harness.build import REPO_ROOT
 from harness.driver import Driver
 from harness.errors import HarnessInputError
 from harness.flags import FlagTable
+from harness.options import names, option
 from harness.particles import particle_dtype
 from harness.scene import load_scene
 from harness.study import StudyWriter, check_study_output
@@ -316,13 +317,18 @@ NAIVE_LONG_MAX_N = 1000
 @dataclass(frozen=True, kw_only=True)
 class StressConfig:
     binaries: dict[str, Path]
-    results_dir: Path
-    form: str = "short"
-    cases: tuple[str, ...] = CASE_NAMES
-    variants: tuple[str, ...] = ()
-    precisions: tuple[str, ...] = PRECISIONS
-    name: str = "stress"
-    timeout: float = 600.0
+    results_dir: Path = option("--results-dir", "parent of the study folder", default=REPO_ROOT / "results",
+                               parse=Path, default_text="results/")
+    form: str = option("--form", "short: each case a few steps (as make test runs it); long (make stress): 50x the "
+                       f"steps, every shipped scene for {LONG_SCENE_STEPS} steps and a few steps at n = 3e6 with "
+                       "peak memory", default="short", choices=("short", "long"))
+    cases: tuple[str, ...] = option("--cases", "comma list", default=CASE_NAMES, parse=names,
+                                    default_text=f"all of {', '.join(CASE_NAMES)}")
+    variants: tuple[str, ...] = option("--variants", "comma list", default=(), parse=names,
+                                       default_text="every registered variant")
+    precisions: tuple[str, ...] = option("--precisions", "comma list", default=PRECISIONS, parse=names)
+    name: str = option("--name", "study name: results/<name>-<UTC time>/", default="stress")
+    timeout: float = option("--timeout", "seconds per driver run", default=600.0, parse=float)
     repo_root: Path = REPO_ROOT
 
     def settings(self) -> dict[str, Any]:

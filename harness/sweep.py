@@ -29,7 +29,9 @@ from tqdm import tqdm
 from harness.errors import HarnessInputError, check_positive
 from harness.fit import DEFAULT_MIN_N, FIT_NOTE, SlopeFit, fit_variants
 from harness.points import Point, run_point, skipped_row
-from harness.runner import DEFAULT_REPETITIONS, StudyOptions, StudySetup, run_plan, set_up
+from harness.options import floats, option
+from harness.runner import (DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, DEFAULT_REPETITIONS, StudyOptions, StudySetup,
+                            run_plan, set_up)
 from harness.scene import Box, Circle, Scene, scene_at_h
 from harness.schedule import StepSchedule, clamp_steps
 from harness.stats import warn_few_repetitions
@@ -67,13 +69,19 @@ DEFAULT_PAIR_BUDGET = 2e8
 
 @dataclass(frozen=True, kw_only=True)
 class SweepConfig(StudyOptions):
-    name: str = "n_sweep"
-    hs: tuple[float, ...] = DEFAULT_HS
-    ns: tuple[float, ...] = ()
-    point_budget: float = 6.0
-    threads: int = 1
-    pair_budget: float = DEFAULT_PAIR_BUDGET
-    min_n: float = DEFAULT_MIN_N
+    name: str = option("--name", "study name: results/<name>-<UTC time>/", default="n_sweep")
+    hs: tuple[float, ...] = option("--h", "comma list of h", default=DEFAULT_HS, parse=floats, preset=True)
+    ns: tuple[float, ...] = option("--n", "comma list of target particle counts instead of --h (h is chosen to "
+                                   "give about n)", default=(), parse=floats, default_text="")
+    point_budget: float = option("--point-budget", "skip a point whose predicted timed seconds exceed this, and "
+                                 "the larger points of that variant", default=6.0, parse=float, preset=True)
+    threads: int = option("--threads", "threads per run", default=1, parse=int)
+    pair_budget: float = option("--pair-budget", "steps of a variant's first (smallest) point = clamp(budget / "
+                                "n^2); later points are predicted from the earlier ones",
+                                default=DEFAULT_PAIR_BUDGET, parse=float)
+    min_steps: int = option("--min-steps", "lower clamp on steps", default=DEFAULT_MIN_STEPS, parse=int)
+    max_steps: int = option("--max-steps", "upper clamp on steps", default=DEFAULT_MAX_STEPS, parse=int)
+    min_n: float = option("--min-n", "fit only n >= this", default=DEFAULT_MIN_N, parse=float)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,9 @@ from tqdm import tqdm
 from harness.driver import RunError, openmp_environment
 from harness.errors import HarnessInputError
 from harness.points import Point, run_point
+from harness.provenance import physical_cores
 from harness.registry import Registry
+from harness.options import ints, names, option
 from harness.runner import DEFAULT_REPETITIONS, StudyOptions, StudySetup, run_plan, set_up
 from harness.scene import Scene, scene_at_h
 from harness.schedule import clamp_steps
@@ -58,9 +60,15 @@ def default_variants(registry: Registry) -> tuple[str, ...]:
 
 @dataclass(frozen=True, kw_only=True)
 class ThreadSweepConfig(StudyOptions):
-    name: str = "threads"
-    h: float
-    thread_counts: tuple[int, ...]
+    name: str = option("--name", "study name: results/<name>-<UTC time>/", default="threads")
+    variants: tuple[str, ...] = option("--variants", "comma list", default=(), parse=names,
+                                       default_text="every O(n) variant, by the registry's cost_exponent")
+    steps: int | None = option("--steps", "timed steps per run", default=None, parse=int,
+                               default_text="from a pilot run per variant")
+    h: float = option("--h", "h of the scene", parse=float, preset=True)
+    thread_counts: tuple[int, ...] = option("--threads", "comma list of thread counts, including 1", parse=ints,
+                                            default_factory=lambda: default_thread_counts(physical_cores()),
+                                            default_text="1, 2, 3, the cores, powers of two up to twice the cores")
 
 
 def run_thread_sweep(config: ThreadSweepConfig, progress: bool = True) -> tuple[Path, pd.DataFrame, bool]:

@@ -14,7 +14,7 @@ import pytest
 from harness.build import REPO_ROOT
 
 # Every harness module belongs to one family; a new module must be placed.
-FOUNDATION = {"errors", "files", "provenance", "tolerances", "flags", "registry", "particles", "schedule",
+FOUNDATION = {"errors", "files", "provenance", "tolerances", "flags", "registry", "particles", "schedule", "options",
               "scene", "study"}
 ANALYSIS = {"stats", "fit", "compare", "accuracy", "cases", "analysis", "plot", "report", "roofline", "peer_report"}
 MEASUREMENT = {"build", "driver", "points", "runner", "run", "sweep", "threads", "effects", "accuracy_study", "animate", "bench", "check", "stress", "peers"}
