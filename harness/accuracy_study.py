@@ -200,7 +200,7 @@ def run_accuracy_study(config: AccuracyConfig, progress: bool = True) -> tuple[P
     repetitions = preset.repetitions if config.repetitions is None else config.repetitions
     if repetitions < 1:
         raise HarnessInputError(f"--repetitions must be >= 1, got {repetitions}")
-    check_study_output(config.name, config.results_dir)
+    output = check_study_output(config.name, config.results_dir)
     drivers = {precision: Driver.load(binary) for precision, binary in config.binaries.items()}
     configurations = plan_configurations(drivers["float"], config.preset, config.cases)
     version = pysph_version(config)
@@ -209,7 +209,7 @@ def run_accuracy_study(config: AccuracyConfig, progress: bool = True) -> tuple[P
     plan: list[tuple[int, Configuration | PeerRun]] = [
         *((repetition, item) for repetition in range(repetitions) for item in configurations),
         *((0, run) for run in peer_runs)]
-    writer = StudyWriter(config.results_dir, config.name, "accuracy",
+    writer = StudyWriter(output, "accuracy",
                          {**config.settings(), "repetitions": repetitions, "configurations": len(configurations),
                           "peer_runs": len(peer_runs), "pysph_version": version},
                          config.repo_root, ACCURACY_COLUMNS)

@@ -18,7 +18,7 @@ from harness.build import REPO_ROOT
 from harness.errors import HarnessInputError
 from harness.files import portable
 from harness.roofline import MACHINE_KERNELS
-from harness.study import StudyWriter
+from harness.study import StudyWriter, check_study_output
 
 BENCH_COLUMNS = (
     "study", "kernel", "variant", "scene", "n", "threads", "repetition", "status", "iterations",
@@ -41,7 +41,8 @@ def run_bench(binary: Path, results_dir: Path, flags: list[str], repo_root: Path
     """Run the benchmarks (their console table is the progress) and ingest the JSON."""
     if not Path(binary).is_file():
         raise HarnessInputError(f"{binary} not found: build it with `make bin/sph-bench` (needs libbenchmark-dev)")
-    writer = StudyWriter(results_dir, "bench", "bench", {"flags": flags}, repo_root, columns=BENCH_COLUMNS)
+    writer = StudyWriter(check_study_output("bench", results_dir), "bench", {"flags": flags}, repo_root,
+                         columns=BENCH_COLUMNS)
     out = Path(writer.folder / "bench.json").resolve()
     # Run from the repository by a relative name where it is inside it, so that the
     # library's context (its "executable") names no machine's absolute path.

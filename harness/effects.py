@@ -31,7 +31,7 @@ from harness.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, run
 from harness.scene import WALL_EFFECTS, Scene, load_scene, scene_at_h, with_effects, with_params
 from harness.schedule import clamp_steps
 from harness.stats import warn_few_repetitions
-from harness.study import RUN_COLUMNS, StudyWriter
+from harness.study import RUN_COLUMNS, StudyOutput, StudyWriter
 
 PILOT_STEPS = 5
 COLUMNS = (*RUN_COLUMNS, "effect_set")
@@ -115,7 +115,7 @@ class _Case:
 
 def run_effect_sweep(config: EffectSweepConfig, progress: bool = True) -> tuple[Path, pd.DataFrame, bool]:
     """Run the sweep into a new study folder; returns (folder, rows, interrupted)."""
-    driver, scenes, variants = _set_up(config)
+    driver, scenes, variants, output = _set_up(config)
     warn_few_repetitions(config.repetitions)
     cases = [_pilot(config, driver, scene, variant) for scene in scenes for variant in variants]
     sets = {scene.scheme: effect_sets(driver.flags.scheme(scene.scheme)) for scene in scenes}
@@ -124,7 +124,7 @@ def run_effect_sweep(config: EffectSweepConfig, progress: bool = True) -> tuple[
     settings = {**config.settings(), "cores": physical_cores(),
                 "effect_sets": {scheme: {k: list(v) for k, v in labelled.items()} for scheme, labelled in sets.items()},
                 "steps": {f"{case.scene.name}/{case.variant}": case.steps for case in cases}}
-    writer = StudyWriter(config.results_dir, config.name, "effect_sweep", settings, config.repo_root, COLUMNS)
+    writer = StudyWriter(output, "effect_sweep", settings, config.repo_root, COLUMNS)
     cores = physical_cores()
 
     def run_one(item: tuple[int, _Case, str], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
@@ -145,8 +145,8 @@ def run_effect_sweep(config: EffectSweepConfig, progress: bool = True) -> tuple[
     return writer.folder, pd.DataFrame(rows), interrupted
 
 
-def _set_up(config: EffectSweepConfig) -> tuple[Driver, list[Scene], tuple[str, ...]]:
-    check_options(config)
+def _set_up(config: EffectSweepConfig) -> tuple[Driver, list[Scene], tuple[str, ...], StudyOutput]:
+    output = check_options(config)
     if not config.scene_paths:
         raise HarnessInputError("the scene list is empty")
     if not config.spacing > 0:
@@ -158,7 +158,7 @@ def _set_up(config: EffectSweepConfig) -> tuple[Driver, list[Scene], tuple[str, 
         scenes.append(scene_at_h(scene, config.spacing * scene.params["spacing_factor"]))
     variants = config.variants or default_variants(driver.registry)
     driver.registry.check(variants)
-    return driver, scenes, tuple(variants)
+    return driver, scenes, tuple(variants), output
 
 
 def _pilot(config: EffectSweepConfig, driver: Driver, scene: Scene, variant: str) -> _Case:

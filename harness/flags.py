@@ -20,8 +20,10 @@ none, or 0.2 under wcsph unless `--dt` is given).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
+from functools import cached_property
+from types import MappingProxyType
 from typing import Any
 
 REAL_KINDS = ("positive_real", "non_negative_real")
@@ -119,6 +121,17 @@ class Scheme:
 
 
 @dataclass(frozen=True)
+class SceneKeys:
+    """What a scene file may set, asked of the flag table once: each section's flags by their key
+    in it ("" the top level, "params", "run", "fluid"), the schemes by name, and the default
+    scheme."""
+
+    sections: Mapping[str, Mapping[str, Flag]]
+    schemes: Mapping[str, Scheme]
+    default_scheme: str
+
+
+@dataclass(frozen=True)
 class FlagTable:
     flags: tuple[Flag, ...]
     effects: tuple[str, ...]
@@ -134,6 +147,17 @@ class FlagTable:
         except (KeyError, TypeError, AttributeError) as exc:
             raise FlagTableError(f"not a flag table: {exc}") from None
         return cls(flags, effects, schemes)
+
+    @cached_property
+    def scene_keys(self) -> SceneKeys:
+        """Every scene key by section, and the schemes: the one question scene parsing asks."""
+        sections: dict[str, dict[str, Flag]] = {}
+        for flag in self.flags:
+            if flag.scene_key is not None:
+                sections.setdefault(_section(flag.scene_key), {})[scene_name(flag)] = flag
+        return SceneKeys({name: MappingProxyType(keys) for name, keys in sections.items()},
+                         MappingProxyType({scheme.name: scheme for scheme in self.schemes}),
+                         str(self.by_key("scheme").default_value))
 
     def scheme(self, name: str) -> Scheme:
         for scheme in self.schemes:

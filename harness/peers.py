@@ -63,7 +63,7 @@ from harness.runner import DEFAULT_REPETITIONS, DEFAULT_WARMUP, StudyOptions, ch
 from harness.scene import Box, Scene, load_scene, scene_at_h, validate_geometry
 from harness.schedule import clamp_steps
 from harness.stats import warn_few_repetitions
-from harness.study import RUN_COLUMNS, StudyWriter
+from harness.study import RUN_COLUMNS, StudyOutput, StudyWriter
 
 PYSPH_VERSION = "1.0b2"  # requirements-peers.txt
 PYSPH_APP = REPO_ROOT / "tools" / "pysph_dam_break.py"
@@ -350,7 +350,7 @@ def run_pysph(config: PeersConfig, dx: float, hdx: float, threads: int, steps: i
 
 def run_peers_study(config: PeersConfig, progress: bool = True) -> tuple[Path, pd.DataFrame, bool]:
     """Prime PySPH, pilot sphbench, run the interleaved plan; returns (folder, rows, interrupted)."""
-    driver, variant, pysph_version = _set_up(config)
+    driver, variant, pysph_version, output = _set_up(config)
     warn_few_repetitions(config.repetitions)
     scene = load_scene(Path(config.scene_path), driver.flags)
     hdx = float(scene.params["spacing_factor"]) / 2  # PySPH's support 2h = sphbench's h, in spacings
@@ -363,7 +363,7 @@ def run_peers_study(config: PeersConfig, progress: bool = True) -> tuple[Path, p
                 "pysph_version": pysph_version, "pysph_hdx": hdx, "cores": cores,
                 "pysph_prime_setup_seconds": primed.setup_seconds, "pysph_prime_wall_seconds": prime_seconds,
                 "sphbench_steps": {f"{dx:g}": resolution.steps for dx, resolution in resolutions.items()}}
-    writer = StudyWriter(config.results_dir, config.name, "peers", settings, config.repo_root, COLUMNS)
+    writer = StudyWriter(output, "peers", settings, config.repo_root, COLUMNS)
     pair_visits = driver.registry[variant].pair_visits
 
     def run_one(run: PlannedRun, bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
@@ -394,9 +394,9 @@ def run_peers_study(config: PeersConfig, progress: bool = True) -> tuple[Path, p
     return writer.folder, pd.DataFrame(rows), interrupted
 
 
-def _set_up(config: PeersConfig) -> tuple[Driver, str, str]:
+def _set_up(config: PeersConfig) -> tuple[Driver, str, str, StudyOutput]:
     """Check the options, PySPH and the driver before anything runs."""
-    check_options(config)
+    output = check_options(config)
     if not config.dxs:
         raise HarnessInputError("the --dx list is empty")
     for dx in config.dxs:
@@ -417,7 +417,7 @@ def _set_up(config: PeersConfig) -> tuple[Driver, str, str]:
     version = check_pysph(config.python)
     if version != PYSPH_VERSION:
         print(f"harness: warning: PySPH {version} at {config.python}, not the pinned {PYSPH_VERSION}", file=sys.stderr)
-    return driver, variant, version
+    return driver, variant, version, output
 
 
 def _pilot(config: PeersConfig, driver: Driver, scene: Scene, dx: float, variant: str) -> Resolution:

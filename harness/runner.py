@@ -24,7 +24,7 @@ from harness.provenance import physical_cores
 from harness.registry import Registry
 from harness.scene import Scene, load_scene
 from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
-from harness.study import StudyWriter, check_study_output
+from harness.study import StudyOutput, StudyWriter, check_study_output
 
 DEFAULT_REPETITIONS = MIN_REPETITIONS_FOR_INTERVAL
 DEFAULT_TARGET_SECONDS = 0.3
@@ -74,10 +74,11 @@ class StudySetup:
     scene: Scene
     variants: tuple[str, ...]
     cores: int
+    output: StudyOutput  # checked once, by check_options
 
 
-def check_options(options: StudyOptions) -> None:
-    """HarnessInputError for the first option no study can run with."""
+def check_options(options: StudyOptions) -> StudyOutput:
+    """HarnessInputError for the first option no study can run with; the study's output."""
     for label, value in (("--repetitions", options.repetitions), ("--min-steps", options.min_steps),
                          ("--max-steps", options.max_steps)):
         if value < 1:
@@ -90,17 +91,17 @@ def check_options(options: StudyOptions) -> None:
         raise HarnessInputError(f"--steps must be >= 1, got {options.steps}")
     check_positive(("--target-seconds", options.target_seconds))
     check_timeout(options.timeout)
-    check_study_output(options.name, options.results_dir)
+    return check_study_output(options.name, options.results_dir)
 
 
 def set_up(options: StudyOptions, default_variants: Callable[[Registry], tuple[str, ...]]) -> StudySetup:
     """The driver, the scene and the variants to run (the options' or the default ones)."""
-    check_options(options)
+    output = check_options(options)
     driver = Driver.load(options.binary)
     scene = load_scene(Path(options.scene_path), driver.flags)
     variants = options.variants or default_variants(driver.registry)
     driver.registry.check(variants)
-    return StudySetup(driver, scene, tuple(variants), physical_cores())
+    return StudySetup(driver, scene, tuple(variants), physical_cores(), output)
 
 
 def run_plan(writer: StudyWriter, plan: Sequence[Item],

@@ -46,7 +46,7 @@ import numpy as np
 
 from harness.errors import HarnessInputError
 from harness.files import is_safe_name
-from harness.flags import COUNT_KINDS, REAL_KINDS, Flag, FlagTable, scene_name
+from harness.flags import COUNT_KINDS, REAL_KINDS, Flag, FlagTable, SceneKeys, Scheme, scene_name
 
 OWN_TOP_KEYS = ("name", "description", "params", "run", "fluid")
 VELOCITY_KEYS = ("velocity", "velocity_gradient")
@@ -176,16 +176,16 @@ def load_scene(path: Path, flags: FlagTable) -> Scene:
 def parse_scene(table: dict[str, Any], flags: FlagTable, path: Path | None = None) -> Scene:
     """Validate an already-parsed TOML table (the file name only labels errors)."""
     where = _where(path)
-    top_keys = OWN_TOP_KEYS + tuple(scene_name(flag) for flag in flags.scene_flags(""))
-    _check_keys(table, top_keys, "", where)
-    scheme = _scheme(table, flags, where)
+    keys = flags.scene_keys  # the one question asked of the flag table
+    _check_keys(table, OWN_TOP_KEYS + tuple(keys.sections.get("", {})), "", where)
+    scheme = _scheme(table, keys, where)
     scene = Scene(
         name=_name(table, where),
         description=_optional_str(table, "description", where),
-        effects=_effects(table, flags, scheme, where),
-        params=_section(_subtable(table, "params", where), flags.scene_flags("params"), "params", scheme, where),
-        run=_section(_subtable(table, "run", where), flags.scene_flags("run"), "run", scheme, where),
-        fluid=_fluid(table, flags, where),
+        effects=_effects(table, keys.schemes[scheme], where),
+        params=_section(_subtable(table, "params", where), keys.sections.get("params", {}), "params", scheme, where),
+        run=_section(_subtable(table, "run", where), keys.sections.get("run", {}), "run", scheme, where),
+        fluid=_fluid(table, tuple(keys.sections.get("fluid", {})), where),
         scheme=scheme,
         path=path,
         flags=flags,
@@ -198,7 +198,7 @@ def with_params(scene: Scene, **changes: float) -> Scene:
     """A copy of `scene` with some params replaced, validated like a loaded scene."""
     where = _where(scene.path)
     assert scene.flags is not None, "a scene made by load_scene or parse_scene"
-    by_key = {scene_name(flag): flag for flag in scene.flags.scene_flags("params")}
+    by_key = scene.flags.scene_keys.sections.get("params", {})
     checked = {}
     for key, value in changes.items():
         if key not in by_key:
@@ -214,7 +214,7 @@ def with_effects(scene: Scene, effects: Sequence[str]) -> Scene:
     """A copy of `scene` simulating `effects` instead, validated like a loaded scene."""
     assert scene.flags is not None, "a scene made by load_scene or parse_scene"
     where = _where(scene.path)
-    checked = _effects({"effects": list(effects)}, scene.flags, scene.scheme, where)
+    checked = _effects({"effects": list(effects)}, scene.flags.scene_keys.schemes[scene.scheme], where)
     changed = dataclasses.replace(scene, effects=checked)
     validate_geometry(changed)
     return changed
@@ -238,7 +238,7 @@ def fill_origin(scene: Scene) -> tuple[float, float]:
     """Where the scheme's fill grid starts (variants/core/init.c): the origin for the
     lattice, the first cell centre from the regions' low corner for cells."""
     assert scene.flags is not None, "a scene made by load_scene or parse_scene"
-    if scene.flags.scheme(scene.scheme).fill != "cells":
+    if scene.flags.scene_keys.schemes[scene.scheme].fill != "cells":
         return (0.0, 0.0)
     lows = [region.lo if isinstance(region, Box) else (region.centre[0] - region.radius,
                                                         region.centre[1] - region.radius)
@@ -326,17 +326,16 @@ def _optional_str(table: dict[str, Any], key: str, where: _Where) -> str:
     return value
 
 
-def _scheme(table: dict[str, Any], flags: FlagTable, where: _Where) -> str:
-    flag = flags.by_key("scheme")
-    scheme = table.get("scheme", flag.default_value)
-    names = [known.name for known in flags.schemes]
+def _scheme(table: dict[str, Any], keys: SceneKeys, where: _Where) -> str:
+    scheme = table.get("scheme", keys.default_scheme)
+    names = list(keys.schemes)
     if scheme not in names:
         raise where.error("scheme", f"must be one of {', '.join(names)}, got {scheme!r}")
     return str(scheme)
 
 
-def _effects(table: dict[str, Any], flags: FlagTable, scheme: str, where: _Where) -> tuple[str, ...]:
-    known = flags.scheme(scheme).effects
+def _effects(table: dict[str, Any], row: Scheme, where: _Where) -> tuple[str, ...]:
+    known, scheme = row.effects, row.name
     if "effects" not in table:
         raise where.error("effects", f"missing (a list from {', '.join(known)}, or [])")
     effects = table["effects"]
@@ -352,11 +351,10 @@ def _effects(table: dict[str, Any], flags: FlagTable, scheme: str, where: _Where
     return tuple(effects)
 
 
-def _section(table: dict[str, Any], flags: tuple[Flag, ...], section: str, scheme: str,
+def _section(table: dict[str, Any], by_key: Mapping[str, Flag], section: str, scheme: str,
              where: _Where) -> Mapping[str, Any]:
     """A [params] or [run] table: each key checked by its flag's kind, the scheme's defaults filled in
     (a scheme default the given keys override, as --dt overrides wcsph's --cfl, left out)."""
-    by_key = {scene_name(flag): flag for flag in flags}
     _check_keys(table, tuple(by_key), section + ".", where)
     given = [by_key[key].name for key in table]
     values = {key: flag.default_for(scheme, given) for key, flag in by_key.items()}
@@ -388,8 +386,7 @@ def _checked_value(flag: Flag, value: Any, label: str, where: _Where) -> float |
     return float(value)
 
 
-def _fluid(table: dict[str, Any], flags: FlagTable, where: _Where) -> tuple[Region, ...]:
-    kinds = tuple(scene_name(flag) for flag in flags.scene_flags("fluid"))
+def _fluid(table: dict[str, Any], kinds: tuple[str, ...], where: _Where) -> tuple[Region, ...]:
     regions = table.get("fluid")
     if regions is None:
         raise where.error("fluid", "missing: a scene needs at least one [[fluid]] region")

@@ -36,7 +36,7 @@ from harness.flags import FlagTable
 from harness.options import names, option
 from harness.particles import particle_dtype
 from harness.scene import load_scene
-from harness.study import StudyWriter, check_study_output
+from harness.study import StudyOutput, StudyWriter, check_study_output
 
 PRECISIONS = ("float", "double")
 RHO0 = 1000.0
@@ -336,7 +336,7 @@ class StressConfig:
                 "precisions": list(self.precisions), "timeout": self.timeout}
 
 
-def check_config(config: StressConfig, driver: Driver) -> tuple[str, ...]:
+def check_config(config: StressConfig, driver: Driver) -> tuple[tuple[str, ...], StudyOutput]:
     """The variants to run; HarnessInputError for an unknown case, variant, precision or form."""
     if config.form not in ("short", "long"):
         raise HarnessInputError(f"--form must be short or long, got {config.form!r}")
@@ -350,8 +350,7 @@ def check_config(config: StressConfig, driver: Driver) -> tuple[str, ...]:
         raise HarnessInputError(f"unknown variant {', '.join(missing)} (known: {', '.join(driver.registry.names)})")
     if not config.precisions or any(p not in PRECISIONS for p in config.precisions):
         raise HarnessInputError(f"--precisions must be a list of {', '.join(PRECISIONS)}")
-    check_study_output(config.name, config.results_dir)
-    return tuple(variants)
+    return tuple(variants), check_study_output(config.name, config.results_dir)
 
 
 def _long_row(case: str, variant: str, scheme: str, steps: int, outcome: Outcome) -> dict[str, Any]:
@@ -407,11 +406,11 @@ def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path,
     """Every case x variant x scheme x build (and, long, the shipped scenes and n = 3e6) into
     results/<name>-<UTC time>/; Ctrl-C leaves the rows so far, marked interrupted."""
     driver = Driver.load(config.binaries["float"])
-    variants = check_config(config, driver)
+    variants, output = check_config(config, driver)
     cases = [case for case in CASES if case.name in config.cases]
     plan = [(case, variant, scheme.name, precision) for case in cases for scheme in driver.flags.schemes
             for precision in config.precisions for variant in variants]
-    writer = StudyWriter(config.results_dir, config.name, "stress", config.settings(), config.repo_root, COLUMNS)
+    writer = StudyWriter(output, "stress", config.settings(), config.repo_root, COLUMNS)
     rows: list[dict[str, Any]] = []
     interrupted = False
     with tempfile.TemporaryDirectory(prefix="sphbench-stress-") as folder, \

@@ -57,24 +57,34 @@ class Study:
         return self.runs[self.runs["status"] == "ok"]
 
 
+@dataclass(frozen=True)
+class StudyOutput:
+    """Where a study's folder goes, checked once, before anything runs (check_study_output): a
+    name usable in a folder name, in a results folder that can be written. StudyWriter makes
+    the folder there without checking again."""
+
+    results_dir: Path
+    name: str
+
+
 class StudyWriter:
     """Creates the folder, writes meta.json, appends runs as they finish."""
 
-    def __init__(self, results_dir: Path, name: str, kind: str, settings: dict[str, Any], repo_root: Path,
+    def __init__(self, output: StudyOutput, kind: str, settings: dict[str, Any], repo_root: Path,
                  columns: tuple[str, ...] = RUN_COLUMNS) -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown study kind {kind!r}")
         stamp = utc_now().strftime("%Y%m%dT%H%M%SZ")
-        try:
-            check_writable_dir(Path(results_dir))
-        except OSError as exc:
-            raise StudyError(f"cannot write to {results_dir}: {exc.strerror or exc}") from exc
-        self.folder = Path(results_dir) / f"{name}-{stamp}"
+        name, results_dir = output.name, output.results_dir
+        self.folder = results_dir / f"{name}-{stamp}"
         suffix = 1
         while self.folder.exists():
             suffix += 1
-            self.folder = Path(results_dir) / f"{name}-{stamp}-{suffix}"
-        self.folder.mkdir()
+            self.folder = results_dir / f"{name}-{stamp}-{suffix}"
+        try:
+            self.folder.mkdir()
+        except OSError as exc:
+            raise StudyError(f"cannot write to {results_dir}: {exc.strerror or exc}") from exc
         commit, dirty = git_state(repo_root)
         self.meta: dict[str, Any] = {
             "study": name,
@@ -120,14 +130,16 @@ class StudyWriter:
         write_text_atomically(self.folder / "meta.json", json.dumps(self.meta, indent=2) + "\n")
 
 
-def check_study_output(name: str, results_dir: Path) -> None:
-    """A study name usable in a folder name, and a results folder that can be written."""
+def check_study_output(name: str, results_dir: Path) -> StudyOutput:
+    """A study name usable in a folder name, and a results folder that can be written: the
+    study's output, for its StudyWriter."""
     if not is_safe_name(name):
         raise HarnessInputError(f"--name must be letters, digits, '_' or '-', got {name!r}")
     try:
         check_writable_dir(Path(results_dir))
     except OSError as exc:
         raise HarnessInputError(f"cannot write to {results_dir}: {exc.strerror or exc}") from exc
+    return StudyOutput(Path(results_dir), name)
 
 
 def _cell(value: Any) -> Any:

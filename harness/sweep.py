@@ -136,7 +136,7 @@ def run_n_sweep(config: SweepConfig, progress: bool = True) -> SweepOutcome:
         first_point_steps=steps_for(sizes[0].n, config.pair_budget, config.min_steps, config.max_steps),
         fixed_steps=config.steps,
     )
-    writer = StudyWriter(config.results_dir, config.name, "n_sweep", config.settings(), config.repo_root)
+    writer = StudyWriter(setup.output, "n_sweep", config.settings(), config.repo_root)
     plan = [(repetition, size, variant) for repetition in range(config.repetitions)
             for size in sizes for variant in setup.variants]
 

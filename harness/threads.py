@@ -81,7 +81,7 @@ def run_thread_sweep(config: ThreadSweepConfig, progress: bool = True) -> tuple[
     runs = [(variant, threads) for variant in setup.variants
             for threads in (config.thread_counts if registry[variant].parallel else (1,))]
     plan = [(repetition, variant, threads) for repetition in range(config.repetitions) for variant, threads in runs]
-    writer = StudyWriter(config.results_dir, config.name, "thread_sweep",
+    writer = StudyWriter(setup.output, "thread_sweep",
                          {**config.settings(), "cores": setup.cores, "steps": steps}, config.repo_root)
 
     def run_one(item: tuple[int, str, int], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:

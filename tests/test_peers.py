@@ -25,7 +25,7 @@ from harness.peers import (COLUMNS, PeersUnavailable, PlannedRun, check_pysph, d
 from harness.registry import Registry
 from harness.report import _table, write_report
 from harness.scene import load_scene
-from harness.study import StudyWriter, load_study
+from harness.study import StudyWriter, check_study_output, load_study
 
 
 @pytest.fixture(scope="module")
@@ -195,8 +195,9 @@ def test_peers_bad_input_is_one_line(tmp_path: Path, harness, one_error_line, ar
 
 def _synthetic_study(results: Path, ratio: float = 6.0, repetitions: int = 5) -> Path:
     """A peers study whose PySPH rows are `ratio` times slower than sphbench's."""
-    writer = StudyWriter(results, "peers", "peers", {"pysph_version": "1.0b2", "variant": "gather", "pysph_hdx": 1.3,
-                                                    "pysph_warmup": 20, "pysph_steps": 200, "precision": "float"},
+    writer = StudyWriter(check_study_output("peers", results), "peers",
+                         {"pysph_version": "1.0b2", "variant": "gather", "pysph_hdx": 1.3,
+                          "pysph_warmup": 20, "pysph_steps": 200, "precision": "float"},
                          REPO_ROOT, COLUMNS)
     for run in plan_runs((0.03, 0.02), (1, 2), repetitions):
         n = {0.03: 2278, 0.02: 5151}[run.dx]

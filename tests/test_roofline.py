@@ -27,7 +27,7 @@ from harness.report import write_report
 from harness.registry import MemoryModel, Pass, Registry, Traffic
 from harness.roofline import (RooflineModel, attainable, distance, machine_roofs, measured_points, pair_term_flops,
                               roof_at, roofline_report)
-from harness.study import Study, StudyWriter, load_study
+from harness.study import Study, StudyWriter, check_study_output, load_study
 
 REFERENCE_ALL = ("gravity", "pressure", "viscosity", "walls")
 WCSPH_ALL = ("gravity", "pressure", "viscosity", "density_diffusion", "boundary_particles")
@@ -226,7 +226,9 @@ def synthetic_bench_json(path: Path) -> Path:
 
 @pytest.fixture
 def bench_study(tmp_path: Path) -> Study:
-    writer = StudyWriter(tmp_path / "results", "bench", "bench", {"flags": []}, REPO_ROOT, columns=BENCH_COLUMNS)
+    (tmp_path / "results").mkdir(exist_ok=True)
+    writer = StudyWriter(check_study_output("bench", tmp_path / "results"), "bench", {"flags": []}, REPO_ROOT,
+                         columns=BENCH_COLUMNS)
     ingest(synthetic_bench_json(tmp_path / "bench.json"), writer)
     return load_study(writer.folder)
 
