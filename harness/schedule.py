@@ -92,3 +92,8 @@ class StepSchedule:
             return StepPlan(self.fixed_steps, predicted * self.fixed_steps)
         steps = clamp_steps(self.target_seconds / predicted, self.min_steps, self.max_steps)
         return StepPlan(steps, predicted * steps)
+
+
+def steps_for(n: int, pair_budget: float, min_steps: int, max_steps: int) -> int:
+    """Steps giving about `pair_budget` pair candidates (n^2 per step), clamped."""
+    return clamp_steps(pair_budget / n**2, min_steps, max_steps)

@@ -74,7 +74,8 @@ class StudyWriter:
                  columns: tuple[str, ...] = RUN_COLUMNS) -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown study kind {kind!r}")
-        stamp = utc_now().strftime("%Y%m%dT%H%M%SZ")
+        now = utc_now()
+        stamp = now.strftime("%Y%m%dT%H%M%SZ")
         name, results_dir = output.name, output.results_dir
         self.folder = results_dir / f"{name}-{stamp}"
         suffix = 1
@@ -89,7 +90,7 @@ class StudyWriter:
         self.meta: dict[str, Any] = {
             "study": name,
             "kind": kind,
-            "created": utc_now().isoformat(timespec="seconds"),
+            "created": now.isoformat(timespec="seconds"),
             "command_line": [portable(argument, repo_root) for argument in sys.argv],
             "git_commit": commit,
             "git_dirty": dirty,

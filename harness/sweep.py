@@ -33,7 +33,7 @@ from harness.options import floats, option
 from harness.runner import (DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, DEFAULT_REPETITIONS, StudyOptions, StudySetup,
                             run_plan, set_up)
 from harness.scene import Box, Circle, Scene, scene_at_h
-from harness.schedule import StepSchedule, clamp_steps
+from harness.schedule import StepSchedule, clamp_steps, steps_for
 from harness.stats import warn_few_repetitions
 from harness.study import StudyWriter
 
@@ -100,11 +100,6 @@ class SweepOutcome:
     fits: dict[str, SlopeFit]
     fit_errors: dict[str, str] = field(default_factory=dict)
     interrupted: bool = False
-
-
-def steps_for(n: int, pair_budget: float, min_steps: int, max_steps: int) -> int:
-    """Steps giving about `pair_budget` pair candidates (n^2 per step), clamped."""
-    return clamp_steps(pair_budget / n**2, min_steps, max_steps)
 
 
 def region_area(scene: Scene) -> float:

@@ -163,3 +163,22 @@ def test_the_readme_is_short_and_its_numbers_generated() -> None:
     lines = (REPO_ROOT / "README.md").read_text(encoding="utf-8").splitlines()
     assert len(lines) <= 150, len(lines)
     assert any("make sweep" in line for line in lines[:25]) and any("make test" in line for line in lines[:25])
+
+
+def test_a_sweep_s_config_walks_a_short_way(binaries, tmp_path: Path) -> None:
+    """tools/config_walk.py follows an n sweep's config through the harness: at most 30 functions
+    hold its data (stays), none is called from a layer below its caller's (climbs), and the
+    stays ask other modules at most 15 questions (returns) (issue 19's measure)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("config_walk", REPO_ROOT / "tools" / "config_walk.py")
+    assert spec is not None and spec.loader is not None
+    walk_module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(walk_module)
+    from harness.sweep import SweepConfig
+
+    config = SweepConfig(binary=binaries["float"], results_dir=tmp_path, hs=(0.05, 0.035), variants=("binned",),
+                         repetitions=1, steps=3, warmup=0)
+    result = walk_module.walk(config)
+    assert "harness.sweep.run_n_sweep" in result["stays"] and "harness.scene.load_scene" not in result["stays"]
+    assert len(result["stays"]) <= 30 and not result["climbs"] and len(result["returns"]) <= 15, result

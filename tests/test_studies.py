@@ -16,7 +16,7 @@ from harness.cases import CASE_NAMES
 from harness.build import REPO_ROOT
 from harness.schedule import StepSchedule
 from harness.study import RUN_COLUMNS, load_study
-from harness.sweep import steps_for
+from harness.schedule import steps_for
 
 
 def pair_of(registry) -> dict[str, str]:
