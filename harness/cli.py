@@ -16,28 +16,28 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from harness.accuracy_study import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
-from harness.analysis import ThreadReport, bench_report, effect_report, thread_report
-from harness.animate import COLOURS, animate
-from harness.bench import BenchError, run_bench
+from harness.studies.accuracy import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
+from harness.analysis.summaries import ThreadReport, bench_report, effect_report, thread_report
+from harness.studies.animate import COLOURS, animate
+from harness.studies.bench import BenchError, run_bench
 from harness.build import REPO_ROOT, BuildError, ensure_built
-from harness.cases import CASES as ACCURACY_CASE_LIST
-from harness.check import check_scene
+from harness.analysis.cases import CASES as ACCURACY_CASE_LIST
+from harness.studies.check import check_scene
 from harness.driver import Driver, RunError
-from harness.effects import EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
+from harness.studies.effects import EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
 from harness.errors import HarnessInputError, check_timeout
-from harness.fit import DEFAULT_MIN_N, fit_variants
+from harness.analysis.fit import DEFAULT_MIN_N, fit_variants
 from harness.options import add_options, config_from, names
-from harness.peer_report import peer_summary
-from harness.peers import PEERS_PRESETS, PeersConfig, run_peers_study
-from harness.report import check_readme, write_readme_summary, write_report
-from harness.roofline import RooflineModel, RooflineModelError
-from harness.run import run_scene, summarise
-from harness.runner import DEFAULT_TIMEOUT
-from harness.stress import StressConfig, outcome_table, run_stress_study
+from harness.analysis.peer_report import peer_summary
+from harness.studies.peers import PEERS_PRESETS, PeersConfig, run_peers_study
+from harness.report.document import check_readme, write_readme_summary, write_report
+from harness.analysis.roofline import RooflineModel, RooflineModelError
+from harness.studies.run import run_scene, summarise
+from harness.studies.runner import DEFAULT_TIMEOUT
+from harness.studies.stress import StressConfig, outcome_table, run_stress_study
 from harness.study import find_studies, latest_study, load_study, require_kind
-from harness.sweep import PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
-from harness.threads import THREAD_PRESETS, ThreadSweepConfig, run_thread_sweep
+from harness.studies.sweep import PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
+from harness.studies.threads import THREAD_PRESETS, ThreadSweepConfig, run_thread_sweep
 
 BAD_INPUT_EXIT = 2
 FAILED_EXIT = 1

@@ -1,4 +1,4 @@
-"""The accuracy metrics of harness/accuracy.py on synthetic states with known
+"""The accuracy metrics of harness/analysis/accuracy.py on synthetic states with known
 answers: a known front, a hydrostatic column, Monaghan's ellipse, a known
 integral and a known Pareto set (the accuracy study's own metrics and
 statistics: tests/test_cases.py)."""
@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.accuracy import (ErrorSummary, elastic_energy, ellipse_semi_axes, front_error, hydrostatic_error,
+from harness.analysis.accuracy import (ErrorSummary, elastic_energy, ellipse_semi_axes, front_error, hydrostatic_error,
                               pareto_front, surge_front, tait_pressure)
 from harness.particles import particle_dtype
 

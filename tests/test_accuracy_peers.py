@@ -1,4 +1,4 @@
-"""PySPH on the accuracy study's problems (harness/cases.py PeerSeries): its runs are
+"""PySPH on the accuracy study's problems (harness/analysis/cases.py PeerSeries): its runs are
 planned at its sphbench series' resolutions, a failed run is a row, the study runs
 without PySPH when it is not installed (and fails in one line when told to need it),
 and the report's comparison of the codes picks the cheaper one per error level.
@@ -16,12 +16,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.accuracy_study import (ACCURACY_PRESETS, PYSPH_TOOL, AccuracyConfig, PeerRun, plan_configurations,
+from harness.studies.accuracy import (ACCURACY_PRESETS, PYSPH_TOOL, AccuracyConfig, PeerRun, plan_configurations,
                                     plan_peer_runs, pysph_version, run_peer)
-from harness.analysis import code_comparison
+from harness.analysis.summaries import code_comparison
 from harness.build import REPO_ROOT
-from harness.cases import CASE_NAMES, CASES, case_named
-from harness.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
+from harness.analysis.cases import CASE_NAMES, CASES, case_named
+from harness.studies.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
 
 
 @pytest.mark.parametrize("preset", sorted(ACCURACY_PRESETS))

@@ -1,4 +1,4 @@
-"""The accuracy study's metrics (harness/accuracy.py, harness/cases.py) on
+"""The accuracy study's metrics (harness/analysis/accuracy.py, harness/analysis/cases.py) on
 synthetic states with known answers: a filled column measuring its own
 geometry, a connected front, a residual column with a film stuck above it, a
 hydrostatic layer with bad corners, a uniform ellipse, an exact linear map, a
@@ -15,11 +15,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.accuracy import (Column, cloud_axes, floor_front, hydrostatic_error, linear_map_distance, pareto_front,
+from harness.analysis.accuracy import (Column, cloud_axes, floor_front, hydrostatic_error, linear_map_distance, pareto_front,
                               residual_height, surge_front, tank_regions)
-from harness.analysis import accuracy_report
-from harness.cases import CASES, metric_columns
-from harness.fit import FitError, order_fit, richardson_order
+from harness.analysis.summaries import accuracy_report
+from harness.analysis.cases import CASES, metric_columns
+from harness.analysis.fit import FitError, order_fit, richardson_order
 from harness.particles import particle_dtype
 from harness.study import Study
 
@@ -232,7 +232,7 @@ def test_every_case_is_one_entry_with_its_metric() -> None:
     """Each case's errors, floors, quantities and side columns are columns its metrics write;
     every series has resolutions for every preset, at least 4 where it runs along h (an order's
     interval needs 4)."""
-    from harness.accuracy_study import ACCURACY_PRESETS
+    from harness.studies.accuracy import ACCURACY_PRESETS
 
     assert len({case.name for case in CASES}) == len(CASES)
     for case in CASES:

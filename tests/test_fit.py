@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.fit import FitError, loglog_slope
+from harness.analysis.fit import FitError, loglog_slope
 
 
 def synthetic(power: float, noise: float, seed: int, ns=np.geomspace(1000, 30000, 8), repetitions: int = 3) -> pd.DataFrame:
@@ -89,7 +89,7 @@ def amdahl_series(fraction: float, noise: float, seed: int, threads=(1, 2, 3, 4,
 
 
 def test_amdahl_serial_fraction_is_recovered() -> None:
-    from harness.fit import amdahl_fit
+    from harness.analysis.fit import amdahl_fit
 
     exact = amdahl_fit(amdahl_series(0.1, noise=0.0, seed=0))
     assert exact.serial_fraction == pytest.approx(0.1, abs=1e-9)
@@ -102,7 +102,7 @@ def test_amdahl_serial_fraction_is_recovered() -> None:
 
 
 def test_karp_flatt_of_an_amdahl_series_is_its_serial_fraction() -> None:
-    from harness.fit import karp_flatt
+    from harness.analysis.fit import karp_flatt
 
     threads = np.array([1.0, 2.0, 4.0, 8.0])
     speedup = 1 / (0.1 + 0.9 / threads)
@@ -112,7 +112,7 @@ def test_karp_flatt_of_an_amdahl_series_is_its_serial_fraction() -> None:
 
 
 def test_amdahl_needs_two_thread_counts() -> None:
-    from harness.fit import amdahl_fit
+    from harness.analysis.fit import amdahl_fit
 
     with pytest.raises(FitError, match="Amdahl"):
         amdahl_fit(pd.DataFrame({"threads": [1, 1, 1], "seconds_per_step": [1.0, 1.1, 0.9]}))

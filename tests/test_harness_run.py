@@ -20,7 +20,7 @@ from harness.particles import (
     potential_energy,
     save_particles,
 )
-from harness.points import flatten_result
+from harness.studies.points import flatten_result
 
 REPO = Path(__file__).resolve().parents[1]
 BLOB = REPO / "scenes" / "blob.toml"

@@ -13,50 +13,67 @@ import pytest
 
 from harness.build import REPO_ROOT
 
-# Every harness module belongs to one family; a new module must be placed.
-FOUNDATION = {"errors", "files", "provenance", "tolerances", "flags", "registry", "particles", "schedule", "options",
-              "scene", "study"}
-ANALYSIS = {"stats", "fit", "compare", "accuracy", "cases", "analysis", "plot", "report", "roofline", "peer_report"}
-MEASUREMENT = {"build", "driver", "points", "runner", "run", "sweep", "threads", "effects", "accuracy_study", "animate", "bench", "check", "stress", "peers"}
+# The harness's families are its packages: the foundation is harness/'s own modules (driver,
+# flags, registry, scene, particles, files, study, ...), then harness/analysis/ (fit, stats,
+# compare, the accuracy metrics, the roofline model, the summaries), harness/report/ (the report
+# and its plots) and harness/studies/ (one module per study kind, and what they share); the entry
+# points (cli, __main__) sit on top. A new module's folder is its family.
+PACKAGES = ("analysis", "report", "studies")
 ENTRY = {"cli", "__main__", "__init__"}
 # What each family may import (besides itself).
 ALLOWED = {
-    "foundation": FOUNDATION,
-    "analysis": FOUNDATION | ANALYSIS,
-    "measurement": FOUNDATION | ANALYSIS | MEASUREMENT,
-    "entry": FOUNDATION | ANALYSIS | MEASUREMENT | ENTRY,
+    "foundation": {"foundation"},
+    "analysis": {"foundation", "analysis"},
+    "report": {"foundation", "analysis", "report"},
+    "studies": {"foundation", "analysis", "studies"},
+    "entry": {"foundation", "analysis", "report", "studies", "entry"},
 }
-FAMILIES = {"foundation": FOUNDATION, "analysis": ANALYSIS, "measurement": MEASUREMENT, "entry": ENTRY}
 
 
 def harness_imports() -> dict[str, set[str]]:
-    """module -> the harness modules it imports (from the source, not by importing it)."""
+    """module -> the harness modules it imports, as dotted names below harness ("studies.sweep",
+    "flags"), from the source, not by importing it."""
     graph = {}
-    for path in sorted((REPO_ROOT / "harness").glob("*.py")):
+    for path in sorted((REPO_ROOT / "harness").rglob("*.py")):
+        module = ".".join(path.relative_to(REPO_ROOT / "harness").with_suffix("").parts)
         imported = set()
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "harness":
-                imported |= {node.module.split(".")[1]} if "." in node.module else {a.name for a in node.names}
+                below = node.module.partition(".")[2]
+                imported |= {below} if below else {a.name for a in node.names}
             elif isinstance(node, ast.Import):
-                imported |= {a.name.split(".")[1] for a in node.names if a.name.startswith("harness.")}
-        graph[path.stem] = imported - {path.stem}
+                imported |= {a.name.partition(".")[2] for a in node.names if a.name.startswith("harness.")}
+        graph[module] = imported - {module}
     return graph
 
 
 def family_of(module: str) -> str:
-    for family, members in FAMILIES.items():
-        if module in members:
-            return family
-    raise AssertionError(f"harness/{module}.py is in no family: place it in tests/test_layout.py")
+    """The family a module's folder gives it: its package, or the foundation (harness/'s own
+    modules), or the entry points."""
+    head = module.partition(".")[0]
+    if head in PACKAGES:
+        return head
+    return "entry" if module in ENTRY else "foundation"
 
 
 def test_imports_point_one_way() -> None:
     graph = harness_imports()
+    assert {"driver", "flags", "scene", "studies.sweep", "analysis.fit", "report.document"} <= set(graph)
     for module, imported in graph.items():
         family = family_of(module)
-        upward = sorted(imported - ALLOWED[family])
+        upward = sorted(name for name in imported if family_of(name) not in ALLOWED[family])
         assert not upward, f"{family} module {module} imports {upward}"
-    assert not any(graph[module] & MEASUREMENT for module in ANALYSIS), "analysis imports measurement"
+    assert not any(family_of(name) == "studies" for module, imported in graph.items()
+                   if family_of(module) in ("analysis", "report") for name in imported), "analysis imports studies"
+
+
+def test_every_module_lives_in_a_family_folder() -> None:
+    """harness/ holds the foundation and the entry points only; everything else is in a package."""
+    top = {path.stem for path in (REPO_ROOT / "harness").glob("*.py")}
+    assert top == {"__init__", "__main__", "cli", "build", "driver", "errors", "files", "flags", "options",
+                   "particles", "provenance", "registry", "scene", "schedule", "study", "tolerances"}, sorted(top)
+    for package in PACKAGES:
+        assert (REPO_ROOT / "harness" / package / "__init__.py").is_file(), package
 
 
 def test_import_graph_has_no_cycle() -> None:
@@ -175,10 +192,10 @@ def test_a_sweep_s_config_walks_a_short_way(binaries, tmp_path: Path) -> None:
     assert spec is not None and spec.loader is not None
     walk_module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(walk_module)
-    from harness.sweep import SweepConfig
+    from harness.studies.sweep import SweepConfig
 
     config = SweepConfig(binary=binaries["float"], results_dir=tmp_path, hs=(0.05, 0.035), variants=("binned",),
                          repetitions=1, steps=3, warmup=0)
     result = walk_module.walk(config)
-    assert "harness.sweep.run_n_sweep" in result["stays"] and "harness.scene.load_scene" not in result["stays"]
+    assert "harness.studies.sweep.run_n_sweep" in result["stays"] and "harness.scene.load_scene" not in result["stays"]
     assert len(result["stays"]) <= 30 and not result["climbs"] and len(result["returns"]) <= 15, result

@@ -52,13 +52,13 @@ def test_a_field_is_its_option_its_default_and_its_help() -> None:
 
 def test_every_study_command_offers_its_config_s_options() -> None:
     """The real parser: each study's subcommand has one option per option field of its config."""
-    from harness.accuracy_study import AccuracyConfig
+    from harness.studies.accuracy import AccuracyConfig
     from harness.cli import build_parser
-    from harness.effects import EffectSweepConfig
-    from harness.peers import PeersConfig
-    from harness.stress import StressConfig
-    from harness.sweep import SweepConfig
-    from harness.threads import ThreadSweepConfig
+    from harness.studies.effects import EffectSweepConfig
+    from harness.studies.peers import PeersConfig
+    from harness.studies.stress import StressConfig
+    from harness.studies.sweep import SweepConfig
+    from harness.studies.threads import ThreadSweepConfig
 
     parser = build_parser()
     commands = next(action for action in parser._actions if isinstance(action, argparse._SubParsersAction))

@@ -1,4 +1,4 @@
-"""The peers study (harness/peers.py, harness/peer_report.py, `make peers`)
+"""The peers study (harness/studies/peers.py, harness/analysis/peer_report.py, `make peers`)
 without PySPH: reading PySPH's log (a recorded sample from a real run of
 tools/pysph_dam_break.py, tests/data/pysph_dam_break_2d.log, with the result
 file beside it), the rows of both codes, the interleaved plan, the matched
@@ -18,12 +18,12 @@ import pytest
 from harness.build import REPO_ROOT
 from harness.driver import Driver, RunError
 from harness.errors import HarnessInputError
-from harness.peer_report import TARGET_RATIO, peer_particles, peer_section, peer_summary, target_verdict
-from harness.peers import (COLUMNS, PeersUnavailable, PlannedRun, check_pysph, default_variant, matched_scene,
+from harness.analysis.peer_report import TARGET_RATIO, peer_particles, peer_section, peer_summary, target_verdict
+from harness.studies.peers import (COLUMNS, PeersUnavailable, PlannedRun, check_pysph, default_variant, matched_scene,
                            parse_pysph_log, plan_runs, pysph_command, pysph_fluid_shape, pysph_row, sphbench_extras,
                            timed_span)
 from harness.registry import Registry
-from harness.report import _table, write_report
+from harness.report.document import _table, write_report
 from harness.scene import load_scene
 from harness.study import StudyWriter, check_study_output, load_study
 

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.compare import force_errors
+from harness.analysis.compare import force_errors
 from harness.particles import kinetic_energy, load_particles, momentum, potential_energy
 
 # One force evaluation, float build vs the double naive oracle, from the same

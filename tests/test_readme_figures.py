@@ -10,9 +10,9 @@ import re
 
 import pytest
 
-from harness.analysis import accuracy_report
+from harness.analysis.summaries import accuracy_report
 from harness.build import REPO_ROOT
-from harness.report import accuracy_section, accuracy_summary, readme_summary, readme_with_summary
+from harness.report.document import accuracy_section, accuracy_summary, readme_summary, readme_with_summary
 from harness.study import load_study
 
 README = REPO_ROOT / "README.md"

@@ -18,14 +18,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.analysis import bench_report
-from harness.bench import BENCH_COLUMNS, ingest
+from harness.analysis.summaries import bench_report
+from harness.studies.bench import BENCH_COLUMNS, ingest
 from harness.build import REPO_ROOT
-from harness.plot import plot_roofline
+from harness.report.plot import plot_roofline
 from harness.provenance import cpu_model
-from harness.report import write_report
+from harness.report.document import write_report
 from harness.registry import MemoryModel, Pass, Registry, Traffic
-from harness.roofline import (RooflineModel, attainable, distance, machine_roofs, measured_points, pair_term_flops,
+from harness.analysis.roofline import (RooflineModel, attainable, distance, machine_roofs, measured_points, pair_term_flops,
                               roof_at, roofline_report)
 from harness.study import Study, StudyWriter, check_study_output, load_study
 

@@ -1,11 +1,11 @@
-"""The median interval (harness/stats.py) on simulated samples with a known median."""
+"""The median interval (harness/analysis/stats.py) on simulated samples with a known median."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from harness.stats import median_interval
+from harness.analysis.stats import median_interval
 
 
 @pytest.mark.parametrize("m", [6, 9, 15, 40])

@@ -1,4 +1,4 @@
-"""The stress suite's short form (harness/stress.py, issue 11): every hard case
+"""The stress suite's short form (harness/studies/stress.py, issue 11): every hard case
 on every registered variant, both schemes and both builds, with the outcome
 the case states (ok, a clean stop with its status, or a clean error), and,
 where its physics is well defined, the final positions within
@@ -12,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness.stress import AGREEMENT_IN_H, CASE_NAMES, CASES, PRECISIONS, outcome_table, run_case
+from harness.studies.stress import AGREEMENT_IN_H, CASE_NAMES, CASES, PRECISIONS, outcome_table, run_case
 
 BY_NAME = {case.name: case for case in CASES}
 
@@ -82,7 +82,7 @@ def test_the_large_n_rows_run_only_the_linear_variants(monkeypatch, registry, fl
     """n = 3e6 is for the variants whose work grows as n: the registry's trait, not a name."""
     from tqdm import tqdm
 
-    import harness.stress as stress
+    import harness.studies.stress as stress
 
     commands: list[list[str]] = []
 

@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.accuracy_study import ACCURACY_PRESETS, plan_configurations
-from harness.cases import CASE_NAMES
+from harness.studies.accuracy import ACCURACY_PRESETS, plan_configurations
+from harness.analysis.cases import CASE_NAMES
 from harness.build import REPO_ROOT
 from harness.schedule import StepSchedule
 from harness.study import RUN_COLUMNS, load_study
@@ -365,7 +365,7 @@ def test_effect_sweep_times_every_subset_and_reports_it(tmp_path: Path, binaries
     """sweep-effects: both schemes, every effect subset, the same steps per (scheme, variant);
     the subsets without a pair effect run no pair loop; the report gets its section."""
     from harness.driver import Driver
-    from harness.effects import effect_sets
+    from harness.studies.effects import effect_sets
 
     results, reports = tmp_path / "results", tmp_path / "reports"
     results.mkdir()
@@ -456,7 +456,7 @@ def test_accuracy_study_end_to_end(tmp_path: Path, harness, fake_pysph) -> None:
 
 def test_an_unstable_configuration_is_a_row(tmp_path: Path, binaries, flag_table) -> None:
     """A configuration that blows up is a row with its status, not a crash of the study."""
-    from harness.accuracy_study import AccuracyConfig, Configuration, run_configuration
+    from harness.studies.accuracy import AccuracyConfig, Configuration, run_configuration
     from harness.driver import Driver
     from harness.scene import load_scene, with_params
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from harness.build import REPO_ROOT
-from harness.compare import ForceErrors, force_errors, max_position_error
+from harness.analysis.compare import ForceErrors, force_errors, max_position_error
 from harness.particles import load_particles, particle_dtype
 from harness.scene import load_scene
 from harness.tolerances import POSITION_TOLERANCE_50_STEPS

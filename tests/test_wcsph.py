@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.accuracy import cloud_axes, ellipse_semi_axes, hydrostatic_error
-from harness.compare import force_errors, max_position_error
+from harness.analysis.accuracy import cloud_axes, ellipse_semi_axes, hydrostatic_error
+from harness.analysis.compare import force_errors, max_position_error
 from harness.particles import load_particles, momentum, particle_dtype
 from harness.scene import load_scene, with_params
 

@@ -28,20 +28,21 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from harness.build import REPO_ROOT, ensure_built  # noqa: E402
-from harness.sweep import SweepConfig, run_n_sweep  # noqa: E402
+from harness.studies.sweep import SweepConfig, run_n_sweep  # noqa: E402
 
-FAMILIES = ("foundation", "analysis", "measurement", "entry")
-
-
-def _family(module: str) -> int:
+def _layout():  # tests/test_layout.py: the families and what each may call
     sys.path.insert(0, str(REPO_ROOT / "tests"))
-    import test_layout  # the families the layout test keeps
+    import test_layout
 
-    name = module.rsplit(".", 1)[-1]
-    for index, family in enumerate(FAMILIES):
-        if name in test_layout.FAMILIES[family]:
-            return index
-    return len(FAMILIES)
+    return test_layout
+
+
+def _climbs(caller_module: str, callee_module: str) -> bool:
+    """A call from one family into one it may not import (tests/test_layout.py's ALLOWED)."""
+    layout = _layout()
+    caller = layout.family_of(caller_module.partition(".")[2])
+    callee = layout.family_of(callee_module.partition(".")[2])
+    return callee not in layout.ALLOWED[caller]
 
 
 def _harness_module(frame: FrameType) -> str | None:
@@ -61,12 +62,18 @@ def _tracked(config: SweepConfig) -> dict[int, str]:
 def walk(config: SweepConfig) -> dict[str, Any]:
     tracked = _tracked(config)
     stays: dict[str, set[str]] = {}
+    rooms: set[str] = set()
     climbs: set[tuple[str, str]] = set()
     pending: dict[int, tuple[str, int, str]] = {}
     returns: set[tuple[str, int, str]] = set()
 
     def name_of(frame: FrameType) -> str:
         return f"{frame.f_globals.get('__name__')}.{frame.f_code.co_qualname}"
+
+    def module_of(name: str) -> str:
+        return modules[name]
+
+    modules: dict[str, str] = {}
 
     def profile(frame: FrameType, event: str, arg: Any) -> None:
         module = _harness_module(frame)
@@ -82,15 +89,18 @@ def walk(config: SweepConfig) -> dict[str, Any]:
                 caller = caller.f_back
             if carried:
                 stays.setdefault(name_of(frame), set()).update(carried)
+                rooms.add(module)
                 caller_module = _harness_module(caller) if caller else None
-                if caller_module and _family(caller_module) < _family(module):
+                if caller_module and _climbs(caller_module, module):
                     climbs.add((name_of(caller), name_of(frame)))
             elif caller is not None and _harness_module(caller) and name_of(caller) in stays:
                 pending[id(frame)] = (name_of(caller), caller.f_lineno, name_of(frame))
+                modules[name_of(frame)] = module
+                modules[name_of(caller)] = str(_harness_module(caller))
         elif event == "return":
             site = pending.pop(id(frame), None)
             if site is not None and arg is not None and site[2] not in stays and \
-                    site[0].rsplit(".", 1)[0].split(".")[:2] != site[2].split(".")[:2]:
+                    module_of(site[0]) != module_of(site[2]):
                 returns.add(site)
 
     sys.setprofile(profile)
@@ -99,8 +109,7 @@ def walk(config: SweepConfig) -> dict[str, Any]:
     finally:
         sys.setprofile(None)
     returns = {site for site in returns if site[2] not in stays}
-    return {"stays": stays, "rooms": sorted({".".join(name.split(".")[:2]) for name in stays}),
-            "climbs": sorted(climbs), "returns": sorted(returns)}
+    return {"stays": stays, "rooms": sorted(rooms), "climbs": sorted(climbs), "returns": sorted(returns)}
 
 
 def main() -> int:

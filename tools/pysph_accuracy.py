@@ -1,7 +1,7 @@
 """PySPH 1.0b2's own applications on sphbench's accuracy problems, their frames
-converted to sphbench's particle records so that harness/cases.py's metrics measure
+converted to sphbench's particle records so that harness/analysis/cases.py's metrics measure
 both codes with the same code. The accuracy study runs it for each case's PySPH
-series (harness/accuracy_study.py, run_peer); by hand:
+series (harness/studies/accuracy.py, run_peer); by hand:
 
 - `--case dam_break`: dam_break_2d on the square column (1 x 1 m in a 2 x 2 m tank,
   Froude-similar to sphbench's 0.5 in the unit box) to T = t sqrt(g / a) = 3;
@@ -29,7 +29,7 @@ metrics read). It prints one JSON line: the seconds PySPH's solve took (set-up
 and compilation not counted), one thread unless OMP_NUM_THREADS says otherwise,
 its steps, the fluid n, the status (`ok`; `unstable` when the last frame holds a
 non-finite position, or when its adaptive dt collapsed, DtGuard, with the reason and
-no metrics) and the case's metrics of harness/cases.py on the converted frames.
+no metrics) and the case's metrics of harness/analysis/cases.py on the converted frames.
 """
 
 from __future__ import annotations
@@ -134,7 +134,7 @@ def pysph_frames(output_files: list[str], shift: float = 0.0, scale: float = 1.0
 
 
 def run_dam_break(cells: int, out: Path) -> dict:
-    from harness.cases import dam_break_metrics
+    from harness.analysis.cases import dam_break_metrics
 
     dx = SIDE / cells
     end = float(END_T * np.sqrt(SIDE / G))
@@ -158,7 +158,7 @@ def run_dam_break(cells: int, out: Path) -> dict:
 def run_drop(cells: int, out: Path) -> dict:
     from pysph.examples.elliptical_drop import EllipticalDrop
 
-    from harness.cases import drop_metrics
+    from harness.analysis.cases import drop_metrics
 
     app = EllipticalDrop(fname="elliptical_drop")
     app.setup(["--nx", str(cells // 2), "--openmp", "--pfreq", "100000000", "-q", "-d", str(out)])

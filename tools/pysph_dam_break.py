@@ -1,6 +1,6 @@
 """PySPH's dam_break_2d example (pysph.examples.dam_break_2d, PySPH 1.0b2) as
 `make peers` runs it: its own DamBreak2D application, options and log, with
-one change and one addition, each below. harness/peers.py runs this file
+one change and one addition, each below. harness/studies/peers.py runs this file
 with the interpreter that has PySPH (`python -m harness peers --python`),
 one process per run:
 
@@ -9,7 +9,7 @@ one process per run:
 e.g. `-- --dx 0.02 --openmp --max-steps 220 --disable-output -q -v debug -d DIR`
 (threads from OMP_NUM_THREADS).
 The timing and the step count come from PySPH's own log (DIR/dam_break_2d.log,
-`-v debug` logs every iteration with a time stamp), which harness/peers.py
+`-v debug` logs every iteration with a time stamp), which harness/studies/peers.py
 parses; FILE gets what the log does not say (JSON): the particle counts, the
 neighbours PySPH's nearest-neighbour search finds at the start, and whether
 the final state is finite and in the tank.

@@ -6,7 +6,7 @@ hydrostatics in the interior and the corners, the elliptical drop's
 semi-axes and area from the cloud's second moments and its distance from
 the exact linear map against Monaghan's (1994) ODE, the Tait fluid's stored
 elastic energy, and the Pareto front of cost against errors (the building
-blocks of the accuracy study, harness/cases.py). Tests check each metric on
+blocks of the accuracy study, harness/analysis/cases.py). Tests check each metric on
 synthetic states with known answers (tests/test_accuracy.py);
 docs/accuracy.md says what they measure."""
 

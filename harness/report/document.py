@@ -1,9 +1,9 @@
 """`sphbench report`: regenerate reports/ from results alone.
 
 Takes the studies (the newest of each kind under results/, or the folders
-given), has harness/analysis.py recompute every statistic from their
+given), has harness/analysis/summaries.py recompute every statistic from their
 runs.csv, and renders n_sweep.png, threads.png, phases.png, bench.png,
-effects.png, roofline.png (harness/roofline.py) and REPORT.md. Nothing is rerun.
+effects.png, roofline.png (harness/analysis/roofline.py) and REPORT.md. Nothing is rerun.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from harness.analysis import (
+from harness.analysis.summaries import (
     PHASES,
     REPEAT_TOLERANCE,
     AccuracyReport,
@@ -29,15 +29,15 @@ from harness.analysis import (
     n_sweep_report,
     thread_report,
 )
-from harness.cases import CASES, SPHBENCH, TANK_END, TANK_WINDOW, AccuracyCase
+from harness.analysis.cases import CASES, SPHBENCH, TANK_END, TANK_WINDOW, AccuracyCase
 from harness.errors import HarnessInputError
-from harness.fit import MIN_RESOLUTIONS_FOR_INTERVAL
+from harness.analysis.fit import MIN_RESOLUTIONS_FOR_INTERVAL
 from harness.files import check_writable_dir, write_text_atomically
-from harness.plot import (plot_accuracy, plot_bench, plot_convergence, plot_dam_break_strip, plot_drop,
+from harness.report.plot import (plot_accuracy, plot_bench, plot_convergence, plot_dam_break_strip, plot_drop,
                           plot_effects, plot_n_sweep, plot_phases, plot_roofline, plot_tank_energy, plot_threads)
-from harness.peer_report import peer_section
-from harness.roofline import RooflineModel, RooflineReport, roofline_report
-from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
+from harness.analysis.peer_report import peer_section
+from harness.analysis.roofline import RooflineModel, RooflineReport, roofline_report
+from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study
 
 

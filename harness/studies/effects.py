@@ -24,13 +24,13 @@ from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
 from harness.flags import Scheme
 from harness.options import names, option, paths
-from harness.points import Point, run_point
+from harness.studies.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.registry import Registry
-from harness.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, run_plan
+from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, run_plan
 from harness.scene import WALL_EFFECTS, Scene, load_scene, scene_at_h, with_effects, with_params
 from harness.schedule import clamp_steps
-from harness.stats import warn_few_repetitions
+from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, StudyOutput, StudyWriter
 
 PILOT_STEPS = 5

@@ -28,7 +28,7 @@ import pandas as pd
 
 from harness.flags import FlagTable, Scheme
 from harness.registry import BuildFacts, MemoryModel, Pass, Registry, Traffic, VariantInfo
-from harness.stats import median_interval
+from harness.analysis.stats import median_interval
 from harness.study import Study
 
 # The bench study's kernels that measure the machine, not a variant.

@@ -3,14 +3,14 @@
 Every configuration runs a case to its physical time in fresh processes, with
 repetitions, and becomes rows of `results/accuracy-<UTC time>/runs.csv`: the
 knobs, the errors the harness computes from its frames (the case's metrics,
-harness/cases.py), the time to solution (the driver's timed step loop, and the
+harness/analysis/cases.py), the time to solution (the driver's timed step loop, and the
 whole process) and the JSON line's fields. A configuration that blows up is a
 row with its status, never a crash of the study. The cases, their
-resolutions, knobs and metrics are data in harness/cases.py; this module only
+resolutions, knobs and metrics are data in harness/analysis/cases.py; this module only
 plans and runs them. Repetitions measure time: the errors are deterministic,
 and the report checks that every repetition gave the same.
 
-A case's peers (PySPH 1.0b2's own applications, harness/cases.py PeerSeries) run
+A case's peers (PySPH 1.0b2's own applications, harness/analysis/cases.py PeerSeries) run
 after every repetition of sphbench, once per resolution, when the interpreter
 imports PySPH (`make peers`): tools/pysph_accuracy.py runs the application, one
 thread, and measures its frames with the case's metrics, the same code; its row
@@ -36,19 +36,19 @@ import pandas as pd
 from tqdm import tqdm
 
 from harness.build import REPO_ROOT
-from harness.cases import (BASE, CASE_NAMES, CASES, SPHBENCH, SYMMETRIC, AccuracyCase, PeerSeries, case_named,
+from harness.analysis.cases import (BASE, CASE_NAMES, CASES, SPHBENCH, SYMMETRIC, AccuracyCase, PeerSeries, case_named,
                            metric_columns)
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
 from harness.files import write_atomically, write_text_atomically
 from harness.options import names, option
 from harness.particles import load_particles
-from harness.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
-from harness.points import flatten_result
+from harness.studies.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
+from harness.studies.points import flatten_result
 from harness.provenance import utc_now
-from harness.runner import run_plan
+from harness.studies.runner import run_plan
 from harness.scene import Scene, load_scene
-from harness.stats import warn_few_repetitions
+from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, StudyWriter, check_study_output
 
 PYSPH_TOOL = REPO_ROOT / "tools" / "pysph_accuracy.py"
@@ -66,7 +66,7 @@ class Configuration:
     knob: str
     value: str
     precision: str = "float"
-    variant: str = SYMMETRIC  # the study's variant, chosen once in harness/cases.py
+    variant: str = SYMMETRIC  # the study's variant, chosen once in harness/analysis/cases.py
     options: dict[str, Any] = field(default_factory=dict)
     picture: str | None = None  # keep frames under this name for the report's pictures (first repetition)
 

@@ -55,14 +55,14 @@ from harness.build import REPO_ROOT
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError, check_positive
 from harness.files import portable
-from harness.points import Point, run_point
+from harness.studies.points import Point, run_point
 from harness.provenance import physical_cores, utc_now
 from harness.registry import Registry
 from harness.options import floats, ints, option
-from harness.runner import DEFAULT_REPETITIONS, DEFAULT_WARMUP, StudyOptions, check_options, run_plan
+from harness.studies.runner import DEFAULT_REPETITIONS, DEFAULT_WARMUP, StudyOptions, check_options, run_plan
 from harness.scene import Box, Scene, load_scene, scene_at_h, validate_geometry
 from harness.schedule import clamp_steps
-from harness.stats import warn_few_repetitions
+from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, StudyOutput, StudyWriter
 
 PYSPH_VERSION = "1.0b2"  # requirements-peers.txt

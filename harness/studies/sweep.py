@@ -27,14 +27,14 @@ import pandas as pd
 from tqdm import tqdm
 
 from harness.errors import HarnessInputError, check_positive
-from harness.fit import DEFAULT_MIN_N, FIT_NOTE, SlopeFit, fit_variants
-from harness.points import Point, run_point, skipped_row
+from harness.analysis.fit import DEFAULT_MIN_N, FIT_NOTE, SlopeFit, fit_variants
+from harness.studies.points import Point, run_point, skipped_row
 from harness.options import floats, option
-from harness.runner import (DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, DEFAULT_REPETITIONS, StudyOptions, StudySetup,
+from harness.studies.runner import (DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, DEFAULT_REPETITIONS, StudyOptions, StudySetup,
                             run_plan, set_up)
 from harness.scene import Box, Circle, Scene, scene_at_h
 from harness.schedule import StepSchedule, clamp_steps, steps_for
-from harness.stats import warn_few_repetitions
+from harness.analysis.stats import warn_few_repetitions
 from harness.study import StudyWriter
 
 # n = 169 ... 165649 for the dam break. naive costs ~0.8 ns per pair

@@ -10,9 +10,9 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from harness.cases import SPHBENCH
+from harness.analysis.cases import SPHBENCH
 from harness.files import write_atomically
-from harness.fit import AmdahlFit, SlopeFit
+from harness.analysis.fit import AmdahlFit, SlopeFit
 
 
 def plot_n_sweep(
@@ -363,9 +363,9 @@ def plot_drop(frame: np.ndarray, meta: dict, path: Path) -> None:
 
 def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, path: Path) -> None:
     """Log-log GFLOP/s against arithmetic intensity (flop/byte): per measured thread count the
-    bandwidth slope and the flat peak (harness/roofline.py machine_roofs: kernel, precision,
+    bandwidth slope and the flat peak (harness/analysis/roofline.py machine_roofs: kernel, precision,
     threads, rate), the scalar ceiling dotted where measured, and each variant x scheme x
-    threads point (harness/roofline.py roofline_report's points), labelled."""
+    threads point (harness/analysis/roofline.py roofline_report's points), labelled."""
     figure = Figure(figsize=(10.0, 6.0), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.add_subplot()

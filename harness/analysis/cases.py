@@ -1,8 +1,8 @@
 """The accuracy study's cases as data: one AccuracyCase per case, in CASES, which
-the study (harness/accuracy_study.py), the analysis (harness/analysis.py), the
+the study (harness/studies/accuracy.py), the analysis (harness/analysis/summaries.py), the
 report and the tests loop over. A case names its scenes and their resolutions
 per preset, the knobs it varies, its end time and frames, its metrics (the
-functions below, built from harness/accuracy.py) with the columns they write,
+functions below, built from harness/analysis/accuracy.py) with the columns they write,
 the errors it is judged by, their error levels and the pictures the report
 draws. A new case is one entry here plus its metric.
 
@@ -23,13 +23,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from harness.accuracy import (Column, at_experiment, cloud_axes, elastic_energy, ellipse_semi_axes, floor_front,
+from harness.analysis.accuracy import (Column, at_experiment, cloud_axes, elastic_energy, ellipse_semi_axes, floor_front,
                               hydrostatic_error, linear_map_distance, residual_height, tank_regions)
+from harness.build import REPO_ROOT
 from harness.particles import kinetic_energy, potential_energy
 from harness.scene import UNIT_BOX, Box, Scene, scene_at_h, with_effects, with_params
 
 # The experiments' data, copied into the repository with their sources (tests/data).
-DATA = Path(__file__).resolve().parent.parent / "tests" / "data"
+DATA = REPO_ROOT / "tests" / "data"
 # The dam break runs to T = t sqrt(g / a) = 3, the end of Martin & Moyce's front rows that
 # fit the unit box and past the residual height's rows up to 2.57.
 DAM_BREAK_END_T = 3.0

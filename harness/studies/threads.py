@@ -17,14 +17,14 @@ from tqdm import tqdm
 
 from harness.driver import RunError, openmp_environment
 from harness.errors import HarnessInputError
-from harness.points import Point, run_point
+from harness.studies.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.registry import Registry
 from harness.options import ints, names, option
-from harness.runner import DEFAULT_REPETITIONS, StudyOptions, StudySetup, run_plan, set_up
+from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, StudySetup, run_plan, set_up
 from harness.scene import Scene, scene_at_h
 from harness.schedule import clamp_steps
-from harness.stats import warn_few_repetitions
+from harness.analysis.stats import warn_few_repetitions
 from harness.study import StudyWriter
 
 PILOT_STEPS = 5

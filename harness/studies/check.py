@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.compare import force_errors, max_position_error
+from harness.analysis.compare import force_errors, max_position_error
 from harness.driver import Driver
 from harness.errors import HarnessInputError, check_timeout
 from harness.particles import load_particles

@@ -17,7 +17,7 @@ from typing import Any
 from harness.build import REPO_ROOT
 from harness.errors import HarnessInputError
 from harness.files import portable
-from harness.roofline import MACHINE_KERNELS
+from harness.analysis.roofline import MACHINE_KERNELS
 from harness.study import StudyWriter, check_study_output
 
 BENCH_COLUMNS = (

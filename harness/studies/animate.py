@@ -23,7 +23,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from tqdm import tqdm
 
-from harness.accuracy import tait_pressure
+from harness.analysis.accuracy import tait_pressure
 from harness.driver import Driver
 from harness.errors import HarnessInputError
 from harness.files import write_atomically

@@ -1,7 +1,7 @@
 """The report's analysis: studies in, summary frames and fits out, every
 statistic recomputed from runs.csv (medians with their intervals, slopes,
 speedups, Amdahl, Karp-Flatt). Nothing here runs or draws anything: the
-rendering is harness/report.py and harness/plot.py."""
+rendering is harness/report/document.py and harness/report/plot.py."""
 
 from __future__ import annotations
 
@@ -12,12 +12,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from harness.accuracy import pareto_front
-from harness.cases import CASES, ENERGY_GAIN, SPHBENCH, case_named
-from harness.fit import (DEFAULT_MIN_N, AmdahlFit, FitError, SlopeFit, amdahl_fit, fit_variants, karp_flatt,
+from harness.analysis.accuracy import pareto_front
+from harness.analysis.cases import CASES, ENERGY_GAIN, SPHBENCH, case_named
+from harness.analysis.fit import (DEFAULT_MIN_N, AmdahlFit, FitError, SlopeFit, amdahl_fit, fit_variants, karp_flatt,
                          loglog_slope, order_fit, richardson_order)
-from harness.roofline import MACHINE_KERNELS
-from harness.stats import median_interval
+from harness.analysis.roofline import MACHINE_KERNELS
+from harness.analysis.stats import median_interval
 from harness.study import Study, StudyError
 
 PHASES = ("prepare", "density", "accel", "integrate")
@@ -122,7 +122,7 @@ def bench_report(study: Study) -> BenchReport:
     ok = study.ok_runs
     if ok.empty or "kernel" not in ok.columns:
         raise StudyError(f"{study.folder}: no successful benchmark runs to report")
-    # The triad and peak rows measure the machine (the roofline's roofs, harness/roofline.py).
+    # The triad and peak rows measure the machine (the roofline's roofs, harness/analysis/roofline.py).
     ok = ok[~ok["kernel"].isin(MACHINE_KERNELS)]
     records = []
     for key, rows in ok.groupby(["kernel", "variant", "scene", "n", "threads"], sort=True):

@@ -23,7 +23,7 @@ from harness.options import names, option
 from harness.provenance import physical_cores
 from harness.registry import Registry
 from harness.scene import Scene, load_scene
-from harness.stats import MIN_REPETITIONS_FOR_INTERVAL
+from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import StudyOutput, StudyWriter, check_study_output
 
 DEFAULT_REPETITIONS = MIN_REPETITIONS_FOR_INTERVAL

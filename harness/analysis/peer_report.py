@@ -1,4 +1,4 @@
-"""The report's "Against PySPH" section from a peers study (harness/peers.py,
+"""The report's "Against PySPH" section from a peers study (harness/studies/peers.py,
 `make peers`): per resolution and thread count, the medians of ns per
 particle-step of both codes (per fluid particle, both), their ratio with a
 conservative interval, and ns per interaction. Nothing here runs anything."""
@@ -10,7 +10,7 @@ from typing import Any
 
 import pandas as pd
 
-from harness.stats import MIN_REPETITIONS_FOR_INTERVAL, median_interval
+from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL, median_interval
 from harness.study import Study, StudyError
 
 # The issue's target, reported against, never asserted.

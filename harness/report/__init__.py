@@ -1,0 +1,2 @@
+"""The report family: reports/REPORT.md (document) and its plots (plot), from the analysis
+family's summaries. It runs nothing."""
