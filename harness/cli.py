@@ -1,6 +1,7 @@
 """Command line: `sphbench SUBCOMMAND ...` (the console script pyproject.toml installs), or `python -m harness SUBCOMMAND ...`.
 
-Subcommands: run, sweep-n, sweep-threads, sweep-effects, accuracy, peers, animate, check, fit, bench, report.
+Subcommands: run, sweep-n, sweep-threads, sweep-effects, accuracy, peers, stress, animate, compare, check, fit,
+bench, report.
 Exit status: 0 success; 1 the build or a driver run failed, a run went unstable,
 a sweep could not fit a variant or was interrupted (its outputs are still
 written), or `check` found a variant outside the tolerances; 2 bad input to the
@@ -22,6 +23,7 @@ from harness.studies.animate import COLOURS, animate
 from harness.studies.bench import BenchError, run_bench
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.analysis.cases import CASES as ACCURACY_CASE_LIST
+from harness.analysis.comparison import DEFAULT_THRESHOLD, compare_studies
 from harness.studies.check import check_scene
 from harness.driver import Driver, RunError
 from harness.studies.effects import EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
@@ -30,6 +32,8 @@ from harness.analysis.fit import DEFAULT_MIN_N, fit_variants
 from harness.options import add_options, config_from, names
 from harness.analysis.peer_report import peer_summary
 from harness.studies.peers import PEERS_PRESETS, PeersConfig, run_peers_study
+from harness.files import check_writable_dir
+from harness.report.comparison import plot_comparison, print_table, write_markdown
 from harness.report.document import check_readme, write_readme_summary, write_report
 from harness.analysis.roofline import RooflineModel, RooflineModelError
 from harness.studies.run import run_scene, summarise
@@ -118,6 +122,16 @@ def build_parser() -> argparse.ArgumentParser:
                                 "n and neighbours; a study folder in results/ (make peers)")
     _add_study(peers, PeersConfig, PEERS_PRESETS, driver=True)
     peers.set_defaults(handler=_peers_command)
+
+    compare = commands.add_parser("compare", help="study B against study A, point by point: the ratio, its interval, "
+                                  "a verdict; exit 1 on a significant slowdown beyond the threshold")
+    compare.add_argument("a", type=Path, help="study folder A, the baseline")
+    compare.add_argument("b", type=Path, help="study folder B")
+    compare.add_argument("--threshold", type=_fraction, default=DEFAULT_THRESHOLD,
+                         help=f"change that counts, as 5%% or 0.05 (default: {DEFAULT_THRESHOLD:.0%})")
+    compare.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
+                         help="where compare.png and COMPARE.md go (default: reports/)")
+    compare.set_defaults(handler=_compare_command)
 
     check = commands.add_parser("check", help="every variant vs the double-precision oracle on a scene")
     check.add_argument("scene", type=Path, help="scene file (TOML)")
@@ -291,6 +305,39 @@ def _animate_command(args: argparse.Namespace) -> int:
     path = animate(args.source, args.out, args.colour, Driver.load(_binary(args)), args.fps,
                    progress=not args.no_progress, timeout=args.timeout)
     print(f"wrote {path}")
+    return 0
+
+
+def _fraction(text: str) -> float:
+    """'5%' or '0.05': a fraction in [0, 1)."""
+    try:
+        value = float(text[:-1]) / 100 if text.endswith("%") else float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a fraction or a percentage: {text!r}") from None
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"must be in [0%, 100%), got {text!r}")
+    return value
+
+
+def _compare_command(args: argparse.Namespace) -> int:
+    a, b = load_study(args.a), load_study(args.b)
+    comparison = compare_studies(a, b, args.threshold)
+    if comparison.points.empty:
+        raise HarnessInputError(f"{a.folder.name} and {b.folder.name} share no point with ok runs (a point is a "
+                                "scene, variant, scheme, effects, n, threads and precision both ran)")
+    try:
+        check_writable_dir(Path(args.reports_dir))
+    except OSError as exc:
+        raise HarnessInputError(f"cannot write to {args.reports_dir}: {exc.strerror or exc}") from exc
+    plot = Path(args.reports_dir) / "compare.png"
+    plot_comparison(comparison, plot)
+    write_markdown(comparison, Path(args.reports_dir) / "COMPARE.md", plot.name)
+    print_table(comparison)
+    print(f"wrote {plot} and {Path(args.reports_dir) / 'COMPARE.md'}")
+    slower = comparison.regressions
+    if not slower.empty:
+        return _fail(f"{len(slower)} of {len(comparison.points)} points significantly slower beyond "
+                     f"{args.threshold:.0%}", FAILED_EXIT)
     return 0
 
 

@@ -118,10 +118,16 @@ class StudyWriter:
             self.meta["build"] = build
             self._write_meta()
 
-    def finish(self, interrupted: bool = False, extra: dict[str, Any] | None = None) -> None:
+    def finish(self, interrupted: bool = False, extra: dict[str, Any] | None = None,
+               failure: str | None = None) -> None:
+        """Close the study: complete unless interrupted, and succeeded unless its command failed
+        (`failure` says why: a sweep without its fit). Study discovery never picks a study that
+        did not succeed while one that did exists."""
         self._stream.close()
         self.meta["complete"] = not interrupted
         self.meta["interrupted"] = interrupted
+        self.meta["succeeded"] = not interrupted and failure is None
+        self.meta["failure"] = failure
         self.meta["finished"] = utc_now().isoformat(timespec="seconds")
         if extra:
             self.meta.update(extra)
@@ -177,8 +183,9 @@ def load_study(folder: Path) -> Study:
 
 
 def latest_study(results_dir: Path, kind: str) -> Study | None:
-    """The most recently created completed study of `kind` under results_dir (an
-    incomplete one only when no study of that kind completed), or None."""
+    """The most recently created study of `kind` under results_dir that completed and succeeded
+    (a failed or incomplete one only when none did; a study from before `succeeded` was
+    recorded succeeded if it completed), or None."""
     candidates = []
     for meta_path in Path(results_dir).glob("*/meta.json"):
         try:
@@ -186,9 +193,9 @@ def latest_study(results_dir: Path, kind: str) -> Study | None:
         except (OSError, json.JSONDecodeError):
             raise StudyError(f"{meta_path.parent}: meta.json is not valid JSON") from None
         if isinstance(meta, dict) and meta.get("kind") == kind:
-            # Completed studies first: a failed or interrupted one never hides a good one.
-            candidates.append((bool(meta.get("complete")), str(meta.get("created", "")),
-                               meta_path.parent.name, meta_path.parent))
+            # Succeeded studies first: a failed or interrupted one never hides a good one.
+            succeeded = bool(meta.get("complete")) and meta.get("succeeded", True) is not False
+            candidates.append((succeeded, str(meta.get("created", "")), meta_path.parent.name, meta_path.parent))
     if not candidates:
         return None
     return load_study(max(candidates)[3])

@@ -339,6 +339,22 @@ def test_report_prefers_completed_studies(studies, tmp_path: Path, harness) -> N
     assert good.name in text and later.name not in text
 
 
+def test_a_sweep_whose_fit_failed_is_marked_and_never_picked(studies, binaries, tmp_path: Path, harness) -> None:
+    """A complete sweep whose command failed (no fit: one repetition of two points) says so in its
+    meta.json, and the report keeps the good study rather than this newer one."""
+    from harness.study import latest_study
+
+    results = tmp_path / "results"
+    good = copy_study(studies["n"], results / "n_sweep-a-good")
+    done = harness("sweep-n", "--variants", "binned", "--h", "0.05,0.035", "--repetitions", "1", "--steps", "2",
+                   "--results-dir", results, "--binary", binaries["float"], "--no-progress")
+    assert done.returncode == 1 and "no fit for binned" in done.stderr
+    failed = next(folder for folder in results.iterdir() if folder != good)
+    meta = json.loads((failed / "meta.json").read_text())
+    assert meta["complete"] and meta["succeeded"] is False and meta["failure"] == "no fit for binned"
+    assert latest_study(results, "n_sweep").folder == good
+
+
 @pytest.mark.parametrize(
     "command, needle",
     [

@@ -144,7 +144,8 @@ def run_n_sweep(config: SweepConfig, progress: bool = True) -> SweepOutcome:
     frame = pd.DataFrame(rows)
     fits, errors = fit_variants(frame, config.min_n)
     writer.finish(interrupted, extra={"fits": {v: fit.to_dict() for v, fit in fits.items()},
-                                      "fit_errors": errors, "fit_note": FIT_NOTE})
+                                      "fit_errors": errors, "fit_note": FIT_NOTE},
+                  failure=f"no fit for {', '.join(errors)}" if errors else None)
     return SweepOutcome(writer.folder, frame, fits, errors, interrupted)
 
 

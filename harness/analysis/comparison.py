@@ -1,0 +1,201 @@
+"""Two studies, point by point: did B change what A measured? (`sphbench compare A B`).
+
+Points match on what was run: scene, code, variant, scheme, effects (and an effect
+study's subset), n, threads and precision, each where both studies record it. Per
+point, over the ok runs (fresh processes) of each study:
+
+- **ratio** = median(B) / median(A) of ns per particle-step: above 1, B is slower;
+- **the interval**: the Hodges-Lehmann estimate of the ratio, exp(median of all
+  log b_j - log a_i), with its distribution-free confidence interval from the exact
+  null distribution of the Mann-Whitney U (Hollander & Wolfe, Nonparametric
+  Statistical Methods, ch. 4): valid for any two continuous samples that differ by a
+  shift in log time, at the coverage stated (the nearest the discrete U allows at or
+  above 95%), and none at all where the samples are too few for it;
+- **p**: the two-sided Mann-Whitney U test of no change (scipy, exact for small
+  samples), as pyperf's compare_to decides significance;
+- **verdict**: `slower` where p < alpha and the ratio exceeds 1 + threshold, `faster`
+  where p < alpha and the ratio is below 1 / (1 + threshold), else `no change` (within
+  the threshold, or not significant: the reason column says which).
+
+Nothing here runs anything."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.stats import mannwhitneyu, norm
+
+from harness.study import Study
+
+MEASURE = "ns_per_particle_step"
+MATCH_KEYS = ("scene", "code", "variant", "scheme", "effects", "effect_set", "n", "threads", "precision")
+DEFAULT_THRESHOLD = 0.05
+ALPHA = 0.05
+CONFIDENCE = 0.95
+# Beyond this many pairs the exact U distribution is replaced by its normal approximation.
+EXACT_LIMIT = 2500
+COLUMNS = [*MATCH_KEYS, "samples_a", "samples_b", "median_a", "median_b", "ratio", "hl_ratio", "low", "high",
+           "coverage", "p_value", "verdict", "reason"]
+
+
+@lru_cache(maxsize=None)
+def u_null_counts(m: int, n: int) -> tuple[int, ...]:
+    """How many of the C(m + n, m) equally likely arrangements of two samples give each
+    U = 0 .. m n (no ties): c(m, n, u) = c(m - 1, n, u - n) + c(m, n - 1, u)."""
+    if m == 0 or n == 0:
+        return (1,)
+    shorter, longer = u_null_counts(m - 1, n), u_null_counts(m, n - 1)
+    counts = [0] * (m * n + 1)
+    for u, count in enumerate(longer):
+        counts[u] += count
+    for u, count in enumerate(shorter):
+        counts[u + n] += count
+    return tuple(counts)
+
+
+def _interval_rank(m: int, n: int, confidence: float) -> tuple[int, float] | None:
+    """The rank k of the interval [d_(k), d_(mn + 1 - k)] of the sorted pairwise differences
+    (1-based) and its coverage 1 - 2 P(U <= k - 1) under no shift: the largest k whose
+    coverage is at least `confidence`; None where even k = 1, the full range, covers less."""
+    tail = (1 - confidence) / 2
+    if m * n <= EXACT_LIMIT:
+        counts = np.array(u_null_counts(m, n), dtype=float)
+        cdf = np.cumsum(counts) / counts.sum()  # cdf[u] = P(U <= u)
+        if cdf[0] > tail:
+            return None
+        k = 1
+        while k < (m * n + 1) // 2 and cdf[k] <= tail:
+            k += 1
+        return k, float(1 - 2 * cdf[k - 1])
+    # Hollander & Wolfe's large-sample rank: mn/2 - z sqrt(mn (m + n + 1) / 12).
+    z = float(norm.ppf(1 - tail))
+    k = max(1, int(math.floor(m * n / 2 - z * math.sqrt(m * n * (m + n + 1) / 12))))
+    return k, confidence
+
+
+@dataclass(frozen=True)
+class ShiftInterval:
+    """B over A as a ratio: the Hodges-Lehmann estimate and its interval (NaN without one)."""
+
+    ratio: float
+    low: float
+    high: float
+    coverage: float
+
+
+def hodges_lehmann_ratio(a: np.ndarray, b: np.ndarray, confidence: float = CONFIDENCE) -> ShiftInterval:
+    """exp of the Hodges-Lehmann shift of log b against log a, with its Mann-Whitney interval."""
+    logs_a, logs_b = np.log(np.asarray(a, dtype=float)), np.log(np.asarray(b, dtype=float))
+    differences = np.sort((logs_b[None, :] - logs_a[:, None]).ravel())
+    estimate = float(np.exp(np.median(differences)))
+    rank = _interval_rank(len(logs_a), len(logs_b), confidence)
+    if rank is None:
+        return ShiftInterval(estimate, float("nan"), float("nan"), float("nan"))
+    k, coverage = rank
+    return ShiftInterval(estimate, float(np.exp(differences[k - 1])), float(np.exp(differences[-k])), coverage)
+
+
+def verdict(ratio: float, p_value: float, threshold: float, alpha: float = ALPHA) -> tuple[str, str]:
+    """faster, slower or no change, and why."""
+    if not np.isfinite(p_value) or p_value >= alpha:
+        return "no change", f"not significant (p = {p_value:.3g} >= {alpha:g})"
+    if ratio > 1 + threshold:
+        return "slower", f"significant, beyond +{threshold:.0%}"
+    if ratio < 1 / (1 + threshold):
+        return "faster", f"significant, beyond -{threshold:.0%}"
+    return "no change", f"significant, within the {threshold:.0%} threshold"
+
+
+def _keys(a: pd.DataFrame, b: pd.DataFrame) -> list[str]:
+    return [key for key in MATCH_KEYS if key in a.columns and key in b.columns
+            and (a[key].notna().any() or b[key].notna().any())]
+
+
+def _ok(runs: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    if MEASURE not in runs.columns:
+        return runs.iloc[0:0]
+    ok = runs[(runs["status"] == "ok") & (pd.to_numeric(runs[MEASURE], errors="coerce") > 0)].copy()
+    ok[MEASURE] = pd.to_numeric(ok[MEASURE], errors="coerce")
+    for key in keys:
+        numeric = pd.to_numeric(ok[key], errors="coerce")
+        ok[key] = numeric if numeric.notna().all() else ok[key].fillna("").astype(str)
+    return ok
+
+
+def compare_runs(a: pd.DataFrame, b: pd.DataFrame, threshold: float = DEFAULT_THRESHOLD,
+                 alpha: float = ALPHA) -> pd.DataFrame:
+    """One row per point both studies ran (COLUMNS; keys neither records are left empty)."""
+    keys = _keys(a, b)
+    ok_a, ok_b = _ok(a, keys), _ok(b, keys)
+    if not keys or ok_a.empty or ok_b.empty:
+        return pd.DataFrame(columns=COLUMNS)
+    groups_b = {key: group for key, group in ok_b.groupby(keys, sort=False)}
+    records = []
+    for key, group_a in ok_a.groupby(keys, sort=True):
+        group_b = groups_b.get(key)
+        if group_b is None:
+            continue
+        samples_a, samples_b = group_a[MEASURE].to_numpy(float), group_b[MEASURE].to_numpy(float)
+        ratio = float(np.median(samples_b) / np.median(samples_a))
+        shift = hodges_lehmann_ratio(samples_a, samples_b)
+        p_value = float(mannwhitneyu(samples_b, samples_a, alternative="two-sided").pvalue) \
+            if min(len(samples_a), len(samples_b)) > 0 else float("nan")
+        call, reason = verdict(ratio, p_value, threshold, alpha)
+        point = dict(zip(keys, key if isinstance(key, tuple) else (key,)))
+        records.append({**{name: point.get(name, "") for name in MATCH_KEYS},
+                        "samples_a": len(samples_a), "samples_b": len(samples_b),
+                        "median_a": float(np.median(samples_a)), "median_b": float(np.median(samples_b)),
+                        "ratio": ratio, "hl_ratio": shift.ratio, "low": shift.low, "high": shift.high,
+                        "coverage": shift.coverage, "p_value": p_value, "verdict": call, "reason": reason})
+    return pd.DataFrame(records, columns=COLUMNS)
+
+
+def _side(study: Study) -> dict[str, Any]:
+    meta = study.meta
+    build = meta.get("build") or {}
+    return {"study": study.folder.name, "kind": meta.get("kind"),
+            "cpu_model": (meta.get("machine") or {}).get("cpu_model"), "commit": meta.get("git_commit"),
+            "dirty": meta.get("git_dirty"), "compiler": build.get("compiler"), "flags": build.get("flags"),
+            "created": meta.get("created")}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    a: dict[str, Any]
+    b: dict[str, Any]
+    points: pd.DataFrame
+    threshold: float
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def regressions(self) -> pd.DataFrame:
+        return self.points[self.points["verdict"] == "slower"]
+
+
+def compare_studies(a: Study, b: Study, threshold: float = DEFAULT_THRESHOLD) -> Comparison:
+    """The points both studies ran, compared; the notes say what makes the comparison weak:
+    two machines, two builds, too few repetitions for a significant verdict."""
+    points = compare_runs(a.runs, b.runs, threshold)
+    side_a, side_b = _side(a), _side(b)
+    notes = []
+    if side_a["cpu_model"] != side_b["cpu_model"]:
+        notes.append(f"two machines: A ran on {side_a['cpu_model']}, B on {side_b['cpu_model']}; a ratio "
+                     "then measures the machines as much as the code")
+    if (side_a["compiler"], side_a["flags"]) != (side_b["compiler"], side_b["flags"]):
+        notes.append(f"two builds: A {side_a['compiler']} {side_a['flags']}, B {side_b['compiler']} {side_b['flags']}")
+    if side_a["kind"] != side_b["kind"]:
+        notes.append(f"two kinds of study: A {side_a['kind']}, B {side_b['kind']}")
+    if not points.empty:
+        fewest = int(min(points["samples_a"].min(), points["samples_b"].min()))
+        smallest_p = 2 / math.comb(2 * fewest, fewest) if fewest > 0 else 1.0
+        if smallest_p >= ALPHA:
+            notes.append(f"{fewest} repetitions per point at the fewest: the Mann-Whitney test cannot reach "
+                         f"p < {ALPHA:g} (its smallest p is {smallest_p:.3g}), so no verdict can be significant")
+        if points["low"].isna().any():
+            notes.append("some points have too few repetitions for a 95% interval (NaN)")
+    return Comparison(side_a, side_b, points, threshold, notes)

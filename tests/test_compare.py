@@ -1,0 +1,112 @@
+"""`sphbench compare` (harness/analysis/comparison.py, harness/report/comparison.py): the
+exact Mann-Whitney null distribution, the Hodges-Lehmann interval's rank and coverage, the
+verdicts on studies with known shifts, the header naming both machines, the outputs and the
+exit status."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.stats import mannwhitneyu
+
+from harness.analysis.comparison import (_interval_rank, compare_studies, hodges_lehmann_ratio, u_null_counts,
+                                         verdict)
+from harness.build import REPO_ROOT
+from harness.study import RUN_COLUMNS, Study, StudyWriter, check_study_output
+
+
+def test_the_u_null_distribution_is_exact() -> None:
+    for m, n in ((1, 1), (3, 4), (5, 5), (7, 3)):
+        counts = u_null_counts(m, n)
+        assert len(counts) == m * n + 1 and sum(counts) == math.comb(m + n, m)
+        assert counts == counts[::-1]  # symmetric about mn/2
+    # scipy's exact two-sided p of the most extreme arrangement is 2 / C(10, 5)
+    assert mannwhitneyu([1, 2, 3, 4, 5], [6, 7, 8, 9, 10], method="exact").pvalue == pytest.approx(2 * 1 / 252)
+
+
+def test_the_interval_rank_is_the_tables_and_too_few_runs_give_none() -> None:
+    # Hollander & Wolfe's table: m = n = 5 at 95%, C = 3, coverage 1 - 2 * 4/252.
+    assert _interval_rank(5, 5, 0.95) == (3, pytest.approx(1 - 2 * 4 / 252))
+    assert _interval_rank(3, 3, 0.95) is None  # even the full range covers only 90%
+    k, coverage = _interval_rank(8, 8, 0.95)
+    assert coverage >= 0.95 and coverage - 0.95 < 0.02 and k == 14
+
+
+def test_a_known_shift_is_inside_its_interval() -> None:
+    rng = np.random.default_rng(7)
+    a = rng.lognormal(0.0, 0.05, 7)
+    shift = hodges_lehmann_ratio(a, a * 1.3)
+    assert shift.ratio == pytest.approx(1.3) and shift.low <= 1.3 <= shift.high
+    same = hodges_lehmann_ratio(a, rng.lognormal(0.0, 0.05, 7))
+    assert same.low <= 1.0 <= same.high
+
+
+def test_the_verdict_needs_significance_and_the_threshold() -> None:
+    assert verdict(1.3, 0.008, 0.05)[0] == "slower"
+    assert verdict(0.7, 0.008, 0.05)[0] == "faster"
+    assert verdict(1.03, 0.008, 0.05)[0] == "no change"
+    assert verdict(1.3, 0.2, 0.05) == ("no change", "not significant (p = 0.2 >= 0.05)")
+
+
+def _study(folder: Path, name: str, medians: dict[str, float], cpu: str, reps: int = 5, seed: int = 0) -> Study:
+    rng = np.random.default_rng(seed)
+    rows = []
+    for variant, median in medians.items():
+        for n in (1000, 4000):
+            for repetition in range(reps):
+                rows.append(dict(study=name, variant=variant, scene="dam_break", scheme="reference", effects="", h=0.01,
+                                 n=n, threads=1, precision="float", repetition=repetition, status="ok",
+                                 ns_per_particle_step=median * float(rng.lognormal(0.0, 0.01))))
+    writer = StudyWriter(check_study_output(name, folder), "n_sweep", {}, REPO_ROOT, RUN_COLUMNS)
+    for row in rows:
+        writer.append(row)
+    writer.meta["machine"] = {"cpu_model": cpu}
+    writer.finish()
+    study = Study(writer.folder, {**writer.meta}, pd.DataFrame(rows))
+    return study
+
+
+def test_studies_with_known_shifts_get_their_verdicts(tmp_path: Path) -> None:
+    a = _study(tmp_path, "a", {"fast": 100.0, "same": 200.0, "slow": 300.0}, "cpu X", seed=1)
+    b = _study(tmp_path, "b", {"fast": 70.0, "same": 200.0, "slow": 390.0}, "cpu X", seed=2)
+    points = compare_studies(a, b, 0.05).points.set_index(["variant", "n"])
+    assert set(points.loc["fast", "verdict"]) == {"faster"} and set(points.loc["slow", "verdict"]) == {"slower"}
+    assert set(points.loc["same", "verdict"]) == {"no change"}
+    slow = points.loc[("slow", 1000)]
+    assert slow["ratio"] == pytest.approx(1.3, rel=0.03) and slow["low"] < 1.3 < slow["high"]
+
+
+def test_compare_prints_names_both_machines_writes_and_exits_1_on_a_slowdown(tmp_path: Path, harness) -> None:
+    a = _study(tmp_path, "a", {"v": 100.0}, "cpu X", seed=1)
+    b = _study(tmp_path, "b", {"v": 150.0}, "cpu Y", seed=2)
+    reports = tmp_path / "reports"
+    done = harness("compare", a.folder, b.folder, "--reports-dir", reports, "--threshold", "10%")
+    assert done.returncode == 1, done.stderr
+    assert "cpu X" in done.stdout and "cpu Y" in done.stdout and "two machines" in done.stdout
+    assert "slower" in done.stdout and "significantly slower beyond 10%" in done.stderr
+    assert (reports / "compare.png").read_bytes()[:4] == b"\x89PNG"
+    assert "| v n=1000 |" in (reports / "COMPARE.md").read_text()
+    same = harness("compare", a.folder, a.folder, "--reports-dir", reports)
+    assert same.returncode == 0, same.stderr
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--threshold", "150%"), "must be in [0%, 100%)"),
+    (("--threshold", "lots"), "not a fraction"),
+])
+def test_compare_bad_input_is_one_line(tmp_path: Path, harness, one_error_line, args, words) -> None:
+    a = _study(tmp_path, "a", {"v": 100.0}, "cpu X")
+    done = harness("compare", a.folder, a.folder, "--reports-dir", tmp_path / "r", *args)
+    assert done.returncode == 2 and words in one_error_line(done)
+
+
+def test_compare_without_a_shared_point_is_one_line(tmp_path: Path, harness, one_error_line) -> None:
+    a = _study(tmp_path, "a", {"v": 100.0}, "cpu X")
+    b = _study(tmp_path, "b", {"w": 100.0}, "cpu X")
+    done = harness("compare", a.folder, b.folder, "--reports-dir", tmp_path / "r")
+    assert done.returncode == 2 and "share no point" in one_error_line(done)
+    assert not (tmp_path / "r").exists()
