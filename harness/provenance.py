@@ -6,6 +6,7 @@ import os
 import platform
 import socket
 import subprocess
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
@@ -77,6 +78,57 @@ def machine_info() -> dict[str, Any]:
         "python": platform.python_version(),
         "libraries": {name: _version(name) for name in LIBRARIES},
     }
+
+
+def load_average() -> float | None:
+    """The 1-minute load average (runnable and running threads, exponentially averaged), or None
+    where the system does not say."""
+    try:
+        return float(os.getloadavg()[0])
+    except OSError:
+        return None
+
+
+def machine_state() -> dict[str, Any]:
+    """How busy the machine is now, as pyperf's `system show` and Google Benchmark's load_avg
+    report it: the 1-, 5- and 15-minute load averages, the runnable threads right now (of
+    /proc/loadavg, this reader included), the CPU frequency governor and SMT where readable."""
+    try:
+        loads: list[float | None] = [float(value) for value in os.getloadavg()]
+    except OSError:
+        loads = [None, None, None]
+    text = _read_text(Path("/proc/loadavg"))
+    running = None
+    if text and len(text.split()) > 3 and "/" in text.split()[3]:
+        running = int(text.split()[3].split("/")[0])
+    return {"load_1m": loads[0], "load_5m": loads[1], "load_15m": loads[2], "runnable": running,
+            "governor": _read_text(Path("/sys/devices/system/cpu/cpu0/cpufreq/scaling_governor")),
+            "smt": _read_text(Path("/sys/devices/system/cpu/smt/active"))}
+
+
+@dataclass(frozen=True)
+class RunStamp:
+    """When a run started and how busy the machine was then."""
+
+    date: str
+    load_1m: float | None
+
+
+def run_stamp() -> RunStamp:
+    return RunStamp(utc_now().isoformat(timespec="seconds"), load_average())
+
+
+@dataclass(frozen=True)
+class StudyStamp:
+    """When a study started, on what machine, and how busy it was."""
+
+    now: datetime
+    machine: dict[str, Any]
+    state: dict[str, Any]
+
+
+def study_stamp() -> StudyStamp:
+    return StudyStamp(utc_now(), machine_info(), machine_state())
 
 
 def physical_cores(cpuinfo: Path = Path("/proc/cpuinfo")) -> int:

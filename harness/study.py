@@ -23,7 +23,7 @@ import pandas as pd
 
 from harness.errors import HarnessInputError
 from harness.files import check_writable_dir, is_safe_name, portable, write_text_atomically
-from harness.provenance import git_state, machine_info, utc_now
+from harness.provenance import git_state, machine_state, study_stamp, utc_now
 
 # The schema of runs.csv; docs/results.md documents every column.
 RUN_COLUMNS = (
@@ -33,7 +33,7 @@ RUN_COLUMNS = (
     "phases_prepare", "phases_density", "phases_accel", "phases_integrate", "precision", "parallel",
     "dt", "mass", "kinetic_energy", "potential_energy", "max_abs_density_deviation",
     "coincident_pairs", "pair_candidates", "pair_interactions", "failed_step", "failed_particle",
-    "wall_seconds", "date", "build_compiler", "build_flags", "cpu_model", "git_commit",
+    "wall_seconds", "date", "build_compiler", "build_flags", "cpu_model", "git_commit", "load_1m",
 )
 KINDS = ("n_sweep", "thread_sweep", "bench", "effect_sweep", "accuracy", "stress", "peers")
 
@@ -74,7 +74,8 @@ class StudyWriter:
                  columns: tuple[str, ...] = RUN_COLUMNS) -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown study kind {kind!r}")
-        now = utc_now()
+        start = study_stamp()  # the clock, the machine and its load, asked once
+        now = start.now
         stamp = now.strftime("%Y%m%dT%H%M%SZ")
         name, results_dir = output.name, output.results_dir
         self.folder = results_dir / f"{name}-{stamp}"
@@ -94,7 +95,8 @@ class StudyWriter:
             "command_line": [portable(argument, repo_root) for argument in sys.argv],
             "git_commit": commit,
             "git_dirty": dirty,
-            "machine": machine_info(),
+            "machine": start.machine,
+            "machine_state": {"start": start.state},
             "build": None,
             "settings": settings,
             "complete": False,
@@ -128,6 +130,7 @@ class StudyWriter:
         self.meta["interrupted"] = interrupted
         self.meta["succeeded"] = not interrupted and failure is None
         self.meta["failure"] = failure
+        self.meta.setdefault("machine_state", {})["end"] = machine_state()
         self.meta["finished"] = utc_now().isoformat(timespec="seconds")
         if extra:
             self.meta.update(extra)

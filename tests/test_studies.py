@@ -353,6 +353,9 @@ def test_a_sweep_whose_fit_failed_is_marked_and_never_picked(studies, binaries, 
     meta = json.loads((failed / "meta.json").read_text())
     assert meta["complete"] and meta["succeeded"] is False and meta["failure"] == "no fit for binned"
     assert latest_study(results, "n_sweep").folder == good
+    # The machine check: the state at the start and the end, and each row's load as it began.
+    assert {"start", "end"} <= set(meta["machine_state"]) and "load_1m" in meta["machine_state"]["start"]
+    assert pd.read_csv(failed / "runs.csv")["load_1m"].notna().all()
 
 
 @pytest.mark.parametrize(

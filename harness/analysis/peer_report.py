@@ -10,6 +10,7 @@ from typing import Any
 
 import pandas as pd
 
+from harness.analysis.load import load_note, under_load
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL, median_interval
 from harness.study import Study, StudyError
 
@@ -116,7 +117,9 @@ def peer_section(study: Study | None, table: Any) -> str:
         "outside it; sphbench's is the driver's timed step loop after its warm-up steps. The ratio is "
         "PySPH's median over sphbench's, its interval from the two medians' intervals.\n",
         f"The issue's target: sphbench at least {TARGET_RATIO:g}x faster per particle-step than PySPH at the "
-        "same n on 1 and 2 threads. " + target_verdict(summary) + "\n",
+        "same n on 1 and 2 threads. " + (target_verdict(summary) if not under_load(study.runs) else
+                                         "Not judged: the study ran under load (below).") + " "
+        + load_note(study.runs) + "\n",
     ]
     if fewest < MIN_REPETITIONS_FOR_INTERVAL:
         lines.append(f"WARNING: {fewest} repetitions at some point: the intervals are [min, max] with low coverage.\n")

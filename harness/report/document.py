@@ -36,6 +36,7 @@ from harness.files import check_writable_dir, write_text_atomically
 from harness.report.plot import (plot_accuracy, plot_bench, plot_convergence, plot_dam_break_strip, plot_drop,
                           plot_effects, plot_n_sweep, plot_phases, plot_roofline, plot_tank_energy, plot_threads)
 from harness.analysis.peer_report import peer_section
+from harness.analysis.load import load_note
 from harness.analysis.roofline import RooflineModel, RooflineReport, roofline_report
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study
@@ -171,7 +172,7 @@ def _repetition_note(summary: pd.DataFrame) -> str:
 def n_sweep_section(study: Study, result: NSweepReport) -> str:
     lines = [f"## Time per step against n ({_scene(study)})\n",
              f"Study `{study.folder.name}`; {_repetition_note(result.summary)} "
-             f"A point is flagged noisy when its interval is wider than 10% of its median.\n",
+             f"A point is flagged noisy when its interval is wider than 10% of its median. {load_note(study.runs)}\n",
              "![n sweep](n_sweep.png)\n",
              f"### Log-log slopes (Theil-Sen over n >= {result.min_n:g}, 95% interval)\n"]
     fits = pd.DataFrame([dict(variant=v, slope=f.slope, low=f.ci_low, high=f.ci_high, points=f.points,
@@ -212,7 +213,7 @@ def thread_section(study: Study, result: ThreadReport) -> str:
              f"(OMP_PROC_BIND=close, OMP_PLACES=cores); {result.cores} physical cores, so more threads "
              "are oversubscribed. Speedup is given against the best serial variant at one thread "
              f"(`{result.best_serial}`) and against the variant's own one-thread run; Karp-Flatt is "
-             "computed from the latter. The ideal line in the plot is the upper bound.\n",
+             f"computed from the latter. The ideal line in the plot is the upper bound. {load_note(study.runs)}\n",
              "![threads](threads.png)\n"]
     columns = ["variant", "threads", "median", "low", "high", "speedup_vs_best_serial", "speedup_vs_own",
                "efficiency_vs_best_serial", "efficiency_vs_own", "karp_flatt", "oversubscribed", "noisy"]
@@ -342,7 +343,7 @@ def effect_section(study: Study, result: EffectReport) -> str:
              "variant; medians over fresh processes with their 95% interval. A left-out effect costs nothing: "
              "with no pair effect on (`gravity+walls`, `none`) no binning, no density and no neighbour loop run, "
              "so those rows cost the integrator alone (their pair candidates are 0). The share is of the same "
-             "variant's full step (`all`).\n",
+             f"variant's full step (`all`). {load_note(study.runs)}\n",
              "![effects](effects.png)\n"]
     for scheme, rows in summary.groupby("scheme", sort=False):
         table = rows.pivot_table(index="variant", columns="effect_set", values="ns_per_particle_step", sort=False)

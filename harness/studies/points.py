@@ -12,7 +12,7 @@ from typing import Any
 from tqdm import tqdm
 
 from harness.driver import Driver, RunError, openmp_environment
-from harness.provenance import utc_now
+from harness.provenance import run_stamp
 from harness.scene import Scene
 
 
@@ -40,7 +40,7 @@ def run_point(point: Point, driver: Driver, cores: int, timeout: float,
     """
     command = driver.command(point.scene, point.variant, steps=point.steps, threads=point.threads,
                              warmup=point.warmup)
-    date = utc_now().isoformat(timespec="seconds")
+    start = run_stamp()  # the date, and how busy the machine was as the run started
     started = time.monotonic()
     try:
         result = driver.run(command, timeout, env=openmp_environment(point.threads))
@@ -61,7 +61,8 @@ def run_point(point: Point, driver: Driver, cores: int, timeout: float,
         oversubscribed=point.threads > cores,
         seconds_per_step=row["seconds"] / steps if steps else float("nan"),
         wall_seconds=time.monotonic() - started,
-        date=date,
+        load_1m=start.load_1m,
+        date=start.date,
     )
     return row, result.get("build")
 
@@ -70,7 +71,7 @@ def skipped_row(point: Point, reason: str, cores: int) -> dict[str, Any]:
     return dict(study=point.study, variant=point.variant, scene=point.scene.name, h=point.h, n=point.n,
                 threads=point.threads, oversubscribed=point.threads > cores, steps=0,
                 repetition=point.repetition, status="skipped", skip_reason=reason,
-                date=utc_now().isoformat(timespec="seconds"))
+                date=run_stamp().date)
 
 
 def flatten_result(result: dict[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -20,7 +20,7 @@ from harness.driver import Driver
 from harness.errors import HarnessInputError, check_positive, check_timeout
 from harness.files import portable
 from harness.options import names, option
-from harness.provenance import physical_cores
+from harness.provenance import load_average, physical_cores
 from harness.registry import Registry
 from harness.scene import Scene, load_scene
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
@@ -104,6 +104,20 @@ def set_up(options: StudyOptions, default_variants: Callable[[Registry], tuple[s
     return StudySetup(driver, scene, tuple(variants), physical_cores(), output)
 
 
+# A machine with more than this many threads runnable on average over the last minute, before a
+# study's timed runs start, is busy: something else shares the cores the runs will time.
+BUSY_BEFORE = 1.0
+
+
+def warn_if_busy() -> None:
+    """One warning line when the machine is busy as the timed runs start."""
+    load = load_average()
+    if load is not None and load > BUSY_BEFORE:
+        print(f"harness: warning: the 1-minute load average is {load:.2f} on {physical_cores()} cores as the runs "
+              "start: something else is running, so these timings will be noisy (each row records its load_1m; "
+              "the report marks a study run under load)", file=sys.stderr)
+
+
 def run_plan(writer: StudyWriter, plan: Sequence[Item],
              run_one: Callable[[Item, tqdm], tuple[dict[str, Any], dict[str, Any] | None]],
              label: Callable[[Item], dict[str, Any]], progress: bool) -> tuple[list[dict[str, Any]], bool]:
@@ -112,6 +126,7 @@ def run_plan(writer: StudyWriter, plan: Sequence[Item],
     Returns the rows and whether Ctrl-C stopped the plan (the rows so far stay written).
     """
     rows: list[dict[str, Any]] = []
+    warn_if_busy()
     try:
         with tqdm(total=len(plan), desc=f"sweep {writer.meta['study']}", unit="run", file=sys.stderr,
                   disable=not progress) as bar:

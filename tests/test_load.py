@@ -1,0 +1,59 @@
+"""The machine check (harness/analysis/load.py, harness/provenance.py): each row's load
+average as its run started, the machine's state in meta.json, and a study run under load
+marked so in the report, its PySPH target not judged."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pandas as pd
+
+from harness.analysis.load import BUSY_MARGIN, load_check, load_note
+from harness.build import REPO_ROOT
+from harness.provenance import machine_state
+
+
+def test_the_threshold_is_the_study_s_threads_plus_the_margin() -> None:
+    runs = pd.DataFrame({"threads": [1, 2, 2], "load_1m": [0.4, 2.4, 2.6]})
+    check = load_check(runs)
+    assert check is not None and check.threshold == 2 + BUSY_MARGIN and check.busy == 1 and check.highest == 2.6
+    assert "Measured under load" in load_note(runs) and "1 of 3 runs" in load_note(runs)
+    assert "quiet" in load_note(runs.assign(load_1m=[0.1, 1.0, 2.0]))
+    assert load_check(runs.drop(columns=["load_1m"])) is None and "predates" in load_note(runs.drop(columns=["load_1m"]))
+
+
+def test_the_machine_state_reads_the_load() -> None:
+    state = machine_state()
+    assert set(state) >= {"load_1m", "load_5m", "load_15m", "runnable", "governor", "smt"}
+    assert state["load_1m"] is None or state["load_1m"] >= 0
+
+
+def _loaded_copy(source: Path, target: Path, load: float) -> Path:
+    shutil.copytree(source, target)
+    runs = pd.read_csv(target / "runs.csv")
+    runs["load_1m"] = load
+    runs.to_csv(target / "runs.csv", index=False)
+    return target
+
+
+def test_a_study_run_under_load_is_marked_in_the_report(tmp_path: Path, harness) -> None:
+    n_sweep = next(iter(sorted((REPO_ROOT / "results").glob("n_sweep-*"))))
+    peers = next(iter(sorted((REPO_ROOT / "results").glob("peers-*"))))
+    busy_n = _loaded_copy(n_sweep, tmp_path / "results" / n_sweep.name, 4.0)
+    busy_peers = _loaded_copy(peers, tmp_path / "results" / peers.name, 6.0)
+    reports = tmp_path / "reports"
+    done = harness("report", "--n-sweep", busy_n, "--peers", busy_peers, "--results-dir", tmp_path / "none",
+                   "--reports-dir", reports)
+    assert done.returncode == 0, done.stderr
+    text = (reports / "REPORT.md").read_text()
+    n_section = text[text.index("## Time per step against n"):]
+    assert "**Measured under load**" in n_section.split("\n## ")[0]
+    peer_part = text[text.index("## Against PySPH"):]
+    assert "Not judged: the study ran under load" in peer_part and "the target is met" not in peer_part
+    quiet = _loaded_copy(n_sweep, tmp_path / "quiet" / n_sweep.name, 0.2)
+    done = harness("report", "--n-sweep", quiet, "--results-dir", tmp_path / "none", "--reports-dir", tmp_path / "r2")
+    assert done.returncode == 0, done.stderr
+    assert "The machine was quiet" in (tmp_path / "r2" / "REPORT.md").read_text()
+    assert json.loads((quiet / "meta.json").read_text())["kind"] == "n_sweep"
