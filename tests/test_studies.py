@@ -569,3 +569,16 @@ def test_animate_bad_input_is_one_line(tmp_path: Path, sph, harness, one_error_l
     done = harness("animate", source, "--no-progress", *args)
     assert done.returncode == 2 and words in one_error_line(done)
     assert not list(tmp_path.glob("*.gif")) and not list(tmp_path.glob("*.mp4"))
+
+
+def test_the_ranking_marks_the_fastest_variant_at_every_n() -> None:
+    """The report's first question: every variant's ns per particle-step at every n, the fastest named."""
+    from harness.analysis.summaries import ranking
+
+    summary = pd.DataFrame({"variant": ["a", "b", "a", "b", "c"], "n": [100, 100, 400, 400, 400],
+                            "ns_per_particle_step": [5.0, 3.0, 4.0, 6.0, 2.0]})
+    table = ranking(summary)
+    assert table["n"].tolist() == [100, 400] and table["fastest"].tolist() == ["b", "c"]
+    assert np.isnan(table.loc[table["n"] == 100, "c"].iloc[0])  # c did not run at n = 100
+    text = (REPO_ROOT / "reports" / "REPORT.md").read_text()
+    assert "### Ranking: ns per particle-step of every variant at every n" in text

@@ -44,6 +44,18 @@ def point_summary(runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(records)
 
 
+def ranking(summary: pd.DataFrame) -> pd.DataFrame:
+    """ns per particle-step of every variant at every n (one thread count: the sweep's), a row per
+    n in increasing order, a column per variant, and `fastest`: the variant with the least."""
+    if summary.empty:
+        return pd.DataFrame(columns=["n", "fastest"])
+    table = summary.pivot_table(index="n", columns="variant", values="ns_per_particle_step", aggfunc="median")
+    table = table.sort_index()
+    fastest = table.idxmin(axis=1, skipna=True)
+    table.columns = [str(column) for column in table.columns]
+    return table.assign(fastest=fastest.values).reset_index()
+
+
 @dataclass(frozen=True)
 class NSweepReport:
     summary: pd.DataFrame

@@ -27,6 +27,7 @@ from harness.analysis.summaries import (
     bench_report,
     effect_report,
     n_sweep_report,
+    ranking,
     thread_report,
 )
 from harness.analysis.cases import CASES, SPHBENCH, TANK_END, TANK_WINDOW, AccuracyCase
@@ -193,6 +194,14 @@ def n_sweep_section(study: Study, result: NSweepReport) -> str:
                   "![phases](phases.png)\n",
                   _table(at[["variant", *PHASES]].assign(**{p: at[p] / at[list(PHASES)].sum(axis=1) for p in PHASES})
                          .rename(columns={p: f"{p} share" for p in PHASES}))]
+    ranked = ranking(result.summary)
+    if not ranked.empty:
+        shown = ranked.copy()
+        for variant in (column for column in shown.columns if column not in ("n", "fastest")):
+            shown[variant] = [("" if not np.isfinite(value) else f"**{value:.4g}**" if variant == best
+                               else f"{value:.4g}") for value, best in zip(ranked[variant], ranked["fastest"])]
+        lines += ["\n### Ranking: ns per particle-step of every variant at every n (the fastest in bold)\n",
+                  _table(shown)]
     largest = result.summary.sort_values("n").groupby("variant").tail(1)
     lines += ["\n### Every variant at its largest n\n",
               _table(largest[["variant", "n", "ns_per_particle_step", "median", "low", "high", "samples", "noisy"]]
