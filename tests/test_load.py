@@ -57,3 +57,22 @@ def test_a_study_run_under_load_is_marked_in_the_report(tmp_path: Path, harness)
     assert done.returncode == 0, done.stderr
     assert "The machine was quiet" in (tmp_path / "r2" / "REPORT.md").read_text()
     assert json.loads((quiet / "meta.json").read_text())["kind"] == "n_sweep"
+
+
+def test_each_section_names_its_machine_and_two_machines_are_said(tmp_path: Path, harness) -> None:
+    """A report from studies of two machines says so under the Machine table, and a section from
+    the other machine is marked, never set beside the rest silently."""
+    n_sweep = sorted((REPO_ROOT / "results").glob("n_sweep-*"))[-1]
+    threads = _loaded_copy(sorted((REPO_ROOT / "results").glob("threads-*"))[-1], tmp_path / "t", 0.1)
+    meta = json.loads((threads / "meta.json").read_text())
+    meta["machine"]["cpu_model"] = "Another CPU"
+    (threads / "meta.json").write_text(json.dumps(meta))
+    done = harness("report", "--n-sweep", n_sweep, "--thread-sweep", threads, "--results-dir", tmp_path / "none",
+                   "--reports-dir", tmp_path / "r")
+    assert done.returncode == 0, done.stderr
+    text = (tmp_path / "r" / "REPORT.md").read_text()
+    assert "**2 machines**" in text and "Another CPU" in text
+    thread_part = text[text.index("## Threads"):]
+    assert "**Another machine**: measured on Another CPU" in thread_part.split("\n## ")[0]
+    n_part = text[text.index("## Time per step against n"):]
+    assert "Measured on " in n_part.split("\n## ")[0]

@@ -96,23 +96,26 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
             written.append(Path(reports_dir) / name)
         written += _accuracy_pictures(accuracy_study, Path(reports_dir))
     study_for_machine = n_study or thread_study or bench_study or effect_study or accuracy_study or peer_study
-    sections.append(machine_section(study_for_machine))
+    used = [study for study in (n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study)
+            if study is not None]
+    sections.append(machine_section(study_for_machine) + machines_note(used, study_for_machine))
+    header_cpu = _cpu_of(study_for_machine)
     if n_study is not None:
-        sections.append(n_sweep_section(n_study, n_result))
+        sections.append(_on_machine(n_sweep_section(n_study, n_result), n_study, header_cpu))
     if thread_study is not None:
-        sections.append(thread_section(thread_study, thread_result))
+        sections.append(_on_machine(thread_section(thread_study, thread_result), thread_study, header_cpu))
     if bench_study is not None:
-        sections.append(bench_section(bench_study, bench_result, n_result))
+        sections.append(_on_machine(bench_section(bench_study, bench_result, n_result), bench_study, header_cpu))
     if roofline_result is not None:
         path = Path(reports_dir) / "roofline.png"
         plot_roofline(roofline_result.roofs, roofline_result.points, roofline_result.precision, path)
         written.append(path)
         sections.append(roofline_section(roofline_result, bench_study, n_study, thread_study))
     if effect_study is not None:
-        sections.append(effect_section(effect_study, effect_result))
+        sections.append(_on_machine(effect_section(effect_study, effect_result), effect_study, header_cpu))
     if accuracy_study is not None:
         sections.append(accuracy_section(accuracy_study, accuracy_result))
-    sections.append(peer_text)
+    sections.append(_on_machine(peer_text, peer_study, header_cpu) if peer_study is not None else peer_text)
     report = Path(reports_dir) / "REPORT.md"
     write_text_atomically(report, "\n".join(sections))
     written.append(report)
@@ -140,6 +143,31 @@ def _cell(value: Any) -> str:
     if isinstance(value, (float, np.floating)):
         return "" if not np.isfinite(value) else f"{value:.4g}"
     return str(value)
+
+
+def _cpu_of(study: Study) -> str:
+    return str((study.meta.get("machine") or {}).get("cpu_model") or "an unrecorded machine")
+
+
+def machines_note(studies: list[Study], header: Study) -> str:
+    """Which machine each study ran on, said once under the Machine table when they differ."""
+    machines = {_cpu_of(study) for study in studies}
+    if len(machines) <= 1:
+        return ""
+    listing = "; ".join(f"`{study.folder.name}` on {_cpu_of(study)}" for study in studies)
+    return (f"\n**{len(machines)} machines**: the table above is `{header.folder.name}`'s; {listing}. Numbers "
+            "from different machines are never comparable; each section names its machine.\n")
+
+
+def _on_machine(section: str, study: Study, header_cpu: str) -> str:
+    """The section with its machine named under its heading, and a warning when it is not the
+    Machine section's."""
+    heading, _, body = section.partition("\n")
+    cpu = _cpu_of(study)
+    line = f"Measured on {cpu}." if cpu == header_cpu else (
+        f"**Another machine**: measured on {cpu}, not on the Machine section's {header_cpu}: do not set its "
+        "numbers beside the other sections'.")
+    return f"{heading}\n\n{line}\n{body}"
 
 
 def machine_section(study: Study) -> str:
@@ -528,7 +556,7 @@ def accuracy_section(study: Study, result: AccuracyReport) -> str:
     own = summary[summary["code"] == SPHBENCH] if "code" in summary else summary
     repetitions = int(own["runs"].min()) if not own.empty else 0
     peers = sorted(set(summary["code"]) - {SPHBENCH}) if "code" in summary else []
-    lines = ["## What accuracy costs\n",
+    lines = ["## What accuracy costs\n", f"Measured on {_cpu_of(study)}.\n",
              f"Study `{study.folder.name}` (`make accuracy`, `sphbench accuracy`): every case to its physical "
              "time with each knob varied from the case's base, one thread, in fresh processes. Time to solution is "
              "the driver's timed step loop (median, 95% interval; frame output left out). Every metric takes the "
