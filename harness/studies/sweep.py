@@ -33,7 +33,7 @@ from harness.options import floats, option
 from harness.studies.runner import (DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, DEFAULT_REPETITIONS, StudyOptions, StudySetup,
                             run_plan, set_up)
 from harness.scene import Box, Circle, Scene, scene_at_h
-from harness.schedule import StepSchedule, clamp_steps, steps_for
+from harness.schedule import StepSchedule, steps_for
 from harness.analysis.stats import warn_few_repetitions
 from harness.study import StudyWriter
 
