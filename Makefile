@@ -38,7 +38,7 @@ PYSPH ?= auto
 PEERS ?= quick
 PEERS_FLAGS ?=
 
-.PHONY: all test sweep report bench accuracy peers stress sanitize fuzz fuzz-system clean system venv
+.PHONY: all test sweep report bench accuracy peers stress sanitize fuzz fuzz-system clean system venv compare
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
@@ -168,12 +168,13 @@ test: system $(VENV_STAMP) all bin/sph-bench
 
 # The main job: the n sweep, the thread sweep and the effect sweep of every
 # variant, each a new study folder in results/, then the report regenerated
-# from them.
+# from them (--newest: these, not the ones results/baseline.toml pins;
+# `sphbench baseline set FOLDER...` pins them for `make report`).
 sweep: $(VENV_STAMP) all
 	$(VENV)/bin/python -m harness sweep-n --preset $(SWEEP)
 	$(VENV)/bin/python -m harness sweep-threads --preset $(SWEEP)
 	$(VENV)/bin/python -m harness sweep-effects --preset $(SWEEP)
-	$(VENV)/bin/python -m harness report --readme README.md
+	$(VENV)/bin/python -m harness report --newest n_sweep,thread_sweep,effect_sweep --readme README.md
 
 # Every kernel of every variant under Google Benchmark, with repetitions,
 # aggregates and random interleaving; JSON into results/bench-<time>/, then
@@ -192,7 +193,7 @@ bench: system $(VENV_STAMP) all bin/sph-bench
 accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg
 	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY) --pysph $(PYSPH)
-	$(VENV)/bin/python -m harness report --readme README.md
+	$(VENV)/bin/python -m harness report --newest accuracy --readme README.md
 
 # sphbench's wcsph dam break beside PySPH's dam_break_2d example (docs/peers.md):
 # PySPH 1.0b2 and its dependencies, all pinned in requirements-peers.txt, built
@@ -206,7 +207,7 @@ $(PEERS_STAMP): requirements-peers.txt $(VENV_STAMP)
 
 peers: system $(VENV_STAMP) all $(PEERS_STAMP)
 	$(VENV)/bin/python -m harness peers --preset $(PEERS) $(PEERS_FLAGS)
-	$(VENV)/bin/python -m harness report --readme README.md
+	$(VENV)/bin/python -m harness report --newest peers --readme README.md
 
 # The stress suite's long form: every hard case for 50x its short steps, every
 # shipped scene for 20,000 steps and a few steps at n = 3e6 (peak memory), into
@@ -222,8 +223,21 @@ sanitize: system $(VENV_STAMP) all bin/sph-asan bin/sph-asan-double
 	SPHBENCH_DRIVERS=asan ASAN_OPTIONS=detect_leaks=1:exitcode=86 UBSAN_OPTIONS=print_stacktrace=1:exitcode=86 \
 		$(VENV)/bin/python -m pytest -n 2 $(SANITIZE_TESTS)
 
-# reports/ from the newest studies in results/ (the committed reference set
-# on a fresh clone); nothing is rerun.
+# Did a commit make the code faster? BASE (a commit, branch, tag or HEAD~1)
+# built in a git worktree under build/ab/, against HEAD (default: the working
+# tree as it is), the same points interleaved process by process in one study
+# results/ab-<UTC time>/, then compared: exit 1 on a significant slowdown.
+# COMPARE_FLAGS adds options (e.g. "--variants gather --repetitions 7").
+BASE ?=
+HEAD ?=
+COMPARE_FLAGS ?=
+compare: $(VENV_STAMP) all
+	@test -n "$(BASE)" || { echo "make compare: say which commit to compare against, e.g. make compare BASE=HEAD~1" >&2; exit 2; }
+	$(VENV)/bin/python -m harness ab --base "$(BASE)" $(if $(HEAD),--head "$(HEAD)") $(COMPARE_FLAGS)
+
+# reports/ from the studies results/baseline.toml pins, else the newest of
+# each kind from this machine (the committed reference set on a fresh clone);
+# nothing is rerun.
 report: $(VENV_STAMP)
 	$(VENV)/bin/python -m harness report --readme README.md
 

@@ -1,10 +1,11 @@
 """Command line: `sphbench SUBCOMMAND ...` (the console script pyproject.toml installs), or `python -m harness SUBCOMMAND ...`.
 
-Subcommands: run, sweep-n, sweep-threads, sweep-effects, accuracy, peers, stress, animate, compare, check, fit,
-bench, report.
+Subcommands: run; one per study kind (harness/kinds.py: sweep-n, sweep-threads, sweep-effects,
+accuracy, stress, peers, bench, ab); animate, compare, check, fit, resume, baseline, report.
 Exit status: 0 success; 1 the build or a driver run failed, a run went unstable,
 a sweep could not fit a variant or was interrupted (its outputs are still
-written), or `check` found a variant outside the tolerances; 2 bad input to the
+written), `check` found a variant outside the tolerances, or `compare`/`ab` found a
+significant slowdown; 2 bad input to the
 harness (bad scene, unknown variant, empty h list, unwritable output, corrupt
 results folder, bad option). Every error is one line on stderr.
 """
@@ -13,35 +14,28 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from harness.studies.accuracy import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
-from harness.analysis.summaries import ThreadReport, bench_report, effect_report, thread_report
-from harness.studies.animate import COLOURS, animate
-from harness.studies.bench import BenchError, run_bench
-from harness.build import REPO_ROOT, BuildError, ensure_built
-from harness.analysis.cases import CASES as ACCURACY_CASE_LIST
 from harness.analysis.comparison import DEFAULT_THRESHOLD, compare_studies
-from harness.studies.check import check_scene
+from harness.analysis.roofline import RooflineModel, RooflineModelError
+from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.driver import Driver, RunError
-from harness.studies.effects import EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
 from harness.errors import HarnessInputError, check_timeout
-from harness.analysis.fit import DEFAULT_MIN_N, fit_variants
-from harness.options import add_options, config_from, names
-from harness.analysis.peer_report import peer_summary
-from harness.studies.peers import PEERS_PRESETS, PeersConfig, run_peers_study
 from harness.files import check_writable_dir
+from harness.kinds import BY_KIND, STUDY_KINDS, Outcome, StudyKind, kind_of, load_any, print_end
+from harness.options import add_options, config_from, config_from_settings, fraction, names
+from harness.provenance import cpu_model
 from harness.report.comparison import plot_comparison, print_table, write_markdown
 from harness.report.document import check_readme, write_readme_summary, write_report
-from harness.analysis.roofline import RooflineModel, RooflineModelError
+from harness.studies.animate import COLOURS, animate
+from harness.studies.bench import BenchError
+from harness.studies.check import check_scene
 from harness.studies.run import run_scene, summarise
 from harness.studies.runner import DEFAULT_TIMEOUT
-from harness.studies.stress import StressConfig, outcome_table, run_stress_study
-from harness.study import find_studies, latest_study, load_study, require_kind
-from harness.studies.sweep import PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
-from harness.studies.threads import THREAD_PRESETS, ThreadSweepConfig, run_thread_sweep
+from harness.study import (Study, StudyError, load_for_resume, load_study, read_baseline, report_studies, succeeded,
+                           write_baseline)
 
 BAD_INPUT_EXIT = 2
 FAILED_EXIT = 1
@@ -85,29 +79,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_driver_options(run)
     run.set_defaults(handler=_run_command)
 
-    # The studies: each option is a field of the study's config (harness/options.py).
-    sweep = commands.add_parser("sweep-n", help="time per step vs n over several h; a study folder in results/")
-    _add_study(sweep, SweepConfig, PRESETS, driver=True)
-    sweep.set_defaults(handler=_sweep_command)
-
-    threads = commands.add_parser("sweep-threads", help="time per step vs threads at one n; a study folder")
-    _add_study(threads, ThreadSweepConfig, THREAD_PRESETS, driver=True)
-    threads.set_defaults(handler=_threads_command)
-
-    effects = commands.add_parser("sweep-effects", help="time per step of every effect subset, both schemes; "
-                                  "a study folder")
-    _add_study(effects, EffectSweepConfig, EFFECT_PRESETS, driver=True)
-    effects.set_defaults(handler=_effects_command)
-
-    accuracy = commands.add_parser("accuracy", help="error and time to solution of every case and knob; "
-                                   "a study folder in results/")
-    _add_study(accuracy, AccuracyConfig, ACCURACY_PRESETS)
-    accuracy.set_defaults(handler=_accuracy_command)
-
-    stress = commands.add_parser("stress", help="the stress suite: hard cases on every variant, scheme and build, "
-                                 "each with its expected outcome; a study folder in results/")
-    _add_study(stress, StressConfig)
-    stress.set_defaults(handler=_stress_command)
+    # The studies, one subcommand per registered kind (harness/kinds.py): each option is a field
+    # of the kind's config (harness/options.py).
+    for kind in STUDY_KINDS:
+        _add_study(commands.add_parser(kind.command, help=kind.help), kind)
 
     film = commands.add_parser("animate", help="a film (MP4 with ffmpeg, else GIF) of a scene's run or a frames file")
     film.add_argument("source", type=Path, help="scene file (.toml, run first) or frames file (.npy)")
@@ -118,16 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_driver_options(film)
     film.set_defaults(handler=_animate_command)
 
-    peers = commands.add_parser("peers", help="sphbench's wcsph dam break beside PySPH's dam_break_2d at the same "
-                                "n and neighbours; a study folder in results/ (make peers)")
-    _add_study(peers, PeersConfig, PEERS_PRESETS, driver=True)
-    peers.set_defaults(handler=_peers_command)
-
     compare = commands.add_parser("compare", help="study B against study A, point by point: the ratio, its interval, "
                                   "a verdict; exit 1 on a significant slowdown beyond the threshold")
     compare.add_argument("a", type=Path, help="study folder A, the baseline")
     compare.add_argument("b", type=Path, help="study folder B")
-    compare.add_argument("--threshold", type=_fraction, default=DEFAULT_THRESHOLD,
+    compare.add_argument("--threshold", type=fraction, default=DEFAULT_THRESHOLD,
                          help=f"change that counts, as 5%% or 0.05 (default: {DEFAULT_THRESHOLD:.0%})")
     compare.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
                          help="where compare.png and COMPARE.md go (default: reports/)")
@@ -141,29 +111,40 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"seconds per driver run (default: {DEFAULT_TIMEOUT:g})")
     check.set_defaults(handler=_check_command)
 
-    fit = commands.add_parser("fit", help="print the fits of a results folder")
+    fit = commands.add_parser("fit", help="print a study's summary again (the fits of an n sweep, the speed-ups of a "
+                              "thread sweep, ...) from its results folder")
     fit.add_argument("folder", type=Path, help="a study folder results/<name>-<time>/")
-    fit.add_argument("--min-n", type=float, help="fit only n >= this (default: the study's)")
     fit.set_defaults(handler=_fit_command)
 
-    bench = commands.add_parser("bench", help="run the Google Benchmark kernel benchmarks into results/bench-<time>/")
-    bench.add_argument("--binary", type=Path, default=REPO_ROOT / "bin" / "sph-bench",
-                       help="benchmark binary (default: bin/sph-bench; `make bin/sph-bench` builds it)")
-    bench.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
-                       help="parent of the study folder (default: results/)")
-    bench.add_argument("flags", nargs="*", help="after --: flags for the benchmark binary "
-                       "(e.g. --benchmark_filter=..., --benchmark_repetitions=5)")
-    bench.set_defaults(handler=_bench_command)
+    resume = commands.add_parser("resume", help="finish an interrupted study: only its missing points and "
+                                 "repetitions run, appended to its runs.csv (each row names its session)")
+    resume.add_argument("folder", type=Path, help="the interrupted study's folder")
+    resume.add_argument("--binary", type=Path, help="driver to run (default: built as the study's runs were)")
+    resume.add_argument("--no-progress", action="store_true", help="no progress bar")
+    resume.set_defaults(handler=_resume_command)
+
+    baseline = commands.add_parser("baseline", help="pin the studies the report uses (results/baseline.toml), or "
+                                   "show which it uses")
+    baseline.add_argument("action", choices=("set", "unset", "show"),
+                          help="set FOLDER...: pin each study for its kind; unset KIND...: unpin; show: what "
+                          "the report would use")
+    baseline.add_argument("items", nargs="*", help="study folders (set) or kinds (unset)")
+    baseline.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
+                          help="the results folder whose baseline.toml it is (default: results/)")
+    baseline.set_defaults(handler=_baseline_command)
 
     report = commands.add_parser("report", help="regenerate reports/ from results (no reruns)")
     report.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
                         help="where to find the newest studies (default: results/)")
-    report.add_argument("--n-sweep", type=Path, help="n-sweep study folder (default: the newest)")
-    report.add_argument("--thread-sweep", type=Path, help="thread-sweep study folder (default: the newest)")
-    report.add_argument("--bench", type=Path, help="benchmark study folder (default: the newest)")
-    report.add_argument("--effects", type=Path, help="effect-sweep study folder (default: the newest)")
-    report.add_argument("--accuracy", type=Path, help="accuracy study folder (default: the newest)")
-    report.add_argument("--peers", type=Path, help="peers study folder (default: the newest)")
+    reported = [kind.kind for kind in STUDY_KINDS if kind.report_option]
+    for kind in STUDY_KINDS:
+        if kind.report_option:
+            report.add_argument(kind.report_option, type=Path, dest=kind.kind,
+                                help=f"{kind.command} study folder (default: the baseline's, else the newest "
+                                "complete one from this machine)")
+    report.add_argument("--newest", type=names, nargs="?", const=tuple(reported), default=(), metavar="KINDS",
+                        help="for these kinds (comma list; alone: every kind) the newest complete, successful study "
+                        "from this machine, whatever results/baseline.toml pins (make sweep: the studies it just ran)")
     report.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
                         help="output folder (default: reports/)")
     report.add_argument("--readme", type=Path, help="also rewrite this README's accuracy summary block from the "
@@ -172,13 +153,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_study(parser: argparse.ArgumentParser, config_type: type, presets: Mapping[str, Any] | None = None,
-               driver: bool = False) -> None:
-    """A study's options (its config's fields), progress, and with `driver` the build it runs."""
-    add_options(parser, config_type, presets)
+def _add_study(parser: argparse.ArgumentParser, kind: StudyKind) -> None:
+    """A study's options (its config's fields), progress, and the build it runs."""
+    add_options(parser, kind.config, kind.presets)
+    if kind.positional:
+        parser.add_argument(kind.positional[0], nargs="*", help=kind.positional[1])
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    if driver:
+    if kind.builds == "driver":
         _add_build_options(parser)
+    parser.set_defaults(handler=lambda args: _study_command(kind, args))
 
 
 def _add_build_options(parser: argparse.ArgumentParser) -> None:
@@ -217,87 +200,51 @@ def _run_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sweep_command(args: argparse.Namespace) -> int:
-    config = config_from(args, SweepConfig, PRESETS, binary=_binary(args))
-    outcome = run_n_sweep(config, progress=not args.no_progress)
-    print(describe_outcome(outcome))
-    print(f"wrote {outcome.folder}/runs.csv and meta.json")
+def _study_command(kind: StudyKind, args: argparse.Namespace) -> int:
+    given = _builds(kind, args)
+    if kind.positional:
+        given[kind.positional[0]] = tuple(getattr(args, kind.positional[0]))
+    return _finish(kind.run(config_from(args, kind.config, kind.presets, **given), not args.no_progress, None))
+
+
+def _builds(kind: StudyKind, args: argparse.Namespace, precision: str | None = None) -> dict[str, Any]:
+    """The config fields a study's build fills: its driver, both drivers, or none (it builds its own)."""
+    if kind.builds == "driver":
+        return {"binary": args.binary if args.binary is not None else ensure_built(REPO_ROOT)[precision or args.precision]}
+    if kind.builds == "both":
+        return {"binaries": ensure_built(REPO_ROOT)}
+    return {}
+
+
+def _finish(outcome: Outcome) -> int:
+    """A study's end: its summary, where it is, and its exit status."""
+    print_end(load_any(outcome.folder))
+    *first, last = outcome.files
+    print(f"wrote {outcome.folder}/{', '.join(first)} and {last}")
     if outcome.interrupted:
-        return _fail("interrupted", FAILED_EXIT)
-    if outcome.fit_errors:
-        # The results are written either way; a sweep without its slope has still failed.
-        return _fail(f"no fit for {', '.join(outcome.fit_errors)}: see {outcome.folder}/meta.json", FAILED_EXIT)
+        return _fail(f"interrupted: `sphbench resume {outcome.folder}` finishes it", FAILED_EXIT)
+    if outcome.failure:
+        return _fail(outcome.failure, FAILED_EXIT)
     return 0
 
 
-def _threads_command(args: argparse.Namespace) -> int:
-    config = config_from(args, ThreadSweepConfig, THREAD_PRESETS, binary=_binary(args))
-    folder, _, interrupted = run_thread_sweep(config, progress=not args.no_progress)
-    study = load_study(folder)
-    if study.ok_runs.empty:
-        return _fail(f"no successful runs: see {folder}/runs.csv", FAILED_EXIT)
-    _print_threads(thread_report(study), ["variant", "threads", "median", "speedup_vs_best_serial", "speedup_vs_own",
-                                          "efficiency_vs_own", "karp_flatt", "oversubscribed"])
-    print(f"wrote {folder}/runs.csv and meta.json")
-    return _fail("interrupted", FAILED_EXIT) if interrupted else 0
+def _resume_command(args: argparse.Namespace) -> int:
+    study = load_for_resume(args.folder)
+    kind = kind_of(study)
+    if not kind.resumable:
+        raise HarnessInputError(f"{study.folder}: a {kind.command} study cannot be resumed (its pilots and plan are "
+                                "not all recorded); run it again")
+    if study.meta.get("complete"):
+        raise HarnessInputError(f"{study.folder}: the study is complete; nothing to resume")
+    given = _builds(kind, args, _precision_of(study)) if kind.builds == "driver" else {}
+    config = config_from_settings(kind.config, study.meta.get("settings", {}), REPO_ROOT, **given)
+    return _finish(kind.run(config, not args.no_progress, study))
 
 
-def _print_threads(result: ThreadReport, columns: list[str]) -> None:
-    print(result.summary[columns].to_string(index=False))
-    for variant, fit in result.amdahl.items():
-        print(f"{variant}: Amdahl serial fraction {fit.serial_fraction:.3f} [{fit.ci_low:.3f}, {fit.ci_high:.3f}]")
-
-
-def _effects_command(args: argparse.Namespace) -> int:
-    config = config_from(args, EffectSweepConfig, EFFECT_PRESETS, binary=_binary(args))
-    folder, _, interrupted = run_effect_sweep(config, progress=not args.no_progress)
-    study = load_study(folder)
-    if study.ok_runs.empty:
-        return _fail(f"no successful runs: see {folder}/runs.csv", FAILED_EXIT)
-    summary = effect_report(study).summary
-    print(summary[["scheme", "variant", "effect_set", "ns_per_particle_step", "share_of_all",
-                   "candidates_per_step"]].to_string(index=False))
-    print(f"wrote {folder}/runs.csv and meta.json")
-    return _fail("interrupted", FAILED_EXIT) if interrupted else 0
-
-
-def _accuracy_command(args: argparse.Namespace) -> int:
-    config = config_from(args, AccuracyConfig, ACCURACY_PRESETS, binaries=ensure_built(REPO_ROOT))
-    check_timeout(config.timeout)
-    folder, rows, interrupted = run_accuracy_study(config, progress=not args.no_progress)
-    errors = dict.fromkeys(column for case in ACCURACY_CASE_LIST for column in case.errors)
-    columns = [c for c in ("case", "code", "knob", "value", "scheme", "n", "status", "time_to_solution", *errors)
-               if c in rows]
-    if not rows.empty:
-        print(rows[columns].groupby(["case", "code", "knob", "value", "scheme"], sort=False).median(numeric_only=True)
-              .to_string(float_format=lambda value: f"{value:.4g}"))
-    print(f"wrote {folder}/runs.csv and meta.json")
-    return _fail("interrupted", FAILED_EXIT) if interrupted else 0
-
-
-def _stress_command(args: argparse.Namespace) -> int:
-    config = config_from(args, StressConfig, binaries=ensure_built(REPO_ROOT))
-    check_timeout(config.timeout)
-    folder, rows, interrupted = run_stress_study(config, progress=not args.no_progress)
-    if not rows.empty:
-        print(outcome_table(rows).to_string(index=False))
-    mismatches = int((~rows["matches"].astype(bool)).sum()) if not rows.empty else 0
-    print(f"wrote {folder}/runs.csv and meta.json; {len(rows)} runs, {mismatches} not as expected")
-    if interrupted:
-        return _fail("interrupted", FAILED_EXIT)
-    return _fail(f"{mismatches} stress outcomes not as expected (see {folder}/runs.csv)", FAILED_EXIT) \
-        if mismatches else 0
-
-
-def _peers_command(args: argparse.Namespace) -> int:
-    config = config_from(args, PeersConfig, PEERS_PRESETS, binary=_binary(args))
-    folder, _, interrupted = run_peers_study(config, progress=not args.no_progress)
-    study = load_study(folder)
-    if study.ok_runs.empty:
-        return _fail(f"no successful runs: see {folder}/runs.csv", FAILED_EXIT)
-    print(peer_summary(study.runs).to_string(index=False, float_format=lambda value: f"{value:.4g}"))
-    print(f"wrote {folder}/runs.csv and meta.json")
-    return _fail("interrupted", FAILED_EXIT) if interrupted else 0
+def _precision_of(study: Study) -> str:
+    """The build a study's rows ran (float where none says)."""
+    precisions = study.runs["precision"].dropna().unique() if "precision" in study.runs else []
+    return str(precisions[0]) if len(precisions) else "float"
 
 
 def _animate_command(args: argparse.Namespace) -> int:
@@ -306,17 +253,6 @@ def _animate_command(args: argparse.Namespace) -> int:
                    progress=not args.no_progress, timeout=args.timeout)
     print(f"wrote {path}")
     return 0
-
-
-def _fraction(text: str) -> float:
-    """'5%' or '0.05': a fraction in [0, 1)."""
-    try:
-        value = float(text[:-1]) / 100 if text.endswith("%") else float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a fraction or a percentage: {text!r}") from None
-    if not 0 <= value < 1:
-        raise argparse.ArgumentTypeError(f"must be in [0%, 100%), got {text!r}")
-    return value
 
 
 def _compare_command(args: argparse.Namespace) -> int:
@@ -347,46 +283,64 @@ def _check_command(args: argparse.Namespace) -> int:
     return 0 if table["forces_within_tolerance"].all() else FAILED_EXIT
 
 
-def _fit_command(args: argparse.Namespace) -> int:
-    study = load_study(args.folder)
-    if study.kind == "n_sweep":
-        min_n = args.min_n if args.min_n is not None else study.meta.get("settings", {}).get("min_n", DEFAULT_MIN_N)
-        fits, errors = fit_variants(study.runs, float(min_n))
-        print(describe_outcome(SweepOutcome(study.folder, study.runs, fits, errors)))
-        return 0
-    if study.kind == "bench":
-        print(bench_report(study).fits.to_string(index=False))
-        return 0
-    if study.kind == "effect_sweep":
-        print(effect_report(study).summary.to_string(index=False))
-        return 0
-    if study.kind == "peers":
-        print(peer_summary(study.runs).to_string(index=False))
-        return 0
-    _print_threads(thread_report(study), ["variant", "threads", "median", "speedup_vs_own", "karp_flatt"])
+def _baseline_command(args: argparse.Namespace) -> int:
+    results = Path(args.results_dir)
+    pinned = read_baseline(results)
+    if args.action == "set":
+        if not args.items:
+            raise HarnessInputError("baseline set: name at least one study folder")
+        for folder in args.items:
+            study = load_any(folder)
+            if not succeeded(study.meta):
+                raise HarnessInputError(f"{study.folder}: did not complete successfully "
+                                        f"({study.meta.get('failure') or 'interrupted or incomplete'}); not a baseline")
+            if study.folder.resolve().parent != results.resolve():
+                raise HarnessInputError(f"{study.folder}: a baseline names a folder in {results}")
+            pinned[study.kind] = study.folder.name
+        print(f"wrote {write_baseline(results, pinned)}")
+    elif args.action == "unset":
+        unknown = [kind for kind in args.items if kind not in BY_KIND]
+        if unknown or not args.items:
+            raise HarnessInputError(f"baseline unset: name kinds among {', '.join(BY_KIND)}")
+        for kind in args.items:
+            pinned.pop(kind, None)
+        print(f"wrote {write_baseline(results, pinned)}")
+    reported = [kind.kind for kind in STUDY_KINDS if kind.report_option]
+    used = report_studies(results, dict.fromkeys(reported), cpu_model())
+    for kind in reported:
+        how = "pinned" if kind in pinned else "newest"
+        print(f"{kind}: {used[kind].folder.name} ({how})" if kind in used else f"{kind}: none")
     return 0
 
 
-def _bench_command(args: argparse.Namespace) -> int:
-    folder = run_bench(args.binary, args.results_dir, list(args.flags))
-    print(f"wrote {folder}/bench.json, runs.csv and meta.json")
+def _fit_command(args: argparse.Namespace) -> int:
+    study = load_any(args.folder)
+    kind_of(study).summarise(study)
     return 0
 
 
 def _report_command(args: argparse.Namespace) -> int:
-    n_study, thread_study, bench_study, effect_study, accuracy_study = find_studies(
-        args.results_dir, args.n_sweep, args.thread_sweep, args.bench, args.effects, args.accuracy)
-    peer_study = require_kind(load_study(args.peers) if args.peers else latest_study(args.results_dir, "peers"), "peers")
+    studies = report_studies(args.results_dir, {kind.kind: getattr(args, kind.kind) for kind in STUDY_KINDS
+                                                if kind.report_option}, cpu_model(), _kinds(args.newest))
+    accuracy_study = studies.get("accuracy")
     if args.readme is not None and accuracy_study is not None:
         check_readme(args.readme)  # before anything is written: a README without the block is bad input
-    for path in write_report(n_study, thread_study, args.reports_dir, bench_study, effect_study, accuracy_study,
-                             peer_study=peer_study, roofline_model=_roofline_model()):
+    for path in write_report(studies, args.reports_dir, roofline_model=_roofline_model()):
         print(f"wrote {path}")
     if args.readme is not None and accuracy_study is not None:
         print(f"wrote {write_readme_summary(args.readme, accuracy_study)}")
     elif args.readme is not None:
         print(f"{args.readme}: its accuracy summary left as it is (no accuracy study; `make accuracy` makes one)")
     return 0
+
+
+def _kinds(given: Sequence[str]) -> tuple[str, ...]:
+    """HarnessInputError for a name that is no reported study kind."""
+    reported = [kind.kind for kind in STUDY_KINDS if kind.report_option]
+    unknown = [kind for kind in given if kind not in reported]
+    if unknown:
+        raise HarnessInputError(f"--newest: {unknown[0]!r} is no reported study kind ({', '.join(reported)})")
+    return tuple(given)
 
 
 def _roofline_model() -> RooflineModel | None:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import types
+import typing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -96,6 +98,34 @@ def config_from(args: argparse.Namespace, config_type: type, presets: Mapping[st
     return config_type(**values, **given)
 
 
+def config_from_settings(config_type: type, settings: Mapping[str, Any], repo_root: Path, **given: Any) -> Any:
+    """The config a study ran with, from the settings its meta.json stores (`settings()`:
+    paths relative to the repository, tuples as lists), for `sphbench resume`; `given`
+    supplies what is not stored (the binary). A stored key that is no field is ignored."""
+    hints = typing.get_type_hints(config_type)
+    values = {item.name: _typed(hints[item.name], settings[item.name], Path(repo_root))
+              for item in dataclasses.fields(config_type) if item.name in settings and item.name not in given}
+    return config_type(**values, **given)
+
+
+def _typed(hint: Any, value: Any, repo_root: Path) -> Any:
+    """A JSON value as the type `hint` names: Path (relative to the repository), tuple, or the
+    one non-None member of an optional."""
+    if value is None:
+        return None
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        members = [member for member in typing.get_args(hint) if member is not type(None)]
+        return _typed(members[0], value, repo_root) if len(members) == 1 else value
+    if origin is tuple:
+        member = typing.get_args(hint)[0] if typing.get_args(hint) else Any
+        return tuple(_typed(member, item, repo_root) for item in value)
+    if hint is Path:
+        path = Path(value)
+        return path if path.is_absolute() else repo_root / path
+    return value
+
+
 # Parsers of the comma-list options.
 
 def paths(text: str) -> tuple[Path, ...]:
@@ -118,3 +148,14 @@ def floats(text: str) -> tuple[float, ...]:
         return tuple(float(item) for item in text.split(",") if item.strip())
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a comma list of numbers: {text!r}") from None
+
+
+def fraction(text: str) -> float:
+    """'5%' or '0.05': a fraction in [0, 1)."""
+    try:
+        value = float(text[:-1]) / 100 if text.endswith("%") else float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a fraction or a percentage: {text!r}") from None
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"must be in [0%, 100%), got {text!r}")
+    return value

@@ -6,6 +6,7 @@ import os
 import platform
 import socket
 import subprocess
+import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from importlib import metadata
@@ -104,6 +105,82 @@ def machine_state() -> dict[str, Any]:
     return {"load_1m": loads[0], "load_5m": loads[1], "load_15m": loads[2], "runnable": running,
             "governor": _read_text(Path("/sys/devices/system/cpu/cpu0/cpufreq/scaling_governor")),
             "smt": _read_text(Path("/sys/devices/system/cpu/smt/active"))}
+
+
+def _cpu_ticks(proc: Path) -> dict[int, tuple[str, int]]:
+    """pid -> (command name, user + system clock ticks so far), from /proc/PID/stat."""
+    ticks = {}
+    for stat in proc.glob("[0-9]*/stat"):
+        text = _read_text(stat)
+        if not text or ")" not in text:
+            continue
+        name = text[text.index("(") + 1:text.rindex(")")]
+        fields = text[text.rindex(")") + 2:].split()
+        try:
+            ticks[int(stat.parent.name)] = (name, int(fields[11]) + int(fields[12]))
+        except (IndexError, ValueError):
+            continue
+    return ticks
+
+
+def busy_processes(interval: float = 0.25, share: float = 0.1, proc: Path = Path("/proc")) -> list[dict[str, Any]]:
+    """The processes other than this one that used at least `share` of a core over `interval`
+    seconds, busiest first: what else is running (pyperf's `system show` lists them too)."""
+    first = _cpu_ticks(proc)
+    time.sleep(interval)
+    second = _cpu_ticks(proc)
+    try:
+        hertz = os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError):
+        return []
+    busy = []
+    for pid, (name, ticks) in second.items():
+        if pid == os.getpid() or pid not in first:
+            continue
+        used = (ticks - first[pid][1]) / hertz / interval
+        if used >= share:
+            busy.append({"pid": pid, "name": name, "cores": round(used, 2)})
+    return sorted(busy, key=lambda item: -item["cores"])
+
+
+def describe_busy(busy: list[dict[str, Any]]) -> str:
+    return ", ".join(f"{item['name']} (pid {item['pid']}, {item['cores']:.0%} of a core)" for item in busy[:5]) \
+        or "no single process"
+
+
+def wait_for_quiet(limit: float, quiet_load: float, poll: float = 5.0,
+                   say: Any = None) -> tuple[float, bool]:
+    """Wait up to `limit` seconds for the 1-minute load average to fall to `quiet_load`; returns
+    (seconds waited, quiet). `say` gets one line when the wait begins."""
+    started = time.monotonic()
+    told = False
+    while True:
+        load = load_average()
+        if load is None or load <= quiet_load:
+            return time.monotonic() - started, True
+        waited = time.monotonic() - started
+        if waited >= limit:
+            return waited, False
+        if not told and say is not None:
+            say(f"harness: waiting up to {limit:g} s for a quiet machine: the 1-minute load average is {load:.2f}; "
+                f"busy: {describe_busy(busy_processes())}")
+            told = True
+        time.sleep(min(poll, max(limit - waited, 0.01)))
+
+
+def settle(wait: float, quiet_load: float, cores: int, say: Any = None) -> tuple[dict[str, Any], str | None]:
+    """The machine as a study's timed runs start: after waiting up to `wait` seconds for a
+    1-minute load average of at most `quiet_load`, its state (machine_state, what else is busy,
+    the seconds waited), and a warning where it is still busy (None where it is quiet)."""
+    waited, _ = wait_for_quiet(wait, quiet_load, say=say) if wait > 0 else (0.0, True)
+    state = {**machine_state(), "busy_processes": busy_processes(), "waited_seconds": round(waited, 1)}
+    load = state["load_1m"]
+    if load is None or load <= quiet_load:
+        return state, None
+    return state, (f"the 1-minute load average is {load:.2f} on {cores} cores as the runs start (busy: "
+                   f"{describe_busy(state['busy_processes'])}): these timings will be noisy (each row records its "
+                   "load_1m; the report marks a study run under load"
+                   + ("; --wait-quiet SECONDS waits for a quiet machine)" if wait <= 0 else f"; waited {waited:.0f} s)"))
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,12 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import sys
+import tomllib
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,9 +36,8 @@ RUN_COLUMNS = (
     "phases_prepare", "phases_density", "phases_accel", "phases_integrate", "precision", "parallel",
     "dt", "mass", "kinetic_energy", "potential_energy", "max_abs_density_deviation",
     "coincident_pairs", "pair_candidates", "pair_interactions", "failed_step", "failed_particle",
-    "wall_seconds", "date", "build_compiler", "build_flags", "cpu_model", "git_commit", "load_1m",
+    "wall_seconds", "date", "build_compiler", "build_flags", "cpu_model", "git_commit", "load_1m", "session",
 )
-KINDS = ("n_sweep", "thread_sweep", "bench", "effect_sweep", "accuracy", "stress", "peers")
 
 
 class StudyError(HarnessInputError):
@@ -72,8 +74,6 @@ class StudyWriter:
 
     def __init__(self, output: StudyOutput, kind: str, settings: dict[str, Any], repo_root: Path,
                  columns: tuple[str, ...] = RUN_COLUMNS) -> None:
-        if kind not in KINDS:
-            raise ValueError(f"unknown study kind {kind!r}")
         start = study_stamp()  # the clock, the machine and its load, asked once
         now = start.now
         stamp = now.strftime("%Y%m%dT%H%M%SZ")
@@ -88,11 +88,12 @@ class StudyWriter:
         except OSError as exc:
             raise StudyError(f"cannot write to {results_dir}: {exc.strerror or exc}") from exc
         commit, dirty = git_state(repo_root)
+        command_line = [portable(argument, repo_root) for argument in sys.argv]
         self.meta: dict[str, Any] = {
             "study": name,
             "kind": kind,
             "created": now.isoformat(timespec="seconds"),
-            "command_line": [portable(argument, repo_root) for argument in sys.argv],
+            "command_line": command_line,
             "git_commit": commit,
             "git_dirty": dirty,
             "machine": start.machine,
@@ -102,17 +103,80 @@ class StudyWriter:
             "complete": False,
             "interrupted": False,
             "runs": 0,
+            "sessions": [{**_session(start.now, commit, dirty, start.state), "command_line": command_line}],
         }
+        self.commit = commit
         self._write_meta()
         self._stream = open(self.folder / "runs.csv", "w", newline="", encoding="utf-8")
         self.columns = columns
         self._csv = csv.DictWriter(self._stream, fieldnames=columns, extrasaction="ignore")
         self._csv.writeheader()
         self._stream.flush()
+        self.builds: set[tuple[str, str]] | None = None  # a resumed study's builds, each new row checked against them
+
+    @classmethod
+    def reopen(cls, study: Study, repo_root: Path) -> StudyWriter:
+        """The writer of an interrupted study, for `sphbench resume`: its rows are kept, the new
+        ones are appended to the same runs.csv with the next session number, and meta.json lists
+        each session (its start, command line, commit and machine state). Another machine
+        than the study's is refused (its numbers would not compare); so is a row from another
+        build than the study's (append raises StudyError). `study` comes from load_for_resume."""
+        if study.meta.get("complete"):
+            raise StudyError(f"{study.folder}: the study is complete; nothing to resume")
+        writer = cls.__new__(cls)
+        writer.folder = study.folder
+        runs = study.folder / "runs.csv"
+        header = _header_of(runs)
+        start = study_stamp()
+        if start.machine.get("cpu_model") != study.meta.get("machine", {}).get("cpu_model"):
+            raise StudyError(f"{study.folder}: ran on {study.meta.get('machine', {}).get('cpu_model')}, this machine is "
+                             f"{start.machine.get('cpu_model')}: resume it where it ran, or run it again here")
+        commit, dirty = git_state(repo_root)
+        if commit != study.meta.get("git_commit"):
+            print(f"harness: warning: {study.folder.name} ran at commit {study.meta.get('git_commit')}, this is "
+                  f"{commit}: the new rows carry it, and meta.json's sessions say so", file=sys.stderr)
+        meta = dict(study.meta)
+        sessions = list(meta.get("sessions") or [{"started": meta.get("created"), "command_line":
+                                                   meta.get("command_line"), "git_commit": meta.get("git_commit"),
+                                                   "git_dirty": meta.get("git_dirty"),
+                                                   "machine_state": meta.get("machine_state", {}).get("start")}])
+        sessions.append({**_session(start.now, commit, dirty, start.state),
+                         "command_line": [portable(argument, repo_root) for argument in sys.argv]})
+        meta.update(sessions=sessions, complete=False, interrupted=False, runs=len(study.runs))
+        meta.pop("succeeded", None)
+        meta.pop("failure", None)
+        writer.meta = meta
+        writer.commit = commit
+        writer.columns = header if "session" in header else (*header, "session")
+        if "session" not in header:
+            _add_session_column(runs, header)
+        writer._write_meta()
+        writer._stream = open(runs, "a", newline="", encoding="utf-8")
+        writer._csv = csv.DictWriter(writer._stream, fieldnames=writer.columns, extrasaction="ignore")
+        writer.builds = {(str(compiler), str(flags)) for compiler, flags
+                         in study.runs.reindex(columns=["build_compiler", "build_flags"]).dropna().itertuples(index=False)}
+        return writer
+
+    def note_state(self, moment: str, state: dict[str, Any]) -> None:
+        """The machine's state at a moment of the study (this session's, once resumed)."""
+        states = self.meta.setdefault("machine_state", {})
+        states[moment] = state
+        if self.meta.get("sessions"):
+            self.meta["sessions"][-1]["machine_state_" + moment] = state
+        self._write_meta()
+
+    @property
+    def session(self) -> int:
+        return len(self.meta.get("sessions", [])) or 1
 
     def append(self, row: dict[str, Any], build: dict[str, Any] | None = None) -> None:
         # Every row carries what it was measured with (docs/design.md section 7).
-        row = {"cpu_model": self.meta["machine"].get("cpu_model"), "git_commit": self.meta["git_commit"], **row}
+        row = {"cpu_model": self.meta["machine"].get("cpu_model"), "git_commit": self.commit,
+               "session": self.session, **row}
+        if self.builds and row.get("build_compiler") is not None and \
+                (str(row.get("build_compiler")), str(row.get("build_flags"))) not in self.builds:
+            raise StudyError(f"{self.folder}: this driver is built with {row.get('build_compiler')} "
+                             f"{row.get('build_flags')!r}, not as the study's runs were; resume it with their build")
         self._csv.writerow({column: _cell(row.get(column)) for column in self.columns})
         self._stream.flush()
         self.meta["runs"] += 1
@@ -140,6 +204,35 @@ class StudyWriter:
         write_text_atomically(self.folder / "meta.json", json.dumps(self.meta, indent=2) + "\n")
 
 
+def _session(now: Any, commit: str | None, dirty: bool | None, state: dict[str, Any]) -> dict[str, Any]:
+    """One run of a study's command (a resume is another), for meta.json's sessions."""
+    return {"started": now.isoformat(timespec="seconds"), "git_commit": commit, "git_dirty": dirty,
+            "machine_state": state}
+
+
+def _header_of(runs: Path) -> tuple[str, ...]:
+    with open(runs, newline="", encoding="utf-8") as stream:
+        return tuple(next(csv.reader(stream), []))
+
+
+def _drop_cut_row(runs: Path) -> None:
+    """Truncate runs.csv after its last complete line: a row a kill cut short never finished."""
+    data = runs.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with open(runs, "r+b") as stream:
+            stream.truncate(data.rfind(b"\n") + 1)
+
+
+def _add_session_column(runs: Path, header: tuple[str, ...]) -> None:
+    """A study from before sessions were recorded: every row so far is session 1."""
+    with open(runs, newline="", encoding="utf-8") as stream:
+        rows = list(csv.reader(stream))[1:]
+    lines = [[*header, "session"], *([*row, "1"] for row in rows)]
+    text = io.StringIO()
+    csv.writer(text).writerows(lines)
+    write_text_atomically(runs, text.getvalue())
+
+
 def check_study_output(name: str, results_dir: Path) -> StudyOutput:
     """A study name usable in a folder name, and a results folder that can be written: the
     study's output, for its StudyWriter."""
@@ -158,8 +251,13 @@ def _cell(value: Any) -> Any:
     return value
 
 
-def load_study(folder: Path) -> Study:
-    """Read a results folder; StudyError (one line, naming the folder) if it is not a study."""
+# The columns every timed study's runs.csv has, which its analyses read.
+TIMED_COLUMNS = ("variant", "n", "threads", "status", "seconds_per_step")
+
+
+def load_study(folder: Path, required: tuple[str, ...] = TIMED_COLUMNS) -> Study:
+    """Read a results folder; StudyError (one line, naming the folder) if it is not a study, or
+    its runs.csv lacks a `required` column (a study kind's own: harness/kinds.py)."""
     folder = Path(folder)
     if not folder.is_dir():
         raise StudyError(f"{folder}: no such results folder")
@@ -169,26 +267,42 @@ def load_study(folder: Path) -> Study:
         raise StudyError(f"{folder}: cannot read meta.json: {exc.strerror or exc}") from exc
     except json.JSONDecodeError as exc:
         raise StudyError(f"{folder}: meta.json is not valid JSON: {exc}") from exc
-    if not isinstance(meta, dict) or meta.get("kind") not in KINDS:
-        raise StudyError(f"{folder}: meta.json has no study kind (expected one of {', '.join(KINDS)})")
+    if not isinstance(meta, dict) or not isinstance(meta.get("kind"), str) or not meta.get("kind"):
+        raise StudyError(f"{folder}: meta.json has no study kind")
     try:
         runs = pd.read_csv(folder / "runs.csv")
     except OSError as exc:
         raise StudyError(f"{folder}: cannot read runs.csv: {exc.strerror or exc}") from exc
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise StudyError(f"{folder}: runs.csv is not a readable CSV: {str(exc).splitlines()[0]}") from exc
-    missing = [column for column in ("variant", "n", "threads", "status", "seconds_per_step") if column not in runs.columns]
+    missing = [column for column in required if column not in runs.columns]
     if missing:
         raise StudyError(f"{folder}: runs.csv lacks the column(s) {', '.join(missing)}")
     for column in ("n", "threads", "seconds_per_step"):
-        runs[column] = pd.to_numeric(runs[column], errors="coerce")
+        if column in runs.columns:
+            runs[column] = pd.to_numeric(runs[column], errors="coerce")
     return Study(folder, meta, runs)
 
 
-def latest_study(results_dir: Path, kind: str) -> Study | None:
+def load_for_resume(folder: Path, required: tuple[str, ...] = ()) -> Study:
+    """The interrupted study in `folder`, after dropping a last row that a kill cut short
+    (it never finished; a row is one write, so this is rare)."""
+    runs = Path(folder) / "runs.csv"
+    if runs.is_file():
+        _drop_cut_row(runs)
+    return load_study(folder, required)
+
+
+def succeeded(meta: dict[str, Any]) -> bool:
+    """Complete, and its command did not fail (a study from before `succeeded` was recorded
+    counts as succeeded if it completed)."""
+    return bool(meta.get("complete")) and meta.get("succeeded", True) is not False
+
+
+def latest_study(results_dir: Path, kind: str, cpu_model: str | None = None) -> Study | None:
     """The most recently created study of `kind` under results_dir that completed and succeeded
-    (a failed or incomplete one only when none did; a study from before `succeeded` was
-    recorded succeeded if it completed), or None."""
+    (a failed or incomplete one only when none did), from the machine `cpu_model` names where
+    one is (else from another: the report says so), or None."""
     candidates = []
     for meta_path in Path(results_dir).glob("*/meta.json"):
         try:
@@ -197,11 +311,12 @@ def latest_study(results_dir: Path, kind: str) -> Study | None:
             raise StudyError(f"{meta_path.parent}: meta.json is not valid JSON") from None
         if isinstance(meta, dict) and meta.get("kind") == kind:
             # Succeeded studies first: a failed or interrupted one never hides a good one.
-            succeeded = bool(meta.get("complete")) and meta.get("succeeded", True) is not False
-            candidates.append((succeeded, str(meta.get("created", "")), meta_path.parent.name, meta_path.parent))
+            here = cpu_model is None or (meta.get("machine") or {}).get("cpu_model") == cpu_model
+            candidates.append((succeeded(meta), here, str(meta.get("created", "")), meta_path.parent.name,
+                               meta_path.parent))
     if not candidates:
         return None
-    return load_study(max(candidates)[3])
+    return load_study(max(candidates)[4])
 
 
 def require_kind(study: Study | None, kind: str) -> Study | None:
@@ -211,13 +326,49 @@ def require_kind(study: Study | None, kind: str) -> Study | None:
     return study
 
 
-def find_studies(results_dir: Path, n_folder: Path | None, thread_folder: Path | None,
-                 bench_folder: Path | None, effect_folder: Path | None = None,
-                 accuracy_folder: Path | None = None) -> tuple[Study | None, ...]:
-    """The studies a report is made of: the folders given, else the newest of each kind
-    (n sweep, thread sweep, bench, effect sweep, accuracy)."""
-    found = []
-    for folder, kind in ((n_folder, "n_sweep"), (thread_folder, "thread_sweep"), (bench_folder, "bench"),
-                         (effect_folder, "effect_sweep"), (accuracy_folder, "accuracy")):
-        found.append(require_kind(load_study(folder) if folder else latest_study(results_dir, kind), kind))
-    return tuple(found)
+BASELINE = "baseline.toml"
+BASELINE_HEADER = """# The studies `make report` uses, one per kind, by folder name under this results folder.
+# Written by `sphbench baseline set FOLDER...`; a kind not named here is the newest complete,
+# successful study of that kind from the machine the report runs on.
+"""
+
+
+def read_baseline(results_dir: Path) -> dict[str, str]:
+    """kind -> study folder name, from results_dir/baseline.toml ({} where there is none)."""
+    path = Path(results_dir) / BASELINE
+    if not path.is_file():
+        return {}
+    try:
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise StudyError(f"{path}: not a readable baseline: {exc}") from exc
+    bad = [key for key, value in table.items() if not isinstance(value, str) or not is_safe_name(value)]
+    if bad:
+        raise StudyError(f"{path}: {bad[0]} must name a study folder (letters, digits, '_', '-')")
+    return dict(table)
+
+
+def write_baseline(results_dir: Path, baseline: dict[str, str]) -> Path:
+    path = Path(results_dir) / BASELINE
+    lines = [f'{kind} = "{folder}"' for kind, folder in sorted(baseline.items())]
+    write_text_atomically(path, BASELINE_HEADER + "\n".join(lines) + ("\n" if lines else ""))
+    return path
+
+
+def report_studies(results_dir: Path, given: dict[str, Path | None], cpu_model: str | None = None,
+                   newest: Collection[str] = ()) -> dict[str, Study]:
+    """The study of each kind in `given` that a report uses: the folder given, else (unless the
+    kind is among `newest`) the one results_dir/baseline.toml pins, else the newest complete,
+    successful one from the machine `cpu_model` names. Kinds with none are left out."""
+    pinned = {kind: folder for kind, folder in read_baseline(results_dir).items() if kind not in newest}
+    found: dict[str, Study] = {}
+    for kind, folder in given.items():
+        if folder is not None:
+            study = require_kind(load_study(folder), kind)
+        elif kind in pinned:
+            study = require_kind(load_study(Path(results_dir) / pinned[kind]), kind)
+        else:
+            study = latest_study(results_dir, kind, cpu_model)
+        if study is not None:
+            found[kind] = study
+    return found

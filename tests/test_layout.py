@@ -17,9 +17,10 @@ from harness.build import REPO_ROOT
 # flags, registry, scene, particles, files, study, ...), then harness/analysis/ (fit, stats,
 # compare, the accuracy metrics, the roofline model, the summaries), harness/report/ (the report
 # and its plots) and harness/studies/ (one module per study kind, and what they share); the entry
-# points (cli, __main__) sit on top. A new module's folder is its family.
+# points (cli, __main__, and kinds: the one list of study kinds, joining each runner to its
+# summary) sit on top. A new module's folder is its family.
 PACKAGES = ("analysis", "report", "studies")
-ENTRY = {"cli", "__main__", "__init__"}
+ENTRY = {"cli", "kinds", "__main__", "__init__"}
 # What each family may import (besides itself).
 ALLOWED = {
     "foundation": {"foundation"},
@@ -70,7 +71,7 @@ def test_imports_point_one_way() -> None:
 def test_every_module_lives_in_a_family_folder() -> None:
     """harness/ holds the foundation and the entry points only; everything else is in a package."""
     top = {path.stem for path in (REPO_ROOT / "harness").glob("*.py")}
-    assert top == {"__init__", "__main__", "cli", "build", "driver", "errors", "files", "flags", "options",
+    assert top == {"__init__", "__main__", "cli", "kinds", "build", "driver", "errors", "files", "flags", "options",
                    "particles", "provenance", "registry", "scene", "schedule", "study", "tolerances"}, sorted(top)
     for package in PACKAGES:
         assert (REPO_ROOT / "harness" / package / "__init__.py").is_file(), package

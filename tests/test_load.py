@@ -6,13 +6,17 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pandas as pd
 
 from harness.analysis.load import BUSY_MARGIN, load_check, load_note
 from harness.build import REPO_ROOT
-from harness.provenance import machine_state
+from harness import provenance
+from harness.provenance import busy_processes, describe_busy, machine_state
 
 
 def test_the_threshold_is_the_study_s_threads_plus_the_margin() -> None:
@@ -76,3 +80,40 @@ def test_each_section_names_its_machine_and_two_machines_are_said(tmp_path: Path
     assert "**Another machine**: measured on Another CPU" in thread_part.split("\n## ")[0]
     n_part = text[text.index("## Time per step against n"):]
     assert "Measured on " in n_part.split("\n## ")[0]
+
+
+def test_a_busy_process_is_named() -> None:
+    """A busy loop this test starts is found among the busy processes, by its pid; it is then
+    ended, by that pid."""
+    loop = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.3)
+        busy = busy_processes(interval=0.5)
+        (found,) = [item for item in busy if item["pid"] == loop.pid]
+        assert found["cores"] > 0.1 and found["name"].startswith("python")
+        assert f"pid {loop.pid}" in describe_busy(busy)
+    finally:
+        loop.kill()
+        loop.wait()
+    assert describe_busy([]) == "no single process"
+
+
+def test_wait_for_quiet_waits_until_the_load_falls_or_the_limit(monkeypatch) -> None:
+    loads = iter([3.0, 2.0, 0.5])
+    monkeypatch.setattr(provenance, "load_average", lambda: next(loads))
+    monkeypatch.setattr(provenance, "busy_processes", lambda: [])
+    said: list[str] = []
+    waited, quiet = provenance.wait_for_quiet(60, 1.0, poll=0.01, say=said.append)
+    assert quiet and waited < 60 and len(said) == 1 and "3.00" in said[0]
+    monkeypatch.setattr(provenance, "load_average", lambda: 3.0)
+    waited, quiet = provenance.wait_for_quiet(0.05, 1.0, poll=0.01)
+    assert not quiet and waited >= 0.05
+
+
+def test_a_study_records_the_machine_before_its_runs(tmp_path: Path, binaries, registry, harness) -> None:
+    done = harness("sweep-n", "--h", "0.05", "--variants", registry.linear()[0], "--repetitions", "1", "--steps", "5",
+                   "--results-dir", tmp_path, "--binary", binaries["float"], "--no-progress", "--wait-quiet", "1")
+    (folder,) = tmp_path.iterdir()
+    state = json.loads((folder / "meta.json").read_text())["machine_state"]
+    assert set(state) == {"start", "before_runs", "end"}, done.stderr
+    assert 0 <= state["before_runs"]["waited_seconds"] <= 2 and isinstance(state["before_runs"]["busy_processes"], list)

@@ -243,7 +243,7 @@ def test_the_verdict_reports_the_measured_ratio(tmp_path: Path, ratio: float, wo
 
 def test_the_report_has_the_section_against_pysph(tmp_path: Path) -> None:
     folder = _synthetic_study(tmp_path / "results", ratio=6.0, repetitions=3)
-    written = write_report(None, None, tmp_path / "reports", peer_study=load_study(folder))
+    written = write_report({"peers": load_study(folder)}, tmp_path / "reports")
     text = (tmp_path / "reports" / "REPORT.md").read_text()
     assert tmp_path / "reports" / "REPORT.md" in written
     section = text[text.index("## Against PySPH"):]

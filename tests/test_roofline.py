@@ -327,7 +327,7 @@ def test_nothing_to_show_gives_no_section() -> None:
 def test_report_has_the_roofline_section_and_plot(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
     reports = tmp_path / "reports"
     reports.mkdir()
-    written = write_report(synthetic_n_sweep(tmp_path), None, reports, bench_study=bench_study, roofline_model=model)
+    written = write_report({"n_sweep": synthetic_n_sweep(tmp_path), "bench": bench_study}, reports, roofline_model=model)
     assert reports / "roofline.png" in written
     assert (reports / "roofline.png").read_bytes()[:4] == b"\x89PNG"
     text = (reports / "REPORT.md").read_text()
@@ -346,18 +346,18 @@ def test_report_has_the_roofline_section_and_plot(bench_study: Study, tmp_path: 
 def test_report_says_what_is_missing(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
     no_bench = tmp_path / "no_bench"
     no_bench.mkdir()
-    write_report(synthetic_n_sweep(tmp_path), None, no_bench, roofline_model=model)
+    write_report({"n_sweep": synthetic_n_sweep(tmp_path)}, no_bench, roofline_model=model)
     text = (no_bench / "REPORT.md").read_text()
     assert "## Roofline" in text and "No roofs" in text and "make bench" in text
     assert (no_bench / "roofline.png").exists()
     only_bench = tmp_path / "only_bench"
     only_bench.mkdir()
-    write_report(None, None, only_bench, bench_study=bench_study)
+    write_report({"bench": bench_study}, only_bench)
     text = (only_bench / "REPORT.md").read_text()
     assert "No points" in text and "### Roofs" in text
     no_model = tmp_path / "no_model"
     no_model.mkdir()
-    write_report(synthetic_n_sweep(tmp_path), None, no_model, bench_study=bench_study)
+    write_report({"n_sweep": synthetic_n_sweep(tmp_path), "bench": bench_study}, no_model)
     assert "no model of the driver" in (no_model / "REPORT.md").read_text()
 
 

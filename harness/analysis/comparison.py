@@ -182,6 +182,30 @@ def compare_studies(a: Study, b: Study, threshold: float = DEFAULT_THRESHOLD) ->
     two machines, two builds, too few repetitions for a significant verdict."""
     points = compare_runs(a.runs, b.runs, threshold)
     side_a, side_b = _side(a), _side(b)
+    return Comparison(side_a, side_b, points, threshold, _notes(side_a, side_b, points))
+
+
+def compare_sides(study: Study, threshold: float | None = None) -> Comparison:
+    """An A/B study's two builds compared (`sphbench ab`): its base rows as A, its head rows as
+    B, each named by its commit and build; at the study's own threshold unless one is given."""
+    settings = study.meta.get("settings", {})
+    threshold = float(settings.get("threshold", DEFAULT_THRESHOLD)) if threshold is None else threshold
+    runs = study.runs
+    sides = {name: runs[runs["side"] == name] if "side" in runs else runs.iloc[0:0] for name in ("base", "head")}
+    named = {}
+    for name, rows in sides.items():
+        about = settings.get("sides", {}).get(name, {})
+        builds = rows.reindex(columns=["build_compiler", "build_flags"]).dropna().drop_duplicates()
+        first = builds.iloc[0] if not builds.empty else pd.Series({"build_compiler": None, "build_flags": None})
+        named[name] = {"study": f"{study.folder.name} {name}", "kind": study.kind,
+                       "cpu_model": (study.meta.get("machine") or {}).get("cpu_model"), "commit": about.get("commit"),
+                       "dirty": about.get("dirty"), "compiler": first["build_compiler"], "flags": first["build_flags"],
+                       "created": study.meta.get("created")}
+    points = compare_runs(sides["base"], sides["head"], threshold)
+    return Comparison(named["base"], named["head"], points, threshold, _notes(named["base"], named["head"], points))
+
+
+def _notes(side_a: dict[str, Any], side_b: dict[str, Any], points: pd.DataFrame) -> list[str]:
     notes = []
     if side_a["cpu_model"] != side_b["cpu_model"]:
         notes.append(f"two machines: A ran on {side_a['cpu_model']}, B on {side_b['cpu_model']}; a ratio "
@@ -198,4 +222,4 @@ def compare_studies(a: Study, b: Study, threshold: float = DEFAULT_THRESHOLD) ->
                          f"p < {ALPHA:g} (its smallest p is {smallest_p:.3g}), so no verdict can be significant")
         if points["low"].isna().any():
             notes.append("some points have too few repetitions for a 95% interval (NaN)")
-    return Comparison(side_a, side_b, points, threshold, notes)
+    return notes

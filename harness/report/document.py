@@ -9,6 +9,7 @@ effects.png, roofline.png (harness/analysis/roofline.py) and REPORT.md. Nothing 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +36,8 @@ from harness.errors import HarnessInputError
 from harness.analysis.fit import MIN_RESOLUTIONS_FOR_INTERVAL
 from harness.files import check_writable_dir, write_text_atomically
 from harness.report.plot import (plot_accuracy, plot_bench, plot_convergence, plot_dam_break_strip, plot_drop,
-                          plot_effects, plot_n_sweep, plot_phases, plot_roofline, plot_tank_energy, plot_threads)
+                                 plot_effects, plot_n_sweep, plot_ns_per_particle_step, plot_phases, plot_roofline,
+                                 plot_tank_energy, plot_threads, variant_colours)
 from harness.analysis.peer_report import peer_section
 from harness.analysis.load import load_note
 from harness.analysis.roofline import RooflineModel, RooflineReport, roofline_report
@@ -43,12 +45,14 @@ from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study
 
 
-def write_report(n_study: Study | None, thread_study: Study | None, reports_dir: Path,
-                 bench_study: Study | None = None, effect_study: Study | None = None,
-                 accuracy_study: Study | None = None, peer_study: Study | None = None,
+def write_report(studies: Mapping[str, Study], reports_dir: Path,
                  roofline_model: RooflineModel | None = None) -> list[Path]:
-    """Write the plots and REPORT.md; returns the files written. The roofline's points need
-    the driver's model of its variants (RooflineModel); without it the section says so."""
+    """Write the plots and REPORT.md from the study of each kind (meta.json's kind: n_sweep,
+    thread_sweep, bench, effect_sweep, accuracy, peers; a kind missing has no section, or one
+    that says how to make it); returns the files written. The roofline's points need the
+    driver's model of its variants (RooflineModel); without it the section says so."""
+    n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study = (
+        studies.get(kind) for kind in ("n_sweep", "thread_sweep", "bench", "effect_sweep", "accuracy", "peers"))
     if all(study is None for study in (n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study)):
         raise HarnessInputError("no study to report: run `make sweep` (or name results folders)")
     try:
@@ -65,10 +69,18 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
     effect_result = effect_report(effect_study) if effect_study is not None else None
     accuracy_result = accuracy_report(accuracy_study) if accuracy_study is not None else None
     peer_text = peer_section(peer_study, _table)  # says how to make one when there is none
+    # One colour per variant in every figure.
+    colours = variant_colours(variant for study in (n_study, thread_study, bench_study, effect_study)
+                              if study is not None and "variant" in study.runs
+                              for variant in study.runs["variant"].dropna())
     if n_study is not None:
         ok = n_study.ok_runs
         path = Path(reports_dir) / "n_sweep.png"
-        plot_n_sweep(ok, n_result.fits, path, title=f"{_scene(n_study)}: time per step vs n")
+        plot_n_sweep(ok, n_result.fits, path, title=f"{_scene(n_study)}: time per step vs n", colours=colours)
+        written.append(path)
+        path = Path(reports_dir) / "ns_per_particle_step.png"
+        plot_ns_per_particle_step(n_result.summary, path, f"{_scene(n_study)}: ns per particle-step vs n "
+                                  f"({n_study.folder.name})", colours)
         written.append(path)
         if n_result.common_n is not None:
             phases = n_result.summary[n_result.summary["n"] == n_result.common_n]
@@ -77,15 +89,15 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
             written.append(path)
     if thread_study is not None:
         path = Path(reports_dir) / "threads.png"
-        plot_threads(thread_result.summary, thread_result.amdahl, thread_result.cores, path)
+        plot_threads(thread_result.summary, thread_result.amdahl, thread_result.cores, path, colours)
         written.append(path)
     if bench_study is not None:
         path = Path(reports_dir) / "bench.png"
-        plot_bench(bench_result.summary, path)
+        plot_bench(bench_result.summary, path, colours)
         written.append(path)
     if effect_result is not None:
         path = Path(reports_dir) / "effects.png"
-        plot_effects(effect_result.summary, path)
+        plot_effects(effect_result.summary, path, colours)
         written.append(path)
     if accuracy_result is not None:
         panels = accuracy_panels(accuracy_result.summary)
@@ -108,7 +120,7 @@ def write_report(n_study: Study | None, thread_study: Study | None, reports_dir:
         sections.append(_on_machine(bench_section(bench_study, bench_result, n_result), bench_study, header_cpu))
     if roofline_result is not None:
         path = Path(reports_dir) / "roofline.png"
-        plot_roofline(roofline_result.roofs, roofline_result.points, roofline_result.precision, path)
+        plot_roofline(roofline_result.roofs, roofline_result.points, roofline_result.precision, path, colours)
         written.append(path)
         sections.append(roofline_section(roofline_result, bench_study, n_study, thread_study))
     if effect_study is not None:
@@ -229,6 +241,7 @@ def n_sweep_section(study: Study, result: NSweepReport) -> str:
             shown[variant] = [("" if not np.isfinite(value) else f"**{value:.4g}**" if variant == best
                                else f"{value:.4g}") for value, best in zip(ranked[variant], ranked["fastest"])]
         lines += ["\n### Ranking: ns per particle-step of every variant at every n (the fastest in bold)\n",
+                  "![ns per particle-step](ns_per_particle_step.png)\n",
                   _table(shown)]
     largest = result.summary.sort_values("n").groupby("variant").tail(1)
     lines += ["\n### Every variant at its largest n\n",

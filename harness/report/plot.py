@@ -2,17 +2,36 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from harness.analysis.cases import SPHBENCH
 from harness.files import write_atomically
 from harness.analysis.fit import AmdahlFit, SlopeFit
+
+
+Colours = Mapping[str, str]
+
+
+def variant_colours(variants: Iterable[str]) -> dict[str, str]:
+    """One colour per variant, in name order from tab10 (tab20 beyond ten variants): a report
+    draws every figure with the one mapping, so a variant keeps its colour from plot to plot."""
+    names = sorted({str(name) for name in variants})
+    table = matplotlib.colormaps["tab10" if len(names) <= 10 else "tab20"].colors
+    return {name: to_hex(table[index % len(table)]) for index, name in enumerate(names)}
+
+
+def _colours(colours: Colours | None, variants: Iterable[str]) -> Colours:
+    return colours if colours is not None else variant_colours(variants)
 
 
 def plot_n_sweep(
@@ -20,6 +39,7 @@ def plot_n_sweep(
     fits: dict[str, SlopeFit],
     path: Path,
     title: str = "time per step vs particle count",
+    colours: Colours | None = None,
 ) -> None:
     """Log-log time per step vs n: every repetition, the median, the fit, O(n) and O(n^2) guides.
 
@@ -29,9 +49,9 @@ def plot_n_sweep(
     figure = Figure(figsize=(9.0, 5.0), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.add_subplot()
-    palette = [f"C{index}" for index in range(10)]
-    for index, (variant, rows) in enumerate(frame.groupby("variant", sort=True)):
-        colour = palette[index % len(palette)]
+    palette = _colours(colours, frame["variant"] if not frame.empty else [])
+    for variant, rows in frame.groupby("variant", sort=True):
+        colour = palette[str(variant)]
         fit = fits.get(variant)
         label = f"{variant}: slope {fit.slope:.2f} [{fit.ci_low:.2f}, {fit.ci_high:.2f}]" if fit else f"{variant}: not fitted"
         # One legend entry per variant: the points are every repetition, the
@@ -60,6 +80,33 @@ def plot_n_sweep(
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
 
 
+def plot_ns_per_particle_step(summary: pd.DataFrame, path: Path, title: str, colours: Colours | None = None) -> None:
+    """ns per particle-step against n, a line per variant (its median at each n, the median's
+    interval as a band): the cost per particle that time per step hides, where the O(n)
+    variants are flat lines apart rather than one squashed bundle."""
+    figure = Figure(figsize=(9.0, 5.0), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.add_subplot()
+    palette = _colours(colours, summary["variant"] if not summary.empty else [])
+    for variant, rows in summary.groupby("variant", sort=True):
+        rows = rows.sort_values("n")
+        colour = palette[str(variant)]
+        scale = rows["ns_per_particle_step"] / rows["median"]
+        axes.fill_between(rows["n"], rows["low"] * scale, rows["high"] * scale, color=colour, alpha=0.18, linewidth=0)
+        axes.plot(rows["n"], rows["ns_per_particle_step"], color=colour, marker="o", markersize=3.5, label=variant)
+    axes.set_xscale("log")
+    axes.set_yscale("log")
+    axes.set_xlabel("particles n")
+    axes.set_ylabel("ns per particle-step (median; band: its interval)")
+    axes.set_title(title, fontsize="small")
+    axes.grid(True, which="both", alpha=0.25)
+    if summary.empty:
+        axes.text(0.5, 0.5, "no successful runs to plot", transform=axes.transAxes, ha="center")
+    else:
+        axes.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
+
+
 def _guides(axes: Axes, frame: pd.DataFrame) -> None:
     """O(n) and O(n^2) lines through the median at the largest n, for reading slopes by eye."""
     if frame.empty:
@@ -80,7 +127,8 @@ def _unfitted_band(axes: Axes, frame: pd.DataFrame, fits: dict[str, SlopeFit]) -
         axes.axvspan(smallest * 0.9, min_n, color="grey", alpha=0.08, label=f"not fitted (n < {min_n:g})")
 
 
-def plot_threads(summary: pd.DataFrame, amdahl: dict[str, AmdahlFit], cores: int, path: Path) -> None:
+def plot_threads(summary: pd.DataFrame, amdahl: dict[str, AmdahlFit], cores: int, path: Path,
+                 colours: Colours | None = None) -> None:
     """Speedup (against each variant's own one-thread run) and efficiency vs threads,
     with the ideal line (the upper bound) and the fitted Amdahl curve."""
     figure = Figure(figsize=(10.0, 4.5), layout="constrained")
@@ -90,8 +138,9 @@ def plot_threads(summary: pd.DataFrame, amdahl: dict[str, AmdahlFit], cores: int
     top = max(int(summary["threads"].max()), 1)
     ideal = np.arange(1, top + 1)
     speedup_axes.plot(ideal, ideal, color="grey", linestyle=":", label="ideal (upper bound)")
-    for index, (variant, rows) in enumerate(parallel.groupby("variant", sort=True)):
-        colour = f"C{index % 10}"
+    palette = _colours(colours, summary["variant"])
+    for variant, rows in parallel.groupby("variant", sort=True):
+        colour = palette[str(variant)]
         rows = rows.sort_values("threads")
         error = [rows["speedup_vs_own"] - rows["speedup_own_low"], rows["speedup_own_high"] - rows["speedup_vs_own"]]
         speedup_axes.errorbar(rows["threads"], rows["speedup_vs_own"], yerr=error, color=colour, marker="o",
@@ -142,35 +191,46 @@ def plot_phases(phases: pd.DataFrame, n: int, path: Path) -> None:
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
 
 
-def plot_bench(summary: pd.DataFrame, path: Path) -> None:
-    """ns per particle per kernel call against n, one panel per kernel, dam break."""
+def plot_bench(summary: pd.DataFrame, path: Path, colours: Colours | None = None) -> None:
+    """ns per particle per kernel call against n, one panel per kernel, dam break; a variant's
+    colour the same in every panel, dashed at more than one thread."""
     kernels = [k for k in ("rebin", "sort", "density", "accel", "integrate") if k in set(summary.get("kernel", []))]
     figure = Figure(figsize=(4.0 * max(len(kernels), 1), 4.0), layout="constrained")
     FigureCanvasAgg(figure)
     axes_list = figure.subplots(1, max(len(kernels), 1), squeeze=False)[0]
     rows = summary[summary["scene"] == "dam_break"] if not summary.empty else summary
+    palette = _colours(colours, rows["variant"].dropna() if not rows.empty else [])
     for axes, kernel in zip(axes_list, kernels):
-        for index, ((variant, threads), group) in enumerate(rows[rows["kernel"] == kernel].groupby(["variant", "threads"])):
+        for (variant, threads), group in rows[rows["kernel"] == kernel].groupby(["variant", "threads"]):
             group = group.sort_values("n")
-            axes.plot(group["n"], group["ns_per_particle"], marker="o", color=f"C{index % 10}",
+            axes.plot(group["n"], group["ns_per_particle"], marker="o", color=palette[str(variant)],
+                      linestyle="-" if threads == 1 else "--",
                       label=f"{variant}" + (f" ({threads} threads)" if threads > 1 else ""))
         axes.set_xscale("log")
         axes.set_yscale("log")
         axes.set_title(kernel)
         axes.set_xlabel("particles n")
         axes.grid(True, which="both", alpha=0.25)
-        axes.legend(fontsize="x-small")
     axes_list[0].set_ylabel("ns per particle per call (median)")
+    # One legend for every panel (a variant's colour is the same in each), beside them, off the data.
+    entries: dict[str, object] = {}
+    for axes in axes_list:
+        handles, labels = axes.get_legend_handles_labels()
+        entries.update(zip(labels, handles))
+    if entries:
+        labels = sorted(entries)
+        figure.legend([entries[label] for label in labels], labels, fontsize="x-small", loc="outside right upper")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
 
 
-def plot_effects(summary: pd.DataFrame, path: Path) -> None:
+def plot_effects(summary: pd.DataFrame, path: Path, colours: Colours | None = None) -> None:
     """ns per particle-step per effect set, one panel per scheme, a bar per variant with
     its median interval."""
     schemes = list(dict.fromkeys(summary["scheme"])) if not summary.empty else []
     figure = Figure(figsize=(6.5 * max(len(schemes), 1), 4.5), layout="constrained")
     FigureCanvasAgg(figure)
     axes_list = figure.subplots(1, max(len(schemes), 1), squeeze=False)[0]
+    palette = _colours(colours, summary["variant"] if not summary.empty else [])
     for axes, scheme in zip(axes_list, schemes):
         rows = summary[summary["scheme"] == scheme]
         labels = list(dict.fromkeys(rows["effect_set"]))
@@ -181,7 +241,7 @@ def plot_effects(summary: pd.DataFrame, path: Path) -> None:
             positions = np.arange(len(labels)) + (index - (len(variants) - 1) / 2) * width
             errors = np.vstack([group["ns_per_particle_step"] - group["low"], group["high"] - group["ns_per_particle_step"]])
             axes.bar(positions, group["ns_per_particle_step"], width, yerr=errors, capsize=2,
-                     color=f"C{index % 10}", label=variant)
+                     color=palette[str(variant)], label=variant)
         axes.set_xticks(np.arange(len(labels)), labels, rotation=25, ha="right", fontsize="small")
         axes.set_title(f"{scheme} dam break, n = {int(rows['n'].iloc[0])}")
         axes.set_ylabel("ns per particle-step (median, 95% interval)")
@@ -243,10 +303,31 @@ def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Pa
         axes.set_title(f"{case}: {column}", fontsize="small")
         axes.set_xlabel("time to solution [s]")
         axes.grid(True, which="both", alpha=0.25)
-        axes.legend(fontsize="xx-small")
+        _plain_log_ticks(axes)
     for axes in axes_list[::columns]:
         axes.set_ylabel("error (magnitude)")
+    # One legend for every panel (a knob's colour and a scheme's marker are the same in each),
+    # beside them, off the data.
+    entries: dict[str, object] = {}
+    for axes in axes_list[:len(panels)]:
+        handles, labels = axes.get_legend_handles_labels()
+        entries.update(zip(labels, handles))
+    if entries:
+        figure.legend(list(entries.values()), list(entries.keys()), fontsize="x-small", loc="outside right upper")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
+
+
+def _plain_log_ticks(axes: Axes) -> None:
+    """Log axes whose labels never run into each other: where an axis spans less than two
+    decades, its labels are 1, 2 and 5 times the powers of ten as plain numbers, and minor
+    ticks carry no label; wider axes keep one label per decade."""
+    for axis, (low, high) in ((axes.xaxis, axes.get_xlim()), (axes.yaxis, axes.get_ylim())):
+        if low <= 0 or high <= 0:
+            continue
+        axis.set_minor_formatter(NullFormatter())
+        if np.log10(high / low) < 2:
+            axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
 
 
 def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: list[tuple[str, str]],
@@ -357,16 +438,18 @@ def plot_drop(frame: np.ndarray, meta: dict, path: Path) -> None:
                   label=f"second moments: {meta['measured_minor']:.3f} x {meta['measured_major']:.3f}")
     axes.set_aspect("equal")
     axes.set_title(f"elliptical drop, h = {meta['h']:g}, t = {meta['t']:.4f}", fontsize="small")
-    axes.legend(fontsize="x-small", loc="upper right")
+    # Below the axes: inside, it covers the drop's tip.
+    axes.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.06))
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=100))
 
 
-def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, path: Path) -> None:
+def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, path: Path,
+                  colours: Colours | None = None) -> None:
     """Log-log GFLOP/s against arithmetic intensity (flop/byte): per measured thread count the
     bandwidth slope and the flat peak (harness/analysis/roofline.py machine_roofs: kernel, precision,
     threads, rate), the scalar ceiling dotted where measured, and each variant x scheme x
     threads point (harness/analysis/roofline.py roofline_report's points), labelled."""
-    figure = Figure(figsize=(10.0, 6.0), layout="constrained")
+    figure = Figure(figsize=(12.0, 6.0), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.add_subplot()
     intensities = points["intensity"].to_numpy(dtype=float) if not points.empty else np.array([])
@@ -381,8 +464,9 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
     low = min([*intensities, *ridges, 1.0]) / 4
     high = max([*intensities, *ridges, 1.0]) * 4
     x = np.geomspace(low, high, 200)
+    # The roofs in greys, so that the variants' colours stay theirs.
     for index, row in enumerate(triad.sort_values("threads").itertuples(index=False)):
-        colour = f"C{index % 10}"
+        colour = ("black", "dimgray", "darkgray")[min(index, 2)]
         threads = f"{row.threads} thread{'s' if row.threads > 1 else ''}"
         peak = roofs[(roofs["kernel"] == "peak_fma") & (roofs["precision"] == precision)
                      & (roofs["threads"] == row.threads)]
@@ -401,22 +485,17 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
             axes.plot(x, np.minimum(ceiling, x * bandwidth), color=colour, linewidth=1.0, linestyle=":",
                       label=f"{threads}: scalar mul+add ceiling {ceiling:.3g} GFLOP/s")
     markers = scheme_markers(points)
-    variants = sorted(set(points["variant"])) if not points.empty else []
-    placed: list[tuple[float, float]] = []
-    for row in points.sort_values(["achieved_gflops", "intensity"]).itertuples(index=False):
+    palette = _colours(colours, points["variant"] if not points.empty else [])
+    # Each point is named in a legend beside the axes, never by a label that could sit on another.
+    named = []
+    for row in points.sort_values(["variant", "scheme", "threads"]).itertuples(index=False):
         if not (np.isfinite(row.intensity) and row.achieved_gflops > 0):
             continue
-        colour = f"C{(variants.index(row.variant) + 2) % 10}"
-        axes.scatter([row.intensity], [row.achieved_gflops], s=40, marker=markers[row.scheme],
-                     color=colour if row.threads == 1 else "none", edgecolors=colour, linewidths=1.4, zorder=3)
-        label = f"{row.variant} {row.scheme}" + (f" {row.threads}t" if row.threads > 1 else "")
-        # Points at nearly the same place (binned and sorted share their intensity) get their
-        # labels stacked upwards, in the order of the points, rather than over each other.
-        where = (float(np.log10(row.intensity)), float(np.log10(row.achieved_gflops)))
-        crowd = sum(abs(where[0] - x) < 0.3 and abs(where[1] - y) < 0.05 for x, y in placed)
-        placed.append(where)
-        axes.annotate(label, (row.intensity, row.achieved_gflops), textcoords="offset points",
-                      xytext=(5, 3 + 9 * crowd), fontsize="x-small", color=colour)
+        colour = palette[str(row.variant)]
+        named.append(axes.scatter([row.intensity], [row.achieved_gflops], s=40, marker=markers[row.scheme],
+                                  color=colour if row.threads == 1 else "none", edgecolors=colour, linewidths=1.4,
+                                  zorder=3, label=f"{row.variant} {row.scheme}"
+                                  + (f", {row.threads} threads" if row.threads > 1 else "")))
     axes.set_xscale("log")
     axes.set_yscale("log")
     axes.set_xlabel("arithmetic intensity [flop / DRAM byte] (model)")
@@ -426,6 +505,12 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
     axes.grid(True, which="both", alpha=0.25)
     if triad.empty and points.empty:
         axes.text(0.5, 0.5, "nothing to plot", transform=axes.transAxes, ha="center")
-    elif not triad.empty:
-        axes.legend(fontsize="x-small", loc="upper left")
+    roofs_legend = None
+    if not triad.empty:
+        roofs_legend = axes.legend(handles=axes.get_lines(), fontsize="x-small", loc="upper left")
+    if named:
+        axes.legend(handles=named, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                    title="points", title_fontsize="x-small")
+        if roofs_legend is not None:
+            axes.add_artist(roofs_legend)
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))

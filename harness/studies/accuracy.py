@@ -46,7 +46,7 @@ from harness.particles import load_particles
 from harness.studies.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
 from harness.studies.points import flatten_result
 from harness.provenance import utc_now
-from harness.studies.runner import run_plan
+from harness.studies.runner import run_plan, wait_quiet_option
 from harness.scene import Scene, load_scene
 from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, StudyWriter, check_study_output
@@ -117,11 +117,12 @@ class AccuracyConfig:
                         choices=PYSPH_MODES)
     python: Path = option("--python", "interpreter that imports PySPH", default=DEFAULT_PYTHON, parse=Path,
                           default_text=".venv/bin/python")
+    wait_quiet: float = wait_quiet_option()
     repo_root: Path = REPO_ROOT
 
     def settings(self) -> dict[str, Any]:
         return {"preset": self.preset, "cases": list(self.cases), "repetitions": self.repetitions,
-                "name": self.name, "timeout": self.timeout, "pysph": self.pysph}
+                "name": self.name, "timeout": self.timeout, "pysph": self.pysph, "wait_quiet": self.wait_quiet}
 
 
 def plan_case(case: AccuracyCase, preset: str, load: Callable[[str], Scene]) -> list[Configuration]:
@@ -227,7 +228,7 @@ def run_accuracy_study(config: AccuracyConfig, progress: bool = True) -> tuple[P
         repetition, planned = item
         if isinstance(planned, PeerRun):
             return dict(case=planned.case, code=planned.peer.code, cells=planned.cells)
-        return dict(case=planned.case, knob=planned.knob, value=planned.value, rep=repetition)
+        return dict(case=planned.case, knob=planned.knob, value=planned.value, repetition=repetition)
 
     rows, interrupted = run_plan(writer, plan, run_one, label, progress)
     writer.finish(interrupted)

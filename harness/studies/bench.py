@@ -11,12 +11,14 @@ import json
 import re
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from harness.build import REPO_ROOT
 from harness.errors import HarnessInputError
 from harness.files import portable
+from harness.options import option
 from harness.analysis.roofline import MACHINE_KERNELS
 from harness.study import StudyWriter, check_study_output
 
@@ -35,6 +37,20 @@ MACHINE_NAME = re.compile(rf"^(?P<kernel>{'|'.join(MACHINE_KERNELS)})/(?P<precis
 
 class BenchError(RuntimeError):
     """The benchmark binary failed or wrote no usable JSON."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class BenchConfig:
+    binary: Path = option("--binary", "benchmark binary (`make bin/sph-bench` builds it)",
+                          default=REPO_ROOT / "bin" / "sph-bench", parse=Path, default_text="bin/sph-bench")
+    results_dir: Path = option("--results-dir", "parent of the study folder", default=REPO_ROOT / "results",
+                               parse=Path, default_text="results/")
+    flags: tuple[str, ...] = ()  # for the benchmark binary: the command's arguments after --
+    repo_root: Path = REPO_ROOT
+
+
+def run_bench_study(config: BenchConfig) -> Path:
+    return run_bench(config.binary, config.results_dir, list(config.flags), config.repo_root)
 
 
 def run_bench(binary: Path, results_dir: Path, flags: list[str], repo_root: Path = REPO_ROOT) -> Path:

@@ -140,7 +140,7 @@ def run_effect_sweep(config: EffectSweepConfig, progress: bool = True) -> tuple[
 
     rows, interrupted = run_plan(writer, plan, run_one,
                                  lambda item: dict(scheme=item[1].scene.scheme, variant=item[1].variant,
-                                                   effects=item[2], rep=item[0]), progress)
+                                                   effect_set=item[2], repetition=item[0]), progress)
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 

@@ -389,7 +389,7 @@ def run_peers_study(config: PeersConfig, progress: bool = True) -> tuple[Path, p
     plan = plan_runs(config.dxs, config.thread_counts, config.repetitions)
     rows, interrupted = run_plan(writer, plan, run_one,
                                  lambda run: dict(code=run.code, dx=run.dx, threads=run.threads,
-                                                  rep=run.repetition), progress)
+                                                  repetition=run.repetition), progress)
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 

@@ -7,6 +7,7 @@ an interrupted, still readable study."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -20,11 +21,11 @@ from harness.driver import Driver
 from harness.errors import HarnessInputError, check_positive, check_timeout
 from harness.files import portable
 from harness.options import names, option
-from harness.provenance import load_average, physical_cores
+from harness.provenance import physical_cores, settle
 from harness.registry import Registry
 from harness.scene import Scene, load_scene
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
-from harness.study import StudyOutput, StudyWriter, check_study_output
+from harness.study import RUN_COLUMNS, Study, StudyError, StudyOutput, StudyWriter, check_study_output
 
 DEFAULT_REPETITIONS = MIN_REPETITIONS_FOR_INTERVAL
 DEFAULT_TARGET_SECONDS = 0.3
@@ -35,6 +36,17 @@ DEFAULT_TIMEOUT = 3600.0
 DEFAULT_SCENE = REPO_ROOT / "scenes" / "dam_break.toml"
 
 Item = TypeVar("Item")
+
+
+# A machine with more than this many threads runnable on average over the last minute, before a
+# study's timed runs start, is busy: something else shares the cores the runs will time.
+BUSY_BEFORE = 1.0
+
+
+def wait_quiet_option() -> Any:
+    """--wait-quiet, the same field in every timed study's config."""
+    return option("--wait-quiet", "wait up to this many seconds for a quiet machine (1-minute load average at most "
+                  f"{BUSY_BEFORE:g}) before the timed runs", default=0.0, parse=float)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -60,6 +72,7 @@ class StudyOptions:
     max_steps: int = DEFAULT_MAX_STEPS
     warmup: int = option("--warmup", "untimed steps before the timed ones", default=DEFAULT_WARMUP, parse=int)
     timeout: float = option("--timeout", "seconds per driver run", default=DEFAULT_TIMEOUT, parse=float)
+    wait_quiet: float = wait_quiet_option()
     repo_root: Path = REPO_ROOT
 
     def settings(self) -> dict[str, Any]:
@@ -104,33 +117,49 @@ def set_up(options: StudyOptions, default_variants: Callable[[Registry], tuple[s
     return StudySetup(driver, scene, tuple(variants), physical_cores(), output)
 
 
-# A machine with more than this many threads runnable on average over the last minute, before a
-# study's timed runs start, is busy: something else shares the cores the runs will time.
-BUSY_BEFORE = 1.0
+def before_runs(writer: StudyWriter) -> None:
+    """Wait (up to the study's --wait-quiet seconds) for a quiet machine, record its state in
+    meta.json (machine_state.before_runs: the load, what else is busy, how long it waited), and
+    warn in one line when it is busy as the timed runs start."""
+    state, warning = settle(float(writer.meta["settings"].get("wait_quiet") or 0), BUSY_BEFORE, physical_cores(),
+                            say=lambda line: print(line, file=sys.stderr))
+    writer.note_state("before_runs", state)
+    if warning:
+        print(f"harness: warning: {warning}", file=sys.stderr)
 
 
-def warn_if_busy() -> None:
-    """One warning line when the machine is busy as the timed runs start."""
-    load = load_average()
-    if load is not None and load > BUSY_BEFORE:
-        print(f"harness: warning: the 1-minute load average is {load:.2f} on {physical_cores()} cores as the runs "
-              "start: something else is running, so these timings will be noisy (each row records its load_1m; "
-              "the report marks a study run under load)", file=sys.stderr)
+def open_study(output: StudyOutput, kind: str, settings: dict[str, Any], repo_root: Path,
+               resume: Study | None = None, columns: tuple[str, ...] = RUN_COLUMNS) -> tuple[StudyWriter, list[dict[str, Any]]]:
+    """A new study folder, or with `resume` the interrupted study reopened: the writer, and the
+    rows it already has (in plan order: run_plan appends them so)."""
+    if resume is None:
+        return StudyWriter(output, kind, settings, repo_root, columns), []
+    if resume.kind != kind:
+        raise StudyError(f"{resume.folder}: is a {resume.kind} study, not a {kind} one")
+    return StudyWriter.reopen(resume, repo_root), resume.runs.to_dict("records")
 
 
 def run_plan(writer: StudyWriter, plan: Sequence[Item],
              run_one: Callable[[Item, tqdm], tuple[dict[str, Any], dict[str, Any] | None]],
-             label: Callable[[Item], dict[str, Any]], progress: bool) -> tuple[list[dict[str, Any]], bool]:
+             label: Callable[[Item], dict[str, Any]], progress: bool, done: Sequence[dict[str, Any]] = (),
+             replay: Callable[[Item, dict[str, Any]], None] | None = None) -> tuple[list[dict[str, Any]], bool]:
     """Run every planned item in order, each row appended to runs.csv as it ends.
 
-    Returns the rows and whether Ctrl-C stopped the plan (the rows so far stay written).
+    `done` are the rows a resumed study already has: they must be the plan's first items (each
+    label's values are the row's columns), `replay` gives each to the study (a schedule learns
+    from it as if it had just run), and only the rest of the plan runs.
+    Returns every row and whether Ctrl-C stopped the plan (the rows so far stay written).
     """
-    rows: list[dict[str, Any]] = []
-    warn_if_busy()
+    check_done(plan, done, label, writer.folder)
+    for item, row in zip(plan, done):
+        if replay is not None:
+            replay(item, row)
+    rows: list[dict[str, Any]] = list(done)
+    before_runs(writer)
     try:
-        with tqdm(total=len(plan), desc=f"sweep {writer.meta['study']}", unit="run", file=sys.stderr,
-                  disable=not progress) as bar:
-            for item in plan:
+        with tqdm(total=len(plan), initial=len(done), desc=f"sweep {writer.meta['study']}", unit="run",
+                  file=sys.stderr, disable=not progress) as bar:
+            for item in plan[len(done):]:
                 bar.set_postfix(**label(item))
                 row, build = run_one(item, bar)
                 writer.append(row, build)
@@ -139,3 +168,25 @@ def run_plan(writer: StudyWriter, plan: Sequence[Item],
     except KeyboardInterrupt:
         return rows, True
     return rows, False
+
+
+def check_done(plan: Sequence[Item], done: Sequence[dict[str, Any]], label: Callable[[Item], dict[str, Any]],
+               folder: Path) -> None:
+    """StudyError unless the rows a study has are its plan's first items, one by one."""
+    if len(done) > len(plan):
+        raise StudyError(f"{folder}: runs.csv has {len(done)} rows, its settings plan {len(plan)}")
+    for index, (item, row) in enumerate(zip(plan, done)):
+        differing = {key: value for key, value in label(item).items() if key in row and not _same(row[key], value)}
+        if differing:
+            key = next(iter(differing))
+            raise StudyError(f"{folder}: runs.csv row {index + 1} has {key}={row[key]}, its settings plan "
+                             f"{key}={differing[key]} there: not a study these settings made")
+
+
+def _same(stored: Any, planned: Any) -> bool:
+    if isinstance(planned, (int, float)) and not isinstance(planned, bool):
+        try:
+            return math.isclose(float(stored), float(planned), rel_tol=1e-9)
+        except (TypeError, ValueError):
+            return False
+    return str(stored) == str(planned)

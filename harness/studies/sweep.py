@@ -31,11 +31,11 @@ from harness.analysis.fit import DEFAULT_MIN_N, FIT_NOTE, SlopeFit, fit_variants
 from harness.studies.points import Point, run_point, skipped_row
 from harness.options import floats, option
 from harness.studies.runner import (DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, DEFAULT_REPETITIONS, StudyOptions, StudySetup,
-                            run_plan, set_up)
+                            open_study, run_plan, set_up)
 from harness.scene import Box, Circle, Scene, scene_at_h
 from harness.schedule import StepSchedule, steps_for
 from harness.analysis.stats import warn_few_repetitions
-from harness.study import StudyWriter
+from harness.study import Study
 
 # n = 169 ... 165649 for the dam break. naive costs ~0.8 ns per pair
 # candidate on the 2-core development machine, so it reaches n = 19321 within
@@ -118,8 +118,9 @@ def h_for_n(scene: Scene, n: float) -> float:
     return scene.params["spacing_factor"] * math.sqrt(region_area(scene) / n)
 
 
-def run_n_sweep(config: SweepConfig, progress: bool = True) -> SweepOutcome:
-    """Run the sweep into a new study folder; return the rows and fits."""
+def run_n_sweep(config: SweepConfig, progress: bool = True, resume: Study | None = None) -> SweepOutcome:
+    """Run the sweep into a new study folder (or finish the interrupted one `resume`, whose
+    settings `config` holds); return the rows and fits."""
     setup, scenes = validate_config(config)
     sizes = measure_sizes(config, setup, scenes)
     warn_few_repetitions(config.repetitions)
@@ -131,7 +132,7 @@ def run_n_sweep(config: SweepConfig, progress: bool = True) -> SweepOutcome:
         first_point_steps=steps_for(sizes[0].n, config.pair_budget, config.min_steps, config.max_steps),
         fixed_steps=config.steps,
     )
-    writer = StudyWriter(setup.output, "n_sweep", config.settings(), config.repo_root)
+    writer, done = open_study(setup.output, "n_sweep", config.settings(), config.repo_root, resume)
     plan = [(repetition, size, variant) for repetition in range(config.repetitions)
             for size in sizes for variant in setup.variants]
 
@@ -139,8 +140,13 @@ def run_n_sweep(config: SweepConfig, progress: bool = True) -> SweepOutcome:
         repetition, size, variant = item
         return _run_planned(size, variant, repetition, schedule, config, setup, bar)
 
+    def replay(item: tuple[int, SweepSize, str], row: dict[str, Any]) -> None:
+        repetition, size, variant = item
+        _replay(schedule, size, variant, repetition, row)
+
     rows, interrupted = run_plan(writer, plan, run_one,
-                                 lambda item: dict(variant=item[2], n=item[1].n, rep=item[0]), progress)
+                                 lambda item: dict(variant=item[2], n=item[1].n, repetition=item[0]), progress,
+                                 done, replay)
     frame = pd.DataFrame(rows)
     fits, errors = fit_variants(frame, config.min_n)
     writer.finish(interrupted, extra={"fits": {v: fit.to_dict() for v, fit in fits.items()},
@@ -189,6 +195,13 @@ def _run_planned(size: SweepSize, variant: str, repetition: int, schedule: StepS
     if repetition == 0 and row.get("status") == "ok":
         schedule.record(variant, size.n, row["seconds_per_step"])
     return row, build
+
+
+def _replay(schedule: StepSchedule, size: SweepSize, variant: str, repetition: int, row: dict[str, Any]) -> None:
+    """What _run_planned taught the schedule at a point a resumed sweep already has."""
+    schedule.plan(variant, size.n)
+    if repetition == 0 and row.get("status") == "ok":
+        schedule.record(variant, size.n, float(row["seconds_per_step"]))
 
 
 def describe_outcome(outcome: SweepOutcome) -> str:

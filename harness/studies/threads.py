@@ -21,11 +21,12 @@ from harness.studies.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.registry import Registry
 from harness.options import ints, names, option
-from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, StudySetup, run_plan, set_up
+from harness.studies.runner import (DEFAULT_REPETITIONS, StudyOptions, StudySetup, open_study, run_plan,
+                                    set_up)
 from harness.scene import Scene, scene_at_h
 from harness.schedule import clamp_steps
 from harness.analysis.stats import warn_few_repetitions
-from harness.study import StudyWriter
+from harness.study import Study
 
 PILOT_STEPS = 5
 
@@ -71,18 +72,22 @@ class ThreadSweepConfig(StudyOptions):
                                             default_text="1, 2, 3, the cores, powers of two up to twice the cores")
 
 
-def run_thread_sweep(config: ThreadSweepConfig, progress: bool = True) -> tuple[Path, pd.DataFrame, bool]:
-    """Run the sweep into a new study folder; returns (folder, rows, interrupted)."""
+def run_thread_sweep(config: ThreadSweepConfig, progress: bool = True,
+                     resume: Study | None = None) -> tuple[Path, pd.DataFrame, bool]:
+    """Run the sweep into a new study folder (or finish the interrupted one `resume`, with the
+    steps its pilots chose); returns (folder, rows, interrupted)."""
     setup, scene = validate_thread_config(config)
     warn_few_repetitions(config.repetitions)
     registry = setup.driver.registry
-    steps = {variant: config.steps or _pilot_steps(config, setup, scene, variant) for variant in setup.variants}
+    piloted = resume.meta["settings"].get("pilot_steps", {}) if resume is not None else {}
+    steps = {variant: config.steps or piloted.get(variant) or _pilot_steps(config, setup, scene, variant)
+             for variant in setup.variants}
     n = setup.driver.particle_count(scene, config.timeout)
     runs = [(variant, threads) for variant in setup.variants
             for threads in (config.thread_counts if registry[variant].parallel else (1,))]
     plan = [(repetition, variant, threads) for repetition in range(config.repetitions) for variant, threads in runs]
-    writer = StudyWriter(setup.output, "thread_sweep",
-                         {**config.settings(), "cores": setup.cores, "steps": steps}, config.repo_root)
+    writer, done = open_study(setup.output, "thread_sweep",
+                              {**config.settings(), "cores": setup.cores, "pilot_steps": steps}, config.repo_root, resume)
 
     def run_one(item: tuple[int, str, int], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
         repetition, variant, threads = item
@@ -90,7 +95,8 @@ def run_thread_sweep(config: ThreadSweepConfig, progress: bool = True) -> tuple[
         return run_point(point, setup.driver, setup.cores, config.timeout, bar)
 
     rows, interrupted = run_plan(writer, plan, run_one,
-                                 lambda item: dict(variant=item[1], threads=item[2], rep=item[0]), progress)
+                                 lambda item: dict(variant=item[1], threads=item[2], repetition=item[0]), progress,
+                                 done)
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 

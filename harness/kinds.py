@@ -1,0 +1,250 @@
+"""The study kinds, each registered once (STUDY_KINDS): its meta.json kind, its command and
+options (a config dataclass, harness/options.py), the build it runs, its runner, its terminal
+summary, the report's option for it, and whether `sphbench resume` can finish it.
+
+The command line (harness/cli.py) makes one subcommand per kind and one `report` option per
+reported kind from this list; `fit` and `resume` look a study's kind up in it; `report` and
+`baseline` discover the studies of every reported kind through it. A new study kind is one
+module under harness/studies/ and one row here (docs/adding-a-study.md).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from harness.analysis.cases import CASES as ACCURACY_CASES
+from harness.analysis.comparison import compare_sides
+from harness.analysis.fit import fit_variants
+from harness.analysis.load import load_note
+from harness.analysis.peer_report import peer_summary
+from harness.analysis.summaries import bench_report, effect_report, n_sweep_report, ranking, thread_report
+from harness.errors import check_timeout
+from harness.report.comparison import plot_comparison, print_table, write_markdown
+from harness.studies.ab import AbConfig, run_ab
+from harness.studies.accuracy import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
+from harness.studies.bench import BenchConfig, run_bench_study
+from harness.studies.effects import EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
+from harness.studies.peers import PEERS_PRESETS, PeersConfig, run_peers_study
+from harness.studies.stress import StressConfig, outcome_table, run_stress_study
+from harness.studies.sweep import PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
+from harness.studies.threads import THREAD_PRESETS, ThreadSweepConfig, run_thread_sweep
+from harness.study import TIMED_COLUMNS, Study, StudyError, load_study
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a study's command ended: its folder, and why it failed (None: it did not)."""
+
+    folder: Path
+    interrupted: bool = False
+    failure: str | None = None
+    files: tuple[str, ...] = ("runs.csv", "meta.json")  # what it wrote in its folder
+
+
+@dataclass(frozen=True)
+class StudyKind:
+    kind: str                 # meta.json's "kind"
+    command: str              # the subcommand that runs it
+    help: str
+    config: type              # its options (harness/options.py)
+    run: Callable[[Any, bool, Study | None], Outcome]   # (config, progress, the study to resume or None)
+    summarise: Callable[[Study], None]                  # its terminal summary, at its end and for `fit`
+    presets: Mapping[str, Any] | None = None
+    builds: str = "driver"    # "driver": --precision/--binary; "both": both precisions; "none": its own
+    report_option: str | None = None  # `report --OPTION FOLDER`; None: the report has no section for it
+    resumable: bool = False   # `sphbench resume` finishes an interrupted one
+    positional: tuple[str, str] | None = None  # (field, help) of a trailing argument list
+    columns: tuple[str, ...] = TIMED_COLUMNS    # what its runs.csv must have
+
+
+def _no_runs(folder: Path) -> str | None:
+    study = load_study(folder)
+    return None if not study.ok_runs.empty else f"no successful runs: see {folder}/runs.csv"
+
+
+def _run_sweep(config: SweepConfig, progress: bool, resume: Study | None) -> Outcome:
+    outcome = run_n_sweep(config, progress, resume)
+    failure = f"no fit for {', '.join(outcome.fit_errors)}: see {outcome.folder}/meta.json" \
+        if outcome.fit_errors else None
+    return Outcome(outcome.folder, outcome.interrupted, failure)
+
+
+def _summarise_sweep(study: Study) -> None:
+    min_n = float(study.meta.get("settings", {}).get("min_n", 0))
+    fits, errors = fit_variants(study.runs, min_n)
+    text = describe_outcome(SweepOutcome(study.folder, study.runs, fits, errors))
+    if text:
+        print(text)
+    if study.ok_runs.empty:
+        return
+    summary = n_sweep_report(study).summary
+    if not summary.empty:
+        print("ns per particle-step (median of the repetitions; * the fastest at each n):")
+        print(_ranked(ranking(summary)))
+
+
+def _ranked(table: Any) -> str:
+    """The ranking (a row per n, a column per variant, `fastest`) with the fastest starred."""
+    variants = [column for column in table.columns if column not in ("n", "fastest")]
+    shown = table[["n"]].astype(int).astype(str)
+    for variant in variants:
+        shown[variant] = [("" if value != value else f"{value:.4g}" + ("*" if best == variant else ""))
+                          for value, best in zip(table[variant], table["fastest"])]
+    return shown.to_string(index=False)
+
+
+def _run_threads(config: ThreadSweepConfig, progress: bool, resume: Study | None) -> Outcome:
+    folder, _, interrupted = run_thread_sweep(config, progress, resume)
+    return Outcome(folder, interrupted, _no_runs(folder))
+
+
+def _summarise_threads(study: Study) -> None:
+    if study.ok_runs.empty:
+        return
+    result = thread_report(study)
+    print(result.summary[["variant", "threads", "median", "speedup_vs_best_serial", "speedup_vs_own",
+                          "efficiency_vs_own", "karp_flatt", "oversubscribed"]].to_string(index=False))
+    for variant, fit in result.amdahl.items():
+        print(f"{variant}: Amdahl serial fraction {fit.serial_fraction:.3f} [{fit.ci_low:.3f}, {fit.ci_high:.3f}]")
+
+
+def _run_effects(config: EffectSweepConfig, progress: bool, resume: Study | None) -> Outcome:
+    folder, _, interrupted = run_effect_sweep(config, progress)
+    return Outcome(folder, interrupted, _no_runs(folder))
+
+
+def _summarise_effects(study: Study) -> None:
+    if study.ok_runs.empty:
+        return
+    print(effect_report(study).summary[["scheme", "variant", "effect_set", "ns_per_particle_step", "share_of_all",
+                                        "candidates_per_step"]].to_string(index=False))
+
+
+def _run_accuracy(config: AccuracyConfig, progress: bool, resume: Study | None) -> Outcome:
+    check_timeout(config.timeout)
+    folder, _, interrupted = run_accuracy_study(config, progress)
+    return Outcome(folder, interrupted)
+
+
+def _summarise_accuracy(study: Study) -> None:
+    rows = study.runs
+    errors = dict.fromkeys(column for case in ACCURACY_CASES for column in case.errors)
+    columns = [column for column in ("case", "code", "knob", "value", "scheme", "n", "status", "time_to_solution",
+                                     *errors) if column in rows]
+    if not rows.empty:
+        print(rows[columns].groupby(["case", "code", "knob", "value", "scheme"], sort=False, dropna=False)
+              .median(numeric_only=True).to_string(float_format=lambda value: f"{value:.4g}"))
+
+
+def _run_stress(config: StressConfig, progress: bool, resume: Study | None) -> Outcome:
+    check_timeout(config.timeout)
+    folder, rows, interrupted = run_stress_study(config, progress)
+    mismatches = int((~rows["matches"].astype(bool)).sum()) if not rows.empty else 0
+    return Outcome(folder, interrupted, f"{mismatches} stress outcomes not as expected (see {folder}/runs.csv)"
+                   if mismatches else None)
+
+
+def _summarise_stress(study: Study) -> None:
+    rows = study.runs
+    if not rows.empty:
+        print(outcome_table(rows).to_string(index=False))
+    mismatches = int((~rows["matches"].astype(bool)).sum()) if not rows.empty else 0
+    print(f"{len(rows)} runs, {mismatches} not as expected")
+
+
+def _run_peers(config: PeersConfig, progress: bool, resume: Study | None) -> Outcome:
+    folder, _, interrupted = run_peers_study(config, progress)
+    return Outcome(folder, interrupted, _no_runs(folder))
+
+
+def _summarise_peers(study: Study) -> None:
+    if not study.ok_runs.empty:
+        print(peer_summary(study.runs).to_string(index=False, float_format=lambda value: f"{value:.4g}"))
+
+
+def _run_bench(config: BenchConfig, progress: bool, resume: Study | None) -> Outcome:
+    return Outcome(run_bench_study(config), files=("bench.json", "runs.csv", "meta.json"))
+
+
+def _summarise_bench(study: Study) -> None:
+    print(bench_report(study).fits.to_string(index=False))
+
+
+def _run_ab(config: AbConfig, progress: bool, resume: Study | None) -> Outcome:
+    folder, interrupted = run_ab(config, progress, resume)
+    comparison = compare_sides(load_study(folder))
+    if comparison.points.empty:
+        return Outcome(folder, interrupted, f"no point ran on both builds: see {folder}/runs.csv")
+    plot = folder / "ab.png"  # beside the study: an A/B run is its own report
+    plot_comparison(comparison, plot)
+    write_markdown(comparison, folder / "AB.md", plot.name)
+    slower = comparison.regressions
+    return Outcome(folder, interrupted, f"{len(slower)} of {len(comparison.points)} points significantly slower at "
+                   f"head beyond {comparison.threshold:.0%} (see {folder}/AB.md)" if not slower.empty else None,
+                   ("runs.csv", "meta.json", "AB.md", "ab.png"))
+
+
+def _summarise_ab(study: Study) -> None:
+    print_table(compare_sides(study))
+
+
+STUDY_KINDS: tuple[StudyKind, ...] = (
+    StudyKind("n_sweep", "sweep-n", "time per step vs n over several h; a study folder in results/",
+              SweepConfig, _run_sweep, _summarise_sweep, PRESETS, report_option="--n-sweep", resumable=True),
+    StudyKind("thread_sweep", "sweep-threads", "time per step vs threads at one n; a study folder",
+              ThreadSweepConfig, _run_threads, _summarise_threads, THREAD_PRESETS, report_option="--thread-sweep",
+              resumable=True),
+    StudyKind("effect_sweep", "sweep-effects", "time per step of every effect subset, both schemes; a study folder",
+              EffectSweepConfig, _run_effects, _summarise_effects, EFFECT_PRESETS, report_option="--effects"),
+    StudyKind("accuracy", "accuracy", "error and time to solution of every case and knob; a study folder in "
+              "results/", AccuracyConfig, _run_accuracy, _summarise_accuracy, ACCURACY_PRESETS, builds="both",
+              report_option="--accuracy"),
+    StudyKind("stress", "stress", "the stress suite: hard cases on every variant, scheme and build, each with its "
+              "expected outcome; a study folder in results/", StressConfig, _run_stress, _summarise_stress,
+              builds="both", columns=("case", "variant", "scheme", "outcome", "matches")),
+    StudyKind("peers", "peers", "sphbench's wcsph dam break beside PySPH's dam_break_2d at the same n and "
+              "neighbours; a study folder in results/ (make peers)", PeersConfig, _run_peers, _summarise_peers,
+              PEERS_PRESETS, report_option="--peers"),
+    StudyKind("bench", "bench", "run the Google Benchmark kernel benchmarks into results/bench-<time>/",
+              BenchConfig, _run_bench, _summarise_bench, builds="none", report_option="--bench",
+              positional=("flags", "after --: flags for the benchmark binary (e.g. --benchmark_filter=..., "
+                                   "--benchmark_repetitions=5)")),
+    StudyKind("ab", "ab", "two commits (or builds) of the driver on the same points, interleaved process by process "
+              "in one study, then compared (make compare BASE=<rev>); exit 1 on a significant slowdown",
+              AbConfig, _run_ab, _summarise_ab, builds="none", resumable=True),
+)
+BY_KIND = {kind.kind: kind for kind in STUDY_KINDS}
+
+
+def kind_of(study: Study) -> StudyKind:
+    """The registered kind of a study; StudyError for a kind this version does not know, or a
+    runs.csv without its kind's columns."""
+    if study.kind not in BY_KIND:
+        raise StudyError(f"{study.folder}: its kind {study.kind!r} is none of {', '.join(BY_KIND)}")
+    kind = BY_KIND[study.kind]
+    missing = [column for column in kind.columns if column not in study.runs.columns]
+    if missing:
+        raise StudyError(f"{study.folder}: runs.csv lacks the column(s) {', '.join(missing)}")
+    return kind
+
+
+def load_any(folder: Path) -> Study:
+    """A study of any registered kind, checked against its kind's columns."""
+    study = load_study(folder, required=())
+    kind_of(study)
+    return study
+
+
+def machine_line(study: Study) -> str:
+    """The machine, and how busy it was while the study ran (the report's own sentence)."""
+    return f"machine: {(study.meta.get('machine') or {}).get('cpu_model')}. {load_note(study.runs)}"
+
+
+def print_end(study: Study, stream: Any = sys.stdout) -> None:
+    """A study's terminal summary when it ends: its own table, then the machine's state."""
+    kind_of(study).summarise(study)
+    print(machine_line(study), file=stream)

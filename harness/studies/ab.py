@@ -1,0 +1,184 @@
+"""`sphbench ab` (`make compare BASE=<rev> [HEAD=<rev>]`): did a commit make the code faster?
+
+Two builds of the driver run the same points in one study: BASE, a commit built in a git
+worktree under build/ab/ (kept for the next time), and HEAD, the working tree as it is (or
+another commit, in its worktree). `--base-make` and `--head-make` set make variables for a
+side's build, so one commit built two ways (a compile flag, a build slowed on purpose)
+compares the same way.
+
+The points are the n sweep's (harness/studies/sweep.py): the scene at each h, each variant,
+each repetition a fresh process, steps from the same schedule for both sides. The two sides
+alternate process by process, and which goes first alternates with the repetition (base, head;
+head, base; ...), so slow drift of the machine falls on both alike (Hoefler & Belli,
+"Scientific benchmarking of parallel computing systems", SC15, rule 9: interleave what you
+compare). Each row names its side and its build's commit; the comparison is the one
+`sphbench compare` makes of two studies (harness/analysis/comparison.py), base as A, head as B.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import shlex
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from harness.build import REPO_ROOT, build_revision, ensure_built, resolve_revision
+from harness.driver import Driver
+from harness.errors import HarnessInputError
+from harness.options import floats, fraction, option
+from harness.provenance import git_state
+from harness.schedule import StepSchedule, steps_for
+from harness.analysis.comparison import DEFAULT_THRESHOLD
+from harness.analysis.stats import warn_few_repetitions
+from harness.studies.points import Point, run_point, skipped_row
+from harness.studies.runner import DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, StudyOptions, open_study, run_plan, set_up
+from harness.studies.sweep import DEFAULT_PAIR_BUDGET, SweepSize, measure_sizes
+from harness.scene import scene_at_h
+from harness.study import RUN_COLUMNS, Study
+
+COLUMNS = (*RUN_COLUMNS, "side")
+SIDES = ("base", "head")
+# n = 169 ... 38809 for the dam break: every variant but the O(n^2) one at every size within a
+# few minutes for both sides.
+DEFAULT_HS = (0.05, 0.018, 0.0065, 0.0033)
+DEFAULT_WORKTREES = REPO_ROOT / "build" / "ab"
+
+
+def make_variables(text: str) -> tuple[str, ...]:
+    """'NAME=VALUE ...' (shell-quoted) as make's command-line variables."""
+    try:
+        words = tuple(shlex.split(text))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{exc}: {text!r}") from None
+    bad = [word for word in words if "=" not in word or not word.split("=", 1)[0].isidentifier()]
+    if bad:
+        raise argparse.ArgumentTypeError(f"make variables are NAME=VALUE, got {bad[0]!r}")
+    return words
+
+
+@dataclass(frozen=True, kw_only=True)
+class AbConfig(StudyOptions):
+    binary: Path | None = None  # built here, from the sides
+    name: str = option("--name", "study name: results/<name>-<UTC time>/", default="ab")
+    base: str = option("--base", "the commit to compare against (a hash, branch, tag or HEAD~1), built in a git "
+                       "worktree under build/ab/", default="HEAD")
+    head: str | None = option("--head", "the commit to compare (default: the working tree as it is, built by make)",
+                              default=None, default_text="the working tree")
+    base_make: tuple[str, ...] = option("--base-make", "make variables for the base build, shell-quoted, e.g. "
+                                        "\"CFLAGS_COMMON='-std=c11 -O1 -fopenmp'\"", default=(), parse=make_variables,
+                                        default_text="none")
+    head_make: tuple[str, ...] = option("--head-make", "make variables for the head build (with --head: the working "
+                                        "tree builds as the Makefile says)", default=(), parse=make_variables,
+                                        default_text="none")
+    precision: str = option("--precision", "which build both sides run", default="float",
+                            choices=("float", "double"))
+    hs: tuple[float, ...] = option("--h", "comma list of h", default=DEFAULT_HS, parse=floats)
+    point_budget: float = option("--point-budget", "skip a point whose predicted timed seconds exceed this",
+                                 default=6.0, parse=float)
+    threads: int = option("--threads", "threads per run", default=1, parse=int)
+    threshold: float = option("--threshold", "change that counts, as 5% or 0.05", default=DEFAULT_THRESHOLD,
+                              parse=fraction, default_text=f"{DEFAULT_THRESHOLD:.0%}")
+    worktrees: Path = option("--worktrees", "where the commits' worktrees are built", default=DEFAULT_WORKTREES,
+                             parse=Path, default_text="build/ab/")
+    min_steps: int = DEFAULT_MIN_STEPS
+    max_steps: int = DEFAULT_MAX_STEPS
+
+
+@dataclass(frozen=True)
+class Side:
+    name: str
+    driver: Driver
+    commit: str | None
+    dirty: bool | None
+    source: str  # what was built: "working tree" or the worktree's folder
+
+
+def build_sides(config: AbConfig) -> tuple[AbConfig, dict[str, Side]]:
+    """Both drivers, and the config with the revisions resolved to commits (so that a resume
+    builds exactly these, wherever HEAD has moved since)."""
+    root = config.repo_root
+    if config.head_make and config.head is None:
+        raise HarnessInputError("--head-make needs --head: the working tree is built as the Makefile says")
+    base_commit = resolve_revision(root, config.base)
+    head_commit = resolve_revision(root, config.head) if config.head is not None else None
+    config = dataclasses.replace(config, base=base_commit, head=head_commit)
+    base = build_revision(root, base_commit, config.worktrees, config.precision, config.base_make)
+    sides = {"base": Side("base", Driver.load(base.binary), base_commit, False, str(base.worktree))}
+    if head_commit is None:
+        commit, dirty = git_state(root)
+        sides["head"] = Side("head", Driver.load(ensure_built(root)[config.precision]), commit, dirty, "working tree")
+    else:
+        head = build_revision(root, head_commit, config.worktrees, config.precision, config.head_make)
+        sides["head"] = Side("head", Driver.load(head.binary), head_commit, False, str(head.worktree))
+    return config, sides
+
+
+def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None) -> tuple[Path, bool]:
+    """Run both builds over the points, alternating; returns (folder, interrupted)."""
+    if config.threads < 1:
+        raise HarnessInputError(f"--threads must be >= 1, got {config.threads}")
+    if not config.hs:
+        raise HarnessInputError("the h list is empty")
+    if not 0 <= config.threshold < 1:
+        raise HarnessInputError(f"--threshold must be in [0, 1), got {config.threshold}")
+    config, sides = build_sides(config)
+    setup = set_up(dataclasses.replace(config, binary=sides["head"].driver.binary),
+                   default_variants=lambda registry: registry.names)
+    for side in sides.values():
+        side.driver.registry.check(setup.variants)
+    scenes = [scene_at_h(setup.scene, h) for h in config.hs]
+    sizes = measure_sizes(config, setup, scenes)
+    _check_same_sizes(sizes, sides["base"].driver, config.timeout)
+    warn_few_repetitions(config.repetitions)
+    schedule = StepSchedule(target_seconds=config.target_seconds, point_budget=config.point_budget,
+                            min_steps=config.min_steps, max_steps=config.max_steps,
+                            first_point_steps=steps_for(sizes[0].n, DEFAULT_PAIR_BUDGET, config.min_steps,
+                                                        config.max_steps),
+                            fixed_steps=config.steps)
+    settings = {**config.settings(),
+                "sides": {name: {"commit": side.commit, "dirty": side.dirty, "built_in": side.source,
+                                 "make_variables": list(config.base_make if name == "base" else config.head_make)}
+                          for name, side in sides.items()}}
+    writer, done = open_study(setup.output, "ab", settings, config.repo_root, resume, COLUMNS)
+    plan = [(repetition, size, variant, side) for repetition in range(config.repetitions) for size in sizes
+            for variant in setup.variants for side in (SIDES if repetition % 2 == 0 else SIDES[::-1])]
+
+    def run_one(item: tuple[int, SweepSize, str, str], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
+        repetition, size, variant, name = item
+        side = sides[name]
+        steps = schedule.plan(variant, size.n)
+        point = Point(config.name, size.scene, variant, size.h, size.n, config.threads, steps.steps or 0,
+                      config.warmup, repetition)
+        if steps.skipped:
+            row, build = skipped_row(point, steps.reason, setup.cores), None
+        else:
+            row, build = run_point(point, side.driver, setup.cores, config.timeout, bar)
+            _learn(schedule, item, row)
+        return {**row, "side": name, "git_commit": side.commit}, build
+
+    rows, interrupted = run_plan(writer, plan, run_one,
+                                 lambda item: dict(side=item[3], variant=item[2], n=item[1].n, repetition=item[0]),
+                                 progress, done, lambda item, row: (schedule.plan(item[2], item[1].n),
+                                                                    _learn(schedule, item, row)))
+    writer.finish(interrupted)
+    return writer.folder, interrupted
+
+
+def _learn(schedule: StepSchedule, item: tuple[int, SweepSize, str, str], row: dict[str, Any]) -> None:
+    """The schedule predicts the steps of larger points from the head's first repetition."""
+    repetition, size, variant, name = item
+    if repetition == 0 and name == "head" and row.get("status") == "ok":
+        schedule.record(variant, size.n, float(row["seconds_per_step"]))
+
+
+def _check_same_sizes(sizes: list[SweepSize], base: Driver, timeout: float) -> None:
+    """Both builds must fill each h with the same particles, or their points are not the same problem."""
+    for size in sizes:
+        n = base.particle_count(size.scene, timeout)
+        if n != size.n:
+            raise HarnessInputError(f"at h={size.h:g} the base build fills {n} particles and the head {size.n}: the "
+                                    "two builds do not run the same problem, so their times do not compare")

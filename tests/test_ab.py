@@ -1,0 +1,68 @@
+"""`sphbench ab` (`make compare`): where the answer is known. The same commit built at -O0,
+a build slowed on purpose by a compile flag, must be found slower than the Makefile's build,
+significantly and with an interval that excludes 1, whichever side it is on; and with it on
+the head side the command fails, as CI needs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from harness.build import REPO_ROOT
+
+SLOW = "CFLAGS_COMMON='-std=c11 -D_DEFAULT_SOURCE -O0 -fopenmp'"
+
+
+@pytest.fixture
+def worktrees(tmp_path: Path):
+    """A folder for the test's worktrees, removed from git's list afterwards."""
+    folder = tmp_path / "worktrees"
+    yield folder
+    for tree in folder.glob("*"):
+        subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=REPO_ROOT, capture_output=True,
+                       check=False)
+    subprocess.run(["git", "worktree", "prune"], cwd=REPO_ROOT, capture_output=True, check=False)
+
+
+def ab(harness, results: Path, worktrees: Path, variant: str, *sides: str):
+    return harness("ab", *sides, "--variants", variant, "--h", "0.0125", "--repetitions", "5", "--warmup", "1",
+                   "--target-seconds", "0.1", "--worktrees", worktrees, "--results-dir", results, "--no-progress")
+
+
+def test_a_build_slowed_on_purpose_is_found_slower(tmp_path: Path, worktrees: Path, registry, harness) -> None:
+    variant = registry.linear()[0]
+    done = ab(harness, tmp_path / "slow-base", worktrees, variant, "--base", "HEAD", "--base-make", SLOW)
+    assert done.returncode == 0, done.stderr
+    (folder,) = (tmp_path / "slow-base").iterdir()
+    runs = pd.read_csv(folder / "runs.csv")
+    # Interleaved process by process, the first side alternating with the repetition.
+    assert list(runs["side"][:4]) == ["base", "head", "head", "base"]
+    assert runs.groupby("side")["build_flags"].first().str.contains("-O0").to_dict() == {"base": True, "head": False}
+    meta = json.loads((folder / "meta.json").read_text())
+    assert meta["kind"] == "ab" and meta["settings"]["sides"]["base"]["make_variables"] == [SLOW.replace("'", "")]
+    assert len(meta["settings"]["base"]) == 40  # the revision resolved to its commit
+    (point,) = [line for line in (folder / "AB.md").read_text().splitlines() if line.startswith(f"| {variant}")]
+    cells = [cell.strip() for cell in point.split("|")]
+    ratio, (low, high), verdict = float(cells[5]), map(float, cells[6].strip("[]").split(",")), cells[8]
+    assert verdict == "faster" and low <= ratio <= high < 1, point
+    assert (folder / "ab.png").stat().st_size > 0 and "faster" in done.stdout
+
+    slowed = ab(harness, tmp_path / "slow-head", worktrees, variant, "--base", "HEAD", "--head", "HEAD",
+                "--head-make", SLOW)
+    assert slowed.returncode == 1, slowed.stderr
+    assert "significantly slower at head" in slowed.stderr.strip().splitlines()[-1]
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--base", "no-such-revision-anywhere"), "names no commit"),
+    (("--base", "HEAD", "--head-make", SLOW), "--head-make needs --head"),
+    (("--base", "HEAD", "--base-make", "not a variable"), "NAME=VALUE"),
+])
+def test_ab_bad_input_is_one_line(tmp_path: Path, worktrees: Path, harness, one_error_line, args, words) -> None:
+    done = harness("ab", *args, "--worktrees", worktrees, "--results-dir", tmp_path)
+    assert done.returncode == 2 and words in one_error_line(done)
+    assert not any(tmp_path.glob("ab-*"))

@@ -1,0 +1,116 @@
+"""Which studies the report uses: the ones results/baseline.toml pins (`sphbench baseline`),
+else the newest complete, successful one of each kind from this machine; and the study kinds
+as one protocol (harness/kinds.py) that the command line, the report, `fit` and `resume` read."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from harness.build import REPO_ROOT
+from harness.cli import build_parser
+from harness.kinds import STUDY_KINDS
+from harness.provenance import cpu_model
+from harness.study import latest_study, read_baseline, report_studies
+
+REFERENCE = REPO_ROOT / "results"
+
+
+def copy_study(source: Path, results: Path, name: str, **meta_changes) -> Path:
+    target = results / name
+    shutil.copytree(source, target)
+    meta = json.loads((target / "meta.json").read_text())
+    for key, value in meta_changes.items():
+        if key == "cpu_model":
+            meta["machine"]["cpu_model"] = value
+        else:
+            meta[key] = value
+    (target / "meta.json").write_text(json.dumps(meta))
+    return target
+
+
+@pytest.fixture
+def two_sweeps(tmp_path: Path) -> tuple[Path, Path]:
+    """Two n sweeps of this machine, the newer one a tiny test sweep."""
+    source = sorted(REFERENCE.glob("n_sweep-*"))[-1]
+    results = tmp_path / "results"
+    old = copy_study(source, results, "n_sweep-20260101T000000Z", created="2026-01-01T00:00:00+00:00",
+                     cpu_model=cpu_model())
+    new = copy_study(source, results, "tiny-20260102T000000Z", created="2026-01-02T00:00:00+00:00",
+                     cpu_model=cpu_model())
+    return old, new
+
+
+def test_the_baseline_pins_the_study_the_report_uses(two_sweeps, harness) -> None:
+    old, new = two_sweeps
+    results = old.parent
+    assert report_studies(results, {"n_sweep": None}, cpu_model())["n_sweep"].folder == new
+    done = harness("baseline", "set", old, "--results-dir", results)
+    assert done.returncode == 0, done.stderr
+    assert tomllib.loads((results / "baseline.toml").read_text()) == {"n_sweep": old.name}
+    assert f"n_sweep: {old.name} (pinned)" in done.stdout
+    assert report_studies(results, {"n_sweep": None}, cpu_model())["n_sweep"].folder == old
+    assert report_studies(results, {"n_sweep": None}, cpu_model(), newest=("n_sweep",))["n_sweep"].folder == new
+    assert report_studies(results, {"n_sweep": new}, cpu_model())["n_sweep"].folder == new  # a folder given wins
+    done = harness("baseline", "unset", "n_sweep", "--results-dir", results)
+    assert done.returncode == 0 and read_baseline(results) == {}
+
+
+def test_a_failed_study_is_never_a_baseline_and_never_picked(two_sweeps, harness, one_error_line) -> None:
+    old, new = two_sweeps
+    meta = json.loads((new / "meta.json").read_text())
+    meta.update(succeeded=False, failure="no fit for gather")
+    (new / "meta.json").write_text(json.dumps(meta))
+    assert latest_study(old.parent, "n_sweep", cpu_model()).folder == old
+    done = harness("baseline", "set", new, "--results-dir", old.parent)
+    assert done.returncode == 2 and "no fit for gather" in one_error_line(done)
+    assert not (old.parent / "baseline.toml").exists()
+
+
+def test_this_machine_s_study_is_preferred_to_a_newer_one_from_another(two_sweeps) -> None:
+    old, new = two_sweeps
+    meta = json.loads((new / "meta.json").read_text())
+    meta["machine"]["cpu_model"] = "Another CPU"
+    (new / "meta.json").write_text(json.dumps(meta))
+    assert latest_study(old.parent, "n_sweep", cpu_model()).folder == old
+    assert latest_study(old.parent, "n_sweep", "Another CPU").folder == new
+
+
+def test_a_baseline_naming_a_missing_study_is_one_line(tmp_path: Path, harness, one_error_line) -> None:
+    (tmp_path / "baseline.toml").write_text('n_sweep = "n_sweep-gone"\n')
+    done = harness("report", "--results-dir", tmp_path, "--reports-dir", tmp_path / "r")
+    assert done.returncode == 2 and "n_sweep-gone" in one_error_line(done)
+    (tmp_path / "baseline.toml").write_text("n_sweep = [\n")
+    done = harness("report", "--results-dir", tmp_path, "--reports-dir", tmp_path / "r")
+    assert done.returncode == 2 and "baseline" in one_error_line(done)
+
+
+def test_the_committed_baseline_names_committed_studies() -> None:
+    pinned = read_baseline(REFERENCE)
+    assert {"n_sweep", "thread_sweep", "bench"} <= set(pinned)
+    for kind, folder in pinned.items():
+        assert json.loads((REFERENCE / folder / "meta.json").read_text())["kind"] == kind
+
+
+def test_every_study_kind_is_a_command_and_every_reported_kind_a_report_option() -> None:
+    """One row per kind: its subcommand parses, and the report takes a folder for it."""
+    parser = build_parser()
+    for kind in STUDY_KINDS:
+        args = parser.parse_args([kind.command, "--no-progress"])
+        assert callable(args.handler)
+        if kind.report_option:
+            assert getattr(parser.parse_args(["report", kind.report_option, "x"]), kind.kind) == Path("x")
+    assert len({kind.kind for kind in STUDY_KINDS}) == len(STUDY_KINDS)
+    assert {kind.kind for kind in STUDY_KINDS if kind.resumable} >= {"n_sweep", "thread_sweep", "ab"}
+
+
+def test_fit_prints_any_kind_s_summary(harness) -> None:
+    for kind in ("n_sweep", "thread_sweep", "stress"):
+        folder = next(path.parent for path in sorted(REFERENCE.glob("*/meta.json"))
+                      if json.loads(path.read_text())["kind"] == kind)
+        done = harness("fit", folder)
+        assert done.returncode == 0 and done.stdout.strip(), (kind, done.stderr)
