@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from harness.analysis.comparison import DEFAULT_THRESHOLD, compare_studies
+from harness.analysis.load import load_check
 from harness.analysis.roofline import RooflineModel, RooflineModelError
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.driver import Driver, RunError
@@ -325,6 +326,11 @@ def _report_command(args: argparse.Namespace) -> int:
     accuracy_study = studies.get("accuracy")
     if args.readme is not None and accuracy_study is not None:
         check_readme(args.readme)  # before anything is written: a README without the block is bad input
+    pinned = read_baseline(args.results_dir)
+    for kind, study in studies.items():
+        how = "given" if getattr(args, kind) else "pinned" if kind in pinned and kind not in args.newest else "newest"
+        print(f"{kind}: {study.folder.name} ({how}), {(study.meta.get('machine') or {}).get('cpu_model')}; "
+              f"{_load_word(study)}")
     for path in write_report(studies, args.reports_dir, roofline_model=_roofline_model()):
         print(f"wrote {path}")
     if args.readme is not None and accuracy_study is not None:
@@ -332,6 +338,11 @@ def _report_command(args: argparse.Namespace) -> int:
     elif args.readme is not None:
         print(f"{args.readme}: its accuracy summary left as it is (no accuracy study; `make accuracy` makes one)")
     return 0
+
+
+def _load_word(study: Study) -> str:
+    check = load_check(study.runs)
+    return "load not recorded" if check is None else "measured under load" if check.busy else "quiet"
 
 
 def _kinds(given: Sequence[str]) -> tuple[str, ...]:

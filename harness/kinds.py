@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.analysis.cases import CASES as ACCURACY_CASES
-from harness.analysis.comparison import compare_sides
+from harness.analysis.comparison import Comparison, compare_sides
 from harness.analysis.fit import fit_variants
 from harness.analysis.load import load_note
 from harness.analysis.peer_report import peer_summary
@@ -176,16 +176,23 @@ def _summarise_bench(study: Study) -> None:
 
 def _run_ab(config: AbConfig, progress: bool, resume: Study | None) -> Outcome:
     folder, interrupted = run_ab(config, progress, resume)
-    comparison = compare_sides(load_study(folder))
+    comparison = write_ab(folder)
     if comparison.points.empty:
         return Outcome(folder, interrupted, f"no point ran on both builds: see {folder}/runs.csv")
-    plot = folder / "ab.png"  # beside the study: an A/B run is its own report
-    plot_comparison(comparison, plot)
-    write_markdown(comparison, folder / "AB.md", plot.name)
     slower = comparison.regressions
     return Outcome(folder, interrupted, f"{len(slower)} of {len(comparison.points)} points significantly slower at "
                    f"head beyond {comparison.threshold:.0%} (see {folder}/AB.md)" if not slower.empty else None,
                    ("runs.csv", "meta.json", "AB.md", "ab.png"))
+
+
+def write_ab(folder: Path) -> Comparison:
+    """An A/B study's comparison, and beside its runs (an A/B run is its own report) AB.md and
+    ab.png where it has a point both builds ran."""
+    comparison = compare_sides(load_study(folder))
+    if not comparison.points.empty:
+        plot_comparison(comparison, folder / "ab.png")
+        write_markdown(comparison, folder / "AB.md", "ab.png")
+    return comparison
 
 
 def _summarise_ab(study: Study) -> None:

@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from scipy.stats import mannwhitneyu
+from scipy.stats import mannwhitneyu, wilcoxon
 
-from harness.analysis.comparison import (_interval_rank, compare_studies, hodges_lehmann_ratio, u_null_counts,
-                                         verdict)
+from harness.analysis.comparison import (_interval_rank, _paired_rank, compare_runs, compare_sides, compare_studies,
+                                         hodges_lehmann_ratio, paired_ratio, signed_rank_null_counts, signed_rank_p,
+                                         u_null_counts, verdict)
 from harness.build import REPO_ROOT
 from harness.study import RUN_COLUMNS, Study, StudyWriter, check_study_output
 
@@ -43,6 +44,40 @@ def test_a_known_shift_is_inside_its_interval() -> None:
     assert shift.ratio == pytest.approx(1.3) and shift.low <= 1.3 <= shift.high
     same = hodges_lehmann_ratio(a, rng.lognormal(0.0, 0.05, 7))
     assert same.low <= 1.0 <= same.high
+
+
+def test_the_signed_rank_null_distribution_and_the_paired_interval_rank() -> None:
+    for n in (1, 5, 7, 10):
+        counts = signed_rank_null_counts(n)
+        assert len(counts) == n * (n + 1) // 2 + 1 and sum(counts) == 2 ** n and counts == counts[::-1]
+    # n = 7: P(T+ <= 2) = 3/128 <= 0.025 < P(T+ <= 3) = 5/128, so k = 3 (Hollander & Wolfe's table).
+    assert _paired_rank(7, 0.95) == (3, pytest.approx(1 - 2 * 3 / 128))
+    assert _paired_rank(5, 0.95) is None  # 5 pairs: even the full range covers only 1 - 2/32
+    rng = np.random.default_rng(3)
+    a, b = rng.lognormal(0, 0.1, 9), rng.lognormal(0, 0.1, 9)
+    assert signed_rank_p(a, b) == pytest.approx(wilcoxon(np.log(b) - np.log(a)).pvalue)
+    exact = paired_ratio(np.ones(7), np.full(7, 0.5))
+    assert exact.ratio == pytest.approx(0.5) and exact.low == pytest.approx(0.5) == exact.high
+
+
+def test_pairing_sees_through_a_drifting_machine() -> None:
+    """B is 10% faster than A in every pair, while the machine's speed drifts 3x between
+    repetitions: unpaired, the drift swamps the change; paired, it is found."""
+    drift = np.array([1.0, 2.9, 1.4, 2.2, 1.1, 3.0, 1.8])
+    rows = [dict(variant="v", n=1000, threads=1, repetition=r, status="ok", ns_per_particle_step=100 * d * factor,
+                 side=side) for side, factor in (("base", 1.0), ("head", 0.9)) for r, d in enumerate(drift)]
+    runs = pd.DataFrame(rows)
+    base, head = runs[runs["side"] == "base"], runs[runs["side"] == "head"]
+    unpaired = compare_runs(base, head).iloc[0]
+    paired = compare_runs(base, head, paired=True).iloc[0]
+    assert unpaired["verdict"] == "no change" and unpaired["high"] > 1
+    assert paired["verdict"] == "faster" and paired["hl_ratio"] == pytest.approx(0.9) and paired["high"] < 1
+    study = Study(Path("ab-x"), {"kind": "ab", "settings": {"threshold": 0.05, "sides": {"base": {"commit": "a"},
+                                                                                        "head": {"commit": "b"}}}},
+                  runs)
+    comparison = compare_sides(study)
+    assert comparison.paired and comparison.points.iloc[0]["verdict"] == "faster"
+    assert comparison.a["commit"] == "a" and comparison.b["study"] == "ab-x head"
 
 
 def test_the_verdict_needs_significance_and_the_threshold() -> None:

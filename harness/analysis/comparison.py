@@ -17,6 +17,15 @@ point, over the ok runs (fresh processes) of each study:
   where p < alpha and the ratio is below 1 / (1 + threshold), else `no change` (within
   the threshold, or not significant: the reason column says which).
 
+An A/B study (`sphbench ab`) runs its two builds in pairs, one repetition of each side
+back to back, so a slow spell of the machine falls on both runs of a pair. There the
+test is paired (`compare_sides`): the per-repetition log ratios d_i = log(b_i / a_i), the
+Hodges-Lehmann estimate exp(median of the Walsh averages (d_i + d_j) / 2, i <= j), its
+interval from the exact null distribution of the Wilcoxon signed-rank statistic
+(Hollander & Wolfe, ch. 3), and the two-sided signed-rank p (scipy, exact for small
+samples); the ratio is then that estimate, not the ratio of the medians. A pair whose two runs both passed counts; with 5 pairs the smallest p is
+2 / 2^5 = 0.0625, so an A/B study needs 6 or more repetitions for any verdict.
+
 Nothing here runs anything."""
 
 from __future__ import annotations
@@ -28,7 +37,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy.stats import mannwhitneyu, norm
+from scipy.stats import mannwhitneyu, norm, wilcoxon
 
 from harness.study import Study
 
@@ -78,6 +87,34 @@ def _interval_rank(m: int, n: int, confidence: float) -> tuple[int, float] | Non
     return k, confidence
 
 
+@lru_cache(maxsize=None)
+def signed_rank_null_counts(n: int) -> tuple[int, ...]:
+    """How many of the 2^n equally likely sign patterns of n ranks give each signed-rank sum
+    T+ = 0 .. n(n + 1)/2 (no ties): the subsets of {1..n} with each sum."""
+    counts = [1]
+    for rank in range(1, n + 1):
+        grown = counts + [0] * rank
+        for total, count in enumerate(counts):
+            grown[total + rank] += count
+        counts = grown
+    return tuple(counts)
+
+
+def _paired_rank(n: int, confidence: float) -> tuple[int, float] | None:
+    """The rank k of the interval [w_(k), w_(M + 1 - k)] of the M = n(n + 1)/2 sorted Walsh
+    averages and its coverage 1 - 2 P(T+ <= k - 1): the largest k with coverage at least
+    `confidence`; None where even the full range covers less."""
+    counts = np.array(signed_rank_null_counts(n), dtype=float)
+    cdf = np.cumsum(counts) / counts.sum()
+    tail = (1 - confidence) / 2
+    if cdf[0] > tail:
+        return None
+    k = 1
+    while k < len(counts) // 2 and cdf[k] <= tail:
+        k += 1
+    return k, float(1 - 2 * cdf[k - 1])
+
+
 @dataclass(frozen=True)
 class ShiftInterval:
     """B over A as a ratio: the Hodges-Lehmann estimate and its interval (NaN without one)."""
@@ -98,6 +135,28 @@ def hodges_lehmann_ratio(a: np.ndarray, b: np.ndarray, confidence: float = CONFI
         return ShiftInterval(estimate, float("nan"), float("nan"), float("nan"))
     k, coverage = rank
     return ShiftInterval(estimate, float(np.exp(differences[k - 1])), float(np.exp(differences[-k])), coverage)
+
+
+def paired_ratio(a: np.ndarray, b: np.ndarray, confidence: float = CONFIDENCE) -> ShiftInterval:
+    """exp of the Hodges-Lehmann estimate of the paired log ratios log(b_i / a_i) (the median
+    of their Walsh averages), with its signed-rank interval."""
+    logs = np.log(np.asarray(b, dtype=float)) - np.log(np.asarray(a, dtype=float))
+    i, j = np.triu_indices(len(logs))
+    walsh = np.sort((logs[i] + logs[j]) / 2)
+    estimate = float(np.exp(np.median(walsh))) if len(walsh) else float("nan")
+    rank = _paired_rank(len(logs), confidence) if len(logs) else None
+    if rank is None:
+        return ShiftInterval(estimate, float("nan"), float("nan"), float("nan"))
+    k, coverage = rank
+    return ShiftInterval(estimate, float(np.exp(walsh[k - 1])), float(np.exp(walsh[-k])), coverage)
+
+
+def signed_rank_p(a: np.ndarray, b: np.ndarray) -> float:
+    """The two-sided Wilcoxon signed-rank p of no change between paired samples."""
+    logs = np.log(np.asarray(b, dtype=float)) - np.log(np.asarray(a, dtype=float))
+    if len(logs) == 0 or not np.any(logs):
+        return 1.0 if len(logs) else float("nan")
+    return float(wilcoxon(logs, alternative="two-sided").pvalue)
 
 
 def verdict(ratio: float, p_value: float, threshold: float, alpha: float = ALPHA) -> tuple[str, str]:
@@ -128,8 +187,9 @@ def _ok(runs: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
 
 
 def compare_runs(a: pd.DataFrame, b: pd.DataFrame, threshold: float = DEFAULT_THRESHOLD,
-                 alpha: float = ALPHA) -> pd.DataFrame:
-    """One row per point both studies ran (COLUMNS; keys neither records are left empty)."""
+                 alpha: float = ALPHA, paired: bool = False) -> pd.DataFrame:
+    """One row per point both studies ran (COLUMNS; keys neither records are left empty);
+    `paired`: the runs pair by repetition (an A/B study), and the paired test is used."""
     keys = _keys(a, b)
     ok_a, ok_b = _ok(a, keys), _ok(b, keys)
     if not keys or ok_a.empty or ok_b.empty:
@@ -140,11 +200,21 @@ def compare_runs(a: pd.DataFrame, b: pd.DataFrame, threshold: float = DEFAULT_TH
         group_b = groups_b.get(key)
         if group_b is None:
             continue
+        if paired:
+            both = group_a.merge(group_b, on="repetition", suffixes=("_a", "_b"))
+            group_a = both.rename(columns={f"{MEASURE}_a": MEASURE})
+            group_b = both.rename(columns={f"{MEASURE}_b": MEASURE})
         samples_a, samples_b = group_a[MEASURE].to_numpy(float), group_b[MEASURE].to_numpy(float)
+        if min(len(samples_a), len(samples_b)) == 0:
+            continue
         ratio = float(np.median(samples_b) / np.median(samples_a))
-        shift = hodges_lehmann_ratio(samples_a, samples_b)
-        p_value = float(mannwhitneyu(samples_b, samples_a, alternative="two-sided").pvalue) \
-            if min(len(samples_a), len(samples_b)) > 0 else float("nan")
+        if paired:
+            # The ratio is the pairs' own estimate, so that it sits inside its interval.
+            shift, p_value = paired_ratio(samples_a, samples_b), signed_rank_p(samples_a, samples_b)
+            ratio = shift.ratio
+        else:
+            shift = hodges_lehmann_ratio(samples_a, samples_b)
+            p_value = float(mannwhitneyu(samples_b, samples_a, alternative="two-sided").pvalue)
         call, reason = verdict(ratio, p_value, threshold, alpha)
         point = dict(zip(keys, key if isinstance(key, tuple) else (key,)))
         records.append({**{name: point.get(name, "") for name in MATCH_KEYS},
@@ -171,6 +241,7 @@ class Comparison:
     points: pd.DataFrame
     threshold: float
     notes: list[str] = field(default_factory=list)
+    paired: bool = False  # the runs paired by repetition (an A/B study): the signed-rank test
 
     @property
     def regressions(self) -> pd.DataFrame:
@@ -182,7 +253,7 @@ def compare_studies(a: Study, b: Study, threshold: float = DEFAULT_THRESHOLD) ->
     two machines, two builds, too few repetitions for a significant verdict."""
     points = compare_runs(a.runs, b.runs, threshold)
     side_a, side_b = _side(a), _side(b)
-    return Comparison(side_a, side_b, points, threshold, _notes(side_a, side_b, points))
+    return Comparison(side_a, side_b, points, threshold, _notes(side_a, side_b, points, paired=False))
 
 
 def compare_sides(study: Study, threshold: float | None = None) -> Comparison:
@@ -201,11 +272,12 @@ def compare_sides(study: Study, threshold: float | None = None) -> Comparison:
                        "cpu_model": (study.meta.get("machine") or {}).get("cpu_model"), "commit": about.get("commit"),
                        "dirty": about.get("dirty"), "compiler": first["build_compiler"], "flags": first["build_flags"],
                        "created": study.meta.get("created")}
-    points = compare_runs(sides["base"], sides["head"], threshold)
-    return Comparison(named["base"], named["head"], points, threshold, _notes(named["base"], named["head"], points))
+    points = compare_runs(sides["base"], sides["head"], threshold, paired=True)
+    return Comparison(named["base"], named["head"], points, threshold,
+                      _notes(named["base"], named["head"], points, paired=True), paired=True)
 
 
-def _notes(side_a: dict[str, Any], side_b: dict[str, Any], points: pd.DataFrame) -> list[str]:
+def _notes(side_a: dict[str, Any], side_b: dict[str, Any], points: pd.DataFrame, paired: bool) -> list[str]:
     notes = []
     if side_a["cpu_model"] != side_b["cpu_model"]:
         notes.append(f"two machines: A ran on {side_a['cpu_model']}, B on {side_b['cpu_model']}; a ratio "
@@ -216,10 +288,15 @@ def _notes(side_a: dict[str, Any], side_b: dict[str, Any], points: pd.DataFrame)
         notes.append(f"two kinds of study: A {side_a['kind']}, B {side_b['kind']}")
     if not points.empty:
         fewest = int(min(points["samples_a"].min(), points["samples_b"].min()))
-        smallest_p = 2 / math.comb(2 * fewest, fewest) if fewest > 0 else 1.0
+        if paired:
+            smallest_p = 2 / 2 ** fewest if fewest > 0 else 1.0
+            test = "signed-rank test of the pairs"
+        else:
+            smallest_p = 2 / math.comb(2 * fewest, fewest) if fewest > 0 else 1.0
+            test = "Mann-Whitney test"
         if smallest_p >= ALPHA:
-            notes.append(f"{fewest} repetitions per point at the fewest: the Mann-Whitney test cannot reach "
-                         f"p < {ALPHA:g} (its smallest p is {smallest_p:.3g}), so no verdict can be significant")
+            notes.append(f"{fewest} {'pairs' if paired else 'repetitions'} per point at the fewest: the {test} cannot "
+                         f"reach p < {ALPHA:g} (its smallest p is {smallest_p:.3g}), so no verdict can be significant")
         if points["low"].isna().any():
             notes.append("some points have too few repetitions for a 95% interval (NaN)")
     return notes

@@ -56,11 +56,15 @@ def print_table(comparison: Comparison, console: Console | None = None) -> None:
         console.print(line)
     points = comparison.points
     keys = _shown_keys(points)
-    table = Table(title=f"B / A, ns per particle-step (threshold {comparison.threshold:.0%})")
-    for column in ("point", "runs A/B", "median A", "median B", "B/A", "95% interval (HL)", "p", "verdict"):
+    title = "B / A, ns per particle-step" + (", paired by repetition" if comparison.paired else "")
+    table = Table(title=f"{title} (threshold {comparison.threshold:.0%})")
+    runs, test = _runs_and_test(comparison)
+    for column in ("point", runs, "median A", "median B", "B/A (pairs, HL)" if comparison.paired else "B/A",
+                   f"95% interval (HL{', paired' if comparison.paired else ''})", test, "verdict"):
         table.add_column(column, justify="left" if column in ("point", "verdict") else "right")
     for _, row in points.iterrows():
-        table.add_row(_label(row, keys), f"{row['samples_a']}/{row['samples_b']}", f"{row['median_a']:.4g}",
+        count = f"{row['samples_a']}" if comparison.paired else f"{row['samples_a']}/{row['samples_b']}"
+        table.add_row(_label(row, keys), count, f"{row['median_a']:.4g}",
                       f"{row['median_b']:.4g}", f"{row['ratio']:.3f}", _interval(row), f"{row['p_value']:.3g}",
                       f"[{VERDICT_STYLES[row['verdict']]}]{row['verdict']}[/]" if VERDICT_STYLES[row["verdict"]]
                       else row["verdict"])
@@ -69,21 +73,35 @@ def print_table(comparison: Comparison, console: Console | None = None) -> None:
         console.print(f"note: {note}")
 
 
+def _runs_and_test(comparison: Comparison) -> tuple[str, str]:
+    return ("pairs", "p (signed rank)") if comparison.paired else ("runs A/B", "p")
+
+
 def markdown(comparison: Comparison, plot_name: str | None = None) -> str:
     """The comparison as a report section."""
     points = comparison.points
     keys = _shown_keys(points)
     lines = ["## B against A\n", *[f"- {line}" for line in header_lines(comparison)], ""]
-    lines.append(f"Per point, B's median over A's of ns per particle-step, the Hodges-Lehmann ratio's "
-                 f"distribution-free 95% interval (from the Mann-Whitney U, its exact coverage at or above 95%) "
-                 f"and the two-sided Mann-Whitney p; `slower` or `faster` where p < 0.05 and the ratio is beyond "
-                 f"the {comparison.threshold:.0%} threshold.\n")
+    if comparison.paired:
+        lines.append(f"Per point, the medians of ns per particle-step; the runs pair by repetition (one of each "
+                     f"build back to back), so B/A is the Hodges-Lehmann estimate of the pairs' ratios (the median "
+                     f"of their Walsh averages) with its distribution-free 95% interval (from the Wilcoxon "
+                     f"signed-rank statistic, its exact coverage at or above 95%), and p the two-sided signed-rank "
+                     f"test; `slower` or `faster` where p < 0.05 and the ratio is beyond the "
+                     f"{comparison.threshold:.0%} threshold.\n")
+    else:
+        lines.append(f"Per point, B's median over A's of ns per particle-step, the Hodges-Lehmann ratio's "
+                     f"distribution-free 95% interval (from the Mann-Whitney U, its exact coverage at or above 95%) "
+                     f"and the two-sided Mann-Whitney p; `slower` or `faster` where p < 0.05 and the ratio is beyond "
+                     f"the {comparison.threshold:.0%} threshold.\n")
     if plot_name:
         lines.append(f"![B over A]({plot_name})\n")
-    lines.append("| point | runs A/B | median A | median B | B/A | 95% interval | p | verdict |")
+    runs, test = _runs_and_test(comparison)
+    lines.append(f"| point | {runs} | median A | median B | B/A | 95% interval | {test} | verdict |")
     lines.append("|---|---:|---:|---:|---:|---|---:|---|")
     for _, row in points.iterrows():
-        lines.append(f"| {_label(row, keys)} | {row['samples_a']}/{row['samples_b']} | {row['median_a']:.4g} | "
+        count = row['samples_a'] if comparison.paired else f"{row['samples_a']}/{row['samples_b']}"
+        lines.append(f"| {_label(row, keys)} | {count} | {row['median_a']:.4g} | "
                      f"{row['median_b']:.4g} | {row['ratio']:.3f} | {_interval(row)} | {row['p_value']:.3g} | "
                      f"{row['verdict']} |")
     lines += [f"\nNote: {note}." for note in comparison.notes]
@@ -125,7 +143,8 @@ def plot_comparison(comparison: Comparison, path: Path) -> None:
         low, high = min(low, 1 / (1 + comparison.threshold)), max(high, 1 + comparison.threshold)
         pad = math.exp(0.05 * (math.log(high) - math.log(low)))
         axes.set_xlim(low / pad, high * pad)
-    axes.set_xlabel("B / A, ns per particle-step (dots: ratio of medians; bars: 95% interval)")
+    dots = "the pairs' Hodges-Lehmann ratio" if comparison.paired else "ratio of medians"
+    axes.set_xlabel(f"B / A, ns per particle-step (dots: {dots}; bars: 95% interval)")
     axes.set_title(f"{comparison.b['study']} over {comparison.a['study']}", fontsize="small")
     axes.grid(True, axis="x", which="both", alpha=0.25)
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))

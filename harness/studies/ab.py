@@ -11,8 +11,10 @@ each repetition a fresh process, steps from the same schedule for both sides. Th
 alternate process by process, and which goes first alternates with the repetition (base, head;
 head, base; ...), so slow drift of the machine falls on both alike (Hoefler & Belli,
 "Scientific benchmarking of parallel computing systems", SC15, rule 9: interleave what you
-compare). Each row names its side and its build's commit; the comparison is the one
-`sphbench compare` makes of two studies (harness/analysis/comparison.py), base as A, head as B.
+compare). Each row names its side and its build's commit. The comparison is `sphbench
+compare`'s (harness/analysis/comparison.py), base as A and head as B, but paired: a
+repetition's two runs ran back to back, so the test is on their ratios (compare_sides), which
+a slow spell of the machine, falling on both runs of a pair, leaves as they are.
 """
 
 from __future__ import annotations
@@ -46,6 +48,9 @@ SIDES = ("base", "head")
 # few minutes for both sides.
 DEFAULT_HS = (0.05, 0.018, 0.0065, 0.0033)
 DEFAULT_WORKTREES = REPO_ROOT / "build" / "ab"
+# The pairs are tested with the signed-rank test, whose smallest two-sided p is 2 / 2^pairs:
+# 0.0625 at 5 pairs, 0.0156 at 7 (one pair the other way round still gives 0.031).
+DEFAULT_PAIRS = 7
 
 
 def make_variables(text: str) -> tuple[str, ...]:
@@ -84,6 +89,8 @@ class AbConfig(StudyOptions):
                               parse=fraction, default_text=f"{DEFAULT_THRESHOLD:.0%}")
     worktrees: Path = option("--worktrees", "where the commits' worktrees are built", default=DEFAULT_WORKTREES,
                              parse=Path, default_text="build/ab/")
+    repetitions: int = option("--repetitions", "pairs of fresh processes (one per side) per point; 6 or more for "
+                              "a significant verdict", default=DEFAULT_PAIRS, parse=int)
     min_steps: int = DEFAULT_MIN_STEPS
     max_steps: int = DEFAULT_MAX_STEPS
 
