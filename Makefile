@@ -241,5 +241,7 @@ compare: $(VENV_STAMP) all
 report: $(VENV_STAMP)
 	$(VENV)/bin/python -m harness report --readme README.md
 
+# build/ab/ holds the worktrees of `make compare`; git forgets them once they are gone.
 clean:
 	rm -rf build bin
+	-git worktree prune 2>/dev/null

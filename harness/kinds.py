@@ -113,7 +113,7 @@ def _summarise_threads(study: Study) -> None:
 
 
 def _run_effects(config: EffectSweepConfig, progress: bool, resume: Study | None) -> Outcome:
-    folder, _, interrupted = run_effect_sweep(config, progress)
+    folder, _, interrupted = run_effect_sweep(config, progress, resume)
     return Outcome(folder, interrupted, _no_runs(folder))
 
 
@@ -206,7 +206,8 @@ STUDY_KINDS: tuple[StudyKind, ...] = (
               ThreadSweepConfig, _run_threads, _summarise_threads, THREAD_PRESETS, report_option="--thread-sweep",
               resumable=True),
     StudyKind("effect_sweep", "sweep-effects", "time per step of every effect subset, both schemes; a study folder",
-              EffectSweepConfig, _run_effects, _summarise_effects, EFFECT_PRESETS, report_option="--effects"),
+              EffectSweepConfig, _run_effects, _summarise_effects, EFFECT_PRESETS, report_option="--effects",
+              resumable=True),
     StudyKind("accuracy", "accuracy", "error and time to solution of every case and knob; a study folder in "
               "results/", AccuracyConfig, _run_accuracy, _summarise_accuracy, ACCURACY_PRESETS, builds="both",
               report_option="--accuracy"),

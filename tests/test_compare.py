@@ -145,3 +145,12 @@ def test_compare_without_a_shared_point_is_one_line(tmp_path: Path, harness, one
     done = harness("compare", a.folder, b.folder, "--reports-dir", tmp_path / "r")
     assert done.returncode == 2 and "share no point" in one_error_line(done)
     assert not (tmp_path / "r").exists()
+
+
+def test_a_comparison_measured_under_load_says_its_verdicts_are_not_findings(tmp_path: Path) -> None:
+    a = _study(tmp_path, "a", {"v": 100.0}, "cpu X", seed=1)
+    b = _study(tmp_path, "b", {"v": 130.0}, "cpu X", seed=2)
+    assert not any("under load" in note for note in compare_studies(a, b).notes)
+    loaded = Study(b.folder, b.meta, b.runs.assign(load_1m=4.0))
+    (note,) = [note for note in compare_studies(a, loaded).notes if "under load" in note]
+    assert "of B" in note and "not findings" in note

@@ -139,3 +139,24 @@ def test_resume_refuses_a_kind_that_cannot_be_resumed(tmp_path: Path, harness, o
     (folder / "runs.csv").write_text("case,variant,scheme,outcome,matches\n")
     done = harness("resume", folder)
     assert done.returncode == 2 and "cannot be resumed" in one_error_line(done)
+
+
+def test_a_killed_effect_sweep_resumed_reuses_its_pilots(tmp_path: Path, binaries, registry, harness) -> None:
+    """The speed of sound and n of each (scheme, variant) come from its pilot: a resumed effect
+    sweep takes them from meta.json, and ends with the uninterrupted sweep's rows."""
+    args = ["sweep-effects", "--spacing", "0.01", "--variants", registry.linear()[0], "--repetitions", "3",
+            "--steps", "40", "--warmup", "0", "--binary", str(binaries["float"]), "--no-progress"]
+    whole = tmp_path / "whole"
+    done = harness(*args, "--results-dir", whole)
+    assert done.returncode == 0, done.stderr
+    (reference,) = whole.iterdir()
+    parts = tmp_path / "parts"
+    folder = killed_after([*args, "--results-dir", str(parts)], parts, 4)
+    pilots = json.loads((folder / "meta.json").read_text())["settings"]["pilots"]
+    done = harness("resume", folder, "--no-progress")
+    assert done.returncode == 0, done.stderr
+    identity = ["scheme", "variant", "effect_set", "repetition", "steps", "n", "status"]
+    runs, expected = pd.read_csv(folder / "runs.csv"), pd.read_csv(reference / "runs.csv")
+    assert runs[identity].to_dict("records") == expected[identity].to_dict("records")
+    assert json.loads((folder / "meta.json").read_text())["settings"]["pilots"] == pilots
+    assert (runs["session"] == 2).any()

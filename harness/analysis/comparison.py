@@ -39,6 +39,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import mannwhitneyu, norm, wilcoxon
 
+from harness.analysis.load import load_check
 from harness.study import Study
 
 MEASURE = "ns_per_particle_step"
@@ -253,7 +254,8 @@ def compare_studies(a: Study, b: Study, threshold: float = DEFAULT_THRESHOLD) ->
     two machines, two builds, too few repetitions for a significant verdict."""
     points = compare_runs(a.runs, b.runs, threshold)
     side_a, side_b = _side(a), _side(b)
-    return Comparison(side_a, side_b, points, threshold, _notes(side_a, side_b, points, paired=False))
+    notes = _notes(side_a, side_b, points, paired=False) + _load_notes({"A": a.runs, "B": b.runs})
+    return Comparison(side_a, side_b, points, threshold, notes)
 
 
 def compare_sides(study: Study, threshold: float | None = None) -> Comparison:
@@ -273,8 +275,20 @@ def compare_sides(study: Study, threshold: float | None = None) -> Comparison:
                        "dirty": about.get("dirty"), "compiler": first["build_compiler"], "flags": first["build_flags"],
                        "created": study.meta.get("created")}
     points = compare_runs(sides["base"], sides["head"], threshold, paired=True)
-    return Comparison(named["base"], named["head"], points, threshold,
-                      _notes(named["base"], named["head"], points, paired=True), paired=True)
+    notes = _notes(named["base"], named["head"], points, paired=True) + _load_notes({"the A/B study": runs})
+    return Comparison(named["base"], named["head"], points, threshold, notes, paired=True)
+
+
+def _load_notes(runs: dict[str, pd.DataFrame]) -> list[str]:
+    """A note for each side measured under load: its verdicts are not findings."""
+    notes = []
+    for name, rows in runs.items():
+        check = load_check(rows) if "threads" in rows else None
+        if check is not None and check.busy:
+            notes.append(f"measured under load: {check.busy} of {check.total} runs of {name} began at a 1-minute load "
+                         f"average above {check.threshold:g} (up to {check.highest:.2f}), so these verdicts are not "
+                         "findings; rerun on a quiet machine (--wait-quiet)")
+    return notes
 
 
 def _notes(side_a: dict[str, Any], side_b: dict[str, Any], points: pd.DataFrame, paired: bool) -> list[str]:

@@ -27,11 +27,11 @@ from harness.options import names, option, paths
 from harness.studies.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.registry import Registry
-from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, run_plan
+from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, open_study, run_plan
 from harness.scene import WALL_EFFECTS, Scene, load_scene, scene_at_h, with_effects, with_params
 from harness.schedule import clamp_steps
 from harness.analysis.stats import warn_few_repetitions
-from harness.study import RUN_COLUMNS, StudyOutput, StudyWriter
+from harness.study import RUN_COLUMNS, Study, StudyOutput
 
 PILOT_STEPS = 5
 COLUMNS = (*RUN_COLUMNS, "effect_set")
@@ -113,18 +113,23 @@ class _Case:
     c0: float | None
 
 
-def run_effect_sweep(config: EffectSweepConfig, progress: bool = True) -> tuple[Path, pd.DataFrame, bool]:
-    """Run the sweep into a new study folder; returns (folder, rows, interrupted)."""
+def run_effect_sweep(config: EffectSweepConfig, progress: bool = True,
+                     resume: Study | None = None) -> tuple[Path, pd.DataFrame, bool]:
+    """Run the sweep into a new study folder (or finish the interrupted one `resume`, with the
+    steps, n and speed of sound its pilots found); returns (folder, rows, interrupted)."""
     driver, scenes, variants, output = _set_up(config)
     warn_few_repetitions(config.repetitions)
-    cases = [_pilot(config, driver, scene, variant) for scene in scenes for variant in variants]
+    piloted = resume.meta["settings"].get("pilots", {}) if resume is not None else {}
+    cases = [_Case(scene, variant, **piloted[f"{scene.name}/{variant}"]) if f"{scene.name}/{variant}" in piloted
+             else _pilot(config, driver, scene, variant) for scene in scenes for variant in variants]
     sets = {scene.scheme: effect_sets(driver.flags.scheme(scene.scheme)) for scene in scenes}
     plan = [(repetition, case, label) for repetition in range(config.repetitions) for case in cases
             for label in sets[case.scene.scheme]]
     settings = {**config.settings(), "cores": physical_cores(),
                 "effect_sets": {scheme: {k: list(v) for k, v in labelled.items()} for scheme, labelled in sets.items()},
-                "steps": {f"{case.scene.name}/{case.variant}": case.steps for case in cases}}
-    writer = StudyWriter(output, "effect_sweep", settings, config.repo_root, COLUMNS)
+                "pilots": {f"{case.scene.name}/{case.variant}": {"steps": case.steps, "n": case.n, "c0": case.c0}
+                           for case in cases}}
+    writer, done = open_study(output, "effect_sweep", settings, config.repo_root, resume, COLUMNS)
     cores = physical_cores()
 
     def run_one(item: tuple[int, _Case, str], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
@@ -140,7 +145,7 @@ def run_effect_sweep(config: EffectSweepConfig, progress: bool = True) -> tuple[
 
     rows, interrupted = run_plan(writer, plan, run_one,
                                  lambda item: dict(scheme=item[1].scene.scheme, variant=item[1].variant,
-                                                   effect_set=item[2], repetition=item[0]), progress)
+                                                   effect_set=item[2], repetition=item[0]), progress, done)
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 
