@@ -131,7 +131,7 @@ def plot_threads(summary: pd.DataFrame, amdahl: dict[str, AmdahlFit], cores: int
                  colours: Colours | None = None) -> None:
     """Speedup (against each variant's own one-thread run) and efficiency vs threads,
     with the ideal line (the upper bound) and the fitted Amdahl curve."""
-    figure = Figure(figsize=(10.0, 4.5), layout="constrained")
+    figure = Figure(figsize=(10.0, 6.0), layout="constrained")
     FigureCanvasAgg(figure)
     speedup_axes, efficiency_axes = figure.subplots(1, 2)
     parallel = summary[summary["parallel"]]
@@ -159,7 +159,8 @@ def plot_threads(summary: pd.DataFrame, amdahl: dict[str, AmdahlFit], cores: int
             axes.axvspan(cores + 0.5, top + 0.5, color="red", alpha=0.06, label="oversubscribed")
         axes.set_xlabel("threads")
         axes.grid(True, alpha=0.3)
-        axes.legend(fontsize="small")
+        # Below the axes: inside, a legend this long covers the curves.
+        axes.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.14), ncols=2)
     speedup_axes.set_ylabel("speedup")
     speedup_axes.set_title("speedup (median, 95% interval)")
     efficiency_axes.set_ylabel("parallel efficiency = speedup / threads")
@@ -335,13 +336,16 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: l
     """Each (case, error) along h, a line per scheme, one point per resolution, with the
     least-squares order in the legend and its t-interval where 4 or more resolutions give one."""
     rows = summary[(summary["knob"] == "h") & (summary["status"] == "ok")]
-    figure = Figure(figsize=(7.0, 4.8), layout="constrained")
+    figure = Figure(figsize=(10.0, 4.8), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.add_subplot()
     orders = ({(row["case"], row["scheme"], row["measure"]): row for _, row in convergence.iterrows()}
               if not convergence.empty else {})
     index = 0
     markers = scheme_markers(rows)
+    # A colour per line, none used twice (tab20 beyond ten lines).
+    lines = sum(len(rows[rows["case"] == case].groupby("scheme")) for case, _ in panels)
+    table = matplotlib.colormaps["tab10" if lines <= 10 else "tab20"].colors
     for case, column in panels:
         for scheme, group in rows[rows["case"] == case].groupby("scheme", sort=False):
             group = group.assign(magnitude=group[column].abs()).sort_values("h")
@@ -354,7 +358,7 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: l
                 label += f": order {fit['order']:.2f}" + (f" [{fit['low']:.2f}, {fit['high']:.2f}]"
                                                           if np.isfinite(fit["low"]) else " (no interval)")
             axes.plot(group["h"], group["magnitude"], marker=markers[scheme],
-                      color=f"C{index % 10}", label=label)
+                      color=table[index % len(table)], label=label)
             index += 1
     axes.set_xscale("log")
     axes.set_yscale("log")
@@ -364,7 +368,7 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: l
                    fontsize="small")
     axes.grid(True, which="both", alpha=0.25)
     if index:
-        axes.legend(fontsize="xx-small")
+        axes.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     else:
         axes.text(0.5, 0.5, "no case ran along h", transform=axes.transAxes, ha="center")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
@@ -405,21 +409,31 @@ def plot_dam_break_strip(strips: list[tuple[np.ndarray, dict]], path: Path) -> N
         for axes, frame, t, front, experiment, residual, residual_experiment in zip(
                 row, frames, meta["T"], meta["front_Z"], meta["experiment_Z"], heights, measured_h):
             axes.scatter(frame["x"], frame["y"], s=1, color="C0")
-            axes.axvline(wall + front * width, color="black", linewidth=1, label=f"front Z = {front:.2f}")
+            axes.axvline(wall + front * width, color="black", linewidth=1, label="front Z")
             if experiment is not None:
                 axes.axvline(wall + experiment * width, color="red", linestyle="--", linewidth=1,
-                             label=f"Martin & Moyce Z {experiment:.2f}")
+                             label="Martin & Moyce Z")
             if residual is not None:
                 axes.plot([wall, wall + 0.15], [residual * height] * 2, color="black", linewidth=1.5,
-                          label=f"residual H = {residual:.2f}")
+                          label="residual H")
             if residual_experiment is not None:
                 axes.plot([wall, wall + 0.15], [residual_experiment * height] * 2, color="red", linestyle="--",
-                          linewidth=1.5, label=f"Martin & Moyce H {residual_experiment:.2f}")
+                          linewidth=1.5, label="Martin & Moyce H")
             axes.set_xlim(0, 1)
             axes.set_ylim(0, 1)
             axes.set_aspect("equal")
-            axes.set_title(f"{meta['scheme']} h = {meta['h']:g}, T = {t:.2f}", fontsize="small")
-            axes.legend(fontsize="xx-small", loc="upper right")
+            # The values in the title and one legend for the figure: a legend in the panel
+            # would cover the front it names.
+            values = f"Z {front:.2f}" + (f" ({experiment:.2f})" if experiment is not None else "")
+            if residual is not None:
+                values += f", H {residual:.2f}" + (f" ({residual_experiment:.2f})"
+                                                  if residual_experiment is not None else "")
+            axes.set_title(f"{meta['scheme']} h = {meta['h']:g}, T = {t:.2f}\n{values}", fontsize="x-small")
+    handles, labels = grid[0][0].get_legend_handles_labels()
+    if handles:
+        figure.legend(handles, [f"{label} (Martin & Moyce in brackets)" if label == "front Z" else label
+                                for label in labels], fontsize="x-small", loc="outside lower center",
+                      ncols=len(handles))
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=100))
 
 
