@@ -226,7 +226,8 @@ sanitize: system $(VENV_STAMP) all bin/sph-asan bin/sph-asan-double
 # Did a commit make the code faster? BASE (a commit, branch, tag or HEAD~1)
 # built in a git worktree under build/ab/, against HEAD (default: the working
 # tree as it is), the same points interleaved process by process in one study
-# results/ab-<UTC time>/, then compared: exit 1 on a significant slowdown.
+# results/ab-<UTC time>/, then compared: it fails on a significant slowdown
+# (sphbench ab exits 1; make then 2).
 # COMPARE_FLAGS adds options (e.g. "--variants gather --repetitions 7").
 BASE ?=
 HEAD ?=

@@ -25,7 +25,7 @@ from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.driver import Driver, RunError
 from harness.errors import HarnessInputError, check_timeout
 from harness.files import check_writable_dir
-from harness.kinds import BY_KIND, STUDY_KINDS, Outcome, StudyKind, kind_of, load_any, print_end
+from harness.kinds import STUDY_KINDS, Outcome, StudyKind, kind_of, load_any, print_end
 from harness.options import add_options, config_from, config_from_settings, fraction, names
 from harness.provenance import cpu_model
 from harness.report.comparison import plot_comparison, print_table, write_markdown
@@ -35,8 +35,8 @@ from harness.studies.bench import BenchError
 from harness.studies.check import check_scene
 from harness.studies.run import run_scene, summarise
 from harness.studies.runner import DEFAULT_TIMEOUT
-from harness.study import (Study, StudyError, load_for_resume, load_study, read_baseline, report_studies, succeeded,
-                           write_baseline)
+from harness.study import (Study, StudyError, load_for_resume, load_study, read_baseline, report_studies, study_status,
+                           succeeded, write_baseline)
 
 BAD_INPUT_EXIT = 2
 FAILED_EXIT = 1
@@ -99,7 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("a", type=Path, help="study folder A, the baseline")
     compare.add_argument("b", type=Path, help="study folder B")
     compare.add_argument("--threshold", type=fraction, default=DEFAULT_THRESHOLD,
-                         help=f"change that counts, as 5%% or 0.05 (default: {DEFAULT_THRESHOLD:.0%})")
+                         help=f"change that counts, as 5%% or 0.05 (default: {DEFAULT_THRESHOLD:.0%}%)")
     compare.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
                          help="where compare.png and COMPARE.md go (default: reports/)")
     compare.set_defaults(handler=_compare_command)
@@ -126,9 +126,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     baseline = commands.add_parser("baseline", help="pin the studies the report uses (results/baseline.toml), or "
                                    "show which it uses")
-    baseline.add_argument("action", choices=("set", "unset", "show"),
+    baseline.add_argument("action", choices=("set", "unset", "show"), nargs="?", default="show",
                           help="set FOLDER...: pin each study for its kind; unset KIND...: unpin; show: what "
-                          "the report would use")
+                          "the report would use (default: show)")
     baseline.add_argument("items", nargs="*", help="study folders (set) or kinds (unset)")
     baseline.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
                           help="the results folder whose baseline.toml it is (default: results/)")
@@ -233,8 +233,9 @@ def _resume_command(args: argparse.Namespace) -> int:
     study = load_for_resume(args.folder)
     kind = kind_of(study)
     if not kind.resumable:
-        raise HarnessInputError(f"{study.folder}: a {kind.command} study cannot be resumed (its pilots and plan are "
-                                "not all recorded); run it again")
+        resumable = ", ".join(other.command for other in STUDY_KINDS if other.resumable)
+        raise HarnessInputError(f"{study.folder}: {kind.command} studies cannot be resumed (only {resumable} "
+                                "ones can; docs/harness.md says why); run it again")
     if study.meta.get("complete"):
         raise HarnessInputError(f"{study.folder}: the study is complete; nothing to resume")
     given = _builds(kind, args, _precision_of(study)) if kind.builds == "driver" else {}
@@ -287,36 +288,47 @@ def _check_command(args: argparse.Namespace) -> int:
 def _baseline_command(args: argparse.Namespace) -> int:
     results = Path(args.results_dir)
     pinned = read_baseline(results)
+    reported = [kind.kind for kind in STUDY_KINDS if kind.report_option]
+    if args.action == "show" and args.items:
+        raise HarnessInputError("baseline show takes no folders or kinds")
     if args.action == "set":
         if not args.items:
             raise HarnessInputError("baseline set: name at least one study folder")
         for folder in args.items:
             study = load_any(folder)
+            if study.kind not in reported:
+                raise HarnessInputError(f"{study.folder}: the report has no {study.kind} section, so there is "
+                                        f"nothing to pin it for (a baseline pins {', '.join(reported)})")
             if not succeeded(study.meta):
-                raise HarnessInputError(f"{study.folder}: did not complete successfully "
-                                        f"({study.meta.get('failure') or 'interrupted or incomplete'}); not a baseline")
+                raise HarnessInputError(f"{study.folder}: {study_status(study.meta, len(study.runs))}; not a baseline")
             if study.folder.resolve().parent != results.resolve():
-                raise HarnessInputError(f"{study.folder}: a baseline names a folder in {results}")
+                raise HarnessInputError(f"{study.folder} is not in the results folder {results}: a baseline names "
+                                        "a folder there (--results-dir names another)")
             pinned[study.kind] = study.folder.name
         print(f"wrote {write_baseline(results, pinned)}")
     elif args.action == "unset":
-        unknown = [kind for kind in args.items if kind not in BY_KIND]
+        unknown = [kind for kind in args.items if kind not in reported]
         if unknown or not args.items:
-            raise HarnessInputError(f"baseline unset: name kinds among {', '.join(BY_KIND)}")
-        for kind in args.items:
-            pinned.pop(kind, None)
-        print(f"wrote {write_baseline(results, pinned)}")
-    reported = [kind.kind for kind in STUDY_KINDS if kind.report_option]
+            raise HarnessInputError(f"baseline unset: name kinds among {', '.join(reported)}")
+        unpinned = [kind for kind in args.items if kind not in pinned]
+        for kind in unpinned:
+            print(f"{kind} was not pinned")
+        if len(unpinned) < len(args.items):
+            for kind in args.items:
+                pinned.pop(kind, None)
+            print(f"wrote {write_baseline(results, pinned)}")
     used = report_studies(results, dict.fromkeys(reported), cpu_model())
+    here = cpu_model()
     for kind in reported:
-        how = "pinned" if kind in pinned else "newest"
-        print(f"{kind}: {used[kind].folder.name} ({how})" if kind in used else f"{kind}: none")
+        study = used.get(kind)
+        how = "pinned" if kind in pinned else "newest from this machine" if study is not None and \
+            _cpu(study) == here else "newest, from another machine"
+        print(f"{kind}: {study.folder.name} ({how})" if study is not None else f"{kind}: none")
     return 0
 
 
 def _fit_command(args: argparse.Namespace) -> int:
-    study = load_any(args.folder)
-    kind_of(study).summarise(study)
+    print_end(load_any(args.folder))
     return 0
 
 
@@ -326,18 +338,34 @@ def _report_command(args: argparse.Namespace) -> int:
     accuracy_study = studies.get("accuracy")
     if args.readme is not None and accuracy_study is not None:
         check_readme(args.readme)  # before anything is written: a README without the block is bad input
-    pinned = read_baseline(args.results_dir)
-    for kind, study in studies.items():
-        how = "given" if getattr(args, kind) else "pinned" if kind in pinned and kind not in args.newest else "newest"
-        print(f"{kind}: {study.folder.name} ({how}), {(study.meta.get('machine') or {}).get('cpu_model')}; "
-              f"{_load_word(study)}")
-    for path in write_report(studies, args.reports_dir, roofline_model=_roofline_model()):
+    written = write_report(studies, args.reports_dir, roofline_model=_roofline_model())
+    _print_used(studies, read_baseline(args.results_dir), args)
+    for path in written:
         print(f"wrote {path}")
     if args.readme is not None and accuracy_study is not None:
         print(f"wrote {write_readme_summary(args.readme, accuracy_study)}")
     elif args.readme is not None:
         print(f"{args.readme}: its accuracy summary left as it is (no accuracy study; `make accuracy` makes one)")
     return 0
+
+
+def _print_used(studies: dict[str, Study], pinned: dict[str, str], args: argparse.Namespace) -> None:
+    """Which study of each reported kind the report used, and why; how busy it ran."""
+    here = cpu_model()
+    for kind in (kind.kind for kind in STUDY_KINDS if kind.report_option):
+        study = studies.get(kind)
+        if study is None:
+            print(f"{kind}: none")
+            continue
+        how = "given" if getattr(args, kind, None) else "pinned" if kind in pinned and kind not in args.newest \
+            else "newest from this machine" if _cpu(study) == here else "newest, from another machine"
+        status = study_status(study.meta, len(study.runs))
+        print(f"{kind}: {study.folder.name} ({how}), {_cpu(study)}; {_load_word(study)}"
+              + (f"; {status}" if status else ""))
+
+
+def _cpu(study: Study) -> str | None:
+    return (study.meta.get("machine") or {}).get("cpu_model")
 
 
 def _load_word(study: Study) -> str:

@@ -19,7 +19,7 @@ from typing import Any
 from harness.analysis.cases import CASES as ACCURACY_CASES
 from harness.analysis.comparison import Comparison, compare_sides
 from harness.analysis.fit import fit_variants
-from harness.analysis.load import load_note
+from harness.analysis.load import load_note, under_load
 from harness.analysis.peer_report import peer_summary
 from harness.analysis.summaries import bench_report, effect_report, n_sweep_report, ranking, thread_report
 from harness.errors import check_timeout
@@ -32,7 +32,7 @@ from harness.studies.peers import PEERS_PRESETS, PeersConfig, run_peers_study
 from harness.studies.stress import StressConfig, outcome_table, run_stress_study
 from harness.studies.sweep import PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
 from harness.studies.threads import THREAD_PRESETS, ThreadSweepConfig, run_thread_sweep
-from harness.study import TIMED_COLUMNS, Study, StudyError, load_study
+from harness.study import TIMED_COLUMNS, Study, StudyError, load_study, study_status
 
 
 @dataclass(frozen=True)
@@ -135,8 +135,9 @@ def _summarise_accuracy(study: Study) -> None:
     errors = dict.fromkeys(column for case in ACCURACY_CASES for column in case.errors)
     columns = [column for column in ("case", "code", "knob", "value", "scheme", "n", "status", "time_to_solution",
                                      *errors) if column in rows]
+    keys = [key for key in ("case", "code", "knob", "value", "scheme") if key in rows]  # older studies lack code
     if not rows.empty:
-        print(rows[columns].groupby(["case", "code", "knob", "value", "scheme"], sort=False, dropna=False)
+        print(rows[columns].groupby(keys, sort=False, dropna=False)
               .median(numeric_only=True).to_string(float_format=lambda value: f"{value:.4g}"))
 
 
@@ -180,8 +181,10 @@ def _run_ab(config: AbConfig, progress: bool, resume: Study | None) -> Outcome:
     if comparison.points.empty:
         return Outcome(folder, interrupted, f"no point ran on both builds: see {folder}/runs.csv")
     slower = comparison.regressions
+    caveat = "; measured under load, so not a finding: rerun on a quiet machine (--wait-quiet)" \
+        if under_load(load_study(folder).runs) else ""
     return Outcome(folder, interrupted, f"{len(slower)} of {len(comparison.points)} points significantly slower at "
-                   f"head beyond {comparison.threshold:.0%} (see {folder}/AB.md)" if not slower.empty else None,
+                   f"head beyond {comparison.threshold:.0%} (see {folder}/AB.md){caveat}" if not slower.empty else None,
                    ("runs.csv", "meta.json", "AB.md", "ab.png"))
 
 
@@ -253,6 +256,13 @@ def machine_line(study: Study) -> str:
 
 
 def print_end(study: Study, stream: Any = sys.stdout) -> None:
-    """A study's terminal summary when it ends: its own table, then the machine's state."""
-    kind_of(study).summarise(study)
+    """A study's terminal summary when it ends (and for `fit`): its own table, the machine's
+    state, and what went wrong with it, if anything (with the `resume` that finishes it)."""
+    kind = kind_of(study)
+    kind.summarise(study)
     print(machine_line(study), file=stream)
+    status = study_status(study.meta, len(study.runs))
+    if status:
+        finish = f"; `sphbench resume {study.folder}` finishes it" if kind.resumable and \
+            not study.meta.get("complete") else ""
+        print(f"study {status}{finish}", file=stream)

@@ -77,7 +77,7 @@ def add_options(parser: argparse.ArgumentParser, config_type: type,
         default = _default_text(item, cli, presets)
         parser.add_argument(cli.flag, dest=item.name, type=cli.parse, choices=cli.choices, default=None,
                             metavar=None if cli.choices else cli.flag.lstrip("-").upper().replace("-", "_"),
-                            help=cli.help + (f" (default: {default})" if default else ""))
+                            help=(cli.help + (f" (default: {default})" if default else "")).replace("%", "%%"))
 
 
 def config_from(args: argparse.Namespace, config_type: type, presets: Mapping[str, Any] | None = None,

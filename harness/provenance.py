@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import platform
+import resource
 import socket
 import subprocess
 import time
@@ -179,20 +180,56 @@ def settle(wait: float, quiet_load: float, cores: int, say: Any = None) -> tuple
         return state, None
     return state, (f"the 1-minute load average is {load:.2f} on {cores} cores as the runs start (busy: "
                    f"{describe_busy(state['busy_processes'])}): these timings will be noisy (each row records its "
-                   "load_1m; the report marks a study run under load"
+                   "load_1m and the cores other work kept busy beside it; the report marks a study run under load"
                    + ("; --wait-quiet SECONDS waits for a quiet machine)" if wait <= 0 else f"; waited {waited:.0f} s)"))
 
 
 @dataclass(frozen=True)
 class RunStamp:
-    """When a run started and how busy the machine was then."""
+    """When a run started, how busy the machine was then, and the CPU counters that tell,
+    once it ends, what else ran beside it (other_cores)."""
 
     date: str
     load_1m: float | None
+    busy_seconds: float | None  # every CPU's non-idle time so far, steal included (/proc/stat)
+    own_seconds: float          # this process's and its finished children's CPU time so far
+    started: float              # time.monotonic()
 
 
 def run_stamp() -> RunStamp:
-    return RunStamp(utc_now().isoformat(timespec="seconds"), load_average())
+    return RunStamp(utc_now().isoformat(timespec="seconds"), load_average(), _busy_seconds(), _own_seconds(),
+                    time.monotonic())
+
+
+def _busy_seconds(stat: Path = Path("/proc/stat")) -> float | None:
+    """Non-idle CPU time of all CPUs since boot (user, nice, system, irq, softirq and steal:
+    time the hypervisor gave another guest is time this run did not get)."""
+    text = _read_text(stat)
+    if not text or not text.startswith("cpu "):
+        return None
+    try:
+        fields = [int(value) for value in text.splitlines()[0].split()[1:]]
+        hertz = os.sysconf("SC_CLK_TCK")
+    except (ValueError, OSError):
+        return None
+    user, nice, system, _idle, _iowait, irq, softirq, steal = (fields + [0] * 8)[:8]
+    return (user + nice + system + irq + softirq + steal) / hertz
+
+
+def _own_seconds() -> float:
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def other_cores(start: RunStamp) -> float | None:
+    """The cores something other than this process and the children it waited for kept busy,
+    on average, since `start` (a run's driver is such a child once it has ended): what shared
+    the machine while the run ran, where the lagging load average cannot tell."""
+    busy = _busy_seconds()
+    elapsed = time.monotonic() - start.started
+    if busy is None or start.busy_seconds is None or elapsed <= 0:
+        return None
+    return max(0.0, (busy - start.busy_seconds) - (_own_seconds() - start.own_seconds)) / elapsed
 
 
 @dataclass(frozen=True)

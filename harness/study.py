@@ -37,6 +37,7 @@ RUN_COLUMNS = (
     "dt", "mass", "kinetic_energy", "potential_energy", "max_abs_density_deviation",
     "coincident_pairs", "pair_candidates", "pair_interactions", "failed_step", "failed_particle",
     "wall_seconds", "date", "build_compiler", "build_flags", "cpu_model", "git_commit", "load_1m", "session",
+    "other_cores",
 )
 
 
@@ -157,6 +158,11 @@ class StudyWriter:
                          in study.runs.reindex(columns=["build_compiler", "build_flags"]).dropna().itertuples(index=False)}
         return writer
 
+    def note_plan(self, planned: int) -> None:
+        """How many runs the study plans (a resumed one: all of them, those it had included)."""
+        self.meta["planned"] = planned
+        self._write_meta()
+
     def note_state(self, moment: str, state: dict[str, Any]) -> None:
         """The machine's state at a moment of the study (this session's, once resumed)."""
         states = self.meta.setdefault("machine_state", {})
@@ -182,7 +188,7 @@ class StudyWriter:
         self.meta["runs"] += 1
         if build and self.meta["build"] is None:
             self.meta["build"] = build
-            self._write_meta()
+        self._write_meta()  # after every row, so a kill leaves meta.json's count right
 
     def finish(self, interrupted: bool = False, extra: dict[str, Any] | None = None,
                failure: str | None = None) -> None:
@@ -193,7 +199,7 @@ class StudyWriter:
         self.meta["complete"] = not interrupted
         self.meta["interrupted"] = interrupted
         self.meta["succeeded"] = not interrupted and failure is None
-        self.meta["failure"] = failure
+        self.meta["failure"] = "interrupted" if interrupted else failure
         self.meta.setdefault("machine_state", {})["end"] = machine_state()
         self.meta["finished"] = utc_now().isoformat(timespec="seconds")
         if extra:
@@ -216,11 +222,15 @@ def _header_of(runs: Path) -> tuple[str, ...]:
 
 
 def _drop_cut_row(runs: Path) -> None:
-    """Truncate runs.csv after its last complete line: a row a kill cut short never finished."""
+    """Truncate runs.csv after its last complete line (saying so): a row a kill cut short
+    never finished."""
     data = runs.read_bytes()
     if data and not data.endswith(b"\n"):
+        end = data.rfind(b"\n") + 1
         with open(runs, "r+b") as stream:
-            stream.truncate(data.rfind(b"\n") + 1)
+            stream.truncate(end)
+        print(f"harness: warning: {runs}: its last row was cut short by the kill ({len(data) - end} bytes, no line "
+              "end); dropped, its run is run again", file=sys.stderr)
 
 
 def _add_session_column(runs: Path, header: tuple[str, ...]) -> None:
@@ -259,8 +269,10 @@ def load_study(folder: Path, required: tuple[str, ...] = TIMED_COLUMNS) -> Study
     """Read a results folder; StudyError (one line, naming the folder) if it is not a study, or
     its runs.csv lacks a `required` column (a study kind's own: harness/kinds.py)."""
     folder = Path(folder)
-    if not folder.is_dir():
+    if not folder.exists():
         raise StudyError(f"{folder}: no such results folder")
+    if not folder.is_dir() or not (folder / "meta.json").exists():
+        raise StudyError(f"{folder}: not a study folder (a study folder holds meta.json and runs.csv)")
     try:
         meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
     except OSError as exc:
@@ -291,6 +303,21 @@ def load_for_resume(folder: Path, required: tuple[str, ...] = ()) -> Study:
     if runs.is_file():
         _drop_cut_row(runs)
     return load_study(folder, required)
+
+
+def study_status(meta: dict[str, Any], runs: int | None = None) -> str | None:
+    """What went wrong with a study, in a phrase, or None where it completed and succeeded:
+    interrupted, incomplete (stopped by an error or a kill, or still running) or failed.
+    `runs`: the rows its runs.csv holds (meta's count trails a kill by at most a row)."""
+    if succeeded(meta):
+        return None
+    done = runs if runs is not None else meta.get("runs")
+    of = f"{done} of {meta['planned']} runs" if meta.get("planned") else f"{done} runs"
+    if meta.get("interrupted"):
+        return f"interrupted after {of}"
+    if not meta.get("complete"):
+        return f"incomplete: stopped after {of} (an error, a kill, or still running)"
+    return f"failed: {meta.get('failure') or 'its command did not succeed'}"
 
 
 def succeeded(meta: dict[str, Any]) -> bool:

@@ -61,8 +61,11 @@ def test_a_build_slowed_on_purpose_is_found_slower(tmp_path: Path, worktrees: Pa
     (("--base", "no-such-revision-anywhere"), "names no commit"),
     (("--base", "HEAD", "--head-make", SLOW), "--head-make needs --head"),
     (("--base", "HEAD", "--base-make", "not a variable"), "NAME=VALUE"),
+    (("--base", "HEAD", "--worktrees", "/proc/version/worktrees"), "--worktrees"),
 ])
 def test_ab_bad_input_is_one_line(tmp_path: Path, worktrees: Path, harness, one_error_line, args, words) -> None:
-    done = harness("ab", *args, "--worktrees", worktrees, "--results-dir", tmp_path)
+    if "--worktrees" not in args:
+        args = (*args, "--worktrees", worktrees)
+    done = harness("ab", *args, "--results-dir", tmp_path)
     assert done.returncode == 2 and words in one_error_line(done)
     assert not any(tmp_path.glob("ab-*"))

@@ -114,3 +114,44 @@ def test_fit_prints_any_kind_s_summary(harness) -> None:
                       if json.loads(path.read_text())["kind"] == kind)
         done = harness("fit", folder)
         assert done.returncode == 0 and done.stdout.strip(), (kind, done.stderr)
+
+
+def test_every_subcommand_s_help_works(harness) -> None:
+    """--help of every subcommand (a % in a help text breaks argparse's formatting)."""
+    parser = build_parser()
+    commands = next(action for action in parser._actions if action.dest == "command").choices
+    for command in commands:
+        done = harness(command, "--help")
+        assert done.returncode == 0 and done.stdout.startswith("usage:"), (command, done.stderr)
+
+
+def test_a_kind_the_report_does_not_show_cannot_be_pinned(tmp_path: Path, harness, one_error_line) -> None:
+    stress = next(path.parent for path in sorted(REFERENCE.glob("*/meta.json"))
+                  if json.loads(path.read_text())["kind"] == "stress")
+    copied = copy_study(stress, tmp_path, stress.name)
+    done = harness("baseline", "set", copied, "--results-dir", tmp_path)
+    assert done.returncode == 2 and "no stress section" in one_error_line(done)
+    done = harness("baseline", "--results-dir", tmp_path)  # show, the default
+    assert done.returncode == 0 and "n_sweep: none" in done.stdout
+
+
+def test_an_interrupted_study_says_so_in_fit_and_in_the_report(two_sweeps, harness) -> None:
+    old, new = two_sweeps
+    meta = json.loads((new / "meta.json").read_text())
+    meta.update(complete=False, interrupted=True, succeeded=False, planned=999)
+    (new / "meta.json").write_text(json.dumps(meta))
+    done = harness("fit", new)
+    assert done.returncode == 0 and "study interrupted after" in done.stdout and "of 999 runs" in done.stdout
+    assert f"sphbench resume {new}" in done.stdout
+    done = harness("report", "--n-sweep", new, "--results-dir", old.parent, "--reports-dir", new.parent / "r")
+    assert done.returncode == 0, done.stderr
+    assert "interrupted after" in done.stdout
+    section = (new.parent / "r" / "REPORT.md").read_text().split("## Time per step against n")[1]
+    assert "**Study interrupted**" in section.split("\n## ")[0]
+
+
+def test_a_folder_that_is_no_study_is_said_so(tmp_path: Path, harness, one_error_line) -> None:
+    (tmp_path / "file").write_text("x")
+    for folder in (tmp_path, tmp_path / "file"):
+        done = harness("fit", folder)
+        assert done.returncode == 2 and "not a study folder" in one_error_line(done)

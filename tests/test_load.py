@@ -117,3 +117,29 @@ def test_a_study_records_the_machine_before_its_runs(tmp_path: Path, binaries, r
     state = json.loads((folder / "meta.json").read_text())["machine_state"]
     assert set(state) == {"start", "before_runs", "end"}, done.stderr
     assert 0 <= state["before_runs"]["waited_seconds"] <= 2 and isinstance(state["before_runs"]["busy_processes"], list)
+
+
+def test_other_work_beside_a_run_marks_it_whatever_the_load_average() -> None:
+    runs = pd.DataFrame({"threads": [1, 1, 1], "load_1m": [0.2, 0.3, 0.2], "other_cores": [0.02, 0.9, 0.01]})
+    check = load_check(runs)
+    assert check.busy == 1 and check.highest_other == 0.9 and "Measured under load" in load_note(runs)
+    quiet = runs.assign(other_cores=[0.02, 0.03, 0.01])
+    assert load_check(quiet).busy == 0 and "at most 0.03 cores" in load_note(quiet)
+    assert load_check(runs.drop(columns=["load_1m"])).busy == 1  # either measure alone will do
+
+
+def test_a_busy_loop_beside_a_sweep_shows_in_its_rows(tmp_path: Path, binaries, registry, harness) -> None:
+    """A busy loop this test starts (and ends, by its pid) keeps a core busy beside every run:
+    each row says so in other_cores, the load average notwithstanding."""
+    loop = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        done = harness("sweep-n", "--h", "0.025", "--variants", registry.linear()[0], "--repetitions", "3",
+                       "--target-seconds", "0.3", "--results-dir", tmp_path, "--binary", binaries["float"],
+                       "--no-progress")
+    finally:
+        loop.kill()
+        loop.wait()
+    (folder,) = tmp_path.iterdir()
+    runs = pd.read_csv(folder / "runs.csv")
+    assert (runs["other_cores"] > 0.5).all(), (runs["other_cores"], done.stderr)
+    assert "Measured under load" in done.stdout

@@ -57,8 +57,9 @@ def test_a_killed_sweep_resumed_has_the_rows_of_an_uninterrupted_one(tmp_path: P
     parts = tmp_path / "parts"
     folder = killed_after(sweep_args(parts, binaries["float"], variants, "--steps", "30"), parts, 5)
     meta = json.loads((folder / "meta.json").read_text())
-    assert not meta["complete"] and len(meta["sessions"]) == 1
     kept = len(pd.read_csv(folder / "runs.csv"))
+    assert not meta["complete"] and len(meta["sessions"]) == 1 and meta["planned"] == 20
+    assert kept - 1 <= meta["runs"] <= kept  # written after every row: a kill leaves it at most one behind
 
     done = harness("resume", folder, "--no-progress")
     assert done.returncode == 0, done.stderr

@@ -40,7 +40,7 @@ import pandas as pd
 from scipy.stats import mannwhitneyu, norm, wilcoxon
 
 from harness.analysis.load import load_check
-from harness.study import Study
+from harness.study import Study, study_status
 
 MEASURE = "ns_per_particle_step"
 MATCH_KEYS = ("scene", "code", "variant", "scheme", "effects", "effect_set", "n", "threads", "precision")
@@ -254,7 +254,8 @@ def compare_studies(a: Study, b: Study, threshold: float = DEFAULT_THRESHOLD) ->
     two machines, two builds, too few repetitions for a significant verdict."""
     points = compare_runs(a.runs, b.runs, threshold)
     side_a, side_b = _side(a), _side(b)
-    notes = _notes(side_a, side_b, points, paired=False) + _load_notes({"A": a.runs, "B": b.runs})
+    notes = (_notes(side_a, side_b, points, paired=False) + _load_notes({"A": a.runs, "B": b.runs})
+             + _status_notes({"A": a, "B": b}))
     return Comparison(side_a, side_b, points, threshold, notes)
 
 
@@ -275,8 +276,15 @@ def compare_sides(study: Study, threshold: float | None = None) -> Comparison:
                        "dirty": about.get("dirty"), "compiler": first["build_compiler"], "flags": first["build_flags"],
                        "created": study.meta.get("created")}
     points = compare_runs(sides["base"], sides["head"], threshold, paired=True)
-    notes = _notes(named["base"], named["head"], points, paired=True) + _load_notes({"the A/B study": runs})
+    notes = (_notes(named["base"], named["head"], points, paired=True) + _load_notes({"the A/B study": runs})
+             + _status_notes({"the A/B study": study}))
     return Comparison(named["base"], named["head"], points, threshold, notes, paired=True)
+
+
+def _status_notes(studies: dict[str, Study]) -> list[str]:
+    """A note for each study that did not complete and succeed: its points are what it reached."""
+    return [f"{name} ({study.folder.name}) was {status}: the points are those it reached"
+            for name, study in studies.items() if (status := study_status(study.meta, len(study.runs)))]
 
 
 def _load_notes(runs: dict[str, pd.DataFrame]) -> list[str]:
@@ -285,9 +293,9 @@ def _load_notes(runs: dict[str, pd.DataFrame]) -> list[str]:
     for name, rows in runs.items():
         check = load_check(rows) if "threads" in rows else None
         if check is not None and check.busy:
-            notes.append(f"measured under load: {check.busy} of {check.total} runs of {name} began at a 1-minute load "
-                         f"average above {check.threshold:g} (up to {check.highest:.2f}), so these verdicts are not "
-                         "findings; rerun on a quiet machine (--wait-quiet)")
+            notes.append(f"measured under load: {check.busy} of {check.total} runs of {name} shared the machine "
+                         "(the report's load check), so these verdicts are not findings; rerun on a quiet machine "
+                         "(--wait-quiet)")
     return notes
 
 

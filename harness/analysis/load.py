@@ -1,8 +1,15 @@
-"""Was the machine quiet? Each run's row records the 1-minute load average as it started
-(`load_1m`, harness/studies/points.py); a study's own runs keep up to its largest thread
-count busy, and the 1-minute average trails them, so a run that began above that plus
-BUSY_MARGIN shared the cores with something else. A study with such runs is marked in the
-report: its ratios, speed-ups, fits and targets are not findings."""
+"""Was the machine quiet? Each run's row records two measures of what else was running:
+
+- `other_cores`: the cores something other than the harness and the run's own driver kept
+  busy, on average, while the run ran (every CPU's non-idle time, steal included, less the
+  harness's and the driver's own CPU time; harness/provenance.py other_cores). It sees a
+  competitor the moment it runs. A run beside more than OTHER_CORES of them shared the machine.
+- `load_1m`: the 1-minute load average as the run started (harness/studies/points.py). It
+  trails by about a minute, and a study's own runs keep up to its largest thread count busy,
+  so a run that began above that plus BUSY_MARGIN shared the cores with something else.
+
+A study with such runs is marked in the report: its ratios, speed-ups, fits and targets
+are not findings. Studies from before `other_cores` are judged by the load alone."""
 
 from __future__ import annotations
 
@@ -11,27 +18,35 @@ from dataclasses import dataclass
 import pandas as pd
 
 BUSY_MARGIN = 0.5
+# A quarter of a core of other work beside a run: a busy loop shows as 1.0, the quiet
+# development machine between 0.00 and 0.05 (measured, harness/provenance.py other_cores).
+OTHER_CORES = 0.25
 
 
 @dataclass(frozen=True)
 class LoadCheck:
-    busy: int          # runs that began above the threshold
-    total: int         # runs with a recorded load
-    threshold: float   # the study's largest thread count + BUSY_MARGIN
-    highest: float
+    busy: int              # runs that shared the machine, by either measure
+    total: int             # runs with a recorded measure
+    threshold: float       # the study's largest thread count + BUSY_MARGIN (load_1m)
+    highest: float         # the highest load_1m
+    highest_other: float | None  # the most cores other work kept busy beside a run (None: not recorded)
 
 
 def load_check(runs: pd.DataFrame) -> LoadCheck | None:
-    """None for a study that recorded no load (from before the machine check)."""
-    if "load_1m" not in runs.columns:
-        return None
-    loads = pd.to_numeric(runs["load_1m"], errors="coerce")
-    if loads.isna().all():
+    """None for a study that recorded neither measure (from before the machine check)."""
+    loads = pd.to_numeric(runs["load_1m"], errors="coerce") if "load_1m" in runs.columns else None
+    others = pd.to_numeric(runs["other_cores"], errors="coerce") if "other_cores" in runs.columns else None
+    if (loads is None or loads.isna().all()) and (others is None or others.isna().all()):
         return None
     threads = pd.to_numeric(runs["threads"], errors="coerce") if "threads" in runs.columns else pd.Series([1.0])
     threshold = float(threads.max() if threads.notna().any() else 1.0) + BUSY_MARGIN
-    recorded = loads.dropna()
-    return LoadCheck(int((recorded > threshold).sum()), len(recorded), threshold, float(recorded.max()))
+    loads = loads if loads is not None else pd.Series(float("nan"), index=runs.index)
+    others = others if others is not None else pd.Series(float("nan"), index=runs.index)
+    recorded = loads.notna() | others.notna()
+    busy = recorded & ((loads > threshold) | (others > OTHER_CORES))
+    return LoadCheck(int(busy.sum()), int(recorded.sum()), threshold,
+                     float(loads.max()) if loads.notna().any() else float("nan"),
+                     float(others.max()) if others.notna().any() else None)
 
 
 def under_load(runs: pd.DataFrame) -> bool:
@@ -44,10 +59,12 @@ def load_note(runs: pd.DataFrame) -> str:
     check = load_check(runs)
     if check is None:
         return "The study recorded no load average (it predates the machine check)."
+    others = (f"; other work kept at most {check.highest_other:.2f} cores busy beside a run"
+              if check.highest_other is not None else "")
     if check.busy == 0:
         return (f"The machine was quiet: every run began at a 1-minute load average of at most {check.threshold:g} "
-                f"(the study's own threads + {BUSY_MARGIN:g}); the highest was {check.highest:.2f}.")
-    return (f"**Measured under load**: {check.busy} of {check.total} runs began at a 1-minute load average above "
-            f"{check.threshold:g} (the study's own threads + {BUSY_MARGIN:g}), up to {check.highest:.2f}: something "
-            "else shared the cores, so the ratios, speed-ups, fits and targets here are not findings; rerun on a "
-            "quiet machine.")
+                f"(the study's own threads + {BUSY_MARGIN:g}); the highest was {check.highest:.2f}{others}.")
+    return (f"**Measured under load**: {check.busy} of {check.total} runs shared the machine (a 1-minute load "
+            f"average above {check.threshold:g} as they began, the study's own threads + {BUSY_MARGIN:g}, up to "
+            f"{check.highest:.2f}, or other work beside them on more than {OTHER_CORES:g} cores{others}), so the "
+            "ratios, speed-ups, fits and targets here are not findings; rerun on a quiet machine.")

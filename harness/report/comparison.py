@@ -23,9 +23,9 @@ VERDICT_STYLES = {"slower": "bold red", "faster": "bold green", "no change": ""}
 
 
 def _shown_keys(points: pd.DataFrame) -> list[str]:
-    """The variant, and the other match keys that tell the points apart."""
-    return ["variant", *(key for key in MATCH_KEYS
-                         if key != "variant" and key in points and points[key].astype(str).nunique() > 1)]
+    """The variant, n, and the other match keys that tell the points apart."""
+    return ["variant", *(key for key in MATCH_KEYS if key != "variant" and key in points and (
+        points[key].astype(str).nunique() > 1 or (key == "n" and points[key].astype(str).ne("").any())))]
 
 
 def _label(row: pd.Series, keys: list[str]) -> str:
@@ -53,7 +53,7 @@ def print_table(comparison: Comparison, console: Console | None = None) -> None:
     # A pipe or a CI log gets a wide table rather than 80 wrapped columns.
     console = console or Console(highlight=False, width=None if sys.stdout.isatty() else 160)
     for line in header_lines(comparison):
-        console.print(line)
+        console.print(line, soft_wrap=True)
     points = comparison.points
     keys = _shown_keys(points)
     title = "B / A, ns per particle-step" + (", paired by repetition" if comparison.paired else "")
@@ -70,7 +70,7 @@ def print_table(comparison: Comparison, console: Console | None = None) -> None:
                       else row["verdict"])
     console.print(table)
     for note in comparison.notes:
-        console.print(f"note: {note}")
+        console.print(f"note: {note}", soft_wrap=True)
 
 
 def _runs_and_test(comparison: Comparison) -> tuple[str, str]:

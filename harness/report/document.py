@@ -42,7 +42,7 @@ from harness.analysis.peer_report import peer_section
 from harness.analysis.load import load_note
 from harness.analysis.roofline import RooflineModel, RooflineReport, roofline_report
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
-from harness.study import Study
+from harness.study import Study, study_status
 
 
 def write_report(studies: Mapping[str, Study], reports_dir: Path,
@@ -126,7 +126,7 @@ def write_report(studies: Mapping[str, Study], reports_dir: Path,
     if effect_study is not None:
         sections.append(_on_machine(effect_section(effect_study, effect_result), effect_study, header_cpu))
     if accuracy_study is not None:
-        sections.append(accuracy_section(accuracy_study, accuracy_result))
+        sections.append(_on_machine(accuracy_section(accuracy_study, accuracy_result), accuracy_study, None))
     sections.append(_on_machine(peer_text, peer_study, header_cpu) if peer_study is not None else peer_text)
     report = Path(reports_dir) / "REPORT.md"
     write_text_atomically(report, "\n".join(sections))
@@ -171,15 +171,20 @@ def machines_note(studies: list[Study], header: Study) -> str:
             "from different machines are never comparable; each section names its machine.\n")
 
 
-def _on_machine(section: str, study: Study, header_cpu: str) -> str:
-    """The section with its machine named under its heading, and a warning when it is not the
-    Machine section's."""
+def _on_machine(section: str, study: Study, header_cpu: str | None) -> str:
+    """The section with its machine named under its heading, a warning when it is not the
+    Machine section's, and one when the study did not complete and succeed."""
     heading, _, body = section.partition("\n")
     cpu = _cpu_of(study)
-    line = f"Measured on {cpu}." if cpu == header_cpu else (
+    line = "" if header_cpu is None else f"Measured on {cpu}." if cpu == header_cpu else (
         f"**Another machine**: measured on {cpu}, not on the Machine section's {header_cpu}: do not set its "
         "numbers beside the other sections'.")
-    return f"{heading}\n\n{line}\n{body}"
+    status = study_status(study.meta, len(study.runs))
+    if status:
+        word = status.split()[0].rstrip(":")
+        line += (" " if line else "") + (f"**Study {word}**: `{study.folder.name}` was {status}; what follows "
+                                         "is what it reached, not the study it planned.")
+    return f"{heading}\n\n{line}\n{body}" if line else section
 
 
 def machine_section(study: Study) -> str:

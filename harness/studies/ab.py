@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import shlex
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,13 +30,12 @@ from typing import Any
 from tqdm import tqdm
 
 from harness.build import REPO_ROOT, build_revision, ensure_built, resolve_revision
-from harness.driver import Driver
+from harness.driver import Driver, RunError
 from harness.errors import HarnessInputError
 from harness.options import floats, fraction, option
 from harness.provenance import git_state
 from harness.schedule import StepSchedule, steps_for
 from harness.analysis.comparison import DEFAULT_THRESHOLD
-from harness.analysis.stats import warn_few_repetitions
 from harness.studies.points import Point, run_point, skipped_row
 from harness.studies.runner import DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, StudyOptions, open_study, run_plan, set_up
 from harness.studies.sweep import DEFAULT_PAIR_BUDGET, SweepSize, measure_sizes
@@ -51,6 +51,7 @@ DEFAULT_WORKTREES = REPO_ROOT / "build" / "ab"
 # The pairs are tested with the signed-rank test, whose smallest two-sided p is 2 / 2^pairs:
 # 0.0625 at 5 pairs, 0.0156 at 7 (one pair the other way round still gives 0.031).
 DEFAULT_PAIRS = 7
+MIN_PAIRS = 6
 
 
 def make_variables(text: str) -> tuple[str, ...]:
@@ -113,15 +114,30 @@ def build_sides(config: AbConfig) -> tuple[AbConfig, dict[str, Side]]:
     base_commit = resolve_revision(root, config.base)
     head_commit = resolve_revision(root, config.head) if config.head is not None else None
     config = dataclasses.replace(config, base=base_commit, head=head_commit)
+    try:
+        Path(config.worktrees).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessInputError(f"--worktrees {config.worktrees}: {exc.strerror or exc}") from exc
     base = build_revision(root, base_commit, config.worktrees, config.precision, config.base_make)
-    sides = {"base": Side("base", Driver.load(base.binary), base_commit, False, str(base.worktree))}
+    sides = {"base": Side("base", _driver(base.binary, base_commit), base_commit, False, str(base.worktree))}
     if head_commit is None:
         commit, dirty = git_state(root)
         sides["head"] = Side("head", Driver.load(ensure_built(root)[config.precision]), commit, dirty, "working tree")
     else:
         head = build_revision(root, head_commit, config.worktrees, config.precision, config.head_make)
-        sides["head"] = Side("head", Driver.load(head.binary), head_commit, False, str(head.worktree))
+        sides["head"] = Side("head", _driver(head.binary, head_commit), head_commit, False, str(head.worktree))
     return config, sides
+
+
+def _driver(binary: Path, commit: str) -> Driver:
+    """The driver a commit built; HarnessInputError where it does not describe itself as this
+    harness reads it (a commit from before its --list-flags or --list-variants)."""
+    try:
+        return Driver.load(binary)
+    except RunError as exc:
+        raise HarnessInputError(f"the driver of {commit[:12]} is too old for this harness (its --list-flags or "
+                                f"--list-variants lacks what ab reads: {str(exc).split(' (rebuild')[0]}); compare "
+                                "commits from after the flag table and the registry's JSON") from exc
 
 
 def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None) -> tuple[Path, bool]:
@@ -140,7 +156,10 @@ def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None)
     scenes = [scene_at_h(setup.scene, h) for h in config.hs]
     sizes = measure_sizes(config, setup, scenes)
     _check_same_sizes(sizes, sides["base"].driver, config.timeout)
-    warn_few_repetitions(config.repetitions)
+    if config.repetitions < MIN_PAIRS:
+        print(f"harness: warning: {config.repetitions} pair{'s' if config.repetitions != 1 else ''}: fewer than "
+              f"{MIN_PAIRS}, so the signed-rank test cannot reach p < 0.05 and every verdict will be no change",
+              file=sys.stderr)
     schedule = StepSchedule(target_seconds=config.target_seconds, point_budget=config.point_budget,
                             min_steps=config.min_steps, max_steps=config.max_steps,
                             first_point_steps=steps_for(sizes[0].n, DEFAULT_PAIR_BUDGET, config.min_steps,

@@ -151,6 +151,7 @@ def run_plan(writer: StudyWriter, plan: Sequence[Item],
     Returns every row and whether Ctrl-C stopped the plan (the rows so far stay written).
     """
     check_done(plan, done, label, writer.folder)
+    writer.note_plan(len(plan))
     for item, row in zip(plan, done):
         if replay is not None:
             replay(item, row)
