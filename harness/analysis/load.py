@@ -18,9 +18,10 @@ from dataclasses import dataclass
 import pandas as pd
 
 BUSY_MARGIN = 0.5
-# A quarter of a core of other work beside a run: a busy loop shows as 1.0, the quiet
-# development machine between 0.00 and 0.05 (measured, harness/provenance.py other_cores).
-OTHER_CORES = 0.25
+# Half a core of other work beside a run, the load average's margin: a busy loop shows as
+# 1.0; the development machine between 0.00 and 0.05 when quiet, and up to 0.34 in an A/B
+# study beside other sessions' occasional work (7 of 322 runs above 0.25).
+OTHER_CORES = BUSY_MARGIN
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ from tqdm import tqdm
 from harness.build import REPO_ROOT, build_revision, ensure_built, resolve_revision
 from harness.driver import Driver, RunError
 from harness.errors import HarnessInputError
+from harness.files import portable
 from harness.options import floats, fraction, option
 from harness.provenance import git_state
 from harness.schedule import StepSchedule, steps_for
@@ -166,7 +167,8 @@ def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None)
                                                         config.max_steps),
                             fixed_steps=config.steps)
     settings = {**config.settings(),
-                "sides": {name: {"commit": side.commit, "dirty": side.dirty, "built_in": side.source,
+                "sides": {name: {"commit": side.commit, "dirty": side.dirty,
+                                 "built_in": portable(side.source, config.repo_root),
                                  "make_variables": list(config.base_make if name == "base" else config.head_make)}
                           for name, side in sides.items()}}
     writer, done = open_study(setup.output, "ab", settings, config.repo_root, resume, COLUMNS)
