@@ -49,7 +49,12 @@ class Driver:
 
     @classmethod
     def load(cls, binary: Path, timeout: float = 60.0) -> Driver:
-        """Ask the binary for its flag table and registry."""
+        """Ask the binary for its flag table and registry; HarnessInputError for a path that is a
+        folder or a file that cannot be executed (the user's --binary)."""
+        path = Path(binary)
+        if path.is_dir() or (path.exists() and not os.access(path, os.X_OK)):
+            raise HarnessInputError(f"{binary}: not an executable file (a driver is bin/sph or bin/sph-double, "
+                                    "which `make` builds)")
         try:
             flags = FlagTable.from_json(_query(binary, ["--list-flags"], timeout))
             registry = Registry.from_json(_query(binary, ["--list-variants", "--json"], timeout))
@@ -142,6 +147,8 @@ def run_driver(command: Sequence[str], timeout: float, env: Mapping[str, str] | 
         done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False, env=full_env)
     except FileNotFoundError:
         raise RunError(f"driver not found: {command[0]} (build it with `make`)", None, None, "") from None
+    except OSError as exc:
+        raise RunError(f"cannot run {command[0]}: {exc.strerror or exc}", None, None, "") from None
     except subprocess.TimeoutExpired as exc:
         raise RunError(f"driver timed out after {timeout:g} s: {' '.join(command)}", None, None, _text(exc.stderr)) from None
     result = _parse_json_line(done.stdout)
@@ -169,6 +176,8 @@ def _query(binary: Path, arguments: list[str], timeout: float) -> Any:
         done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
     except FileNotFoundError:
         raise RunError(f"driver not found: {binary} (build it with `make`)", None, None, "") from None
+    except OSError as exc:
+        raise RunError(f"cannot run {binary}: {exc.strerror or exc}", None, None, "") from None
     except subprocess.TimeoutExpired:
         raise RunError(f"{' '.join(command)} timed out after {timeout:g} s", None, None, "") from None
     if done.returncode != 0:

@@ -74,8 +74,7 @@ def _run_sweep(config: SweepConfig, progress: bool, resume: Study | None) -> Out
 
 
 def _summarise_sweep(study: Study) -> None:
-    min_n = float(study.meta.get("settings", {}).get("min_n", 0))
-    fits, errors = fit_variants(study.runs, min_n)
+    fits, errors = fit_variants(study.runs, study.number("min_n", 0))
     text = describe_outcome(SweepOutcome(study.folder, study.runs, fits, errors))
     if text:
         print(text)

@@ -59,6 +59,18 @@ class Study:
     def ok_runs(self) -> pd.DataFrame:
         return self.runs[self.runs["status"] == "ok"]
 
+    def number(self, key: str, default: float) -> float:
+        """A numeric setting of meta.json (its default where absent); StudyError, naming the
+        folder and the key, where a hand edit left something else."""
+        value = (self.meta.get("settings") or {}).get(key, default)
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise StudyError(f"{self.folder}: meta.json's settings.{key} is not a number: {value!r}") from None
+        if not math.isfinite(number):
+            raise StudyError(f"{self.folder}: meta.json's settings.{key} is not finite: {value!r}")
+        return number
+
 
 @dataclass(frozen=True)
 class StudyOutput:
@@ -79,15 +91,7 @@ class StudyWriter:
         now = start.now
         stamp = now.strftime("%Y%m%dT%H%M%SZ")
         name, results_dir = output.name, output.results_dir
-        self.folder = results_dir / f"{name}-{stamp}"
-        suffix = 1
-        while self.folder.exists():
-            suffix += 1
-            self.folder = results_dir / f"{name}-{stamp}-{suffix}"
-        try:
-            self.folder.mkdir()
-        except OSError as exc:
-            raise StudyError(f"cannot write to {results_dir}: {exc.strerror or exc}") from exc
+        self.folder = _claim_folder(results_dir, f"{name}-{stamp}")
         commit, dirty = git_state(repo_root)
         command_line = [portable(argument, repo_root) for argument in sys.argv]
         self.meta: dict[str, Any] = {
@@ -210,6 +214,21 @@ class StudyWriter:
         write_text_atomically(self.folder / "meta.json", json.dumps(self.meta, indent=2) + "\n")
 
 
+def _claim_folder(results_dir: Path, name: str) -> Path:
+    """A new folder results_dir/name (-2, -3, ... where taken), claimed by mkdir itself, so that
+    two studies started together never share one (checking first and then making it races)."""
+    suffix = 1
+    while True:
+        folder = results_dir / (name if suffix == 1 else f"{name}-{suffix}")
+        try:
+            folder.mkdir()
+            return folder
+        except FileExistsError:
+            suffix += 1
+        except OSError as exc:
+            raise StudyError(f"cannot write to {results_dir}: {exc.strerror or exc}") from exc
+
+
 def _session(now: Any, commit: str | None, dirty: bool | None, state: dict[str, Any]) -> dict[str, Any]:
     """One run of a study's command (a resume is another), for meta.json's sessions."""
     return {"started": now.isoformat(timespec="seconds"), "git_commit": commit, "git_dirty": dirty,
@@ -277,10 +296,12 @@ def load_study(folder: Path, required: tuple[str, ...] = TIMED_COLUMNS) -> Study
         meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
     except OSError as exc:
         raise StudyError(f"{folder}: cannot read meta.json: {exc.strerror or exc}") from exc
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise StudyError(f"{folder}: meta.json is not valid JSON: {exc}") from exc
     if not isinstance(meta, dict) or not isinstance(meta.get("kind"), str) or not meta.get("kind"):
         raise StudyError(f"{folder}: meta.json has no study kind")
+    if not isinstance(meta.get("settings", {}), dict):
+        raise StudyError(f"{folder}: meta.json's settings is not a table")
     try:
         runs = pd.read_csv(folder / "runs.csv")
     except OSError as exc:
@@ -334,7 +355,7 @@ def latest_study(results_dir: Path, kind: str, cpu_model: str | None = None) -> 
     for meta_path in Path(results_dir).glob("*/meta.json"):
         try:
             meta = json.loads(meta_path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError):
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError):
             raise StudyError(f"{meta_path.parent}: meta.json is not valid JSON") from None
         if isinstance(meta, dict) and meta.get("kind") == kind:
             # Succeeded studies first: a failed or interrupted one never hides a good one.

@@ -67,7 +67,7 @@ class NSweepReport:
 
 
 def n_sweep_report(study: Study) -> NSweepReport:
-    min_n = float(study.meta.get("settings", {}).get("min_n", DEFAULT_MIN_N))
+    min_n = study.number("min_n", DEFAULT_MIN_N)
     if study.ok_runs.empty:
         raise StudyError(f"{study.folder}: no successful runs to report")
     summary = point_summary(study.runs)
@@ -91,10 +91,13 @@ class ThreadReport:
 
 
 def thread_report(study: Study) -> ThreadReport:
-    cores = int(study.meta.get("settings", {}).get("cores") or study.meta.get("machine", {}).get("cores") or 1)
+    cores = int(study.number("cores", study.meta.get("machine", {}).get("cores") or 1) or 1)
     summary = point_summary(study.runs)
     if summary.empty:
         raise StudyError(f"{study.folder}: no successful runs to report")
+    if summary.groupby(["variant", "threads"])["n"].nunique().max() > 1:
+        raise StudyError(f"{study.folder}: its rows are not a thread sweep's (several n per variant and thread "
+                         f"count): meta.json's kind {study.kind!r} does not fit its runs.csv")
     one_thread = summary[summary["threads"] == 1]
     if one_thread.empty:
         raise StudyError(f"{study.folder}: no successful 1-thread run: speedups are measured against one")
