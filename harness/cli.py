@@ -281,8 +281,12 @@ def _compare_command(args: argparse.Namespace) -> int:
 
 def _check_command(args: argparse.Namespace) -> int:
     table = check_scene(args.scene, ensure_built(REPO_ROOT), args.variants, args.steps, args.timeout)
-    print(table.to_string(index=False, float_format=lambda value: f"{value:.3g}"))
-    return 0 if table["forces_within_tolerance"].all() else FAILED_EXIT
+    print(table.drop(columns=["failures"]).to_string(index=False, float_format=lambda value: f"{value:.3g}"))
+    failed = table[~table["forces_within_tolerance"]]
+    if not failed.empty:
+        return _fail("check: outside the tolerances (harness/tolerances.py): " + "; ".join(
+            f"{row.variant} {row.failures}" for row in failed.itertuples(index=False)), FAILED_EXIT)
+    return 0
 
 
 def _baseline_command(args: argparse.Namespace) -> int:

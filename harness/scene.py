@@ -53,6 +53,8 @@ VELOCITY_KEYS = ("velocity", "velocity_gradient")
 BOX_KEYS = ("type", "min", "max", *VELOCITY_KEYS)
 CIRCLE_KEYS = ("type", "centre", "radius", *VELOCITY_KEYS)
 WALL_EFFECTS = ("walls", "boundary_particles")
+# The effect that is the body force (the scheme rows name it; --list-flags).
+BODY_FORCE = "gravity"
 NO_VELOCITY = (0.0, 0.0)
 NO_GRADIENT = ((0.0, 0.0), (0.0, 0.0))
 UNIT_BOX = (0.0, 1.0)

@@ -208,6 +208,30 @@ def test_check_prints_a_table_within_tolerance(binaries, harness) -> None:
     assert any(line.split()[0] == "symmetric" and "True" in line for line in lines[1:])
 
 
+@pytest.mark.parametrize("scene", sorted((REPO_ROOT / "scenes").glob("*.toml")), ids=lambda path: path.stem)
+def test_check_passes_on_every_shipped_scene(binaries, harness, scene: Path) -> None:
+    """Every variant within the tolerances on every shipped scene, the still tank included:
+    there the net acceleration is nearly 0 and the error is relative to |g| (issue 21, class 11)."""
+    done = harness("check", scene, "--steps", "2")
+    assert done.returncode == 0, (done.stdout, done.stderr)
+
+
+def test_a_failing_check_names_the_field_and_the_tolerance() -> None:
+    """At rest the oracle's net acceleration is nearly 0: relative to it, float's cancellation
+    looks like a wrong force; relative to |g| it does not. A failure names field and limit."""
+    from harness.analysis.compare import ForceErrors, force_errors
+    from harness.tolerances import ACCEL_TOLERANCE
+    records = np.zeros(3, dtype=[("id", "<i4"), ("rho", "<f8"), ("ax", "<f8"), ("ay", "<f8"), ("drho", "<f8")])
+    records["id"], records["rho"], records["ay"] = [0, 1, 2], 1000.0, [0.01, -0.01, 0.02]
+    moved = records.copy()
+    moved["ay"] += 1e-4
+    assert force_errors(moved, records).accel == pytest.approx(1e-4 / 0.02)
+    assert force_errors(moved, records, accel_floor=9.8).accel == pytest.approx(1e-4 / 9.8)
+    assert ForceErrors(0.0, 2 * ACCEL_TOLERANCE).failures == [f"accel_rel_error {2 * ACCEL_TOLERANCE:.3g} > "
+                                                             f"{ACCEL_TOLERANCE:g}"]
+    assert ForceErrors(0.0, 0.0).within_tolerance
+
+
 @pytest.mark.parametrize(
     "extra, needle",
     [

@@ -15,26 +15,39 @@ class ForceErrors:
     """One force evaluation against the oracle's, both --forces-out records (id, rho, ax, ay, drho)."""
 
     rho: float    # max |rho - rho_oracle| / rho_oracle
-    accel: float  # max |a - a_oracle| / max |a_oracle| (max |a| where the oracle's a is 0)
+    accel: float  # max |a - a_oracle| / max(max |a_oracle|, the floor: |g| where gravity acts)
     drho: float = 0.0  # wcsph: max |drho - drho_oracle| / max |drho_oracle|, likewise
 
     @property
     def within_tolerance(self) -> bool:
-        return self.rho < RHO_TOLERANCE and self.accel < ACCEL_TOLERANCE and self.drho < DRHO_TOLERANCE
+        return not self.failures
+
+    @property
+    def failures(self) -> list[str]:
+        """Each error beyond its tolerance, as 'field error > tolerance'."""
+        return [f"{name} {value:.3g} > {limit:g}" for name, value, limit in (
+            ("rho_rel_error", self.rho, RHO_TOLERANCE), ("accel_rel_error", self.accel, ACCEL_TOLERANCE),
+            ("drho_rel_error", self.drho, DRHO_TOLERANCE)) if not value < limit]
 
 
-def force_errors(forces: np.ndarray, oracle: np.ndarray) -> ForceErrors:
+def force_errors(forces: np.ndarray, oracle: np.ndarray, accel_floor: float = 0.0) -> ForceErrors:
+    """The errors of one force evaluation against the oracle's. The acceleration's is relative
+    to the largest of the oracle's, or to `accel_floor` where that is larger: in a fluid at rest
+    the pressure force cancels gravity, the net acceleration is nearly 0, and an error relative
+    to it measures float's cancellation of two terms of size |g|, not a wrong force (the still
+    tank, 2 steps: 7.5e-4 of max |a| = 1.1, 8.4e-5 of |g| = 9.8)."""
     if not np.array_equal(forces["id"], oracle["id"]):
         raise ValueError("the two force records hold different particles")
     rho = float(np.max(np.abs(forces["rho"] - oracle["rho"]) / oracle["rho"]))
-    accel = _relative_error(np.stack([forces["ax"], forces["ay"]]), np.stack([oracle["ax"], oracle["ay"]]))
+    accel = _relative_error(np.stack([forces["ax"], forces["ay"]]), np.stack([oracle["ax"], oracle["ay"]]),
+                            accel_floor)
     return ForceErrors(rho, accel, _relative_error(forces["drho"], oracle["drho"]))
 
 
-def _relative_error(values: np.ndarray, oracle: np.ndarray) -> float:
-    """max |values - oracle| / max |oracle|; max |values| where the oracle is all 0."""
+def _relative_error(values: np.ndarray, oracle: np.ndarray, floor: float = 0.0) -> float:
+    """max |values - oracle| / max(max |oracle|, floor); max |values| where both are 0."""
     values, oracle = values.astype(np.float64), oracle.astype(np.float64)
-    scale = float(np.max(np.abs(oracle)))
+    scale = max(float(np.max(np.abs(oracle))), floor)
     error = float(np.max(np.abs(values - oracle)))
     return error / scale if scale > 0 else float(np.max(np.abs(values)))
 

@@ -16,7 +16,7 @@ from harness.analysis.compare import force_errors, max_position_error
 from harness.driver import Driver
 from harness.errors import HarnessInputError, check_timeout
 from harness.particles import load_particles
-from harness.scene import Scene, load_scene
+from harness.scene import BODY_FORCE, Scene, load_scene
 
 
 def check_scene(scene_path: Path, binaries: dict[str, Path], variants: tuple[str, ...], steps: int,
@@ -48,7 +48,11 @@ def _evaluate(driver: Driver, scene: Scene, variant: str, start: Path, steps: in
 
 
 def _compare(variant: str, got: dict, oracle: dict, steps: int) -> dict:
-    errors = force_errors(got["forces"], oracle["forces"])
+    # The scale of the terms that cancel where the fluid is at rest: |g|, as the run reports it,
+    # where gravity acts (harness/analysis/compare.py force_errors).
+    run = oracle["result"]
+    floor = abs(float(run.get("g") or 0.0)) if BODY_FORCE in (run.get("effects") or []) else 0.0
+    errors = force_errors(got["forces"], oracle["forces"], floor)
     oracle_energy = oracle["result"]["kinetic_energy"]
     return {
         "variant": variant,
@@ -57,6 +61,7 @@ def _compare(variant: str, got: dict, oracle: dict, steps: int) -> dict:
         "accel_rel_error": errors.accel,
         "drho_rel_error": errors.drho,
         "forces_within_tolerance": errors.within_tolerance,
+        "failures": "; ".join(errors.failures),
         f"position_error_after_{steps}_steps": max_position_error(got["final"], oracle["final"]),
         "kinetic_energy_ratio": got["result"]["kinetic_energy"] / oracle_energy if oracle_energy else float("nan"),
         "status": got["result"]["status"],

@@ -28,7 +28,7 @@ from harness.studies.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.registry import Registry
 from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, open_study, run_plan
-from harness.scene import WALL_EFFECTS, Scene, load_scene, scene_at_h, with_effects, with_params
+from harness.scene import BODY_FORCE, WALL_EFFECTS, Scene, load_scene, scene_at_h, with_effects, with_params
 from harness.schedule import clamp_steps
 from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, Study, StudyOutput
@@ -36,7 +36,6 @@ from harness.study import RUN_COLUMNS, Study, StudyOutput
 PILOT_STEPS = 5
 COLUMNS = (*RUN_COLUMNS, "effect_set")
 FULL_SET = "all"
-BODY_FORCE = "gravity"
 
 
 
