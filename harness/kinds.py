@@ -61,9 +61,11 @@ class StudyKind:
     columns: tuple[str, ...] = TIMED_COLUMNS    # what its runs.csv must have
 
 
-def _no_runs(folder: Path) -> str | None:
-    study = load_study(folder)
-    return None if not study.ok_runs.empty else f"no successful runs: see {folder}/runs.csv"
+def _ended(result: tuple[Path, Any, bool]) -> Outcome:
+    """A timed study's (folder, rows, interrupted) as its outcome: failed where no run succeeded."""
+    folder, _, interrupted = result
+    failure = None if not load_study(folder).ok_runs.empty else f"no successful runs: see {folder}/runs.csv"
+    return Outcome(folder, interrupted, failure)
 
 
 def _run_sweep(config: SweepConfig, progress: bool, resume: Study | None) -> Outcome:
@@ -97,8 +99,7 @@ def _ranked(table: Any) -> str:
 
 
 def _run_threads(config: ThreadSweepConfig, progress: bool, resume: Study | None) -> Outcome:
-    folder, _, interrupted = run_thread_sweep(config, progress, resume)
-    return Outcome(folder, interrupted, _no_runs(folder))
+    return _ended(run_thread_sweep(config, progress, resume))
 
 
 def _summarise_threads(study: Study) -> None:
@@ -112,8 +113,7 @@ def _summarise_threads(study: Study) -> None:
 
 
 def _run_effects(config: EffectSweepConfig, progress: bool, resume: Study | None) -> Outcome:
-    folder, _, interrupted = run_effect_sweep(config, progress, resume)
-    return Outcome(folder, interrupted, _no_runs(folder))
+    return _ended(run_effect_sweep(config, progress, resume))
 
 
 def _summarise_effects(study: Study) -> None:
@@ -157,8 +157,7 @@ def _summarise_stress(study: Study) -> None:
 
 
 def _run_peers(config: PeersConfig, progress: bool, resume: Study | None) -> Outcome:
-    folder, _, interrupted = run_peers_study(config, progress)
-    return Outcome(folder, interrupted, _no_runs(folder))
+    return _ended(run_peers_study(config, progress))
 
 
 def _summarise_peers(study: Study) -> None:
