@@ -13,6 +13,7 @@ results folder, bad option). Every error is one line on stderr.
 from __future__ import annotations
 
 import argparse
+import errno
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,7 +24,7 @@ from harness.analysis.load import load_check
 from harness.analysis.roofline import RooflineModel, RooflineModelError
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.driver import Driver, RunError
-from harness.errors import HarnessInputError, check_timeout
+from harness.errors import HarnessInputError, WriteError, check_timeout
 from harness.files import check_writable_dir
 from harness.kinds import STUDY_KINDS, Outcome, StudyKind, kind_of, load_any, print_end
 from harness.options import add_options, config_from, config_from_settings, fraction, names
@@ -40,6 +41,9 @@ from harness.study import (Study, StudyError, load_for_resume, load_study, read_
 
 BAD_INPUT_EXIT = 2
 FAILED_EXIT = 1
+# What a full or failing disk raises, wherever a write did not go through harness/files.py's
+# helper (a library's own file): one line, exit 1, like a WriteError. Any other OSError is a bug.
+DISK_ERRORS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO})
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -51,8 +55,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         # SceneError, ParticleFileError, StudyError, FitError: the user's input; anything
         # else that escapes is a bug and keeps its traceback.
         return _fail(str(exc), BAD_INPUT_EXIT)
-    except (BuildError, RunError, BenchError) as exc:
+    except (BuildError, RunError, BenchError, WriteError) as exc:
         return _fail(str(exc), FAILED_EXIT)
+    except OSError as exc:
+        if exc.errno not in DISK_ERRORS:
+            raise
+        return _fail(f"cannot write {exc.filename or 'a file'}: {exc.strerror or exc}", FAILED_EXIT)
     except KeyboardInterrupt:
         return _fail("interrupted", FAILED_EXIT)
 

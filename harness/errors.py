@@ -11,6 +11,27 @@ class HarnessInputError(Exception):
     """Bad input to the harness itself (unknown variant, empty h list, ...): exit 2."""
 
 
+class WriteError(OSError):
+    """A file or folder the harness could not write, whole (a full disk, a read-only or vanished
+    folder): one line and exit 1. Nothing of it is left half-written (harness/files.py). An
+    OSError, so that code which handles one handles this too; its errno and strerror are the
+    cause's."""
+
+    def __init__(self, message: str, cause: OSError | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        if cause is not None:
+            self.errno, self.strerror, self.filename = cause.errno, cause.strerror, cause.filename
+
+    def __str__(self) -> str:
+        return self.message
+
+
+def write_error(path: object, exc: OSError) -> WriteError:
+    """The WriteError for `exc`, raised writing `path`: 'cannot write PATH: REASON'."""
+    return WriteError(f"cannot write {path}: {exc.strerror or exc}", exc)
+
+
 def check_positive(*options: tuple[str, float]) -> None:
     """HarnessInputError naming the first option that is not a finite number > 0."""
     for label, value in options:

@@ -6,33 +6,73 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from harness.errors import HarnessInputError, WriteError, write_error
 
 # Scene and study names become parts of folder names.
 SAFE_NAME = re.compile(r"[A-Za-z0-9_-]+")
 
 
 def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
-    """Call `write(tmp)` on a temporary file beside `path`, then rename it over `path`.
+    """Call `write(tmp)` on a temporary file beside `path`, then rename it over `path`: the
+    harness's one way to write a file, which leaves the whole file or nothing.
 
-    The temporary file lives in the same folder so the rename stays on one file
-    system and is atomic; it is removed if `write` fails.
+    The temporary file lives in the same folder so the rename stays on one file system and is
+    atomic; it is removed if `write` fails. An OSError on the way (a full disk, a folder that
+    is gone or read-only) becomes a WriteError naming `path`: one line, exit 1.
+    Something other than a regular file at `path` (a folder, a FIFO, a device node, a symbolic
+    link) is never replaced: a WriteError too.
     """
     path = Path(path)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise WriteError(f"cannot write {path}: it is not a regular file, and it is not replaced")
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
+    except OSError as exc:
+        raise write_error(path, exc) from exc
     tmp = Path(tmp_name)
     try:
         write(tmp)
         # mkstemp makes the file private (0600); give it the usual permissions.
         os.chmod(tmp, 0o666 & ~_current_umask())
         os.replace(tmp, path)
+    except WriteError:
+        tmp.unlink(missing_ok=True)
+        raise
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise write_error(path, exc) from exc
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+@contextmanager
+def written_together(folder: Path) -> Iterator[Path]:
+    """A staging folder inside `folder`: what the block writes there is moved into `folder` when it
+    ends, every file together, or, when it raises (a full disk), removed with the staging folder.
+    For files that refer to each other (a report and its plots): all new, or all as they were."""
+    folder = Path(folder)
+    try:
+        stage = Path(tempfile.mkdtemp(prefix=".staging.", dir=folder))
+    except OSError as exc:
+        raise write_error(folder, exc) from exc
+    try:
+        yield stage
+        for item in sorted(stage.iterdir()):
+            try:
+                os.replace(item, folder / item.name)
+            except OSError as exc:
+                raise write_error(folder / item.name, exc) from exc
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def _current_umask() -> int:
@@ -52,9 +92,33 @@ def check_writable_dir(path: Path) -> None:
     Raises OSError with the folder named, before any long-running work starts.
     """
     path = Path(path)
-    path.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(dir=path, prefix=".probe.", delete=True):
-        pass
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".probe.", delete=True):
+            pass
+    except OSError as exc:
+        raise write_error(path, exc) from exc
+
+
+def check_output_file(path: Path, label: str) -> None:
+    """HarnessInputError (one line, before any work) unless a file can be written at `path` by
+    write_atomically: a file name, a folder that exists and takes a new file (made and removed:
+    root passes every permission check, /proc's and a read-only mount's included), and nothing
+    but a regular file there already (a FIFO, a device node, a symbolic link or a folder is never
+    replaced)."""
+    path = Path(path)
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        kind = "a symbolic link" if path.is_symlink() else "a folder" if path.is_dir() else "a device, FIFO or socket"
+        raise HarnessInputError(f"{label} {path}: it is {kind}, not a regular file, and it is not replaced")
+    folder = path.parent
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise HarnessInputError(f"{label} {path}: folder {folder} {what}")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=f".{path.name}.", suffix=".probe", delete=True):
+            pass
+    except OSError as exc:
+        raise HarnessInputError(f"{label} {path}: cannot write in {folder}: {exc.strerror or exc}") from exc
 
 
 def is_safe_name(name: object) -> bool:

@@ -26,7 +26,7 @@ from functools import cached_property
 from types import MappingProxyType
 from typing import Any
 
-REAL_KINDS = ("positive_real", "non_negative_real")
+REAL_KINDS = ("positive_real", "non_negative_real", "factor_or_off")
 COUNT_KINDS = ("count", "non_negative_count")
 
 

@@ -273,6 +273,7 @@ def validate_geometry(scene: Scene) -> None:
                                       f"smallest normal number; no grid can be laid at it")
     for index, region in enumerate(scene.fluid):
         _check_fill_reach(region, spacing, f"fluid[{index}]", where)
+        _check_velocity_reach(region, f"fluid[{index}]", where)
     origin = fill_origin(scene)
     for index, region in enumerate(scene.fluid):
         key = f"fluid[{index}]"
@@ -383,6 +384,8 @@ def _checked_value(flag: Flag, value: Any, label: str, where: _Where) -> float |
         raise where.error(label, f"must be > 0, got {value!r}")
     if flag.kind == "non_negative_real" and value < 0:
         raise where.error(label, f"must be >= 0, got {value!r}")
+    if flag.kind == "factor_or_off" and not (value == 0 or value > 1):
+        raise where.error(label, f"must be above 1 (or 0: off), got {value!r}")
     if value != 0 and abs(value) < sys.float_info.min:
         raise where.error(label, f"must be 0 or a normal number (at least {sys.float_info.min:g}), got {value!r}")
     return float(value)
@@ -475,6 +478,27 @@ def _check_fill_reach(region: Region, spacing: float, key: str, where: _Where) -
     if points > MOST_PARTICLES:
         raise where.error(key, f"spans about {points:.3g} fill grid points at spacing {spacing:g}, more than "
                                f"32-bit ids can number")
+
+
+def _check_velocity_reach(region: Region, key: str, where: _Where) -> None:
+    """The initial velocity v + G p, largest at a corner of the region's bounding box (it is
+    linear), must stay within SPH_VALUE_LIMIT once rounded to float, as the particle file
+    holds it (1e30 itself rounds above it), or the driver refuses the file."""
+    if region.velocity == NO_VELOCITY and region.velocity_gradient == NO_GRADIENT:
+        return
+    if isinstance(region, Box):
+        xs, ys = (region.lo[0], region.hi[0]), (region.lo[1], region.hi[1])
+    else:
+        xs = (region.centre[0] - region.radius, region.centre[0] + region.radius)
+        ys = (region.centre[1] - region.radius, region.centre[1] + region.radius)
+    for axis, (base, (along_x, along_y)) in enumerate(zip(region.velocity, region.velocity_gradient)):
+        fastest = max(abs(base + along_x * x + along_y * y) for x in xs for y in ys)
+        with np.errstate(over="ignore"):
+            stored = abs(float(np.float32(fastest)))
+        if not stored <= VALUE_LIMIT:
+            label = "velocity" if region.velocity_gradient == NO_GRADIENT else "velocity and velocity_gradient"
+            raise where.error(f"{key}.{label}", f"gives the region a v{'xy'[axis]} of {fastest:g}, beyond the "
+                                                f"+-{VALUE_LIMIT:g} a particle file may hold (in float)")
 
 
 def _first_index_at_or_above(lo: float, spacing: float) -> int:

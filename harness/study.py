@@ -15,6 +15,7 @@ import csv
 import io
 import json
 import math
+import shutil
 import sys
 import tomllib
 from collections.abc import Collection
@@ -24,7 +25,7 @@ from typing import Any
 
 import pandas as pd
 
-from harness.errors import HarnessInputError
+from harness.errors import HarnessInputError, WriteError, write_error
 from harness.files import check_writable_dir, is_safe_name, portable, write_text_atomically
 from harness.provenance import git_state, machine_state, study_stamp, utc_now
 
@@ -111,12 +112,17 @@ class StudyWriter:
             "sessions": [{**_session(start.now, commit, dirty, start.state), "command_line": command_line}],
         }
         self.commit = commit
-        self._write_meta()
-        self._stream = open(self.folder / "runs.csv", "w", newline="", encoding="utf-8")
         self.columns = columns
-        self._csv = csv.DictWriter(self._stream, fieldnames=columns, extrasaction="ignore")
-        self._csv.writeheader()
-        self._stream.flush()
+        try:
+            self._write_meta()
+            self._stream = open(self.folder / "runs.csv", "w", newline="", encoding="utf-8")
+            self._csv = csv.DictWriter(self._stream, fieldnames=columns, extrasaction="ignore")
+            self._csv.writeheader()
+            self._stream.flush()
+        except OSError as exc:
+            # A study that could not start leaves no folder (it holds nothing of use).
+            shutil.rmtree(self.folder, ignore_errors=True)
+            raise exc if isinstance(exc, WriteError) else write_error(self.folder / "runs.csv", exc) from exc
         self.builds: set[tuple[str, str]] | None = None  # a resumed study's builds, each new row checked against them
 
     @classmethod
@@ -187,8 +193,12 @@ class StudyWriter:
                 (str(row.get("build_compiler")), str(row.get("build_flags"))) not in self.builds:
             raise StudyError(f"{self.folder}: this driver is built with {row.get('build_compiler')} "
                              f"{row.get('build_flags')!r}, not as the study's runs were; resume it with their build")
-        self._csv.writerow({column: _cell(row.get(column)) for column in self.columns})
-        self._stream.flush()
+        try:
+            self._csv.writerow({column: _cell(row.get(column)) for column in self.columns})
+            self._stream.flush()
+        except OSError as exc:
+            # The study stays incomplete and resumable: resume drops a row cut short.
+            raise write_error(self.folder / "runs.csv", exc) from exc
         self.meta["runs"] += 1
         if build and self.meta["build"] is None:
             self.meta["build"] = build

@@ -14,7 +14,7 @@ import json
 import os
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -219,3 +219,69 @@ def fake_pysph(tmp_path: Path) -> Callable[..., Path]:
         return python
 
     return make
+
+
+PAGE = 4096
+FULL_DISK_BYTES = 64 * 1024
+
+
+@dataclass(frozen=True)
+class FullDisk:
+    """A folder where writes run out of room: on a 64 KiB tmpfs filled to `free_pages` free
+    pages (`tmpfs` True), or, where no tmpfs can be mounted (not root), an ordinary folder whose
+    commands run under RLIMIT_FSIZE = free_pages pages (EFBIG for the harness's Python, which
+    ignores SIGXFSZ; a C driver is killed by it, so a test of the driver's own outputs needs
+    the tmpfs)."""
+
+    folder: Path
+    tmpfs: bool
+    free_pages: int
+
+    def run(self, argv: list[str], cwd: Path = REPO_ROOT, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+        limit = None if self.tmpfs else self._limit
+        return subprocess.run([str(part) for part in argv], cwd=cwd, capture_output=True, text=True,
+                              timeout=timeout, check=False, preexec_fn=limit)
+
+    def _limit(self) -> None:
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_FSIZE, (self.free_pages * PAGE, self.free_pages * PAGE))
+
+    def harness(self, *args: object, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+        return self.run([sys.executable, "-m", "harness", *map(str, args)], timeout=timeout)
+
+    def contents(self) -> list[str]:
+        """What is in the folder besides the filler, every name (hidden ones too), recursively."""
+        return sorted(str(path.relative_to(self.folder)) for path in self.folder.rglob("*")
+                      if path.name != "filler")
+
+
+@pytest.fixture
+def full_disk(tmp_path: Path) -> Iterator[Callable[..., FullDisk]]:
+    """full_disk(free_pages=0): a FullDisk under tmp_path. The tmpfs is mounted by this fixture
+    and unmounted by it, exactly the mounts it made."""
+    mounted: list[Path] = []
+
+    def make(free_pages: int = 0) -> FullDisk:
+        folder = tmp_path / f"full-{len(mounted)}-{free_pages}"
+        folder.mkdir()
+        mount = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={FULL_DISK_BYTES}", "tmpfs", str(folder)],
+                               capture_output=True, text=True, check=False) if os.geteuid() == 0 else None
+        if mount is None or mount.returncode != 0:
+            return FullDisk(folder, False, free_pages)
+        mounted.append(folder)
+        descriptor = os.open(folder / "filler", os.O_WRONLY | os.O_CREAT)
+        try:
+            while os.write(descriptor, b"\0" * PAGE) == PAGE:
+                pass
+        except OSError:
+            pass
+        finally:
+            os.close(descriptor)
+        size = (folder / "filler").stat().st_size // PAGE * PAGE
+        os.truncate(folder / "filler", max(0, size - free_pages * PAGE))
+        return FullDisk(folder, True, free_pages)
+
+    yield make
+    for folder in mounted:
+        subprocess.run(["umount", str(folder)], capture_output=True, check=False)

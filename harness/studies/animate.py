@@ -5,15 +5,23 @@ temporary folder); a frames file (shape (frames, n), harness/particles.py) is
 drawn as it is. Particles are coloured by speed, or by pressure (a scene
 only: the equation of state needs the run's c0, or k). The film is an MP4
 through ffmpeg where ffmpeg is installed (`make accuracy` tries to install
-it), else a GIF through Pillow; either is written to a temporary name and
-renamed into place, with a progress bar over the frames.
+it), else a GIF through Pillow; either is written to a temporary name,
+checked (ffprobe counts an MP4's frames where it is installed; Pillow re-reads
+a GIF's) and only then renamed into place, with a progress bar over the
+frames. A film that fails the check is removed and reported (exit 1); the
+output path and the frames are checked before any work (exit 2).
 """
 
 from __future__ import annotations
 
+import json
+import logging
 import shutil
+import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -25,8 +33,8 @@ from tqdm import tqdm
 
 from harness.analysis.accuracy import tait_pressure
 from harness.driver import Driver
-from harness.errors import HarnessInputError
-from harness.files import write_atomically
+from harness.errors import HarnessInputError, WriteError
+from harness.files import check_output_file, write_atomically
 from harness.particles import ParticleFileError, load_particles
 from harness.scene import load_scene
 
@@ -34,8 +42,8 @@ COLOURS = ("speed", "pressure")
 
 
 def film_suffix() -> str:
-    """.mp4 where ffmpeg can write it, else .gif."""
-    return ".mp4" if shutil.which("ffmpeg") else ".gif"
+    """.mp4 where ffmpeg can write it (and ffprobe check it), else .gif."""
+    return ".mp4" if shutil.which("ffmpeg") and shutil.which("ffprobe") else ".gif"
 
 
 def animate(source: Path, out: Path | None, colour: str, driver: Driver, fps: int = 20,
@@ -46,6 +54,9 @@ def animate(source: Path, out: Path | None, colour: str, driver: Driver, fps: in
         raise HarnessInputError(f"--colour must be one of {', '.join(COLOURS)}, got {colour!r}")
     if fps < 1:
         raise HarnessInputError(f"--fps must be >= 1, got {fps}")
+    # Into the working folder unless --out says where: never beside the scene.
+    path = (Path(out) if out is not None else Path.cwd() / source.name).with_suffix(film_suffix())
+    check_output_file(path, "--out")
     if source.suffix == ".toml":
         frames, result = _run_scene(source, driver, timeout)
     elif source.suffix == ".npy":
@@ -56,9 +67,7 @@ def animate(source: Path, out: Path | None, colour: str, driver: Driver, fps: in
             raise ParticleFileError(f"{source}: a frames file has shape (frames, n), got {frames.shape}")
     else:
         raise HarnessInputError(f"{source}: expected a scene (.toml) or a frames file (.npy)")
-    # Into the working folder unless --out says where: never beside the scene.
-    path = Path(out) if out is not None else Path.cwd() / source.name
-    path = path.with_suffix(film_suffix())
+    _check_frames(frames, source)
     tait = result is not None and driver.flags.scheme(str(result["scheme"])).tait
     values = _colour_values(frames, colour, result, tait)
     _write_film(frames, values, colour, path, fps, progress)
@@ -73,6 +82,77 @@ def _run_scene(path: Path, driver: Driver, timeout: float) -> tuple[np.ndarray, 
         frames_path = work / "frames.npy"
         result = driver.run(driver.command(scene, driver.registry.setup.name, initial, frames=frames_path), timeout)
         return load_particles(frames_path), result
+
+
+def _check_frames(frames: np.ndarray, source: Path) -> None:
+    """HarnessInputError unless there is something to draw: a frame, a particle, and finite
+    positions (a frames file's are the driver's own, but a file may come from anywhere)."""
+    if frames.shape[0] == 0 or frames.shape[1] == 0:
+        raise HarnessInputError(f"{source}: {frames.shape[0]} frames of {frames.shape[1]} particles: nothing to draw")
+    for field in ("x", "y"):
+        bad = ~np.isfinite(frames[field])
+        if bad.any():
+            frame, particle = (int(index) for index in np.argwhere(bad)[0])
+            raise HarnessInputError(f"{source}: frame {frame}, particle {particle} has {field} = "
+                                    f"{frames[field][frame, particle]}: a film needs finite positions")
+
+
+def check_film(path: Path, frames: int, name: Path | None = None) -> None:
+    """WriteError unless `path` is a film that plays with `frames` frames: ffprobe's count of an
+    MP4's video frames (which needs the index a full disk cuts off), Pillow's re-read of a GIF.
+    The message names `name` (the film's final path), or `path`."""
+    shown = name or path
+    if path.suffix == ".gif":
+        from PIL import Image  # matplotlib's own dependency, which wrote the GIF
+
+        try:
+            with Image.open(path) as image:
+                count = getattr(image, "n_frames", 1)
+        except (OSError, ValueError) as exc:
+            raise WriteError(f"cannot write {shown}: the GIF written does not read back ({exc})") from exc
+    else:
+        probe = subprocess.run(["ffprobe", "-v", "error", "-count_packets", "-select_streams", "v:0",
+                                "-show_entries", "stream=nb_read_packets", "-of", "json", str(path)],
+                               capture_output=True, text=True, check=False)
+        streams = json.loads(probe.stdout or "{}").get("streams") if probe.returncode == 0 else None
+        if not streams:
+            reason = probe.stderr.strip().splitlines()[-1].replace(f"{path}: ", "") if probe.stderr.strip() \
+                else "no video stream"
+            raise WriteError(f"cannot write {shown}: the film written does not play (ffprobe: {reason})")
+        count = int(streams[0].get("nb_read_packets", 0))
+    if count != frames:
+        raise WriteError(f"cannot write {shown}: the film written holds {count} of its {frames} frames")
+
+
+@contextmanager
+def _writer_messages() -> Iterator[list[str]]:
+    """What matplotlib's movie writer logs (ffmpeg's stderr when it fails), kept for the one
+    error line instead of printed."""
+    messages: list[str] = []
+
+    class Keep(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            messages.append(record.getMessage())
+
+    logger = logging.getLogger("matplotlib.animation")
+    handler, propagate = Keep(), logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield messages
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = propagate
+
+
+def _last_reason(messages: list[str]) -> str:
+    """The line of ffmpeg's stderr that says why: the one naming an error, else the last."""
+    lines = [line.strip() for message in messages for line in message.splitlines()
+             if line.strip() and not line.startswith("MovieWriter")]
+    for line in lines:
+        if "No space left" in line or "error" in line.lower():
+            return line
+    return lines[-1] if lines else ""
 
 
 def _colour_values(frames: np.ndarray, colour: str, result: dict[str, Any] | None, tait: bool) -> np.ndarray:
@@ -115,7 +195,14 @@ def _write_film(frames: np.ndarray, values: np.ndarray, colour: str, path: Path,
             # The writers pick the container from the name: write to one with the right suffix.
             named = tmp.with_name(tmp.name + path.suffix)
             try:
-                film.save(str(named), writer=writer, progress_callback=lambda done, total: bar.update(1))
+                try:
+                    with _writer_messages() as messages:
+                        film.save(str(named), writer=writer, progress_callback=lambda done, total: bar.update(1))
+                except subprocess.CalledProcessError as exc:
+                    reason = _last_reason(messages)
+                    raise WriteError(f"cannot write {path}: ffmpeg failed (exit {exc.returncode})"
+                                     + (f": {reason}" if reason else "")) from exc
+                check_film(named, len(frames), path)
                 named.replace(tmp)
             finally:
                 named.unlink(missing_ok=True)

@@ -47,7 +47,9 @@ def run_scene(
     """Run a scene once and store run.json + final.npy.
 
     An unstable run (NaN, escape) is still a result: its run.json is written and
-    the record says so. Any other failure writes nothing and raises.
+    the record says so. Any other failure (the driver's, a full disk writing
+    run.json) leaves nothing of this run: not its initial.npy, not its final.npy,
+    not the folder it made; and raises.
     """
     driver = Driver.load(binary)
     scene = load_scene(Path(scene_path), driver.flags)
@@ -58,27 +60,41 @@ def run_scene(
     variant = variant or str(driver.flags.by_key("variant").default_value)
     driver.registry.check([variant])
     directory, created = _prepare_directory(out_dir, Path(results_dir), scene.name, variant)
-    initial = driver.initial_state(scene, directory, timeout)
-    command = driver.command(scene, variant, initial, steps=steps, threads=threads, out=directory / "final.npy")
-    meta = provenance(repo_root)
-    started = time.monotonic()
+    final = directory / "final.npy"
+    written: list[Path] = []  # what this run wrote, removed unless run.json joins it
     try:
-        result = driver.run(command, timeout)
-    except RunError as exc:
-        if not exc.unstable:
-            if created:
-                _remove_if_empty(directory)
-            raise
-        result = exc.result
-    record = {
-        "scene": scene.name,
-        "scene_file": str(scene_path),
-        "command": command,
-        "wall_seconds": time.monotonic() - started,
-        **meta,
-        "result": result,
-    }
-    write_text_atomically(directory / "run.json", json.dumps(record, indent=2) + "\n")
+        initial = driver.initial_state(scene, directory, timeout)
+        written.extend([initial] if initial is not None else [])
+        command = driver.command(scene, variant, initial, steps=steps, threads=threads, out=final)
+        meta = provenance(repo_root)
+        started = time.monotonic()
+        try:
+            result = driver.run(command, timeout)
+            # The new final.npy replaced any earlier run's: that run's run.json goes with it
+            # should this run's not be written.
+            written += [final, directory / "run.json"]
+        except RunError as exc:
+            if not exc.unstable:
+                raise
+            result = exc.result
+            # An unstable run writes no final state: one left by an earlier run in this folder
+            # would stand beside a run.json that is not its own.
+            final.unlink(missing_ok=True)
+        record = {
+            "scene": scene.name,
+            "scene_file": str(scene_path),
+            "command": command,
+            "wall_seconds": time.monotonic() - started,
+            **meta,
+            "result": result,
+        }
+        write_text_atomically(directory / "run.json", json.dumps(record, indent=2) + "\n")
+    except BaseException:
+        for path in written:
+            path.unlink(missing_ok=True)
+        if created:
+            _remove_if_empty(directory)
+        raise
     return RunRecord(directory, record)
 
 

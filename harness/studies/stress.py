@@ -46,7 +46,8 @@ RHO0 = 1000.0
 AGREEMENT_IN_H = {"float": 5e-3, "double": 1e-9}
 COLUMNS = ("study", "case", "variant", "scheme", "precision", "form", "steps", "expected", "outcome",
            "matches", "returncode", "failed_step", "failed_particle", "n", "naive_deviation_in_h",
-           "wall_seconds", "peak_memory_mib", "message", "cpu_model", "git_commit")
+           "wall_seconds", "peak_memory_mib", "message", "build_compiler", "build_flags", "cpu_model",
+           "git_commit")
 
 
 class Fill(NamedTuple):
@@ -235,9 +236,14 @@ class Outcome:
     peak_memory_mib: float
 
 
+class TimedOut(Exception):
+    """A case's process killed at --timeout: its row says `timeout`, never the expected outcome."""
+
+
 def run_process(command: Sequence[str], timeout: float) -> tuple[subprocess.CompletedProcess[str], float, float]:
     """Run one process; its wall seconds and its own peak resident memory in MiB (wait4's
-    ru_maxrss of that child alone, not the running maximum over all children)."""
+    ru_maxrss of that child alone, not the running maximum over all children). TimedOut when
+    it ran to `timeout` (and was killed)."""
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         started = time.monotonic()
         process = subprocess.Popen(command, stdout=out, stderr=err, text=True)
@@ -250,7 +256,7 @@ def run_process(command: Sequence[str], timeout: float) -> tuple[subprocess.Comp
         process.returncode = os.waitstatus_to_exitcode(status)
         wall = time.monotonic() - started
         if wall >= timeout:
-            raise HarnessInputError(f"{' '.join(command)}: no result within --timeout {timeout:g} s")
+            raise TimedOut(f"no result within --timeout {timeout:g} s")
         out.seek(0)
         err.seek(0)
         return subprocess.CompletedProcess(command, process.returncode, out.read(), err.read()), wall, \
@@ -258,7 +264,13 @@ def run_process(command: Sequence[str], timeout: float) -> tuple[subprocess.Comp
 
 
 def outcome_of(command: Sequence[str], timeout: float) -> Outcome:
-    done, wall, peak = run_process(command, timeout)
+    """How one run ended: its status (`ok`, an unstable one's), `error` (exit 1), `timeout`, or
+    a crash."""
+    started = time.monotonic()
+    try:
+        done, wall, peak = run_process(command, timeout)
+    except TimedOut as exc:
+        return Outcome("timeout", -9, None, str(exc), time.monotonic() - started, float("nan"))
     lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
     result = json.loads(lines[-1]) if lines else None
     last = done.stderr.strip().splitlines()[-1] if done.stderr.strip() else ""
@@ -298,12 +310,14 @@ def run_case(case: StressCase, binaries: dict[str, Path], variant: str, scheme: 
     matches = outcome.outcome == expected and (
         deviation is None or deviation <= AGREEMENT_IN_H[precision])
     result = outcome.result or {}
+    build = result.get("build") or {}
     return {"case": case.name, "variant": variant, "scheme": scheme, "precision": precision, "form": form,
             "steps": steps, "expected": expected, "outcome": outcome.outcome, "matches": matches,
             "returncode": outcome.returncode, "failed_step": result.get("failed_step"),
             "failed_particle": result.get("failed_particle"), "n": result.get("n"),
             "naive_deviation_in_h": deviation, "wall_seconds": outcome.wall_seconds,
-            "peak_memory_mib": outcome.peak_memory_mib, "message": outcome.message}
+            "peak_memory_mib": outcome.peak_memory_mib, "message": outcome.message,
+            "build_compiler": build.get("compiler"), "build_flags": build.get("flags")}
 
 
 # --form long: every shipped scene this many steps, and a few steps at about this n.
@@ -356,12 +370,13 @@ def check_config(config: StressConfig, driver: Driver) -> tuple[tuple[str, ...],
 def _long_row(case: str, variant: str, scheme: str, steps: int, outcome: Outcome) -> dict[str, Any]:
     """A long-form row of a float run that must end ok (a shipped scene, the large n)."""
     result = outcome.result or {}
+    build = result.get("build") or {}
     return {"case": case, "variant": variant, "scheme": scheme, "precision": "float", "form": "long",
             "steps": steps, "expected": "ok", "outcome": outcome.outcome, "matches": outcome.outcome == "ok",
             "returncode": outcome.returncode, "failed_step": result.get("failed_step"),
             "failed_particle": result.get("failed_particle"), "n": result.get("n"),
             "wall_seconds": outcome.wall_seconds, "peak_memory_mib": outcome.peak_memory_mib,
-            "message": outcome.message}
+            "message": outcome.message, "build_compiler": build.get("compiler"), "build_flags": build.get("flags")}
 
 
 def _shipped_scene_rows(config: StressConfig, driver: Driver, variants: tuple[str, ...], folder: Path,
@@ -412,6 +427,16 @@ def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path,
             for precision in config.precisions for variant in variants]
     writer = StudyWriter(output, "stress", config.settings(), config.repo_root, COLUMNS)
     rows: list[dict[str, Any]] = []
+    builds: dict[str, dict[str, Any]] = {}  # each build's compiler and flags, from its runs
+
+    def record(row: dict[str, Any]) -> None:
+        rows.append({"study": config.name, **row})
+        build = {"compiler": row.get("build_compiler"), "flags": row.get("build_flags")}
+        if build["compiler"] is not None:
+            builds.setdefault(row["precision"], build)
+            writer.meta["builds"] = builds
+        writer.append(rows[-1], build if build["compiler"] is not None else None)
+
     interrupted = False
     with tempfile.TemporaryDirectory(prefix="sphbench-stress-") as folder, \
             tqdm(total=len(plan), desc="stress", unit="run", disable=not progress) as bar:
@@ -420,14 +445,12 @@ def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path,
                 bar.set_postfix(case=case.name, variant=variant, scheme=scheme, precision=precision)
                 row = run_case(case, config.binaries, variant, scheme, precision, Path(folder),
                                driver.registry.oracle.name, driver.flags, config.form, config.timeout)
-                rows.append({"study": config.name, **row})
-                writer.append(rows[-1])
+                record(row)
                 bar.update()
             if config.form == "long":
                 for row in (_shipped_scene_rows(config, driver, variants, Path(folder), bar)
                             + _large_n_rows(config, driver.flags, variants, driver.registry.linear(), bar)):
-                    rows.append({"study": config.name, **row})
-                    writer.append(rows[-1])
+                    record(row)
         except KeyboardInterrupt:
             interrupted = True
     table = pd.DataFrame(rows)

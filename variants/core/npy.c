@@ -26,11 +26,20 @@ typedef struct atomic_file {
     FILE *fp;
     char *final_path;
     char *temp_path;
+    int error; /* the errno of the first write that failed, 0 while none has */
 } atomic_file;
+
+/* fwrite, keeping the reason of the first failure (a later fclose's errno says nothing). */
+static void atomic_write(atomic_file *f, const void *data, size_t size)
+{
+    if (fwrite(data, 1, size, f->fp) != size && !f->error)
+        f->error = errno ? errno : EIO;
+}
 
 static int atomic_open(atomic_file *f, const char *path, char err[SPH_ERROR_SIZE])
 {
     f->fp = NULL;
+    f->error = 0;
     f->final_path = strdup(path);
     f->temp_path = malloc(strlen(path) + 32);
     if (!f->final_path || !f->temp_path) {
@@ -68,33 +77,76 @@ static void atomic_discard(atomic_file *f)
     f->final_path = f->temp_path = NULL;
 }
 
-static int atomic_commit(atomic_file *f, char err[SPH_ERROR_SIZE])
+/* Closes the temporary, complete, and hands its names to *staged; on a
+ * write error removes it. */
+static int atomic_stage(atomic_file *f, sph_staged *staged, char err[SPH_ERROR_SIZE])
 {
-    int failed = ferror(f->fp) != 0;
-    failed |= fclose(f->fp) != 0;
+    if (fflush(f->fp) != 0 && !f->error)
+        f->error = errno;
+    if (ferror(f->fp) && !f->error)
+        f->error = EIO;
+    if (fclose(f->fp) != 0 && !f->error)
+        f->error = errno;
     f->fp = NULL;
-    struct stat there;
-    if (!failed && lstat(f->final_path, &there) == 0 && !S_ISREG(there.st_mode)) {
-        snprintf(err, SPH_ERROR_SIZE, "cannot write %s: it is not a regular file, and it is "
-                 "not replaced", f->final_path);
+    if (f->error) {
+        snprintf(err, SPH_ERROR_SIZE, "cannot write %s: %s", f->final_path, strerror(f->error));
         remove(f->temp_path);
         free(f->final_path);
         free(f->temp_path);
         f->final_path = f->temp_path = NULL;
         return -1;
     }
-    if (!failed && rename(f->temp_path, f->final_path) == 0) {
-        free(f->final_path);
-        free(f->temp_path);
-        f->final_path = f->temp_path = NULL;
-        return 0;
-    }
-    snprintf(err, SPH_ERROR_SIZE, "cannot write %s: %s", f->final_path, strerror(errno));
-    remove(f->temp_path);
-    free(f->final_path);
-    free(f->temp_path);
+    staged->final_path = f->final_path;
+    staged->temp_path = f->temp_path;
     f->final_path = f->temp_path = NULL;
-    return -1;
+    return 0;
+}
+
+static void staged_free(sph_staged *staged)
+{
+    free(staged->final_path);
+    free(staged->temp_path);
+    staged->final_path = staged->temp_path = NULL;
+}
+
+void sph_discard_staged(sph_staged *files, size_t count)
+{
+    for (size_t i = 0; i < count; ++i) {
+        if (files[i].temp_path)
+            remove(files[i].temp_path);
+        staged_free(&files[i]);
+    }
+}
+
+int sph_commit_staged(sph_staged *files, size_t count, char err[SPH_ERROR_SIZE])
+{
+    for (size_t i = 0; i < count; ++i) {
+        struct stat there;
+        if (files[i].final_path && lstat(files[i].final_path, &there) == 0 &&
+            !S_ISREG(there.st_mode)) {
+            snprintf(err, SPH_ERROR_SIZE, "cannot write %s: it is not a regular file, and it is "
+                     "not replaced", files[i].final_path);
+            sph_discard_staged(files, count);
+            return -1;
+        }
+    }
+    for (size_t i = 0; i < count; ++i) {
+        if (!files[i].final_path || rename(files[i].temp_path, files[i].final_path) == 0)
+            continue;
+        snprintf(err, SPH_ERROR_SIZE, "cannot write %s: %s", files[i].final_path,
+                 strerror(errno));
+        /* All or none: the outputs already in place go too. */
+        for (size_t j = 0; j < i; ++j) {
+            if (files[j].final_path)
+                remove(files[j].final_path);
+            staged_free(&files[j]);
+        }
+        sph_discard_staged(files + i, count - i);
+        return -1;
+    }
+    for (size_t i = 0; i < count; ++i)
+        staged_free(&files[i]);
+    return 0;
 }
 
 int sph_check_writable(const char *path, char err[SPH_ERROR_SIZE])
@@ -130,6 +182,13 @@ int sph_check_writable(const char *path, char err[SPH_ERROR_SIZE])
         snprintf(err, SPH_ERROR_SIZE, "cannot write %s: folder %s: %s", path, folder,
                  strerror(errno));
     free(copy);
+    /* access() grants root every folder, /proc's and a read-only mount's
+     * included: a temporary made and removed is the real test. */
+    if (ok) {
+        atomic_file probe;
+        ok = atomic_open(&probe, path, err) == 0;
+        atomic_discard(&probe);
+    }
     return ok ? 0 : -1;
 }
 
@@ -145,7 +204,7 @@ static const char *particle_descr(const char *float_type, char *buf, size_t size
 
 /* The header numpy itself writes: the dict, spaces, and a newline, padded so
  * that the data starts at a multiple of 64 bytes. */
-static int write_header(FILE *fp, const char *descr, const char *shape)
+static void write_header(atomic_file *f, const char *descr, const char *shape)
 {
     char dict[1024];
     int length = snprintf(dict, sizeof dict, "{'descr': %s, 'fortran_order': False, 'shape': %s, }",
@@ -156,12 +215,12 @@ static int write_header(FILE *fp, const char *descr, const char *shape)
     unsigned char preamble[10] = {0x93, 'N', 'U', 'M', 'P', 'Y', 1, 0,
                                   (unsigned char)(header_length & 0xff),
                                   (unsigned char)(header_length >> 8)};
-    fwrite(preamble, 1, sizeof preamble, fp);
-    fwrite(dict, 1, (size_t)length, fp);
-    for (size_t i = 0; i < padding; ++i)
-        fputc(' ', fp);
-    fputc('\n', fp);
-    return ferror(fp) ? -1 : 0;
+    char tail[NPY_ALIGN + 1];
+    memset(tail, ' ', padding);
+    tail[padding] = '\n';
+    atomic_write(f, preamble, sizeof preamble);
+    atomic_write(f, dict, (size_t)length);
+    atomic_write(f, tail, padding + 1);
 }
 
 /* ---- records ---- */
@@ -200,7 +259,8 @@ static void pack_particles(const sph_state *s, unsigned char *buffer)
 }
 
 static int write_records(const char *path, const char *descr, size_t n, size_t record_size,
-                         const unsigned char *buffer, char err[SPH_ERROR_SIZE])
+                         const unsigned char *buffer, sph_staged *staged,
+                         char err[SPH_ERROR_SIZE])
 {
     atomic_file f;
     if (atomic_open(&f, path, err) != 0) {
@@ -209,12 +269,21 @@ static int write_records(const char *path, const char *descr, size_t n, size_t r
     }
     char shape[64];
     snprintf(shape, sizeof shape, "(%zu,)", n);
-    write_header(f.fp, descr, shape);
-    fwrite(buffer, record_size, n, f.fp);
-    return atomic_commit(&f, err);
+    write_header(&f, descr, shape);
+    atomic_write(&f, buffer, record_size * n);
+    return atomic_stage(&f, staged, err);
 }
 
 int sph_write_particles(const char *path, const sph_state *s, char err[SPH_ERROR_SIZE])
+{
+    sph_staged staged = {0};
+    if (sph_stage_particles(path, s, &staged, err) != 0)
+        return -1;
+    return sph_commit_staged(&staged, 1, err);
+}
+
+int sph_stage_particles(const char *path, const sph_state *s, sph_staged *staged,
+                        char err[SPH_ERROR_SIZE])
 {
     unsigned char *buffer = malloc((s->fluid_count ? s->fluid_count : 1) * PARTICLE_RECORD_SIZE);
     if (!buffer) {
@@ -223,13 +292,14 @@ int sph_write_particles(const char *path, const sph_state *s, char err[SPH_ERROR
     }
     pack_particles(s, buffer);
     char descr[256];
-    int status = write_records(path, particle_descr(SPH_NPY_FLOAT, descr, sizeof descr), s->fluid_count,
-                               PARTICLE_RECORD_SIZE, buffer, err);
+    int status = write_records(path, particle_descr(SPH_NPY_FLOAT, descr, sizeof descr),
+                               s->fluid_count, PARTICLE_RECORD_SIZE, buffer, staged, err);
     free(buffer);
     return status;
 }
 
-int sph_write_forces(const char *path, const sph_state *s, char err[SPH_ERROR_SIZE])
+int sph_stage_forces(const char *path, const sph_state *s, sph_staged *staged,
+                     char err[SPH_ERROR_SIZE])
 {
     unsigned char *buffer = malloc((s->fluid_count ? s->fluid_count : 1) * FORCE_RECORD_SIZE);
     if (!buffer) {
@@ -251,7 +321,8 @@ int sph_write_forces(const char *path, const sph_state *s, char err[SPH_ERROR_SI
     snprintf(descr, sizeof descr,
              "[('id', '<u4'), ('rho', '%s'), ('ax', '%s'), ('ay', '%s'), ('drho', '%s')]",
              SPH_NPY_FLOAT, SPH_NPY_FLOAT, SPH_NPY_FLOAT, SPH_NPY_FLOAT);
-    int status = write_records(path, descr, s->fluid_count, FORCE_RECORD_SIZE, buffer, err);
+    int status =
+        write_records(path, descr, s->fluid_count, FORCE_RECORD_SIZE, buffer, staged, err);
     free(buffer);
     return status;
 }
@@ -285,7 +356,7 @@ sph_frames_writer *sph_frames_open(const char *path, size_t n, size_t frames,
     }
     char descr[256], shape[64];
     snprintf(shape, sizeof shape, "(%zu, %zu)", frames, n);
-    write_header(w->file.fp, particle_descr(SPH_NPY_FLOAT, descr, sizeof descr), shape);
+    write_header(&w->file, particle_descr(SPH_NPY_FLOAT, descr, sizeof descr), shape);
     return w;
 }
 
@@ -305,7 +376,7 @@ int sph_frames_append(sph_frames_writer *w, const sph_state *s, char err[SPH_ERR
     return 0;
 }
 
-int sph_frames_commit(sph_frames_writer *w, char err[SPH_ERROR_SIZE])
+int sph_frames_stage(sph_frames_writer *w, sph_staged *staged, char err[SPH_ERROR_SIZE])
 {
     int status;
     if (w->frames_written != w->frames_declared) {
@@ -314,7 +385,7 @@ int sph_frames_commit(sph_frames_writer *w, char err[SPH_ERROR_SIZE])
         atomic_discard(&w->file);
         status = -1;
     } else {
-        status = atomic_commit(&w->file, err);
+        status = atomic_stage(&w->file, staged, err);
     }
     free(w->buffer);
     free(w);

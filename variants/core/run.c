@@ -325,6 +325,16 @@ static sph_stability one_step(const sph_run_plan *plan, const run_clock *clock, 
     return stability;
 }
 
+/* Whether a run to T whose adaptive dt may fall to its floor,
+ * SPH_DT_COLLAPSE_RATIO of the first step's (below it the run stops with
+ * dt_collapse), could take more than plan->max_steps steps. */
+static int floor_past_limit(const sph_run_plan *plan, double first_cfl_dt)
+{
+    if (!(plan->end > 0 && first_cfl_dt > 0 && plan->max_steps > 0))
+        return 0;
+    return !(plan->end / (SPH_DT_COLLAPSE_RATIO * first_cfl_dt) <= (double)plan->max_steps);
+}
+
 /* plan->warmup untimed steps, then the timed ones (plan->steps, or until
  * T); frames are written outside the timers. */
 static int run_steps(const sph_run_plan *plan, sph_run_result *r, char err[SPH_ERROR_SIZE])
@@ -348,6 +358,15 @@ static int run_steps(const sph_run_plan *plan, sph_run_result *r, char err[SPH_E
         if (out_of_memory) {
             snprintf(err, SPH_ERROR_SIZE, "out of memory keeping the time steps or the "
                                           "initial forces");
+            status = -1;
+            break;
+        }
+        if (step == 1 && floor_past_limit(plan, r->first_cfl_dt)) {
+            snprintf(err, SPH_ERROR_SIZE,
+                     "the first adaptive dt is %g (--cfl %g): under its floor of %g times it, "
+                     "t = %g could take %.3g steps, more than --max-steps %lld",
+                     r->first_cfl_dt, s->params.cfl, SPH_DT_COLLAPSE_RATIO, plan->end,
+                     plan->end / (SPH_DT_COLLAPSE_RATIO * r->first_cfl_dt), plan->max_steps);
             status = -1;
             break;
         }

@@ -31,6 +31,10 @@ typedef struct sph_run_plan {
     long long steps_per_frame; /* steps mode: a frame every this many steps */
     double end;               /* time mode: run to simulated time T; 0 in steps mode */
     long long frames;         /* time mode: frames every T/frames */
+    /* Time mode under a CFL dt: refuse a run whose dt floor
+     * (SPH_DT_COLLAPSE_RATIO of the first step's) could take more steps to
+     * reach T (0: no limit). */
+    long long max_steps;
     double fixed_dt;          /* the dt without an adaptive one */
     /* Stop when the total energy passes this times its start plus the
      * fluid's kinetic energy at Mach 0.1 (0: off; see run.c). */
@@ -63,7 +67,8 @@ size_t sph_run_frame_count(const sph_run_plan *plan);
 
 /* Runs the plan: the initial frame, the steps (or, init_only, none) and the
  * final state's check. Returns 0 with *r, stable or not; -1 with one line in
- * err when the run could not go on (out of memory, a frame not written). */
+ * err when the run could not go on (out of memory, a frame not written, a
+ * dt floor past max_steps). */
 int sph_run(const sph_run_plan *plan, sph_run_result *r, char err[SPH_ERROR_SIZE]);
 
 /* The name of a stability verdict in words ("non-finite value", ...). */

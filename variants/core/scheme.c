@@ -74,6 +74,16 @@ static int wcsph_set_up(sph_state *s, const sph_setup *setup, char err[SPH_ERROR
                      s->params.h / setup->spacing, setup->spacing, s->params.h);
             return -1;
         }
+        const double walls = sph_boundary_particle_count(s->params.h, setup->spacing);
+        if (walls > SPH_MAX_BOUNDARY_PARTICLES) {
+            snprintf(err, SPH_ERROR_SIZE,
+                     "boundary particles at fill spacing %g would number %.0f (%.0f layers "
+                     "round the box), past the limit of %.0f; use a coarser spacing (a larger "
+                     "-s or a smaller --spacing-factor) or walls",
+                     setup->spacing, walls, ceil(s->params.h / setup->spacing),
+                     SPH_MAX_BOUNDARY_PARTICLES);
+            return -1;
+        }
         if (sph_add_boundary_particles(s, setup->spacing) != 0) {
             snprintf(err, SPH_ERROR_SIZE,
                      "out of memory (or past 32-bit ids) adding the boundary particles");

@@ -20,8 +20,8 @@ int sph_snapshot_take(sph_force_snapshot *snapshot, const sph_state *s)
 }
 
 /* Written through a copy of the state whose rho, a and drho are the snapshot's. */
-int sph_snapshot_write(const char *path, const sph_force_snapshot *snapshot, const sph_state *s,
-                       char err[SPH_ERROR_SIZE])
+int sph_snapshot_stage(const char *path, const sph_force_snapshot *snapshot, const sph_state *s,
+                       sph_staged *staged, char err[SPH_ERROR_SIZE])
 {
     sph_state copy = *s;
     copy.particles = malloc((s->n ? s->n : 1) * sizeof *copy.particles);
@@ -37,7 +37,7 @@ int sph_snapshot_write(const char *path, const sph_force_snapshot *snapshot, con
         copy.particles[i].ay = in[2];
         copy.particles[i].drho = in[3];
     }
-    const int status = sph_write_forces(path, &copy, err);
+    const int status = sph_stage_forces(path, &copy, staged, err);
     free(copy.particles);
     return status;
 }

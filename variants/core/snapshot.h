@@ -11,9 +11,10 @@ typedef struct sph_force_snapshot {
 
 /* Returns 0, or -1 when out of memory. */
 int sph_snapshot_take(sph_force_snapshot *snapshot, const sph_state *s);
-/* Writes the snapshot (records id, rho, ax, ay, drho in id order). Returns 0, or -1 with err. */
-int sph_snapshot_write(const char *path, const sph_force_snapshot *snapshot, const sph_state *s,
-                       char err[SPH_ERROR_SIZE]);
+/* Stages the snapshot (records id, rho, ax, ay, drho in id order; npy.h).
+ * Returns 0, or -1 with err. */
+int sph_snapshot_stage(const char *path, const sph_force_snapshot *snapshot, const sph_state *s,
+                       sph_staged *staged, char err[SPH_ERROR_SIZE]);
 void sph_snapshot_free(sph_force_snapshot *snapshot);
 
 #endif

@@ -54,26 +54,42 @@ void sph_boundary_limits(double spacing, double *low, double *high)
     *high = SPH_BOX_MIN + ((double)box_cells(spacing) + 0.5) * spacing;
 }
 
-/* Writes every cell centre of the boundary layers to out (when not NULL);
- * returns how many there are. */
+/* The layers a side: enough that a fluid particle in the first cell sees a
+ * full kernel of wall. */
+static long long boundary_layers(double h, double spacing)
+{
+    return (long long)ceil(h / spacing);
+}
+
+double sph_boundary_particle_count(double h, double spacing)
+{
+    const double layers = (double)boundary_layers(h, spacing);
+    const double cells = (double)box_cells(spacing);
+    return 4 * layers * cells + 4 * layers * layers;
+}
+
+/* Writes the cell centres of the boundary layers to out, column by column
+ * (i outer, j inner, the interior skipped), and returns how many there are.
+ * Only the layers are visited: a column that crosses the box holds its two
+ * runs of K cells below and above it, one outside it every cell, so the
+ * walk is O(K M), not O((M + 2K)^2). */
 static size_t boundary_lattice(const sph_state *s, double spacing, sph_particle *out)
 {
-    const long long layers = (long long)ceil(s->params.h / spacing);
+    const long long layers = boundary_layers(s->params.h, spacing);
     const long long cells = box_cells(spacing);
     const long long low = -layers, high = cells + layers - 1;
     size_t count = 0;
     for (long long i = low; i <= high; ++i) {
+        const int crosses = i >= 0 && i < cells;
         for (long long j = low; j <= high; ++j) {
-            if (i >= 0 && i < cells && j >= 0 && j < cells)
-                continue;
-            if (out) {
-                sph_particle *p = &out[count];
-                *p = (sph_particle){0};
-                p->x = (real)(SPH_BOX_MIN + ((double)i + 0.5) * spacing);
-                p->y = (real)(SPH_BOX_MIN + ((double)j + 0.5) * spacing);
-                p->rho = (real)s->params.rho0;
-                p->id = (uint32_t)(s->fluid_count + count);
-            }
+            if (crosses && j == 0)
+                j = cells;
+            sph_particle *p = &out[count];
+            *p = (sph_particle){0};
+            p->x = (real)(SPH_BOX_MIN + ((double)i + 0.5) * spacing);
+            p->y = (real)(SPH_BOX_MIN + ((double)j + 0.5) * spacing);
+            p->rho = (real)s->params.rho0;
+            p->id = (uint32_t)(s->fluid_count + count);
             ++count;
         }
     }
@@ -82,15 +98,14 @@ static size_t boundary_lattice(const sph_state *s, double spacing, sph_particle 
 
 int sph_add_boundary_particles(sph_state *s, double spacing)
 {
-    const size_t count = boundary_lattice(s, spacing, NULL);
-    if (s->n + count > UINT32_MAX)
+    const double count = sph_boundary_particle_count(s->params.h, spacing);
+    if (!(count <= SPH_MAX_BOUNDARY_PARTICLES) || (double)s->n + count > UINT32_MAX)
         return -1;
-    sph_particle *grown = realloc(s->particles, (s->n + count) * sizeof *grown);
+    sph_particle *grown = realloc(s->particles, (s->n + (size_t)count) * sizeof *grown);
     if (!grown)
         return -1;
     s->particles = grown;
-    boundary_lattice(s, spacing, s->particles + s->n);
-    s->n += count;
+    s->n += boundary_lattice(s, spacing, s->particles + s->n);
     return 0;
 }
 

@@ -34,8 +34,21 @@ void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id);
  * box from the floor sits half a spacing from the wall, as its first layer
  * does on the other side, and sees a full kernel. At rest, ids from
  * fluid_count on, appended to the particle array (which is reallocated).
- * Returns 0, or -1 when out of memory or past 32-bit ids. */
+ * Returns 0, or -1 when out of memory, past 32-bit ids or past
+ * SPH_MAX_BOUNDARY_PARTICLES. */
 int sph_add_boundary_particles(sph_state *s, double spacing);
+
+/* The most boundary particles a run adds: 2^24, about 1 GB of particles in
+ * float (1.7 GB in double) before any workspace; the layers of the unit box
+ * at a fill spacing of about K 2^-22 = K 2.4e-7 (K layers). The walls cost
+ * one particle per wall cell whatever the fluid, so past it the spacing, not
+ * the fluid, would decide the run's size. */
+#define SPH_MAX_BOUNDARY_PARTICLES 16777216.0
+
+/* How many boundary particles sph_add_boundary_particles adds for h and the
+ * fill spacing: 4 K M + 4 K^2 (K = ceil(h / spacing) layers round a box of
+ * M cells a side), in double so that it never overflows. */
+double sph_boundary_particle_count(double h, double spacing);
 
 /* The positions of the first boundary layers along each axis (low = -spacing/2,
  * high = (M + 1/2) spacing): a fluid particle must lie strictly between them. */

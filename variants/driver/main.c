@@ -58,6 +58,7 @@ static sph_run_plan plan_of(const sph_options *o, sph_state *s, const sph_varian
         .steps_per_frame = o->steps_per_frame,
         .end = o->time_end,
         .frames = o->frames,
+        .max_steps = o->max_steps,
         .fixed_dt = o->params.dt,
         .energy_limit = o->energy_limit,
         .progress = isatty(STDERR_FILENO),
@@ -78,16 +79,23 @@ static sph_frames_writer *open_frames(const sph_options *o, const sph_run_plan *
     return frames;
 }
 
-/* A finished run's outputs, each renamed into place when complete: the
- * frames, the initial forces, the final state. */
-static void write_outputs(const sph_options *o, const sph_run_plan *plan)
+/* A finished run's outputs, the frames, the initial forces and the final
+ * state: each written in full under a temporary name, then all renamed into
+ * place together, so that a write error leaves none of them. */
+static void write_outputs(const sph_options *o, sph_run_plan *plan)
 {
     char err[SPH_ERROR_SIZE];
-    if (plan->frames_out && sph_frames_commit(plan->frames_out, err) != 0)
+    sph_staged staged[3] = {{0}};
+    int failed = plan->frames_out && sph_frames_stage(plan->frames_out, &staged[0], err) != 0;
+    plan->frames_out = NULL;
+    failed = failed || (o->forces_path && sph_snapshot_stage(o->forces_path, plan->snapshot,
+                                                              plan->s, &staged[1], err) != 0);
+    failed = failed || (o->out && sph_stage_particles(o->out, plan->s, &staged[2], err) != 0);
+    if (failed) {
+        sph_discard_staged(staged, 3);
         sph_fail("%s", err);
-    if (o->forces_path && sph_snapshot_write(o->forces_path, plan->snapshot, plan->s, err) != 0)
-        sph_fail("%s", err);
-    if (o->out && sph_write_particles(o->out, plan->s, err) != 0)
+    }
+    if (sph_commit_staged(staged, 3, err) != 0)
         sph_fail("%s", err);
 }
 
@@ -103,7 +111,6 @@ static int record(const sph_options *o, sph_run_plan *plan, const sph_run_config
         return SPH_EXIT_UNSTABLE;
     }
     write_outputs(o, plan);
-    plan->frames_out = NULL;
     sph_print_record(stdout, plan->variant, config, plan->s, r);
     return SPH_EXIT_OK;
 }

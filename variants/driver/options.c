@@ -16,6 +16,7 @@
 typedef enum {
     FLAG_POSITIVE_REAL,     /* a finite number > 0 */
     FLAG_NON_NEGATIVE_REAL, /* a finite number >= 0 */
+    FLAG_FACTOR_OR_OFF,     /* 0 (off), or a finite number > 1 */
     FLAG_COUNT,             /* a whole number >= 1 */
     FLAG_NON_NEGATIVE_COUNT,
     FLAG_TEXT,              /* a name or a path */
@@ -29,6 +30,7 @@ typedef enum {
 static const char *const kind_names[] = {
     [FLAG_POSITIVE_REAL] = "positive_real",
     [FLAG_NON_NEGATIVE_REAL] = "non_negative_real",
+    [FLAG_FACTOR_OR_OFF] = "factor_or_off",
     [FLAG_COUNT] = "count",
     [FLAG_NON_NEGATIVE_COUNT] = "non_negative_count",
     [FLAG_TEXT] = "text",
@@ -104,7 +106,10 @@ static const flag flags[] = {
      "T/FRAMES"},
     {NULL, "--warmup", NULL, FLAG_NON_NEGATIVE_COUNT, "W", AT(warmup), "0", NULL,
      "untimed steps before the timed ones"},
-    {NULL, "--energy-limit", NULL, FLAG_NON_NEGATIVE_REAL, "F", AT(energy_limit), "2",
+    {NULL, "--max-steps", NULL, FLAG_COUNT, "N", AT(max_steps), "1000000000", NULL,
+     "refuse a run of more steps, warm-up included: --steps, T/dt, or under --cfl T over the "
+     "dt floor (1e-3 of the first step's dt)"},
+    {NULL, "--energy-limit", NULL, FLAG_FACTOR_OR_OFF, "F", AT(energy_limit), "2",
      "run.energy_limit",
      "stop (exit 3, energy_growth) when kinetic + gravitational + elastic energy passes F "
      "times its start, checked every 16 steps; 0: off"},
@@ -220,6 +225,8 @@ static int parse_real(const flag *f, const char *typed, const char *text, double
         return failure(err, "%s must be positive, got %s", typed, text);
     if (f->kind == FLAG_NON_NEGATIVE_REAL && *value < 0)
         return failure(err, "%s must not be negative, got %s", typed, text);
+    if (f->kind == FLAG_FACTOR_OR_OFF && !(*value == 0 || *value > 1))
+        return failure(err, "%s must be above 1 (or 0: off), got %s", typed, text);
     return 0;
 }
 
@@ -265,6 +272,7 @@ static int apply(const flag *f, const char *typed, const char *text, sph_options
     switch (f->kind) {
     case FLAG_POSITIVE_REAL:
     case FLAG_NON_NEGATIVE_REAL:
+    case FLAG_FACTOR_OR_OFF:
         return parse_real(f, typed, text, target, err);
     case FLAG_COUNT:
     case FLAG_NON_NEGATIVE_COUNT:
@@ -394,9 +402,6 @@ static int check_combination(sph_options *o, const unsigned char *given,
     if (o->threads > SPH_MAX_THREADS)
         return failure(err, "--threads %lld is more than the %d threads a run may use",
                        o->threads, SPH_MAX_THREADS);
-    if (o->energy_limit > 0 && o->energy_limit <= 1)
-        return failure(err, "--energy-limit must be above 1 (or 0: off), got %g",
-                       o->energy_limit);
     if (o->init_only && (o->frames_path || o->forces_path))
         return failure(err, "--init-only writes only --out; --frames and --forces-out need "
                             "steps (--steps 1 gives the initial frame and forces)");
@@ -408,6 +413,14 @@ static int check_combination(sph_options *o, const unsigned char *given,
     }
     if (o->warmup > LLONG_MAX - o->steps)
         return failure(err, "--warmup %lld plus %lld steps is too many", o->warmup, o->steps);
+    if (o->warmup + o->steps > o->max_steps)
+        return failure(err, "%lld steps (warm-up included) is more than --max-steps %lld",
+                       o->warmup + o->steps, o->max_steps);
+    /* Under --cfl the floor is known once the first forces are (core/run.c). */
+    if (o->time_end > 0 && !(o->params.cfl > 0) &&
+        !(o->time_end / o->params.dt <= (double)o->max_steps))
+        return failure(err, "--time %g at dt %g is %.3g steps, more than --max-steps %lld",
+                       o->time_end, o->params.dt, o->time_end / o->params.dt, o->max_steps);
     if (o->in && o->region_count)
         return failure(err, "--in and --box/--circle both give the initial state; use one");
     if (o->json && !o->list_variants)

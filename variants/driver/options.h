@@ -19,6 +19,7 @@
 typedef struct sph_options {
     sph_params params;
     long long frames, steps_per_frame, steps, warmup;
+    long long max_steps; /* the most steps a run may take (warm-up included) */
     const char *variant, *in, *out, *frames_path, *forces_path;
     sph_region *regions; /* --box and --circle, in the order given */
     size_t region_count;
