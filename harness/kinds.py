@@ -59,6 +59,7 @@ class StudyKind:
     resumable: bool = False   # `sphbench resume` finishes an interrupted one
     positional: tuple[str, str] | None = None  # (field, help) of a trailing argument list
     columns: tuple[str, ...] = TIMED_COLUMNS    # what its runs.csv must have
+    timed: bool = True        # its times are findings, so how busy the machine was is said with them
 
 
 def _ended(result: tuple[Path, Any, bool]) -> Outcome:
@@ -214,7 +215,7 @@ STUDY_KINDS: tuple[StudyKind, ...] = (
               report_option="--accuracy"),
     StudyKind("stress", "stress", "the stress suite: hard cases on every variant, scheme and build, each with its "
               "expected outcome; a study folder in results/", StressConfig, _run_stress, _summarise_stress,
-              builds="both", columns=("case", "variant", "scheme", "outcome", "matches")),
+              builds="both", columns=("case", "variant", "scheme", "outcome", "matches"), timed=False),
     StudyKind("peers", "peers", "sphbench's wcsph dam break beside PySPH's dam_break_2d at the same n and "
               "neighbours; a study folder in results/ (make peers)", PeersConfig, _run_peers, _summarise_peers,
               PEERS_PRESETS, report_option="--peers"),
@@ -249,8 +250,13 @@ def load_any(folder: Path) -> Study:
 
 
 def machine_line(study: Study) -> str:
-    """The machine, and how busy it was while the study ran (the report's own sentence)."""
-    return f"machine: {(study.meta.get('machine') or {}).get('cpu_model')}. {load_note(study.runs)}"
+    """The machine, and, for a timed study, how busy it was while the study ran (the report's
+    own sentence); a study whose times are no finding (stress: outcomes, with wall times only
+    to find hangs) says so instead."""
+    machine = f"machine: {(study.meta.get('machine') or {}).get('cpu_model')}."
+    if not kind_of(study).timed:
+        return f"{machine} Not a timing study: its findings are outcomes, not times."
+    return f"{machine} {load_note(study.runs)}"
 
 
 def print_end(study: Study, stream: Any = sys.stdout) -> None:
