@@ -24,13 +24,13 @@ from harness.analysis.load import load_check
 from harness.analysis.roofline import RooflineModel, RooflineModelError
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.driver import Driver, RunError
-from harness.errors import HarnessInputError, WriteError, check_timeout
-from harness.files import check_writable_dir
+from harness.errors import DISK_ERRORS, HarnessInputError, WriteError, check_timeout
+from harness.files import prepare_folder, remove_empty
 from harness.kinds import STUDY_KINDS, Outcome, StudyKind, kind_of, load_any, print_end
 from harness.options import add_options, config_from, config_from_settings, fraction, names
 from harness.provenance import cpu_model
 from harness.report.comparison import plot_comparison, print_table, write_markdown
-from harness.report.document import check_readme, write_readme_summary, write_report
+from harness.report.document import check_readme, write_report
 from harness.studies.animate import COLOURS, animate
 from harness.studies.bench import BenchError
 from harness.studies.check import check_scene
@@ -41,15 +41,15 @@ from harness.study import (Study, StudyError, load_for_resume, load_study, read_
 
 BAD_INPUT_EXIT = 2
 FAILED_EXIT = 1
-# What a full or failing disk raises, wherever a write did not go through harness/files.py's
-# helper (a library's own file): one line, exit 1, like a WriteError. Any other OSError is a bug.
-DISK_ERRORS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO})
+# A full or failing disk (errors.DISK_ERRORS) where a write did not go through harness/files.py's
+# helper (a library's own file) is one line, exit 1, like a WriteError; so is a read-only one
+# found only then. Any other OSError is a bug.
+UNWRITABLE = DISK_ERRORS | {errno.EROFS}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
+        args = build_parser().parse_args(argv)
         return args.handler(args)
     except HarnessInputError as exc:
         # SceneError, ParticleFileError, StudyError, FitError: the user's input; anything
@@ -58,7 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (BuildError, RunError, BenchError, WriteError) as exc:
         return _fail(str(exc), FAILED_EXIT)
     except OSError as exc:
-        if exc.errno not in DISK_ERRORS:
+        if exc.errno not in UNWRITABLE:
             raise
         return _fail(f"cannot write {exc.filename or 'a file'}: {exc.strerror or exc}", FAILED_EXIT)
     except KeyboardInterrupt:
@@ -271,13 +271,15 @@ def _compare_command(args: argparse.Namespace) -> int:
     if comparison.points.empty:
         raise HarnessInputError(f"{a.folder.name} and {b.folder.name} share no point with ok runs (a point is a "
                                 "scene, variant, scheme, effects, n, threads and precision both ran)")
-    try:
-        check_writable_dir(Path(args.reports_dir))
-    except OSError as exc:
-        raise HarnessInputError(f"cannot write to {args.reports_dir}: {exc.strerror or exc}") from exc
+    made = prepare_folder(Path(args.reports_dir))
     plot = Path(args.reports_dir) / "compare.png"
-    plot_comparison(comparison, plot)
-    write_markdown(comparison, Path(args.reports_dir) / "COMPARE.md", plot.name)
+    try:
+        plot_comparison(comparison, plot)
+        write_markdown(comparison, Path(args.reports_dir) / "COMPARE.md", plot.name)
+    except BaseException:
+        plot.unlink(missing_ok=True)  # compare.png goes with COMPARE.md, or not at all
+        remove_empty(made)
+        raise
     print_table(comparison)
     print(f"wrote {plot} and {Path(args.reports_dir) / 'COMPARE.md'}")
     slower = comparison.regressions
@@ -350,13 +352,11 @@ def _report_command(args: argparse.Namespace) -> int:
     accuracy_study = studies.get("accuracy")
     if args.readme is not None and accuracy_study is not None:
         check_readme(args.readme)  # before anything is written: a README without the block is bad input
-    written = write_report(studies, args.reports_dir, roofline_model=_roofline_model())
+    written = write_report(studies, args.reports_dir, roofline_model=_roofline_model(), readme=args.readme)
     _print_used(studies, read_baseline(args.results_dir), args)
     for path in written:
         print(f"wrote {path}")
-    if args.readme is not None and accuracy_study is not None:
-        print(f"wrote {write_readme_summary(args.readme, accuracy_study)}")
-    elif args.readme is not None:
+    if args.readme is not None and accuracy_study is None:
         print(f"{args.readme}: its accuracy summary left as it is (no accuracy study; `make accuracy` makes one)")
     return 0
 

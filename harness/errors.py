@@ -4,7 +4,11 @@ subclass, SceneError, ParticleFileError, StudyError, FitError), and only that
 class maps to the CLI's exit status 2; anything else that escapes is a bug
 and is reported as one."""
 
+import errno
 import math
+
+# What a full or failing disk raises: a write that ran out of room, not the user's input (exit 1).
+DISK_ERRORS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO})
 
 
 class HarnessInputError(Exception):
@@ -30,6 +34,14 @@ class WriteError(OSError):
 def write_error(path: object, exc: OSError) -> WriteError:
     """The WriteError for `exc`, raised writing `path`: 'cannot write PATH: REASON'."""
     return WriteError(f"cannot write {path}: {exc.strerror or exc}", exc)
+
+
+def folder_error(path: object, exc: OSError) -> Exception:
+    """The error for an output folder that could not be made or written: a full disk is a
+    WriteError (exit 1); anything else is the user's path (missing, read-only, /proc, a file):
+    a HarnessInputError (exit 2). Either says 'cannot write to PATH: REASON'."""
+    message = f"cannot write to {path}: {exc.strerror or exc}"
+    return WriteError(message, exc) if exc.errno in DISK_ERRORS else HarnessInputError(message)
 
 
 def check_positive(*options: tuple[str, float]) -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.errors import HarnessInputError
-from harness.files import write_atomically
+from harness.files import write_npy_atomically
 
 FLOAT_TYPES = {"float": "<f4", "double": "<f8"}
 FIELDS = ("x", "y", "vx", "vy", "rho")
@@ -65,13 +65,7 @@ def load_particles(path: Path) -> np.ndarray:
 def save_particles(path: Path, particles: np.ndarray) -> None:
     """Save particles atomically after checking they are in our format."""
     precision_of(particles.dtype)
-    write_atomically(Path(path), lambda tmp: _save_npy(tmp, particles))
-
-
-def _save_npy(path: Path, particles: np.ndarray) -> None:
-    # np.save appends ".npy" to names lacking it, so write through a file object.
-    with open(path, "wb") as stream:
-        np.save(stream, particles, allow_pickle=False)
+    write_npy_atomically(Path(path), particles)
 
 
 def kinetic_energy(particles: np.ndarray, mass: float) -> np.ndarray | float:

@@ -61,6 +61,7 @@ UNIT_BOX = (0.0, 1.0)
 # The driver's limits on a fill (variants/core/init.c) and on a particle's values
 # (SPH_VALUE_LIMIT, core/npy.h), and its counts' type (long long).
 FARTHEST_FILL_INDEX = 1e15
+FILL_TOLERANCE = 1e-6  # SPH_FILL_TOLERANCE (core/params.h), of the spacing or the region's size
 VALUE_LIMIT = 1e30
 MOST_PARTICLES = 2**32 - 1
 LARGEST_COUNT = 2**63 - 1
@@ -79,8 +80,10 @@ class Box:
     velocity: tuple[float, float] = NO_VELOCITY
     velocity_gradient: tuple[tuple[float, float], tuple[float, float]] = NO_GRADIENT
 
-    def holds(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return (x >= self.lo[0]) & (x < self.hi[0]) & (y >= self.lo[1]) & (y < self.hi[1])
+    def holds(self, x: np.ndarray, y: np.ndarray, spacing: float) -> np.ndarray:
+        """The fill's own test (variants/core/init.c), its tolerance included."""
+        eps = FILL_TOLERANCE * min(spacing, self.hi[0] - self.lo[0], self.hi[1] - self.lo[1])
+        return (x >= self.lo[0] - eps) & (x < self.hi[0] - eps) & (y >= self.lo[1] - eps) & (y < self.hi[1] - eps)
 
     @property
     def corners(self) -> tuple[float, float, float, float]:
@@ -96,8 +99,10 @@ class Circle:
     velocity: tuple[float, float] = NO_VELOCITY
     velocity_gradient: tuple[tuple[float, float], tuple[float, float]] = NO_GRADIENT
 
-    def holds(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return (x - self.centre[0]) ** 2 + (y - self.centre[1]) ** 2 < self.radius**2
+    def holds(self, x: np.ndarray, y: np.ndarray, spacing: float) -> np.ndarray:
+        """The fill's own test (variants/core/init.c), its tolerance included."""
+        radius = self.radius - FILL_TOLERANCE * min(spacing, self.radius)
+        return (x - self.centre[0]) ** 2 + (y - self.centre[1]) ** 2 < radius**2
 
     @property
     def corners(self) -> tuple[float, float, float]:
@@ -136,11 +141,16 @@ class Scene:
                    for region in self.fluid)
 
     def initial_velocity(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """v(p) = velocity + velocity_gradient . p of the first region holding each point."""
+        """v(p) = velocity + velocity_gradient . p of the first region holding each point, as the
+        driver's fill decided it: on the fill's grid point, in double, not on the position the
+        particle file rounded (a point on a box's lower edge rounds to just below it in float)."""
         vx, vy = np.zeros_like(x), np.zeros_like(y)
         free = np.ones(x.shape, dtype=bool)
+        (ox, oy), spacing = fill_origin(self), self.spacing
+        grid_x = ox + np.round((x - ox) / spacing) * spacing
+        grid_y = oy + np.round((y - oy) / spacing) * spacing
         for region in self.fluid:
-            mine = free & region.holds(x, y)
+            mine = free & region.holds(grid_x, grid_y, spacing)
             (gxx, gxy), (gyx, gyy) = region.velocity_gradient
             vx[mine] = region.velocity[0] + gxx * x[mine] + gxy * y[mine]
             vy[mine] = region.velocity[1] + gyx * x[mine] + gyy * y[mine]

@@ -25,8 +25,8 @@ from typing import Any
 
 import pandas as pd
 
-from harness.errors import HarnessInputError, WriteError, write_error
-from harness.files import check_writable_dir, is_safe_name, portable, write_text_atomically
+from harness.errors import HarnessInputError, WriteError, folder_error, write_error
+from harness.files import check_folder, is_safe_name, portable, remove_empty, write_text_atomically
 from harness.provenance import git_state, machine_state, study_stamp, utc_now
 
 # The schema of runs.csv; docs/results.md documents every column.
@@ -92,7 +92,8 @@ class StudyWriter:
         now = start.now
         stamp = now.strftime("%Y%m%dT%H%M%SZ")
         name, results_dir = output.name, output.results_dir
-        self.folder = _claim_folder(results_dir, f"{name}-{stamp}")
+        self.made: list[Path] = []  # the folders above the study's that it made (removed if it cannot start)
+        self.folder = _claim_folder(results_dir, f"{name}-{stamp}", self.made)
         commit, dirty = git_state(repo_root)
         command_line = [portable(argument, repo_root) for argument in sys.argv]
         self.meta: dict[str, Any] = {
@@ -122,6 +123,7 @@ class StudyWriter:
         except OSError as exc:
             # A study that could not start leaves no folder (it holds nothing of use).
             shutil.rmtree(self.folder, ignore_errors=True)
+            remove_empty(self.made)
             raise exc if isinstance(exc, WriteError) else write_error(self.folder / "runs.csv", exc) from exc
         self.builds: set[tuple[str, str]] | None = None  # a resumed study's builds, each new row checked against them
 
@@ -224,9 +226,21 @@ class StudyWriter:
         write_text_atomically(self.folder / "meta.json", json.dumps(self.meta, indent=2) + "\n")
 
 
-def _claim_folder(results_dir: Path, name: str) -> Path:
+def _claim_folder(results_dir: Path, name: str, made: list[Path]) -> Path:
     """A new folder results_dir/name (-2, -3, ... where taken), claimed by mkdir itself, so that
-    two studies started together never share one (checking first and then making it races)."""
+    two studies started together never share one (checking first and then making it races);
+    results_dir and its parents made where missing, and listed in `made`, outermost first."""
+    missing = []
+    probe = Path(results_dir)
+    while not probe.exists() and probe != probe.parent:
+        missing.append(probe)
+        probe = probe.parent
+    try:
+        Path(results_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        remove_empty(missing[::-1])
+        raise folder_error(results_dir, exc) from exc
+    made.extend(missing[::-1])
     suffix = 1
     while True:
         folder = results_dir / (name if suffix == 1 else f"{name}-{suffix}")
@@ -236,7 +250,8 @@ def _claim_folder(results_dir: Path, name: str) -> Path:
         except FileExistsError:
             suffix += 1
         except OSError as exc:
-            raise StudyError(f"cannot write to {results_dir}: {exc.strerror or exc}") from exc
+            remove_empty(made)
+            raise folder_error(results_dir, exc) from exc
 
 
 def _session(now: Any, commit: str | None, dirty: bool | None, state: dict[str, Any]) -> dict[str, Any]:
@@ -277,10 +292,7 @@ def check_study_output(name: str, results_dir: Path) -> StudyOutput:
     study's output, for its StudyWriter."""
     if not is_safe_name(name):
         raise HarnessInputError(f"--name must be letters, digits, '_' or '-', got {name!r}")
-    try:
-        check_writable_dir(Path(results_dir))
-    except OSError as exc:
-        raise HarnessInputError(f"cannot write to {results_dir}: {exc.strerror or exc}") from exc
+    check_folder(Path(results_dir))
     return StudyOutput(Path(results_dir), name)
 
 

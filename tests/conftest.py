@@ -250,36 +250,51 @@ class FullDisk:
     def harness(self, *args: object, timeout: float = 600) -> subprocess.CompletedProcess[str]:
         return self.run([sys.executable, "-m", "harness", *map(str, args)], timeout=timeout)
 
+    def fill(self) -> None:
+        """Take the rest of the room (a tmpfs only): after files the test put there first."""
+        assert self.tmpfs
+        _fill(self.folder / "filler-rest", 0)
+
     def contents(self) -> list[str]:
         """What is in the folder besides the filler, every name (hidden ones too), recursively."""
         return sorted(str(path.relative_to(self.folder)) for path in self.folder.rglob("*")
-                      if path.name != "filler")
+                      if not path.name.startswith("filler"))
+
+
+def _fill(path: Path, free_pages: int) -> None:
+    """A file taking all the room of its filesystem but `free_pages` pages."""
+    descriptor = os.open(path, os.O_WRONLY | os.O_CREAT)
+    try:
+        while os.write(descriptor, b"\0" * PAGE) == PAGE:
+            pass
+    except OSError:
+        pass
+    finally:
+        os.close(descriptor)
+    size = path.stat().st_size // PAGE * PAGE
+    os.truncate(path, max(0, size - free_pages * PAGE))
 
 
 @pytest.fixture
 def full_disk(tmp_path: Path) -> Iterator[Callable[..., FullDisk]]:
-    """full_disk(free_pages=0): a FullDisk under tmp_path. The tmpfs is mounted by this fixture
-    and unmounted by it, exactly the mounts it made."""
+    """full_disk(free_pages=0, size=64 KiB, inodes=None, fill=True): a FullDisk under tmp_path
+    (with `inodes` the tmpfs holds at most that many: 2 leaves room for no new file, whatever
+    its size). The tmpfs is mounted by this fixture and unmounted by it, exactly the mounts it
+    made."""
     mounted: list[Path] = []
 
-    def make(free_pages: int = 0) -> FullDisk:
+    def make(free_pages: int = 0, size: int = FULL_DISK_BYTES, inodes: int | None = None,
+             fill: bool = True) -> FullDisk:
         folder = tmp_path / f"full-{len(mounted)}-{free_pages}"
         folder.mkdir()
-        mount = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={FULL_DISK_BYTES}", "tmpfs", str(folder)],
+        options = f"size={size}" + (f",nr_inodes={inodes}" if inodes else "")
+        mount = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(folder)],
                                capture_output=True, text=True, check=False) if os.geteuid() == 0 else None
         if mount is None or mount.returncode != 0:
             return FullDisk(folder, False, free_pages)
         mounted.append(folder)
-        descriptor = os.open(folder / "filler", os.O_WRONLY | os.O_CREAT)
-        try:
-            while os.write(descriptor, b"\0" * PAGE) == PAGE:
-                pass
-        except OSError:
-            pass
-        finally:
-            os.close(descriptor)
-        size = (folder / "filler").stat().st_size // PAGE * PAGE
-        os.truncate(folder / "filler", max(0, size - free_pages * PAGE))
+        if fill and not inodes:
+            _fill(folder / "filler", free_pages)
         return FullDisk(folder, True, free_pages)
 
     yield make

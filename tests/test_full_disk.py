@@ -198,3 +198,119 @@ def test_files_written_together_appear_together_or_not_at_all(tmp_path: Path) ->
         write_text_atomically(stage / "REPORT.md", "new")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["REPORT.md", "plot.png"]
     assert (tmp_path / "REPORT.md").read_text() == "new"
+
+
+# ---- what the review found (a second pair of hands, on a fresh clone) ----
+
+VELOCITY_SCENE = """
+name = "moving"
+effects = ["pressure"]
+[run]
+steps = 2
+[[fluid]]
+type = "box"
+min = [0.0, 0.0]
+max = [0.5, 0.5]
+velocity = [0.1, 0.0]
+"""
+
+
+@pytest.mark.parametrize("free_pages", [0, 1, 2, 3, 4])
+def test_a_run_with_initial_velocities_leaves_no_initial_state(tmp_path: Path, binaries, full_disk,
+                                                                free_pages: int) -> None:
+    """initial.npy is written twice (the driver's fill, then the velocities): a full disk at
+    either leaves nothing, and a file cut short is never read back as one."""
+    scene = tmp_path / "moving.toml"
+    scene.write_text(VELOCITY_SCENE)
+    disk = full_disk(free_pages)
+    done = disk.harness("run", scene, "--steps", "2", "--binary", binaries["float"], "--out-dir", disk.folder / "r")
+    if done.returncode == 0:
+        assert sorted(path.name for path in (disk.folder / "r").iterdir()) == ["final.npy", "initial.npy", "run.json"]
+        return
+    message = _one_line_exit_1(done, "harness: error: ")
+    assert "truncated" not in message, message
+    assert disk.contents() == [], disk.contents()
+
+
+def test_an_npy_cut_short_by_a_full_disk_is_an_error(full_disk) -> None:
+    """numpy's own writer loses the error of a short final write; the harness's raises it."""
+    from harness.files import write_npy_atomically
+
+    disk = full_disk(1)
+    if not disk.tmpfs:
+        pytest.skip("needs a tmpfs (root): RLIMIT_FSIZE applies to this process's own writes")
+    with pytest.raises(WriteError, match="No space left on device"):
+        write_npy_atomically(disk.folder / "a.npy", np.zeros(1100, dtype=np.float32))
+    assert disk.contents() == []
+
+
+def test_a_disk_without_inodes_is_a_write_error_not_bad_input(binaries, full_disk) -> None:
+    """ENOSPC from a folder the harness makes (no inode left) is a full disk: exit 1, and the
+    folders made on the way are gone."""
+    disk = full_disk(inodes=2)
+    if not disk.tmpfs:
+        pytest.skip("needs a tmpfs (root)")
+    for args in (("run", BLOB, "--steps", "2", "--out-dir", disk.folder / "a" / "b"),
+                 ("run", BLOB, "--steps", "2", "--results-dir", disk.folder),
+                 ("sweep-n", *SMALL_SWEEP, "--results-dir", disk.folder / "new")):
+        done = disk.harness(*args, "--binary", binaries["float"])
+        _one_line_exit_1(done, "harness: error: cannot write")
+        assert disk.contents() == [], (args, disk.contents())
+
+
+def test_a_failed_command_leaves_no_folder_it_made(tmp_path: Path, binaries, harness, full_disk) -> None:
+    """--out-dir F/a/b, --results-dir F (its runs/) and --reports-dir F/rep at 0 free pages."""
+    disk = full_disk(0)
+    for args in (("run", BLOB, "--steps", "2", "--out-dir", disk.folder / "a" / "b", "--binary", binaries["float"]),
+                 ("run", BLOB, "--steps", "2", "--results-dir", disk.folder, "--binary", binaries["float"])):
+        _one_line_exit_1(disk.harness(*args), "harness: error: ")
+        assert disk.contents() == [], (args, disk.contents())
+    done = harness("sweep-n", *SMALL_SWEEP, "--binary", binaries["float"], "--results-dir", tmp_path / "results")
+    study = next((tmp_path / "results").iterdir())
+    done = disk.harness("report", "--results-dir", tmp_path / "results", "--n-sweep", study,
+                        "--reports-dir", disk.folder / "rep")
+    message = _one_line_exit_1(done, "harness: error: cannot write")
+    assert ".staging." not in message and disk.contents() == []
+
+
+def test_a_report_and_its_readme_summary_are_written_together(tmp_path: Path, harness, full_disk) -> None:
+    """--readme on a full disk: the report's files stay as they were, the README too."""
+    disk = full_disk(4, fill=False)
+    if not disk.tmpfs:
+        pytest.skip("needs a tmpfs (root)")
+    readme = disk.folder / "README.md"
+    shutil.copy(REPO_ROOT / "README.md", readme)
+    disk.fill()
+    reports = tmp_path / "reports"
+    reports.mkdir()
+    (reports / "REPORT.md").write_text("the old report\n")
+    accuracy = sorted((REPO_ROOT / "results").glob("accuracy-*"))[-1]
+    done = harness("report", "--results-dir", tmp_path / "none", "--accuracy", accuracy, "--reports-dir", reports,
+                   "--readme", readme)
+    _one_line_exit_1(done, "harness: error: cannot write")
+    assert sorted(path.name for path in reports.iterdir()) == ["REPORT.md"]
+    assert (reports / "REPORT.md").read_text() == "the old report\n"
+    assert readme.read_text() == (REPO_ROOT / "README.md").read_text()
+
+
+def test_a_failed_commit_puts_back_the_files_it_replaced(tmp_path: Path, binaries) -> None:
+    """The third output cannot be renamed into place (a file bind-mounted there: EBUSY): the two
+    already renamed give way to the files they replaced."""
+    if os.geteuid() != 0:
+        pytest.skip("a bind mount needs root")
+    (tmp_path / "A.npy").write_text("old A")
+    (tmp_path / "C.npy").write_text("old C")
+    (tmp_path / "src").write_text("mounted")
+    busy = tmp_path / "B.npy"
+    busy.write_text("old B")
+    if subprocess.run(["mount", "--bind", str(tmp_path / "src"), str(busy)], capture_output=True).returncode != 0:
+        pytest.skip("no bind mount here")
+    try:
+        done = subprocess.run([str(binaries["float"]), "--steps", "10", "-s", "0.05", "--frames", str(tmp_path / "A.npy"),
+                               "--forces-out", str(tmp_path / "C.npy"), "--out", str(busy)],
+                              capture_output=True, text=True, check=False)
+    finally:
+        subprocess.run(["umount", str(busy)], capture_output=True, check=False)
+    assert done.returncode == 1 and "B.npy" in done.stderr, done.stderr
+    assert (tmp_path / "A.npy").read_text() == "old A" and (tmp_path / "C.npy").read_text() == "old C"
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["A.npy", "B.npy", "C.npy", "src"]

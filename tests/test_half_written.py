@@ -126,6 +126,18 @@ def test_animate_refuses_an_output_it_cannot_write_before_any_work(tmp_path: Pat
     assert stat.S_ISFIFO(fifo.lstat().st_mode) and link.is_symlink() and target.read_bytes() == b"kept"
 
 
+def test_animate_into_a_folder_names_the_film_after_its_source(tmp_path: Path, frames: Path, binaries,
+                                                              harness) -> None:
+    """--out FOLDER (an existing one, with or without its slash) puts the film in it, never beside it."""
+    folder = tmp_path / "films"
+    folder.mkdir()
+    for out in (str(folder), f"{folder}/"):
+        done = harness("animate", frames, "--out", out, "--binary", binaries["float"], "--no-progress")
+        assert done.returncode == 0, done.stderr
+        assert [path.stem for path in folder.iterdir()] == ["frames"]
+    assert not list(tmp_path.glob("films.*"))
+
+
 def test_animate_refuses_frames_it_cannot_draw(tmp_path: Path, frames: Path, binaries, harness,
                                                one_error_line) -> None:
     from harness.particles import load_particles
@@ -136,7 +148,12 @@ def test_animate_refuses_frames_it_cannot_draw(tmp_path: Path, frames: Path, bin
     with_nan = loaded.copy()
     with_nan["y"][2, 5] = np.nan
     np.save(nan, with_nan)
-    for source, words in ((empty, "nothing to draw"), (nan, "frame 2, particle 5 has y = nan")):
+    still = loaded.copy()
+    still["vx"][1, 3] = np.inf
+    fast = tmp_path / "fast.npy"
+    np.save(fast, still)
+    for source, words in ((empty, "nothing to draw"), (nan, "frame 2, particle 5 has y = nan"),
+                          (fast, "frame 1, particle 3 has a speed of inf")):
         done = harness("animate", source, "--out", tmp_path / "film.mp4", "--binary", binaries["float"],
                        "--no-progress")
         assert done.returncode == 2 and words in one_error_line(done), done.stderr
@@ -277,6 +294,8 @@ def test_a_stress_case_past_its_timeout_is_a_row_and_exit_1(tmp_path: Path, harn
     folder = next(tmp_path.iterdir())
     runs = pd.read_csv(folder / "runs.csv")
     assert set(runs["outcome"]) == {"timeout"} and not runs["matches"].any()
+    meta = json.loads((folder / "meta.json").read_text())
+    assert meta["build"] is not None and set(meta["builds"]) == {"float"}, "the builds are asked, not taken from runs"
 
 
 def test_a_stress_study_records_both_builds(tmp_path: Path, harness) -> None:
@@ -287,14 +306,31 @@ def test_a_stress_study_records_both_builds(tmp_path: Path, harness) -> None:
     assert "SPH_DOUBLE" in meta["builds"]["double"]["flags"] and "SPH_DOUBLE" not in meta["builds"]["float"]["flags"]
 
 
-@pytest.mark.parametrize("delay", [0.05, 0.2, 0.4])
+@pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5, 2.5])
 def test_ctrl_c_while_the_harness_imports_is_one_line(delay: float) -> None:
-    """SIGINT while pandas and matplotlib load (the first second) gives the harness's own line,
-    not Python's traceback; before the interpreter handles SIGINT at all it simply ends."""
+    """SIGINT while pandas and matplotlib load (the first seconds, SIGINT blocked meanwhile) or
+    while the parser is built gives the harness's own line, not Python's traceback nor an
+    aborted extension module; before the interpreter handles SIGINT at all it simply ends."""
     process = subprocess.Popen([sys.executable, "-m", "harness", "fit", "results"], cwd=REPO_ROOT,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(delay)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
-    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr and "Fatal" not in stderr, stderr
     assert process.returncode in (1, 2, -signal.SIGINT), (process.returncode, stderr)
+
+
+def test_initial_velocities_reach_the_particles_on_a_boxs_lower_edge(tmp_path: Path, drivers) -> None:
+    """x = 0.7 rounds to 0.69999999 in float: the region is asked of the fill's grid point in
+    double, as the driver's fill asked it, so that column moves too (it stood still before)."""
+    from harness.scene import load_scene
+
+    path = tmp_path / "column.toml"
+    path.write_text(SCENE_WITH.format(run="", fluid="").replace(
+        'type = "circle"\ncentre = [0.5, 0.5]\nradius = 0.1',
+        'type = "box"\nmin = [0.7, 0.0]\nmax = [1.0, 0.5]\nvelocity = [1.0, 2.0]').replace(
+        "[run]", "[params]\nh = 0.13\n[run]"))
+    driver = drivers["float"]
+    initial = np.load(driver.initial_state(load_scene(path, driver.flags), tmp_path, 60))
+    assert (initial["x"].astype(np.float64) < 0.7).any(), "the column on the edge, rounded below it"
+    assert (initial["vx"] == 1.0).all() and (initial["vy"] == 2.0).all()

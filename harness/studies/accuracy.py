@@ -40,7 +40,7 @@ from harness.analysis.cases import (BASE, CASE_NAMES, CASES, SPHBENCH, SYMMETRIC
                            metric_columns)
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
-from harness.files import write_atomically, write_text_atomically
+from harness.files import write_npy_atomically, write_text_atomically
 from harness.options import names, option
 from harness.particles import load_particles
 from harness.studies.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
@@ -315,10 +315,6 @@ def keep_pictures(stem: Path, frames: np.ndarray, meta: dict[str, Any]) -> None:
     """The few frames the report draws and what it says about them: stem.npy and stem.json,
     each written atomically."""
     stem.parent.mkdir(exist_ok=True)
-    write_atomically(stem.with_suffix(".npy"), lambda tmp: _save(tmp, frames))
+    write_npy_atomically(stem.with_suffix(".npy"), frames)
     write_text_atomically(stem.with_suffix(".json"), json.dumps(meta, indent=2) + "\n")
 
-
-def _save(path: Path, array: np.ndarray) -> None:
-    with open(path, "wb") as stream:
-        np.save(stream, array, allow_pickle=False)

@@ -54,8 +54,7 @@ def animate(source: Path, out: Path | None, colour: str, driver: Driver, fps: in
         raise HarnessInputError(f"--colour must be one of {', '.join(COLOURS)}, got {colour!r}")
     if fps < 1:
         raise HarnessInputError(f"--fps must be >= 1, got {fps}")
-    # Into the working folder unless --out says where: never beside the scene.
-    path = (Path(out) if out is not None else Path.cwd() / source.name).with_suffix(film_suffix())
+    path = film_path(source, out)
     check_output_file(path, "--out")
     if source.suffix == ".toml":
         frames, result = _run_scene(source, driver, timeout)
@@ -70,6 +69,7 @@ def animate(source: Path, out: Path | None, colour: str, driver: Driver, fps: in
     _check_frames(frames, source)
     tait = result is not None and driver.flags.scheme(str(result["scheme"])).tait
     values = _colour_values(frames, colour, result, tait)
+    _check_finite(values, colour, source)
     _write_film(frames, values, colour, path, fps, progress)
     return path
 
@@ -82,6 +82,23 @@ def _run_scene(path: Path, driver: Driver, timeout: float) -> tuple[np.ndarray, 
         frames_path = work / "frames.npy"
         result = driver.run(driver.command(scene, driver.registry.setup.name, initial, frames=frames_path), timeout)
         return load_particles(frames_path), result
+
+
+def film_path(source: Path, out: Path | None) -> Path:
+    """Where the film goes: --out with the writer's suffix, or, where --out is a folder (`.`
+    and `/` included) or not given (the working folder: never beside the scene), the source's
+    name in it."""
+    folder = Path(out) if out is not None and Path(out).is_dir() else None if out is not None else Path.cwd()
+    path = folder / source.name if folder is not None else Path(out)
+    return path.with_suffix(film_suffix())
+
+
+def _check_finite(values: np.ndarray, colour: str, source: Path) -> None:
+    bad = ~np.isfinite(values)
+    if bad.any():
+        frame, particle = (int(index) for index in np.argwhere(bad)[0])
+        raise HarnessInputError(f"{source}: frame {frame}, particle {particle} has a {colour} of "
+                                f"{values[frame, particle]}: a film needs finite colours")
 
 
 def _check_frames(frames: np.ndarray, source: Path) -> None:

@@ -15,8 +15,8 @@ from typing import Any
 
 from harness.build import REPO_ROOT
 from harness.driver import Driver, RunError
-from harness.errors import HarnessInputError
-from harness.files import check_writable_dir, write_text_atomically
+from harness.errors import HarnessInputError, folder_error
+from harness.files import prepare_folder, remove_empty, write_text_atomically
 from harness.provenance import provenance, utc_now
 from harness.scene import load_scene
 
@@ -59,12 +59,13 @@ def run_scene(
         raise HarnessInputError(f"--threads must be >= 1, got {threads}")
     variant = variant or str(driver.flags.by_key("variant").default_value)
     driver.registry.check([variant])
-    directory, created = _prepare_directory(out_dir, Path(results_dir), scene.name, variant)
+    directory, made = _prepare_directory(out_dir, Path(results_dir), scene.name, variant)
     final = directory / "final.npy"
-    written: list[Path] = []  # what this run wrote, removed unless run.json joins it
+    # What this run writes, removed unless run.json joins it (initial.npy before the driver
+    # makes it: a full disk can stop the velocities' second write).
+    written: list[Path] = [directory / "initial.npy"] if scene.has_velocity else []
     try:
         initial = driver.initial_state(scene, directory, timeout)
-        written.extend([initial] if initial is not None else [])
         command = driver.command(scene, variant, initial, steps=steps, threads=threads, out=final)
         meta = provenance(repo_root)
         started = time.monotonic()
@@ -92,8 +93,7 @@ def run_scene(
     except BaseException:
         for path in written:
             path.unlink(missing_ok=True)
-        if created:
-            _remove_if_empty(directory)
+        remove_empty(made)
         raise
     return RunRecord(directory, record)
 
@@ -115,37 +115,28 @@ def summarise(run: RunRecord) -> str:
     return "\n".join(lines)
 
 
-def _prepare_directory(out_dir: Path | None, results_dir: Path, scene: str, variant: str) -> tuple[Path, bool]:
-    """The run folder (created if needed) and whether this call created it."""
-    try:
-        if out_dir is not None:
-            out_dir = Path(out_dir)
-            created = not out_dir.exists()
-            check_writable_dir(out_dir)
-            return out_dir, created
-        runs = results_dir / "runs"
-        runs.mkdir(parents=True, exist_ok=True)
-        stamp = utc_now().strftime("%Y%m%dT%H%M%SZ")
-        # Two runs in the same second get -2, -3, ...; mkdir without exist_ok
-        # makes the claim atomic even between concurrent harness processes.
-        for attempt in range(1, 1000):
-            suffix = "" if attempt == 1 else f"-{attempt}"
-            directory = runs / f"{scene}-{variant}-{stamp}{suffix}"
-            try:
-                directory.mkdir()
-                return directory, True
-            except FileExistsError:
-                continue
-        raise HarnessInputError(f"too many runs named {scene}-{variant}-{stamp} in {runs}")
-    except OSError as exc:
-        raise HarnessInputError(f"cannot write the run folder: {exc}") from exc
-
-
-def _remove_if_empty(directory: Path) -> None:
-    try:
-        directory.rmdir()
-    except OSError:
-        pass
+def _prepare_directory(out_dir: Path | None, results_dir: Path, scene: str, variant: str) -> tuple[Path, list[Path]]:
+    """The run folder, and the folders this call made (it among them unless --out-dir existed),
+    for remove_empty should the run fail."""
+    if out_dir is not None:
+        return Path(out_dir), prepare_folder(Path(out_dir))
+    runs = results_dir / "runs"
+    made = prepare_folder(runs)
+    stamp = utc_now().strftime("%Y%m%dT%H%M%SZ")
+    # Two runs in the same second get -2, -3, ...; mkdir without exist_ok
+    # makes the claim atomic even between concurrent harness processes.
+    for attempt in range(1, 1000):
+        suffix = "" if attempt == 1 else f"-{attempt}"
+        directory = runs / f"{scene}-{variant}-{stamp}{suffix}"
+        try:
+            directory.mkdir()
+            return directory, [*made, directory]
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            remove_empty(made)
+            raise folder_error(directory, exc) from exc
+    raise HarnessInputError(f"too many runs named {scene}-{variant}-{stamp} in {runs}")
 
 
 def _number(value: Any) -> str:

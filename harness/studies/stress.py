@@ -30,7 +30,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from harness.build import REPO_ROOT
-from harness.driver import Driver
+from harness.driver import Driver, run_driver
 from harness.errors import HarnessInputError
 from harness.flags import FlagTable
 from harness.options import names, option
@@ -39,6 +39,7 @@ from harness.scene import load_scene
 from harness.study import StudyOutput, StudyWriter, check_study_output
 
 PRECISIONS = ("float", "double")
+BUILD_QUERY_TIMEOUT = 600.0  # only a hang: the query fills 36 particles
 RHO0 = 1000.0
 # Positions after the short form's steps within this many h of naive's (both
 # from the same bits): the variants sum pairs in other orders, so round-off
@@ -425,17 +426,17 @@ def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path,
     cases = [case for case in CASES if case.name in config.cases]
     plan = [(case, variant, scheme.name, precision) for case in cases for scheme in driver.flags.schemes
             for precision in config.precisions for variant in variants]
+    # Each build's compiler and flags, asked of it before the cases (which may all fail or time
+    # out; --timeout is theirs, and this run of a few particles is instant).
+    builds = {precision: run_driver([str(config.binaries[precision]), "--init-only", "--box", "0.5,0.5,0.51,0.51"],
+                                    BUILD_QUERY_TIMEOUT)["build"] for precision in config.precisions}
     writer = StudyWriter(output, "stress", config.settings(), config.repo_root, COLUMNS)
+    writer.meta["builds"] = builds
     rows: list[dict[str, Any]] = []
-    builds: dict[str, dict[str, Any]] = {}  # each build's compiler and flags, from its runs
 
     def record(row: dict[str, Any]) -> None:
         rows.append({"study": config.name, **row})
-        build = {"compiler": row.get("build_compiler"), "flags": row.get("build_flags")}
-        if build["compiler"] is not None:
-            builds.setdefault(row["precision"], build)
-            writer.meta["builds"] = builds
-        writer.append(rows[-1], build if build["compiler"] is not None else None)
+        writer.append(rows[-1], builds[row["precision"]])
 
     interrupted = False
     with tempfile.TemporaryDirectory(prefix="sphbench-stress-") as folder, \

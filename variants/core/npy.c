@@ -118,6 +118,25 @@ void sph_discard_staged(sph_staged *files, size_t count)
     }
 }
 
+/* A second name (a hard link) for the file at files[i]'s path, if there is one, so that a
+ * commit that fails later can put it back; NULL where there is none or no link can be made
+ * (the commit then still goes ahead, and a failure removes what it put there). */
+static char *keep_earlier(const sph_staged *file)
+{
+    struct stat there;
+    if (lstat(file->final_path, &there) != 0 || !S_ISREG(there.st_mode))
+        return NULL;
+    char *kept = malloc(strlen(file->temp_path) + 8);
+    if (!kept)
+        return NULL;
+    sprintf(kept, "%s.old", file->temp_path);
+    if (link(file->final_path, kept) != 0) {
+        free(kept);
+        return NULL;
+    }
+    return kept;
+}
+
 int sph_commit_staged(sph_staged *files, size_t count, char err[SPH_ERROR_SIZE])
 {
     for (size_t i = 0; i < count; ++i) {
@@ -130,22 +149,44 @@ int sph_commit_staged(sph_staged *files, size_t count, char err[SPH_ERROR_SIZE])
             return -1;
         }
     }
-    for (size_t i = 0; i < count; ++i) {
-        if (!files[i].final_path || rename(files[i].temp_path, files[i].final_path) == 0)
+    char *kept[SPH_MAX_STAGED] = {0};
+    size_t i = 0;
+    int failed = count > SPH_MAX_STAGED;
+    if (failed)
+        snprintf(err, SPH_ERROR_SIZE, "internal error: %zu outputs, more than %d", count,
+                 SPH_MAX_STAGED);
+    for (; !failed && i < count; ++i) {
+        if (!files[i].final_path)
             continue;
-        snprintf(err, SPH_ERROR_SIZE, "cannot write %s: %s", files[i].final_path,
-                 strerror(errno));
-        /* All or none: the outputs already in place go too. */
-        for (size_t j = 0; j < i; ++j) {
-            if (files[j].final_path)
+        kept[i] = keep_earlier(&files[i]);
+        if (rename(files[i].temp_path, files[i].final_path) != 0) {
+            snprintf(err, SPH_ERROR_SIZE, "cannot write %s: %s", files[i].final_path,
+                     strerror(errno));
+            failed = 1;
+            break;
+        }
+    }
+    if (failed) {
+        /* All or none: the outputs already renamed give way to the files they replaced (or
+         * go), and the rest are discarded. */
+        for (size_t j = 0; j < i && j < count; ++j) {
+            if (!files[j].final_path)
+                continue;
+            if (!(kept[j] && rename(kept[j], files[j].final_path) == 0))
                 remove(files[j].final_path);
             staged_free(&files[j]);
         }
-        sph_discard_staged(files + i, count - i);
-        return -1;
+        sph_discard_staged(files + (i < count ? i : count), count - (i < count ? i : count));
     }
-    for (size_t i = 0; i < count; ++i)
-        staged_free(&files[i]);
+    for (size_t j = 0; j < count && j < SPH_MAX_STAGED; ++j) {
+        if (kept[j])
+            remove(kept[j]);
+        free(kept[j]);
+    }
+    if (failed)
+        return -1;
+    for (size_t j = 0; j < count; ++j)
+        staged_free(&files[j]);
     return 0;
 }
 

@@ -28,10 +28,13 @@ typedef struct sph_staged {
     char *final_path, *temp_path; /* NULL: nothing staged */
 } sph_staged;
 
-/* Renames every staged file into place, or, when one cannot be (something
- * other than a regular file at its path, a failed rename), none: the
- * temporaries are removed, and so are the outputs already renamed. Returns
- * 0, or -1 with err. */
+/* Renames every staged file into place (at most SPH_MAX_STAGED), or, when
+ * one cannot be (something other than a regular file at its path, a failed
+ * rename), none: the temporaries are removed, and the outputs already renamed
+ * give way to the files they replaced (kept under a second name, a hard link,
+ * until the commit ends), or, where there were none, are removed. Returns 0,
+ * or -1 with err. */
+#define SPH_MAX_STAGED 8
 int sph_commit_staged(sph_staged *files, size_t count, char err[SPH_ERROR_SIZE]);
 /* Removes the staged temporaries (a run that failed later). */
 void sph_discard_staged(sph_staged *files, size_t count);
