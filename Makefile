@@ -95,7 +95,7 @@ bin/sph: $(patsubst variants/%.c,build/float/%.o,$(DRIVER_SOURCES)) build/float/
 # linking the very library the driver runs; its JSON context records the
 # library's compiler and flags, as the driver's JSON line does. bench_machine.cc
 # adds the roofline's triad bandwidth and peak flop-rate benchmarks (docs/roofline.md).
-CXXFLAGS_BENCH := -std=c++17 -O3 -march=native -fopenmp -Wall -Wextra
+CXXFLAGS_BENCH := -std=c++17 -O3 -march=native -fno-math-errno -fopenmp -Wall -Wextra
 BENCH_SOURCES := variants/bench/bench_kernels.cc variants/bench/bench_machine.cc
 bin/sph-bench: $(BENCH_SOURCES) build/float/libsph.a | system
 	@mkdir -p bin

@@ -401,7 +401,8 @@ def test_the_machine_benchmarks_are_listed_at_one_and_all_threads(bench_binary: 
     listing = subprocess.run([str(bench_binary), "--benchmark_list_tests=true", "--benchmark_filter=^(triad|peak)"],
                              capture_output=True, text=True)
     names = listing.stdout.split()
-    for family in ("triad/double", "peak_fma/float", "peak_fma/double", "peak_scalar/float"):
+    for family in ("triad/double", "peak_fma/float", "peak_fma/double", "peak_scalar/float", "peak_sqrt/float",
+                   "peak_sqrt/double", "peak_div/float", "peak_div/double"):
         assert any(name.startswith(f"{family}/threads:1/") for name in names), family
     threads = {int(name.split("threads:")[1].split("/")[0]) for name in names}
     assert threads == {1, len(os.sched_getaffinity(0))}  # 1 and all the CPUs this process may use
@@ -418,6 +419,12 @@ def test_the_counters_agree_with_their_definitions(bench_binary: Path) -> None:
     assert triad["bytes_per_second"] == pytest.approx(triad["bytes_per_call"] / seconds, rel=0.05)
     assert triad["stream_bytes_per_second"] == pytest.approx(0.75 * triad["bytes_per_second"])
     assert "error_occurred" not in triad
+    for kernel in ("peak_sqrt", "peak_div"):
+        (slow,) = _run(bench_binary, f"^{kernel}/double/threads:1/")
+        seconds = slow["real_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}[slow["time_unit"]]
+        assert slow["flops_per_call"] == 16 * 100_000  # 16 chains, one operation each per round
+        assert slow["flops"] == pytest.approx(slow["flops_per_call"] / seconds, rel=0.05)
+        assert "error_occurred" not in slow
 
 
 # --- the peak's chains stay in registers on every target --------------------
@@ -487,3 +494,20 @@ def test_the_peak_chains_are_registers_and_its_counter(bench_binary: Path, preci
     assert len(chains) >= 8  # the FMA latency (4 cycles) x 2 FMA ports of current x86 cores
     (peak,) = _run(bench_binary, f"^peak_fma/{precision}/threads:1/")
     assert peak["n"] == len(chains) * widths.pop() // size
+
+
+@pytest.mark.parametrize("precision, suffix", [("float", "ss"), ("double", "sd")])
+def test_the_sqrt_and_divide_chains_are_one_instruction_each(bench_binary: Path, precision: str, suffix: str) -> None:
+    """peak_sqrt and peak_div time the hardware's square root and divide: 16 of them per round
+    in registers, no call (without -fno-math-errno, sqrt checks its argument and may call libm's)."""
+    if platform.machine() != "x86_64":
+        pytest.skip(f"the check reads x86-64 instructions; this machine is {platform.machine()}")
+    done = subprocess.run(["objdump", "-d", "--no-show-raw-insn", "-C", str(bench_binary)],
+                          capture_output=True, text=True, check=True)
+    functions = _functions(done.stdout)
+    for divide, instruction in ((False, "sqrt"), (True, "div")):
+        (name,) = [name for name in functions
+                   if f"root_or_divide_chains<{precision}, {str(divide).lower()}>(" in name]
+        body = [text for _, text in functions[name]]
+        operations = [text for text in body if re.match(rf"v?{instruction}{suffix}\b", text)]
+        assert len(operations) >= 16 and not [text for text in body if text.startswith("call")], body

@@ -384,12 +384,17 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
                          "STREAM GB/s (3 arrays)": 0.75 * bandwidth,
                          f"{result.precision} FMA peak GFLOP/s": peak,
                          "scalar mul+add GFLOP/s": rate("peak_scalar", result.precision) / 1e9,
+                         f"{result.precision} sqrt G/s": rate("peak_sqrt", result.precision) / 1e9,
+                         f"{result.precision} divide G/s": rate("peak_div", result.precision) / 1e9,
                          "ridge flop/byte": peak / bandwidth})
         lines += [f"### Roofs ({result.precision})\n", _table(pd.DataFrame(rows)),
                   "\nThe triad's bytes count the write-allocate read of the stored array (4 arrays x 8 B per "
                   "element), as the byte model counts writes; STREAM's convention (3 arrays) beside it. The "
                   "scalar ceiling is the rate of scalar multiplies and adds, the kind of code the variants' pair "
-                  "loops compile to where they do not vectorise (no FMA contraction in ISO C mode).\n"]
+                  "loops compile to where they do not vectorise (no FMA contraction in ISO C mode). The "
+                  "sqrt and divide rates are scalar throughputs (independent chains), the price of the pair "
+                  "terms' distance, 1/rho and 1/r, for a roof from the kernel's instruction mix; a bench study "
+                  "from before them has none (nan).\n"]
     points = result.points
     if points.empty:
         lines.append("No points: run `make sweep` (or `sphbench sweep-n`) for an n sweep with pair counts.")

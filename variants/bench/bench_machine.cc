@@ -9,7 +9,13 @@
 //   peak_scalar/float/threads:T   the same chains as scalar multiplies and
 //                                 adds, the ceiling of code like the variants'
 //                                 pair loops (scalar, and no FMA contraction in
-//                                 the library's ISO C mode).
+//                                 the library's ISO C mode);
+//   peak_sqrt/PRECISION/threads:T independent scalar chains x = sqrt(x), and
+//   peak_div/PRECISION/threads:T  x = a / x: the throughput of the two
+//                                 operations the pair terms pay most for
+//                                 (the distance's sqrt, 1/rho and 1/r), which
+//                                 a roof from the kernel's instruction mix
+//                                 needs (issue 22).
 //
 // Bytes: bytes_per_second (SetBytesProcessed) counts the DRAM traffic of the
 // triad, 4 arrays x elements x 8 bytes per call: b and c read, a written back
@@ -18,7 +24,7 @@
 // which does not count the write-allocate read, is the counter
 // stream_bytes_per_second, 3/4 of it.
 // Flops: the counter flops (a rate, flops per second of real time): 2 per
-// FMA, 1 per multiply or add.
+// FMA, 1 per multiply or add, 1 per square root or divide.
 // Threads are OpenMP threads inside one benchmark (real time), as for the
 // parallel variants' kernels.
 #include <benchmark/benchmark.h>
@@ -182,7 +188,31 @@ T scalar_chains(long repeats, T a, T b)
     return sum;
 }
 
-enum class Peak { fma, scalar };
+// x = sqrt(x) or x = a / x on kScalarChains independent chains, scalar: the
+// chains hide the operation's latency, so a call measures its throughput.
+// sqrt's chains tend to 1 and a / x's alternate between x and a / x: no
+// overflow and no subnormals. -fno-math-errno (CXXFLAGS_BENCH, as the library
+// is built) keeps sqrt one instruction: with errno, every sqrt also tests its
+// argument and branches to libm's sqrt for a negative one.
+template <typename T, bool kDivide>
+__attribute__((noinline, optimize("no-tree-vectorize", "no-tree-slp-vectorize"))) T root_or_divide_chains(long repeats,
+                                                                                                       T a)
+{
+    T x[kScalarChains];
+    for (int k = 0; k < kScalarChains; ++k)
+        x[k] = static_cast<T>(2 + k);
+    for (long r = 0; r < repeats; ++r) {
+#pragma GCC unroll 64
+        for (int k = 0; k < kScalarChains; ++k)
+            x[k] = kDivide ? a / x[k] : std::sqrt(x[k]);
+    }
+    T sum = 0;
+    for (int k = 0; k < kScalarChains; ++k)
+        sum += x[k];
+    return sum;
+}
+
+enum class Peak { fma, scalar, sqrt, divide };
 
 // One call: kPeakRepeats rounds of every vector chain (10^6 of the scalar
 // ones) on each of `threads` threads, a few milliseconds (7-10 ms on one
@@ -193,17 +223,22 @@ template <typename T>
 void bench_peak(benchmark::State &state, Peak kind)
 {
     const int threads = static_cast<int>(state.range(0));
-    const long repeats = kind == Peak::fma ? kPeakRepeats : 1000000;
+    // The slow operations take 10^5 rounds, a few milliseconds as the others'.
+    const bool slow = kind == Peak::sqrt || kind == Peak::divide;
+    const long repeats = kind == Peak::fma ? kPeakRepeats : slow ? 100000 : 1000000;
     const int lanes = kind == Peak::fma ? kLanes<T> : kScalarChains;
-    const double flops_per_lane = 2.0; // one FMA, or one multiply and one add
+    // One FMA, or one multiply and one add; one square root or divide.
+    const double flops_per_lane = slow ? 1.0 : 2.0;
     std::vector<T> sums(static_cast<size_t>(threads));
     const T a = static_cast<T>(0.999999), b = static_cast<T>(1e-6);
     for (auto _ : state) {
 #pragma omp parallel num_threads(threads)
         {
             const int me = omp_get_thread_num();
-            sums[static_cast<size_t>(me)] = kind == Peak::fma ? fma_chains<T>(repeats, a, b)
-                                                              : scalar_chains<T>(repeats, a, b);
+            sums[static_cast<size_t>(me)] = kind == Peak::fma      ? fma_chains<T>(repeats, a, b)
+                                            : kind == Peak::scalar ? scalar_chains<T>(repeats, a, b)
+                                            : kind == Peak::sqrt   ? root_or_divide_chains<T, false>(repeats, a)
+                                                                   : root_or_divide_chains<T, true>(repeats, a);
         }
         benchmark::DoNotOptimize(sums.data());
         benchmark::ClobberMemory();
@@ -244,6 +279,10 @@ const bool registered = [] {
     apply_threads(benchmark::RegisterBenchmark("peak_fma/double", bench_peak<double>, Peak::fma))->MinTime(kPeakMinTime);
     apply_threads(benchmark::RegisterBenchmark("peak_scalar/float", bench_peak<float>, Peak::scalar))
         ->MinTime(kPeakMinTime);
+    apply_threads(benchmark::RegisterBenchmark("peak_sqrt/float", bench_peak<float>, Peak::sqrt))->MinTime(kPeakMinTime);
+    apply_threads(benchmark::RegisterBenchmark("peak_sqrt/double", bench_peak<double>, Peak::sqrt))->MinTime(kPeakMinTime);
+    apply_threads(benchmark::RegisterBenchmark("peak_div/float", bench_peak<float>, Peak::divide))->MinTime(kPeakMinTime);
+    apply_threads(benchmark::RegisterBenchmark("peak_div/double", bench_peak<double>, Peak::divide))->MinTime(kPeakMinTime);
     return true;
 }();
 
