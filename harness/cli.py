@@ -25,7 +25,7 @@ from harness.analysis.roofline import RooflineModel, RooflineModelError
 from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.driver import Driver, RunError
 from harness.errors import DISK_ERRORS, HarnessInputError, WriteError, check_timeout
-from harness.files import prepare_folder, remove_empty
+from harness.files import prepare_folder, remove_empty, written_together
 from harness.kinds import STUDY_KINDS, Outcome, StudyKind, kind_of, load_any, print_end
 from harness.options import add_options, config_from, config_from_settings, fraction, names
 from harness.provenance import cpu_model
@@ -274,10 +274,10 @@ def _compare_command(args: argparse.Namespace) -> int:
     made = prepare_folder(Path(args.reports_dir))
     plot = Path(args.reports_dir) / "compare.png"
     try:
-        plot_comparison(comparison, plot)
-        write_markdown(comparison, Path(args.reports_dir) / "COMPARE.md", plot.name)
+        with written_together(Path(args.reports_dir)) as stage:  # compare.png with COMPARE.md, or neither
+            plot_comparison(comparison, stage / plot.name)
+            write_markdown(comparison, stage / "COMPARE.md", plot.name)
     except BaseException:
-        plot.unlink(missing_ok=True)  # compare.png goes with COMPARE.md, or not at all
         remove_empty(made)
         raise
     print_table(comparison)

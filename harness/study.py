@@ -26,7 +26,7 @@ from typing import Any
 import pandas as pd
 
 from harness.errors import HarnessInputError, WriteError, folder_error, write_error
-from harness.files import check_folder, is_safe_name, portable, remove_empty, write_text_atomically
+from harness.files import check_folder, is_safe_name, portable, prepare_folder, remove_empty, write_text_atomically
 from harness.provenance import git_state, machine_state, study_stamp, utc_now
 
 # The schema of runs.csv; docs/results.md documents every column.
@@ -230,17 +230,7 @@ def _claim_folder(results_dir: Path, name: str, made: list[Path]) -> Path:
     """A new folder results_dir/name (-2, -3, ... where taken), claimed by mkdir itself, so that
     two studies started together never share one (checking first and then making it races);
     results_dir and its parents made where missing, and listed in `made`, outermost first."""
-    missing = []
-    probe = Path(results_dir)
-    while not probe.exists() and probe != probe.parent:
-        missing.append(probe)
-        probe = probe.parent
-    try:
-        Path(results_dir).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        remove_empty(missing[::-1])
-        raise folder_error(results_dir, exc) from exc
-    made.extend(missing[::-1])
+    made.extend(prepare_folder(Path(results_dir)))
     suffix = 1
     while True:
         folder = results_dir / (name if suffix == 1 else f"{name}-{suffix}")

@@ -228,10 +228,10 @@ FULL_DISK_BYTES = 64 * 1024
 @dataclass(frozen=True)
 class FullDisk:
     """A folder where writes run out of room: on a 64 KiB tmpfs filled to `free_pages` free
-    pages (`tmpfs` True), or, where no tmpfs can be mounted (not root), an ordinary folder whose
-    commands run under RLIMIT_FSIZE = free_pages pages (EFBIG for the harness's Python, which
-    ignores SIGXFSZ; a C driver is killed by it, so a test of the driver's own outputs needs
-    the tmpfs)."""
+    pages (`tmpfs` True), or, where no tmpfs can be mounted (mount needs root) or the test asks
+    for it, an ordinary folder whose commands run under RLIMIT_FSIZE = free_pages pages: every
+    write past it fails with EFBIG ("File too large"; the harness's Python and the driver both
+    ignore SIGXFSZ), anywhere, not only in the folder."""
 
     folder: Path
     tmpfs: bool
@@ -277,19 +277,20 @@ def _fill(path: Path, free_pages: int) -> None:
 
 @pytest.fixture
 def full_disk(tmp_path: Path) -> Iterator[Callable[..., FullDisk]]:
-    """full_disk(free_pages=0, size=64 KiB, inodes=None, fill=True): a FullDisk under tmp_path
+    """full_disk(free_pages=0, size=64 KiB, inodes=None, fill=True, tmpfs=True): a FullDisk under
+    tmp_path (tmpfs=False: the RLIMIT_FSIZE one even as root)
     (with `inodes` the tmpfs holds at most that many: 2 leaves room for no new file, whatever
     its size). The tmpfs is mounted by this fixture and unmounted by it, exactly the mounts it
     made."""
     mounted: list[Path] = []
 
     def make(free_pages: int = 0, size: int = FULL_DISK_BYTES, inodes: int | None = None,
-             fill: bool = True) -> FullDisk:
+             fill: bool = True, tmpfs: bool = True) -> FullDisk:
         folder = tmp_path / f"full-{len(mounted)}-{free_pages}"
         folder.mkdir()
         options = f"size={size}" + (f",nr_inodes={inodes}" if inodes else "")
         mount = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(folder)],
-                               capture_output=True, text=True, check=False) if os.geteuid() == 0 else None
+                               capture_output=True, text=True, check=False) if tmpfs and os.geteuid() == 0 else None
         if mount is None or mount.returncode != 0:
             return FullDisk(folder, False, free_pages)
         mounted.append(folder)

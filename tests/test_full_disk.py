@@ -54,21 +54,22 @@ def frames(tmp_path: Path, sph) -> Path:
     return path
 
 
+@pytest.mark.parametrize("tmpfs", [True, False], ids=["tmpfs", "rlimit"])
 @pytest.mark.parametrize("full_one", ["--out", "--frames", "--forces-out"])
-def test_a_write_error_leaves_none_of_the_drivers_outputs(tmp_path: Path, binaries, full_disk, full_one: str) -> None:
+def test_a_write_error_leaves_none_of_the_drivers_outputs(tmp_path: Path, binaries, full_disk, full_one: str,
+                                                          tmpfs: bool) -> None:
     """Whichever output hits the full disk, the run exits 1 with one line and leaves none of the
-    three (they are renamed into place together, or not at all)."""
-    disk = full_disk(0)
-    if not disk.tmpfs:
-        pytest.skip("a full filesystem needs a tmpfs, which needs root: RLIMIT_FSIZE kills the driver")
+    three (they are renamed into place together, or not at all). Under RLIMIT_FSIZE every output
+    fails, as EFBIG: the driver ignores SIGXFSZ, which would kill it and leave its temporaries."""
+    disk = full_disk(0, tmpfs=tmpfs)
     outputs = {flag: (disk.folder if flag == full_one else tmp_path) / f"{flag.strip('-')}.npy"
                for flag in ("--out", "--frames", "--forces-out")}
     done = disk.run([binaries["float"], "--steps", "20", "-f", "5", "-s", "0.05",
                      *[part for flag, path in outputs.items() for part in (flag, str(path))]])
     assert done.returncode == 1 and done.stderr.count("\n") == 1, done.stderr
-    assert "No space left on device" in done.stderr
+    assert ("No space left on device" if disk.tmpfs else "File too large") in done.stderr
     assert not [path for path in outputs.values() if path.exists()]
-    assert disk.contents() == [] and not list(tmp_path.glob("*.sph.tmp.*"))
+    assert disk.contents() == [] and not list(tmp_path.glob(".sph.tmp.*")), disk.contents()
 
 
 def test_an_output_under_proc_is_refused_before_the_run(binaries) -> None:
@@ -232,15 +233,18 @@ def test_a_run_with_initial_velocities_leaves_no_initial_state(tmp_path: Path, b
     assert disk.contents() == [], disk.contents()
 
 
-def test_an_npy_cut_short_by_a_full_disk_is_an_error(full_disk) -> None:
-    """numpy's own writer loses the error of a short final write; the harness's raises it."""
-    from harness.files import write_npy_atomically
-
-    disk = full_disk(1)
-    if not disk.tmpfs:
-        pytest.skip("needs a tmpfs (root): RLIMIT_FSIZE applies to this process's own writes")
-    with pytest.raises(WriteError, match="No space left on device"):
-        write_npy_atomically(disk.folder / "a.npy", np.zeros(1100, dtype=np.float32))
+@pytest.mark.parametrize("tmpfs", [True, False], ids=["tmpfs", "rlimit"])
+def test_an_npy_cut_short_by_a_full_disk_is_an_error(full_disk, tmpfs: bool) -> None:
+    """numpy's own writer loses the error of a short final write; the harness's raises it. In a
+    process of its own, where the disk's RLIMIT_FSIZE applies."""
+    disk = full_disk(1, tmpfs=tmpfs)
+    write = ("import numpy as np, sys\nfrom harness.errors import WriteError\n"
+             "from harness.files import write_npy_atomically\ntry:\n"
+             f"    write_npy_atomically({str(disk.folder / 'a.npy')!r}, np.zeros(1100, dtype=np.float32))\n"
+             "except WriteError as exc:\n    print(exc)\n    sys.exit(1)\n")
+    done = disk.run([sys.executable, "-c", write])
+    assert done.returncode == 1, (done.stdout, done.stderr)
+    assert ("No space left on device" if disk.tmpfs else "File too large") in done.stdout
     assert disk.contents() == []
 
 
@@ -249,7 +253,8 @@ def test_a_disk_without_inodes_is_a_write_error_not_bad_input(binaries, full_dis
     folders made on the way are gone."""
     disk = full_disk(inodes=2)
     if not disk.tmpfs:
-        pytest.skip("needs a tmpfs (root)")
+        pytest.skip("a filesystem with no inode left is a tmpfs with nr_inodes, and mounting one needs "
+                    "root (CAP_SYS_ADMIN); run the suite as root, as CI does")
     for args in (("run", BLOB, "--steps", "2", "--out-dir", disk.folder / "a" / "b"),
                  ("run", BLOB, "--steps", "2", "--results-dir", disk.folder),
                  ("sweep-n", *SMALL_SWEEP, "--results-dir", disk.folder / "new")):
@@ -277,7 +282,9 @@ def test_a_report_and_its_readme_summary_are_written_together(tmp_path: Path, ha
     """--readme on a full disk: the report's files stay as they were, the README too."""
     disk = full_disk(4, fill=False)
     if not disk.tmpfs:
-        pytest.skip("needs a tmpfs (root)")
+        pytest.skip("a full disk under the README alone is a tmpfs, and mounting one needs root "
+                    "(CAP_SYS_ADMIN; RLIMIT_FSIZE would stop the report's own plots first); run the suite "
+                    "as root, as CI does")
     readme = disk.folder / "README.md"
     shutil.copy(REPO_ROOT / "README.md", readme)
     disk.fill()
@@ -297,14 +304,15 @@ def test_a_failed_commit_puts_back_the_files_it_replaced(tmp_path: Path, binarie
     """The third output cannot be renamed into place (a file bind-mounted there: EBUSY): the two
     already renamed give way to the files they replaced."""
     if os.geteuid() != 0:
-        pytest.skip("a bind mount needs root")
+        pytest.skip("a rename that fails mid-commit needs a bind mount on the third output (EBUSY), "
+                    "and mounting needs root (CAP_SYS_ADMIN); run the suite as root, as CI does")
     (tmp_path / "A.npy").write_text("old A")
     (tmp_path / "C.npy").write_text("old C")
     (tmp_path / "src").write_text("mounted")
     busy = tmp_path / "B.npy"
     busy.write_text("old B")
     if subprocess.run(["mount", "--bind", str(tmp_path / "src"), str(busy)], capture_output=True).returncode != 0:
-        pytest.skip("no bind mount here")
+        pytest.skip("root, but this machine refuses a bind mount (a container without CAP_SYS_ADMIN)")
     try:
         done = subprocess.run([str(binaries["float"]), "--steps", "10", "-s", "0.05", "--frames", str(tmp_path / "A.npy"),
                                "--forces-out", str(tmp_path / "C.npy"), "--out", str(busy)],

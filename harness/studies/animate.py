@@ -69,7 +69,7 @@ def animate(source: Path, out: Path | None, colour: str, driver: Driver, fps: in
     _check_frames(frames, source)
     tait = result is not None and driver.flags.scheme(str(result["scheme"])).tait
     values = _colour_values(frames, colour, result, tait)
-    _check_finite(values, colour, source)
+    _check_finite(values, f"a {colour} of", source)
     _write_film(frames, values, colour, path, fps, progress)
     return path
 
@@ -88,17 +88,22 @@ def film_path(source: Path, out: Path | None) -> Path:
     """Where the film goes: --out with the writer's suffix, or, where --out is a folder (`.`
     and `/` included) or not given (the working folder: never beside the scene), the source's
     name in it."""
-    folder = Path(out) if out is not None and Path(out).is_dir() else None if out is not None else Path.cwd()
-    path = folder / source.name if folder is not None else Path(out)
+    if out is None:
+        path = Path.cwd() / source.name
+    elif Path(out).is_dir():
+        path = Path(out) / source.name
+    else:
+        path = Path(out)
     return path.with_suffix(film_suffix())
 
 
-def _check_finite(values: np.ndarray, colour: str, source: Path) -> None:
+def _check_finite(values: np.ndarray, what: str, source: Path) -> None:
+    """HarnessInputError naming the first frame and particle whose value is not finite."""
     bad = ~np.isfinite(values)
     if bad.any():
         frame, particle = (int(index) for index in np.argwhere(bad)[0])
-        raise HarnessInputError(f"{source}: frame {frame}, particle {particle} has a {colour} of "
-                                f"{values[frame, particle]}: a film needs finite colours")
+        raise HarnessInputError(f"{source}: frame {frame}, particle {particle} has {what} "
+                                f"{values[frame, particle]}: a film needs finite positions and colours")
 
 
 def _check_frames(frames: np.ndarray, source: Path) -> None:
@@ -107,11 +112,7 @@ def _check_frames(frames: np.ndarray, source: Path) -> None:
     if frames.shape[0] == 0 or frames.shape[1] == 0:
         raise HarnessInputError(f"{source}: {frames.shape[0]} frames of {frames.shape[1]} particles: nothing to draw")
     for field in ("x", "y"):
-        bad = ~np.isfinite(frames[field])
-        if bad.any():
-            frame, particle = (int(index) for index in np.argwhere(bad)[0])
-            raise HarnessInputError(f"{source}: frame {frame}, particle {particle} has {field} = "
-                                    f"{frames[field][frame, particle]}: a film needs finite positions")
+        _check_finite(frames[field], f"{field} =", source)
 
 
 def check_film(path: Path, frames: int, name: Path | None = None) -> None:

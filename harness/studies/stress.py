@@ -311,14 +311,12 @@ def run_case(case: StressCase, binaries: dict[str, Path], variant: str, scheme: 
     matches = outcome.outcome == expected and (
         deviation is None or deviation <= AGREEMENT_IN_H[precision])
     result = outcome.result or {}
-    build = result.get("build") or {}
     return {"case": case.name, "variant": variant, "scheme": scheme, "precision": precision, "form": form,
             "steps": steps, "expected": expected, "outcome": outcome.outcome, "matches": matches,
             "returncode": outcome.returncode, "failed_step": result.get("failed_step"),
             "failed_particle": result.get("failed_particle"), "n": result.get("n"),
             "naive_deviation_in_h": deviation, "wall_seconds": outcome.wall_seconds,
-            "peak_memory_mib": outcome.peak_memory_mib, "message": outcome.message,
-            "build_compiler": build.get("compiler"), "build_flags": build.get("flags")}
+            "peak_memory_mib": outcome.peak_memory_mib, "message": outcome.message}
 
 
 # --form long: every shipped scene this many steps, and a few steps at about this n.
@@ -371,13 +369,12 @@ def check_config(config: StressConfig, driver: Driver) -> tuple[tuple[str, ...],
 def _long_row(case: str, variant: str, scheme: str, steps: int, outcome: Outcome) -> dict[str, Any]:
     """A long-form row of a float run that must end ok (a shipped scene, the large n)."""
     result = outcome.result or {}
-    build = result.get("build") or {}
     return {"case": case, "variant": variant, "scheme": scheme, "precision": "float", "form": "long",
             "steps": steps, "expected": "ok", "outcome": outcome.outcome, "matches": outcome.outcome == "ok",
             "returncode": outcome.returncode, "failed_step": result.get("failed_step"),
             "failed_particle": result.get("failed_particle"), "n": result.get("n"),
             "wall_seconds": outcome.wall_seconds, "peak_memory_mib": outcome.peak_memory_mib,
-            "message": outcome.message, "build_compiler": build.get("compiler"), "build_flags": build.get("flags")}
+            "message": outcome.message}
 
 
 def _shipped_scene_rows(config: StressConfig, driver: Driver, variants: tuple[str, ...], folder: Path,
@@ -435,8 +432,9 @@ def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path,
     rows: list[dict[str, Any]] = []
 
     def record(row: dict[str, Any]) -> None:
-        rows.append({"study": config.name, **row})
-        writer.append(rows[-1], builds[row["precision"]])
+        build = builds[row["precision"]]
+        rows.append({"study": config.name, **row, "build_compiler": build["compiler"], "build_flags": build["flags"]})
+        writer.append(rows[-1], build)
 
     interrupted = False
     with tempfile.TemporaryDirectory(prefix="sphbench-stress-") as folder, \

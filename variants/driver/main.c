@@ -5,6 +5,7 @@
  * loop and its guards), record (record.c, the JSON line; the outputs).
  * Messages and progress go to stderr. */
 #include <omp.h>
+#include <signal.h>
 #include <stdio.h>
 #include <unistd.h>
 
@@ -117,6 +118,10 @@ static int record(const sph_options *o, sph_run_plan *plan, const sph_run_config
 
 int main(int argc, char **argv)
 {
+    /* A file past the size limit (RLIMIT_FSIZE) is a write error like a full
+     * disk (EFBIG: one line, exit 1, no output left), not a kill by SIGXFSZ
+     * that would leave the temporaries behind. */
+    signal(SIGXFSZ, SIG_IGN);
     sph_options o;
     char err[SPH_ERROR_SIZE];
     if (sph_parse_options(argc, argv, &o, err) != 0)
