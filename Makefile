@@ -43,7 +43,8 @@ PEERS_FLAGS ?=
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
      build/tests/test_bins build/tests/test_bins-double build/tests/test_traits \
-     build/tests/test_traits-double build/tests/npy_fuzz_replay \
+     build/tests/test_traits-double build/tests/test_lists build/tests/test_lists-double \
+     build/tests/npy_fuzz_replay \
      build/tests/npy_fuzz_replay-double
 
 # One library per precision, so the benchmarks and the tests link exactly the

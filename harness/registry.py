@@ -96,6 +96,7 @@ class VariantInfo:
     pair_visits: int
     reorders: bool       # the particle array's order changes during a run
     sorted_cells: bool   # its workspace is the sorted cell list, re-sorted every --sort-every steps
+    skin_lists: bool     # keeps neighbour lists of radius h (1 + --skin) across steps
     cost_exponent: int
     oracle: bool
     recommended: bool    # bin/sph's default

@@ -36,7 +36,8 @@ RUN_COLUMNS = (
     "repetition", "status", "skip_reason", "seconds", "seconds_per_step", "ns_per_particle_step",
     "phases_prepare", "phases_density", "phases_accel", "phases_integrate", "precision", "parallel",
     "dt", "mass", "kinetic_energy", "potential_energy", "max_abs_density_deviation",
-    "coincident_pairs", "pair_candidates", "pair_interactions", "failed_step", "failed_particle",
+    "coincident_pairs", "pair_candidates", "pair_interactions", "list_builds", "skin", "failed_step",
+    "failed_particle",
     "wall_seconds", "date", "build_compiler", "build_flags", "cpu_model", "git_commit", "load_1m", "session",
     "other_cores",
 )

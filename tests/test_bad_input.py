@@ -116,7 +116,7 @@ def test_unknown_effect(sph, tmp_path: Path) -> None:
     [("-s", "0"), ("-s", "-0.05"), ("-t", "0"), ("-t", "-1e-4"), ("--steps", "0"), ("--steps", "-3"),
      ("-F", "0"), ("-f", "-1"), ("--threads", "0"), ("-s", "abc"), ("-d", "0"), ("-k", "-1"),
      ("--warmup", "-2"), ("--sort-every", "0"), ("--mass", "0"), ("-g", "-1"), ("--h", "0"),
-     ("--frame-count", "0"), ("-v", "-0.1")],
+     ("--frame-count", "0"), ("-v", "-0.1"), ("--skin", "-0.1"), ("--skin", "2.5"), ("--skin", "nan")],
 )
 def test_bad_numbers(sph, tmp_path: Path, flag: str, value: str) -> None:
     out = tmp_path / "final.npy"

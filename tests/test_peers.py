@@ -144,7 +144,7 @@ def test_the_matched_scene_needs_boundary_particles(binaries: dict[str, Path]) -
 
 def _registry(*names: str, recommended: str | None = None) -> Registry:
     return Registry.from_json({"variants": [dict(name=name, description="", parallel=True, pair_visits=1,
-                                                 reorders=True, sorted_cells=True, cost_exponent=1,
+                                                 reorders=True, sorted_cells=True, skin_lists=False, cost_exponent=1,
                                                  oracle=index == 0, recommended=name == recommended, setup=False)
                                             for index, name in enumerate(names)]})
 

@@ -200,10 +200,12 @@ def test_forces_out_survives_re_sorting(sph, tmp_path: Path, reordering_variant:
     assert short.read_bytes() == long.read_bytes()
 
 
-@pytest.mark.parametrize("program", ["test_bins", "test_bins-double", "test_traits", "test_traits-double"])
+@pytest.mark.parametrize("program", ["test_bins", "test_bins-double", "test_traits", "test_traits-double",
+                                     "test_lists", "test_lists-double"])
 def test_c_structure_programs(binaries, program: str) -> None:
-    """The C structure tests of the bins (tests/c/test_bins.c) and of each variant's traits
-    against what it does (tests/c/test_traits.c)."""
+    """The C structure tests of the bins (tests/c/test_bins.c), of each variant's traits
+    against what it does (tests/c/test_traits.c) and of the neighbour lists kept across steps
+    (tests/c/test_lists.c: no pair within h missed, at any speed a stable run allows)."""
     done = subprocess.run([str(REPO_ROOT / "build/tests" / program)], capture_output=True, text=True)
     assert done.returncode == 0, done.stdout
     assert done.stdout.strip().splitlines()[-1].endswith(" 0 failed")

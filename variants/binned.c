@@ -33,7 +33,7 @@ void sph_binned_density(sph_state *s, void *workspace)
         }
         p[i].rho = rho;
     }
-    const sph_pair_counts counts = {candidates, interactions, 0, 0};
+    const sph_pair_counts counts = {candidates, interactions, 0, 0, 0};
     sph_add_pair_counts(s, &counts);
 }
 
@@ -66,7 +66,7 @@ SPH_INLINE void binned_accel_gather(const unsigned terms, sph_state *s, const sp
         all.coincident += sums.coincident;
         all.max_mu = sums.max_mu;
     }
-    const sph_pair_counts counts = {candidates, interactions, all.coincident, all.max_mu};
+    const sph_pair_counts counts = {candidates, interactions, all.coincident, all.max_mu, 0};
     sph_add_pair_counts(s, &counts);
 }
 

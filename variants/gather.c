@@ -122,13 +122,6 @@ static void *gather_create(const sph_state *s, const sph_run_config *config, int
     return w;
 }
 
-static uint32_t cell_of(const sph_grid *g, real x, real y)
-{
-    const int cx = sph_grid_index((x - g->x0) * g->inv_width, g->nx);
-    const int cy = sph_grid_index((y - g->y0) * g->inv_width, g->ny);
-    return (uint32_t)cy * (uint32_t)g->nx + (uint32_t)cx;
-}
-
 /* The sort: cell keys and the bounding box in one pass, the counting sort,
  * then each record to its place with its fields into the arrays (and, in
  * the wcsph scheme, p/rho^2 from rho). */
@@ -153,7 +146,7 @@ static void gather_prepare(sph_state *s, void *workspace)
     {
 #pragma omp for schedule(static) reduction(min : low_x, low_y) reduction(max : high_x, high_y)
         for (long long i = 0; i < n; ++i) {
-            w->key[i] = cell_of(g, p[i].x, p[i].y);
+            w->key[i] = sph_grid_cell(g, p[i].x, p[i].y);
             low_x = p[i].x < low_x ? p[i].x : low_x;
             low_y = p[i].y < low_y ? p[i].y : low_y;
             high_x = p[i].x > high_x ? p[i].x : high_x;
@@ -183,27 +176,7 @@ static void gather_prepare(sph_state *s, void *workspace)
     w->spare = s->particles;
     s->particles = target;
     w->lists_ready = 0;
-}
-
-/* The index ranges of the (up to) three cell rows of the 3 x 3 stencil of
- * cell (cx, cy): cells cx-1..cx+1 of a row are contiguous in sorted order. */
-typedef struct stencil {
-    uint32_t low[3], high[3];
-    int rows;
-} stencil;
-
-static stencil stencil_of(const gather_workspace *w, int cx, int cy)
-{
-    const sph_grid *g = &w->grid;
-    const int left = cx > 0 ? cx - 1 : 0, right = cx + 1 < g->nx ? cx + 1 : cx;
-    stencil st = {.rows = 0};
-    for (int row = cy > 0 ? cy - 1 : 0; row <= cy + 1 && row < g->ny; ++row) {
-        const uint32_t base = (uint32_t)row * (uint32_t)g->nx;
-        st.low[st.rows] = w->start[base + (uint32_t)left];
-        st.high[st.rows] = w->start[base + (uint32_t)right + 1];
-        ++st.rows;
-    }
-    return st;
+    ++s->pairs.list_builds;
 }
 
 /* The candidates j of [low, high) within h of i (j != i): appended to
@@ -269,7 +242,7 @@ SPH_INLINE void gather_list(const unsigned terms, const sph_kernel_constants *c,
  * NEIGHBOUR_SLOTS keeps overwriting its last entry and is marked overflowed
  * in w->count[i]), the list kept for the acceleration, column by column. */
 static inline void density_of(const sph_kernel_constants *c, gather_workspace *w, size_t i,
-                              const stencil *st, gather_sums *sums, long long *candidates)
+                              const sph_stencil *st, gather_sums *sums, long long *candidates)
 {
     const real *x = w->x, *y = w->y;
     const real xi = x[i], yi = y[i];
@@ -301,7 +274,7 @@ static inline void density_of(const sph_kernel_constants *c, gather_workspace *w
  * emptied before it could overflow), then evaluated (gather_list). Adds the
  * candidates met to *candidates. */
 SPH_INLINE void gather_stencil(const unsigned terms, const sph_kernel_constants *c,
-                               const gather_workspace *w, size_t i, const stencil *st,
+                               const gather_workspace *w, size_t i, const sph_stencil *st,
                                gather_sums *sums, long long *candidates)
 {
     uint32_t near[NEAR_CAPACITY];
@@ -416,8 +389,8 @@ SPH_INLINE void gather_rows_listed(const unsigned terms, sph_state *s, gather_wo
             for (size_t l = 0; l < lanes; ++l) {
                 const size_t i = first + l;
                 if (w->count[i] > NEIGHBOUR_SLOTS) {
-                    const uint32_t cell = cell_of(g, w->x[i], w->y[i]);
-                    const stencil st = stencil_of(w, (int)(cell % (uint32_t)g->nx), cy);
+                    const uint32_t cell = sph_grid_cell(g, w->x[i], w->y[i]);
+                    const sph_stencil st = sph_grid_stencil(&w->grid, w->start, (int)(cell % (uint32_t)g->nx), cy);
                     sums[l] = (gather_sums){.max_mu = 0};
                     gather_stencil(terms, c, w, i, &st, &sums[l], &candidates);
                 } else {
@@ -459,7 +432,7 @@ SPH_INLINE void gather_rows(const int density, const unsigned terms, sph_state *
             const uint32_t cell = (uint32_t)cy * (uint32_t)g->nx + (uint32_t)cx;
             if (w->start[cell] == w->start[cell + 1])
                 continue;
-            const stencil st = stencil_of(w, cx, cy);
+            const sph_stencil st = sph_grid_stencil(&w->grid, w->start, cx, cy);
             for (size_t i = w->start[cell]; i < w->start[cell + 1]; ++i) {
                 gather_sums sums = {.max_mu = all.max_mu};
                 if (density)
@@ -508,7 +481,7 @@ static void gather_density(sph_state *s, void *workspace)
 {
     gather_workspace *w = workspace;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
-    sph_pair_counts totals = {0, 0, 0, 0};
+    sph_pair_counts totals = {0};
 #pragma omp parallel num_threads(w->sort.threads)
     gather_density_rows(0u, s, w, &c, &totals);
     w->lists_ready = 1;
@@ -521,7 +494,7 @@ static void gather_accel(sph_state *s, void *workspace)
 {
     gather_workspace *w = workspace;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
-    sph_pair_counts totals = {0, 0, 0, 0};
+    sph_pair_counts totals = {0};
     s->max_mu = 0;
 #pragma omp parallel num_threads(w->sort.threads)
     SPH_DISPATCH_PAIR_TERMS(s, gather_accel_rows, s, w, &c, &totals);

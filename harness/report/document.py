@@ -41,6 +41,7 @@ from harness.report.plot import (plot_accuracy, plot_bench, plot_convergence, pl
 from harness.analysis.peer_report import peer_section
 from harness.analysis.load import load_note
 from harness.analysis.roofline import RooflineModel, RooflineReport, roofline_report
+from harness.registry import Registry
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study, study_status
 
@@ -128,6 +129,8 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
         used = [study for study in (n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study)
                 if study is not None]
         sections.append(machine_section(study_for_machine) + machines_note(used, study_for_machine))
+        if roofline_model is not None:
+            sections.append(variants_section(roofline_model.registry, used))
         header_cpu = _cpu_of(study_for_machine)
         if n_study is not None:
             sections.append(_on_machine(n_sweep_section(n_study, n_result), n_study, header_cpu))
@@ -202,6 +205,20 @@ def _on_machine(section: str, study: Study, header_cpu: str | None) -> str:
         line += (" " if line else "") + (f"**Study {word}**: `{study.folder.name}` was {status}; what follows "
                                          "is what it reached, not the study it planned.")
     return f"{heading}\n\n{line}\n{body}" if line else section
+
+
+def variants_section(registry: Registry, studies: list[Study]) -> str:
+    """Every variant the driver registers, and which of the report's studies measured it: a
+    variant registered after the committed studies is named, not silently left out."""
+    measured = {variant: [study.folder.name for study in studies if "variant" in study.runs
+                          and variant in set(study.runs["variant"].dropna())] for variant in registry.names}
+    frame = pd.DataFrame({
+        "variant": list(registry.names),
+        "description": [info.description for info in registry],
+        "measured in": [", ".join(f"`{name}`" for name in measured[name]) or
+                        "none of these studies: registered after them" for name in registry.names],
+    })
+    return "## Variants (`bin/sph --list-variants`)\n\n" + _table(frame) + "\n"
 
 
 def machine_section(study: Study) -> str:

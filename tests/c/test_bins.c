@@ -228,7 +228,7 @@ static void check_counting_sort(size_t n, uint32_t keys, int threads, unsigned l
  * sort step and on the rebin-only step after it. */
 static void check_parallel_build(const sph_state *s, int threads, const char *label)
 {
-    const sph_run_config config = {.threads = threads, .sort_every = 2};
+    const sph_run_config config = {.threads = threads, .sort_every = 2, .skin = SPH_DEFAULT_SKIN};
     sph_state *serial = sph_state_create(s->n, s->params, s->effects);
     sph_state *parallel = sph_state_create(s->n, s->params, s->effects);
     int ok_serial = 0, ok_parallel = 0;

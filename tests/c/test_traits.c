@@ -55,7 +55,7 @@ static sph_state *stepped(const sph_variant *v, sph_scheme scheme, int threads)
         sph_state_free(s);
         return NULL;
     }
-    const sph_run_config config = {.threads = threads, .sort_every = 1};
+    const sph_run_config config = {.threads = threads, .sort_every = 1, .skin = SPH_DEFAULT_SKIN};
     omp_set_num_threads(threads);
     int ok = 1;
     void *workspace = sph_variant_create(v, s, &config, &ok);

@@ -85,7 +85,7 @@ StatePtr make_state(Scene scene, long n)
     }
     // One serial density pass: a sorting variant sorts once, whatever the schedule.
     const sph_variant *normaliser = sph_variant_for_setup();
-    const sph_run_config config = {1, LLONG_MAX};
+    const sph_run_config config = {1, LLONG_MAX, SPH_DEFAULT_SKIN};
     int ok = 1;
     void *workspace = sph_variant_create(normaliser, s.get(), &config, &ok);
     if (!ok)
@@ -136,7 +136,7 @@ struct Setup {
     const sph_variant *variant;
     sph_run_config config;
     Setup(const sph_variant *v, Scene scene, long n, int threads)
-        : state(copy_state(base_state(scene, n))), variant(v), config{threads, LLONG_MAX}
+        : state(copy_state(base_state(scene, n))), variant(v), config{threads, LLONG_MAX, SPH_DEFAULT_SKIN}
     {
         omp_set_num_threads(threads);
         int ok = 1;

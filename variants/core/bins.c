@@ -241,6 +241,7 @@ void sph_cell_prepare_rebin(sph_state *s, void *workspace)
     sph_cell_workspace *w = workspace;
     sph_bins_build(&w->bins, s);
     ++w->prepare_calls;
+    ++s->pairs.list_builds;
 }
 
 void sph_cell_prepare_sorted(sph_state *s, void *workspace)
@@ -250,6 +251,7 @@ void sph_cell_prepare_sorted(sph_state *s, void *workspace)
     if (w->prepare_calls % w->sort_every == 0)
         sph_cell_sort(s, w);
     ++w->prepare_calls;
+    ++s->pairs.list_builds;
 }
 
 void sph_cell_sort(sph_state *s, void *workspace)
@@ -266,4 +268,5 @@ void sph_cell_prepare_sorted_parallel(sph_state *s, void *workspace)
     if (w->prepare_calls % w->sort_every == 0)
         sort_parallel(w, s);
     ++w->prepare_calls;
+    ++s->pairs.list_builds;
 }

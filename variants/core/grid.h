@@ -9,6 +9,7 @@
 #define SPH_GRID_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "state.h"
 
@@ -37,6 +38,36 @@ static inline int sph_grid_index(double coordinate, int count)
     if (!(index >= 0))
         return 0;
     return index >= count ? count - 1 : (int)index;
+}
+
+/* The cell of a point, numbered row by row (cy nx + cx), clamped. */
+static inline uint32_t sph_grid_cell(const sph_grid *g, double x, double y)
+{
+    const int cx = sph_grid_index((x - g->x0) * g->inv_width, g->nx);
+    const int cy = sph_grid_index((y - g->y0) * g->inv_width, g->ny);
+    return (uint32_t)cy * (uint32_t)g->nx + (uint32_t)cx;
+}
+
+/* The 3 x 3 stencil round cell (cx, cy) of particles sorted by cell (row
+ * by row): start[c] is cell c's first sorted index (start[nx ny] = n), so
+ * cells cx-1..cx+1 of one row are the contiguous range [low, high) and the
+ * stencil is (up to) three ranges, one per cell row. */
+typedef struct sph_stencil {
+    uint32_t low[3], high[3];
+    int rows;
+} sph_stencil;
+
+static inline sph_stencil sph_grid_stencil(const sph_grid *g, const uint32_t *start, int cx, int cy)
+{
+    const int left = cx > 0 ? cx - 1 : 0, right = cx + 1 < g->nx ? cx + 1 : cx;
+    sph_stencil st = {.rows = 0};
+    for (int row = cy > 0 ? cy - 1 : 0; row <= cy + 1 && row < g->ny; ++row) {
+        const uint32_t base = (uint32_t)row * (uint32_t)g->nx;
+        st.low[st.rows] = start[base + (uint32_t)left];
+        st.high[st.rows] = start[base + (uint32_t)right + 1];
+        ++st.rows;
+    }
+    return st;
 }
 
 #endif

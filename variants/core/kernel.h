@@ -88,10 +88,12 @@ typedef struct sph_pair_sums {
 /* What one pair gives: f is i's acceleration (j's is -f in both schemes);
  * drho_i and drho_j the density rates (wcsph); abs_mu = |mu_ij| (wcsph with
  * viscosity); coincident = 1 when the reference pressure term was dropped.
- * The terms are written without branches: a dropped term is computed and
- * then replaced by 0 (a select, not a conditional expression the compiler
- * may not speculate under -ftrapping-math), so a loop over j of them
- * vectorises. */
+ * The terms are written without branches: a dropped term is computed with
+ * safe operands and then multiplied by 0 or 1. A select of the term itself
+ * is not enough: GCC sinks the term's division into a branch on the
+ * condition and, under -ftrapping-math, cannot turn a branch around a
+ * division back into a select, so no vector loop over j survives it. The
+ * mask products stand for selects and are not counted as flops. */
 typedef struct sph_pair_term {
     real fx, fy, drho_i, drho_j, abs_mu;
     int coincident;
@@ -110,10 +112,12 @@ SPH_INLINE sph_pair_term sph_reference_pair(const unsigned terms, const sph_kern
     const real w0 = c->w0_scale * u / (i->rho * j->rho);
     if (terms & SPH_PRESSURE) {
         const int apart = r2 > c->coincident_r2;
-        const real wp = w0 * c->pressure_scale * (i->rho + j->rho - 2 * c->rho0) * u / q;
-        const real px = wp * dx, py = wp * dy;
-        t.fx += apart ? px : 0;
-        t.fy += apart ? py : 0;
+        /* A coincident pair divides by 1, not by q (0 at r = 0). */
+        const real divisor = apart ? q : 1;
+        const real wp = w0 * c->pressure_scale * (i->rho + j->rho - 2 * c->rho0) * u / divisor;
+        const real kept = (real)apart;
+        t.fx += kept * (wp * dx);
+        t.fy += kept * (wp * dy);
         t.coincident = !apart;
     }
     if (terms & SPH_VISCOSITY) {
@@ -173,9 +177,11 @@ SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_c
         scalar += i->pressure_term + j->pressure_term;
     if (terms & SPH_VISCOSITY) {
         const real mu = c->smoothing_length * v_dot_x / (r2 + c->eta2);
-        const real viscous = 2 * c->viscosity_wcsph * mu / (i->rho + j->rho);
-        scalar -= v_dot_x < 0 ? viscous : 0;
-        t.abs_mu = mu < 0 ? -mu : mu;
+        /* Only an approaching pair is viscous: the select picks mu (0
+         * otherwise) before the division, which then always runs. */
+        const real approaching = v_dot_x < 0 ? mu : 0;
+        scalar -= 2 * c->viscosity_wcsph * approaching / (i->rho + j->rho);
+        t.abs_mu = real_fabs(mu);
     }
     const real w = -c->mass * scalar * gradient;
     t.fx = w * dx;
@@ -283,6 +289,7 @@ static inline void sph_add_pair_counts(sph_state *s, const sph_pair_counts *coun
     s->pairs.candidates += counts->candidates;
     s->pairs.interactions += counts->interactions;
     s->pairs.coincident += counts->coincident;
+    s->pairs.list_builds += counts->list_builds;
     if (counts->max_mu > s->max_mu)
         s->max_mu = counts->max_mu;
 }

@@ -10,11 +10,13 @@ typedef double real;
 #define SPH_PRECISION "double"
 #define SPH_NPY_FLOAT "<f8"
 #define real_sqrt sqrt
+#define real_fabs fabs
 #else
 typedef float real;
 #define SPH_PRECISION "float"
 #define SPH_NPY_FLOAT "<f4"
 #define real_sqrt sqrtf
+#define real_fabs fabsf
 #endif
 
 #endif

@@ -26,8 +26,9 @@ typedef struct sph_particle {
 } sph_particle;
 
 /* Pair work done by the force evaluations, summed over the run: a candidate
- * is a pair whose distance was computed, an interaction one within h whose
- * pair term was evaluated (density and acceleration each count theirs). */
+ * is a pair whose distance was computed (the checked pairs), an interaction
+ * one within h whose pair term was evaluated (the real pairs; density and
+ * acceleration each count theirs). */
 typedef struct sph_pair_counts {
     long long candidates;
     long long interactions;
@@ -37,6 +38,11 @@ typedef struct sph_pair_counts {
     /* wcsph: the largest |mu_ij| met (a max, not a sum): sph_add_pair_counts
      * keeps it in the state's max_mu for this force evaluation only. */
     double max_mu;
+    /* Neighbour searches built from scratch (binning, a sort by cell, a
+     * Verlet list): a cell list builds one every step, a variant with a
+     * skin (core/variant.h, skin_lists) once its particles have moved too
+     * far, naive none. */
+    long long list_builds;
 } sph_pair_counts;
 
 typedef struct sph_state {

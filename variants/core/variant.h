@@ -10,7 +10,19 @@
 typedef struct sph_run_config {
     int threads;          /* OpenMP threads (the driver's --threads) */
     long long sort_every; /* steps between re-sorts by bin, for variants that sort */
+    /* The variants with skin_lists: their lists reach h (1 + skin) and are
+     * rebuilt once a particle has moved skin h / 2 (the driver's --skin). */
+    double skin;
 } sph_run_config;
+
+/* --skin's default, as a fraction of h: the skin study's choice
+ * (docs/variants.md). */
+#define SPH_DEFAULT_SKIN 0.3
+/* A larger skin lists more than (1 + 2)^2 = 9 times the pairs within h: a
+ * slip (30 for 0.3), not a choice. */
+#define SPH_MAX_SKIN 2.0
+#define SPH_TEXT_OF(value) SPH_TEXT_OF_LITERAL(value)
+#define SPH_TEXT_OF_LITERAL(value) #value
 
 /* The roofline's memory model of a variant (docs/roofline.md): the DRAM
  * traffic of one step if the particle arrays stream from memory in every
@@ -72,6 +84,10 @@ typedef struct sph_variant {
     /* Its workspace is the sorted cell list, sph_cell_workspace (core/bins.h),
      * re-sorted by bin every config->sort_every steps. */
     int sorted_cells;
+    /* Keeps neighbour lists of radius h (1 + config->skin) across steps,
+     * rebuilt once a particle has moved half the skin (Verlet lists): the
+     * driver's --skin applies. */
+    int skin_lists;
     /* Work per step grows as n^cost_exponent: 2 for all pairs, 1 for a cell
      * list. The benchmarks cap n and the thread sweep leaves out by it. */
     int cost_exponent;

@@ -68,6 +68,7 @@ static void print_json(FILE *out)
         fprintf(out, "\"pair_visits\": %d, ", v->pair_visits);
         sph_json_bool_field(out, "reorders", v->reorders, 0);
         sph_json_bool_field(out, "sorted_cells", v->sorted_cells, 0);
+        sph_json_bool_field(out, "skin_lists", v->skin_lists, 0);
         fprintf(out, "\"cost_exponent\": %d, ", v->cost_exponent);
         sph_json_bool_field(out, "oracle", v->oracle, 0);
         sph_json_bool_field(out, "recommended", v == sph_variant_recommended(), 0);

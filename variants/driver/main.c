@@ -133,7 +133,8 @@ int main(int argc, char **argv)
     }
     const sph_variant *variant = chosen_variant(&o);
     sph_check_outputs(&o);
-    const sph_run_config config = {.threads = (int)o.threads, .sort_every = o.sort_every};
+    const sph_run_config config = {
+        .threads = (int)o.threads, .sort_every = o.sort_every, .skin = o.skin};
     omp_set_num_threads(config.threads);
 
     void *workspace = NULL;

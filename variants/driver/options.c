@@ -139,6 +139,10 @@ static const flag flags[] = {
      "OpenMP threads, for the parallel variants"},
     {NULL, "--sort-every", NULL, FLAG_COUNT, "K", AT(sort_every), "200", NULL,
      "steps between re-sorts of the particles by bin, for the variants that sort"},
+    {NULL, "--skin", NULL, FLAG_NON_NEGATIVE_REAL, "SKIN", AT(skin), SPH_TEXT_OF(SPH_DEFAULT_SKIN),
+     NULL,
+     "for the variants with neighbour lists: lists of radius h (1 + SKIN), rebuilt once a "
+     "particle has moved SKIN h/2"},
     {"information (printed instead of a run)", "--list-variants", NULL, FLAG_SWITCH, NULL,
      AT(list_variants), NULL, NULL, "the variants and their properties"},
     {NULL, "--json", NULL, FLAG_SWITCH, NULL, AT(json), NULL, NULL,
@@ -402,6 +406,9 @@ static int check_combination(sph_options *o, const unsigned char *given,
     if (o->threads > SPH_MAX_THREADS)
         return failure(err, "--threads %lld is more than the %d threads a run may use",
                        o->threads, SPH_MAX_THREADS);
+    if (o->skin > SPH_MAX_SKIN)
+        return failure(err, "--skin %g is more than %g (lists of radius %g h)", o->skin,
+                       SPH_MAX_SKIN, 1 + SPH_MAX_SKIN);
     if (o->init_only && (o->frames_path || o->forces_path))
         return failure(err, "--init-only writes only --out; --frames and --forces-out need "
                             "steps (--steps 1 gives the initial frame and forces)");
@@ -546,8 +553,8 @@ void sph_print_help(FILE *out)
           "dt_min dt_median dt_max cfl h rho0 k mu g c0 alpha delta mass effects\n"
           "warmup_steps seconds phases{prepare,density,accel,integrate} ns_per_particle_step\n"
           "kinetic_energy potential_energy momentum centre_of_mass max_abs_density_deviation\n"
-          "coincident_pairs pair_candidates pair_interactions status failed_step\n"
-          "failed_particle time build\n",
+          "coincident_pairs pair_candidates pair_interactions list_builds skin status\n"
+          "failed_step failed_particle time build\n",
           out);
 }
 

@@ -28,6 +28,7 @@ typedef struct sph_options {
     double energy_limit;         /* stop when the total energy passes this times its start; 0: off */
     unsigned effects;
     long long threads, sort_every;
+    double skin; /* Verlet lists' skin, a fraction of h (core/variant.h) */
     int init_only;
     int help, list_variants, list_flags, json; /* information wanted instead of a run */
 } sph_options;

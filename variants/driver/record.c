@@ -69,16 +69,24 @@ static void phases_field(FILE *out, const sph_phase_seconds *phases)
     fputs("}, ", out);
 }
 
-/* Pair counts of the timed steps; the coincident ones over the whole run,
- * in pairs (a gather meets each pair pair_visits times). */
-static void pairs_fields(FILE *out, const sph_variant *variant, const sph_state *s,
-                         const sph_run_result *r)
+/* Pair counts of the timed steps (candidates: the checked pairs,
+ * interactions: the real ones, within h); the coincident ones over the
+ * whole run, in pairs (a gather meets each pair pair_visits times). The
+ * skin of a variant with lists, else null. */
+static void pairs_fields(FILE *out, const sph_variant *variant, const sph_run_config *config,
+                         const sph_state *s, const sph_run_result *r)
 {
     fprintf(out, "\"coincident_pairs\": %lld, \"pair_candidates\": %lld, "
-                 "\"pair_interactions\": %lld, ",
+                 "\"pair_interactions\": %lld, \"list_builds\": %lld, \"skin\": ",
             s->pairs.coincident / variant->pair_visits,
             s->pairs.candidates - r->timed_pairs_start.candidates,
-            s->pairs.interactions - r->timed_pairs_start.interactions);
+            s->pairs.interactions - r->timed_pairs_start.interactions,
+            s->pairs.list_builds - r->timed_pairs_start.list_builds);
+    if (variant->skin_lists)
+        sph_json_number(out, config->skin);
+    else
+        fputs("null", out);
+    fputs(", ", out);
 }
 
 static void status_fields(FILE *out, const sph_run_result *r)
@@ -123,7 +131,7 @@ void sph_print_record(FILE *out, const sph_variant *variant, const sph_run_confi
     pair_field(out, "momentum", obs.momentum);
     pair_field(out, "centre_of_mass", obs.centre_of_mass);
     sph_json_number_field(out, "max_abs_density_deviation", obs.max_abs_density_deviation, 0);
-    pairs_fields(out, variant, s, r);
+    pairs_fields(out, variant, config, s, r);
     status_fields(out, r);
     sph_json_number_field(out, "time", s->time, 0);
     fputs("\"build\": {", out);

@@ -1,0 +1,533 @@
+/* verlet: neighbour lists with a skin, reused across steps (issue 22; the
+ * buffered lists of LAMMPS and GROMACS).
+ * - A build sorts the particle records by cell (cells of width just over
+ *   R = h (1 + skin), core/counting_sort.h), then lists for each particle
+ *   every j within R of it, counted in one pass over the 3 x 3 stencil and
+ *   filled in a second.
+ * - The lists are kept by groups of VERLET_LANES consecutive particles
+ *   (neighbours in the sort): slot k of a group holds the k-th neighbour of
+ *   each of its particles side by side, and the group's lists are as long
+ *   as its longest, the shorter ones padded with the particle itself (a
+ *   pair j = i, never within h). A pair loop then runs across the group's
+ *   particles, one lane each, with no remainder and no mask but "within h":
+ *   a reference particle lists ~8 neighbours, too few for a vector loop of
+ *   its own.
+ * - The lists are reused while no particle has moved more than skin h / 2
+ *   since the build: two particles then close in by at most skin h, so a
+ *   pair now within h was within R at the build and is listed. Each step
+ *   copies the records' x, y, vx, vy (rho, p/rho^2) into arrays in the same
+ *   pass that measures the largest displacement; past skin h / 2 the lists
+ *   are built again. The records keep their order between builds, and the
+ *   lists are by index: what is measured is the record at each index, so
+ *   records put in another order by someone else are moves like any other.
+ * - Every slot is evaluated and kept only within h (a select): the terms
+ *   are core/kernel.h's, so the physics is every variant's. Each particle
+ *   writes only its own sums: OpenMP over groups, no atomics, the result
+ *   the same on any thread count.
+ * - Lists longer than VERLET_MAX_MEAN_LIST per particle on average (a clump
+ *   of coincident particles would make them O(n^2)), or memory the lists
+ *   cannot get, leave the build without lists: each pass then searches the
+ *   build's cells, which is exact for the same reason (a pair within h now
+ *   was within R, so in neighbouring cells of width >= R at the build). */
+#include <stdlib.h>
+#include <string.h>
+
+#include <omp.h>
+
+#include "core/counting_sort.h"
+#include "core/grid.h"
+#include "core/kernel.h"
+#include "core/scheme.h"
+#include "core/traffic.h"
+#include "core/variant.h"
+
+/* Relative margins that rounding can never cross: the cells and the list
+ * radius are this much wider than R, and a rebuild comes this much before
+ * skin h / 2. A distance computed in floating point is within a few
+ * epsilon of the exact one, relatively, whatever the coordinates' size. */
+#define VERLET_MARGIN 1e-5
+/* Past this many list entries per particle on average, a build keeps no
+ * lists (the passes search the cells instead). */
+#define VERLET_MAX_MEAN_LIST 256
+/* The particles of a group: one 256-bit vector of floats (two of doubles,
+ * half of a 512-bit one). */
+#define VERLET_LANES 8u
+
+typedef struct verlet_workspace {
+    sph_grid grid;
+    sph_counting_sort sort;
+    /* The cell of each particle in array order before the sort; after it,
+     * how many j each particle lists. */
+    uint32_t *key;
+    uint32_t *start;     /* first sorted index of each cell (cells + 1) */
+    uint32_t *home;      /* the cell of each particle at the build */
+    sph_particle *spare; /* target of the sort */
+    /* The particles' fields in array order, copied every step; VERLET_LANES
+     * entries of 1 past n, for the lanes of a last group past n. */
+    real *x, *y, *vx, *vy, *rho, *pressure_term;
+    /* Each particle's position at the build. */
+    real *x_built, *y_built;
+    /* Group g (particles g VERLET_LANES ...) has the slots
+     * offset[g]..offset[g + 1]: j of its lane l at slot k is
+     * list[k VERLET_LANES + l]. */
+    size_t *offset;
+    uint32_t *list;
+    size_t groups;
+    size_t list_capacity;
+    int listed; /* the build has lists; else the passes search its cells */
+    int built;
+    double skin;          /* a fraction of h */
+    double rebuild_move2; /* (skin h / 2)^2, less the margin */
+    real list_r2;         /* R^2, with the margin */
+    size_t n;
+    int threads;
+} verlet_workspace;
+
+static void verlet_destroy(void *workspace)
+{
+    verlet_workspace *w = workspace;
+    if (!w)
+        return;
+    sph_counting_sort_free(&w->sort);
+    void *arrays[] = {w->key,     w->start,   w->home,     w->spare, w->x,
+                      w->y,       w->vx,      w->vy,       w->rho,   w->pressure_term,
+                      w->x_built, w->y_built, w->offset, w->list};
+    for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k)
+        free(arrays[k]);
+    free(w);
+}
+
+static void *verlet_create(const sph_state *s, const sph_run_config *config, int *ok)
+{
+    verlet_workspace *w = calloc(1, sizeof *w);
+    const size_t n = s->n ? s->n : 1;
+    *ok = 0;
+    if (!w)
+        return NULL;
+    w->n = n;
+    w->threads = config->threads;
+    w->skin = config->skin;
+    const double h = s->params.h;
+    const double move = 0.5 * config->skin * h;
+    w->rebuild_move2 = move * move * (1 - VERLET_MARGIN);
+    const double radius = h * (1 + config->skin) * (1 + VERLET_MARGIN);
+    w->list_r2 = (real)(radius * radius);
+    w->key = malloc(n * sizeof *w->key);
+    w->start = malloc((n + 1) * sizeof *w->start);
+    w->home = malloc(n * sizeof *w->home);
+    w->spare = malloc(n * sizeof *w->spare);
+    w->groups = (n + VERLET_LANES - 1) / VERLET_LANES;
+    w->offset = calloc(w->groups + 1, sizeof *w->offset);
+    real **arrays[] = {&w->x, &w->y, &w->vx, &w->vy, &w->rho, &w->pressure_term, &w->x_built,
+                       &w->y_built};
+    int failed = !w->key || !w->start || !w->home || !w->spare || !w->offset ||
+                 sph_counting_sort_init(&w->sort, n, config->threads) != 0;
+    for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k) {
+        *arrays[k] = malloc((n + VERLET_LANES) * sizeof(real));
+        failed |= *arrays[k] == NULL;
+        for (size_t j = n; *arrays[k] && j < n + VERLET_LANES; ++j)
+            (*arrays[k])[j] = 1;
+    }
+    if (failed) {
+        verlet_destroy(w);
+        return NULL;
+    }
+    *ok = 1;
+    return w;
+}
+
+/* The records' fields into the arrays, and whether the lists still hold:
+ * no record has moved skin h / 2 from where its index was at the build. A
+ * NaN displacement is a move too far. */
+static int refresh(sph_state *s, verlet_workspace *w, int tait, const sph_kernel_constants *c)
+{
+    const sph_particle *p = s->particles;
+    const long long n = (long long)s->n;
+    const real move2 = (real)w->rebuild_move2;
+    int stale = 0;
+#pragma omp parallel for num_threads(w->threads) schedule(static) reduction(| : stale)
+    for (long long i = 0; i < n; ++i) {
+        w->x[i] = p[i].x;
+        w->y[i] = p[i].y;
+        w->vx[i] = p[i].vx;
+        w->vy[i] = p[i].vy;
+        if (tait) {
+            w->rho[i] = p[i].rho;
+            w->pressure_term[i] = sph_tait_pressure_term(c, p[i].rho);
+        }
+        const real dx = p[i].x - w->x_built[i], dy = p[i].y - w->y_built[i];
+        stale |= !(dx * dx + dy * dy <= move2);
+    }
+    return !stale;
+}
+
+/* The build's sort: cell keys, the counting sort, each record to its place
+ * with its fields into the arrays and its cell and position kept. */
+static void sort_by_cell(sph_state *s, verlet_workspace *w, int tait,
+                         const sph_kernel_constants *c)
+{
+    double low[2], high[2];
+    sph_grid_bounds(s, w->threads > 1, low, high);
+    const double min_width = s->params.h * (1 + w->skin) * (1 + 2 * VERLET_MARGIN);
+    w->grid = sph_grid_choose(low, high, s->n, min_width);
+    const sph_grid *g = &w->grid;
+    const uint32_t cells = (uint32_t)g->nx * (uint32_t)g->ny;
+    const size_t n = s->n;
+    const sph_particle *p = s->particles;
+    sph_particle *target = w->spare;
+#pragma omp parallel num_threads(w->sort.threads)
+    {
+#pragma omp for schedule(static)
+        for (size_t i = 0; i < n; ++i)
+            w->key[i] = sph_grid_cell(g, p[i].x, p[i].y);
+        sph_counting_sort_count(&w->sort, w->key, n, cells, w->start);
+        const int thread = omp_get_thread_num();
+        size_t first, end;
+        sph_counting_sort_chunk(n, thread, omp_get_num_threads(), &first, &end);
+        for (size_t i = first; i < end; ++i) {
+            const uint32_t k = sph_counting_sort_place(&w->sort, thread, w->key[i]);
+            target[k] = p[i];
+            w->home[k] = w->key[i];
+            w->x[k] = w->x_built[k] = p[i].x;
+            w->y[k] = w->y_built[k] = p[i].y;
+            w->vx[k] = p[i].vx;
+            w->vy[k] = p[i].vy;
+            if (tait) {
+                w->rho[k] = p[i].rho;
+                w->pressure_term[k] = sph_tait_pressure_term(c, p[i].rho);
+            }
+        }
+    }
+    w->spare = s->particles;
+    s->particles = target;
+}
+
+static sph_stencil stencil_at(const verlet_workspace *w, size_t i)
+{
+    const uint32_t nx = (uint32_t)w->grid.nx;
+    return sph_grid_stencil(&w->grid, w->start, (int)(w->home[i] % nx), (int)(w->home[i] / nx));
+}
+
+/* The j != i of i's stencil within R: counted (list NULL), or written to
+ * list, one every `stride` entries. Returns the count; adds the stencil's
+ * size to *checked. */
+static size_t listed_of(const verlet_workspace *w, size_t i, uint32_t *list, size_t stride,
+                        long long *checked)
+{
+    const sph_stencil st = stencil_at(w, i);
+    const real xi = w->x[i], yi = w->y[i], r2_max = w->list_r2;
+    size_t count = 0;
+    for (int r = 0; r < st.rows; ++r) {
+        *checked += (long long)(st.high[r] - st.low[r]);
+        for (size_t j = st.low[r]; j < st.high[r]; ++j) {
+            const real dx = xi - w->x[j], dy = yi - w->y[j];
+            if (dx * dx + dy * dy < r2_max && j != i) {
+                if (list)
+                    list[count * stride] = (uint32_t)j;
+                ++count;
+            }
+        }
+    }
+    return count;
+}
+
+/* The lists of the build: each particle's counted (into key), each group's
+ * length its longest, the groups' offsets summed, then the lists filled
+ * and padded with the particle itself; no lists when they would be too
+ * long or the memory is not there. Adds the candidates met to *checked. */
+static void build_lists(verlet_workspace *w, size_t n, long long *checked)
+{
+    const long long count = (long long)n, groups = (long long)w->groups;
+    long long met = 0;
+#pragma omp parallel for num_threads(w->threads) schedule(static) reduction(+ : met)
+    for (long long i = 0; i < count; ++i)
+        w->key[i] = (uint32_t)listed_of(w, (size_t)i, NULL, 0, &met);
+    w->offset[0] = 0;
+    for (size_t g = 0; g < w->groups; ++g) {
+        uint32_t longest = 0;
+        for (size_t i = g * VERLET_LANES; i < n && i < (g + 1) * VERLET_LANES; ++i)
+            longest = w->key[i] > longest ? w->key[i] : longest;
+        w->offset[g + 1] = w->offset[g] + longest;
+    }
+    const size_t total = w->offset[w->groups] * VERLET_LANES;
+    w->listed = total <= VERLET_MAX_MEAN_LIST * n;
+    if (w->listed && total > w->list_capacity) {
+        /* A margin, so that a few growing builds do not each reallocate. */
+        const size_t capacity = total + total / 4 + VERLET_LANES;
+        uint32_t *grown = realloc(w->list, capacity * sizeof *grown);
+        w->listed = grown != NULL;
+        if (grown) {
+            w->list = grown;
+            w->list_capacity = capacity;
+        }
+    }
+    if (w->listed) {
+#pragma omp parallel for num_threads(w->threads) schedule(static) reduction(+ : met)
+        for (long long g = 0; g < groups; ++g) {
+            uint32_t *slots = w->list + w->offset[g] * VERLET_LANES;
+            const size_t length = w->offset[g + 1] - w->offset[g];
+            for (size_t l = 0; l < VERLET_LANES; ++l) {
+                const size_t i = (size_t)g * VERLET_LANES + l;
+                const size_t listed = i < n ? listed_of(w, i, slots + l, VERLET_LANES, &met) : 0;
+                for (size_t k = listed; k < length; ++k)
+                    slots[k * VERLET_LANES + l] = (uint32_t)i;
+            }
+        }
+    }
+    *checked += met;
+}
+
+/* The step's arrays, and a build when the lists no longer hold. */
+static void verlet_prepare(sph_state *s, void *workspace)
+{
+    verlet_workspace *w = workspace;
+    const int tait = sph_scheme_of_state(s)->tait;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    if (w->built && refresh(s, w, tait, &c))
+        return;
+    sort_by_cell(s, w, tait, &c);
+    sph_pair_counts counts = {.list_builds = 1};
+    build_lists(w, s->n, &counts.candidates);
+    w->built = 1;
+    sph_add_pair_counts(s, &counts);
+}
+
+/* What one pair (i, j) adds to i's sums, kept only within h and j != i:
+ * the reference density term (density set) or the acceleration and
+ * drho/dt terms of core/kernel.h. density and terms are literal constants
+ * at every call. */
+typedef struct verlet_pair {
+    real rho, ax, ay, drho, abs_mu;
+    int close, coincident;
+} verlet_pair;
+
+SPH_INLINE verlet_pair pair_of(const int density, const unsigned terms,
+                               const sph_kernel_constants *c, const verlet_workspace *w, size_t i,
+                               size_t j)
+{
+    const int wcsph = (terms & SPH_TERMS_WCSPH) != 0;
+    const real dx = w->x[i] - w->x[j], dy = w->y[i] - w->y[j];
+    const real r2 = dx * dx + dy * dy;
+    const int close = (r2 < c->h2) & (j != i);
+    /* A product, not a select: the terms are finite for every listed pair
+     * (r < 2R; a coincident pair's reference pressure term is dropped in
+     * core/kernel.h), and GCC keeps a select of them as a branch under
+     * -ftrapping-math, which no vector loop survives. */
+    const real keep = (real)close;
+    verlet_pair out = {0, 0, 0, 0, 0, close, 0};
+    if (density) {
+        out.rho = keep * sph_density_pair(c, r2);
+        return out;
+    }
+    const sph_pair_self self = {w->vx[i], w->vy[i], w->rho[i], wcsph ? w->pressure_term[i] : 0};
+    const sph_pair_self other = {w->vx[j], w->vy[j], w->rho[j], wcsph ? w->pressure_term[j] : 0};
+    const sph_pair_term t = sph_pair(terms, c, &self, &other, dx, dy, r2);
+    out.ax = keep * t.fx;
+    out.ay = keep * t.fy;
+    out.drho = keep * t.drho_i;
+    out.abs_mu = keep * t.abs_mu;
+    out.coincident = close & t.coincident;
+    return out;
+}
+
+/* i's sums over its pairs. */
+typedef struct verlet_sums {
+    real rho, ax, ay, drho, max_mu;
+    long long checked, real_pairs, coincident;
+} verlet_sums;
+
+/* The sums of group g's particles over its slots: slot by slot, the lanes
+ * (one particle each) side by side in a vector loop. */
+SPH_INLINE void group_sums(const int density, const unsigned terms,
+                           const sph_kernel_constants *c, const verlet_workspace *w, size_t g,
+                           verlet_sums sums[VERLET_LANES])
+{
+    const size_t first = g * VERLET_LANES;
+    const uint32_t *slots = w->list + w->offset[g] * VERLET_LANES;
+    const size_t length = w->offset[g + 1] - w->offset[g];
+    real rho[VERLET_LANES] = {0}, ax[VERLET_LANES] = {0}, ay[VERLET_LANES] = {0};
+    real drho[VERLET_LANES] = {0}, mu[VERLET_LANES] = {0};
+    int close_pairs[VERLET_LANES] = {0}, coincident[VERLET_LANES] = {0};
+    for (size_t k = 0; k < length; ++k) {
+        const uint32_t *slot = slots + k * VERLET_LANES;
+#pragma omp simd
+        for (size_t l = 0; l < VERLET_LANES; ++l) {
+            const verlet_pair t = pair_of(density, terms, c, w, first + l, slot[l]);
+            rho[l] += t.rho;
+            ax[l] += t.ax;
+            ay[l] += t.ay;
+            drho[l] += t.drho;
+            mu[l] = t.abs_mu > mu[l] ? t.abs_mu : mu[l];
+            close_pairs[l] += t.close;
+            coincident[l] += t.coincident;
+        }
+    }
+    for (size_t l = 0; l < VERLET_LANES; ++l)
+        sums[l] = (verlet_sums){rho[l],         ax[l],          ay[l],        drho[l], mu[l],
+                                (long long)length, close_pairs[l], coincident[l]};
+}
+
+/* The sums of particle i over its build's cells (a build without lists). */
+SPH_INLINE verlet_sums stencil_sums(const int density, const unsigned terms,
+                                    const sph_kernel_constants *c, const verlet_workspace *w,
+                                    size_t i)
+{
+    const sph_stencil st = stencil_at(w, i);
+    verlet_sums sums = {0};
+    for (int r = 0; r < st.rows; ++r) {
+        sums.checked += (long long)(st.high[r] - st.low[r]);
+        for (size_t j = st.low[r]; j < st.high[r]; ++j) {
+            const verlet_pair t = pair_of(density, terms, c, w, i, j);
+            sums.rho += t.rho;
+            sums.ax += t.ax;
+            sums.ay += t.ay;
+            sums.drho += t.drho;
+            sums.max_mu = t.abs_mu > sums.max_mu ? t.abs_mu : sums.max_mu;
+            sums.real_pairs += t.close;
+            sums.coincident += t.coincident;
+        }
+    }
+    return sums;
+}
+
+/* Particle i's sums into its record (and rho into its array). */
+SPH_INLINE void store(const int density, const unsigned terms, const sph_kernel_constants *c,
+                      verlet_workspace *w, sph_particle *p, size_t i, const verlet_sums *sums)
+{
+    if (density) {
+        w->rho[i] = c->density_self + sums->rho;
+        p[i].rho = w->rho[i];
+        return;
+    }
+    p[i].ax = sums->ax;
+    p[i].ay = c->gravity_y + sums->ay;
+    if (terms & SPH_TERMS_WCSPH) {
+        p[i].drho = sums->drho;
+        p[i].pressure_term = w->pressure_term[i];
+    }
+}
+
+/* One pass over every particle (density set: the reference density, else
+ * the acceleration), by groups over their lists or particle by particle
+ * over the build's cells; each particle writes its own record. Called by
+ * every thread of a parallel region, with density and terms literal
+ * constants. */
+SPH_INLINE void verlet_rows(const int density, const unsigned terms, sph_state *s,
+                            verlet_workspace *w, const sph_kernel_constants *c,
+                            sph_pair_counts *totals)
+{
+    sph_particle *p = s->particles;
+    const size_t n = s->n;
+    const long long groups = (long long)w->groups;
+    verlet_sums all = {0};
+#pragma omp for schedule(static) nowait
+    for (long long g = 0; g < groups; ++g) {
+        const size_t first = (size_t)g * VERLET_LANES;
+        const size_t lanes = n - first < VERLET_LANES ? n - first : VERLET_LANES;
+        verlet_sums sums[VERLET_LANES];
+        if (w->listed)
+            group_sums(density, terms, c, w, (size_t)g, sums);
+        for (size_t l = 0; l < lanes; ++l) {
+            if (!w->listed)
+                sums[l] = stencil_sums(density, terms, c, w, first + l);
+            all.checked += sums[l].checked;
+            all.real_pairs += sums[l].real_pairs;
+            all.coincident += sums[l].coincident;
+            all.max_mu = sums[l].max_mu > all.max_mu ? sums[l].max_mu : all.max_mu;
+            store(density, terms, c, w, p, first + l, &sums[l]);
+        }
+    }
+#pragma omp critical(verlet_totals)
+    {
+        totals->candidates += all.checked;
+        totals->interactions += all.real_pairs;
+        totals->coincident += all.coincident;
+        totals->max_mu = all.max_mu > totals->max_mu ? all.max_mu : totals->max_mu;
+    }
+}
+
+SPH_INLINE void verlet_density_rows(const unsigned terms, sph_state *s, verlet_workspace *w,
+                                    const sph_kernel_constants *c, sph_pair_counts *totals)
+{
+    verlet_rows(1, terms, s, w, c, totals);
+}
+
+SPH_INLINE void verlet_accel_rows(const unsigned terms, sph_state *s, verlet_workspace *w,
+                                  const sph_kernel_constants *c, sph_pair_counts *totals)
+{
+    verlet_rows(0, terms, s, w, c, totals);
+}
+
+/* rho_i = 4m/(pi h^2) + sum_{j listed, r < h} 4m/(pi h^8) (h^2 - r^2)^3. */
+static void verlet_density(sph_state *s, void *workspace)
+{
+    verlet_workspace *w = workspace;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_pair_counts totals = {0};
+#pragma omp parallel num_threads(w->threads)
+    verlet_density_rows(0u, s, w, &c, &totals);
+    sph_add_pair_counts(s, &totals);
+}
+
+/* a_i = g + sum_{j listed, r < h} f_ij, and in the wcsph scheme drho_i/dt
+ * (the pair terms of core/kernel.h). */
+static void verlet_accel(sph_state *s, void *workspace)
+{
+    verlet_workspace *w = workspace;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_pair_counts totals = {0};
+    s->max_mu = 0;
+#pragma omp parallel num_threads(w->threads)
+    SPH_DISPATCH_PAIR_TERMS(s, verlet_accel_rows, s, w, &c, &totals);
+    sph_add_pair_counts(s, &totals);
+}
+
+/* Per step: the records' fields copied to arrays (and the displacement),
+ * the density and acceleration over the lists; per build (per_sort, once
+ * every list_builds of a run): the sort, and the lists counted and filled.
+ * The list entries per particle are the reference dam break's ~7 at the
+ * default skin (~4.4 within h): 7 words per pair pass. */
+static const sph_memory_model memory = {
+    .layout = "structure of arrays",
+    .terms_per_candidate = 1,
+    .note = "Verlet lists of radius h (1 + skin) reused until a particle has moved skin h / 2; "
+            "each step copies x, y, vx, vy (rho, p/rho^2) to arrays and evaluates every listed "
+            "pair in vector lanes, kept within h (variants/verlet.c)",
+    .passes = {
+        /* x, y, vx, vy from the record into arrays (write-allocate), the
+         * build positions read */
+        {"copy + displacement", {1, 6, 0, 0}, {0, 4, 0, 0}, SPH_PASS_PAIRS, 0},
+        {"copy rho, p/rho^2", {0, 2, 0, 0}, {0, 2, 0, 0}, SPH_PASS_TAIT_PAIRS, 0},
+        /* x, y, the list (~7 entries) and its offset read; rho written to
+         * its array (write-allocate) and the record */
+        {"density pairs", {1, 3, 7, 8}, {1, 1, 0, 0}, SPH_PASS_DENSITY_PAIRS, 0},
+        /* x, y, vx, vy, rho, the list and its offset read; ax, ay (drho)
+         * into the record */
+        {"accel pairs", {1, 5, 7, 8}, {1, 0, 0, 0}, SPH_PASS_PAIRS, 0},
+        {"accel p/rho^2", {0, 1, 0, 0}, {0, 0, 0, 0}, SPH_PASS_TAIT_PAIRS, 0},
+        {"accel start", {1, 0, 0, 0}, {1, 0, 0, 0}, SPH_PASS_NO_PAIRS, 0},
+        SPH_PASS_INTEGRATE,
+        /* the build: box, keys, count, the records and the arrays placed,
+         * the lists counted and filled over the stencil */
+        {"sort by cell", {4, 0, 3, 0}, {2, 8, 3, 0}, SPH_PASS_PAIRS, 1},
+        {"lists", {0, 4, 1, 16}, {0, 0, 7, 8}, SPH_PASS_PAIRS, 1},
+    },
+};
+
+const sph_variant sph_variant_verlet = {
+    .name = "verlet",
+    .description = "Verlet lists of radius h (1 + skin) from a cell sort, reused until a particle "
+                   "has moved half the skin; every listed pair evaluated in vector lanes and kept "
+                   "within h; OpenMP over particles",
+    .parallel = 1,
+    .pair_visits = 2,
+    .reorders = 1,
+    .skin_lists = 1,
+    .memory = &memory,
+    .cost_exponent = 1,
+    .create = verlet_create,
+    .destroy = verlet_destroy,
+    .prepare = verlet_prepare,
+    .density = verlet_density,
+    .accel = verlet_accel,
+};
