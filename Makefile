@@ -34,11 +34,12 @@ VENV := .venv
 VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
 ACCURACY ?= quick
+SKIN ?= quick
 PYSPH ?= auto
 PEERS ?= quick
 PEERS_FLAGS ?=
 
-.PHONY: all test sweep report bench accuracy peers stress sanitize fuzz fuzz-system clean system venv compare
+.PHONY: all test sweep report bench accuracy peers skin stress sanitize fuzz fuzz-system clean system venv compare
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
@@ -195,6 +196,14 @@ accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg
 	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY) --pysph $(PYSPH)
 	$(VENV)/bin/python -m harness report --newest accuracy --readme README.md
+
+# What a Verlet list's skin costs and buys (docs/harness.md, sweep-skin): every
+# variant with skinned lists on both dam breaks, developed untimed first, at
+# each skin (SKIN=quick, n = 9801, a few minutes; SKIN=full, n = 165649), then
+# the report redrawn with its "Verlet skin" section.
+skin: $(VENV_STAMP) all
+	$(VENV)/bin/python -m harness sweep-skin --preset $(SKIN)
+	$(VENV)/bin/python -m harness report --newest skin_sweep --readme README.md
 
 # sphbench's wcsph dam break beside PySPH's dam_break_2d example (docs/peers.md):
 # PySPH 1.0b2 and its dependencies, all pinned in requirements-peers.txt, built

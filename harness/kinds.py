@@ -21,6 +21,7 @@ from harness.analysis.comparison import Comparison, compare_sides
 from harness.analysis.fit import fit_variants
 from harness.analysis.load import load_note, under_load
 from harness.analysis.peer_report import peer_summary
+from harness.analysis.skin import skin_report
 from harness.analysis.summaries import bench_report, effect_report, n_sweep_report, ranking, thread_report
 from harness.errors import check_timeout
 from harness.report.comparison import plot_comparison, print_table, write_markdown
@@ -28,6 +29,7 @@ from harness.studies.ab import AbConfig, run_ab
 from harness.studies.accuracy import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
 from harness.studies.bench import BenchConfig, run_bench_study
 from harness.studies.effects import EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
+from harness.studies.skin import SKIN_PRESETS, SkinSweepConfig, run_skin_sweep
 from harness.studies.peers import PEERS_PRESETS, PeersConfig, run_peers_study
 from harness.studies.stress import StressConfig, outcome_table, run_stress_study
 from harness.studies.sweep import PRESETS, SweepConfig, SweepOutcome, describe_outcome, run_n_sweep
@@ -124,6 +126,22 @@ def _summarise_effects(study: Study) -> None:
                                         "candidates_per_step"]].to_string(index=False))
 
 
+def _run_skin(config: SkinSweepConfig, progress: bool, resume: Study | None) -> Outcome:
+    outcome = _ended(run_skin_sweep(config, progress, resume))
+    developed = tuple(sorted(path.name for path in outcome.folder.glob("*-developed.npy")))
+    return Outcome(outcome.folder, outcome.interrupted, outcome.failure, ("runs.csv", "meta.json", *developed))
+
+
+def _summarise_skin(study: Study) -> None:
+    if study.ok_runs.empty:
+        return
+    result = skin_report(study)
+    print(result.summary[["scheme", "variant", "skin", "median", "slowdown", "rebuild_interval",
+                          "checked_per_real", "prepare_share"]].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    default = "" if result.driver_default is None else f"; the driver's default: {result.driver_default:g}"
+    print(f"skin chosen: {result.choice:g} (at most {result.worst_slowdown:.3f}x each scheme's fastest skin){default}")
+
+
 def _run_accuracy(config: AccuracyConfig, progress: bool, resume: Study | None) -> Outcome:
     check_timeout(config.timeout)
     folder, _, interrupted = run_accuracy_study(config, progress)
@@ -210,6 +228,9 @@ STUDY_KINDS: tuple[StudyKind, ...] = (
     StudyKind("effect_sweep", "sweep-effects", "time per step of every effect subset, both schemes; a study folder",
               EffectSweepConfig, _run_effects, _summarise_effects, EFFECT_PRESETS, report_option="--effects",
               resumable=True),
+    StudyKind("skin_sweep", "sweep-skin", "time, rebuild interval and checked pairs against the Verlet skin, "
+              "both schemes, from a developed dam break; a study folder", SkinSweepConfig, _run_skin,
+              _summarise_skin, SKIN_PRESETS, report_option="--skin"),
     StudyKind("accuracy", "accuracy", "error and time to solution of every case and knob; a study folder in "
               "results/", AccuracyConfig, _run_accuracy, _summarise_accuracy, ACCURACY_PRESETS, builds="both",
               report_option="--accuracy"),

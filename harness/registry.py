@@ -164,6 +164,10 @@ class Registry:
         """The variants whose work grows as n (cell lists), in registry order."""
         return tuple(variant.name for variant in self.variants if variant.cost_exponent == 1)
 
+    def skinned(self) -> tuple[str, ...]:
+        """The variants that keep neighbour lists with a skin across steps, in registry order."""
+        return tuple(variant.name for variant in self.variants if variant.skin_lists)
+
     def check(self, names: Iterable[str]) -> None:
         """HarnessInputError unless every name is registered."""
         unknown = [name for name in names if name not in self.names]

@@ -37,17 +37,18 @@ from harness.analysis.fit import MIN_RESOLUTIONS_FOR_INTERVAL
 from harness.files import prepare_folder, remove_empty, write_text_atomically, written_together
 from harness.report.plot import (plot_accuracy, plot_bench, plot_convergence, plot_dam_break_strip, plot_drop,
                                  plot_effects, plot_n_sweep, plot_ns_per_particle_step, plot_phases, plot_roofline,
-                                 plot_tank_energy, plot_threads, variant_colours)
+                                 plot_skin, plot_tank_energy, plot_threads, variant_colours)
 from harness.analysis.peer_report import peer_section
 from harness.analysis.load import load_note
 from harness.analysis.roofline import RooflineModel, RooflineReport, roofline_report
+from harness.analysis.skin import SkinReport, skin_report
 from harness.registry import Registry
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study, study_status
 
 
 # The kinds with a section, in the report's order.
-REPORTED_KINDS = ("n_sweep", "thread_sweep", "bench", "effect_sweep", "accuracy", "peers")
+REPORTED_KINDS = ("n_sweep", "thread_sweep", "bench", "effect_sweep", "accuracy", "peers", "skin_sweep")
 
 
 def write_report(studies: Mapping[str, Study], reports_dir: Path,
@@ -70,7 +71,7 @@ def write_report(studies: Mapping[str, Study], reports_dir: Path,
 
 def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, roofline_model: RooflineModel | None,
                         readme: Path | None) -> list[Path]:
-    n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study = (
+    n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study, skin_study = (
         studies.get(kind) for kind in REPORTED_KINDS)
     beside = {} if readme is None or accuracy_study is None else {readme: readme_with_summary(
         Path(readme).read_text(encoding="utf-8"), accuracy_summary(accuracy_study, accuracy_report(accuracy_study)))}
@@ -86,6 +87,7 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
         roofline_result = roofline_report(bench_study, n_study, thread_study, roofline_model)
         effect_result = effect_report(effect_study) if effect_study is not None else None
         accuracy_result = accuracy_report(accuracy_study) if accuracy_study is not None else None
+        skin_result = skin_report(skin_study) if skin_study is not None else None
         peer_text = peer_section(peer_study, _table)  # says how to make one when there is none
         # One colour per variant in every figure.
         colours = variant_colours(variant for study in (n_study, thread_study, bench_study, effect_study)
@@ -125,9 +127,13 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
                 draw(out / name)
                 written.append(out / name)
             written += _accuracy_pictures(accuracy_study, out)
-        study_for_machine = n_study or thread_study or bench_study or effect_study or accuracy_study or peer_study
-        used = [study for study in (n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study)
-                if study is not None]
+        if skin_result is not None:
+            plot_skin(skin_result.summary, skin_result.choice, out / "skin.png")
+            written.append(out / "skin.png")
+        study_for_machine = (n_study or thread_study or bench_study or effect_study or accuracy_study or peer_study
+                             or skin_study)
+        used = [study for study in (n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study,
+                                    skin_study) if study is not None]
         sections.append(machine_section(study_for_machine) + machines_note(used, study_for_machine))
         if roofline_model is not None:
             sections.append(variants_section(roofline_model.registry, used))
@@ -145,6 +151,8 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
             sections.append(roofline_section(roofline_result, bench_study, n_study, thread_study))
         if effect_study is not None:
             sections.append(_on_machine(effect_section(effect_study, effect_result), effect_study, header_cpu))
+        if skin_study is not None:
+            sections.append(_on_machine(skin_section(skin_study, skin_result), skin_study, header_cpu))
         if accuracy_study is not None:
             sections.append(_on_machine(accuracy_section(accuracy_study, accuracy_result), accuracy_study, None))
         sections.append(_on_machine(peer_text, peer_study, header_cpu) if peer_study is not None else peer_text)
@@ -427,6 +435,34 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
     for note in result.notes:
         lines.append(f"\nNote: {note}.")
     return "\n".join(lines) + "\n"
+
+
+def skin_section(study: Study, result: SkinReport) -> str:
+    """The Verlet skin: time, rebuild interval and checked pairs per real pair against the skin,
+    and the skin chosen from them beside the driver's default."""
+    developed = study.meta.get("settings", {}).get("developed", {})
+    times = ", ".join(f"{name} to t = {run.get('time', float('nan')):.3g}" for name, run in developed.items())
+    table = result.summary.rename(columns={"median": "ns per particle-step", "low": "low", "high": "high",
+                                           "rebuild_interval": "steps per build",
+                                           "checked_per_real": "checked per real pair",
+                                           "prepare_share": "prepare share", "slowdown": "vs fastest skin"})
+    columns = ["scheme", "variant", "skin", "n", "ns per particle-step", "low", "high", "vs fastest skin",
+               "steps per build", "checked per real pair", "prepare share"]
+    default = result.driver_default
+    verdict = ("the driver's default" if default is not None and np.isclose(default, result.choice) else
+               f"**not the driver's default {default:g}**: set SPH_DEFAULT_SKIN (core/variant.h) to it"
+               if default is not None else "the driver's default was not recorded")
+    lines = ["## Verlet skin\n",
+             f"Every variant with skinned lists, one thread, from each dam break developed untimed ({times}), "
+             "so that the flow moves as it does mid-run; the same timed steps at every skin. Time per "
+             "particle-step: the median of the repetitions with its 95% order-statistics interval. The rebuild "
+             "interval and the checked pairs per real pair are counts, one value per skin (identical in every "
+             "repetition); a blank steps per build: no rebuild in the timed steps.\n",
+             _table(table[columns]),
+             f"\n**Skin chosen: {result.choice:g}**, at most {result.worst_slowdown:.3f} times each scheme's "
+             f"fastest skin; {verdict}.\n",
+             "![skin](skin.png)\n"]
+    return "\n".join(lines)
 
 
 def effect_section(study: Study, result: EffectReport) -> str:

@@ -127,6 +127,35 @@ def _unfitted_band(axes: Axes, frame: pd.DataFrame, fits: dict[str, SlopeFit]) -
         axes.axvspan(smallest * 0.9, min_n, color="grey", alpha=0.08, label=f"not fitted (n < {min_n:g})")
 
 
+def plot_skin(summary: pd.DataFrame, choice: float, path: Path) -> None:
+    """Against the skin, per scheme and variant: ns per particle-step (median, 95% interval)
+    and the rebuild interval (timed steps per list build; none in the timed steps is drawn at
+    the run's length, an open marker), the chosen skin marked."""
+    figure = Figure(figsize=(10.0, 4.5), layout="constrained")
+    FigureCanvasAgg(figure)
+    time_axes, interval_axes = figure.subplots(1, 2)
+    for (scheme, variant), rows in summary.groupby(["scheme", "variant"], sort=True):
+        rows = rows.sort_values("skin")
+        label = f"{variant}, {scheme}"
+        error = [rows["median"] - rows["low"], rows["high"] - rows["median"]]
+        time_axes.errorbar(rows["skin"], rows["median"], yerr=error, marker="o", capsize=3, label=label)
+        finite = np.isfinite(rows["rebuild_interval"])
+        line, = interval_axes.plot(rows["skin"][finite], rows["rebuild_interval"][finite], marker="o", label=label)
+        interval_axes.plot(rows["skin"][~finite], rows["steps"][~finite], marker="o", linestyle="none",
+                           markerfacecolor="none", color=line.get_color())
+    for axes in (time_axes, interval_axes):
+        axes.axvline(choice, color="grey", linestyle=":", label=f"chosen skin {choice:g}")
+        axes.set_xlabel("skin (fraction of h)")
+        axes.grid(True, alpha=0.3)
+        axes.legend(fontsize="x-small")
+    time_axes.set_ylabel("ns per particle-step")
+    time_axes.set_title("time (median, 95% interval)")
+    interval_axes.set_yscale("log")
+    interval_axes.set_ylabel("timed steps per list build")
+    interval_axes.set_title("rebuild interval (open: no rebuild in the timed steps)")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
+
+
 def plot_threads(summary: pd.DataFrame, amdahl: dict[str, AmdahlFit], cores: int, path: Path,
                  colours: Colours | None = None) -> None:
     """Speedup (against each variant's own one-thread run) and efficiency vs threads,

@@ -7,6 +7,7 @@ import json
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
@@ -29,6 +30,8 @@ class Point:
     steps: int
     warmup: int
     repetition: int
+    initial_state: Path | None = None        # --in, in place of the scene's fill
+    options: tuple[tuple[str, Any], ...] = ()  # more flags by key (skin=0.3, mass=...)
 
 
 def run_point(point: Point, driver: Driver, cores: int, timeout: float,
@@ -38,8 +41,8 @@ def run_point(point: Point, driver: Driver, cores: int, timeout: float,
     An unstable run is kept as a row (its status says so, it is never fitted)
     with a warning; any other driver failure raises RunError.
     """
-    command = driver.command(point.scene, point.variant, steps=point.steps, threads=point.threads,
-                             warmup=point.warmup)
+    command = driver.command(point.scene, point.variant, point.initial_state, steps=point.steps,
+                             threads=point.threads, warmup=point.warmup, **dict(point.options))
     start = run_stamp()  # the date, and how busy the machine was as the run started
     started = time.monotonic()
     try:

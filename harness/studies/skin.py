@@ -1,0 +1,201 @@
+"""`sphbench sweep-skin`: what a Verlet list's skin costs and buys (issue 22,
+item 4). Every variant with skinned lists (the registry's `skin_lists`) runs
+each scheme's dam break at each skin, in fresh processes with repetitions,
+one thread, so that the report can show the rebuild interval, the checked
+pairs per real pair and the time per particle-step against the skin, and
+choose the driver's default.
+
+The lists are rebuilt once a particle has moved half the skin, so the
+interval depends on how fast the flow is: a dam break timed from rest would
+rebuild almost never. Each scheme's dam break is first run untimed to
+`--develop-time` of simulated time (the column collapsing in full); every
+timed run starts from that state (`<scene>-developed.npy` in the study
+folder), with the development run's mass and speed of sound, so every skin
+times the same steps of the same flow."""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from tqdm import tqdm
+
+from harness.driver import Driver, RunError, openmp_environment
+from harness.errors import HarnessInputError
+from harness.options import floats, names, option, paths
+from harness.provenance import physical_cores
+from harness.scene import Scene, load_scene, scene_at_h
+from harness.schedule import clamp_steps
+from harness.studies.effects import DEFAULT_SCENES
+from harness.studies.points import Point, run_point
+from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, open_study, run_plan
+from harness.analysis.stats import warn_few_repetitions
+from harness.study import RUN_COLUMNS, Study, StudyOutput
+
+PILOT_STEPS = 5
+DEFAULT_SKINS = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0)
+
+
+@dataclass(frozen=True)
+class SkinPreset:
+    spacing: float  # the fill spacing h / spacing_factor, the same n in both schemes
+    repetitions: int
+    description: str
+
+
+# Fill spacings of 99 and 407 points a side in the dam breaks' 0.5-wide column.
+SKIN_PRESETS = {
+    "quick": SkinPreset(5.0505e-3, DEFAULT_REPETITIONS, "dam breaks of n = 9801, 5 repetitions"),
+    "full": SkinPreset(1.2308e-3, DEFAULT_REPETITIONS, "dam breaks of n = 165649, 5 repetitions"),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class SkinSweepConfig(StudyOptions):
+    """scene_paths replaces StudyOptions' one scene: one dam break per scheme."""
+
+    name: str = option("--name", "study name: results/<name>-<UTC time>/", default="skin")
+    variants: tuple[str, ...] = option("--variants", "comma list", default=(), parse=names,
+                                       default_text="every variant with skinned lists (skin_lists)")
+    steps: int | None = option("--steps", "timed steps per run", default=None, parse=int,
+                               default_text="from a pilot run per scheme and variant at the driver's default skin")
+    scene_path: Path | None = None
+    scene_paths: tuple[Path, ...] = option("--scenes", "comma list of scene files, one per scheme",
+                                           default=DEFAULT_SCENES, parse=paths,
+                                           default_text="scenes/dam_break.toml,scenes/dam_break_wcsph.toml")
+    spacing: float = option("--spacing", "fill spacing h/spacing_factor, the same n in every scheme", parse=float,
+                            preset=True)
+    skins: tuple[float, ...] = option("--skins", "comma list of skins, fractions of h", default=DEFAULT_SKINS,
+                                      parse=floats, default_text=",".join(f"{skin:g}" for skin in DEFAULT_SKINS))
+    develop_time: float = option("--develop-time", "simulated time each dam break runs, untimed, before the "
+                                 "timed runs start from its state", default=0.25, parse=float)
+
+
+@dataclass(frozen=True)
+class _Case:
+    """One (scheme's scene, variant): its developed state, what its development measured, the
+    steps its pilot chose."""
+
+    scene: Scene
+    variant: str
+    state: Path
+    n: int
+    mass: float
+    c0: float | None
+    steps: int
+
+
+def run_skin_sweep(config: SkinSweepConfig, progress: bool = True,
+                   resume: Study | None = None) -> tuple[Path, pd.DataFrame, bool]:
+    """Run the sweep into a new study folder; returns (folder, rows, interrupted)."""
+    driver, scenes, variants, output = _set_up(config)
+    warn_few_repetitions(config.repetitions)
+    with tempfile.TemporaryDirectory(prefix="sphbench-skin-") as scratch:
+        # Developed and piloted before the study folder exists: a failure there leaves none.
+        developed = {scene.name: _develop(config, driver, scene, variants[0], Path(scratch)) for scene in scenes}
+        steps = {(scene.name, variant): _pilot_steps(config, driver, scene, variant, developed[scene.name])
+                 for scene in scenes for variant in variants}
+        settings = {**config.settings(), "cores": physical_cores(),
+                    "driver_default_skin": float(driver.flags.by_key("skin").default_value), "pilot_steps": {
+            f"{scene}/{variant}": count for (scene, variant), count in steps.items()},
+            "developed": {name: {key: value for key, value in run.items() if key != "state"}
+                          for name, run in developed.items()}}
+        writer, done = open_study(output, "skin_sweep", settings, config.repo_root, resume, RUN_COLUMNS)
+        for run in developed.values():
+            run["state"] = Path(shutil.move(str(run["state"]), writer.folder / run["state"].name))
+    cases = [_Case(scene, variant, developed[scene.name]["state"], developed[scene.name]["n"],
+                   developed[scene.name]["mass"], developed[scene.name]["c0"], steps[(scene.name, variant)])
+             for scene in scenes for variant in variants]
+    plan = [(repetition, case, skin) for repetition in range(config.repetitions) for case in cases
+            for skin in config.skins]
+    cores = physical_cores()
+
+    def run_one(item: tuple[int, _Case, float], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
+        repetition, case, skin = item
+        options = (("skin", skin), ("mass", case.mass)) + ((("c0", case.c0),) if case.c0 is not None else ())
+        point = Point(config.name, case.scene, case.variant, case.scene.params["h"], case.n, 1, case.steps,
+                      config.warmup, repetition, case.state, options)
+        return run_point(point, driver, cores, config.timeout, bar)
+
+    rows, interrupted = run_plan(writer, plan, run_one,
+                                 lambda item: dict(scheme=item[1].scene.scheme, variant=item[1].variant,
+                                                   skin=item[2], repetition=item[0]), progress, done)
+    writer.finish(interrupted)
+    return writer.folder, pd.DataFrame(rows), interrupted
+
+
+def _set_up(config: SkinSweepConfig) -> tuple[Driver, list[Scene], tuple[str, ...], StudyOutput]:
+    output = check_options(config)
+    if not config.scene_paths:
+        raise HarnessInputError("the scene list is empty")
+    if not config.skins:
+        raise HarnessInputError("the skin list is empty")
+    if not config.spacing > 0:
+        raise HarnessInputError(f"--spacing must be > 0, got {config.spacing}")
+    if not config.develop_time > 0:
+        raise HarnessInputError(f"--develop-time must be > 0, got {config.develop_time}")
+    driver = Driver.load(config.binary)
+    scenes = []
+    for path in config.scene_paths:
+        scene = load_scene(Path(path), driver.flags)
+        scenes.append(scene_at_h(scene, config.spacing * scene.params["spacing_factor"]))
+    if len({scene.name for scene in scenes}) < len(scenes):
+        raise HarnessInputError("--scenes names one scene twice")
+    variants = config.variants or driver.registry.skinned()
+    if not variants:
+        raise HarnessInputError("the driver registers no variant with skinned lists (skin_lists)")
+    driver.registry.check(variants)
+    plain = [name for name in variants if not driver.registry[name].skin_lists]
+    if plain:
+        raise HarnessInputError(f"{plain[0]} keeps no lists with a skin: --skin does not apply to it")
+    for skin in config.skins:
+        _check_skin(driver, scenes[0], variants[0], skin, config.timeout)
+    return driver, scenes, tuple(variants), output
+
+
+def _check_skin(driver: Driver, scene: Scene, variant: str, skin: float, timeout: float) -> None:
+    """HarnessInputError with the driver's own line for a skin it refuses (its flag table
+    holds the bounds), from a run that only fills."""
+    try:
+        driver.run(driver.command(scene, variant, init_only=True, skin=skin), timeout)
+    except RunError as exc:
+        raise HarnessInputError(f"--skins {skin:g}: {exc}") from None
+
+
+def _develop(config: SkinSweepConfig, driver: Driver, scene: Scene, variant: str, folder: Path) -> dict[str, Any]:
+    """The scene run untimed to --develop-time, its final state kept in the study folder; what
+    the timed runs take from it (n, mass, the speed of sound)."""
+    state = folder / f"{scene.name}-developed.npy"
+    initial = driver.initial_state(scene, folder)
+    command = driver.command(scene, variant, initial, time=config.develop_time, out=state)
+    try:
+        result = driver.run(command, config.timeout, env=openmp_environment(1))
+    except RunError as exc:
+        raise RunError(f"developing {scene.name} to t = {config.develop_time:g}: {exc}", exc.returncode,
+                       exc.result, exc.stderr) from exc
+    finally:
+        if initial is not None:
+            initial.unlink(missing_ok=True)
+    return {"state": state, "n": int(result["n"]), "mass": float(result["mass"]), "c0": result.get("c0"),
+            "time": float(result["time"]), "command": [str(part) for part in command[1:]]}
+
+
+def _pilot_steps(config: SkinSweepConfig, driver: Driver, scene: Scene, variant: str,
+                 developed: dict[str, Any]) -> int:
+    """Steps for about target_seconds at the driver's default skin, from an untimed run."""
+    if config.steps:
+        return config.steps
+    extra = {"c0": developed["c0"]} if developed["c0"] is not None else {}
+    command = driver.command(scene, variant, developed["state"], steps=PILOT_STEPS, warmup=config.warmup,
+                             mass=developed["mass"], **extra)
+    try:
+        pilot = driver.run(command, config.timeout, env=openmp_environment(1))
+    except RunError as exc:
+        raise RunError(f"pilot run of {variant} on {scene.name}: {exc}", exc.returncode, exc.result,
+                       exc.stderr) from exc
+    per_step = pilot["seconds"] / max(pilot["steps"], 1)
+    return clamp_steps(config.target_seconds / per_step, config.min_steps, config.max_steps)
