@@ -52,6 +52,8 @@
 /* The particles of a group: one 256-bit vector of floats (two of doubles,
  * half of a 512-bit one). */
 #define VERLET_LANES 8u
+/* A build's fill compacts this many candidates at a time. */
+#define VERLET_FILL_BLOCK 256u
 
 typedef struct verlet_workspace {
     sph_grid grid;
@@ -208,24 +210,56 @@ static sph_stencil stencil_at(const verlet_workspace *w, size_t i)
     return sph_grid_stencil(&w->grid, w->start, (int)(w->home[i] % nx), (int)(w->home[i] / nx));
 }
 
-/* The j != i of i's stencil within R: counted (list NULL), or written to
- * list, one every `stride` entries. Returns the count; adds the stencil's
- * size to *checked. */
-static size_t listed_of(const verlet_workspace *w, size_t i, uint32_t *list, size_t stride,
-                        long long *checked)
+/* Whether j != i lies within R of (xi, yi): the one test of both passes
+ * of a build, so that the fill finds exactly what the count counted. */
+static inline int within_list_radius(const verlet_workspace *w, real xi, real yi, size_t i, size_t j)
+{
+    const real dx = xi - w->x[j], dy = yi - w->y[j];
+    return (dx * dx + dy * dy < w->list_r2) & (j != i);
+}
+
+/* How many j of i's stencil are listed: a branch-free count, which GCC
+ * vectorises. Adds the stencil's size to *checked. */
+static size_t count_of(const verlet_workspace *w, size_t i, long long *checked)
 {
     const sph_stencil st = stencil_at(w, i);
-    const real xi = w->x[i], yi = w->y[i], r2_max = w->list_r2;
+    const real xi = w->x[i], yi = w->y[i];
     size_t count = 0;
     for (int r = 0; r < st.rows; ++r) {
         *checked += (long long)(st.high[r] - st.low[r]);
-        for (size_t j = st.low[r]; j < st.high[r]; ++j) {
-            const real dx = xi - w->x[j], dy = yi - w->y[j];
-            if (dx * dx + dy * dy < r2_max && j != i) {
-                if (list)
-                    list[count * stride] = (uint32_t)j;
-                ++count;
+#pragma omp simd reduction(+ : count)
+        for (size_t j = st.low[r]; j < st.high[r]; ++j)
+            count += (size_t)within_list_radius(w, xi, yi, i, j);
+    }
+    return count;
+}
+
+/* The j of i's stencil within R, written to list one every `stride`
+ * entries; returns their count, adds the stencil's size to *checked. A
+ * branch-free compaction (every candidate written, the count moved only
+ * for a neighbour: a branch on the distance is mispredicted about once a
+ * candidate in three) into a buffer of VERLET_FILL_BLOCK candidates at a
+ * time, so that no write passes the end of i's list. */
+static size_t fill_of(const verlet_workspace *w, size_t i, uint32_t *list, size_t stride,
+                      long long *checked)
+{
+    const sph_stencil st = stencil_at(w, i);
+    const real xi = w->x[i], yi = w->y[i];
+    uint32_t near[VERLET_FILL_BLOCK];
+    size_t count = 0;
+    for (int r = 0; r < st.rows; ++r) {
+        *checked += (long long)(st.high[r] - st.low[r]);
+        for (size_t block = st.low[r]; block < st.high[r]; block += VERLET_FILL_BLOCK) {
+            const size_t end = block + VERLET_FILL_BLOCK < st.high[r] ? block + VERLET_FILL_BLOCK
+                                                                     : st.high[r];
+            size_t found = 0;
+            for (size_t j = block; j < end; ++j) {
+                near[found] = (uint32_t)j;
+                found += (size_t)within_list_radius(w, xi, yi, i, j);
             }
+            for (size_t k = 0; k < found; ++k)
+                list[(count + k) * stride] = near[k];
+            count += found;
         }
     }
     return count;
@@ -241,7 +275,7 @@ static void build_lists(verlet_workspace *w, size_t n, long long *checked)
     long long met = 0;
 #pragma omp parallel for num_threads(w->threads) schedule(static) reduction(+ : met)
     for (long long i = 0; i < count; ++i)
-        w->key[i] = (uint32_t)listed_of(w, (size_t)i, NULL, 0, &met);
+        w->key[i] = (uint32_t)count_of(w, (size_t)i, &met);
     w->offset[0] = 0;
     for (size_t g = 0; g < w->groups; ++g) {
         uint32_t longest = 0;
@@ -268,7 +302,7 @@ static void build_lists(verlet_workspace *w, size_t n, long long *checked)
             const size_t length = w->offset[g + 1] - w->offset[g];
             for (size_t l = 0; l < VERLET_LANES; ++l) {
                 const size_t i = (size_t)g * VERLET_LANES + l;
-                const size_t listed = i < n ? listed_of(w, i, slots + l, VERLET_LANES, &met) : 0;
+                const size_t listed = i < n ? fill_of(w, i, slots + l, VERLET_LANES, &met) : 0;
                 for (size_t k = listed; k < length; ++k)
                     slots[k * VERLET_LANES + l] = (uint32_t)i;
             }

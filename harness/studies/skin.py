@@ -37,6 +37,9 @@ from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, Study, StudyOutput
 
 PILOT_STEPS = 5
+# Timed seconds per run: at 0.3 s (the other studies' aim) the reference dam break at n = 38809
+# took 153 steps, 2 rebuilds at a skin of h, too few to time what a rebuild costs.
+DEFAULT_TARGET_SECONDS = 2.0
 DEFAULT_SKINS = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0)
 
 
@@ -63,6 +66,9 @@ class SkinSweepConfig(StudyOptions):
                                        default_text="every variant with skinned lists (skin_lists)")
     steps: int | None = option("--steps", "timed steps per run", default=None, parse=int,
                                default_text="from a pilot run per scheme and variant at the driver's default skin")
+    target_seconds: float = option("--target-seconds", "timed seconds each run aims at (at the driver's default "
+                                   "skin): long enough for many rebuilds at the widest skin",
+                                   default=DEFAULT_TARGET_SECONDS, parse=float)
     scene_path: Path | None = None
     scene_paths: tuple[Path, ...] = option("--scenes", "comma list of scene files, one per scheme",
                                            default=DEFAULT_SCENES, parse=paths,

@@ -15,9 +15,10 @@ typedef struct sph_run_config {
     double skin;
 } sph_run_config;
 
-/* --skin's default, as a fraction of h: the skin study's choice
- * (docs/variants.md). */
-#define SPH_DEFAULT_SKIN 0.3
+/* --skin's default, as a fraction of h: the skin study's choice, the
+ * fastest skin of both dam breaks at n = 38809 (sphbench sweep-skin;
+ * the report's "Verlet skin", docs/variants.md). */
+#define SPH_DEFAULT_SKIN 0.2
 /* A larger skin lists more than (1 + 2)^2 = 9 times the pairs within h: a
  * slip (30 for 0.3), not a choice. */
 #define SPH_MAX_SKIN 2.0
