@@ -35,11 +35,12 @@ VENV_STAMP := $(VENV)/.installed
 SWEEP ?= quick
 ACCURACY ?= quick
 SKIN ?= quick
+LADDER ?= quick
 PYSPH ?= auto
 PEERS ?= quick
 PEERS_FLAGS ?=
 
-.PHONY: all test sweep report bench accuracy peers skin stress sanitize fuzz fuzz-system clean system venv compare
+.PHONY: all test sweep report bench accuracy peers skin ladder stress sanitize fuzz fuzz-system clean system venv compare
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
@@ -196,6 +197,14 @@ accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg
 	$(VENV)/bin/python -m harness accuracy --preset $(ACCURACY) --pysph $(PYSPH)
 	$(VENV)/bin/python -m harness report --newest accuracy --readme README.md
+
+# The optimisation ladder in one study (docs/harness.md, sweep-ladder): every
+# O(n) variant on both dam breaks, developed untimed first, on 1 and 2
+# threads, interleaved (LADDER=quick, n = 38809, about 10 minutes; LADDER=full,
+# n = 165649), then the report redrawn with its ladder section.
+ladder: $(VENV_STAMP) all
+	$(VENV)/bin/python -m harness sweep-ladder --preset $(LADDER)
+	$(VENV)/bin/python -m harness report --newest ladder --readme README.md
 
 # What a Verlet list's skin costs and buys (docs/harness.md, sweep-skin): every
 # variant with skinned lists on both dam breaks, developed untimed first, at

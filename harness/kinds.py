@@ -21,6 +21,7 @@ from harness.analysis.comparison import Comparison, compare_sides
 from harness.analysis.fit import fit_variants
 from harness.analysis.load import load_note, under_load
 from harness.analysis.peer_report import peer_summary
+from harness.analysis.ladder import ladder_report
 from harness.analysis.skin import skin_report
 from harness.analysis.summaries import bench_report, effect_report, n_sweep_report, ranking, thread_report
 from harness.errors import check_timeout
@@ -29,6 +30,7 @@ from harness.studies.ab import AbConfig, run_ab
 from harness.studies.accuracy import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
 from harness.studies.bench import BenchConfig, run_bench_study
 from harness.studies.effects import EFFECT_PRESETS, EffectSweepConfig, run_effect_sweep
+from harness.studies.ladder import LADDER_PRESETS, LadderConfig, run_ladder
 from harness.studies.skin import SKIN_PRESETS, SkinSweepConfig, run_skin_sweep
 from harness.studies.peers import PEERS_PRESETS, PeersConfig, run_peers_study
 from harness.studies.stress import StressConfig, outcome_table, run_stress_study
@@ -142,6 +144,20 @@ def _summarise_skin(study: Study) -> None:
     print(f"skin chosen: {result.choice:g} (at most {result.worst_slowdown:.3f}x each scheme's fastest skin){default}")
 
 
+def _run_ladder(config: LadderConfig, progress: bool, resume: Study | None) -> Outcome:
+    outcome = _ended(run_ladder(config, progress, resume))
+    developed = tuple(sorted(path.name for path in outcome.folder.glob("*-developed.npy")))
+    return Outcome(outcome.folder, outcome.interrupted, outcome.failure, ("runs.csv", "meta.json", *developed))
+
+
+def _summarise_ladder(study: Study) -> None:
+    if study.ok_runs.empty:
+        return
+    print(ladder_report(study).summary[["scheme", "variant", "threads", "median", "ns_per_real_interaction",
+                                        "checked_per_real", "builds_per_step", "speedup_vs_own"]]
+          .to_string(index=False, float_format=lambda value: f"{value:.4g}"))
+
+
 def _run_accuracy(config: AccuracyConfig, progress: bool, resume: Study | None) -> Outcome:
     check_timeout(config.timeout)
     folder, _, interrupted = run_accuracy_study(config, progress)
@@ -228,6 +244,9 @@ STUDY_KINDS: tuple[StudyKind, ...] = (
     StudyKind("effect_sweep", "sweep-effects", "time per step of every effect subset, both schemes; a study folder",
               EffectSweepConfig, _run_effects, _summarise_effects, EFFECT_PRESETS, report_option="--effects",
               resumable=True),
+    StudyKind("ladder", "sweep-ladder", "every O(n) variant on both dam breaks at one n, from a developed flow, on "
+              "1 and 2 threads, interleaved in one study: the optimisation ladder; a study folder", LadderConfig,
+              _run_ladder, _summarise_ladder, LADDER_PRESETS, report_option="--ladder"),
     StudyKind("skin_sweep", "sweep-skin", "time, rebuild interval and checked pairs against the Verlet skin, "
               "both schemes, from a developed dam break; a study folder", SkinSweepConfig, _run_skin,
               _summarise_skin, SKIN_PRESETS, report_option="--skin"),

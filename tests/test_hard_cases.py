@@ -256,7 +256,7 @@ def test_deeply_nested_effects_are_one_line(tmp_path: Path, harness, one_error_l
 TIMEOUT_COMMANDS = {
     "run": ["scenes/blob.toml", "--out-dir"], "check": ["scenes/blob.toml"], "sweep-n": ["--results-dir"],
     "sweep-threads": ["--results-dir"], "sweep-effects": ["--results-dir"], "accuracy": ["--results-dir"],
-    "sweep-skin": ["--results-dir"],
+    "sweep-skin": ["--results-dir"], "sweep-ladder": ["--results-dir"],
 }
 
 

@@ -55,6 +55,7 @@ def test_every_study_command_offers_its_config_s_options() -> None:
     from harness.studies.accuracy import AccuracyConfig
     from harness.cli import build_parser
     from harness.studies.effects import EffectSweepConfig
+    from harness.studies.ladder import LadderConfig
     from harness.studies.skin import SkinSweepConfig
     from harness.studies.peers import PeersConfig
     from harness.studies.stress import StressConfig
@@ -65,7 +66,8 @@ def test_every_study_command_offers_its_config_s_options() -> None:
     commands = next(action for action in parser._actions if isinstance(action, argparse._SubParsersAction))
     for command, config_type in (("sweep-n", SweepConfig), ("sweep-threads", ThreadSweepConfig),
                                  ("sweep-effects", EffectSweepConfig), ("accuracy", AccuracyConfig),
-                                 ("stress", StressConfig), ("peers", PeersConfig), ("sweep-skin", SkinSweepConfig)):
+                                 ("stress", StressConfig), ("peers", PeersConfig), ("sweep-skin", SkinSweepConfig),
+                                 ("sweep-ladder", LadderConfig)):
         offered = {string for action in commands.choices[command]._actions for string in action.option_strings}
         wanted = {cli.flag for _, cli in cli_fields(config_type)}
         assert wanted <= offered, (command, sorted(wanted - offered))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from harness.analysis.stats import median_interval
+from harness.analysis.stats import median_interval, one_value
 from harness.study import Study, StudyError
 
 COUNT_COLUMNS = ("steps", "list_builds", "pair_candidates", "pair_interactions")
@@ -27,25 +27,17 @@ class SkinReport:
     driver_default: float | None  # the driver's --skin default when the study ran
 
 
-def _one_value(rows: pd.DataFrame, column: str, where: str) -> float:
-    values = pd.to_numeric(rows[column]).dropna().unique()
-    if len(values) != 1:
-        raise StudyError(f"{where}: {column} differs between repetitions ({sorted(values)[:3]}): the runs did "
-                         "not time the same steps")
-    return float(values[0])
-
-
 def skin_summary(runs: pd.DataFrame, folder: str = "study") -> pd.DataFrame:
     """One row per (scheme, variant, skin) of the successful runs."""
     ok = runs[runs["status"] == "ok"]
     rows = []
     for (scheme, variant, skin), group in ok.groupby(["scheme", "variant", "skin"], sort=True):
         where = f"{folder}: {scheme} {variant} skin {skin:g}"
-        counts = {column: _one_value(group, column, where) for column in COUNT_COLUMNS}
+        counts = {column: one_value(group, column, where) for column in COUNT_COLUMNS}
         interval = median_interval(group["ns_per_particle_step"].to_numpy(dtype=float))
         prepare = float(np.median(group["phases_prepare"].to_numpy(dtype=float) / group["seconds"].to_numpy(dtype=float)))
         rows.append(dict(
-            scheme=scheme, variant=variant, skin=float(skin), n=int(_one_value(group, "n", where)),
+            scheme=scheme, variant=variant, skin=float(skin), n=int(one_value(group, "n", where)),
             steps=int(counts["steps"]), list_builds=int(counts["list_builds"]),
             rebuild_interval=counts["steps"] / counts["list_builds"] if counts["list_builds"] else float("inf"),
             checked_per_real=(counts["pair_candidates"] / counts["pair_interactions"]

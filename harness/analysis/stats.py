@@ -9,7 +9,10 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+import pandas as pd
 from scipy import stats
+
+from harness.study import StudyError
 
 # Fewer repetitions cannot give an order-statistics interval of the median
 # with useful coverage: with 5 samples, [min, max] covers it with 93.75%.
@@ -80,3 +83,13 @@ def warn_few_repetitions(repetitions: int) -> None:
     if repetitions < MIN_REPETITIONS_FOR_INTERVAL:
         print(f"harness: warning: {repetitions} repetitions: fewer than {MIN_REPETITIONS_FOR_INTERVAL}, so the "
               "median intervals are [min, max] with low coverage (stated in the report)", file=sys.stderr)
+
+
+def one_value(rows: pd.DataFrame, column: str, where: str) -> float:
+    """The one value a deterministic count has in every repetition of a point (a run from the
+    same state builds the same lists whatever the repetition); StudyError where they differ."""
+    values = pd.to_numeric(rows[column]).dropna().unique()
+    if len(values) != 1:
+        raise StudyError(f"{where}: {column} differs between repetitions ({sorted(values)[:3]}): the runs did "
+                         "not time the same steps")
+    return float(values[0])

@@ -37,10 +37,11 @@ from harness.analysis.fit import MIN_RESOLUTIONS_FOR_INTERVAL
 from harness.files import prepare_folder, remove_empty, write_text_atomically, written_together
 from harness.report.plot import (plot_accuracy, plot_bench, plot_convergence, plot_dam_break_strip, plot_drop,
                                  plot_effects, plot_n_sweep, plot_ns_per_particle_step, plot_phases, plot_roofline,
-                                 plot_skin, plot_tank_energy, plot_threads, variant_colours)
+                                 plot_ladder, plot_skin, plot_tank_energy, plot_threads, variant_colours)
 from harness.analysis.peer_report import peer_section
 from harness.analysis.load import load_note
 from harness.analysis.roofline import RooflineModel, RooflineReport, roofline_report
+from harness.analysis.ladder import LadderReport, ladder_report
 from harness.analysis.skin import SkinReport, skin_report
 from harness.registry import Registry
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
@@ -48,7 +49,7 @@ from harness.study import Study, study_status
 
 
 # The kinds with a section, in the report's order.
-REPORTED_KINDS = ("n_sweep", "thread_sweep", "bench", "effect_sweep", "accuracy", "peers", "skin_sweep")
+REPORTED_KINDS = ("n_sweep", "thread_sweep", "bench", "effect_sweep", "accuracy", "peers", "skin_sweep", "ladder")
 
 
 def write_report(studies: Mapping[str, Study], reports_dir: Path,
@@ -71,7 +72,7 @@ def write_report(studies: Mapping[str, Study], reports_dir: Path,
 
 def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, roofline_model: RooflineModel | None,
                         readme: Path | None) -> list[Path]:
-    n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study, skin_study = (
+    n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study, skin_study, ladder_study = (
         studies.get(kind) for kind in REPORTED_KINDS)
     beside = {} if readme is None or accuracy_study is None else {readme: readme_with_summary(
         Path(readme).read_text(encoding="utf-8"), accuracy_summary(accuracy_study, accuracy_report(accuracy_study)))}
@@ -88,9 +89,10 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
         effect_result = effect_report(effect_study) if effect_study is not None else None
         accuracy_result = accuracy_report(accuracy_study) if accuracy_study is not None else None
         skin_result = skin_report(skin_study) if skin_study is not None else None
+        ladder_result = ladder_report(ladder_study) if ladder_study is not None else None
         peer_text = peer_section(peer_study, _table)  # says how to make one when there is none
         # One colour per variant in every figure.
-        colours = variant_colours(variant for study in (n_study, thread_study, bench_study, effect_study)
+        colours = variant_colours(variant for study in (n_study, thread_study, bench_study, effect_study, ladder_study)
                                   if study is not None and "variant" in study.runs
                                   for variant in study.runs["variant"].dropna())
         if n_study is not None:
@@ -130,14 +132,19 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
         if skin_result is not None:
             plot_skin(skin_result.summary, skin_result.choice, out / "skin.png")
             written.append(out / "skin.png")
+        if ladder_result is not None:
+            plot_ladder(ladder_result.summary, out / "ladder.png", colours)
+            written.append(out / "ladder.png")
         study_for_machine = (n_study or thread_study or bench_study or effect_study or accuracy_study or peer_study
-                             or skin_study)
+                             or skin_study or ladder_study)
         used = [study for study in (n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study,
-                                    skin_study) if study is not None]
+                                    skin_study, ladder_study) if study is not None]
         sections.append(machine_section(study_for_machine) + machines_note(used, study_for_machine))
         if roofline_model is not None:
             sections.append(variants_section(roofline_model.registry, used))
         header_cpu = _cpu_of(study_for_machine)
+        if ladder_study is not None:
+            sections.append(_on_machine(ladder_section(ladder_study, ladder_result), ladder_study, header_cpu))
         if n_study is not None:
             sections.append(_on_machine(n_sweep_section(n_study, n_result), n_study, header_cpu))
         if thread_study is not None:
@@ -435,6 +442,29 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
     for note in result.notes:
         lines.append(f"\nNote: {note}.")
     return "\n".join(lines) + "\n"
+
+
+def ladder_section(study: Study, result: LadderReport) -> str:
+    """The optimisation ladder: every rung's time, ns per real interaction, checked pairs per real
+    pair and rebuilds, on each thread count, both schemes, measured in one study."""
+    developed = study.meta.get("settings", {}).get("developed", {})
+    times = ", ".join(f"{name} to t = {run.get('time', float('nan')):.3g}" for name, run in developed.items())
+    table = result.summary.rename(columns={
+        "median": "ns per particle-step", "real_per_particle_step": "real interactions per particle-step",
+        "ns_per_real_interaction": "ns per real interaction", "checked_per_real": "checked per real pair",
+        "builds_per_step": "list builds per step", "speedup_vs_own": "vs its 1 thread"})
+    columns = ["scheme", "variant", "threads", "n", "ns per particle-step", "low", "high",
+               "real interactions per particle-step", "ns per real interaction", "checked per real pair",
+               "list builds per step", "vs its 1 thread"]
+    lines = ["## The optimisation ladder\n",
+             f"Every O(n) variant on both dam breaks at one n, each timed from its dam break developed untimed "
+             f"({times}) so that the flow moves as it does mid-run, the parallel variants on each thread count, "
+             "repetitions interleaved in one study. Time: the median of the repetitions with its 95% "
+             "order-statistics interval. A real interaction is one particle's neighbour within h, once per force "
+             "evaluation; the checked pairs count every distance computed (a list build's and a padded lane's "
+             "included). The counts are one value per row (identical in every repetition).\n",
+             _table(table[columns]), "\n![ladder](ladder.png)\n"]
+    return "\n".join(lines)
 
 
 def skin_section(study: Study, result: SkinReport) -> str:

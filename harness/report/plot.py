@@ -127,6 +127,32 @@ def _unfitted_band(axes: Axes, frame: pd.DataFrame, fits: dict[str, SlopeFit]) -
         axes.axvspan(smallest * 0.9, min_n, color="grey", alpha=0.08, label=f"not fitted (n < {min_n:g})")
 
 
+def plot_ladder(summary: pd.DataFrame, path: Path, colours: Colours | None = None) -> None:
+    """A panel per scheme: each variant's ns per particle-step (median, 95% interval) on each
+    thread count, a bar each from 0, in the registry's order from the top."""
+    schemes = list(dict.fromkeys(summary["scheme"]))
+    figure = Figure(figsize=(10.0, 1.2 + 0.35 * summary.groupby("scheme").size().max()), layout="constrained")
+    FigureCanvasAgg(figure)
+    panels = figure.subplots(1, len(schemes), squeeze=False)[0]
+    palette = _colours(colours, summary["variant"])
+    for axes, scheme in zip(panels, schemes):
+        rows = summary[summary["scheme"] == scheme].reset_index(drop=True)
+        positions = np.arange(len(rows))[::-1]
+        error = [rows["median"] - rows["low"], rows["high"] - rows["median"]]
+        bars = axes.barh(positions, rows["median"], xerr=error, capsize=3,
+                         color=[palette[str(variant)] for variant in rows["variant"]])
+        for bar, threads in zip(bars, rows["threads"]):
+            if threads > 1:
+                bar.set_hatch("//")
+                bar.set_edgecolor("white")
+        axes.set_yticks(positions, [f"{row.variant} ({row.threads} thr)" for row in rows.itertuples()])
+        axes.set_xlabel("ns per particle-step")
+        axes.set_title(f"{scheme}, n = {int(rows['n'].iloc[0])}")
+        axes.grid(True, axis="x", alpha=0.3)
+    figure.suptitle("median of the repetitions, 95% interval; hatched: more than one thread", fontsize="small")
+    write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
+
+
 def plot_skin(summary: pd.DataFrame, choice: float, path: Path) -> None:
     """Against the skin, per scheme and variant: ns per particle-step (median, 95% interval)
     and the rebuild interval (timed steps per list build; none in the timed steps is drawn at

@@ -6,17 +6,12 @@ pairs per real pair and the time per particle-step against the skin, and
 choose the driver's default.
 
 The lists are rebuilt once a particle has moved half the skin, so the
-interval depends on how fast the flow is: a dam break timed from rest would
-rebuild almost never. Each scheme's dam break is first run untimed to
-`--develop-time` of simulated time (the column collapsing in full); every
-timed run starts from that state (`<scene>-developed.npy` in the study
-folder), with the development run's mass and speed of sound, so every skin
-times the same steps of the same flow."""
+interval depends on how fast the flow is: each scheme's dam break is timed
+from its state at `--develop-time` (harness/studies/developed.py), so every
+skin times the same steps of the same moving flow."""
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,19 +19,18 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from harness.driver import Driver, RunError, openmp_environment
+from harness.driver import Driver, RunError
 from harness.errors import HarnessInputError
 from harness.options import floats, names, option, paths
 from harness.provenance import physical_cores
 from harness.scene import Scene, load_scene, scene_at_h
-from harness.schedule import clamp_steps
+from harness.studies.developed import developed_scenes, pilot_steps
 from harness.studies.effects import DEFAULT_SCENES
 from harness.studies.points import Point, run_point
 from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, open_study, run_plan
 from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, Study, StudyOutput
 
-PILOT_STEPS = 5
 # Timed seconds per run: at 0.3 s (the other studies' aim) the reference dam break at n = 38809
 # took 153 steps, 2 rebuilds at a skin of h, too few to time what a rebuild costs.
 DEFAULT_TARGET_SECONDS = 2.0
@@ -81,55 +75,35 @@ class SkinSweepConfig(StudyOptions):
                                  "timed runs start from its state", default=0.25, parse=float)
 
 
-@dataclass(frozen=True)
-class _Case:
-    """One (scheme's scene, variant): its developed state, what its development measured, the
-    steps its pilot chose."""
-
-    scene: Scene
-    variant: str
-    state: Path
-    n: int
-    mass: float
-    c0: float | None
-    steps: int
-
-
 def run_skin_sweep(config: SkinSweepConfig, progress: bool = True,
                    resume: Study | None = None) -> tuple[Path, pd.DataFrame, bool]:
     """Run the sweep into a new study folder; returns (folder, rows, interrupted)."""
     driver, scenes, variants, output = _set_up(config)
     warn_few_repetitions(config.repetitions)
-    with tempfile.TemporaryDirectory(prefix="sphbench-skin-") as scratch:
-        # Developed and piloted before the study folder exists: a failure there leaves none.
-        developed = {scene.name: _develop(config, driver, scene, variants[0], Path(scratch)) for scene in scenes}
-        steps = {(scene.name, variant): _pilot_steps(config, driver, scene, variant, developed[scene.name])
-                 for scene in scenes for variant in variants}
+    with developed_scenes(driver, scenes, variants[0], config.develop_time, config.timeout) as (states, keep):
+        steps = {(scene.name, variant): config.steps or pilot_steps(
+            driver, scene, variant, states[scene.name], config.warmup, config.target_seconds, config.min_steps,
+            config.max_steps, config.timeout) for scene in scenes for variant in variants}
         settings = {**config.settings(), "cores": physical_cores(),
-                    "driver_default_skin": float(driver.flags.by_key("skin").default_value), "pilot_steps": {
-            f"{scene}/{variant}": count for (scene, variant), count in steps.items()},
-            "developed": {name: {key: value for key, value in run.items() if key != "state"}
-                          for name, run in developed.items()}}
+                    "driver_default_skin": float(driver.flags.by_key("skin").default_value),
+                    "pilot_steps": {f"{scene}/{variant}": count for (scene, variant), count in steps.items()},
+                    "developed": {name: developed.settings() for name, developed in states.items()}}
         writer, done = open_study(output, "skin_sweep", settings, config.repo_root, resume, RUN_COLUMNS)
-        for run in developed.values():
-            run["state"] = Path(shutil.move(str(run["state"]), writer.folder / run["state"].name))
-    cases = [_Case(scene, variant, developed[scene.name]["state"], developed[scene.name]["n"],
-                   developed[scene.name]["mass"], developed[scene.name]["c0"], steps[(scene.name, variant)])
-             for scene in scenes for variant in variants]
-    plan = [(repetition, case, skin) for repetition in range(config.repetitions) for case in cases
-            for skin in config.skins]
+        keep(writer)
+    plan = [(repetition, scene, variant, skin) for repetition in range(config.repetitions) for scene in scenes
+            for variant in variants for skin in config.skins]
     cores = physical_cores()
 
-    def run_one(item: tuple[int, _Case, float], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
-        repetition, case, skin = item
-        options = (("skin", skin), ("mass", case.mass)) + ((("c0", case.c0),) if case.c0 is not None else ())
-        point = Point(config.name, case.scene, case.variant, case.scene.params["h"], case.n, 1, case.steps,
-                      config.warmup, repetition, case.state, options)
+    def run_one(item: tuple[int, Scene, str, float], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
+        repetition, scene, variant, skin = item
+        developed = states[scene.name]
+        point = Point(config.name, scene, variant, scene.params["h"], developed.n, 1, steps[(scene.name, variant)],
+                      config.warmup, repetition, developed.state, (("skin", skin), *developed.options()))
         return run_point(point, driver, cores, config.timeout, bar)
 
     rows, interrupted = run_plan(writer, plan, run_one,
-                                 lambda item: dict(scheme=item[1].scene.scheme, variant=item[1].variant,
-                                                   skin=item[2], repetition=item[0]), progress, done)
+                                 lambda item: dict(scheme=item[1].scheme, variant=item[2], skin=item[3],
+                                                   repetition=item[0]), progress, done)
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 
@@ -170,38 +144,3 @@ def _check_skin(driver: Driver, scene: Scene, variant: str, skin: float, timeout
         driver.run(driver.command(scene, variant, init_only=True, skin=skin), timeout)
     except RunError as exc:
         raise HarnessInputError(f"--skins {skin:g}: {exc}") from None
-
-
-def _develop(config: SkinSweepConfig, driver: Driver, scene: Scene, variant: str, folder: Path) -> dict[str, Any]:
-    """The scene run untimed to --develop-time, its final state kept in the study folder; what
-    the timed runs take from it (n, mass, the speed of sound)."""
-    state = folder / f"{scene.name}-developed.npy"
-    initial = driver.initial_state(scene, folder)
-    command = driver.command(scene, variant, initial, time=config.develop_time, out=state)
-    try:
-        result = driver.run(command, config.timeout, env=openmp_environment(1))
-    except RunError as exc:
-        raise RunError(f"developing {scene.name} to t = {config.develop_time:g}: {exc}", exc.returncode,
-                       exc.result, exc.stderr) from exc
-    finally:
-        if initial is not None:
-            initial.unlink(missing_ok=True)
-    return {"state": state, "n": int(result["n"]), "mass": float(result["mass"]), "c0": result.get("c0"),
-            "time": float(result["time"]), "command": [str(part) for part in command[1:]]}
-
-
-def _pilot_steps(config: SkinSweepConfig, driver: Driver, scene: Scene, variant: str,
-                 developed: dict[str, Any]) -> int:
-    """Steps for about target_seconds at the driver's default skin, from an untimed run."""
-    if config.steps:
-        return config.steps
-    extra = {"c0": developed["c0"]} if developed["c0"] is not None else {}
-    command = driver.command(scene, variant, developed["state"], steps=PILOT_STEPS, warmup=config.warmup,
-                             mass=developed["mass"], **extra)
-    try:
-        pilot = driver.run(command, config.timeout, env=openmp_environment(1))
-    except RunError as exc:
-        raise RunError(f"pilot run of {variant} on {scene.name}: {exc}", exc.returncode, exc.result,
-                       exc.stderr) from exc
-    per_step = pilot["seconds"] / max(pilot["steps"], 1)
-    return clamp_steps(config.target_seconds / per_step, config.min_steps, config.max_steps)

@@ -1,0 +1,96 @@
+"""Studies timed from a developed flow (sweep-skin, sweep-ladder): a variant
+with Verlet lists rebuilds once a particle has moved half its skin, so a dam
+break timed from rest, where nothing moves yet, would hide what the rebuilds
+cost. Each scene first runs untimed to a simulated time; every timed run
+starts from its final state (`<scene>-developed.npy`, kept in the study
+folder) with that run's mass and speed of sound, so every run of a scene
+times the same steps of the same flow.
+
+The states are made and the runs' steps piloted before the study folder
+exists, in a scratch folder (a failure there leaves no study), then moved
+into the folder."""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from harness.driver import Driver, RunError, openmp_environment
+from harness.scene import Scene
+from harness.schedule import clamp_steps
+from harness.study import StudyWriter
+
+PILOT_STEPS = 5
+
+
+@dataclass(frozen=True)
+class Developed:
+    """A scene's developed state and what its untimed run measured."""
+
+    state: Path
+    n: int
+    mass: float
+    c0: float | None  # the scheme's speed of sound (None: the scheme has no knob c0)
+    time: float
+    command: tuple[str, ...]
+
+    def options(self) -> tuple[tuple[str, Any], ...]:
+        """The flags (by key) every timed run from the state takes."""
+        return (("mass", self.mass),) + ((("c0", self.c0),) if self.c0 is not None else ())
+
+    def settings(self) -> dict[str, Any]:
+        """For meta.json: how the state was made, and what the runs take from it."""
+        return {"n": self.n, "mass": self.mass, "c0": self.c0, "time": self.time, "command": list(self.command)}
+
+
+def develop(driver: Driver, scene: Scene, variant: str, time: float, folder: Path, timeout: float) -> Developed:
+    """The scene run untimed to simulated time `time`, its final state in `folder`."""
+    state = folder / f"{scene.name}-developed.npy"
+    initial = driver.initial_state(scene, folder)
+    command = driver.command(scene, variant, initial, time=time, out=state)
+    try:
+        result = driver.run(command, timeout, env=openmp_environment(1))
+    except RunError as exc:
+        raise RunError(f"developing {scene.name} to t = {time:g}: {exc}", exc.returncode, exc.result,
+                       exc.stderr) from exc
+    finally:
+        if initial is not None:
+            initial.unlink(missing_ok=True)
+    return Developed(state, int(result["n"]), float(result["mass"]), result.get("c0"), float(result["time"]),
+                     tuple(str(part) for part in command[1:]))
+
+
+def pilot_steps(driver: Driver, scene: Scene, variant: str, developed: Developed, warmup: int,
+                target_seconds: float, min_steps: int, max_steps: int, timeout: float) -> int:
+    """Timed steps for about target_seconds on one thread, from an untimed run from the state."""
+    command = driver.command(scene, variant, developed.state, steps=PILOT_STEPS, warmup=warmup,
+                             **dict(developed.options()))
+    try:
+        pilot = driver.run(command, timeout, env=openmp_environment(1))
+    except RunError as exc:
+        raise RunError(f"pilot run of {variant} on {scene.name}: {exc}", exc.returncode, exc.result,
+                       exc.stderr) from exc
+    per_step = pilot["seconds"] / max(pilot["steps"], 1)
+    return clamp_steps(target_seconds / per_step, min_steps, max_steps)
+
+
+@contextmanager
+def developed_scenes(driver: Driver, scenes: Sequence[Scene], variant: str, time: float,
+                     timeout: float) -> Iterator[tuple[dict[str, Developed], Callable[[StudyWriter], None]]]:
+    """Each scene developed into a scratch folder: (the states by scene name, `keep`). Call
+    keep(writer) once the study folder exists: the states move into it, and the dictionary's
+    entries then name them there."""
+    with tempfile.TemporaryDirectory(prefix="sphbench-developed-") as scratch:
+        states = {scene.name: develop(driver, scene, variant, time, Path(scratch), timeout) for scene in scenes}
+
+        def keep(writer: StudyWriter) -> None:
+            for name, developed in states.items():
+                moved = Path(shutil.move(str(developed.state), writer.folder / developed.state.name))
+                states[name] = replace(developed, state=moved)
+
+        yield states, keep

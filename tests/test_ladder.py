@@ -1,0 +1,63 @@
+"""The ladder study (harness/studies/ladder.py, harness/analysis/ladder.py): a tiny run end to
+end through the command and the report's section; the arithmetic of real interactions on a
+made-up row; bad input as one line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from harness.analysis.ladder import ladder_summary
+
+
+def test_a_tiny_ladder_end_to_end(tmp_path: Path, harness, registry) -> None:
+    """Every O(n) variant on both schemes, the parallel ones on 1 and 2 threads; a real
+    interaction costs the same count whatever the variant (each finds the same neighbours of
+    the same state), and the report draws the section and its plot."""
+    done = harness("sweep-ladder", "--spacing", "0.02", "--repetitions", "1", "--steps", "4", "--develop-time",
+                   "0.02", "--results-dir", tmp_path, "--no-progress")
+    assert done.returncode == 0, done.stderr
+    folder = next(tmp_path.glob("ladder-*"))
+    meta = json.loads((folder / "meta.json").read_text())
+    linear = [info for info in registry if info.cost_exponent == 1]
+    assert meta["settings"]["pair_visits"] == {info.name: info.pair_visits for info in linear}
+    runs = pd.read_csv(folder / "runs.csv")
+    per_scheme = sum(2 if info.parallel else 1 for info in linear)
+    assert len(runs) == 2 * per_scheme and (runs["status"] == "ok").all()
+    summary = ladder_summary(runs, meta["settings"])
+    for _, rows in summary.groupby("scheme"):
+        assert rows["real_per_particle_step"].nunique() == 1, rows
+        assert (rows["checked_per_real"] >= 1).all()
+    report = tmp_path / "report"
+    made = harness("report", "--ladder", folder, "--reports-dir", report)
+    assert made.returncode == 0, made.stderr
+    assert "## The optimisation ladder" in (report / "REPORT.md").read_text()
+    assert (report / "ladder.png").stat().st_size > 0
+
+
+def test_real_interactions_count_each_particle_s_neighbours_once_per_force_evaluation() -> None:
+    """A pair-once variant counts a pair once for both particles, a scheme with a density pass
+    counts it in both passes: 4000 counted pairs of a pair-once variant in a two-pass scheme over
+    100 particles and 10 steps are 4000 * 2 / 1 / 2 / 1000 = 4 neighbours a particle-step."""
+    runs = pd.DataFrame([dict(scheme="reference", variant="symmetric", threads=1, n=100, steps=10, list_builds=10,
+                              pair_candidates=12000, pair_interactions=4000, ns_per_particle_step=value,
+                              status="ok") for value in (20.0, 22.0, 24.0)])
+    row = ladder_summary(runs, {"pair_visits": {"symmetric": 1}, "pair_passes": {"reference": 2}}).iloc[0]
+    assert row["real_per_particle_step"] == pytest.approx(4.0)
+    assert row["ns_per_real_interaction"] == pytest.approx(22.0 / 4.0)
+    assert row["checked_per_real"] == pytest.approx(3.0) and row["builds_per_step"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--threads", "2"], "including 1"),
+    (["--develop-time", "-1"], "--develop-time must be > 0"),
+    (["--variants", "nobody"], "unknown variant 'nobody'"),
+])
+def test_bad_ladder_options_are_one_line(tmp_path: Path, harness, one_error_line, args: list[str], words: str) -> None:
+    done = harness("sweep-ladder", "--spacing", "0.02", *args, "--results-dir", tmp_path / "out", "--no-progress")
+    assert done.returncode == 2, done.stderr
+    assert words in one_error_line(done)
+    assert not (tmp_path / "out").exists()
