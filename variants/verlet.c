@@ -551,8 +551,8 @@ static const sph_memory_model memory = {
 const sph_variant sph_variant_verlet = {
     .name = "verlet",
     .description = "Verlet lists of radius h (1 + skin) from a cell sort, reused until a particle "
-                   "has moved half the skin; every listed pair evaluated in vector lanes and kept "
-                   "within h; OpenMP over particles",
+                   "has moved half the skin; lists kept by groups of 8 particles and evaluated "
+                   "across the group in vector lanes; OpenMP over groups",
     .parallel = 1,
     .pair_visits = 2,
     .reorders = 1,
