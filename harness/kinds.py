@@ -129,9 +129,7 @@ def _summarise_effects(study: Study) -> None:
 
 
 def _run_skin(config: SkinSweepConfig, progress: bool, resume: Study | None) -> Outcome:
-    outcome = _ended(run_skin_sweep(config, progress, resume))
-    developed = tuple(sorted(path.name for path in outcome.folder.glob("*-developed.npy")))
-    return Outcome(outcome.folder, outcome.interrupted, outcome.failure, ("runs.csv", "meta.json", *developed))
+    return _ended_developed(run_skin_sweep(config, progress, resume))
 
 
 def _summarise_skin(study: Study) -> None:
@@ -144,10 +142,15 @@ def _summarise_skin(study: Study) -> None:
     print(f"skin chosen: {result.choice:g} (at most {result.worst_slowdown:.3f}x each scheme's fastest skin){default}")
 
 
-def _run_ladder(config: LadderConfig, progress: bool, resume: Study | None) -> Outcome:
-    outcome = _ended(run_ladder(config, progress, resume))
+def _ended_developed(result: tuple[Path, Any, bool]) -> Outcome:
+    """_ended, naming the developed states (harness/studies/developed.py) among its files."""
+    outcome = _ended(result)
     developed = tuple(sorted(path.name for path in outcome.folder.glob("*-developed.npy")))
     return Outcome(outcome.folder, outcome.interrupted, outcome.failure, ("runs.csv", "meta.json", *developed))
+
+
+def _run_ladder(config: LadderConfig, progress: bool, resume: Study | None) -> Outcome:
+    return _ended_developed(run_ladder(config, progress, resume))
 
 
 def _summarise_ladder(study: Study) -> None:

@@ -21,11 +21,29 @@ from pathlib import Path
 from typing import Any
 
 from harness.driver import Driver, RunError, openmp_environment
+from harness.errors import HarnessInputError
+from harness.options import option
 from harness.scene import Scene
 from harness.schedule import clamp_steps
+from harness.studies.runner import DamBreakOptions, dam_break_scenes
 from harness.study import StudyWriter
 
 PILOT_STEPS = 5
+
+
+@dataclass(frozen=True, kw_only=True)
+class DevelopedOptions(DamBreakOptions):
+    """A dam break per scheme at the same n, each timed from its state at develop_time."""
+
+    develop_time: float = option("--develop-time", "simulated time each dam break runs, untimed, before the "
+                                 "timed runs start from its state", default=0.25, parse=float)
+
+
+def developed_study_scenes(options: DevelopedOptions, driver: Driver) -> list[Scene]:
+    """The options' scenes (dam_break_scenes); HarnessInputError for a develop_time <= 0."""
+    if not options.develop_time > 0:
+        raise HarnessInputError(f"--develop-time must be > 0, got {options.develop_time}")
+    return dam_break_scenes(options, driver)
 
 
 @dataclass(frozen=True)

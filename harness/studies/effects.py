@@ -19,16 +19,15 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from harness.build import REPO_ROOT
 from harness.driver import Driver, RunError, openmp_environment
-from harness.errors import HarnessInputError
 from harness.flags import Scheme
-from harness.options import names, option, paths
+from harness.options import names, option
 from harness.studies.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.registry import Registry
-from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, open_study, run_plan
-from harness.scene import BODY_FORCE, WALL_EFFECTS, Scene, load_scene, scene_at_h, with_effects, with_params
+from harness.studies.runner import (DEFAULT_REPETITIONS, DamBreakOptions, SpacingPreset, check_options,
+                                    dam_break_scenes, open_study, run_plan)
+from harness.scene import BODY_FORCE, WALL_EFFECTS, Scene, with_effects, with_params
 from harness.schedule import clamp_steps
 from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, Study, StudyOutput
@@ -62,38 +61,20 @@ def effect_sets(scheme: Scheme) -> dict[str, tuple[str, ...]]:
     return sets
 
 
-DEFAULT_SCENES = (REPO_ROOT / "scenes/dam_break.toml", REPO_ROOT / "scenes/dam_break_wcsph.toml")
-
-
-@dataclass(frozen=True)
-class EffectPreset:
-    spacing: float  # the fill spacing h / spacing_factor, the same n in both schemes
-    repetitions: int
-    description: str
-
-
 # Fill spacings of 197 and 407 points a side in the dam breaks' 0.5-wide column.
 EFFECT_PRESETS = {
-    "quick": EffectPreset(2.5385e-3, DEFAULT_REPETITIONS, "dam breaks of n = 38809, 5 repetitions"),
-    "full": EffectPreset(1.2308e-3, 7, "dam breaks of n = 165649, 7 repetitions"),
+    "quick": SpacingPreset(2.5385e-3, DEFAULT_REPETITIONS, "dam breaks of n = 38809, 5 repetitions"),
+    "full": SpacingPreset(1.2308e-3, 7, "dam breaks of n = 165649, 7 repetitions"),
 }
 
 
 @dataclass(frozen=True, kw_only=True)
-class EffectSweepConfig(StudyOptions):
-    """scene_paths replaces StudyOptions' one scene: one dam break per scheme."""
-
+class EffectSweepConfig(DamBreakOptions):
     name: str = option("--name", "study name: results/<name>-<UTC time>/", default="effects")
     variants: tuple[str, ...] = option("--variants", "comma list", default=(), parse=names,
                                        default_text="every O(n) variant, by the registry's cost_exponent")
     steps: int | None = option("--steps", "timed steps per run", default=None, parse=int,
                                default_text="from a pilot run per scheme and variant")
-    scene_path: Path | None = None
-    scene_paths: tuple[Path, ...] = option("--scenes", "comma list of scene files, one per scheme",
-                                           default=DEFAULT_SCENES, parse=paths,
-                                           default_text="scenes/dam_break.toml,scenes/dam_break_wcsph.toml")
-    spacing: float = option("--spacing", "fill spacing h/spacing_factor, the same n in every scheme", parse=float,
-                            preset=True)
 
 
 def default_variants(registry: Registry) -> tuple[str, ...]:
@@ -151,15 +132,8 @@ def run_effect_sweep(config: EffectSweepConfig, progress: bool = True,
 
 def _set_up(config: EffectSweepConfig) -> tuple[Driver, list[Scene], tuple[str, ...], StudyOutput]:
     output = check_options(config)
-    if not config.scene_paths:
-        raise HarnessInputError("the scene list is empty")
-    if not config.spacing > 0:
-        raise HarnessInputError(f"--spacing must be > 0, got {config.spacing}")
     driver = Driver.load(config.binary)
-    scenes = []
-    for path in config.scene_paths:
-        scene = load_scene(Path(path), driver.flags)
-        scenes.append(scene_at_h(scene, config.spacing * scene.params["spacing_factor"]))
+    scenes = dam_break_scenes(config, driver)
     variants = config.variants or default_variants(driver.registry)
     driver.registry.check(variants)
     return driver, scenes, tuple(variants), output

@@ -20,35 +20,25 @@ from tqdm import tqdm
 
 from harness.driver import Driver
 from harness.errors import HarnessInputError
-from harness.options import ints, names, option, paths
+from harness.options import ints, names, option
 from harness.provenance import physical_cores
-from harness.scene import Scene, load_scene, scene_at_h
-from harness.studies.developed import developed_scenes, pilot_steps
-from harness.studies.effects import DEFAULT_SCENES
+from harness.scene import Scene
+from harness.studies.developed import DevelopedOptions, developed_scenes, developed_study_scenes, pilot_steps
 from harness.studies.points import Point, run_point
-from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, open_study, run_plan
+from harness.studies.runner import DEFAULT_REPETITIONS, SpacingPreset, check_options, open_study, run_plan
 from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, Study, StudyOutput
 
 
-@dataclass(frozen=True)
-class LadderPreset:
-    spacing: float  # the fill spacing h / spacing_factor, the same n in both schemes
-    repetitions: int
-    description: str
-
-
 # Fill spacings of 197 and 407 points a side in the dam breaks' 0.5-wide column.
 LADDER_PRESETS = {
-    "quick": LadderPreset(2.5385e-3, DEFAULT_REPETITIONS, "dam breaks of n = 38809, 5 repetitions"),
-    "full": LadderPreset(1.2308e-3, DEFAULT_REPETITIONS, "dam breaks of n = 165649, 5 repetitions"),
+    "quick": SpacingPreset(2.5385e-3, DEFAULT_REPETITIONS, "dam breaks of n = 38809, 5 repetitions"),
+    "full": SpacingPreset(1.2308e-3, DEFAULT_REPETITIONS, "dam breaks of n = 165649, 5 repetitions"),
 }
 
 
 @dataclass(frozen=True, kw_only=True)
-class LadderConfig(StudyOptions):
-    """scene_paths replaces StudyOptions' one scene: one dam break per scheme."""
-
+class LadderConfig(DevelopedOptions):
     name: str = option("--name", "study name: results/<name>-<UTC time>/", default="ladder")
     variants: tuple[str, ...] = option("--variants", "comma list", default=(), parse=names,
                                        default_text="every O(n) variant, by the registry's cost_exponent")
@@ -56,16 +46,8 @@ class LadderConfig(StudyOptions):
                                default_text="from a pilot run per scheme and variant on one thread")
     target_seconds: float = option("--target-seconds", "timed seconds each run aims at on one thread",
                                    default=1.0, parse=float)
-    scene_path: Path | None = None
-    scene_paths: tuple[Path, ...] = option("--scenes", "comma list of scene files, one per scheme",
-                                           default=DEFAULT_SCENES, parse=paths,
-                                           default_text="scenes/dam_break.toml,scenes/dam_break_wcsph.toml")
-    spacing: float = option("--spacing", "fill spacing h/spacing_factor, the same n in every scheme", parse=float,
-                            preset=True)
     thread_counts: tuple[int, ...] = option("--threads", "comma list of thread counts for the parallel variants, "
                                             "including 1", parse=ints, default=(1, 2))
-    develop_time: float = option("--develop-time", "simulated time each dam break runs, untimed, before the "
-                                 "timed runs start from its state", default=0.25, parse=float)
 
 
 def run_ladder(config: LadderConfig, progress: bool = True,
@@ -110,21 +92,10 @@ def run_ladder(config: LadderConfig, progress: bool = True,
 
 def _set_up(config: LadderConfig) -> tuple[Driver, list[Scene], tuple[str, ...], StudyOutput]:
     output = check_options(config)
-    if not config.scene_paths:
-        raise HarnessInputError("the scene list is empty")
-    if not config.spacing > 0:
-        raise HarnessInputError(f"--spacing must be > 0, got {config.spacing}")
-    if not config.develop_time > 0:
-        raise HarnessInputError(f"--develop-time must be > 0, got {config.develop_time}")
     if 1 not in config.thread_counts or any(count < 1 for count in config.thread_counts):
         raise HarnessInputError(f"--threads must be counts >= 1 including 1, got {list(config.thread_counts)}")
     driver = Driver.load(config.binary)
-    scenes = []
-    for path in config.scene_paths:
-        scene = load_scene(Path(path), driver.flags)
-        scenes.append(scene_at_h(scene, config.spacing * scene.params["spacing_factor"]))
-    if len({scene.name for scene in scenes}) < len(scenes):
-        raise HarnessInputError("--scenes names one scene twice")
+    scenes = developed_study_scenes(config, driver)
     variants = config.variants or driver.registry.linear()
     driver.registry.check(variants)
     return driver, scenes, tuple(variants), output

@@ -20,10 +20,10 @@ from harness.build import REPO_ROOT
 from harness.driver import Driver
 from harness.errors import HarnessInputError, check_positive, check_timeout
 from harness.files import portable
-from harness.options import names, option
+from harness.options import names, option, paths
 from harness.provenance import physical_cores, settle
 from harness.registry import Registry
-from harness.scene import Scene, load_scene
+from harness.scene import Scene, load_scene, scene_at_h
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import RUN_COLUMNS, Study, StudyError, StudyOutput, StudyWriter, check_study_output
 
@@ -79,6 +79,44 @@ class StudyOptions:
         """Every option as stored in meta.json (paths relative to the repository)."""
         return {item.name: portable(getattr(self, item.name), self.repo_root)
                 for item in dataclasses.fields(self) if item.name not in ("binary", "repo_root")}
+
+
+DEFAULT_SCENES = (REPO_ROOT / "scenes/dam_break.toml", REPO_ROOT / "scenes/dam_break_wcsph.toml")
+
+
+@dataclass(frozen=True)
+class SpacingPreset:
+    spacing: float  # the fill spacing h / spacing_factor, the same n in every scheme
+    repetitions: int
+    description: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class DamBreakOptions(StudyOptions):
+    """The options of a study of one dam break per scheme at the same n: scene_paths replaces
+    StudyOptions' one scene."""
+
+    scene_path: Path | None = None
+    scene_paths: tuple[Path, ...] = option("--scenes", "comma list of scene files, one per scheme",
+                                           default=DEFAULT_SCENES, parse=paths,
+                                           default_text="scenes/dam_break.toml,scenes/dam_break_wcsph.toml")
+    spacing: float = option("--spacing", "fill spacing h/spacing_factor, the same n in every scheme", parse=float,
+                            preset=True)
+
+
+def dam_break_scenes(options: DamBreakOptions, driver: Driver) -> list[Scene]:
+    """The scenes at the options' spacing; HarnessInputError for an empty or repeated list."""
+    if not options.scene_paths:
+        raise HarnessInputError("the scene list is empty")
+    if not options.spacing > 0:
+        raise HarnessInputError(f"--spacing must be > 0, got {options.spacing}")
+    scenes = []
+    for path in options.scene_paths:
+        scene = load_scene(Path(path), driver.flags)
+        scenes.append(scene_at_h(scene, options.spacing * scene.params["spacing_factor"]))
+    if len({scene.name for scene in scenes}) < len(scenes):
+        raise HarnessInputError("--scenes names one scene twice")
+    return scenes
 
 
 @dataclass(frozen=True)

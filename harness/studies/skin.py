@@ -21,13 +21,12 @@ from tqdm import tqdm
 
 from harness.driver import Driver, RunError
 from harness.errors import HarnessInputError
-from harness.options import floats, names, option, paths
+from harness.options import floats, names, option
 from harness.provenance import physical_cores
-from harness.scene import Scene, load_scene, scene_at_h
-from harness.studies.developed import developed_scenes, pilot_steps
-from harness.studies.effects import DEFAULT_SCENES
+from harness.scene import Scene
+from harness.studies.developed import DevelopedOptions, developed_scenes, developed_study_scenes, pilot_steps
 from harness.studies.points import Point, run_point
-from harness.studies.runner import DEFAULT_REPETITIONS, StudyOptions, check_options, open_study, run_plan
+from harness.studies.runner import DEFAULT_REPETITIONS, SpacingPreset, check_options, open_study, run_plan
 from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, Study, StudyOutput
 
@@ -37,24 +36,15 @@ DEFAULT_TARGET_SECONDS = 2.0
 DEFAULT_SKINS = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0)
 
 
-@dataclass(frozen=True)
-class SkinPreset:
-    spacing: float  # the fill spacing h / spacing_factor, the same n in both schemes
-    repetitions: int
-    description: str
-
-
 # Fill spacings of 99 and 407 points a side in the dam breaks' 0.5-wide column.
 SKIN_PRESETS = {
-    "quick": SkinPreset(5.0505e-3, DEFAULT_REPETITIONS, "dam breaks of n = 9801, 5 repetitions"),
-    "full": SkinPreset(1.2308e-3, DEFAULT_REPETITIONS, "dam breaks of n = 165649, 5 repetitions"),
+    "quick": SpacingPreset(5.0505e-3, DEFAULT_REPETITIONS, "dam breaks of n = 9801, 5 repetitions"),
+    "full": SpacingPreset(1.2308e-3, DEFAULT_REPETITIONS, "dam breaks of n = 165649, 5 repetitions"),
 }
 
 
 @dataclass(frozen=True, kw_only=True)
-class SkinSweepConfig(StudyOptions):
-    """scene_paths replaces StudyOptions' one scene: one dam break per scheme."""
-
+class SkinSweepConfig(DevelopedOptions):
     name: str = option("--name", "study name: results/<name>-<UTC time>/", default="skin")
     variants: tuple[str, ...] = option("--variants", "comma list", default=(), parse=names,
                                        default_text="every variant with skinned lists (skin_lists)")
@@ -63,16 +53,8 @@ class SkinSweepConfig(StudyOptions):
     target_seconds: float = option("--target-seconds", "timed seconds each run aims at (at the driver's default "
                                    "skin): long enough for many rebuilds at the widest skin",
                                    default=DEFAULT_TARGET_SECONDS, parse=float)
-    scene_path: Path | None = None
-    scene_paths: tuple[Path, ...] = option("--scenes", "comma list of scene files, one per scheme",
-                                           default=DEFAULT_SCENES, parse=paths,
-                                           default_text="scenes/dam_break.toml,scenes/dam_break_wcsph.toml")
-    spacing: float = option("--spacing", "fill spacing h/spacing_factor, the same n in every scheme", parse=float,
-                            preset=True)
     skins: tuple[float, ...] = option("--skins", "comma list of skins, fractions of h", default=DEFAULT_SKINS,
                                       parse=floats, default_text=",".join(f"{skin:g}" for skin in DEFAULT_SKINS))
-    develop_time: float = option("--develop-time", "simulated time each dam break runs, untimed, before the "
-                                 "timed runs start from its state", default=0.25, parse=float)
 
 
 def run_skin_sweep(config: SkinSweepConfig, progress: bool = True,
@@ -110,21 +92,10 @@ def run_skin_sweep(config: SkinSweepConfig, progress: bool = True,
 
 def _set_up(config: SkinSweepConfig) -> tuple[Driver, list[Scene], tuple[str, ...], StudyOutput]:
     output = check_options(config)
-    if not config.scene_paths:
-        raise HarnessInputError("the scene list is empty")
     if not config.skins:
         raise HarnessInputError("the skin list is empty")
-    if not config.spacing > 0:
-        raise HarnessInputError(f"--spacing must be > 0, got {config.spacing}")
-    if not config.develop_time > 0:
-        raise HarnessInputError(f"--develop-time must be > 0, got {config.develop_time}")
     driver = Driver.load(config.binary)
-    scenes = []
-    for path in config.scene_paths:
-        scene = load_scene(Path(path), driver.flags)
-        scenes.append(scene_at_h(scene, config.spacing * scene.params["spacing_factor"]))
-    if len({scene.name for scene in scenes}) < len(scenes):
-        raise HarnessInputError("--scenes names one scene twice")
+    scenes = developed_study_scenes(config, driver)
     variants = config.variants or driver.registry.skinned()
     if not variants:
         raise HarnessInputError("the driver registers no variant with skinned lists (skin_lists)")

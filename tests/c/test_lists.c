@@ -24,8 +24,8 @@
 
 #include <omp.h>
 
-#include "core/init.h"
-#include "core/scheme.h"
+#include "dam_break.h"
+
 #include "core/variant.h"
 
 enum { STEPS = 12 };
@@ -56,32 +56,22 @@ static double uniform(unsigned long long *seed)
  * particle 0 exactly that. */
 static sph_state *made(sph_scheme scheme, int clump, double move, const sph_variant *setup_variant)
 {
-    sph_params params = sph_default_params();
-    params.scheme = scheme;
-    params.h = 0.04;
-    params.dt = 1e-4;
-    const sph_scheme_row *row = sph_scheme_at(scheme);
-    const double spacing_factor = row->fill == SPH_FILL_CELLS ? 2.6 : 1.3;
-    const sph_region box = sph_reference_dam_break();
-    size_t n = 0;
-    sph_state *s = sph_fill_regions(&box, 1, spacing_factor, params, row->all, &n);
+    sph_setup setup;
+    sph_state *s = filled_dam_break(scheme, 1e-4, &setup);
     if (!s)
         return NULL;
+    const sph_params params = s->params;
     unsigned long long seed = 12345;
     if (clump) {
-        s->n = s->fluid_count = n < 500 ? n : 500;
+        s->n = s->fluid_count = s->n < 500 ? s->n : 500;
         for (size_t i = 0; i < s->n; ++i) {
             s->particles[i].x = (real)(0.5 + 0.25 * params.h * uniform(&seed) / sqrt(2));
             s->particles[i].y = (real)(0.5 + 0.25 * params.h * uniform(&seed) / sqrt(2));
         }
     }
-    const sph_setup setup = {.spacing = params.h / spacing_factor, .steps = 1};
-    char err[SPH_ERROR_SIZE];
-    if (row->set_up && row->set_up(s, &setup, err) != 0) {
-        printf("set-up: %s\n", err);
-        sph_state_free(s);
+    if (set_up_scheme(s, &setup) != 0)
         return NULL;
-    }
+    const sph_scheme_row *row = sph_scheme_at(scheme);
     const sph_run_config config = {.threads = 1, .sort_every = 1, .skin = SPH_DEFAULT_SKIN};
     int ok = 1;
     void *workspace = sph_variant_create(setup_variant, s, &config, &ok);

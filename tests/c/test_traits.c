@@ -13,6 +13,8 @@
 
 #include <omp.h>
 
+#include "dam_break.h"
+
 #include "core/effects.h"
 #include "core/init.h"
 #include "core/integrate.h"
@@ -37,24 +39,11 @@ static void check(int condition, const char *what, const char *variant, const ch
  * by the scheme's row (NULL when out of memory). */
 static sph_state *stepped(const sph_variant *v, sph_scheme scheme, int threads)
 {
-    sph_params params = sph_default_params();
-    params.scheme = scheme;
-    params.h = 0.04;
-    params.dt = 1e-5;
+    sph_setup setup;
+    sph_state *s = filled_dam_break(scheme, 1e-5, &setup);
+    if (!s || set_up_scheme(s, &setup) != 0)
+        return NULL;
     const sph_scheme_row *row = sph_scheme_at(scheme);
-    const double spacing_factor = row->fill == SPH_FILL_CELLS ? 2.6 : 1.3;
-    const sph_region box = sph_reference_dam_break();
-    size_t n = 0;
-    sph_state *s = sph_fill_regions(&box, 1, spacing_factor, params, row->all, &n);
-    if (!s)
-        return NULL;
-    const sph_setup setup = {.spacing = params.h / spacing_factor, .steps = 1};
-    char err[SPH_ERROR_SIZE];
-    if (row->set_up && row->set_up(s, &setup, err) != 0) {
-        printf("set-up: %s\n", err);
-        sph_state_free(s);
-        return NULL;
-    }
     const sph_run_config config = {.threads = threads, .sort_every = 1, .skin = SPH_DEFAULT_SKIN};
     omp_set_num_threads(threads);
     int ok = 1;
