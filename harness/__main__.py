@@ -1,5 +1,5 @@
 """`python -m harness` and the `sphbench` command. The CLI is imported with SIGINT blocked, so
-that Ctrl-C while its libraries load (pandas and matplotlib take seconds on a cold cache; an
+that Ctrl-C while its libraries load (pandas takes a second, more on a cold cache; an
 extension module interrupted mid-initialisation aborts the interpreter) waits until they have
 loaded and is then one line and exit 1, as it is once a command runs (harness/cli.py). A Ctrl-C
 in the first milliseconds, while Python itself starts (its site module), is Python's own."""

@@ -306,13 +306,31 @@ def test_a_stress_study_records_both_builds(tmp_path: Path, harness) -> None:
     assert "SPH_DOUBLE" in meta["builds"]["double"]["flags"] and "SPH_DOUBLE" not in meta["builds"]["float"]["flags"]
 
 
-@pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5, 2.5])
+def _wait_until_sigint_is_blocked(pid: int) -> None:
+    """Until the process blocks SIGINT (harness/__main__.py, before its imports) or has ended:
+    its SigBlk mask in /proc. A signal before then lands in Python's own start-up (the site
+    module), which is Python's to handle, and on a loaded machine that window has no fixed end."""
+    bit = 1 << (signal.SIGINT - 1)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        try:
+            status = Path(f"/proc/{pid}/status").read_text()
+        except OSError:
+            return
+        blocked = next((line.split()[1] for line in status.splitlines() if line.startswith("SigBlk:")), "0")
+        if int(blocked, 16) & bit:
+            return
+        time.sleep(0.002)
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.1, 0.4, 1.0])
 def test_ctrl_c_while_the_harness_imports_is_one_line(delay: float) -> None:
-    """SIGINT while pandas and matplotlib load (the first seconds, SIGINT blocked meanwhile) or
-    while the parser is built gives the harness's own line, not Python's traceback nor an
-    aborted extension module; before the interpreter handles SIGINT at all it simply ends."""
+    """SIGINT while pandas and the CLI load (SIGINT blocked meanwhile), while the parser is built
+    or once the command runs gives the harness's own line, not Python's traceback nor an aborted
+    extension module. `delay` counts from the moment the harness has blocked SIGINT."""
     process = subprocess.Popen([sys.executable, "-m", "harness", "fit", "results"], cwd=REPO_ROOT,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_until_sigint_is_blocked(process.pid)
     time.sleep(delay)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)

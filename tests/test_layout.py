@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import ast
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -200,3 +202,14 @@ def test_a_sweep_s_config_walks_a_short_way(binaries, tmp_path: Path) -> None:
     result = walk_module.walk(config)
     assert "harness.studies.sweep.run_n_sweep" in result["stays"] and "harness.scene.load_scene" not in result["stays"]
     assert len(result["stays"]) <= 30 and not result["climbs"] and len(result["returns"]) <= 15, result
+
+
+def test_the_cli_starts_without_matplotlib_or_scipy() -> None:
+    """Every command, and every test that runs one (hundreds of processes in make test), pays for
+    what harness.cli imports: matplotlib and scipy (more than two seconds of a command's three
+    here) load in the functions that draw or test, not at start-up."""
+    probe = ("import sys, harness.cli; "
+             "print(' '.join(sorted({m.split('.')[0] for m in sys.modules} & {'matplotlib', 'scipy'})))")
+    done = subprocess.run([sys.executable, "-c", probe], cwd=REPO_ROOT, capture_output=True, text=True,
+                          timeout=120, check=True)
+    assert done.stdout.strip() == "", done.stdout

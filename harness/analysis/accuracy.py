@@ -15,8 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.spatial import cKDTree
 
 TAIT_GAMMA = 7
 # Monaghan's elliptical drop: A(0) = 100 (the initial strain rate), a(0) = 1.
@@ -87,6 +85,8 @@ def ellipse_semi_axes(time: float) -> tuple[float, float]:
         strain, minor = state
         return [strain**2 * (minor**4 - 1) / (minor**4 + 1), -minor * strain]
 
+    from scipy.integrate import solve_ivp
+
     solution = solve_ivp(rate, (0.0, time), [ELLIPSE_STRAIN_RATE, 1.0], rtol=1e-10, atol=1e-12)
     minor = float(solution.y[1, -1])
     return minor, 1.0 / minor
@@ -117,6 +117,8 @@ def floor_front(frames: np.ndarray, column: Column, spacing: float, band: float 
     leading edge, unlike surge_front's farthest particle, which a droplet thrown ahead decides;
     and unlike a percentile of x, it does not lag the tip by a share of the surge's length.
     At t = 0 it is 1 exactly (the column's own front face)."""
+    from scipy.spatial import cKDTree
+
     band = 2 * spacing if band is None else band
     fronts = np.full(len(frames), np.nan)
     for index, frame in enumerate(frames):

@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy.stats import mannwhitneyu, norm, wilcoxon
 
 from harness.analysis.load import load_check
 from harness.study import Study, study_status
@@ -83,6 +82,8 @@ def _interval_rank(m: int, n: int, confidence: float) -> tuple[int, float] | Non
             k += 1
         return k, float(1 - 2 * cdf[k - 1])
     # Hollander & Wolfe's large-sample rank: mn/2 - z sqrt(mn (m + n + 1) / 12).
+    from scipy.stats import norm
+
     z = float(norm.ppf(1 - tail))
     k = max(1, int(math.floor(m * n / 2 - z * math.sqrt(m * n * (m + n + 1) / 12))))
     return k, confidence
@@ -157,6 +158,8 @@ def signed_rank_p(a: np.ndarray, b: np.ndarray) -> float:
     logs = np.log(np.asarray(b, dtype=float)) - np.log(np.asarray(a, dtype=float))
     if len(logs) == 0 or not np.any(logs):
         return 1.0 if len(logs) else float("nan")
+    from scipy.stats import wilcoxon
+
     return float(wilcoxon(logs, alternative="two-sided").pvalue)
 
 
@@ -191,6 +194,8 @@ def compare_runs(a: pd.DataFrame, b: pd.DataFrame, threshold: float = DEFAULT_TH
                  alpha: float = ALPHA, paired: bool = False) -> pd.DataFrame:
     """One row per point both studies ran (COLUMNS; keys neither records are left empty);
     `paired`: the runs pair by repetition (an A/B study), and the paired test is used."""
+    from scipy.stats import mannwhitneyu
+
     keys = _keys(a, b)
     ok_a, ok_b = _ok(a, keys), _ok(b, keys)
     if not keys or ok_a.empty or ok_b.empty:

@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from harness.errors import HarnessInputError
 
@@ -86,6 +85,8 @@ def loglog_slope(
             f"too few points to fit: need at least {MIN_POINTS} points at 2 or more distinct {x} "
             f"with {x} >= {min_n:g}, got {xs.size} point(s) at {distinct} distinct {x}"
         )
+    from scipy import stats
+
     slope, intercept, low, high = stats.theilslopes(np.log(ys), np.log(xs), alpha=confidence)
     return SlopeFit(
         slope=float(slope),
@@ -226,6 +227,8 @@ def order_fit(h: np.ndarray, error: np.ndarray, confidence: float = 0.95) -> Ord
         raise FitError("order_fit takes one error per resolution; repeated h values are copies")
     if h.size < 2:
         raise FitError(f"{h.size} usable resolution(s): an order needs two")
+    from scipy import stats
+
     fit = stats.linregress(np.log(h), np.log(error))
     low = high = float("nan")
     if h.size >= MIN_RESOLUTIONS_FOR_INTERVAL:

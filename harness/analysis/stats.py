@@ -10,7 +10,6 @@ from functools import lru_cache
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from harness.study import StudyError
 
@@ -69,6 +68,8 @@ def median_interval(samples: np.ndarray | list[float], confidence: float = 0.95)
 def order_statistic_rank(m: int, confidence: float) -> tuple[int, float]:
     """The largest j with [x_(j), x_(m+1-j)] covering the median at `confidence`
     (1 when none does), and that interval's exact coverage."""
+    from scipy import stats
+
     rank = 1
     for j in range(1, m // 2 + 1):
         if 1 - 2 * stats.binom.cdf(j - 1, m, 0.5) >= confidence:

@@ -10,14 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter
 from rich.console import Console
 from rich.table import Table
 
 from harness.analysis.comparison import MATCH_KEYS, Comparison
 from harness.files import write_atomically, write_text_atomically
+from harness.report.plot import new_figure
 
 VERDICT_STYLES = {"slower": "bold red", "faster": "bold green", "no change": ""}
 
@@ -117,8 +115,7 @@ def plot_comparison(comparison: Comparison, path: Path) -> None:
     points = comparison.points
     keys = _shown_keys(points)
     height = max(2.5, 0.28 * len(points) + 1.5)
-    figure = Figure(figsize=(8.0, height), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((8.0, height))
     axes = figure.add_subplot()
     y = np.arange(len(points))
     colours = {"slower": "tab:red", "faster": "tab:green", "no change": "tab:gray"}
@@ -133,6 +130,8 @@ def plot_comparison(comparison: Comparison, path: Path) -> None:
     axes.set_yticks(y, [_label(row, keys) for _, row in points.iterrows()], fontsize="x-small")
     axes.invert_yaxis()
     axes.set_xscale("log")
+    from matplotlib.ticker import FuncFormatter
+
     plain = FuncFormatter(lambda value, _: f"{value:g}")
     axes.xaxis.set_major_formatter(plain)
     axes.xaxis.set_minor_formatter(plain)

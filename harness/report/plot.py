@@ -4,29 +4,48 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import matplotlib
 import numpy as np
 import pandas as pd
-from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.colors import to_hex
-from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from harness.analysis.cases import SPHBENCH
 from harness.files import write_atomically
 from harness.analysis.fit import AmdahlFit, SlopeFit
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
 
 Colours = Mapping[str, str]
+
+
+def new_figure(size: tuple[float, float]) -> Figure:
+    """A constrained-layout figure on its own Agg canvas. matplotlib is imported here, when a
+    figure is drawn, not when the harness starts: it is a third of every command's start-up."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def colour_table(count: int) -> tuple:
+    """tab10's colours, tab20's beyond ten lines."""
+    import matplotlib
+
+    return matplotlib.colormaps["tab10" if count <= 10 else "tab20"].colors
 
 
 def variant_colours(variants: Iterable[str]) -> dict[str, str]:
     """One colour per variant, in name order from tab10 (tab20 beyond ten variants): a report
     draws every figure with the one mapping, so a variant keeps its colour from plot to plot."""
+    from matplotlib.colors import to_hex
+
     names = sorted({str(name) for name in variants})
-    table = matplotlib.colormaps["tab10" if len(names) <= 10 else "tab20"].colors
+    table = colour_table(len(names))
     return {name: to_hex(table[index % len(table)]) for index, name in enumerate(names)}
 
 
@@ -46,8 +65,7 @@ def plot_n_sweep(
     `frame` needs columns variant, n, seconds_per_step (only rows to show);
     `fits` maps a variant to its fit and may miss variants that could not be fitted.
     """
-    figure = Figure(figsize=(9.0, 5.0), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((9.0, 5.0))
     axes = figure.add_subplot()
     palette = _colours(colours, frame["variant"] if not frame.empty else [])
     for variant, rows in frame.groupby("variant", sort=True):
@@ -84,8 +102,7 @@ def plot_ns_per_particle_step(summary: pd.DataFrame, path: Path, title: str, col
     """ns per particle-step against n, a line per variant (its median at each n, the median's
     interval as a band): the cost per particle that time per step hides, where the O(n)
     variants are flat lines apart rather than one squashed bundle."""
-    figure = Figure(figsize=(9.0, 5.0), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((9.0, 5.0))
     axes = figure.add_subplot()
     palette = _colours(colours, summary["variant"] if not summary.empty else [])
     for variant, rows in summary.groupby("variant", sort=True):
@@ -131,8 +148,7 @@ def plot_ladder(summary: pd.DataFrame, path: Path, colours: Colours | None = Non
     """A panel per scheme: each variant's ns per particle-step (median, 95% interval) on each
     thread count, a bar each from 0, in the registry's order from the top."""
     schemes = list(dict.fromkeys(summary["scheme"]))
-    figure = Figure(figsize=(10.0, 1.2 + 0.35 * summary.groupby("scheme").size().max()), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((10.0, 1.2 + 0.35 * summary.groupby("scheme").size().max()))
     panels = figure.subplots(1, len(schemes), squeeze=False)[0]
     palette = _colours(colours, summary["variant"])
     for axes, scheme in zip(panels, schemes):
@@ -157,8 +173,7 @@ def plot_skin(summary: pd.DataFrame, choice: float, path: Path) -> None:
     """Against the skin, per scheme and variant: ns per particle-step (median, 95% interval)
     and the rebuild interval (timed steps per list build; none in the timed steps is drawn at
     the run's length, an open marker), the chosen skin marked."""
-    figure = Figure(figsize=(10.0, 4.5), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((10.0, 4.5))
     time_axes, interval_axes = figure.subplots(1, 2)
     for (scheme, variant), rows in summary.groupby(["scheme", "variant"], sort=True):
         rows = rows.sort_values("skin")
@@ -186,8 +201,7 @@ def plot_threads(summary: pd.DataFrame, amdahl: dict[str, AmdahlFit], cores: int
                  colours: Colours | None = None) -> None:
     """Speedup (against each variant's own one-thread run) and efficiency vs threads,
     with the ideal line (the upper bound) and the fitted Amdahl curve."""
-    figure = Figure(figsize=(10.0, 6.0), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((10.0, 6.0))
     speedup_axes, efficiency_axes = figure.subplots(1, 2)
     parallel = summary[summary["parallel"]]
     top = max(int(summary["threads"].max()), 1)
@@ -228,8 +242,7 @@ def plot_phases(phases: pd.DataFrame, n: int, path: Path) -> None:
     """Share of each phase in a step, one stacked bar per variant at one n, with
     the median milliseconds per step written above each bar (the totals differ by
     orders of magnitude between variants, so shares are what can be compared)."""
-    figure = Figure(figsize=(7.0, 4.5), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((7.0, 4.5))
     axes = figure.add_subplot()
     names = ("prepare", "density", "accel", "integrate")
     totals = phases[list(names)].sum(axis=1).to_numpy()
@@ -251,8 +264,7 @@ def plot_bench(summary: pd.DataFrame, path: Path, colours: Colours | None = None
     """ns per particle per kernel call against n, one panel per kernel, dam break; a variant's
     colour the same in every panel, dashed at more than one thread."""
     kernels = [k for k in ("rebin", "sort", "density", "accel", "integrate") if k in set(summary.get("kernel", []))]
-    figure = Figure(figsize=(4.0 * max(len(kernels), 1), 4.0), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((4.0 * max(len(kernels), 1), 4.0))
     axes_list = figure.subplots(1, max(len(kernels), 1), squeeze=False)[0]
     rows = summary[summary["scene"] == "dam_break"] if not summary.empty else summary
     palette = _colours(colours, rows["variant"].dropna() if not rows.empty else [])
@@ -283,8 +295,7 @@ def plot_effects(summary: pd.DataFrame, path: Path, colours: Colours | None = No
     """ns per particle-step per effect set, one panel per scheme, a bar per variant with
     its median interval."""
     schemes = list(dict.fromkeys(summary["scheme"])) if not summary.empty else []
-    figure = Figure(figsize=(6.5 * max(len(schemes), 1), 4.5), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((6.5 * max(len(schemes), 1), 4.5))
     axes_list = figure.subplots(1, max(len(schemes), 1), squeeze=False)[0]
     palette = _colours(colours, summary["variant"] if not summary.empty else [])
     for axes, scheme in zip(axes_list, schemes):
@@ -328,8 +339,7 @@ def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Pa
     Pareto front (over time and all its errors) ringed."""
     columns = min(max(len(panels), 1), 4)
     rows_of_panels = -(-max(len(panels), 1) // columns)
-    figure = Figure(figsize=(4.6 * columns, 4.2 * rows_of_panels), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((4.6 * columns, 4.2 * rows_of_panels))
     axes_list = list(figure.subplots(rows_of_panels, columns, squeeze=False).ravel())
     for unused in axes_list[len(panels):]:
         unused.set_visible(False)
@@ -377,6 +387,8 @@ def _plain_log_ticks(axes: Axes) -> None:
     """Log axes whose labels never run into each other: where an axis spans less than two
     decades, its labels are 1, 2 and 5 times the powers of ten as plain numbers, and minor
     ticks carry no label; wider axes keep one label per decade."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
     for axis, (low, high) in ((axes.xaxis, axes.get_xlim()), (axes.yaxis, axes.get_ylim())):
         if low <= 0 or high <= 0:
             continue
@@ -391,8 +403,7 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: l
     """Each (case, error) along h, a line per scheme, one point per resolution, with the
     least-squares order in the legend and its t-interval where 4 or more resolutions give one."""
     rows = summary[(summary["knob"] == "h") & (summary["status"] == "ok")]
-    figure = Figure(figsize=(10.0, 4.8), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((10.0, 4.8))
     axes = figure.add_subplot()
     orders = ({(row["case"], row["scheme"], row["measure"]): row for _, row in convergence.iterrows()}
               if not convergence.empty else {})
@@ -400,7 +411,7 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: l
     markers = scheme_markers(rows)
     # A colour per line, none used twice (tab20 beyond ten lines).
     lines = sum(len(rows[rows["case"] == case].groupby("scheme")) for case, _ in panels)
-    table = matplotlib.colormaps["tab10" if lines <= 10 else "tab20"].colors
+    table = colour_table(lines)
     for case, column in panels:
         for scheme, group in rows[rows["case"] == case].groupby("scheme", sort=False):
             group = group.assign(magnitude=group[column].abs()).sort_values("h")
@@ -432,8 +443,7 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: l
 def plot_tank_energy(curves: list[tuple[str, np.ndarray, np.ndarray]], window_from: float, path: Path) -> None:
     """The still tank's kinetic energy against time, one line per resolution (label, t, E),
     the measurement window shaded."""
-    figure = Figure(figsize=(6.5, 4.0), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((6.5, 4.0))
     axes = figure.add_subplot()
     for index, (label, times, energy) in enumerate(curves):
         axes.plot(times[1:], energy[1:], color=f"C{index % 10}", label=label)
@@ -453,8 +463,7 @@ def plot_dam_break_strip(strips: list[tuple[np.ndarray, dict]], path: Path) -> N
     """A row of dam-break frames per scheme at the experiment's times: the measured (connected)
     front as a solid line, Martin & Moyce's at that time dashed."""
     columns = max(len(frames) for frames, _ in strips)
-    figure = Figure(figsize=(3.0 * columns, 2.6 * len(strips)), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((3.0 * columns, 2.6 * len(strips)))
     grid = figure.subplots(len(strips), columns, squeeze=False)
     for row, (frames, meta) in zip(grid, strips):
         width = meta["column_width"]
@@ -494,8 +503,7 @@ def plot_dam_break_strip(strips: list[tuple[np.ndarray, dict]], path: Path) -> N
 
 def plot_drop(frame: np.ndarray, meta: dict, path: Path) -> None:
     """The elliptical drop's last frame with the exact ellipse of Monaghan's ODE over it."""
-    figure = Figure(figsize=(4.0, 5.5), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((4.0, 5.5))
     axes = figure.add_subplot()
     axes.scatter(frame["x"], frame["y"], s=1, color="C0", label="particles")
     angle = np.linspace(0, 2 * np.pi, 200)
@@ -518,8 +526,7 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
     bandwidth slope and the flat peak (harness/analysis/roofline.py machine_roofs: kernel, precision,
     threads, rate), the scalar ceiling dotted where measured, and each variant x scheme x
     threads point (harness/analysis/roofline.py roofline_report's points), labelled."""
-    figure = Figure(figsize=(12.0, 6.0), layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure((12.0, 6.0))
     axes = figure.add_subplot()
     intensities = points["intensity"].to_numpy(dtype=float) if not points.empty else np.array([])
     intensities = intensities[np.isfinite(intensities) & (intensities > 0)]

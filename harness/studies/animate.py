@@ -26,9 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 from tqdm import tqdm
 
 from harness.analysis.accuracy import tait_pressure
@@ -186,6 +183,11 @@ def _colour_values(frames: np.ndarray, colour: str, result: dict[str, Any] | Non
 
 
 def _write_film(frames: np.ndarray, values: np.ndarray, colour: str, path: Path, fps: int, progress: bool) -> None:
+    # matplotlib when a film is drawn, not at every command's start-up (harness/report/plot.py).
+    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     figure = Figure(figsize=(6.0, 5.0), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.add_subplot()
