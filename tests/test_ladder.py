@@ -16,13 +16,17 @@ from harness.analysis.ladder import ladder_summary
 def test_a_tiny_ladder_end_to_end(tmp_path: Path, harness, registry) -> None:
     """Every O(n) variant on both schemes, the parallel ones on 1 and 2 threads; a real
     interaction costs the same count whatever the variant (each finds the same neighbours of
-    the same state), and the report draws the section and its plot."""
+    the same state), and the report draws the section and its plot. The development runs on the
+    variant --develop-variant names."""
+    linear = [info for info in registry if info.cost_exponent == 1]
     done = harness("sweep-ladder", "--spacing", "0.02", "--repetitions", "1", "--steps", "4", "--develop-time",
-                   "0.02", "--results-dir", tmp_path, "--no-progress")
+                   "0.02", "--develop-variant", linear[-1].name, "--results-dir", tmp_path, "--no-progress")
     assert done.returncode == 0, done.stderr
     folder = next(tmp_path.glob("ladder-*"))
     meta = json.loads((folder / "meta.json").read_text())
-    linear = [info for info in registry if info.cost_exponent == 1]
+    for developed in meta["settings"]["developed"].values():
+        command = developed["command"]
+        assert command[command.index("--variant") + 1] == linear[-1].name, command
     assert meta["settings"]["pair_visits"] == {info.name: info.pair_visits for info in linear}
     runs = pd.read_csv(folder / "runs.csv")
     per_scheme = sum(2 if info.parallel else 1 for info in linear)
@@ -54,6 +58,7 @@ def test_real_interactions_count_each_particle_s_neighbours_once_per_force_evalu
 @pytest.mark.parametrize("args, words", [
     (["--threads", "2"], "including 1"),
     (["--develop-time", "-1"], "--develop-time must be > 0"),
+    (["--develop-variant", "nobody"], "--develop-variant: no variant 'nobody'"),
     (["--variants", "nobody"], "unknown variant 'nobody'"),
 ])
 def test_bad_ladder_options_are_one_line(tmp_path: Path, harness, one_error_line, args: list[str], words: str) -> None:

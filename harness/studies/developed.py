@@ -37,13 +37,25 @@ class DevelopedOptions(DamBreakOptions):
 
     develop_time: float = option("--develop-time", "simulated time each dam break runs, untimed, before the "
                                  "timed runs start from its state", default=0.25, parse=float)
+    develop_variant: str = option("--develop-variant", "variant that runs the untimed development (any gives "
+                                  "the same flow within rounding; a faster one saves minutes at large n)",
+                                  default="", default_text="the study's own choice")
 
 
 def developed_study_scenes(options: DevelopedOptions, driver: Driver) -> list[Scene]:
-    """The options' scenes (dam_break_scenes); HarnessInputError for a develop_time <= 0."""
+    """The options' scenes (dam_break_scenes); HarnessInputError for a develop_time <= 0 or a
+    development variant the driver does not have."""
     if not options.develop_time > 0:
         raise HarnessInputError(f"--develop-time must be > 0, got {options.develop_time}")
+    if options.develop_variant and driver.registry.get(options.develop_variant) is None:
+        raise HarnessInputError(f"--develop-variant: no variant {options.develop_variant!r} "
+                                f"(the driver has {', '.join(driver.registry.names)})")
     return dam_break_scenes(options, driver)
+
+
+def development_variant(options: DevelopedOptions, default: str) -> str:
+    """The variant that develops the flow: --develop-variant, else the study's default."""
+    return options.develop_variant or default
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,8 @@ from harness.errors import HarnessInputError
 from harness.options import floats, names, option
 from harness.provenance import physical_cores
 from harness.scene import Scene
-from harness.studies.developed import DevelopedOptions, developed_scenes, developed_study_scenes, pilot_steps
+from harness.studies.developed import (DevelopedOptions, developed_scenes, developed_study_scenes, development_variant,
+                                        pilot_steps)
 from harness.studies.points import Point, run_point
 from harness.studies.runner import DEFAULT_REPETITIONS, SpacingPreset, check_options, open_study, run_plan
 from harness.analysis.stats import warn_few_repetitions
@@ -62,7 +63,8 @@ def run_skin_sweep(config: SkinSweepConfig, progress: bool = True,
     """Run the sweep into a new study folder; returns (folder, rows, interrupted)."""
     driver, scenes, variants, output = _set_up(config)
     warn_few_repetitions(config.repetitions)
-    with developed_scenes(driver, scenes, variants[0], config.develop_time, config.timeout) as (states, keep):
+    with developed_scenes(driver, scenes, development_variant(config, variants[0]), config.develop_time,
+                          config.timeout) as (states, keep):
         steps = {(scene.name, variant): config.steps or pilot_steps(
             driver, scene, variant, states[scene.name], config.warmup, config.target_seconds, config.min_steps,
             config.max_steps, config.timeout) for scene in scenes for variant in variants}
