@@ -23,6 +23,7 @@ from typing import Any
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
 from harness.options import option
+from harness.provenance import physical_cores
 from harness.scene import Scene
 from harness.schedule import clamp_steps
 from harness.studies.runner import DamBreakOptions, dam_break_scenes
@@ -79,12 +80,15 @@ class Developed:
 
 
 def develop(driver: Driver, scene: Scene, variant: str, time: float, folder: Path, timeout: float) -> Developed:
-    """The scene run untimed to simulated time `time`, its final state in `folder`."""
+    """The scene run untimed to simulated time `time`, its final state in `folder`; a parallel
+    variant on every core (a parallel variant's bits do not depend on its thread count, which
+    tests/test_variants.py checks)."""
     state = folder / f"{scene.name}-developed.npy"
     initial = driver.initial_state(scene, folder)
-    command = driver.command(scene, variant, initial, time=time, out=state)
+    threads = physical_cores() if driver.registry[variant].parallel else 1
+    command = driver.command(scene, variant, initial, time=time, out=state, threads=threads)
     try:
-        result = driver.run(command, timeout, env=openmp_environment(1))
+        result = driver.run(command, timeout, env=openmp_environment(threads))
     except RunError as exc:
         raise RunError(f"developing {scene.name} to t = {time:g}: {exc}", exc.returncode, exc.result,
                        exc.stderr) from exc
