@@ -402,7 +402,8 @@ def test_the_machine_benchmarks_are_listed_at_one_and_all_threads(bench_binary: 
                              capture_output=True, text=True)
     names = listing.stdout.split()
     for family in ("triad/double", "peak_fma/float", "peak_fma/double", "peak_scalar/float", "peak_sqrt/float",
-                   "peak_sqrt/double", "peak_div/float", "peak_div/double"):
+                   "peak_sqrt/double", "peak_div/float", "peak_div/double", "peak_vsqrt/float", "peak_vsqrt/double",
+                   "peak_vdiv/float", "peak_vdiv/double"):
         assert any(name.startswith(f"{family}/threads:1/") for name in names), family
     threads = {int(name.split("threads:")[1].split("/")[0]) for name in names}
     assert threads == {1, len(os.sched_getaffinity(0))}  # 1 and all the CPUs this process may use
@@ -423,6 +424,14 @@ def test_the_counters_agree_with_their_definitions(bench_binary: Path) -> None:
         (slow,) = _run(bench_binary, f"^{kernel}/double/threads:1/")
         seconds = slow["real_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}[slow["time_unit"]]
         assert slow["flops_per_call"] == 16 * 100_000  # 16 chains, one operation each per round
+        assert slow["flops"] == pytest.approx(slow["flops_per_call"] / seconds, rel=0.05)
+        assert "error_occurred" not in slow
+    (fma,) = _run(bench_binary, "^peak_fma/double/threads:1/")
+    for kernel in ("peak_vsqrt", "peak_vdiv"):
+        (slow,) = _run(bench_binary, f"^{kernel}/double/threads:1/")
+        seconds = slow["real_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}[slow["time_unit"]]
+        # as many lanes as the FMA peak's, one operation each per round
+        assert slow["n"] == fma["n"] and slow["flops_per_call"] == fma["n"] * 25_000
         assert slow["flops"] == pytest.approx(slow["flops_per_call"] / seconds, rel=0.05)
         assert "error_occurred" not in slow
 
@@ -447,6 +456,20 @@ def _functions(disassembly: str) -> dict[str, list[tuple[int, str]]]:
     return functions
 
 
+def functions_named(functions: dict[str, list[tuple[int, str]]], part: str) -> list[str]:
+    return [name for name in functions if part in name]
+
+
+@pytest.fixture(scope="module")
+def bench_functions(bench_binary: Path) -> dict[str, list[tuple[int, str]]]:
+    """bin/sph-bench disassembled once for the module's instruction checks (x86-64 only)."""
+    if platform.machine() != "x86_64":
+        pytest.skip(f"the checks read x86-64 instructions; this machine is {platform.machine()}")
+    done = subprocess.run(["objdump", "-d", "--no-show-raw-insn", "-C", str(bench_binary)],
+                          capture_output=True, text=True, check=True)
+    return _functions(done.stdout)
+
+
 def _cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> set[str]:
     """The first CPU's feature flags."""
     for line in cpuinfo.read_text().splitlines():
@@ -468,7 +491,8 @@ def _hottest_loop(body: list[tuple[int, str]]) -> list[str]:
 
 
 @pytest.mark.parametrize("precision, size", [("float", 4), ("double", 8)])
-def test_the_peak_chains_are_registers_and_its_counter(bench_binary: Path, precision: str, size: int) -> None:
+def test_the_peak_chains_are_registers_and_its_counter(bench_binary: Path, bench_functions, precision: str,
+                                                        size: int) -> None:
     """fma_chains keeps one vector register per chain, with no load or store in its round loop, on
     whatever vector width -march=native gives (zmm with AVX-512, ymm with AVX2), and the peak's `n`
     counter is those registers' lanes. 24 chains of 64 bytes spilled on an AVX2 machine once: 70
@@ -480,9 +504,7 @@ def test_the_peak_chains_are_registers_and_its_counter(bench_binary: Path, preci
     if "fma" not in _cpu_flags():
         pytest.skip("this CPU has no FMA instructions (x86 before Haswell and Piledriver), so -march=native "
                     "builds no vector FMA loop for peak_fma, and there is none to check")
-    done = subprocess.run(["objdump", "-d", "--no-show-raw-insn", "-C", str(bench_binary)],
-                          capture_output=True, text=True, check=True)
-    functions = _functions(done.stdout)
+    functions = bench_functions
     (name,) = [name for name in functions if f"fma_chains<{precision}>(" in name]
     loop = _hottest_loop(functions[name])
     fmas = [text for text in loop if text.startswith("vfmadd")]
@@ -496,18 +518,20 @@ def test_the_peak_chains_are_registers_and_its_counter(bench_binary: Path, preci
     assert peak["n"] == len(chains) * widths.pop() // size
 
 
-@pytest.mark.parametrize("precision, suffix", [("float", "ss"), ("double", "sd")])
-def test_the_sqrt_and_divide_chains_are_one_instruction_each(bench_binary: Path, precision: str, suffix: str) -> None:
-    """peak_sqrt and peak_div time the hardware's square root and divide: 16 of them per round
-    in registers, no call (without -fno-math-errno, sqrt checks its argument and may call libm's)."""
-    if platform.machine() != "x86_64":
-        pytest.skip(f"the check reads x86-64 instructions; this machine is {platform.machine()}")
-    done = subprocess.run(["objdump", "-d", "--no-show-raw-insn", "-C", str(bench_binary)],
-                          capture_output=True, text=True, check=True)
-    functions = _functions(done.stdout)
+@pytest.mark.parametrize("vector", [False, True])
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_the_sqrt_and_divide_chains_are_the_instructions_they_time(bench_functions, precision: str,
+                                                                   vector: bool) -> None:
+    """peak_sqrt and peak_div time the hardware's scalar square root and divide: 16 of them per
+    round in registers, no call (without -fno-math-errno, sqrt checks its argument and may call
+    libm's). peak_vsqrt and peak_vdiv time the vector unit's: packed instructions only (vsqrtps,
+    vdivpd, ...), no scalar one and no call, whatever the width."""
+    scalar_suffix, packed_suffix = ("ss", "ps") if precision == "float" else ("sd", "pd")
+    prefix = "vector_root_or_divide_chains" if vector else "::root_or_divide_chains"
     for divide, instruction in ((False, "sqrt"), (True, "div")):
-        (name,) = [name for name in functions
-                   if f"root_or_divide_chains<{precision}, {str(divide).lower()}>(" in name]
-        body = [text for _, text in functions[name]]
-        operations = [text for text in body if re.match(rf"v?{instruction}{suffix}\b", text)]
-        assert len(operations) >= 16 and not [text for text in body if text.startswith("call")], body
+        (name,) = functions_named(bench_functions, f"{prefix}<{precision}, {str(divide).lower()}>(")
+        body = [text for _, text in bench_functions[name]]
+        scalar = [text for text in body if re.match(rf"v?{instruction}{scalar_suffix}\b", text)]
+        packed = [text for text in body if re.match(rf"v?{instruction}{packed_suffix}\b", text)]
+        assert not [text for text in body if text.startswith("call")], body
+        assert (packed and not scalar) if vector else len(scalar) >= 16, body

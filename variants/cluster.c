@@ -12,17 +12,20 @@
  *   whose box comes within R = h (1 + skin) of its own: the columns within
  *   R, and in each the run of clusters whose bins come within R (found by
  *   bisection: a column's clusters are in bin order), each box then tested.
+ * - With each listed cluster goes a mask of its records within R of the
+ *   listing cluster's box (near_mask); a cluster with an empty mask is not
+ *   listed.
  * - A block is an i-cluster against one listed j-cluster: for each j of
- *   the j-cluster (the same value in every lane, a broadcast) the pair
- *   terms run across the i-cluster's particles, one lane each, with
- *   contiguous loads and no gathers; a pair is kept within h and j != i.
- *   That is CLUSTER_SIZE^2 evaluations a block, most of them of pairs
- *   beyond h: the price of loads without gathers. The terms are
- *   core/kernel.h's, so the physics is every variant's.
+ *   the mask (the same value in every lane, a broadcast) the pair terms
+ *   run across the i-cluster's particles, one lane each, with contiguous
+ *   loads and no gathers; a pair is kept within h and j != i. Most of a
+ *   block's evaluations are of pairs beyond h: the price of loads without
+ *   gathers. The terms are core/kernel.h's, so the physics is every
+ *   variant's.
  * - The lists are reused while no particle has moved more than skin h / 2
  *   since the build: two particles then close in by at most skin h, so a
- *   pair now within h was within R at the build, and each lay in its
- *   cluster's box then, so the boxes were within R and are listed.
+ *   pair now within h was within R at the build, and i lay in its
+ *   cluster's box then, so j was within R of that box: in the mask.
  * - Lists longer than CLUSTER_MAX_MEAN_LIST clusters per cluster on
  *   average (a clump of coincident particles), or memory the lists cannot
  *   get, leave the build without lists: each pass then finds the near
@@ -658,8 +661,8 @@ static const sph_memory_model memory = {
     .terms_per_candidate = 1,
     .note = "cluster-pair lists of radius h (1 + skin) between clusters of 8 particles, reused "
             "until a particle has moved skin h / 2; each step copies x, y, vx, vy (rho, p/rho^2) "
-            "to slots and evaluates every block of 8 x 8 pairs in vector lanes, kept within h "
-            "(variants/cluster.c)",
+            "to slots and evaluates each block of 8 i by the masked j in vector lanes, kept "
+            "within h (variants/cluster.c)",
     .passes = {
         /* the record, its slot index and build position read; x, y, vx,
          * vy into the slots (write-allocate) */
@@ -686,8 +689,9 @@ static const sph_memory_model memory = {
 const sph_variant sph_variant_cluster = {
     .name = "cluster",
     .description = "cluster-pair lists of radius h (1 + skin) between clusters of 8 particles "
-                   "sorted by column and height, reused until a particle has moved half the "
-                   "skin; each block of 8 x 8 pairs evaluated in vector lanes without gathers; "
+                   "sorted by column and height, each with a mask of its particles near the "
+                   "listing cluster, reused until a particle has moved half the skin; each block "
+                   "of 8 i by the masked j evaluated in vector lanes, j broadcast, no gathers; "
                    "OpenMP over clusters",
     .parallel = 1,
     .pair_visits = 2,

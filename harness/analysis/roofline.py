@@ -32,7 +32,7 @@ from harness.analysis.stats import median_interval
 from harness.study import Study
 
 # The bench study's kernels that measure the machine, not a variant.
-MACHINE_KERNELS = ("triad", "peak_fma", "peak_scalar", "peak_sqrt", "peak_div")
+MACHINE_KERNELS = ("triad", "peak_fma", "peak_scalar", "peak_sqrt", "peak_div", "peak_vsqrt", "peak_vdiv")
 PAIR_EFFECTS = {"pressure", "viscosity", "density_diffusion", "boundary_particles"}
 
 

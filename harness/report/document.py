@@ -418,6 +418,8 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
                          "scalar mul+add GFLOP/s": rate("peak_scalar", result.precision) / 1e9,
                          f"{result.precision} sqrt G/s": rate("peak_sqrt", result.precision) / 1e9,
                          f"{result.precision} divide G/s": rate("peak_div", result.precision) / 1e9,
+                         f"{result.precision} vector sqrt G/s": rate("peak_vsqrt", result.precision) / 1e9,
+                         f"{result.precision} vector divide G/s": rate("peak_vdiv", result.precision) / 1e9,
                          "ridge flop/byte": peak / bandwidth})
         lines += [f"### Roofs ({result.precision})\n", _table(pd.DataFrame(rows)),
                   "\nThe triad's bytes count the write-allocate read of the stored array (4 arrays x 8 B per "

@@ -15,7 +15,8 @@
  *   then another, far from where the index was at the build, and the lists
  *   must be built again.
  * - Skins 0, 0.05 and the default; both schemes; and a clump of 500
- *   particles within h/4 of one point (lists of 499 each).
+ *   particles within h/4 of one point (lists of 499 each); at the default
+ *   skin on 2 threads too.
  * Prints one line per failure and a closing "N passed, N failed". */
 #include <math.h>
 #include <stdio.h>
@@ -140,14 +141,18 @@ static void reverse(sph_state *s)
     }
 }
 
-/* STEPS kinematic steps of v at this skin and speed, each checked against
- * the oracle. */
-static void follow(const sph_variant *v, sph_scheme scheme, int clump, double skin, double move)
+/* STEPS kinematic steps of v at this skin and speed on `threads` threads,
+ * each checked against the oracle. */
+static void follow(const sph_variant *v, sph_scheme scheme, int clump, double skin, double move,
+                   int threads)
 {
     const sph_variant *oracle = sph_variant_oracle();
-    const char *scheme_name = sph_scheme_name(scheme), *layout = clump ? "clump" : "dam break";
+    const char *scheme_name = sph_scheme_name(scheme);
+    char layout[64];
+    snprintf(layout, sizeof layout, "%s, %d thread%s", clump ? "clump" : "dam break", threads,
+             threads > 1 ? "s" : "");
     sph_state *s = made(scheme, clump, move, sph_variant_for_setup());
-    const sph_run_config config = {.threads = 1, .sort_every = 1, .skin = skin};
+    const sph_run_config config = {.threads = threads, .sort_every = 1, .skin = skin};
     int ok = 1;
     void *workspace = s ? sph_variant_create(v, s, &config, &ok) : NULL;
     check(s && ok, "set up", v->name, scheme_name, layout, skin, move);
@@ -208,8 +213,14 @@ int main(void)
         for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
             for (size_t k = 0; k < sizeof skins / sizeof skins[0]; ++k)
                 for (size_t m = 0; m < sizeof moves / sizeof moves[0]; ++m)
-                    follow(v, (sph_scheme)scheme, 0, skins[k], moves[m]);
-            follow(v, (sph_scheme)scheme, 1, SPH_DEFAULT_SKIN, 0.07);
+                    follow(v, (sph_scheme)scheme, 0, skins[k], moves[m], 1);
+            follow(v, (sph_scheme)scheme, 1, SPH_DEFAULT_SKIN, 0.07, 1);
+            /* Two threads: each builds, fills and sums its own share of the
+             * lists, which must meet exactly (a write past a share's end once
+             * reached the next thread's lists). */
+            for (size_t m = 0; m < sizeof moves / sizeof moves[0]; ++m)
+                follow(v, (sph_scheme)scheme, 0, SPH_DEFAULT_SKIN, moves[m], 2);
+            follow(v, (sph_scheme)scheme, 1, SPH_DEFAULT_SKIN, 0.07, 2);
         }
     }
     printf("%d passed, %d failed\n", passed, failed);

@@ -15,7 +15,11 @@
 //                                 operations the pair terms pay most for
 //                                 (the distance's sqrt, 1/rho and 1/r), which
 //                                 a roof from the kernel's instruction mix
-//                                 needs (issue 22).
+//                                 needs (issue 22);
+//   peak_vsqrt/PRECISION/threads:T the same as vector chains, as many lanes
+//   peak_vdiv/PRECISION/threads:T as peak_fma's: the vectorised pair loops'
+//                                 (gather, verlet, cluster) square root and
+//                                 divide throughput per lane.
 //
 // Bytes: bytes_per_second (SetBytesProcessed) counts the DRAM traffic of the
 // triad, 4 arrays x elements x 8 bytes per call: b and c read, a written back
@@ -33,6 +37,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <omp.h>
@@ -212,7 +217,26 @@ __attribute__((noinline, optimize("no-tree-vectorize", "no-tree-slp-vectorize"))
     return sum;
 }
 
-enum class Peak { fma, scalar, sqrt, divide };
+// The same recurrences on kLanes<T> chains, vectorised (one vsqrtps/vdivps
+// or their double and 512-bit forms per vector of chains).
+template <typename T, bool kDivide>
+__attribute__((noinline, target("prefer-vector-width=512"))) T vector_root_or_divide_chains(long repeats, T a)
+{
+    T x[kLanes<T>];
+    for (int k = 0; k < kLanes<T>; ++k)
+        x[k] = static_cast<T>(2 + k % kScalarChains);
+    for (long r = 0; r < repeats; ++r) {
+#pragma GCC unroll 64
+        for (int k = 0; k < kLanes<T>; ++k)
+            x[k] = kDivide ? a / x[k] : std::sqrt(x[k]);
+    }
+    T sum = 0;
+    for (int k = 0; k < kLanes<T>; ++k)
+        sum += x[k];
+    return sum;
+}
+
+enum class Peak { fma, scalar, sqrt, divide, vector_sqrt, vector_divide };
 
 // One call: kPeakRepeats rounds of every vector chain (10^6 of the scalar
 // ones) on each of `threads` threads, a few milliseconds (7-10 ms on one
@@ -223,10 +247,12 @@ template <typename T>
 void bench_peak(benchmark::State &state, Peak kind)
 {
     const int threads = static_cast<int>(state.range(0));
-    // The slow operations take 10^5 rounds, a few milliseconds as the others'.
-    const bool slow = kind == Peak::sqrt || kind == Peak::divide;
-    const long repeats = kind == Peak::fma ? kPeakRepeats : slow ? 100000 : 1000000;
-    const int lanes = kind == Peak::fma ? kLanes<T> : kScalarChains;
+    // The slow operations take 10^5 rounds (scalar) or 10^5 / 4 (vector), a
+    // few milliseconds as the others'.
+    const bool vector = kind == Peak::fma || kind == Peak::vector_sqrt || kind == Peak::vector_divide;
+    const bool slow = kind != Peak::fma && kind != Peak::scalar;
+    const long repeats = kind == Peak::fma ? kPeakRepeats : !slow ? 1000000 : vector ? 25000 : 100000;
+    const int lanes = vector ? kLanes<T> : kScalarChains;
     // One FMA, or one multiply and one add; one square root or divide.
     const double flops_per_lane = slow ? 1.0 : 2.0;
     std::vector<T> sums(static_cast<size_t>(threads));
@@ -235,10 +261,28 @@ void bench_peak(benchmark::State &state, Peak kind)
 #pragma omp parallel num_threads(threads)
         {
             const int me = omp_get_thread_num();
-            sums[static_cast<size_t>(me)] = kind == Peak::fma      ? fma_chains<T>(repeats, a, b)
-                                            : kind == Peak::scalar ? scalar_chains<T>(repeats, a, b)
-                                            : kind == Peak::sqrt   ? root_or_divide_chains<T, false>(repeats, a)
-                                                                   : root_or_divide_chains<T, true>(repeats, a);
+            T sum = 0;
+            switch (kind) {
+            case Peak::fma:
+                sum = fma_chains<T>(repeats, a, b);
+                break;
+            case Peak::scalar:
+                sum = scalar_chains<T>(repeats, a, b);
+                break;
+            case Peak::sqrt:
+                sum = root_or_divide_chains<T, false>(repeats, a);
+                break;
+            case Peak::divide:
+                sum = root_or_divide_chains<T, true>(repeats, a);
+                break;
+            case Peak::vector_sqrt:
+                sum = vector_root_or_divide_chains<T, false>(repeats, a);
+                break;
+            case Peak::vector_divide:
+                sum = vector_root_or_divide_chains<T, true>(repeats, a);
+                break;
+            }
+            sums[static_cast<size_t>(me)] = sum;
         }
         benchmark::DoNotOptimize(sums.data());
         benchmark::ClobberMemory();
@@ -275,14 +319,22 @@ constexpr double kPeakMinTime = 0.05;
 // registers the kernel benchmarks.
 const bool registered = [] {
     apply_threads(benchmark::RegisterBenchmark("triad/double", bench_triad));
-    apply_threads(benchmark::RegisterBenchmark("peak_fma/float", bench_peak<float>, Peak::fma))->MinTime(kPeakMinTime);
-    apply_threads(benchmark::RegisterBenchmark("peak_fma/double", bench_peak<double>, Peak::fma))->MinTime(kPeakMinTime);
-    apply_threads(benchmark::RegisterBenchmark("peak_scalar/float", bench_peak<float>, Peak::scalar))
-        ->MinTime(kPeakMinTime);
-    apply_threads(benchmark::RegisterBenchmark("peak_sqrt/float", bench_peak<float>, Peak::sqrt))->MinTime(kPeakMinTime);
-    apply_threads(benchmark::RegisterBenchmark("peak_sqrt/double", bench_peak<double>, Peak::sqrt))->MinTime(kPeakMinTime);
-    apply_threads(benchmark::RegisterBenchmark("peak_div/float", bench_peak<float>, Peak::divide))->MinTime(kPeakMinTime);
-    apply_threads(benchmark::RegisterBenchmark("peak_div/double", bench_peak<double>, Peak::divide))->MinTime(kPeakMinTime);
+    // Each peak at both precisions (peak_scalar in float only: the variants' pair loops).
+    const struct {
+        const char *family;
+        Peak kind;
+        bool float_only;
+    } peaks[] = {{"peak_fma", Peak::fma, false},          {"peak_scalar", Peak::scalar, true},
+                 {"peak_sqrt", Peak::sqrt, false},        {"peak_div", Peak::divide, false},
+                 {"peak_vsqrt", Peak::vector_sqrt, false}, {"peak_vdiv", Peak::vector_divide, false}};
+    for (const auto &peak : peaks) {
+        const std::string family = peak.family;
+        apply_threads(benchmark::RegisterBenchmark((family + "/float").c_str(), bench_peak<float>, peak.kind))
+            ->MinTime(kPeakMinTime);
+        if (!peak.float_only)
+            apply_threads(benchmark::RegisterBenchmark((family + "/double").c_str(), bench_peak<double>, peak.kind))
+                ->MinTime(kPeakMinTime);
+    }
     return true;
 }();
 
