@@ -218,7 +218,8 @@ skin: $(VENV_STAMP) all
 # PySPH 1.0b2 and its dependencies, all pinned in requirements-peers.txt, built
 # into the main venv (it builds against its numpy 2.4.6) by tools/ensure-peers.sh,
 # which says in one line why when it cannot; then the study (PEERS=quick, about
-# 4 minutes, or PEERS=full, about 12; PEERS_FLAGS adds options, e.g. "--dx 0.03
+# 4 minutes, PEERS=full, about 12, or PEERS=large, n = 103740, about 3;
+# PEERS_FLAGS adds options, e.g. "--precision double --variant verlet", "--dx 0.03
 # --repetitions 1") and the report. make test never needs PySPH.
 PEERS_STAMP := $(VENV)/.peers-installed
 $(PEERS_STAMP): requirements-peers.txt $(VENV_STAMP)

@@ -106,6 +106,10 @@ PEERS_PRESETS = {
     "full": PeersPreset((0.03, 0.02, 0.01), 7, 500,
                         "PySPH dx = 0.03, 0.02, 0.01 (fluid n = 2278, 5151, 20301), 7 repetitions, 500 PySPH "
                         "steps: about 12 minutes here"),
+    # At scale (issue 22): PySPH's timed window kept to 100 steps (15-30 s a run at n = 103740).
+    "large": PeersPreset((0.015, 0.0044), 3, 100,
+                         "PySPH dx = 0.015, 0.0044 (fluid n = 8978, 103740), 3 repetitions, 100 PySPH steps: "
+                         "about 3 minutes here"),
 }
 
 
