@@ -317,8 +317,9 @@ def _wait_until_sigint_is_blocked(pid: int) -> None:
             status = Path(f"/proc/{pid}/status").read_text()
         except OSError:
             return
-        blocked = next((line.split()[1] for line in status.splitlines() if line.startswith("SigBlk:")), "0")
-        if int(blocked, 16) & bit:
+        fields = dict(line.split(":", 1) for line in status.splitlines() if ":" in line)
+        # An ended child, not yet reaped, still has a status (State: Z), with nothing blocked.
+        if int(fields.get("SigBlk", "0").strip(), 16) & bit or fields.get("State", "").strip().startswith("Z"):
             return
         time.sleep(0.002)
 

@@ -532,6 +532,12 @@ def test_the_sqrt_and_divide_chains_are_the_instructions_they_time(bench_functio
         (name,) = functions_named(bench_functions, f"{prefix}<{precision}, {str(divide).lower()}>(")
         body = [text for _, text in bench_functions[name]]
         scalar = [text for text in body if re.match(rf"v?{instruction}{scalar_suffix}\b", text)]
-        packed = [text for text in body if re.match(rf"v?{instruction}{packed_suffix}\b", text)]
         assert not [text for text in body if text.startswith("call")], body
-        assert (packed and not scalar) if vector else len(scalar) >= 16, body
+        if not vector:
+            assert len(scalar) >= 16, body
+            continue
+        # Every vector of chains is its own operation in the round loop: at least 8 (12 ymm with
+        # AVX2, 24 zmm with AVX-512). Lanes that started equal once let GCC merge half of them.
+        loop = _hottest_loop(bench_functions[name])
+        packed = [text for text in loop if re.match(rf"v?{instruction}{packed_suffix}\b", text)]
+        assert len(packed) >= 8 and not scalar, loop

@@ -654,8 +654,9 @@ static void cluster_accel(sph_state *s, void *workspace)
  * once every list_builds of a run): the sort into slots, the boxes and the
  * lists. A cluster's list is ~8 clusters (room for ~9) at the developed
  * reference dam break, n = 38809, default skin (16 in wcsph's): per
- * particle about one list word and one mask byte, its length half a word
- * and its offset one byte. */
+ * particle about one list word and one mask byte; a cluster's offset (8
+ * bytes), length and record count (4 each) are 2 bytes a particle, and
+ * each slot's record index one word. */
 static const sph_memory_model memory = {
     .layout = "structure of arrays",
     .terms_per_candidate = 1,
@@ -668,12 +669,13 @@ static const sph_memory_model memory = {
          * vy into the slots (write-allocate) */
         {"copy + displacement", {1, 6, 1, 0}, {0, 4, 0, 0}, SPH_PASS_PAIRS, 0},
         {"copy rho, p/rho^2", {0, 2, 0, 0}, {0, 2, 0, 0}, SPH_PASS_TAIT_PAIRS, 0},
-        /* x, y, the cluster's list and offset read (the j-clusters' slots
-         * from cache); rho into its slot (write-allocate) and the record */
-        {"density pairs", {1, 3, 1.5, 2}, {1, 1, 0, 0}, SPH_PASS_DENSITY_PAIRS, 0},
-        /* x, y, vx, vy, rho, the list and offset read; ax, ay (drho) into
-         * the record */
-        {"accel pairs", {1, 5, 1.5, 2}, {1, 0, 0, 0}, SPH_PASS_PAIRS, 0},
+        /* x, y, the slots' records, the cluster's list, masks, offset,
+         * length and record count read (the j-clusters' slots from cache);
+         * rho into its slot (write-allocate) and the record */
+        {"density pairs", {1, 3, 2, 3}, {1, 1, 0, 0}, SPH_PASS_DENSITY_PAIRS, 0},
+        /* x, y, vx, vy, rho, the records and the list read; ax, ay (drho)
+         * into the record */
+        {"accel pairs", {1, 5, 2, 3}, {1, 0, 0, 0}, SPH_PASS_PAIRS, 0},
         {"accel p/rho^2", {0, 1, 0, 0}, {0, 0, 0, 0}, SPH_PASS_TAIT_PAIRS, 0},
         {"accel start", {1, 0, 0, 0}, {1, 0, 0, 0}, SPH_PASS_NO_PAIRS, 0},
         SPH_PASS_INTEGRATE,

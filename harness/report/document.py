@@ -426,9 +426,10 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
                   "element), as the byte model counts writes; STREAM's convention (3 arrays) beside it. The "
                   "scalar ceiling is the rate of scalar multiplies and adds, the kind of code the variants' pair "
                   "loops compile to where they do not vectorise (no FMA contraction in ISO C mode). The "
-                  "sqrt and divide rates are scalar throughputs (independent chains), the price of the pair "
-                  "terms' distance, 1/rho and 1/r, for a roof from the kernel's instruction mix; a bench study "
-                  "from before them has none (nan).\n"]
+                  "sqrt and divide rates are scalar throughputs (independent chains), the vector ones per lane "
+                  "of vector chains (the vectorised pair loops'): the price of the pair terms' distance, 1/rho "
+                  "and 1/r, for a roof from the kernel's instruction mix; a bench study from before them has "
+                  "none (empty).\n"]
     points = result.points
     if points.empty:
         lines.append("No points: run `make sweep` (or `sphbench sweep-n`) for an n sweep with pair counts.")

@@ -38,9 +38,10 @@ class DevelopedOptions(DamBreakOptions):
 
     develop_time: float = option("--develop-time", "simulated time each dam break runs, untimed, before the "
                                  "timed runs start from its state", default=0.25, parse=float)
-    develop_variant: str = option("--develop-variant", "variant that runs the untimed development (any gives "
-                                  "the same flow within rounding; a faster one saves minutes at large n)",
-                                  default="", default_text="the study's own choice")
+    develop_variant: str = option("--develop-variant", "variant that runs the untimed development (another "
+                                  "variant's flow differs by rounding only; a faster one saves minutes at large n)",
+                                  default="", default_text="sweep-ladder: the recommended variant; sweep-skin: "
+                                  "the first of --variants")
 
 
 def developed_study_scenes(options: DevelopedOptions, driver: Driver) -> list[Scene]:

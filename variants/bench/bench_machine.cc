@@ -200,8 +200,8 @@ T scalar_chains(long repeats, T a, T b)
 // is built) keeps sqrt one instruction: with errno, every sqrt also tests its
 // argument and branches to libm's sqrt for a negative one.
 template <typename T, bool kDivide>
-__attribute__((noinline, optimize("no-tree-vectorize", "no-tree-slp-vectorize"))) T root_or_divide_chains(long repeats,
-                                                                                                       T a)
+__attribute__((noipa, optimize("no-tree-vectorize", "no-tree-slp-vectorize"))) T root_or_divide_chains(long repeats,
+                                                                                                    T a)
 {
     T x[kScalarChains];
     for (int k = 0; k < kScalarChains; ++k)
@@ -218,13 +218,17 @@ __attribute__((noinline, optimize("no-tree-vectorize", "no-tree-slp-vectorize"))
 }
 
 // The same recurrences on kLanes<T> chains, vectorised (one vsqrtps/vdivps
-// or their double and 512-bit forms per vector of chains).
+// or their double and 512-bit forms per vector of chains). noipa keeps a
+// unknown inside: with a propagated as a constant, GCC found the chains
+// whose x = a / (a / x) returns to x exactly and left two thirds of the
+// vectors out of the round loop, so the rate read 2-3 times the machine's
+// (tests/test_roofline.py counts the divides in the loop).
 template <typename T, bool kDivide>
-__attribute__((noinline, target("prefer-vector-width=512"))) T vector_root_or_divide_chains(long repeats, T a)
+__attribute__((noipa, target("prefer-vector-width=512"))) T vector_root_or_divide_chains(long repeats, T a)
 {
     T x[kLanes<T>];
     for (int k = 0; k < kLanes<T>; ++k)
-        x[k] = static_cast<T>(2 + k % kScalarChains);
+        x[k] = static_cast<T>(2 + k);
     for (long r = 0; r < repeats; ++r) {
 #pragma GCC unroll 64
         for (int k = 0; k < kLanes<T>; ++k)
