@@ -65,7 +65,7 @@ typedef struct cluster_workspace {
     /* The slots: clusters of CLUSTER_SIZE, the fields of one record each or
      * of a pad; up to 2n + CLUSTER_SIZE of them (at most n / CLUSTER_SIZE +
      * 1 columns, each with fewer than CLUSTER_SIZE pads). */
-    real *x, *y, *vx, *vy, *rho, *pressure_term;
+    sph_pair_arrays a;
     real *x_built, *y_built;
     uint32_t *record; /* the record of each slot that is not a pad */
     size_t slot_capacity;
@@ -98,10 +98,11 @@ static void cluster_destroy(void *workspace)
     if (!w)
         return;
     sph_counting_sort_free(&w->sort);
-    void *arrays[] = {w->key,     w->start,   w->spare,  w->x,        w->y,
-                      w->vx,      w->vy,      w->rho,    w->pressure_term,
-                      w->x_built, w->y_built, w->record, w->box,      w->filled,
-                      w->bin_low, w->bin_high, w->column_start, w->offset, w->length, w->list, w->masks};
+    void *arrays[] = {w->key,     w->start,    w->spare,        w->a.x,       w->a.y,
+                      w->a.vx,    w->a.vy,     w->a.rho,        w->a.pressure_term,
+                      w->x_built, w->y_built,  w->record,       w->box,       w->filled,
+                      w->bin_low, w->bin_high, w->column_start, w->offset,    w->length,
+                      w->list,    w->masks};
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k)
         free(arrays[k]);
     free(w);
@@ -135,8 +136,8 @@ static void *cluster_create(const sph_state *s, const sph_run_config *config, in
     w->column_start = malloc((n / CLUSTER_SIZE + 2) * sizeof *w->column_start);
     w->offset = malloc((cluster_capacity + 1) * sizeof *w->offset);
     w->length = malloc(cluster_capacity * sizeof *w->length);
-    real **arrays[] = {&w->x,   &w->y,           &w->vx,      &w->vy,
-                       &w->rho, &w->pressure_term, &w->x_built, &w->y_built};
+    real **arrays[] = {&w->a.x,   &w->a.y,             &w->a.vx,    &w->a.vy,
+                       &w->a.rho, &w->a.pressure_term, &w->x_built, &w->y_built};
     int failed = !w->key || !w->start || !w->spare || !w->record || !w->box || !w->filled ||
                  !w->bin_low || !w->bin_high || !w->column_start || !w->offset || !w->length ||
                  sph_counting_sort_init(&w->sort, n, config->threads) != 0;
@@ -233,12 +234,12 @@ static void sort_into_clusters(sph_state *s, cluster_workspace *w, int tait,
                                 (k - w->start[column * (uint32_t)w->bins]);
             target[k] = p[i];
             w->record[slot] = k;
-            w->x[slot] = w->x_built[slot] = p[i].x;
-            w->y[slot] = w->y_built[slot] = p[i].y;
-            w->vx[slot] = p[i].vx;
-            w->vy[slot] = p[i].vy;
-            w->rho[slot] = p[i].rho;
-            w->pressure_term[slot] = tait ? sph_tait_pressure_term(c, p[i].rho) : 0;
+            w->a.x[slot] = w->x_built[slot] = p[i].x;
+            w->a.y[slot] = w->y_built[slot] = p[i].y;
+            w->a.vx[slot] = p[i].vx;
+            w->a.vy[slot] = p[i].vy;
+            w->a.rho[slot] = p[i].rho;
+            w->a.pressure_term[slot] = tait ? sph_tait_pressure_term(c, p[i].rho) : 0;
         }
     }
     /* A column's last cluster filled up with its last record's position at
@@ -250,11 +251,11 @@ static void sort_into_clusters(sph_state *s, cluster_workspace *w, int tait,
         const size_t end_slot = (size_t)w->column_start[column + 1] * CLUSTER_SIZE;
         for (size_t slot = first_slot + records; slot < end_slot; ++slot) {
             const size_t last = first_slot + records - 1;
-            w->x[slot] = w->x_built[slot] = w->x[last];
-            w->y[slot] = w->y_built[slot] = w->y[last];
-            w->vx[slot] = w->vy[slot] = 0;
-            w->rho[slot] = w->rho[last];
-            w->pressure_term[slot] = w->pressure_term[last];
+            w->a.x[slot] = w->x_built[slot] = w->a.x[last];
+            w->a.y[slot] = w->y_built[slot] = w->a.y[last];
+            w->a.vx[slot] = w->a.vy[slot] = 0;
+            w->a.rho[slot] = w->a.rho[last];
+            w->a.pressure_term[slot] = w->a.pressure_term[last];
             w->record[slot] = UINT32_MAX;
         }
     }
@@ -269,10 +270,10 @@ static void measure_clusters(cluster_workspace *w)
 #pragma omp parallel for num_threads(w->threads) schedule(static)
     for (long long k = 0; k < clusters; ++k) {
         const size_t first = (size_t)k * CLUSTER_SIZE;
-        real x_low = w->x[first], x_high = x_low, y_low = w->y[first], y_high = y_low;
+        real x_low = w->a.x[first], x_high = x_low, y_low = w->a.y[first], y_high = y_low;
         uint32_t filled = 0;
         for (size_t l = 0; l < CLUSTER_SIZE; ++l) {
-            const real x = w->x[first + l], y = w->y[first + l];
+            const real x = w->a.x[first + l], y = w->a.y[first + l];
             x_low = x < x_low ? x : x_low;
             x_high = x > x_high ? x : x_high;
             y_low = y < y_low ? y : y_low;
@@ -285,8 +286,8 @@ static void measure_clusters(cluster_workspace *w)
         box[2] = y_low;
         box[3] = y_high;
         w->filled[k] = filled;
-        w->bin_low[k] = bin_of(w, w->y[first]);
-        w->bin_high[k] = bin_of(w, w->y[first + CLUSTER_SIZE - 1]);
+        w->bin_low[k] = bin_of(w, w->a.y[first]);
+        w->bin_high[k] = bin_of(w, w->a.y[first + CLUSTER_SIZE - 1]);
     }
 }
 
@@ -444,13 +445,13 @@ static int refresh(sph_state *s, cluster_workspace *w, int tait, const sph_kerne
         const size_t first = (size_t)k * CLUSTER_SIZE;
         for (size_t slot = first; slot < first + w->filled[k]; ++slot) {
             const sph_particle *q = &p[w->record[slot]];
-            w->x[slot] = q->x;
-            w->y[slot] = q->y;
-            w->vx[slot] = q->vx;
-            w->vy[slot] = q->vy;
+            w->a.x[slot] = q->x;
+            w->a.y[slot] = q->y;
+            w->a.vx[slot] = q->vx;
+            w->a.vy[slot] = q->vy;
             if (tait) {
-                w->rho[slot] = q->rho;
-                w->pressure_term[slot] = sph_tait_pressure_term(c, q->rho);
+                w->a.rho[slot] = q->rho;
+                w->a.pressure_term[slot] = sph_tait_pressure_term(c, q->rho);
             }
             const real dx = q->x - w->x_built[slot], dy = q->y - w->y_built[slot];
             stale |= !(dx * dx + dy * dy <= move2);
@@ -475,39 +476,6 @@ static void cluster_prepare(sph_state *s, void *workspace)
     sph_add_pair_counts(s, &counts);
 }
 
-/* What slot j adds to slot i's sums, kept within h and j != i (a product:
- * variants/verlet.c's pair_of says why). density and terms are literal
- * constants at every call. */
-typedef struct cluster_pair {
-    real rho, ax, ay, drho, abs_mu;
-    int close, coincident;
-} cluster_pair;
-
-SPH_INLINE cluster_pair pair_of(const int density, const unsigned terms,
-                                const sph_kernel_constants *c, const cluster_workspace *w,
-                                size_t i, size_t j)
-{
-    const int wcsph = (terms & SPH_TERMS_WCSPH) != 0;
-    const real dx = w->x[i] - w->x[j], dy = w->y[i] - w->y[j];
-    const real r2 = dx * dx + dy * dy;
-    const int close = (r2 < c->h2) & (j != i);
-    const real keep = (real)close;
-    cluster_pair out = {0, 0, 0, 0, 0, close, 0};
-    if (density) {
-        out.rho = keep * sph_density_pair(c, r2);
-        return out;
-    }
-    const sph_pair_self self = {w->vx[i], w->vy[i], w->rho[i], wcsph ? w->pressure_term[i] : 0};
-    const sph_pair_self other = {w->vx[j], w->vy[j], w->rho[j], wcsph ? w->pressure_term[j] : 0};
-    const sph_pair_term t = sph_pair(terms, c, &self, &other, dx, dy, r2);
-    out.ax = keep * t.fx;
-    out.ay = keep * t.fy;
-    out.drho = keep * t.drho_i;
-    out.abs_mu = keep * t.abs_mu;
-    out.coincident = close & t.coincident;
-    return out;
-}
-
 /* An i-cluster's running sums, one lane per particle. */
 typedef struct cluster_lanes {
     real rho[CLUSTER_SIZE], ax[CLUSTER_SIZE], ay[CLUSTER_SIZE], drho[CLUSTER_SIZE];
@@ -528,7 +496,8 @@ SPH_INLINE void block(const int density, const unsigned terms, const sph_kernel_
         const size_t k = first_j + (size_t)__builtin_ctz(mask);
 #pragma omp simd
         for (size_t l = 0; l < CLUSTER_SIZE; ++l) {
-            const cluster_pair t = pair_of(density, terms, c, w, first_i + l, k);
+            const sph_kept_pair t =
+                sph_kept_pair_of(density, terms, c, &w->a, first_i + l, k);
             lanes->rho[l] += t.rho;
             lanes->ax[l] += t.ax;
             lanes->ay[l] += t.ay;
@@ -588,15 +557,15 @@ SPH_INLINE void cluster_rows(const int density, const unsigned terms, sph_state 
             all.coincident += lanes.coincident[l];
             all.max_mu = lanes.mu[l] > all.max_mu ? lanes.mu[l] : all.max_mu;
             if (density) {
-                w->rho[slot] = c->density_self + lanes.rho[l];
-                q->rho = w->rho[slot];
+                w->a.rho[slot] = c->density_self + lanes.rho[l];
+                q->rho = w->a.rho[slot];
                 continue;
             }
             q->ax = lanes.ax[l];
             q->ay = c->gravity_y + lanes.ay[l];
             if (wcsph) {
                 q->drho = lanes.drho[l];
-                q->pressure_term = w->pressure_term[slot];
+                q->pressure_term = w->a.pressure_term[slot];
             }
         }
     }

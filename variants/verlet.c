@@ -66,7 +66,7 @@ typedef struct verlet_workspace {
     sph_particle *spare; /* target of the sort */
     /* The particles' fields in array order, copied every step; VERLET_LANES
      * entries of 1 past n, for the lanes of a last group past n. */
-    real *x, *y, *vx, *vy, *rho, *pressure_term;
+    sph_pair_arrays a;
     /* Each particle's position at the build. */
     real *x_built, *y_built;
     /* Group g (particles g VERLET_LANES ...) has the slots
@@ -91,8 +91,8 @@ static void verlet_destroy(void *workspace)
     if (!w)
         return;
     sph_counting_sort_free(&w->sort);
-    void *arrays[] = {w->key,     w->start,   w->home,     w->spare, w->x,
-                      w->y,       w->vx,      w->vy,       w->rho,   w->pressure_term,
+    void *arrays[] = {w->key,     w->start,   w->home,   w->spare, w->a.x,
+                      w->a.y,     w->a.vx,    w->a.vy,   w->a.rho, w->a.pressure_term,
                       w->x_built, w->y_built, w->offset, w->list};
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k)
         free(arrays[k]);
@@ -120,8 +120,8 @@ static void *verlet_create(const sph_state *s, const sph_run_config *config, int
     w->spare = malloc(n * sizeof *w->spare);
     w->groups = (n + VERLET_LANES - 1) / VERLET_LANES;
     w->offset = calloc(w->groups + 1, sizeof *w->offset);
-    real **arrays[] = {&w->x, &w->y, &w->vx, &w->vy, &w->rho, &w->pressure_term, &w->x_built,
-                       &w->y_built};
+    real **arrays[] = {&w->a.x,   &w->a.y,   &w->a.vx,  &w->a.vy, &w->a.rho, &w->a.pressure_term,
+                       &w->x_built, &w->y_built};
     int failed = !w->key || !w->start || !w->home || !w->spare || !w->offset ||
                  sph_counting_sort_init(&w->sort, n, config->threads) != 0;
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k) {
@@ -149,13 +149,13 @@ static int refresh(sph_state *s, verlet_workspace *w, int tait, const sph_kernel
     int stale = 0;
 #pragma omp parallel for num_threads(w->threads) schedule(static) reduction(| : stale)
     for (long long i = 0; i < n; ++i) {
-        w->x[i] = p[i].x;
-        w->y[i] = p[i].y;
-        w->vx[i] = p[i].vx;
-        w->vy[i] = p[i].vy;
+        w->a.x[i] = p[i].x;
+        w->a.y[i] = p[i].y;
+        w->a.vx[i] = p[i].vx;
+        w->a.vy[i] = p[i].vy;
         if (tait) {
-            w->rho[i] = p[i].rho;
-            w->pressure_term[i] = sph_tait_pressure_term(c, p[i].rho);
+            w->a.rho[i] = p[i].rho;
+            w->a.pressure_term[i] = sph_tait_pressure_term(c, p[i].rho);
         }
         const real dx = p[i].x - w->x_built[i], dy = p[i].y - w->y_built[i];
         stale |= !(dx * dx + dy * dy <= move2);
@@ -190,13 +190,13 @@ static void sort_by_cell(sph_state *s, verlet_workspace *w, int tait,
             const uint32_t k = sph_counting_sort_place(&w->sort, thread, w->key[i]);
             target[k] = p[i];
             w->home[k] = w->key[i];
-            w->x[k] = w->x_built[k] = p[i].x;
-            w->y[k] = w->y_built[k] = p[i].y;
-            w->vx[k] = p[i].vx;
-            w->vy[k] = p[i].vy;
+            w->a.x[k] = w->x_built[k] = p[i].x;
+            w->a.y[k] = w->y_built[k] = p[i].y;
+            w->a.vx[k] = p[i].vx;
+            w->a.vy[k] = p[i].vy;
             if (tait) {
-                w->rho[k] = p[i].rho;
-                w->pressure_term[k] = sph_tait_pressure_term(c, p[i].rho);
+                w->a.rho[k] = p[i].rho;
+                w->a.pressure_term[k] = sph_tait_pressure_term(c, p[i].rho);
             }
         }
     }
@@ -214,7 +214,7 @@ static sph_stencil stencil_at(const verlet_workspace *w, size_t i)
  * of a build, so that the fill finds exactly what the count counted. */
 static inline int within_list_radius(const verlet_workspace *w, real xi, real yi, size_t i, size_t j)
 {
-    const real dx = xi - w->x[j], dy = yi - w->y[j];
+    const real dx = xi - w->a.x[j], dy = yi - w->a.y[j];
     return (dx * dx + dy * dy < w->list_r2) & (j != i);
 }
 
@@ -223,7 +223,7 @@ static inline int within_list_radius(const verlet_workspace *w, real xi, real yi
 static size_t count_of(const verlet_workspace *w, size_t i, long long *checked)
 {
     const sph_stencil st = stencil_at(w, i);
-    const real xi = w->x[i], yi = w->y[i];
+    const real xi = w->a.x[i], yi = w->a.y[i];
     size_t count = 0;
     for (int r = 0; r < st.rows; ++r) {
         *checked += (long long)(st.high[r] - st.low[r]);
@@ -244,7 +244,7 @@ static size_t fill_of(const verlet_workspace *w, size_t i, uint32_t *list, size_
                       long long *checked)
 {
     const sph_stencil st = stencil_at(w, i);
-    const real xi = w->x[i], yi = w->y[i];
+    const real xi = w->a.x[i], yi = w->a.y[i];
     uint32_t near[VERLET_FILL_BLOCK];
     size_t count = 0;
     for (int r = 0; r < st.rows; ++r) {
@@ -326,44 +326,6 @@ static void verlet_prepare(sph_state *s, void *workspace)
     sph_add_pair_counts(s, &counts);
 }
 
-/* What one pair (i, j) adds to i's sums, kept only within h and j != i:
- * the reference density term (density set) or the acceleration and
- * drho/dt terms of core/kernel.h. density and terms are literal constants
- * at every call. */
-typedef struct verlet_pair {
-    real rho, ax, ay, drho, abs_mu;
-    int close, coincident;
-} verlet_pair;
-
-SPH_INLINE verlet_pair pair_of(const int density, const unsigned terms,
-                               const sph_kernel_constants *c, const verlet_workspace *w, size_t i,
-                               size_t j)
-{
-    const int wcsph = (terms & SPH_TERMS_WCSPH) != 0;
-    const real dx = w->x[i] - w->x[j], dy = w->y[i] - w->y[j];
-    const real r2 = dx * dx + dy * dy;
-    const int close = (r2 < c->h2) & (j != i);
-    /* A product, not a select: the terms are finite for every listed pair
-     * (r < 2R; a coincident pair's reference pressure term is dropped in
-     * core/kernel.h), and GCC keeps a select of them as a branch under
-     * -ftrapping-math, which no vector loop survives. */
-    const real keep = (real)close;
-    verlet_pair out = {0, 0, 0, 0, 0, close, 0};
-    if (density) {
-        out.rho = keep * sph_density_pair(c, r2);
-        return out;
-    }
-    const sph_pair_self self = {w->vx[i], w->vy[i], w->rho[i], wcsph ? w->pressure_term[i] : 0};
-    const sph_pair_self other = {w->vx[j], w->vy[j], w->rho[j], wcsph ? w->pressure_term[j] : 0};
-    const sph_pair_term t = sph_pair(terms, c, &self, &other, dx, dy, r2);
-    out.ax = keep * t.fx;
-    out.ay = keep * t.fy;
-    out.drho = keep * t.drho_i;
-    out.abs_mu = keep * t.abs_mu;
-    out.coincident = close & t.coincident;
-    return out;
-}
-
 /* i's sums over its pairs. */
 typedef struct verlet_sums {
     real rho, ax, ay, drho, max_mu;
@@ -386,7 +348,8 @@ SPH_INLINE void group_sums(const int density, const unsigned terms,
         const uint32_t *slot = slots + k * VERLET_LANES;
 #pragma omp simd
         for (size_t l = 0; l < VERLET_LANES; ++l) {
-            const verlet_pair t = pair_of(density, terms, c, w, first + l, slot[l]);
+            const sph_kept_pair t =
+                sph_kept_pair_of(density, terms, c, &w->a, first + l, slot[l]);
             rho[l] += t.rho;
             ax[l] += t.ax;
             ay[l] += t.ay;
@@ -411,7 +374,7 @@ SPH_INLINE verlet_sums stencil_sums(const int density, const unsigned terms,
     for (int r = 0; r < st.rows; ++r) {
         sums.checked += (long long)(st.high[r] - st.low[r]);
         for (size_t j = st.low[r]; j < st.high[r]; ++j) {
-            const verlet_pair t = pair_of(density, terms, c, w, i, j);
+            const sph_kept_pair t = sph_kept_pair_of(density, terms, c, &w->a, i, j);
             sums.rho += t.rho;
             sums.ax += t.ax;
             sums.ay += t.ay;
@@ -429,15 +392,15 @@ SPH_INLINE void store(const int density, const unsigned terms, const sph_kernel_
                       verlet_workspace *w, sph_particle *p, size_t i, const verlet_sums *sums)
 {
     if (density) {
-        w->rho[i] = c->density_self + sums->rho;
-        p[i].rho = w->rho[i];
+        w->a.rho[i] = c->density_self + sums->rho;
+        p[i].rho = w->a.rho[i];
         return;
     }
     p[i].ax = sums->ax;
     p[i].ay = c->gravity_y + sums->ay;
     if (terms & SPH_TERMS_WCSPH) {
         p[i].drho = sums->drho;
-        p[i].pressure_term = w->pressure_term[i];
+        p[i].pressure_term = w->a.pressure_term[i];
     }
 }
 

@@ -23,7 +23,7 @@ Colours = Mapping[str, str]
 
 def new_figure(size: tuple[float, float]) -> Figure:
     """A constrained-layout figure on its own Agg canvas. matplotlib is imported here, when a
-    figure is drawn, not when the harness starts: it is a third of every command's start-up."""
+    figure is drawn, not when the harness starts (with scipy, it made every command start in 3.7 s)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

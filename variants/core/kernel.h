@@ -229,6 +229,49 @@ SPH_INLINE sph_pair_term sph_pair(const unsigned terms, const sph_kernel_constan
     return sph_reference_pair(terms, c, i, j, dx, dy, r2);
 }
 
+/* A variant's fields of its particles as arrays (structure of arrays), the
+ * same index in each: the lists of verlet and cluster index them. */
+typedef struct sph_pair_arrays {
+    real *x, *y, *vx, *vy, *rho, *pressure_term;
+} sph_pair_arrays;
+
+/* What index j of the arrays adds to index i's sums, kept only within h and
+ * j != i: the reference density term (density set) or the acceleration and
+ * drho/dt terms above, with the pair counts. density and terms are literal
+ * constants at every call. A product, not a select, keeps the pair: the
+ * terms are finite for every pair a list holds (a coincident pair's
+ * reference pressure term is dropped above), and GCC keeps a select of them
+ * as a branch under -ftrapping-math, which no vector loop survives. */
+typedef struct sph_kept_pair {
+    real rho, ax, ay, drho, abs_mu;
+    int close, coincident;
+} sph_kept_pair;
+
+SPH_INLINE sph_kept_pair sph_kept_pair_of(const int density, const unsigned terms,
+                                          const sph_kernel_constants *c,
+                                          const sph_pair_arrays *a, size_t i, size_t j)
+{
+    const int wcsph = (terms & SPH_TERMS_WCSPH) != 0;
+    const real dx = a->x[i] - a->x[j], dy = a->y[i] - a->y[j];
+    const real r2 = dx * dx + dy * dy;
+    const int close = (r2 < c->h2) & (j != i);
+    const real keep = (real)close;
+    sph_kept_pair out = {0, 0, 0, 0, 0, close, 0};
+    if (density) {
+        out.rho = keep * sph_density_pair(c, r2);
+        return out;
+    }
+    const sph_pair_self self = {a->vx[i], a->vy[i], a->rho[i], wcsph ? a->pressure_term[i] : 0};
+    const sph_pair_self other = {a->vx[j], a->vy[j], a->rho[j], wcsph ? a->pressure_term[j] : 0};
+    const sph_pair_term t = sph_pair(terms, c, &self, &other, dx, dy, r2);
+    out.ax = keep * t.fx;
+    out.ay = keep * t.fy;
+    out.drho = keep * t.drho_i;
+    out.abs_mu = keep * t.abs_mu;
+    out.coincident = close & t.coincident;
+    return out;
+}
+
 /* A pair's counts into i's sums. */
 SPH_INLINE void sph_pair_count(const sph_pair_term *t, sph_pair_sums *sums)
 {
