@@ -88,14 +88,18 @@ class Flag:
 @dataclass(frozen=True)
 class FlopTerm:
     """One term of a scheme's pair flops (variants/core/kernel.h, SPH_FLOPS_*): the pass it
-    runs in ("density" or "accel"), i's share, what applying it to j as well adds, and the
-    effects any of which switch it on (empty: always)."""
+    runs in ("density" or "accel"), i's share, what applying it to j as well adds, the
+    effects any of which switch it on (empty: always), and the square roots and divides among
+    its flops (divides_once: what applying it to j as well adds)."""
 
     name: str
     pass_name: str
     flops: float
     pair_once_extra: float
     when: tuple[str, ...]
+    sqrts: float = 0
+    divides: float = 0
+    divides_once: float = 0
 
 
 @dataclass(frozen=True)
@@ -118,6 +122,7 @@ class Scheme:
     pair_flops: tuple[FlopTerm, ...] = ()
     particle_flops: float = 0       # per fluid particle and step
     boundary_particle_flops: float = 0
+    particle_divides: float = 0     # per particle (fluid or boundary) and step
 
 
 @dataclass(frozen=True)
@@ -194,11 +199,12 @@ class FlagTable:
 
 def _scheme(name: str, entry: Any) -> Scheme:
     flops = tuple(FlopTerm(str(term["name"]), str(term["pass"]), float(term["flops"]),
-                           float(term["pair_once_extra"]), tuple(term["when"])) for term in entry["pair_flops"])
+                           float(term["pair_once_extra"]), tuple(term["when"]), float(term["sqrts"]),
+                           float(term["divides"]), float(term["divides_once"])) for term in entry["pair_flops"])
     return Scheme(name, tuple(entry["effects"]), tuple(entry["all"]), str(entry["fill"]), str(entry["description"]),
                   bool(entry["sums_density"]), bool(entry["tait"]), bool(entry["adaptive_dt"]),
                   str(entry["sound_speed"]), tuple(entry["knobs"]), flops, float(entry["particle_flops"]),
-                  float(entry["boundary_particle_flops"]))
+                  float(entry["boundary_particle_flops"]), float(entry["particle_divides"]))
 
 
 def scene_name(flag: Flag) -> str:

@@ -25,8 +25,9 @@ from harness.report.plot import plot_roofline
 from harness.provenance import cpu_model
 from harness.report.document import write_report
 from harness.registry import MemoryModel, Pass, Registry, Traffic
-from harness.analysis.roofline import (RooflineModel, attainable, distance, machine_roofs, measured_points, pair_term_flops,
-                              roof_at, roofline_report)
+from harness.analysis.roofline import (RooflineModel, StepModel, attainable, distance, instruction_mix_roof,
+                                       machine_roofs, measured_points, pair_term_counts, pair_term_flops, roof_at,
+                                       roofline_report)
 from harness.study import Study, StudyWriter, check_study_output, load_study
 
 REFERENCE_ALL = ("gravity", "pressure", "viscosity", "walls")
@@ -199,10 +200,15 @@ def _iteration(name: str, repetition: int, real_time: float, unit: str = "ms", *
             "cpu_time": real_time, "time_unit": unit, **counters}
 
 
-def synthetic_bench_json(path: Path) -> Path:
+def synthetic_bench_json(path: Path, vector_rates: bool = False) -> Path:
     """Triad and peak rows as bin/sph-bench writes them (a peak's name carries its min_time),
-    their aggregates, and one kernel row."""
+    their aggregates, and one kernel row; with vector_rates also float vector square roots at
+    2e9/s and divides at 4e9/s on one thread (twice that on two)."""
     benchmarks = []
+    for threads in (1, 2) if vector_rates else ():
+        for kernel, rate in (("peak_vsqrt", 2e9), ("peak_vdiv", 4e9)):
+            benchmarks.append(_iteration(f"{kernel}/float/threads:{threads}/min_time:0.050/real_time", 0, 5.0,
+                                         flops=rate * threads, flops_per_call=1e7, n=96.0))
     for threads, bandwidth, peak in ((1, 10e9, 100e9), (2, 18e9, 190e9)):
         for repetition, scale in enumerate((1.0, 1.1)):
             benchmarks.append(_iteration(f"triad/double/threads:{threads}/real_time", repetition, 50.0,
@@ -230,6 +236,15 @@ def bench_study(tmp_path: Path) -> Study:
     writer = StudyWriter(check_study_output("bench", tmp_path / "results"), "bench", {"flags": []}, REPO_ROOT,
                          columns=BENCH_COLUMNS)
     ingest(synthetic_bench_json(tmp_path / "bench.json"), writer)
+    return load_study(writer.folder)
+
+
+@pytest.fixture
+def bench_study_with_vector_rates(tmp_path: Path) -> Study:
+    (tmp_path / "vector").mkdir(exist_ok=True)
+    writer = StudyWriter(check_study_output("bench", tmp_path / "vector"), "bench", {"flags": []}, REPO_ROOT,
+                         columns=BENCH_COLUMNS)
+    ingest(synthetic_bench_json(tmp_path / "bench-vector.json", vector_rates=True), writer)
     return load_study(writer.folder)
 
 
@@ -361,14 +376,105 @@ def test_report_says_what_is_missing(bench_study: Study, tmp_path: Path, model: 
     assert "no model of the driver" in (no_model / "REPORT.md").read_text()
 
 
-def test_different_machines_are_flagged(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
+def test_points_of_another_machine_are_left_out(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
     # The other machine is derived from this one, so it differs on every machine the suite runs on.
     this_cpu = bench_study.meta["machine"]["cpu_model"]
     result = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu=f"{this_cpu} (another machine)"), None,
                              model)
-    assert any("different machine" in note for note in result.notes)
+    assert result.points.empty and not result.roofs.empty
+    assert any("different machine" in note and "left out" in note for note in result.notes)
     same = roofline_report(bench_study, synthetic_n_sweep(tmp_path, cpu=this_cpu), None, model)
-    assert not any("different machine" in note for note in same.notes)
+    assert not any("different machine" in note for note in same.notes) and len(same.points) == 2
+    # the same study as the ladder: its points too, named by their source
+    ladder = roofline_report(bench_study, None, None, model, ladder_study=synthetic_n_sweep(tmp_path, cpu=this_cpu))
+    assert set(ladder.points["source"]) == {"ladder"} and len(ladder.points) == 2
+
+
+# --- the instruction-mix roof -------------------------------------------------
+
+def test_sqrt_and_divide_counts_are_the_documented_ones(model: RooflineModel) -> None:
+    """Reference: sqrt(r2) and u/(rho_i rho_j) in the common part, u/q in the pressure; wcsph:
+    sqrt(r2), two divides in the diffusion (a third applied to j), two in the viscosity, and the
+    Tait term's /rho^2 per particle."""
+    reference, wcsph = model.schemes["reference"], model.schemes["wcsph"]
+    assert pair_term_counts(reference, REFERENCE_ALL, False, "sqrts") == {"density": 0, "accel": 1}
+    assert pair_term_counts(reference, REFERENCE_ALL, True, "divides") == {"density": 0, "accel": 2}
+    assert pair_term_counts(reference, ("gravity", "viscosity"), False, "divides") == {"density": 0, "accel": 1}
+    assert pair_term_counts(wcsph, WCSPH_ALL, False, "sqrts") == {"accel": 1}
+    assert pair_term_counts(wcsph, WCSPH_ALL, False, "divides") == {"accel": 4}
+    assert pair_term_counts(wcsph, WCSPH_ALL, True, "divides") == {"accel": 5}
+    assert pair_term_counts(wcsph, ("gravity", "pressure"), False, "divides") == {"accel": 0}
+    assert reference.particle_divides == 0 and wcsph.particle_divides == 1
+
+
+def test_the_step_counts_its_square_roots_and_divides(model: RooflineModel) -> None:
+    # gather, reference: 8 interactions per particle-step over two passes, 4 in the acceleration's
+    gather = model.step("gather", "reference", None, "float", 100, 1, 6000, 800)
+    assert gather.sqrts == pytest.approx(4) and gather.divides == pytest.approx(8)
+    # verlet evaluates its terms on every listed candidate, in vector lanes: 30 candidates,
+    # 20 fluid and 5 boundary particles' Tait divides per 20 fluid particles
+    verlet = model.step("verlet", "wcsph", ",".join(WCSPH_ALL), "float", 20, 1, 600, 200, boundary_particles=5)
+    assert verlet.sqrts == pytest.approx(30) and verlet.divides == pytest.approx(30 * 4 + 1.25)
+
+
+def test_the_instruction_mix_roof() -> None:
+    step = StepModel(flops=100, bytes=1000, candidates=0, interactions=0, sqrts=2, divides=8)
+    # the divider: 2 / 2 + 8 / 4 = 3 ns against 90 / 100 = 0.9 ns of FMA pipes: 100 flops in 3 ns
+    assert instruction_mix_roof(step, fma_peak=100, sqrt_rate=2, divide_rate=4) == pytest.approx(100 / 3)
+    # without square roots and divides the roof is the FMA peak
+    plain = StepModel(flops=100, bytes=1000, candidates=0, interactions=0)
+    assert instruction_mix_roof(plain, 100, 2, 4) == pytest.approx(100)
+    # the FMA pipes bind when the divider has little to do
+    assert instruction_mix_roof(StepModel(100, 1000, 0, 0, 0, 1), 10, 2, 4) == pytest.approx(100 / (99 / 10))
+    assert np.isnan(instruction_mix_roof(step, 100, float("nan"), 4))
+
+
+def test_points_take_their_compute_roof_from_their_mix(bench_study_with_vector_rates: Study, tmp_path: Path,
+                                                       model: RooflineModel) -> None:
+    result = roofline_report(bench_study_with_vector_rates, synthetic_n_sweep(tmp_path), None, model)
+    binned = result.points.set_index("variant").loc["binned"]
+    # 416 flops, of them 4 square roots and 8 divides (8 interactions, half in the acceleration pass)
+    assert binned["sqrts_per_particle_step"] == pytest.approx(4) and binned["divides_per_particle_step"] == 8
+    assert binned["mix_gflops"] == pytest.approx(416 / (4 / 2 + 8 / 4))
+    assert binned["attainable_gflops"] == pytest.approx(min(416 / 4, binned["intensity"] * 10.5))
+    assert not any("no vector square root" in note for note in result.notes)
+    # a bench study without the vector rates: the FMA peak alone, and a note says so
+    old = roofline_report(bench_study_with_vector_rates.__class__(
+        bench_study_with_vector_rates.folder, bench_study_with_vector_rates.meta,
+        bench_study_with_vector_rates.runs[~bench_study_with_vector_rates.runs["kernel"].isin(
+            ["peak_vsqrt", "peak_vdiv"])]), synthetic_n_sweep(tmp_path), None, model)
+    assert old.points["mix_gflops"].isna().all()
+    assert any("no vector square root" in note for note in old.notes)
+    # a point the divider bounds: binned at 1000 times the interactions is "compute (mix)"
+    dense = synthetic_n_sweep(tmp_path)
+    dense = Study(dense.folder, dense.meta, dense.runs.assign(pair_interactions=dense.runs["pair_interactions"] * 1000))
+    bound = roofline_report(bench_study_with_vector_rates, dense, None, model).points.set_index("variant")
+    assert bound.loc["binned", "bound"] == "compute (mix)"
+
+
+def test_the_model_s_divides_per_square_root_are_the_vector_loop_s(model: RooflineModel) -> None:
+    """verlet's object code evaluates its pair terms in vector lanes, one compiled loop per subset
+    of the effects that change a term: its packed divides per packed square root are the model's
+    over those subsets (each loop compiled the same number of times)."""
+    import itertools
+    import shutil
+
+    obj = REPO_ROOT / "build" / "float" / "verlet.o"
+    if shutil.which("objdump") is None or not obj.exists():
+        pytest.skip("no objdump or no build/float/verlet.o")
+    text = subprocess.run(["objdump", "-d", "--no-show-raw-insn", str(obj)], capture_output=True, text=True,
+                          check=True).stdout
+    packed_sqrt = len(re.findall(r"\bv?sqrtp[sd]\b", text))
+    packed_div = len(re.findall(r"\bv?divp[sd]\b", text))
+    sqrts = divides = 0.0
+    for scheme in model.schemes.values():
+        switches = sorted({effect for term in scheme.pair_flops for effect in term.when})
+        for size in range(len(switches) + 1):
+            for on in itertools.combinations(switches, size):
+                sqrts += sum(pair_term_counts(scheme, on, False, "sqrts").values())
+                divides += sum(pair_term_counts(scheme, on, False, "divides").values())
+    assert packed_sqrt > 0 and sqrts > 0
+    assert packed_div * sqrts == pytest.approx(packed_sqrt * divides), (packed_sqrt, packed_div, sqrts, divides)
 
 
 def test_the_plot_is_written_with_and_without_points(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:

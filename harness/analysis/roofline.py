@@ -1,10 +1,12 @@
-"""The roofline (docs/roofline.md): a model of the flops and the DRAM bytes of
-one particle-step of each variant, the machine's two roofs from the bench
-study's triad and peak benchmarks (variants/bench/bench_machine.cc), and each
-variant's measured point from an n sweep (and a thread sweep): its intensity
-(flops / bytes), achieved GFLOP/s (flops per particle-step / ns per
-particle-step), the attainable bound min(peak, intensity x bandwidth) and
-the distance to it (attainable / achieved).
+"""The roofline (docs/roofline.md): a model of the flops, the square roots
+and divides among them and the DRAM bytes of one particle-step of each
+variant, the machine's roofs from the bench study's triad, peak and vector
+square root and divide benchmarks (variants/bench/bench_machine.cc), and each
+variant's measured point from an n sweep, a thread sweep and the ladder, of
+the bench study's machine: its intensity (flops / bytes), achieved GFLOP/s
+(flops per particle-step / ns per particle-step), its compute roof from its
+own instruction mix, the attainable bound min(compute roof, intensity x
+bandwidth) and the distance to it (attainable / achieved).
 
 Every number of the model is the driver's: flops come from the pair counts
 the kernels count themselves (candidates: distances computed; interactions:
@@ -54,10 +56,11 @@ def pass_runs(step: Pass, scheme: Scheme, effects: set[str]) -> bool:
             "tait_pairs": pairs and scheme.tait}[step.when]
 
 
-def pair_term_flops(scheme: Scheme, effects: set[str] | tuple[str, ...], pair_once: bool) -> dict[str, float]:
-    """Flops of one pair term evaluated in each pass that evaluates them, from the scheme's
-    row: {"density": ..., "accel": ...} (a scheme that integrates its density has no density
-    pass)."""
+def pair_term_counts(scheme: Scheme, effects: set[str] | tuple[str, ...], pair_once: bool,
+                     count: str = "flops") -> dict[str, float]:
+    """The flops (count="flops"), or the square roots ("sqrts") or divides ("divides") among
+    them, of one pair term evaluated in each pass that evaluates them, from the scheme's row:
+    {"density": ..., "accel": ...} (a scheme that integrates its density has no density pass)."""
     on = set(effects)
     passes: dict[str, float] = {}
     for term in scheme.pair_flops:
@@ -66,8 +69,16 @@ def pair_term_flops(scheme: Scheme, effects: set[str] | tuple[str, ...], pair_on
         passes.setdefault(term.pass_name, 0.0)
         if term.when and not on & set(term.when):
             continue
-        passes[term.pass_name] += term.flops + (term.pair_once_extra if pair_once else 0)
+        passes[term.pass_name] += {
+            "flops": term.flops + (term.pair_once_extra if pair_once else 0),
+            "sqrts": term.sqrts,
+            "divides": term.divides + (term.divides_once if pair_once else 0)}[count]
     return passes
+
+
+def pair_term_flops(scheme: Scheme, effects: set[str] | tuple[str, ...], pair_once: bool) -> dict[str, float]:
+    """Flops of one pair term in each pass that evaluates them (pair_term_counts)."""
+    return pair_term_counts(scheme, effects, pair_once, "flops")
 
 
 @dataclass(frozen=True)
@@ -76,6 +87,8 @@ class StepModel:
     bytes: float        # per fluid particle-step
     candidates: float   # per fluid particle-step, as counted
     interactions: float
+    sqrts: float = 0    # the square roots among the flops, per fluid particle-step
+    divides: float = 0  # the divides among them
 
     @property
     def intensity(self) -> float:
@@ -136,12 +149,20 @@ class RooflineModel:
         on = _effects(effects, row)
         particles = 1.0 + boundary_per_fluid  # particles in the arrays per fluid particle
         pairs = bool(on & PAIR_EFFECTS)
-        terms = pair_term_flops(row, on, pair_once=info.pair_visits == 1) if pairs else {}
+        pair_once = info.pair_visits == 1
+        terms = pair_term_flops(row, on, pair_once) if pairs else {}
         # A scheme with two pair passes meets the same candidates and interactions in both and
         # counts both: each pass has half of the counts.
         share = 1.0 / len(terms) if terms else 0.0
         evaluated = candidates if memory.terms_per_candidate else interactions
-        flops = candidates * build.distance_flops + sum(evaluated * share * value for value in terms.values())
+
+        def per_step(count: str) -> float:
+            values = pair_term_counts(row, on, pair_once, count).values() if pairs else ()
+            return sum(evaluated * share * value for value in values)
+
+        flops = candidates * build.distance_flops + per_step("flops")
+        sqrts = per_step("sqrts")
+        divides = per_step("divides") + particles * row.particle_divides
         flops += row.particle_flops + (build.escape_flops if "walls" in on else 0)
         flops += boundary_per_fluid * row.boundary_particle_flops
         if pairs:
@@ -149,7 +170,7 @@ class RooflineModel:
         traffic = particles * sum(
             (traffic_bytes(step.read, build) + traffic_bytes(step.write, build)) / (self.sort_every if step.per_sort else 1)
             for step in memory.passes if pass_runs(step, row, on))
-        return StepModel(flops, traffic, candidates, interactions)
+        return StepModel(flops, traffic, candidates, interactions, sqrts, divides)
 
     def step(self, variant: str, scheme: str, effects: Any, precision: str, n: float, steps: float,
              candidates: float, interactions: float, boundary_particles: float = 0) -> StepModel:
@@ -174,6 +195,21 @@ class RooflineModel:
 def attainable(intensity: float | np.ndarray, peak: float, bandwidth: float) -> float | np.ndarray:
     """The roofline bound min(peak, intensity x bandwidth) (flops/s from flop/byte and bytes/s)."""
     return np.minimum(peak, np.asarray(intensity, dtype=float) * bandwidth)
+
+
+def instruction_mix_roof(step: StepModel, fma_peak: float, sqrt_rate: float, divide_rate: float) -> float:
+    """The compute roof of the step's own instruction mix, in the rates' unit (flops/s from
+    flops/s and square roots and divides per second): its flops over the least time the machine
+    needs for them, max(other flops / FMA peak, sqrts / sqrt rate + divides / divide rate). One
+    divider unit computes both square roots and divides, beside the FMA pipes; every other flop
+    is counted at the FMA peak's rate, which only contracted FMAs reach, so the roof is an upper
+    bound. NaN where a rate is not measured."""
+    rates = (fma_peak, sqrt_rate, divide_rate)
+    if not all(np.isfinite(rate) and rate > 0 for rate in rates):
+        return float("nan")
+    others = max(step.flops - step.sqrts - step.divides, 0.0)
+    seconds = max(others / fma_peak, step.sqrts / sqrt_rate + step.divides / divide_rate)
+    return step.flops / seconds if seconds > 0 else float("nan")
 
 
 def distance(attainable_rate: float, achieved_rate: float) -> float:
@@ -268,30 +304,42 @@ class RooflineReport:
 
 
 POINT_COLUMNS = ["source", "variant", "layout", "scheme", "threads", "n", "flops_per_particle_step",
-                 "bytes_per_particle_step", "intensity", "achieved_gflops", "peak_gflops", "bandwidth_gbs",
-                 "attainable_gflops", "bound", "distance"]
+                 "sqrts_per_particle_step", "divides_per_particle_step", "bytes_per_particle_step", "intensity",
+                 "achieved_gflops", "peak_gflops", "mix_gflops", "bandwidth_gbs", "attainable_gflops", "bound",
+                 "distance"]
 
 
 def roofline_report(bench_study: Study | None, n_study: Study | None, thread_study: Study | None,
-                    model: RooflineModel | None) -> RooflineReport | None:
+                    model: RooflineModel | None, ladder_study: Study | None = None) -> RooflineReport | None:
     """The roofs of the bench study and the points of the n sweep (every variant x scheme x
-    thread count it ran, at its largest n) and of the thread sweep (its parallel variants at
-    their highest thread count within the cores); None when there is neither a roof nor a point.
+    thread count it ran, at its largest n), of the thread sweep (its parallel variants at
+    their highest thread count within the cores) and of the ladder (every variant x scheme x
+    thread count at its one n); None when there is neither a roof nor a point. The compute roof
+    of a point is its own instruction mix's (instruction_mix_roof, from the vector square root
+    and divide rates), or the FMA peak where the bench study has no such rates.
     Without a model of the driver's (no build) there are no points, and a note says so; a
     variant or scheme the driver does not describe gets no point, and a note names it."""
     roofs = machine_roofs(bench_study)
     frames = []
     default_scheme = model.default_scheme if model is not None else ""
-    if n_study is not None:
-        frames.append(measured_points(n_study.runs, "n sweep", default_scheme))
-    if thread_study is not None:
-        frames.append(measured_points(thread_study.runs, "thread sweep", default_scheme, threads="max"))
+    bench_cpu = _cpu(bench_study) if bench_study is not None and not roofs.empty else None
+    other_machine = []
+    for study, source, threads in ((n_study, "n sweep", "all"), (thread_study, "thread sweep", "max"),
+                                   (ladder_study, "ladder", "all")):
+        if study is None:
+            continue
+        # A distance is a point's time against its own machine's roofs, never another's.
+        if bench_cpu and _cpu(study) and _cpu(study) != bench_cpu:
+            other_machine.append(f"`{study.folder.name}` ({_cpu(study)})")
+            continue
+        frames.append(measured_points(study.runs, source, default_scheme, threads=threads))
     frames = [frame for frame in frames if not frame.empty]
     measured = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     if roofs.empty and measured.empty:
         return None
     records = []
     unmodelled: set[str] = set()
+    without_mix = False
     for row in (measured.itertuples(index=False) if model is not None else ()):
         if model.variant(row.variant) is None or row.scheme not in model.schemes or row.precision not in model.builds:
             unmodelled.add(f"{row.variant} ({row.scheme}, {row.precision})")
@@ -301,14 +349,20 @@ def roofline_report(bench_study: Study | None, n_study: Study | None, thread_stu
                                    row.boundary_particles / row.n)
         achieved = step.flops / row.ns_per_particle_step  # flops per ns = GFLOP/s
         peak = roof_at(roofs, "peak_fma", row.precision, row.threads) / 1e9
+        mix = instruction_mix_roof(step, peak, roof_at(roofs, "peak_vsqrt", row.precision, row.threads) / 1e9,
+                                   roof_at(roofs, "peak_vdiv", row.precision, row.threads) / 1e9)
+        without_mix |= not np.isfinite(mix) and np.isfinite(peak)
+        compute = mix if np.isfinite(mix) else peak
         bandwidth = roof_at(roofs, "triad", row.precision, row.threads) / 1e9
-        bound = float(attainable(step.intensity, peak, bandwidth))
+        bound = float(attainable(step.intensity, compute, bandwidth))
+        kind = "compute (mix)" if np.isfinite(mix) else "compute"
         records.append(dict(
             source=row.source, variant=row.variant, layout=model.layout(row.variant).layout, scheme=row.scheme,
-            threads=row.threads, n=row.n, flops_per_particle_step=step.flops, bytes_per_particle_step=step.bytes,
-            intensity=step.intensity, achieved_gflops=achieved, peak_gflops=peak, bandwidth_gbs=bandwidth,
-            attainable_gflops=bound,
-            bound=("" if not np.isfinite(bound) else "memory" if step.intensity * bandwidth < peak else "compute"),
+            threads=row.threads, n=row.n, flops_per_particle_step=step.flops, sqrts_per_particle_step=step.sqrts,
+            divides_per_particle_step=step.divides, bytes_per_particle_step=step.bytes,
+            intensity=step.intensity, achieved_gflops=achieved, peak_gflops=peak, mix_gflops=mix,
+            bandwidth_gbs=bandwidth, attainable_gflops=bound,
+            bound=("" if not np.isfinite(bound) else "memory" if step.intensity * bandwidth < compute else kind),
             distance=distance(bound, achieved) if np.isfinite(bound) else float("nan")))
     points = pd.DataFrame(records, columns=POINT_COLUMNS)
     precisions = sorted(set(measured["precision"])) if not measured.empty else ["float"]
@@ -318,9 +372,17 @@ def roofline_report(bench_study: Study | None, n_study: Study | None, thread_stu
     if unmodelled:
         notes.append(f"the driver describes no memory model of {', '.join(sorted(unmodelled))} (a variant or "
                      "build this driver does not have): those points are left out, never modelled by another's")
+    if other_machine:
+        notes.append(f"the points of {', '.join(other_machine)} are left out: the roofs were measured on "
+                     f"{bench_cpu}, a different machine (a distance needs the roofs of the machine that ran the "
+                     "point); rerun `make bench` there, or that study here")
     if len(precisions) > 1:
         notes.append(f"points of several precisions ({', '.join(precisions)}): each uses its own peak")
-    notes += _warnings(roofs, points, bench_study, [s for s in (n_study, thread_study) if s is not None])
+    if without_mix:
+        notes.append("the bench study has no vector square root and divide rates (`peak_vsqrt`, `peak_vdiv`: "
+                     "it is older than them), so the compute roof is the FMA peak alone, not the kernel's "
+                     "instruction mix; rerun `make bench`")
+    notes += _warnings(roofs, points)
     return RooflineReport(roofs, points, precisions[0], notes)
 
 
@@ -328,18 +390,10 @@ def _cpu(study: Study) -> str | None:
     return (study.meta.get("machine") or {}).get("cpu_model")
 
 
-def _warnings(roofs: pd.DataFrame, points: pd.DataFrame, bench_study: Study | None,
-              point_studies: list[Study]) -> list[str]:
-    """What makes a roof or a distance suspect: roofs and points from different machines, a
-    roof lower at more threads (a busy machine), points above their roof."""
+def _warnings(roofs: pd.DataFrame, points: pd.DataFrame) -> list[str]:
+    """What makes a roof or a distance suspect: a roof lower at more threads (a busy machine),
+    points above their roof."""
     notes = []
-    if bench_study is not None and not roofs.empty:
-        bench_cpu = _cpu(bench_study)
-        for study in point_studies:
-            if _cpu(study) and bench_cpu and _cpu(study) != bench_cpu:
-                notes.append(f"the roofs were measured on {bench_cpu}, the points of `{study.folder.name}` on "
-                             f"{_cpu(study)}: a different machine, so their distances mean little; rerun "
-                             "`make bench` and `make sweep` on one machine")
     for (kernel, precision), rows in roofs.groupby(["kernel", "precision"]) if not roofs.empty else []:
         ordered = rows.sort_values("threads")
         if len(ordered) > 1 and ordered["rate"].iloc[-1] < ordered["rate"].iloc[0]:

@@ -85,7 +85,7 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
         n_result = n_sweep_report(n_study) if n_study is not None else None
         thread_result = thread_report(thread_study) if thread_study is not None else None
         bench_result = bench_report(bench_study) if bench_study is not None else None
-        roofline_result = roofline_report(bench_study, n_study, thread_study, roofline_model)
+        roofline_result = roofline_report(bench_study, n_study, thread_study, roofline_model, ladder_study)
         effect_result = effect_report(effect_study) if effect_study is not None else None
         accuracy_result = accuracy_report(accuracy_study) if accuracy_study is not None else None
         skin_result = skin_report(skin_study) if skin_study is not None else None
@@ -155,7 +155,7 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
             path = out / "roofline.png"
             plot_roofline(roofline_result.roofs, roofline_result.points, roofline_result.precision, path, colours)
             written.append(path)
-            sections.append(roofline_section(roofline_result, bench_study, n_study, thread_study))
+            sections.append(roofline_section(roofline_result, bench_study, n_study, thread_study, ladder_study))
         if effect_study is not None:
             sections.append(_on_machine(effect_section(effect_study, effect_result), effect_study, header_cpu))
         if skin_study is not None:
@@ -373,27 +373,34 @@ def bench_section(study: Study, result: BenchReport, n_result: NSweepReport | No
 
 
 def roofline_section(result: RooflineReport, bench_study: Study | None, n_study: Study | None,
-                     thread_study: Study | None) -> str:
-    """The roofs of the newest bench study and the points of the newest n sweep (and thread
-    sweep), with the model of docs/roofline.md."""
+                     thread_study: Study | None, ladder_study: Study | None = None) -> str:
+    """The roofs of the newest bench study and the points of the newest n sweep, thread sweep
+    and ladder of its machine, with the model of docs/roofline.md."""
     lines = ["## Roofline\n",
              "The model of [docs/roofline.md](../docs/roofline.md): flops per particle-step from the pair "
              "counts (candidates and interactions) times the flops of each pair term, plus the per-particle "
              "work; bytes per particle-step the DRAM traffic of the variant's passes over its arrays if they "
              "stream from memory (larger than the caches: at an n whose state fits the last-level cache the "
              "real traffic is lower and the slope does not bind). Intensity = flops / bytes; achieved = the "
-             "model's flops / the measured ns per particle-step; attainable = min(peak, intensity x "
-             "bandwidth) at the point's thread count; distance = attainable / achieved.\n"]
+             "model's flops / the measured ns per particle-step. The compute roof of a point is its own "
+             "instruction mix's: its flops over max(other flops / FMA peak, square roots / vector sqrt rate + "
+             "divides / vector divide rate), the divider working beside the FMA pipes. Attainable = "
+             "min(that roof, intensity x bandwidth) at the point's thread count; distance = attainable / "
+             "achieved.\n"]
     sources = []
     if bench_study is not None and result.has_roofs:
-        sources.append(f"roofs from the bench study `{bench_study.folder.name}` (`make bench`: the triad and the "
-                       "peak benchmarks, medians over repetitions)")
-    if n_study is not None:
+        sources.append(f"roofs from the bench study `{bench_study.folder.name}` (`make bench`: the triad, the "
+                       "peak and the vector square root and divide benchmarks, medians over repetitions)")
+    shown = set(result.points["source"])
+    if n_study is not None and "n sweep" in shown:
         sources.append(f"points from the n sweep `{n_study.folder.name}` (each variant, scheme and thread count at "
                        "its largest n)")
-    if thread_study is not None and (result.points["source"] == "thread sweep").any():
-        sources.append(f"and from the thread sweep `{thread_study.folder.name}` (parallel variants at their "
+    if thread_study is not None and "thread sweep" in shown:
+        sources.append(f"from the thread sweep `{thread_study.folder.name}` (parallel variants at their "
                        "highest thread count within the cores)")
+    if ladder_study is not None and "ladder" in shown:
+        sources.append(f"from the ladder `{ladder_study.folder.name}` (every variant, scheme and thread count, "
+                       "developed flows)")
     if sources:
         lines.append("Sources: " + "; ".join(sources) + ".\n")
     if not result.has_roofs:
@@ -437,10 +444,12 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
         return "\n".join(lines) + "\n"
     table = points.rename(columns={"flops_per_particle_step": "flops/particle-step",
                                    "bytes_per_particle_step": "bytes/particle-step",
+                                   "sqrts_per_particle_step": "sqrt", "divides_per_particle_step": "divide",
                                    "intensity": "intensity flop/B", "achieved_gflops": "achieved GFLOP/s",
-                                   "attainable_gflops": "attainable GFLOP/s"})
+                                   "mix_gflops": "mix roof GFLOP/s", "attainable_gflops": "attainable GFLOP/s"})
     columns = ["variant", "scheme", "threads", "n", "flops/particle-step", "bytes/particle-step",
-               "intensity flop/B", "achieved GFLOP/s", "attainable GFLOP/s", "bound", "distance"]
+               "intensity flop/B", "achieved GFLOP/s", "attainable GFLOP/s", "bound", "distance", "sqrt", "divide",
+               "mix roof GFLOP/s", "source"]
     lines += ["### Points\n", _table(table[columns])]
     for note in result.notes:
         lines.append(f"\nNote: {note}.")

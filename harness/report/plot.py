@@ -564,6 +564,7 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
     palette = _colours(colours, points["variant"] if not points.empty else [])
     # Each point is named in a legend beside the axes, never by a label that could sit on another.
     named = []
+    mixes: list[float] = []
     for row in points.sort_values(["variant", "scheme", "threads"]).itertuples(index=False):
         if not (np.isfinite(row.intensity) and row.achieved_gflops > 0):
             continue
@@ -572,12 +573,21 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
                                   color=colour if row.threads == 1 else "none", edgecolors=colour, linewidths=1.4,
                                   zorder=3, label=f"{row.variant} {row.scheme}"
                                   + (f", {row.threads} threads" if row.threads > 1 else "")))
+        # Its own compute roof, from its instruction mix: a dash above it, joined by a thin line.
+        mix = getattr(row, "mix_gflops", float("nan"))
+        if np.isfinite(mix) and mix > 0:
+            axes.plot([row.intensity, row.intensity], [row.achieved_gflops, mix], color=colour, linewidth=0.6,
+                      alpha=0.5, zorder=2)
+            axes.scatter([row.intensity], [mix], s=120, marker="_", color=colour, linewidths=1.6, zorder=3)
+            mixes.append(mix)
     axes.set_xscale("log")
     axes.set_yscale("log")
     axes.set_xlabel("arithmetic intensity [flop / DRAM byte] (model)")
     axes.set_ylabel("GFLOP/s")
     axes.set_title(f"roofline ({precision}): points are the model's flops over the measured time per "
-                   "particle-step; filled 1 thread, hollow more", fontsize="small")
+                   "particle-step; filled 1 thread, hollow more"
+                   + ("; a dash: the point's own instruction-mix roof (sqrt, divides)" if mixes else ""),
+                   fontsize="small")
     axes.grid(True, which="both", alpha=0.25)
     if triad.empty and points.empty:
         axes.text(0.5, 0.5, "nothing to plot", transform=axes.transAxes, ha="center")

@@ -148,6 +148,13 @@ SPH_INLINE sph_pair_term sph_reference_pair(const unsigned terms, const sph_kern
 /* the sums ax, ay += (a_j -= f once) */
 #define SPH_FLOPS_REFERENCE_ACCUMULATE 2
 #define SPH_FLOPS_REFERENCE_ACCUMULATE_ONCE 2
+/* The square roots and divides among those flops, for the roofline's
+ * instruction-mix roof: a divider computes them, far slower than the FMA
+ * pipes (bin/sph-bench's peak_vsqrt and peak_vdiv measure it). Reference:
+ * sqrt(r2) and u/(rho_i*rho_j) in the common part, u/q in the pressure. */
+#define SPH_SQRTS_REFERENCE_COMMON 1
+#define SPH_DIVIDES_REFERENCE_COMMON 1
+#define SPH_DIVIDES_REFERENCE_PRESSURE 1
 
 /* wcsph pair (r2 < h^2), with the Wendland C2 gradient grad_i W_ij = F_ij x_ij,
  * F_ij = -5 aD (1 - r/h)^3 / l^2, x_ij = x_i - x_j, v_ij = v_i - v_j:
@@ -204,6 +211,14 @@ SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_c
 /* the sums ax, ay, drho += (a_j, drho_j once) */
 #define SPH_FLOPS_WCSPH_ACCUMULATE 3
 #define SPH_FLOPS_WCSPH_ACCUMULATE_ONCE 3
+/* wcsph's square root and divides: sqrt(r2) in the common part; r2/(r2 +
+ * eta2) and diff/rho_j in the diffusion (diff/rho_i once); v.x/(r2 + eta2)
+ * and mu/(rho_i + rho_j) in the viscosity (the compiler may not share a
+ * divisor between two quotients without -ffast-math). */
+#define SPH_SQRTS_WCSPH_COMMON 1
+#define SPH_DIVIDES_WCSPH_DIFFUSION 2
+#define SPH_DIVIDES_WCSPH_DIFFUSION_ONCE 1
+#define SPH_DIVIDES_WCSPH_VISCOSITY 2
 
 /* Per particle and step, the shared code (core/integrate.c, core/kernel.c).
  * Reference: leapfrog vh += a*kick (2 x 2), v = vh + a*dt/2 (2 x 3),
@@ -216,6 +231,8 @@ SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_c
  * the Tait term, the sums and the rho leapfrog only. */
 #define SPH_FLOPS_WCSPH_PARTICLE 31
 #define SPH_FLOPS_WCSPH_BOUNDARY_PARTICLE 17
+/* Its one divide per particle, fluid or boundary: the Tait term's /rho^2. */
+#define SPH_DIVIDES_WCSPH_PARTICLE 1
 /* With the walls on, each particle's escape test (core/observe.h): |vx| +
  * |vy|, times dt, and the box widened by that slack on both sides. */
 #define SPH_FLOPS_ESCAPE_TEST 4

@@ -37,13 +37,15 @@ typedef struct sph_scheme_default {
 enum { SPH_SCHEME_MAX_DEFAULTS = 4 };
 
 /* One term of a scheme's pair flops (core/kernel.h, SPH_FLOPS_*): the pass
- * it runs in, i's share, what applying it to j as well adds, and the
- * effects any of which switch it on (0: always). */
+ * it runs in, i's share, what applying it to j as well adds, the effects
+ * any of which switch it on (0: always), and the square roots and divides
+ * among its flops (SPH_SQRTS_*, SPH_DIVIDES_*; divides_once: j's too). */
 typedef struct sph_flop_term {
     const char *name; /* NULL ends the list */
     int density_pass; /* the density pass (a scheme that sums it); else the acceleration's */
     double flops, pair_once_extra;
     unsigned when;
+    double sqrts, divides, divides_once;
 } sph_flop_term;
 
 enum { SPH_SCHEME_MAX_FLOP_TERMS = 8 };
@@ -82,6 +84,7 @@ typedef struct sph_scheme_row {
      * step, per boundary particle and step. */
     sph_flop_term pair_flops[SPH_SCHEME_MAX_FLOP_TERMS];
     double particle_flops, boundary_particle_flops;
+    double particle_divides; /* per particle, fluid or boundary */
     /* Before the variant's workspace exists: the densities, the speed of
      * sound, added particles (a workspace is sized by the state). May be
      * NULL. Returns 0, or -1 with one line in err. */

@@ -627,13 +627,17 @@ void sph_print_flags_json(FILE *out)
             sph_json_string_field(out, "pass", term->density_pass ? "density" : "accel", 0);
             sph_json_number_field(out, "flops", term->flops, 0);
             sph_json_number_field(out, "pair_once_extra", term->pair_once_extra, 0);
+            sph_json_number_field(out, "sqrts", term->sqrts, 0);
+            sph_json_number_field(out, "divides", term->divides, 0);
+            sph_json_number_field(out, "divides_once", term->divides_once, 0);
             fputs("\"when\": ", out);
             sph_json_effects(out, term->when);
             fputs("}", out);
         }
         fputs("], ", out);
         sph_json_number_field(out, "particle_flops", row->particle_flops, 0);
-        sph_json_number_field(out, "boundary_particle_flops", row->boundary_particle_flops, 1);
+        sph_json_number_field(out, "boundary_particle_flops", row->boundary_particle_flops, 0);
+        sph_json_number_field(out, "particle_divides", row->particle_divides, 1);
         fputs("}", out);
     }
     fputs("}}\n", out);
