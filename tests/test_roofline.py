@@ -417,6 +417,25 @@ def test_the_step_counts_its_square_roots_and_divides(model: RooflineModel) -> N
     assert verlet.sqrts == pytest.approx(30) and verlet.divides == pytest.approx(30 * 4 + 1.25)
 
 
+def test_a_list_build_s_checks_evaluate_no_pair_term(model: RooflineModel, sph, registry) -> None:
+    """verlet's terms run over the candidates its lists hold, not over the distances its builds
+    computed (`list_candidates` in the JSON line); a variant without skinned lists reports none."""
+    whole = model.step("verlet", "wcsph", ",".join(WCSPH_ALL), "float", 20, 1, 600, 200)
+    listed = model.step("verlet", "wcsph", ",".join(WCSPH_ALL), "float", 20, 1, 600, 200, list_candidates=400)
+    assert listed.sqrts == pytest.approx(10) and whole.sqrts == pytest.approx(30)
+    assert whole.flops - listed.flops == pytest.approx(20 * 36)  # 20 fewer terms per particle-step
+    for info in registry:
+        if info.cost_exponent != 1:
+            continue
+        run = sph("--variant", info.name, "--steps", "4", *(["--skin", "0"] if info.skin_lists else []))
+        assert run.returncode == 0, run.stderr
+        record = run.result
+        if info.skin_lists:
+            assert 0 < record["list_candidates"] < record["pair_candidates"], info.name
+        else:
+            assert record["list_candidates"] == 0, info.name
+
+
 def test_the_instruction_mix_roof() -> None:
     step = StepModel(flops=100, bytes=1000, candidates=0, interactions=0, sqrts=2, divides=8)
     # the divider: 2 / 2 + 8 / 4 = 3 ns against 90 / 100 = 0.9 ns of FMA pipes: 100 flops in 3 ns

@@ -34,6 +34,13 @@ def test_a_tiny_skin_study_end_to_end(tmp_path: Path, harness, registry) -> None
         assert still["list_builds"] == still["steps"] == 12
         assert wide["list_builds"] < still["list_builds"]
         assert wide["checked_per_real"] >= 1 and still["checked_per_real"] >= 1
+    # the list builds' own checks are some of the candidates (none without a build in the timed
+    # steps), fewer per step with the wider skin
+    assert ((runs["list_candidates"] > 0) == (runs["list_builds"] > 0)).all()
+    assert (runs["list_candidates"] < runs["pair_candidates"]).all()
+    per_step = (runs["list_candidates"] / runs["steps"]).groupby([runs["scheme"], runs["variant"], runs["skin"]]).max()
+    for (scheme, variant), rows in per_step.groupby(level=[0, 1]):
+        assert rows.xs(1.0, level=2).iloc[0] < rows.xs(0.0, level=2).iloc[0], (scheme, variant)
     report = tmp_path / "report"
     made = harness("report", "--skin", folder, "--reports-dir", report)
     assert made.returncode == 0, made.stderr

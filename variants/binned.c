@@ -33,7 +33,7 @@ void sph_binned_density(sph_state *s, void *workspace)
         }
         p[i].rho = rho;
     }
-    const sph_pair_counts counts = {candidates, interactions, 0, 0, 0};
+    const sph_pair_counts counts = {.candidates = candidates, .interactions = interactions};
     sph_add_pair_counts(s, &counts);
 }
 
@@ -66,7 +66,8 @@ SPH_INLINE void binned_accel_gather(const unsigned terms, sph_state *s, const sp
         all.coincident += sums.coincident;
         all.max_mu = sums.max_mu;
     }
-    const sph_pair_counts counts = {candidates, interactions, all.coincident, all.max_mu, 0};
+    const sph_pair_counts counts = {.candidates = candidates, .interactions = interactions,
+                                     .coincident = all.coincident, .max_mu = all.max_mu};
     sph_add_pair_counts(s, &counts);
 }
 

@@ -472,6 +472,7 @@ static void cluster_prepare(sph_state *s, void *workspace)
     measure_clusters(w);
     sph_pair_counts counts = {.list_builds = 1};
     build_lists(w, &counts.candidates);
+    counts.list_candidates = counts.candidates;
     w->built = 1;
     sph_add_pair_counts(s, &counts);
 }

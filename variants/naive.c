@@ -28,7 +28,8 @@ static void naive_density(sph_state *s, void *workspace)
         }
         p[i].rho += rho_i;
     }
-    const sph_pair_counts counts = {(long long)(n * (n - 1) / 2), interactions, 0, 0, 0};
+    const sph_pair_counts counts = {.candidates = (long long)(n * (n - 1) / 2),
+                                     .interactions = interactions};
     sph_add_pair_counts(s, &counts);
 }
 
@@ -57,8 +58,9 @@ SPH_INLINE void naive_accel_pairs(const unsigned terms, sph_state *s,
         all.coincident += sums.coincident;
         all.max_mu = sums.max_mu;
     }
-    const sph_pair_counts counts = {(long long)(n * (n - 1) / 2), interactions, all.coincident,
-                                    all.max_mu, 0};
+    const sph_pair_counts counts = {.candidates = (long long)(n * (n - 1) / 2),
+                                     .interactions = interactions, .coincident = all.coincident,
+                                     .max_mu = all.max_mu};
     sph_add_pair_counts(s, &counts);
 }
 

@@ -44,7 +44,7 @@ static void parallel3_density(sph_state *s, void *workspace)
             interactions += counts.interactions;
         }
     }
-    const sph_pair_counts total = {candidates, interactions, 0, 0, 0};
+    const sph_pair_counts total = {.candidates = candidates, .interactions = interactions};
     sph_add_pair_counts(s, &total);
 }
 

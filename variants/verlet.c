@@ -322,6 +322,7 @@ static void verlet_prepare(sph_state *s, void *workspace)
     sort_by_cell(s, w, tait, &c);
     sph_pair_counts counts = {.list_builds = 1};
     build_lists(w, s->n, &counts.candidates);
+    counts.list_candidates = counts.candidates;
     w->built = 1;
     sph_add_pair_counts(s, &counts);
 }

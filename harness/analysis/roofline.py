@@ -139,9 +139,10 @@ class RooflineModel:
         return info.memory
 
     def particle_step(self, variant: str, scheme: str, effects: Any, precision: str, candidates: float,
-                      interactions: float, boundary_per_fluid: float = 0) -> StepModel:
-        """The model from the counts per fluid particle-step (candidates, interactions) and the
-        boundary particles per fluid particle."""
+                      interactions: float, boundary_per_fluid: float = 0, list_candidates: float = 0) -> StepModel:
+        """The model from the counts per fluid particle-step (candidates, interactions, and the
+        candidates the list builds checked, which no pair term follows) and the boundary
+        particles per fluid particle."""
         info = self.variant(variant)
         if info is None or info.memory is None:
             raise KeyError(f"the driver has no memory model of variant {variant!r}")
@@ -154,7 +155,7 @@ class RooflineModel:
         # A scheme with two pair passes meets the same candidates and interactions in both and
         # counts both: each pass has half of the counts.
         share = 1.0 / len(terms) if terms else 0.0
-        evaluated = candidates if memory.terms_per_candidate else interactions
+        evaluated = candidates - list_candidates if memory.terms_per_candidate else interactions
 
         def per_step(count: str) -> float:
             values = pair_term_counts(row, on, pair_once, count).values() if pairs else ()
@@ -173,19 +174,21 @@ class RooflineModel:
         return StepModel(flops, traffic, candidates, interactions, sqrts, divides)
 
     def step(self, variant: str, scheme: str, effects: Any, precision: str, n: float, steps: float,
-             candidates: float, interactions: float, boundary_particles: float = 0) -> StepModel:
-        """Flops and bytes per fluid particle-step of a run that counted `candidates` and
-        `interactions` over `steps` timed steps of n fluid particles (and boundary_particles
-        beside them, which the pair counts include)."""
+             candidates: float, interactions: float, boundary_particles: float = 0,
+             list_candidates: float = 0) -> StepModel:
+        """Flops and bytes per fluid particle-step of a run that counted `candidates` (of them
+        `list_candidates` in its list builds) and `interactions` over `steps` timed steps of n
+        fluid particles (and boundary_particles beside them, which the pair counts include)."""
         per_step = float(n) * float(steps)
         return self.particle_step(variant, scheme, effects, precision, float(candidates) / per_step,
-                                  float(interactions) / per_step, float(boundary_particles) / float(n))
+                                  float(interactions) / per_step, float(boundary_particles) / float(n),
+                                  float(list_candidates) / per_step)
 
     def from_driver_record(self, record: dict[str, Any]) -> StepModel:
         """The model of one run from the driver's JSON line (docs/driver.md)."""
         return self.step(record["variant"], record["scheme"], record.get("effects"), record["precision"],
                          record["n"], record["steps"], record["pair_candidates"], record["pair_interactions"],
-                         record.get("boundary_particles", 0) or 0)
+                         record.get("boundary_particles", 0) or 0, record.get("list_candidates", 0) or 0)
 
 
 # ---------------------------------------------------------------------------
@@ -261,7 +264,8 @@ def measured_points(runs: pd.DataFrame, source: str, default_scheme: str, thread
     the scheme column ran `default_scheme`."""
     needed = {"variant", "n", "steps", "ns_per_particle_step", "pair_candidates", "pair_interactions"}
     columns = ["source", "variant", "scheme", "threads", "n", "effects", "precision", "boundary_particles",
-               "samples", "ns_per_particle_step", "candidates_per_particle_step", "interactions_per_particle_step"]
+               "samples", "ns_per_particle_step", "candidates_per_particle_step", "interactions_per_particle_step",
+               "list_candidates_per_particle_step"]
     if runs.empty or not needed <= set(runs.columns):
         return pd.DataFrame(columns=columns)
     ok = runs[(runs["status"] == "ok") & (pd.to_numeric(runs["steps"], errors="coerce") > 0)].copy()
@@ -271,7 +275,10 @@ def measured_points(runs: pd.DataFrame, source: str, default_scheme: str, thread
     ok["boundary_particles"] = pd.to_numeric(_column(ok, "boundary_particles", 0), errors="coerce").fillna(0)
     if "oversubscribed" in ok.columns:
         ok = ok[~ok["oversubscribed"].astype(str).str.lower().eq("true")]
-    for name in ("n", "steps", "threads", "ns_per_particle_step", "pair_candidates", "pair_interactions"):
+    # A study from before the column: NaN, which the model reads as no list builds, and says so.
+    ok["list_candidates"] = _column(ok, "list_candidates", float("nan"))
+    for name in ("n", "steps", "threads", "ns_per_particle_step", "pair_candidates", "pair_interactions",
+                 "list_candidates"):
         ok[name] = pd.to_numeric(ok[name], errors="coerce")
     records = []
     for (variant, scheme, count), group in ok.groupby(["variant", "scheme", "threads"], sort=True):
@@ -283,7 +290,8 @@ def measured_points(runs: pd.DataFrame, source: str, default_scheme: str, thread
             boundary_particles=float(at["boundary_particles"].median()), samples=len(at),
             ns_per_particle_step=float(at["ns_per_particle_step"].median()),
             candidates_per_particle_step=float((at["pair_candidates"] / per).median()),
-            interactions_per_particle_step=float((at["pair_interactions"] / per).median())))
+            interactions_per_particle_step=float((at["pair_interactions"] / per).median()),
+            list_candidates_per_particle_step=float((at["list_candidates"] / per).median())))
     points = pd.DataFrame(records, columns=columns)
     if threads == "max" and not points.empty:
         top = points.groupby(["variant", "scheme"])["threads"].transform("max")
@@ -340,13 +348,17 @@ def roofline_report(bench_study: Study | None, n_study: Study | None, thread_stu
     records = []
     unmodelled: set[str] = set()
     without_mix = False
+    uncounted: set[str] = set()
     for row in (measured.itertuples(index=False) if model is not None else ()):
         if model.variant(row.variant) is None or row.scheme not in model.schemes or row.precision not in model.builds:
             unmodelled.add(f"{row.variant} ({row.scheme}, {row.precision})")
             continue
+        listed = row.list_candidates_per_particle_step
+        if not np.isfinite(listed) and model.layout(row.variant).terms_per_candidate:
+            uncounted.add(row.variant)
         step = model.particle_step(row.variant, row.scheme, row.effects, row.precision,
                                    row.candidates_per_particle_step, row.interactions_per_particle_step,
-                                   row.boundary_particles / row.n)
+                                   row.boundary_particles / row.n, listed if np.isfinite(listed) else 0.0)
         achieved = step.flops / row.ns_per_particle_step  # flops per ns = GFLOP/s
         peak = roof_at(roofs, "peak_fma", row.precision, row.threads) / 1e9
         mix = instruction_mix_roof(step, peak, roof_at(roofs, "peak_vsqrt", row.precision, row.threads) / 1e9,
@@ -378,6 +390,10 @@ def roofline_report(bench_study: Study | None, n_study: Study | None, thread_stu
                      "point); rerun `make bench` there, or that study here")
     if len(precisions) > 1:
         notes.append(f"points of several precisions ({', '.join(precisions)}): each uses its own peak")
+    if uncounted:
+        notes.append(f"the points of {', '.join(sorted(uncounted))} come from a study older than the "
+                     "`list_candidates` column: their list builds' distance checks are counted as pair terms, "
+                     "so their flops, achieved rate and mix roof are too high; rerun that study")
     if without_mix:
         notes.append("the bench study has no vector square root and divide rates (`peak_vsqrt`, `peak_vdiv`: "
                      "it is older than them), so the compute roof is the FMA peak alone, not the kernel's "

@@ -350,6 +350,7 @@ static inline void sph_add_pair_counts(sph_state *s, const sph_pair_counts *coun
     s->pairs.interactions += counts->interactions;
     s->pairs.coincident += counts->coincident;
     s->pairs.list_builds += counts->list_builds;
+    s->pairs.list_candidates += counts->list_candidates;
     if (counts->max_mu > s->max_mu)
         s->max_mu = counts->max_mu;
 }

@@ -43,6 +43,10 @@ typedef struct sph_pair_counts {
      * skin (core/variant.h, skin_lists) once its particles have moved too
      * far, naive none. */
     long long list_builds;
+    /* Of the candidates, the distances the list builds computed (a Verlet
+     * or cluster list's search of the cells), which no pair term follows:
+     * the roofline counts the terms over the others only. */
+    long long list_candidates;
 } sph_pair_counts;
 
 typedef struct sph_state {

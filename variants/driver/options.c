@@ -553,8 +553,8 @@ void sph_print_help(FILE *out)
           "dt_min dt_median dt_max cfl h rho0 k mu g c0 alpha delta mass effects\n"
           "warmup_steps seconds phases{prepare,density,accel,integrate} ns_per_particle_step\n"
           "kinetic_energy potential_energy momentum centre_of_mass max_abs_density_deviation\n"
-          "coincident_pairs pair_candidates pair_interactions list_builds skin status\n"
-          "failed_step failed_particle time build\n",
+          "coincident_pairs pair_candidates pair_interactions list_builds list_candidates skin\n"
+          "status failed_step failed_particle time build\n",
           out);
 }
 

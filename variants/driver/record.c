@@ -70,18 +70,21 @@ static void phases_field(FILE *out, const sph_phase_seconds *phases)
 }
 
 /* Pair counts of the timed steps (candidates: the checked pairs,
- * interactions: the real ones, within h); the coincident ones over the
- * whole run, in pairs (a gather meets each pair pair_visits times). The
- * skin of a variant with lists, else null. */
+ * interactions: the real ones, within h; list_candidates: the candidates
+ * a list build checked, no pair term evaluated); the coincident ones over
+ * the whole run, in pairs (a gather meets each pair pair_visits times).
+ * The skin of a variant with lists, else null. */
 static void pairs_fields(FILE *out, const sph_variant *variant, const sph_run_config *config,
                          const sph_state *s, const sph_run_result *r)
 {
     fprintf(out, "\"coincident_pairs\": %lld, \"pair_candidates\": %lld, "
-                 "\"pair_interactions\": %lld, \"list_builds\": %lld, \"skin\": ",
+                 "\"pair_interactions\": %lld, \"list_builds\": %lld, \"list_candidates\": %lld, "
+                 "\"skin\": ",
             s->pairs.coincident / variant->pair_visits,
             s->pairs.candidates - r->timed_pairs_start.candidates,
             s->pairs.interactions - r->timed_pairs_start.interactions,
-            s->pairs.list_builds - r->timed_pairs_start.list_builds);
+            s->pairs.list_builds - r->timed_pairs_start.list_builds,
+            s->pairs.list_candidates - r->timed_pairs_start.list_candidates);
     if (variant->skin_lists)
         sph_json_number(out, config->skin);
     else
