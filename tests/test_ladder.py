@@ -40,6 +40,34 @@ def test_a_tiny_ladder_end_to_end(tmp_path: Path, harness, registry) -> None:
     assert made.returncode == 0, made.stderr
     assert "## The optimisation ladder" in (report / "REPORT.md").read_text()
     assert (report / "ladder.png").stat().st_size > 0
+    _timed_again_from_its_states(tmp_path, folder, runs, harness)
+
+
+def _timed_again_from_its_states(tmp_path: Path, first: Path, first_runs: pd.DataFrame, harness) -> None:
+    """--developed-from: a second ladder times the first's states, copied byte for byte, with
+    their development's record, and counts the same pairs; another spacing is refused in one
+    line, before any folder exists."""
+    again_dir = tmp_path / "again"
+    done = harness("sweep-ladder", "--spacing", "0.02", "--repetitions", "1", "--steps", "4", "--develop-time",
+                   "0.02", "--variants", "verlet", "--threads", "1", "--developed-from", first, "--results-dir",
+                   again_dir, "--no-progress")
+    assert done.returncode == 0, done.stderr
+    again = next(again_dir.glob("ladder-*"))
+    for state in first.glob("*-developed.npy"):
+        assert (again / state.name).read_bytes() == state.read_bytes()
+    meta = json.loads((again / "meta.json").read_text())
+    assert meta["settings"]["developed"] == json.loads((first / "meta.json").read_text())["settings"]["developed"]
+    assert Path(meta["settings"]["developed_from"]).name == first.name
+    runs = pd.read_csv(again / "runs.csv")
+    columns = ["scheme", "pair_candidates", "pair_interactions", "list_builds"]
+    mine = runs[columns].sort_values("scheme").reset_index(drop=True)
+    theirs = first_runs[(first_runs["variant"] == "verlet") & (first_runs["threads"] == 1)][columns]
+    assert mine.equals(theirs.sort_values("scheme").reset_index(drop=True))
+    other = tmp_path / "other"
+    refused = harness("sweep-ladder", "--spacing", "0.03", "--developed-from", first, "--results-dir", other,
+                      "--no-progress")
+    assert refused.returncode == 2 and "its spacing is 0.02" in refused.stderr, refused.stderr
+    assert len(refused.stderr.strip().splitlines()) == 1 and not other.exists()
 
 
 def test_real_interactions_count_each_particle_s_neighbours_once_per_force_evaluation() -> None:

@@ -424,6 +424,11 @@ def test_a_list_build_s_checks_evaluate_no_pair_term(model: RooflineModel, sph, 
     listed = model.step("verlet", "wcsph", ",".join(WCSPH_ALL), "float", 20, 1, 600, 200, list_candidates=400)
     assert listed.sqrts == pytest.approx(10) and whole.sqrts == pytest.approx(30)
     assert whole.flops - listed.flops == pytest.approx(20 * 36)  # 20 fewer terms per particle-step
+    # a study from before the column: counted as none, and said, unless no list was built
+    runs = synthetic_n_sweep(Path("/nonexistent")).runs.assign(variant="verlet", list_builds=1)
+    assert np.isnan(measured_points(runs, "ladder", "reference")["list_candidates_per_particle_step"]).all()
+    assert (measured_points(runs.assign(list_builds=0), "ladder", "reference")
+            ["list_candidates_per_particle_step"] == 0).all()
     for info in registry:
         if info.cost_exponent != 1:
             continue

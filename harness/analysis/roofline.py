@@ -275,11 +275,14 @@ def measured_points(runs: pd.DataFrame, source: str, default_scheme: str, thread
     ok["boundary_particles"] = pd.to_numeric(_column(ok, "boundary_particles", 0), errors="coerce").fillna(0)
     if "oversubscribed" in ok.columns:
         ok = ok[~ok["oversubscribed"].astype(str).str.lower().eq("true")]
-    # A study from before the column: NaN, which the model reads as no list builds, and says so.
+    # A study from before the column: NaN, which the model reads as none and says so, unless
+    # the run built no list in its timed steps (then there were none).
     ok["list_candidates"] = _column(ok, "list_candidates", float("nan"))
     for name in ("n", "steps", "threads", "ns_per_particle_step", "pair_candidates", "pair_interactions",
                  "list_candidates"):
         ok[name] = pd.to_numeric(ok[name], errors="coerce")
+    no_builds = pd.to_numeric(_column(ok, "list_builds", float("nan")), errors="coerce") == 0
+    ok.loc[ok["list_candidates"].isna() & no_builds, "list_candidates"] = 0.0
     records = []
     for (variant, scheme, count), group in ok.groupby(["variant", "scheme", "threads"], sort=True):
         at = group[group["n"] == group["n"].max()]

@@ -12,6 +12,7 @@ into the folder."""
 
 from __future__ import annotations
 
+import json
 import shutil
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
@@ -19,6 +20,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
+
+import pandas as pd
 
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
@@ -42,6 +45,13 @@ class DevelopedOptions(DamBreakOptions):
                                   "variant's flow differs by rounding only; a faster one saves minutes at large n)",
                                   default="", default_text="sweep-ladder: the recommended variant; sweep-skin: "
                                   "the first of --variants")
+    developed_from: Path | None = option("--developed-from", "a ladder or skin study folder whose developed states "
+                                         "the timed runs start from, instead of developing them again (the same "
+                                         "flow, bit for bit, on any machine; its scenes, spacing, --develop-time "
+                                         "and precision must be these)", default=None, parse=Path)
+
+# What a study whose states are reused must share with the study that reuses them.
+SHARED_SETTINGS = ("scene_paths", "spacing", "develop_time")
 
 
 def developed_study_scenes(options: DevelopedOptions, driver: Driver) -> list[Scene]:
@@ -114,14 +124,61 @@ def pilot_steps(driver: Driver, scene: Scene, variant: str, developed: Developed
     return clamp_steps(target_seconds / per_step, min_steps, max_steps)
 
 
+def reused(driver: Driver, scenes: Sequence[Scene], source: Path, settings: dict[str, Any],
+           folder: Path) -> dict[str, Developed]:
+    """The developed states of the study `source`, copied into `folder`, with what its
+    development measured; HarnessInputError (one line) when it is no such study, lacks a scene's
+    state, or was developed otherwise (SHARED_SETTINGS, the build's precision)."""
+    try:
+        meta = json.loads((source / "meta.json").read_text(encoding="utf-8"))
+        theirs, made = meta["settings"], meta["settings"]["developed"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise HarnessInputError(f"--developed-from {source}: not a study with developed states "
+                                "(a ladder or skin study's meta.json)") from None
+    differing = [key for key in SHARED_SETTINGS if theirs.get(key) != settings.get(key)]
+    if differing:
+        key = differing[0]
+        raise HarnessInputError(f"--developed-from {source}: its {key} is {theirs.get(key)!r}, this study's "
+                                f"{settings.get(key)!r}: the states are of another flow")
+    real = "float" if driver.registry.build is not None and driver.registry.build.real_bytes == 4 else "double"
+    precisions = _precisions(source)
+    if precisions and precisions != {real}:
+        raise HarnessInputError(f"--developed-from {source}: its runs are {', '.join(sorted(precisions))}, this "
+                                f"build {real}")
+    states = {}
+    for scene in scenes:
+        state = source / f"{scene.name}-developed.npy"
+        if scene.name not in made or not state.is_file():
+            raise HarnessInputError(f"--developed-from {source}: no developed state of {scene.name} "
+                                    f"({state.name})")
+        entry = made[scene.name]
+        copy = Path(shutil.copy(state, folder / state.name))
+        states[scene.name] = Developed(copy, int(entry["n"]), float(entry["mass"]), entry.get("c0"),
+                                       float(entry["time"]), tuple(str(part) for part in entry["command"]))
+    return states
+
+
+def _precisions(study: Path) -> set[str]:
+    try:
+        return set(pd.read_csv(study / "runs.csv", usecols=["precision"])["precision"].dropna().astype(str))
+    except (OSError, ValueError, KeyError):
+        return set()
+
+
 @contextmanager
 def developed_scenes(driver: Driver, scenes: Sequence[Scene], variant: str, time: float,
-                     timeout: float) -> Iterator[tuple[dict[str, Developed], Callable[[StudyWriter], None]]]:
-    """Each scene developed into a scratch folder: (the states by scene name, `keep`). Call
+                     timeout: float, source: Path | None = None, settings: dict[str, Any] | None = None,
+                     ) -> Iterator[tuple[dict[str, Developed], Callable[[StudyWriter], None]]]:
+    """Each scene developed into a scratch folder, or with `source` its states copied from that
+    study (its `settings` checked against these): (the states by scene name, `keep`). Call
     keep(writer) once the study folder exists: the states move into it, and the dictionary's
     entries then name them there."""
     with tempfile.TemporaryDirectory(prefix="sphbench-developed-") as scratch:
-        states = {scene.name: develop(driver, scene, variant, time, Path(scratch), timeout) for scene in scenes}
+        if source is not None:
+            states = reused(driver, scenes, Path(source), settings or {}, Path(scratch))
+        else:
+            states = {scene.name: develop(driver, scene, variant, time, Path(scratch), timeout)
+                      for scene in scenes}
 
         def keep(writer: StudyWriter) -> None:
             for name, developed in states.items():
