@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -526,7 +526,7 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
     bandwidth slope and the flat peak (harness/analysis/roofline.py machine_roofs: kernel, precision,
     threads, rate), the scalar ceiling dotted where measured, and each variant x scheme x
     threads point (harness/analysis/roofline.py roofline_report's points), labelled."""
-    figure = new_figure((12.0, 6.0))
+    figure = new_figure((12.0, 7.5))
     axes = figure.add_subplot()
     intensities = points["intensity"].to_numpy(dtype=float) if not points.empty else np.array([])
     intensities = intensities[np.isfinite(intensities) & (intensities > 0)]
@@ -541,6 +541,7 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
     high = max([*intensities, *ridges, 1.0]) * 4
     x = np.geomspace(low, high, 200)
     # The roofs in greys, so that the variants' colours stay theirs.
+    roof_lines: list[Any] = []
     for index, row in enumerate(triad.sort_values("threads").itertuples(index=False)):
         colour = ("black", "dimgray", "darkgray")[min(index, 2)]
         threads = f"{row.threads} thread{'s' if row.threads > 1 else ''}"
@@ -548,18 +549,19 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
                      & (roofs["threads"] == row.threads)]
         bandwidth = row.rate / 1e9
         if peak.empty:
-            axes.plot(x, x * bandwidth, color=colour, linewidth=1.5, label=f"{threads}: triad {bandwidth:.3g} GB/s")
+            roof_lines += axes.plot(x, x * bandwidth, color=colour, linewidth=1.5,
+                                    label=f"{threads}: triad {bandwidth:.3g} GB/s")
             continue
         top = float(peak["rate"].iloc[0]) / 1e9
-        axes.plot(x, np.minimum(top, x * bandwidth), color=colour, linewidth=1.8,
-                  linestyle="-" if row.threads == 1 else "--",
-                  label=f"{threads}: triad {bandwidth:.3g} GB/s, {precision} FMA peak {top:.3g} GFLOP/s")
+        roof_lines += axes.plot(x, np.minimum(top, x * bandwidth), color=colour, linewidth=1.8,
+                                linestyle="-" if row.threads == 1 else "--",
+                                label=f"{threads}: triad {bandwidth:.3g} GB/s, {precision} FMA peak {top:.3g} GFLOP/s")
         scalar = roofs[(roofs["kernel"] == "peak_scalar") & (roofs["precision"] == precision)
                        & (roofs["threads"] == row.threads)]
         if not scalar.empty:
             ceiling = float(scalar["rate"].iloc[0]) / 1e9
-            axes.plot(x, np.minimum(ceiling, x * bandwidth), color=colour, linewidth=1.0, linestyle=":",
-                      label=f"{threads}: scalar mul+add ceiling {ceiling:.3g} GFLOP/s")
+            roof_lines += axes.plot(x, np.minimum(ceiling, x * bandwidth), color=colour, linewidth=1.0,
+                                    linestyle=":", label=f"{threads}: scalar mul+add ceiling {ceiling:.3g} GFLOP/s")
     markers = scheme_markers(points)
     palette = _colours(colours, points["variant"] if not points.empty else [])
     # Each point is named in a legend beside the axes, never by a label that could sit on another.
@@ -593,7 +595,9 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
         axes.text(0.5, 0.5, "nothing to plot", transform=axes.transAxes, ha="center")
     roofs_legend = None
     if not triad.empty:
-        roofs_legend = axes.legend(handles=axes.get_lines(), fontsize="x-small", loc="upper left")
+        # Lower right: past the ridge, under the peaks, where no pair loop's point falls.
+        roofs_legend = axes.legend(handles=roof_lines, fontsize="x-small", loc="lower right",
+                                   title="roofs", title_fontsize="x-small")
     if named:
         axes.legend(handles=named, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0),
                     title="points", title_fontsize="x-small")
