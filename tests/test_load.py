@@ -126,6 +126,11 @@ def test_other_work_beside_a_run_marks_it_whatever_the_load_average() -> None:
     quiet = runs.assign(other_cores=[0.02, 0.03, 0.01])
     assert load_check(quiet).busy == 0 and "at most 0.03 cores" in load_note(quiet)
     assert load_check(runs.drop(columns=["load_1m"])).busy == 1  # either measure alone will do
+    # over a run of 20 ms the CPU counters' 10 ms ticks cannot tell 0.9 cores from none; over 0.5 s
+    # they can, and a load average above the threshold marks any run
+    short = runs.assign(wall_seconds=[0.5, 0.02, 0.5])
+    assert load_check(short).busy == 0 and load_check(short.assign(wall_seconds=0.5)).busy == 1
+    assert load_check(short.assign(load_1m=[0.2, 3.0, 0.2])).busy == 1
 
 
 def test_a_busy_loop_beside_a_sweep_shows_in_its_rows(tmp_path: Path, binaries, registry, harness) -> None:

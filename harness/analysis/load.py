@@ -3,7 +3,8 @@
 - `other_cores`: the cores something other than the harness and the run's own driver kept
   busy, on average, while the run ran (every CPU's non-idle time, steal included, less the
   harness's and the driver's own CPU time; harness/provenance.py other_cores). It sees a
-  competitor the moment it runs. A run beside more than OTHER_CORES of them shared the machine.
+  competitor the moment it runs. A run beside more than OTHER_CORES of them (plus what the
+  counters' ticks cannot tell over a short run, TICK_NOISE / its wall time) shared the machine.
 - `load_1m`: the 1-minute load average as the run started (harness/studies/points.py). It
   trails by about a minute, and a study's own runs keep up to its largest thread count busy,
   so a run that began above that plus BUSY_MARGIN shared the cores with something else.
@@ -22,6 +23,12 @@ BUSY_MARGIN = 0.5
 # 1.0; the development machine between 0.00 and 0.05 when quiet, and up to 0.34 in an A/B
 # study beside other sessions' occasional work (7 of 322 runs above 0.25).
 OTHER_CORES = BUSY_MARGIN
+# /proc/stat counts CPU time in clock ticks (10 ms at Linux's USER_HZ of 100), so over a run of
+# w seconds on 2 CPUs other_cores is off by up to about 3 ticks / w: 1.8 cores over a 17 ms run
+# (an effect study's smallest subsets came out at 0.5-0.8 cores on a quiet machine). A run is
+# judged beside more than OTHER_CORES + TICK_NOISE / w cores: 0.5 for a long run, 0.89 for a
+# 77 ms one, whose busy loop beside it shows as 1.07.
+TICK_NOISE = 0.03  # core-seconds: 3 ticks of 10 ms
 
 
 @dataclass(frozen=True)
@@ -30,7 +37,8 @@ class LoadCheck:
     total: int             # runs with a recorded measure
     threshold: float       # the study's largest thread count + BUSY_MARGIN (load_1m)
     highest: float         # the highest load_1m
-    highest_other: float | None  # the most cores other work kept busy beside a run (None: not recorded)
+    highest_other: float | None  # the most cores other work kept busy beside a run, beyond the counters'
+                                 # resolution (None: not recorded)
 
 
 def load_check(runs: pd.DataFrame) -> LoadCheck | None:
@@ -43,8 +51,13 @@ def load_check(runs: pd.DataFrame) -> LoadCheck | None:
     threshold = float(threads.max() if threads.notna().any() else 1.0) + BUSY_MARGIN
     loads = loads if loads is not None else pd.Series(float("nan"), index=runs.index)
     others = others if others is not None else pd.Series(float("nan"), index=runs.index)
+    wall = (pd.to_numeric(runs["wall_seconds"], errors="coerce") if "wall_seconds" in runs.columns
+            else pd.Series(float("nan"), index=runs.index))
+    noise = (TICK_NOISE / wall.where(wall > 0)).fillna(0.0)
     recorded = loads.notna() | others.notna()
-    busy = recorded & ((loads > threshold) | (others > OTHER_CORES))
+    busy = recorded & ((loads > threshold) | (others > OTHER_CORES + noise))
+    # What the counters can tell of other work: beyond their ticks' resolution.
+    others = (others - noise).clip(lower=0.0)
     return LoadCheck(int(busy.sum()), int(recorded.sum()), threshold,
                      float(loads.max()) if loads.notna().any() else float("nan"),
                      float(others.max()) if others.notna().any() else None)

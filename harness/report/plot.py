@@ -567,14 +567,21 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
     # Each point is named in a legend beside the axes, never by a label that could sit on another.
     named = []
     mixes: list[float] = []
+    # Points of several studies (n sweep, thread sweep, ladder) are told apart by their size
+    # and named by their study in the legend.
+    sources = list(dict.fromkeys(points["source"])) if "source" in points.columns else []
+    sizes = {source: 40 + 45 * index for index, source in enumerate(sources)}
     for row in points.sort_values(["variant", "scheme", "threads"]).itertuples(index=False):
         if not (np.isfinite(row.intensity) and row.achieved_gflops > 0):
             continue
         colour = palette[str(row.variant)]
-        named.append(axes.scatter([row.intensity], [row.achieved_gflops], s=40, marker=markers[row.scheme],
-                                  color=colour if row.threads == 1 else "none", edgecolors=colour, linewidths=1.4,
-                                  zorder=3, label=f"{row.variant} {row.scheme}"
-                                  + (f", {row.threads} threads" if row.threads > 1 else "")))
+        source = getattr(row, "source", "")
+        named.append(axes.scatter([row.intensity], [row.achieved_gflops], s=sizes.get(source, 40),
+                                  marker=markers[row.scheme], color=colour if row.threads == 1 else "none",
+                                  edgecolors=colour, linewidths=1.4, zorder=3,
+                                  label=f"{row.variant} {row.scheme}"
+                                  + (f", {row.threads} threads" if row.threads > 1 else "")
+                                  + (f" ({source})" if len(sources) > 1 else "")))
         # Its own compute roof, from its instruction mix: a dash above it, joined by a thin line.
         mix = getattr(row, "mix_gflops", float("nan"))
         if np.isfinite(mix) and mix > 0:
@@ -588,7 +595,7 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
     axes.set_ylabel("GFLOP/s")
     axes.set_title(f"roofline ({precision}): points are the model's flops over the measured time per "
                    "particle-step; filled 1 thread, hollow more"
-                   + ("; a dash: the point's own instruction-mix roof (sqrt, divides)" if mixes else ""),
+                   + ("\na dash: the point's own instruction-mix roof (square roots, divides)" if mixes else ""),
                    fontsize="small")
     axes.grid(True, which="both", alpha=0.25)
     if triad.empty and points.empty:
