@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from harness.analysis.ladder import ladder_summary
+from harness.build import REPO_ROOT
 
 
 def test_a_tiny_ladder_end_to_end(tmp_path: Path, harness, registry) -> None:
@@ -68,6 +69,41 @@ def _timed_again_from_its_states(tmp_path: Path, first: Path, first_runs: pd.Dat
                       "--no-progress")
     assert refused.returncode == 2 and "its spacing is 0.02" in refused.stderr, refused.stderr
     assert len(refused.stderr.strip().splitlines()) == 1 and not other.exists()
+
+
+def test_states_of_another_flow_are_refused(tmp_path: Path, harness) -> None:
+    """--developed-from compares the source's development with this study's scenes as they read
+    now, and reads the states: a scene edited since (its viscosity), a truncated state and a
+    development variant beside the reused states are each one line, exit 2, no study folder."""
+    import shutil
+
+    scenes = []
+    for name in ("dam_break.toml", "dam_break_wcsph.toml"):
+        shutil.copy(REPO_ROOT / "scenes" / name, tmp_path / name)
+        scenes.append(str(tmp_path / name))
+    common = ["--spacing", "0.02", "--repetitions", "5", "--steps", "4", "--develop-time", "0.02", "--variants",
+              "verlet", "--threads", "1", "--scenes", ",".join(scenes), "--no-progress"]
+    done = harness("sweep-ladder", *common, "--results-dir", tmp_path / "first")
+    assert done.returncode == 0, done.stderr
+    first = next((tmp_path / "first").glob("ladder-*"))
+    scene = tmp_path / "dam_break.toml"
+    text = scene.read_text()
+    scene.write_text(text.replace("mu = 0.1", "mu = 0.5"))
+    assert scene.read_text() != text
+    edited = harness("sweep-ladder", *common, "--developed-from", first, "--results-dir", tmp_path / "edited")
+    assert edited.returncode == 2 and "developed with --mu 0.1" in edited.stderr, edited.stderr
+    scene.write_text(text)
+    truncated = tmp_path / "truncated"
+    shutil.copytree(first, truncated)
+    state = truncated / "dam_break-developed.npy"
+    state.write_bytes(state.read_bytes()[:1000])
+    broken = harness("sweep-ladder", *common, "--developed-from", truncated, "--results-dir", tmp_path / "broken")
+    assert broken.returncode == 2 and "cannot read particle file" in broken.stderr, broken.stderr
+    both = harness("sweep-ladder", *common, "--developed-from", first, "--develop-variant", "verlet",
+                   "--results-dir", tmp_path / "both")
+    assert both.returncode == 2 and "developed already" in both.stderr, both.stderr
+    for result, folder in ((edited, "edited"), (broken, "broken"), (both, "both")):
+        assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / folder).exists(), result.stderr
 
 
 def test_real_interactions_count_each_particle_s_neighbours_once_per_force_evaluation() -> None:

@@ -131,6 +131,8 @@ def test_other_work_beside_a_run_marks_it_whatever_the_load_average() -> None:
     short = runs.assign(wall_seconds=[0.5, 0.02, 0.5])
     assert load_check(short).busy == 0 and load_check(short.assign(wall_seconds=0.5)).busy == 1
     assert load_check(short.assign(load_1m=[0.2, 3.0, 0.2])).busy == 1
+    assert load_check(short).too_short == 1 and "1 runs under 60 ms" in load_note(short)
+    assert load_check(short).highest_other == 0.0  # the long runs' 0.02 and 0.01 are within 0.06 of ticks
 
 
 def test_a_busy_loop_beside_a_sweep_shows_in_its_rows(tmp_path: Path, binaries, registry, harness) -> None:
@@ -138,8 +140,10 @@ def test_a_busy_loop_beside_a_sweep_shows_in_its_rows(tmp_path: Path, binaries, 
     each row says so in other_cores, the load average notwithstanding."""
     loop = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
+        # 4000 steps of n = 676: about 0.9 s a run here, long enough for the CPU
+        # counters' ticks (the check allows 0.03 / wall cores for them) on a machine twice as fast.
         done = harness("sweep-n", "--h", "0.025", "--variants", registry.linear()[0], "--repetitions", "3",
-                       "--target-seconds", "0.3", "--results-dir", tmp_path, "--binary", binaries["float"],
+                       "--steps", "4000", "--results-dir", tmp_path, "--binary", binaries["float"],
                        "--no-progress")
     finally:
         loop.kill()

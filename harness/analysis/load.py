@@ -38,7 +38,9 @@ class LoadCheck:
     threshold: float       # the study's largest thread count + BUSY_MARGIN (load_1m)
     highest: float         # the highest load_1m
     highest_other: float | None  # the most cores other work kept busy beside a run, beyond the counters'
-                                 # resolution (None: not recorded)
+                                 # resolution, of the runs long enough to tell (None: not recorded)
+    too_short: int = 0           # runs too short for the counters to tell half a core (TICK_NOISE / wall
+                                 # above OTHER_CORES): judged by the load average alone
 
 
 def load_check(runs: pd.DataFrame) -> LoadCheck | None:
@@ -56,11 +58,13 @@ def load_check(runs: pd.DataFrame) -> LoadCheck | None:
     noise = (TICK_NOISE / wall.where(wall > 0)).fillna(0.0)
     recorded = loads.notna() | others.notna()
     busy = recorded & ((loads > threshold) | (others > OTHER_CORES + noise))
-    # What the counters can tell of other work: beyond their ticks' resolution.
-    others = (others - noise).clip(lower=0.0)
+    # What the counters can tell of other work: beyond their ticks' resolution, in the runs long
+    # enough for it to be below half a core.
+    short = others.notna() & (noise > OTHER_CORES)
+    others = (others - noise).clip(lower=0.0).where(~short)
     return LoadCheck(int(busy.sum()), int(recorded.sum()), threshold,
                      float(loads.max()) if loads.notna().any() else float("nan"),
-                     float(others.max()) if others.notna().any() else None)
+                     float(others.max()) if others.notna().any() else None, int(short.sum()))
 
 
 def under_load(runs: pd.DataFrame) -> bool:
@@ -75,6 +79,9 @@ def load_note(runs: pd.DataFrame) -> str:
         return "The study recorded no load average (it predates the machine check)."
     others = (f"; other work kept at most {check.highest_other:.2f} cores busy beside a run"
               if check.highest_other is not None else "")
+    if check.too_short:
+        others += (f" ({check.too_short} runs under {TICK_NOISE / OTHER_CORES * 1000:.0f} ms, too short for the "
+                   "CPU counters' 10 ms ticks, judged by the load average alone)")
     if check.busy == 0:
         return (f"The machine was quiet: every run began at a 1-minute load average of at most {check.threshold:g} "
                 f"(the study's own threads + {BUSY_MARGIN:g}); the highest was {check.highest:.2f}{others}.")

@@ -396,7 +396,8 @@ def roofline_report(bench_study: Study | None, n_study: Study | None, thread_stu
     if uncounted:
         notes.append(f"the points of {', '.join(sorted(uncounted))} come from a study older than the "
                      "`list_candidates` column: their list builds' distance checks are counted as pair terms, "
-                     "so their flops, achieved rate and mix roof are too high; rerun that study")
+                     "so their flops and achieved rate are too high and their mix roof (those terms are "
+                     "divide-heavy) too low; rerun that study")
     if without_mix:
         notes.append("the bench study has no vector square root and divide rates (`peak_vsqrt`, `peak_vdiv`: "
                      "it is older than them), so the compute roof is the FMA peak alone, not the kernel's "

@@ -389,18 +389,19 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
              "achieved.\n"]
     sources = []
     if bench_study is not None and result.has_roofs:
-        sources.append(f"roofs from the bench study `{bench_study.folder.name}` (`make bench`: the triad, the "
-                       "peak and the vector square root and divide benchmarks, medians over repetitions)")
+        vector = result.roofs["kernel"].isin(["peak_vsqrt", "peak_vdiv"]).any()
+        sources.append(f"roofs from the bench study `{bench_study.folder.name}` (`make bench`: the triad and the "
+                       f"peak{', vector square root and divide' if vector else ''} benchmarks, medians over "
+                       "repetitions)")
     shown = set(result.points["source"])
-    if n_study is not None and "n sweep" in shown:
-        sources.append(f"points from the n sweep `{n_study.folder.name}` (each variant, scheme and thread count at "
-                       "its largest n)")
-    if thread_study is not None and "thread sweep" in shown:
-        sources.append(f"from the thread sweep `{thread_study.folder.name}` (parallel variants at their "
-                       "highest thread count within the cores)")
-    if ladder_study is not None and "ladder" in shown:
-        sources.append(f"from the ladder `{ladder_study.folder.name}` (every variant, scheme and thread count, "
-                       "developed flows)")
+    point_sources = [text for study, source, text in (
+        (n_study, "n sweep", "the n sweep `{}` (each variant, scheme and thread count at its largest n)"),
+        (thread_study, "thread sweep", "the thread sweep `{}` (parallel variants at their highest thread count "
+                                       "within the cores)"),
+        (ladder_study, "ladder", "the ladder `{}` (every variant, scheme and thread count, developed flows)"))
+        if study is not None and source in shown for text in [text.format(study.folder.name)]]
+    if point_sources:
+        sources.append("points from " + " and ".join(point_sources))
     if sources:
         lines.append("Sources: " + "; ".join(sources) + ".\n")
     if not result.has_roofs:
@@ -439,7 +440,9 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
                   "none (empty).\n"]
     points = result.points
     if points.empty:
-        lines.append("No points: run `make sweep` (or `sphbench sweep-n`) for an n sweep with pair counts.")
+        lines.append("No points of this machine: run `make sweep` (or `sphbench sweep-n`) here for an n sweep with "
+                     "pair counts." if any("left out" in note for note in result.notes) else
+                     "No points: run `make sweep` (or `sphbench sweep-n`) for an n sweep with pair counts.")
         lines += [f"\nNote: {note}." for note in result.notes]
         return "\n".join(lines) + "\n"
     table = points.rename(columns={"flops_per_particle_step": "flops/particle-step",

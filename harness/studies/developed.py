@@ -21,11 +21,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
-
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
 from harness.options import option
+from harness.particles import ParticleFileError, load_particles, precision_of
 from harness.provenance import physical_cores
 from harness.scene import Scene
 from harness.schedule import clamp_steps
@@ -59,6 +58,9 @@ def developed_study_scenes(options: DevelopedOptions, driver: Driver) -> list[Sc
     development variant the driver does not have."""
     if not options.develop_time > 0:
         raise HarnessInputError(f"--develop-time must be > 0, got {options.develop_time}")
+    if options.develop_variant and options.developed_from is not None:
+        raise HarnessInputError("--develop-variant and --developed-from: the states are developed already, by "
+                                "the variant their study's development command names")
     if options.develop_variant and driver.registry.get(options.develop_variant) is None:
         raise HarnessInputError(f"--develop-variant: no variant {options.develop_variant!r} "
                                 f"(the driver has {', '.join(driver.registry.names)})")
@@ -129,6 +131,8 @@ def reused(driver: Driver, scenes: Sequence[Scene], source: Path, settings: dict
     """The developed states of the study `source`, copied into `folder`, with what its
     development measured; HarnessInputError (one line) when it is no such study, lacks a scene's
     state, or was developed otherwise (SHARED_SETTINGS, the build's precision)."""
+    if not source.is_dir():
+        raise HarnessInputError(f"--developed-from {source}: no such folder")
     try:
         meta = json.loads((source / "meta.json").read_text(encoding="utf-8"))
         theirs, made = meta["settings"], meta["settings"]["developed"]
@@ -140,11 +144,8 @@ def reused(driver: Driver, scenes: Sequence[Scene], source: Path, settings: dict
         key = differing[0]
         raise HarnessInputError(f"--developed-from {source}: its {key} is {theirs.get(key)!r}, this study's "
                                 f"{settings.get(key)!r}: the states are of another flow")
-    real = "float" if driver.registry.build is not None and driver.registry.build.real_bytes == 4 else "double"
-    precisions = _precisions(source)
-    if precisions and precisions != {real}:
-        raise HarnessInputError(f"--developed-from {source}: its runs are {', '.join(sorted(precisions))}, this "
-                                f"build {real}")
+    build = driver.registry.build
+    real = None if build is None else "float" if build.real_bytes == 4 else "double"
     states = {}
     for scene in scenes:
         state = source / f"{scene.name}-developed.npy"
@@ -152,17 +153,60 @@ def reused(driver: Driver, scenes: Sequence[Scene], source: Path, settings: dict
             raise HarnessInputError(f"--developed-from {source}: no developed state of {scene.name} "
                                     f"({state.name})")
         entry = made[scene.name]
+        _check_state(source, state, int(entry["n"]), real)
+        _check_development(driver, scene, source, [str(part) for part in entry["command"]], settings)
         copy = Path(shutil.copy(state, folder / state.name))
         states[scene.name] = Developed(copy, int(entry["n"]), float(entry["mass"]), entry.get("c0"),
                                        float(entry["time"]), tuple(str(part) for part in entry["command"]))
     return states
 
 
-def _precisions(study: Path) -> set[str]:
+def _check_state(source: Path, state: Path, n: int, precision: str | None) -> None:
+    """The state reads as a particle file of n records in the build's precision (None: a build
+    that does not say)."""
     try:
-        return set(pd.read_csv(study / "runs.csv", usecols=["precision"])["precision"].dropna().astype(str))
-    except (OSError, ValueError, KeyError):
-        return set()
+        particles = load_particles(state)
+    except ParticleFileError as exc:
+        raise HarnessInputError(f"--developed-from {source}: {exc}") from None
+    if particles.shape != (n,):
+        raise HarnessInputError(f"--developed-from {source}: {state.name} holds {particles.shape} records, its "
+                                f"development {n}")
+    theirs = precision_of(particles.dtype)
+    if precision is not None and theirs != precision:
+        raise HarnessInputError(f"--developed-from {source}: {state.name} is {theirs}, this build {precision}")
+
+
+# A development command's flags that name its files, thread count and variant, not its flow.
+_NOT_THE_FLOW = {"--out", "--threads", "--variant", "--in"}
+
+
+def _flags(command: Sequence[str]) -> dict[str, str]:
+    """{flag: value} of a command line (a switch's value is "")."""
+    flags, index = {}, 0
+    while index < len(command):
+        token = command[index]
+        if token.startswith("--"):
+            value = command[index + 1] if index + 1 < len(command) and not command[index + 1].startswith("--") else ""
+            flags[token] = value
+            index += 2 if value else 1
+        else:
+            index += 1
+    return flags
+
+
+def _check_development(driver: Driver, scene: Scene, source: Path, recorded: list[str],
+                       settings: dict[str, Any]) -> None:
+    """The recorded development ran this study's scene as it reads now (every flag of the
+    flow: the physics, the fill, the box, the effects, the time)."""
+    initial = Path("initial.npy") if scene.has_velocity else None
+    ours = _flags(driver.command(scene, "-", initial, time=settings.get("develop_time"), out=Path("-"),
+                                 threads=1)[1:])
+    theirs = _flags(recorded)
+    for flag in sorted((set(ours) | set(theirs)) - _NOT_THE_FLOW):
+        if ours.get(flag) != theirs.get(flag):
+            raise HarnessInputError(f"--developed-from {source}: its {scene.name} was developed with {flag} "
+                                    f"{theirs.get(flag, '(none)')}, this study's scene gives "
+                                    f"{ours.get(flag, '(none)')}: another flow")
 
 
 @contextmanager

@@ -55,11 +55,11 @@ def run_ladder(config: LadderConfig, progress: bool = True,
                resume: Study | None = None) -> tuple[Path, pd.DataFrame, bool]:
     """Run the ladder into a new study folder; returns (folder, rows, interrupted)."""
     driver, scenes, variants, output = _set_up(config)
-    warn_few_repetitions(config.repetitions)
     registry = driver.registry
     with developed_scenes(driver, scenes, development_variant(config, registry.recommended.name),
                           config.develop_time, config.timeout, config.developed_from,
                           config.settings()) as (states, keep):
+        warn_few_repetitions(config.repetitions)
         steps = {(scene.name, variant): config.steps or pilot_steps(
             driver, scene, variant, states[scene.name], config.warmup, config.target_seconds, config.min_steps,
             config.max_steps, config.timeout) for scene in scenes for variant in variants}

@@ -62,9 +62,9 @@ def run_skin_sweep(config: SkinSweepConfig, progress: bool = True,
                    resume: Study | None = None) -> tuple[Path, pd.DataFrame, bool]:
     """Run the sweep into a new study folder; returns (folder, rows, interrupted)."""
     driver, scenes, variants, output = _set_up(config)
-    warn_few_repetitions(config.repetitions)
     with developed_scenes(driver, scenes, development_variant(config, variants[0]), config.develop_time,
                           config.timeout, config.developed_from, config.settings()) as (states, keep):
+        warn_few_repetitions(config.repetitions)
         steps = {(scene.name, variant): config.steps or pilot_steps(
             driver, scene, variant, states[scene.name], config.warmup, config.target_seconds, config.min_steps,
             config.max_steps, config.timeout) for scene in scenes for variant in variants}
