@@ -481,11 +481,16 @@ def test_the_model_s_divides_per_square_root_are_the_vector_loop_s(model: Roofli
     of the effects that change a term: its packed divides per packed square root are the model's
     over those subsets (each loop compiled the same number of times)."""
     import itertools
-    import shutil
 
+    if platform.machine() != "x86_64":
+        pytest.skip(f"the check reads x86-64 packed instructions (vsqrtps, vdivps); this machine is "
+                    f"{platform.machine()}")
+    # The optimised float object, whatever drivers the session runs (make sanitize's included);
+    # objdump comes with binutils, as the compiler does.
     obj = REPO_ROOT / "build" / "float" / "verlet.o"
-    if shutil.which("objdump") is None or not obj.exists():
-        pytest.skip("no objdump or no build/float/verlet.o")
+    made = subprocess.run(["make", "-s", str(obj.relative_to(REPO_ROOT))], cwd=REPO_ROOT, capture_output=True,
+                          text=True)
+    assert made.returncode == 0, made.stderr
     text = subprocess.run(["objdump", "-d", "--no-show-raw-insn", str(obj)], capture_output=True, text=True,
                           check=True).stdout
     packed_sqrt = len(re.findall(r"\bv?sqrtp[sd]\b", text))
