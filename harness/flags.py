@@ -78,7 +78,7 @@ class Flag:
             return repr(float(value))
         if self.kind in COUNT_KINDS:
             return str(int(value))
-        if self.kind == "effects":
+        if self.kind in ("effects", "axes"):
             return ",".join(value) if value else "none"
         if self.kind in ("box", "circle"):
             return ",".join(repr(float(item)) for item in value)

@@ -49,10 +49,13 @@ from harness.files import is_safe_name
 from harness.flags import COUNT_KINDS, REAL_KINDS, Flag, FlagTable, SceneKeys, Scheme, scene_name
 
 OWN_TOP_KEYS = ("name", "description", "params", "run", "fluid")
-VELOCITY_KEYS = ("velocity", "velocity_gradient")
+PERIODIC_AXES = ("x", "y")
+VELOCITY_KEYS = ("velocity", "velocity_gradient", "taylor_green")
 BOX_KEYS = ("type", "min", "max", *VELOCITY_KEYS)
 CIRCLE_KEYS = ("type", "centre", "radius", *VELOCITY_KEYS)
 WALL_EFFECTS = ("walls", "boundary_particles")
+# Sets the boundary particles' pressure (Adami et al. 2012): it needs them.
+GENERALIZED_WALLS = ("generalized_walls", "boundary_particles")
 # The effect that is the body force (the scheme rows name it; --list-flags).
 BODY_FORCE = "gravity"
 NO_VELOCITY = (0.0, 0.0)
@@ -79,6 +82,7 @@ class Box:
     hi: tuple[float, float]
     velocity: tuple[float, float] = NO_VELOCITY
     velocity_gradient: tuple[tuple[float, float], tuple[float, float]] = NO_GRADIENT
+    taylor_green: float = 0.0  # the amplitude U of a Taylor-Green vortex added (Scene.initial_velocity)
 
     def holds(self, x: np.ndarray, y: np.ndarray, spacing: float) -> np.ndarray:
         """The fill's own test (variants/core/init.c), its tolerance included."""
@@ -98,6 +102,7 @@ class Circle:
     radius: float
     velocity: tuple[float, float] = NO_VELOCITY
     velocity_gradient: tuple[tuple[float, float], tuple[float, float]] = NO_GRADIENT
+    taylor_green: float = 0.0
 
     def holds(self, x: np.ndarray, y: np.ndarray, spacing: float) -> np.ndarray:
         """The fill's own test (variants/core/init.c), its tolerance included."""
@@ -126,6 +131,7 @@ class Scene:
     run: Mapping[str, int | None]
     fluid: tuple[Region, ...]
     scheme: str  # a scheme of the driver's table (the file's, or the --scheme default)
+    periodic: tuple[str, ...] = ()  # the box's periodic axes, "x" and "y" (--periodic)
     path: Path | None = field(default=None, compare=False)
     flags: FlagTable | None = field(default=None, compare=False, repr=False)  # what validated it
 
@@ -138,12 +144,15 @@ class Scene:
     def has_velocity(self) -> bool:
         """Whether a region starts its fluid moving (then the harness writes the initial state)."""
         return any(region.velocity != NO_VELOCITY or region.velocity_gradient != NO_GRADIENT
-                   for region in self.fluid)
+                   or region.taylor_green != 0 for region in self.fluid)
 
     def initial_velocity(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """v(p) = velocity + velocity_gradient . p of the first region holding each point, as the
         driver's fill decided it: on the fill's grid point, in double, not on the position the
-        particle file rounded (a point on a box's lower edge rounds to just below it in float)."""
+        particle file rounded (a point on a box's lower edge rounds to just below it in float).
+        A region's taylor_green = U adds the Taylor-Green vortex of the unit box, as PySPH's
+        examples/taylor_green.py starts it: u = -U cos 2 pi x sin 2 pi y, v = U sin 2 pi x cos 2 pi y
+        (harness/analysis/taylor_green.py, exact)."""
         vx, vy = np.zeros_like(x), np.zeros_like(y)
         free = np.ones(x.shape, dtype=bool)
         (ox, oy), spacing = fill_origin(self), self.spacing
@@ -154,6 +163,11 @@ class Scene:
             (gxx, gxy), (gyx, gyy) = region.velocity_gradient
             vx[mine] = region.velocity[0] + gxx * x[mine] + gxy * y[mine]
             vy[mine] = region.velocity[1] + gyx * x[mine] + gyy * y[mine]
+            if region.taylor_green:
+                u = region.taylor_green
+                px, py = 2 * np.pi * x[mine], 2 * np.pi * y[mine]
+                vx[mine] += -u * np.cos(px) * np.sin(py)
+                vy[mine] += u * np.sin(px) * np.cos(py)
             free &= ~mine
         return vx, vy
 
@@ -199,6 +213,7 @@ def parse_scene(table: dict[str, Any], flags: FlagTable, path: Path | None = Non
         run=_section(_subtable(table, "run", where), keys.sections.get("run", {}), "run", scheme, where),
         fluid=_fluid(table, tuple(keys.sections.get("fluid", {})), where),
         scheme=scheme,
+        periodic=_periodic(table, where),
         path=path,
         flags=flags,
     )
@@ -292,7 +307,7 @@ def validate_geometry(scene: Scene) -> None:
                 f"{where.label}: {key}: holds no fill grid point at spacing "
                 f"h/spacing_factor = {spacing:.6g}"
             )
-        if any(effect in scene.effects for effect in WALL_EFFECTS):
+        if any(effect in scene.effects for effect in WALL_EFFECTS) or scene.periodic:
             _check_inside_unit_box(region, key, where)
 
 
@@ -361,6 +376,9 @@ def _effects(table: dict[str, Any], row: Scheme, where: _Where) -> tuple[str, ..
         raise where.error("effects", f"lists an effect twice: {effects!r}")
     if all(effect in effects for effect in WALL_EFFECTS):
         raise where.error("effects", "walls and boundary_particles are two kinds of wall; choose one")
+    if GENERALIZED_WALLS[0] in effects and GENERALIZED_WALLS[1] not in effects:
+        raise where.error("effects", "generalized_walls sets the boundary particles' pressure: it needs "
+                                     "boundary_particles")
     return tuple(effects)
 
 
@@ -434,16 +452,32 @@ def _region(table: dict[str, Any], key: str, kinds: tuple[str, ...], where: _Whe
     return Circle(centre, float(radius), *_velocity(table, key, where))
 
 
-def _velocity(table: dict[str, Any], key: str,
-              where: _Where) -> tuple[tuple[float, float], tuple[tuple[float, float], tuple[float, float]]]:
+def _velocity(table: dict[str, Any], key: str, where: _Where) -> tuple[Any, ...]:
+    """A region's velocity, velocity_gradient and taylor_green amplitude."""
     velocity = _pair(table, "velocity", key, where) if "velocity" in table else NO_VELOCITY
+    vortex = table.get("taylor_green", 0.0)
+    _check_real(vortex, f"{key}.taylor_green", where)
+    if not abs(vortex) <= VALUE_LIMIT:
+        raise where.error(f"{key}.taylor_green", f"must be within +-{VALUE_LIMIT:g}, got {vortex!r}")
     if "velocity_gradient" not in table:
-        return velocity, NO_GRADIENT
+        return velocity, NO_GRADIENT, float(vortex)
     rows = table["velocity_gradient"]
     label = f"{key}.velocity_gradient"
     if not isinstance(rows, list) or len(rows) != 2:
         raise where.error(label, f"must be [[dvx/dx, dvx/dy], [dvy/dx, dvy/dy]], got {rows!r}")
-    return velocity, (_two_numbers(rows[0], label, where), _two_numbers(rows[1], label, where))
+    return velocity, (_two_numbers(rows[0], label, where), _two_numbers(rows[1], label, where)), float(vortex)
+
+
+def _periodic(table: dict[str, Any], where: _Where) -> tuple[str, ...]:
+    """The periodic axes: a list of "x" and "y" ([] or absent: none). A periodic box holds its
+    regions inside [0, 1]^2 and takes no walls (variants/core/periodic.h)."""
+    axes = table.get("periodic", [])
+    if not isinstance(axes, list) or not all(axis in PERIODIC_AXES for axis in axes) or len(set(axes)) != len(axes):
+        raise where.error("periodic", f'must be a list of distinct axes from "x", "y", got {axes!r}')
+    if axes and any(effect in WALL_EFFECTS for effect in table.get("effects", [])):
+        raise where.error("periodic", "a periodic box takes neither walls nor boundary_particles: the walls "
+                                      "line all four sides of the box")
+    return tuple(axis for axis in PERIODIC_AXES if axis in axes)
 
 
 def _required(table: dict[str, Any], name: str, key: str, where: _Where) -> Any:
@@ -542,12 +576,14 @@ def _check_inside_unit_box(region: Region, key: str, where: _Where) -> None:
     if isinstance(region, Box):
         for name, point in (("min", region.lo), ("max", region.hi)):
             if not all(lo_box <= c <= hi_box for c in point):
-                raise where.error(f"{key}.{name}", f"outside the walled box [0, 1]^2: {list(point)}")
+                raise where.error(f"{key}.{name}", f"outside the box [0, 1]^2 of the walls or the periodic "
+                                                   f"sides: {list(point)}")
         return
     cx, cy = region.centre
     r = region.radius
     if not (lo_box <= cx - r and cx + r <= hi_box and lo_box <= cy - r and cy + r <= hi_box):
         raise where.error(
             f"{key}.radius",
-            f"circle centre {list(region.centre)} radius {r} reaches outside the walled box [0, 1]^2",
+            f"circle centre {list(region.centre)} radius {r} reaches outside the box [0, 1]^2 of the walls or "
+            f"the periodic sides",
         )

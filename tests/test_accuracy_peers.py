@@ -27,17 +27,21 @@ from harness.studies.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
 @pytest.mark.parametrize("preset", sorted(ACCURACY_PRESETS))
 def test_peers_run_at_their_series_resolutions(drivers, preset: str) -> None:
     """Every peer run has the h of a run of its sphbench series (the same spacing), one per
-    resolution, and only cases with peers plan any."""
+    resolution up to the peer's most_cells, and only cases with peers plan any."""
     configurations = plan_configurations(drivers["float"], preset, CASE_NAMES)
     runs = plan_peer_runs(drivers["float"], preset, CASE_NAMES)
     assert {run.case for run in runs} == {case.name for case in CASES if case.peers} == {"dam_break",
-                                                                                       "elliptical_drop"}
+                                                                                       "elliptical_drop", "taylor_green"}
     for case in (case for case in CASES if case.peers):
-        mine = [run for run in runs if run.case == case.name]
-        sphbench = sorted(c.scene.params["h"] for c in configurations
-                          if c.case == case.name and c.knob == "h" and c.scene.name == case.series[mine[0].peer.series].scene)
-        assert sorted(run.h for run in mine) == pytest.approx(sphbench, rel=1e-12)
-        assert len(mine) == len(case.series[mine[0].peer.series].cells[preset]) >= 4
+        for peer in case.peers:
+            mine = [run for run in runs if run.case == case.name and run.peer == peer]
+            series = case.series[peer.series]
+            cells = [c for c in series.cells[preset] if peer.most_cells is None or c <= peer.most_cells]
+            sphbench = sorted(c.scene.params["h"] for c in configurations
+                              if c.case == case.name and c.knob == "h" and c.scene.name == series.scene
+                              and round(series.h(c.scene, 1) / c.scene.params["h"]) in cells)
+            assert sorted(run.h for run in mine) == pytest.approx(sphbench, rel=1e-12)
+            assert len(mine) == len(cells) >= 2
 
 
 def _config(tmp_path: Path, python: Path, pysph: str = "auto", cases: tuple[str, ...] = CASE_NAMES) -> AccuracyConfig:

@@ -527,10 +527,10 @@ def test_accuracy_presets_plan_every_case_and_knob(drivers, preset: str) -> None
             cells = width / configuration.scene.spacing
             assert cells == pytest.approx(round(cells), abs=1e-9), (configuration.case, configuration.value)
     assert resolutions.keys() == {("dam_break", "reference"), ("dam_break", "wcsph"), ("still_tank", "wcsph"),
-                                  ("elliptical_drop", "wcsph")}
+                                  ("elliptical_drop", "wcsph"), ("taylor_green", "wcsph")}
     assert min(resolutions.values()) >= 4
     assert {c.knob for c in configurations} == {"h", "spacing_factor", "dt", "cfl", "alpha", "delta", "walls",
-                                                "precision", "variant", "sort_every"}
+                                                "precision", "variant", "sort_every", "pb"}
     assert sorted(c.picture for c in configurations if c.picture) == ["dam_break-reference", "dam_break-wcsph",
                                                                       "elliptical_drop"]
 

@@ -1,8 +1,9 @@
 """Follow an n sweep's config through the harness and count its walk (issue 19's measure).
 
 A tiny `run_n_sweep` runs under a profiler hook. Its config and the values of its fields (the
-objects themselves, not copies: paths, tuples, strings, floats; the small ints Python shares are
-left out) are the config's data. Then:
+objects themselves, not copies: paths, tuples, strings, floats; the small ints and the empty
+tuple and string Python shares are left out, as any default `()` is the same object) are the
+config's data. Then:
 
 - a **stay** is a harness function that receives some of that data as an argument; stays are
   counted once per function, their **rooms** once per module;
@@ -53,7 +54,7 @@ def _harness_module(frame: FrameType) -> str | None:
 def _tracked(config: SweepConfig) -> dict[int, str]:
     values = {id(config): "config"}
     for name, value in vars(config).items():
-        if value is None or isinstance(value, (bool, int)):
+        if value is None or isinstance(value, (bool, int)) or value in ((), "", b"", frozenset()):
             continue
         values[id(value)] = name
     return values

@@ -6,7 +6,10 @@ series (harness/studies/accuracy.py, run_peer); by hand:
 - `--case dam_break`: dam_break_2d on the square column (1 x 1 m in a 2 x 2 m tank,
   Froude-similar to sphbench's 0.5 in the unit box) to T = t sqrt(g / a) = 3;
 - `--case elliptical_drop`: elliptical_drop as it is (its --nx = cells / 2, the
-  cells across the drop's diameter 2), to t = 0.0076.
+  cells across the drop's diameter 2), to t = 0.0076;
+- `--case taylor_green` and `--case taylor_green_edac`: taylor_green as it is, with its
+  wcsph or its edac scheme (--nx = cells, hdx 1, Re 100, to its t = 2), 20 frames; the
+  pressures are its own particles' p (EDAC's is a variable of its own, not Tait's).
 
     .venv/bin/python tools/pysph_accuracy.py --case dam_break --cells 25 --out DIR
 
@@ -172,6 +175,32 @@ def run_drop(cells: int, out: Path) -> dict:
             "status": _status(frames), **metrics}
 
 
+TAYLOR_GREEN_FRAMES = 20
+
+
+def run_taylor_green(cells: int, out: Path, scheme: str) -> dict:
+    from pysph.examples import taylor_green as example
+
+    from harness.analysis.cases import vortex_measures
+
+    app = example.TaylorGreen(fname="taylor_green")
+    app.setup(["--nx", str(cells), "--scheme", scheme, "--openmp", "--pfreq", "100000000", "-q", "-d", str(out)])
+    end = float(app.tf)
+    app.solver.set_output_at_times(np.linspace(0.0, end, TAYLOR_GREEN_FRAMES + 1)[1:])
+    seconds, stopped = solve(app)
+    if stopped:
+        return {"seconds": seconds, **stopped}
+    times, frames, _ = pysph_frames(app.output_files)
+    pressures = np.stack([fluid.get("p")[np.argsort(fluid.get("gid"))]
+                          for _, fluid in iter_output(app.output_files, "fluid")])
+    # The example's h is hdx L / nx, and its QuinticSpline reaches 3 h.
+    support = 3.0 * app.hdx * example.L / cells
+    measures = vortex_measures(times, frames, pressures, float(example.U), float(app.options.re), support,
+                               float(example.L))
+    return {"seconds": seconds, "steps": int(app.solver.count), "n": int(frames.shape[1]), "last_t": float(times[-1]),
+            "status": _status(frames), **measures}
+
+
 def _status(frames: np.ndarray) -> str:
     return "ok" if np.isfinite(frames[-1]["x"]).all() and np.isfinite(frames[-1]["y"]).all() else "unstable"
 
@@ -187,14 +216,18 @@ def flags():
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--case", choices=("dam_break", "elliptical_drop"), required=True)
+    parser.add_argument("--case", choices=("dam_break", "elliptical_drop", "taylor_green", "taylor_green_edac"),
+                        required=True)
     parser.add_argument("--cells", type=int, required=True,
                         help="spacings across the column (dam break: dx = 1 m / cells) or the drop's diameter")
     parser.add_argument("--out", type=Path, required=True, help="PySPH's output folder")
     args = parser.parse_args(argv)
     if args.case == "elliptical_drop" and args.cells % 2:
         parser.error(f"--cells {args.cells}: the drop's cells must be even (its --nx is cells / 2)")
-    measured = (run_dam_break if args.case == "dam_break" else run_drop)(args.cells, args.out)
+    if args.case.startswith("taylor_green"):
+        measured = run_taylor_green(args.cells, args.out, "edac" if args.case.endswith("edac") else "wcsph")
+    else:
+        measured = (run_dam_break if args.case == "dam_break" else run_drop)(args.cells, args.out)
     print(json.dumps({"code": "pysph", "case": args.case, "cells": args.cells, **measured}))
     return 0
 

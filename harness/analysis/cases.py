@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from harness.analysis import taylor_green
 from harness.analysis.accuracy import (Column, at_experiment, cloud_axes, elastic_energy, ellipse_semi_axes, floor_front,
                               hydrostatic_error, linear_map_distance, residual_height, tank_regions)
 from harness.build import REPO_ROOT
@@ -91,11 +92,19 @@ class PeerSeries:
     "PySPH on the same problems"): `code` names it in the rows, `application` is its
     --case in tools/pysph_accuracy.py; it runs at every resolution of the sphbench series
     `series`, at the same spacing, and its rows take that series' h, so that the report
-    pairs them. It runs once per resolution: its time is one measurement."""
+    pairs them. It runs once per resolution: its time is one measurement. `scheme` names the
+    peer's scheme in the rows where a case runs more than one (the code's name otherwise);
+    `most_cells` leaves out the resolutions finer than it, where the peer would take hours."""
 
     code: str
     application: str
     series: int
+    scheme: str | None = None
+    most_cells: int | None = None
+
+    @property
+    def scheme_name(self) -> str:
+        return self.scheme or self.code
 
 
 Metrics = Callable[[Scene, dict[str, Any], np.ndarray], dict[str, Any]]
@@ -285,7 +294,49 @@ def energy_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> 
     return {"energy_drift_per_time": (end - start) / start / result["time"]}
 
 
+def vortex_measures(times: np.ndarray, frames: np.ndarray, pressures: np.ndarray, speed: float, reynolds: float,
+                    radius: float, side: float) -> dict[str, Any]:
+    """The Taylor-Green errors (harness/analysis/taylor_green.py) of frames at `times`, their
+    pressures given (a code's own, or Tait's from rho): at the end, the floors at the start,
+    and the largest speed's decay per frame over the exact U e^{bt} (its self-convergence).
+    `radius` is the reach of PySPH's local pressure average: the run's kernel support."""
+    def at(index: int) -> taylor_green.TaylorGreenErrors:
+        frame = frames[index]
+        x, y = np.mod(frame["x"].astype(float), side), np.mod(frame["y"].astype(float), side)
+        return taylor_green.errors(x, y, frame["vx"].astype(float), frame["vy"].astype(float), pressures[index],
+                                   float(times[index]), speed, reynolds, radius / taylor_green.PYSPH_SUPPORT_SCALE,
+                                   side)
+
+    start, end = at(0), at(len(frames) - 1)
+    rate = taylor_green.decay_rate(reynolds, side)
+    top = [float(np.hypot(frame["vx"].astype(float), frame["vy"].astype(float)).max()) for frame in frames]
+    decay = [value / (speed * np.exp(rate * t)) for value, t in zip(top, times)]
+    return {"tg_linf": end.linf, "tg_l1": end.l1, "tg_p_l1": end.p_l1_mean, "tg_p_l1_local": end.p_l1_local,
+            "tg_linf_floor": start.linf, "tg_p_l1_local_floor": start.p_l1_local,
+            "tg_decay": json.dumps([round(value, 6) for value in decay])}
+
+
+def tait_pressure(rho: np.ndarray, rho0: float, c0: float) -> np.ndarray:
+    """Tait's p = B ((rho/rho0)^7 - 1), B = c0^2 rho0 / 7 (variants/core/kernel.h), without a
+    background pressure: the pressure the exact solution compares with."""
+    return c0 * c0 * rho0 / 7 * ((np.asarray(rho, dtype=float) / rho0) ** 7 - 1)
+
+
+def taylor_green_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> dict[str, Any]:
+    """The vortex's errors against its exact decay, as PySPH's example measures them (its speed's
+    decay, L1 of the speed, L1 of the pressure with the mean removed, and with PySPH's local
+    average removed, over the run's kernel support h): U from the scene's region, Re = U L / nu
+    from the run's nu and the box's side."""
+    speed = float(scene.fluid[0].taylor_green)
+    side = UNIT_BOX[1] - UNIT_BOX[0]
+    reynolds = speed * side / float(result["nu"])
+    pressures = tait_pressure(frames["rho"], float(result["rho0"]), float(result["c0"]))
+    return vortex_measures(_frame_times(result, frames), frames, pressures, speed, reynolds, float(result["h"]), side)
+
+
 WCSPH_WALLS = ("gravity", "pressure", "viscosity", "density_diffusion", "walls")
+# Adami, Hu & Adams's wall pressure on the boundary particles (docs/physics.md).
+GENERALIZED_WALLS = "generalized_walls"
 DROP_CELLS = {"quick": (26, 40, 60, 80), "full": (26, 40, 80, 160)}
 
 CASES: tuple[AccuracyCase, ...] = (
@@ -306,6 +357,7 @@ CASES: tuple[AccuracyCase, ...] = (
             *(Variation(1, "alpha", f"{a:g}", lambda s, a=a: with_params(s, alpha=a)) for a in (0.05, 0.2)),
             Variation(1, "delta", "0", lambda s: with_params(s, delta=0.0)),
             Variation(1, "walls", "walls", lambda s: with_effects(s, WCSPH_WALLS)),
+            Variation(1, "walls", "generalized", lambda s: with_effects(s, (*s.effects, GENERALIZED_WALLS))),
             Variation(1, "precision", "double", precision="double"),
             # Knobs that must not change accuracy beyond round-off.
             Variation(1, "variant", "binned", variant="binned"),
@@ -323,7 +375,8 @@ CASES: tuple[AccuracyCase, ...] = (
         description="pressure against rho0 g (H - y) over rho0 g H, deeper than h below the surface, in the "
                     "interior and the bottom corners (within h of the floor and a side wall), over t >= 2 of 3",
         series=(Series("still_tank_wcsph", {"quick": (30, 40, 50, 60), "full": (40, 50, 80, 100)}),),
-        variations=(Variation(0, "walls", "walls", lambda s: with_effects(s, WCSPH_WALLS)),),
+        variations=(Variation(0, "walls", "walls", lambda s: with_effects(s, WCSPH_WALLS)),
+                    Variation(0, "walls", "generalized", lambda s: with_effects(s, (*s.effects, GENERALIZED_WALLS)))),
         end=lambda scene: TANK_END, frames=30, metrics=tank_metrics,
         columns=("pressure_rms", "pressure_max", "corner_rms", "corner_max", "kinetic_final", "kinetic_peak",
                  "kinetic_curve", "column_width", "column_height"),
@@ -349,6 +402,27 @@ CASES: tuple[AccuracyCase, ...] = (
         floors={"major_error": "major_floor", "minor_error": "minor_floor", "area_error": "area_floor"},
         quantities=("axes",), side=("area_error", "map_rms", "minor_floor", "major_floor"), picture=drop_picture,
         peers=(PeerSeries("pysph", "elliptical_drop", series=0),)),
+    AccuracyCase(
+        name="taylor_green",
+        description="the Taylor-Green vortex at Re = 100 against its exact decay at t = 2, as PySPH's "
+                    "examples/taylor_green.py measures it: the largest speed's decay (L-inf), the speed's L1 and "
+                    "the pressure's L1 with the mean removed, each relative",
+        series=(Series("taylor_green", {"quick": (20, 25, 32, 40), "full": (25, 50, 100, 200)}),),
+        variations=(
+            Variation(0, "delta", "0.1", lambda s: with_effects(s, (*s.effects, "density_diffusion"))),
+            Variation(0, "alpha", "0.02", lambda s: with_params(with_effects(s, (*s.effects, "viscosity")), alpha=0.02)),
+            Variation(0, "spacing_factor", "4", lambda s: with_params(s, spacing_factor=4.0)),
+            Variation(0, "pb", "5", lambda s: with_params(s, pb=5.0)),
+        ),
+        end=lambda scene: float(scene.run["time"]), frames=20, metrics=taylor_green_metrics,
+        columns=("tg_linf", "tg_l1", "tg_p_l1", "tg_p_l1_local", "tg_linf_floor", "tg_p_l1_local_floor", "tg_decay"),
+        errors=("tg_linf", "tg_l1", "tg_p_l1"), levels=(0.8, 0.5, 0.1),
+        floors={"tg_linf": "tg_linf_floor"}, quantities=("tg_decay",),
+        side=("tg_p_l1_local", "tg_p_l1_local_floor", "tg_linf_floor"),
+        # PySPH takes 7 minutes at nx = 50 on one core of the 2-core machine and about 8 times
+        # that at each doubling of nx.
+        peers=(PeerSeries("pysph", "taylor_green", series=0, scheme="pysph-wcsph", most_cells=50),
+               PeerSeries("pysph", "taylor_green_edac", series=0, scheme="pysph-edac", most_cells=50))),
     AccuracyCase(
         name="energy",
         description="relative drift of kinetic + elastic energy per unit time of the drop with pressure only "

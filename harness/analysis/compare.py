@@ -3,6 +3,7 @@ and the tests share, with the tolerances in harness/tolerances.py."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,7 @@ class ForceErrors:
 
     rho: float    # max |rho - rho_oracle| / rho_oracle
     accel: float  # max |a - a_oracle| / max(max |a_oracle|, the floor: |g| where gravity acts)
-    drho: float = 0.0  # wcsph: max |drho - drho_oracle| / max |drho_oracle|, likewise
+    drho: float = 0.0  # wcsph: max |drho - drho_oracle| / max(max |drho_oracle|, its floor), likewise
 
     @property
     def within_tolerance(self) -> bool:
@@ -30,18 +31,32 @@ class ForceErrors:
             ("drho_rel_error", self.drho, DRHO_TOLERANCE)) if not value < limit]
 
 
-def force_errors(forces: np.ndarray, oracle: np.ndarray, accel_floor: float = 0.0) -> ForceErrors:
+def force_errors(forces: np.ndarray, oracle: np.ndarray, accel_floor: float = 0.0,
+                 drho_floor: float = 0.0) -> ForceErrors:
     """The errors of one force evaluation against the oracle's. The acceleration's is relative
     to the largest of the oracle's, or to `accel_floor` where that is larger: in a fluid at rest
     the pressure force cancels gravity, the net acceleration is nearly 0, and an error relative
     to it measures float's cancellation of two terms of size |g|, not a wrong force (the still
-    tank, 2 steps: 7.5e-4 of max |a| = 1.1, 8.4e-5 of |g| = 9.8)."""
+    tank, 2 steps: 7.5e-4 of max |a| = 1.1, 8.4e-5 of |g| = 9.8). drho/dt's likewise, with
+    `drho_floor` (drho_floor_of): in a divergence-free flow on a lattice the continuity terms
+    cancel (the Taylor-Green vortex, 2 steps: 5.8e-2 of max |drho| = 3e-5)."""
     if not np.array_equal(forces["id"], oracle["id"]):
         raise ValueError("the two force records hold different particles")
     rho = float(np.max(np.abs(forces["rho"] - oracle["rho"]) / oracle["rho"]))
     accel = _relative_error(np.stack([forces["ax"], forces["ay"]]), np.stack([oracle["ax"], oracle["ay"]]),
                             accel_floor)
-    return ForceErrors(rho, accel, _relative_error(forces["drho"], oracle["drho"]))
+    return ForceErrors(rho, accel, _relative_error(forces["drho"], oracle["drho"], drho_floor))
+
+
+def drho_floor_of(run: dict) -> float:
+    """The size of one continuity term of a run, rho0 v_rms / l (l = h/2, v_rms from its kinetic
+    energy): what drho/dt's error is measured against where the terms cancel (force_errors); 0
+    for a run without those numbers (the reference scheme reports no c0)."""
+    try:
+        speed2 = 2 * float(run["kinetic_energy"]) / (float(run["mass"]) * float(run["n"]))
+        return float(run["rho0"]) * float(np.sqrt(speed2)) / (float(run["h"]) / 2)
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):
+        return 0.0
 
 
 def _relative_error(values: np.ndarray, oracle: np.ndarray, floor: float = 0.0) -> float:
@@ -52,6 +67,12 @@ def _relative_error(values: np.ndarray, oracle: np.ndarray, floor: float = 0.0) 
     return error / scale if scale > 0 else float(np.max(np.abs(values)))
 
 
-def max_position_error(particles: np.ndarray, oracle: np.ndarray) -> float:
-    """The largest distance between a particle and the oracle's same particle (id order)."""
-    return float(np.max(np.hypot(particles["x"] - oracle["x"], particles["y"] - oracle["y"])))
+def max_position_error(particles: np.ndarray, oracle: np.ndarray, periodic: Sequence[str] = (),
+                       side: float = 1.0) -> float:
+    """The largest distance between a particle and the oracle's same particle (id order); along
+    a periodic axis ("x", "y") of a box of this side, by the minimum image, as a particle on a
+    seam may be written on either side of it."""
+    def offset(axis: str) -> np.ndarray:
+        difference = particles[axis].astype(float) - oracle[axis].astype(float)
+        return difference - side * np.round(difference / side) if axis in periodic else difference
+    return float(np.max(np.hypot(offset("x"), offset("y"))))

@@ -318,18 +318,20 @@ def plot_effects(summary: pd.DataFrame, path: Path, colours: Colours | None = No
 
 
 MARKERS = ("o", "s", "^", "v", "P", "X")
-PEER_MARKER = "D"
+PEER_MARKERS = ("D", "*", "h", "p")
 
 
 def scheme_markers(rows: pd.DataFrame) -> dict[str, str]:
     """A marker per sphbench scheme in the rows, in name order, whatever the schemes are; a
-    peer code's rows (their scheme is the code's name) take PEER_MARKER."""
+    peer code's schemes (the code's name, or the peer's scheme: pysph-wcsph) take
+    PEER_MARKERS, in name order too."""
     if rows.empty or "scheme" not in rows:
         return {}
     codes = rows["code"] if "code" in rows else pd.Series(SPHBENCH, index=rows.index)
     ours = sorted(set(rows.loc[codes == SPHBENCH, "scheme"].dropna()))
     markers = {scheme: MARKERS[index % len(MARKERS)] for index, scheme in enumerate(ours)}
-    markers.update({scheme: PEER_MARKER for scheme in set(rows.loc[codes != SPHBENCH, "scheme"].dropna())})
+    theirs = sorted(set(rows.loc[codes != SPHBENCH, "scheme"].dropna()))
+    markers.update({scheme: PEER_MARKERS[index % len(PEER_MARKERS)] for index, scheme in enumerate(theirs)})
     return markers
 
 

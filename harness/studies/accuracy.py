@@ -148,12 +148,13 @@ def plan_case(case: AccuracyCase, preset: str, load: Callable[[str], Scene]) -> 
 
 
 def plan_peers(case: AccuracyCase, preset: str, load: Callable[[str], Scene]) -> list[PeerRun]:
-    """A case's peer runs: each peer at every resolution of its sphbench series."""
+    """A case's peer runs: each peer at every resolution of its sphbench series up to its most_cells."""
     runs = []
     for peer in case.peers:
         series = case.series[peer.series]
         scene = load(series.scene)
-        runs += [PeerRun(case.name, peer, series.scene, cells, series.h(scene, cells)) for cells in series.cells[preset]]
+        runs += [PeerRun(case.name, peer, series.scene, cells, series.h(scene, cells)) for cells in series.cells[preset]
+                 if peer.most_cells is None or cells <= peer.most_cells]
     return runs
 
 
@@ -280,7 +281,7 @@ def run_peer(run: PeerRun, config: AccuracyConfig, bar: tqdm | None = None) -> d
     """One run of a peer's application (a fresh process, one thread) and its row: the case's
     metrics on its frames, its solve's seconds as the time to solution. A run that fails
     or times out is a row with its status and the reason, and a warning line."""
-    row: dict[str, Any] = dict(study=config.name, code=run.peer.code, scheme=run.peer.code, case=run.case,
+    row: dict[str, Any] = dict(study=config.name, code=run.peer.code, scheme=run.peer.scheme_name, case=run.case,
                                scene=run.scene, variant=run.peer.application, knob="h", value=f"{run.h:g}", h=run.h, repetition=0,
                                threads=1, precision="double", date=utc_now().isoformat(timespec="seconds"))
     started = time.monotonic()
@@ -297,13 +298,13 @@ def run_peer(run: PeerRun, config: AccuracyConfig, bar: tqdm | None = None) -> d
         reason = (f"timed out after {config.timeout:g} s" if done is None else
                   next((line.strip() for line in reversed(done.stderr.splitlines()) if line.strip()),
                        f"exit {done.returncode}, no result line"))
-        (bar.write if bar else print)(f"warning: {run.case} {run.peer.code} cells={run.cells}: {reason}")
+        (bar.write if bar else print)(f"warning: {run.case} {run.peer.scheme_name} cells={run.cells}: {reason}")
         return {**row, "status": "timeout" if done is None else "failed", "skip_reason": reason}
     measured = json.loads(lines[-1])
     steps, n, seconds = int(measured["steps"]), int(measured["n"]), float(measured["seconds"])
     metrics = {column: measured[column] for column in case_named(run.case).columns if column in measured}
     if measured.get("reason"):
-        (bar.write if bar else print)(f"warning: {run.case} {run.peer.code} cells={run.cells}: "
+        (bar.write if bar else print)(f"warning: {run.case} {run.peer.scheme_name} cells={run.cells}: "
                                       f"{measured.get('status')}: {measured['reason']}")
     return {**row, **metrics, "status": measured.get("status", "ok"), "skip_reason": measured.get("reason"),
             "n": n, "steps": steps, "seconds": seconds,

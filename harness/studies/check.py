@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.analysis.compare import force_errors, max_position_error
+from harness.analysis.compare import drho_floor_of, force_errors, max_position_error
 from harness.driver import Driver
 from harness.errors import HarnessInputError, check_timeout
 from harness.particles import load_particles
@@ -52,7 +52,7 @@ def _compare(variant: str, got: dict, oracle: dict, steps: int) -> dict:
     # where gravity acts (harness/analysis/compare.py force_errors).
     run = oracle["result"]
     floor = abs(float(run.get("g") or 0.0)) if BODY_FORCE in (run.get("effects") or []) else 0.0
-    errors = force_errors(got["forces"], oracle["forces"], floor)
+    errors = force_errors(got["forces"], oracle["forces"], floor, drho_floor_of(run))
     oracle_energy = oracle["result"]["kinetic_energy"]
     return {
         "variant": variant,
@@ -62,7 +62,8 @@ def _compare(variant: str, got: dict, oracle: dict, steps: int) -> dict:
         "drho_rel_error": errors.drho,
         "forces_within_tolerance": errors.within_tolerance,
         "failures": "; ".join(errors.failures),
-        f"position_error_after_{steps}_steps": max_position_error(got["final"], oracle["final"]),
+        f"position_error_after_{steps}_steps": max_position_error(got["final"], oracle["final"],
+                                                                  run.get("periodic") or ()),
         "kinetic_energy_ratio": got["result"]["kinetic_energy"] / oracle_energy if oracle_energy else float("nan"),
         "status": got["result"]["status"],
     }

@@ -78,5 +78,11 @@ int sph_resolve_effects(sph_scheme scheme, unsigned *mask, char *err, unsigned l
                  "effects walls and boundary_particles are two kinds of wall; choose one");
         return -1;
     }
+    if ((*mask & SPH_GENERALIZED_WALLS) && !(*mask & SPH_BOUNDARY_PARTICLES)) {
+        snprintf(err, err_size,
+                 "effect generalized_walls sets the boundary particles' pressure: it needs "
+                 "boundary_particles");
+        return -1;
+    }
     return 0;
 }

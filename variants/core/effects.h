@@ -31,9 +31,13 @@ enum {
     /* What each scheme defines ("all" of the reference is all four). */
     SPH_REFERENCE_EFFECTS = SPH_GRAVITY | SPH_PRESSURE | SPH_VISCOSITY | SPH_WALLS,
     SPH_WCSPH_EFFECTS = SPH_GRAVITY | SPH_PRESSURE | SPH_VISCOSITY | SPH_WALLS |
-                        SPH_DENSITY_DIFFUSION | SPH_BOUNDARY_PARTICLES,
-    /* "all" in wcsph: boundary particles are its walls. */
-    SPH_WCSPH_ALL = SPH_WCSPH_EFFECTS & ~SPH_WALLS,
+                        SPH_DENSITY_DIFFUSION | SPH_BOUNDARY_PARTICLES | SPH_LAMINAR_VISCOSITY |
+                        SPH_GENERALIZED_WALLS,
+    /* "all" in wcsph: boundary particles are its walls, the dynamic ones;
+     * the laminar viscosity (it needs its nu: a dam break has none) and the
+     * generalized walls are asked for by name. */
+    SPH_WCSPH_ALL = SPH_WCSPH_EFFECTS &
+                    ~(SPH_WALLS | SPH_LAMINAR_VISCOSITY | SPH_GENERALIZED_WALLS),
     /* Stands for "all" until the scheme is known (sph_resolve_effects). */
     SPH_ALL_PENDING = 1u << 30,
 };
@@ -62,11 +66,12 @@ const char *sph_effect_name(unsigned bit);
  * none has as many yet); the masks are the schemes' rows' too
  * (core/scheme.c, terms_mask). */
 #define SPH_REFERENCE_TERMS (SPH_PRESSURE | SPH_VISCOSITY)
-#define SPH_WCSPH_TERMS (SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION)
+#define SPH_WCSPH_TERMS                                                                   \
+    (SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION | SPH_LAMINAR_VISCOSITY)
 #define SPH_SCHEME_TERM_CASES(loop, ...)                                                  \
     SPH_SUBSETS_2(0u, SPH_PRESSURE, SPH_VISCOSITY, loop, __VA_ARGS__)                     \
-    SPH_SUBSETS_3(SPH_TERMS_WCSPH, SPH_PRESSURE, SPH_VISCOSITY, SPH_DENSITY_DIFFUSION,    \
-                  loop, __VA_ARGS__)
+    SPH_SUBSETS_4(SPH_TERMS_WCSPH, SPH_PRESSURE, SPH_VISCOSITY, SPH_DENSITY_DIFFUSION,    \
+                  SPH_LAMINAR_VISCOSITY, loop, __VA_ARGS__)
 
 /* A case per subset of the term bits t1..tk over base, each calling loop
  * with its constant. */
@@ -83,6 +88,9 @@ const char *sph_effect_name(unsigned bit);
 #define SPH_SUBSETS_3(base, t1, t2, t3, loop, ...)                                        \
     SPH_SUBSETS_2(base, t1, t2, loop, __VA_ARGS__)                                        \
     SPH_SUBSETS_2((base) | (t3), t1, t2, loop, __VA_ARGS__)
+#define SPH_SUBSETS_4(base, t1, t2, t3, t4, loop, ...)                                    \
+    SPH_SUBSETS_3(base, t1, t2, t3, loop, __VA_ARGS__)                                    \
+    SPH_SUBSETS_3((base) | (t4), t1, t2, t3, loop, __VA_ARGS__)
 
 /* Calls loop(TERMS, ...) with TERMS a constant naming the scheme and its
  * pair-term effects on; loop must be an always-inline function so that each

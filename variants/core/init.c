@@ -116,6 +116,9 @@ void sph_normalize_mass(sph_state *s, const sph_variant *variant, void *workspac
     sph_compute_density(variant, s, workspace);
     double rho_sum = 0, rho2_sum = 0;
     for (size_t i = 0; i < s->n; ++i) {
+        /* The fluid's densities only: a periodic box's images repeat them. */
+        if (s->particles[i].id >= s->fluid_count)
+            continue;
         const double rho = s->particles[i].rho;
         rho_sum += rho;
         rho2_sum += rho * rho;

@@ -27,7 +27,9 @@ sph_kernel_constants sph_kernel_constants_of(const sph_state *s)
         .smoothing_length = (real)l,
         .viscosity_wcsph = (real)(p->alpha * p->c0),
         .diffusion_scale = (real)(2 * p->delta * l * p->c0),
+        .laminar_scale = (real)(4 * p->nu * m),
         .tait_b = (real)(p->c0 * p->c0 * p->rho0 / SPH_TAIT_GAMMA),
+        .tait_offset = (real)(p->c0 * p->c0 * p->rho0 / SPH_TAIT_GAMMA - p->pb),
         .inv_rho0 = (real)(1 / p->rho0),
     };
     return c;

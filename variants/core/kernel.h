@@ -42,7 +42,9 @@ typedef struct sph_kernel_constants {
     real smoothing_length; /* l */
     real viscosity_wcsph;  /* alpha c0 */
     real diffusion_scale;  /* 2 delta l c0 */
+    real laminar_scale;    /* 4 nu m */
     real tait_b;           /* B = c0^2 rho0 / gamma */
+    real tait_offset;      /* B - pb */
     real inv_rho0;
 } sph_kernel_constants;
 
@@ -56,14 +58,18 @@ SPH_INLINE real sph_density_pair(const sph_kernel_constants *c, real r2)
     return c->density_scale * z * z * z;
 }
 
-/* wcsph: p / rho^2 with the Tait equation p = B ((rho/rho0)^7 - 1), the
- * power by multiplications. */
+/* wcsph: p / rho^2 with the Tait equation p = B ((rho/rho0)^7 - 1) + pb,
+ * the power by multiplications, written B ratio^7 - (B - pb): a background
+ * pressure pb costs no flop. pb (0 by default) is the remedy of Morris, Fox
+ * & Zhu (1997) and Adami, Hu & Adams (2013) for the tensile instability
+ * where p < 0: a uniform pressure cancels in a perfect lattice and pushes
+ * a disordered one back towards order. */
 SPH_INLINE real sph_tait_pressure_term(const sph_kernel_constants *c, real rho)
 {
     const real ratio = rho * c->inv_rho0;
     const real ratio2 = ratio * ratio;
     const real ratio7 = ratio2 * ratio2 * ratio2 * ratio;
-    return c->tait_b * (ratio7 - 1) / (rho * rho);
+    return (c->tait_b * ratio7 - c->tait_offset) / (rho * rho);
 }
 
 /* What a pair term reads of one particle: loaded once per i from its record,
@@ -162,7 +168,12 @@ SPH_INLINE sph_pair_term sph_reference_pair(const unsigned terms, const sph_kern
  *   diffusion   drho_i += 2 delta l c0 (m/rho_j) (rho_i - rho_j) F_ij r^2/(r^2 + eta^2)
  *   momentum    a_i -= m (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) F_ij x_ij   (a_j gets the negative)
  *   viscosity   Pi_ij = -alpha c0 mu_ij / rho_bar when v_ij . x_ij < 0,
- *               mu_ij = l v_ij . x_ij / (r^2 + eta^2), rho_bar = (rho_i + rho_j)/2 */
+ *               mu_ij = l v_ij . x_ij / (r^2 + eta^2), rho_bar = (rho_i + rho_j)/2
+ *   laminar     a_i += 4 nu m (x_ij . grad_i W_ij) / ((rho_i + rho_j)(r^2 + eta^2)) v_ij,
+ *               x_ij . grad_i W_ij = F_ij r^2 (a_j gets the negative): the Newtonian
+ *               viscosity of Morris, Fox & Zhu (J. Comput. Phys. 136, 1997) as PySPH 1.0b2
+ *               writes it (pysph/sph/wc/viscosity.py, LaminarViscosity), with its
+ *               regulariser 0.01 l^2 */
 SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_constants *c,
                                         const sph_pair_self *i, const sph_pair_self *j, real dx,
                                         real dy, real r2)
@@ -193,6 +204,11 @@ SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_c
     const real w = -c->mass * scalar * gradient;
     t.fx = w * dx;
     t.fy = w * dy;
+    if (terms & SPH_LAMINAR_VISCOSITY) {
+        const real wl = c->laminar_scale * gradient * r2 / ((i->rho + j->rho) * (r2 + c->eta2));
+        t.fx += wl * vx;
+        t.fy += wl * vy;
+    }
     return t;
 }
 
@@ -208,6 +224,8 @@ SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_c
 /* mu = l*v.x/(r2 + eta2) (2); scalar -= (2 alpha c0)*mu/(rho_i + rho_j) (4) */
 #define SPH_FLOPS_WCSPH_VISCOSITY 6
 #define SPH_FLOPS_WCSPH_FORCE 4 /* w = -m*scalar*F (2); fx, fy = w*dx, w*dy (2) */
+/* wl = (4 nu m)*F*r2/((rho_i + rho_j)*(r2 + eta2)) (5); fx, fy += wl*vx, wl*vy (4) */
+#define SPH_FLOPS_WCSPH_LAMINAR 9
 /* the sums ax, ay, drho += (a_j, drho_j once) */
 #define SPH_FLOPS_WCSPH_ACCUMULATE 3
 #define SPH_FLOPS_WCSPH_ACCUMULATE_ONCE 3
@@ -219,14 +237,15 @@ SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_c
 #define SPH_DIVIDES_WCSPH_DIFFUSION 2
 #define SPH_DIVIDES_WCSPH_DIFFUSION_ONCE 1
 #define SPH_DIVIDES_WCSPH_VISCOSITY 2
+#define SPH_DIVIDES_WCSPH_LAMINAR 1
 
 /* Per particle and step, the shared code (core/integrate.c, core/kernel.c).
  * Reference: leapfrog vh += a*kick (2 x 2), v = vh + a*dt/2 (2 x 3),
  * x += vh*dt (2 x 2); the acceleration sums added to the record (2). The
  * walls only compare (a reflection is rare). */
 #define SPH_FLOPS_REFERENCE_PARTICLE 16
-/* wcsph: Tait p/rho^2 (9: rho/rho0, ^2, ^7 by 3 products, - 1, * B, rho^2,
- * /); the sums into the record (3); leapfrog of v and x (14) and of rho
+/* wcsph: Tait p/rho^2 (9: rho/rho0, ^2, ^7 by 3 products, * B, - (B - pb),
+ * rho^2, /); the sums into the record (3); leapfrog of v and x (14) and of rho
  * (rhoh += drho*kick, rho = rhoh + drho*dt/2: 5). A boundary particle does
  * the Tait term, the sums and the rho leapfrog only. */
 #define SPH_FLOPS_WCSPH_PARTICLE 31

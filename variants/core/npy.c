@@ -1,5 +1,7 @@
 #include "npy.h"
 
+#include "periodic.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
@@ -281,18 +283,29 @@ static void put_real(unsigned char **out, real value)
 #define PARTICLE_RECORD_SIZE (sizeof(uint32_t) + 5 * sizeof(real))
 #define FORCE_RECORD_SIZE (sizeof(uint32_t) + 4 * sizeof(real))
 
+/* A position along a periodic axis wrapped into the box (between builds
+ * of its images a particle may be up to skin h / 2 past a side,
+ * core/periodic.h). */
+static real written_position(real x, unsigned periodic, unsigned axis)
+{
+    if (!(periodic & axis))
+        return x;
+    return (real)sph_periodic_wrap(x, SPH_BOX_MIN, SPH_BOX_MAX - SPH_BOX_MIN);
+}
+
 /* Packs the fluid particles into id order (boundary particles, ids from
  * fluid_count on, are made by the driver and never written). */
 static void pack_particles(const sph_state *s, unsigned char *buffer)
 {
+    const unsigned periodic = s->params.periodic;
     for (size_t i = 0; i < s->n; ++i) {
         const sph_particle *p = &s->particles[i];
         if (p->id >= s->fluid_count)
             continue;
         unsigned char *out = buffer + (size_t)p->id * PARTICLE_RECORD_SIZE;
         put_u32(&out, p->id);
-        put_real(&out, p->x);
-        put_real(&out, p->y);
+        put_real(&out, written_position(p->x, periodic, SPH_PERIODIC_X));
+        put_real(&out, written_position(p->y, periodic, SPH_PERIODIC_Y));
         put_real(&out, p->vx);
         put_real(&out, p->vy);
         put_real(&out, p->rho);

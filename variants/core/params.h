@@ -33,10 +33,18 @@ typedef struct sph_params {
     double alpha; /* artificial viscosity (wcsph) */
     double delta; /* density diffusion (wcsph) */
     double cfl;   /* Courant number of the adaptive dt (wcsph); 0: fixed dt */
+    double nu;    /* kinematic viscosity of the laminar viscosity (wcsph) */
+    double pb;    /* background pressure added to Tait's (wcsph); 0: none */
+    /* The box's periodic axes, SPH_PERIODIC_X | SPH_PERIODIC_Y (core/periodic.h);
+     * 0: none. */
+    unsigned periodic;
 } sph_params;
 
+enum { SPH_PERIODIC_X = 1u, SPH_PERIODIC_Y = 2u, SPH_PERIODIC_AXES = 3u };
+
 /* Walls of the damped-reflection box, used only when the walls effect is on;
- * the boundary particles of the wcsph scheme are laid outside the same box. */
+ * the boundary particles of the wcsph scheme are laid outside the same box,
+ * and a periodic axis wraps at its sides. */
 #define SPH_BOX_MIN 0.0
 #define SPH_BOX_MAX 1.0
 /* Coefficient of restitution of the walls. */

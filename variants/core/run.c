@@ -294,17 +294,25 @@ static sph_stability choose_dt(const sph_run_plan *plan, const run_clock *clock,
  * read, core/variant.h), the dt, leapfrog (the start variant on step 1),
  * walls and the stability check, each phase timed into *phases. The force
  * snapshot is taken outside the timers. */
-static sph_stability one_step(const sph_run_plan *plan, const run_clock *clock, long long step,
+static sph_stability one_step(sph_run_plan *plan, const run_clock *clock, long long step,
                               sph_phase_seconds *phases, double *landing, dt_log *dts,
                               sph_run_result *r, int *out_of_memory)
 {
     sph_state *s = plan->s;
     double t0 = sph_seconds_now();
+    if (sph_images_attach(plan->images, s, plan->variant, plan->config, &plan->workspace) != 0) {
+        *out_of_memory = 1;
+        return SPH_STABLE;
+    }
+    /* Before the variant's prepare, which may copy the particles' fields. */
+    sph_walls_extrapolate(plan->walls, s, plan->parallel_integrator);
     sph_phase_prepare(plan->variant, s, plan->workspace);
     const double t1 = sph_seconds_now();
     sph_phase_density(plan->variant, s, plan->workspace);
+    sph_images_mirror_density(plan->images, s);
     const double t2 = sph_seconds_now();
     sph_phase_accel(plan->variant, s, plan->workspace, plan->parallel_integrator);
+    sph_images_detach(plan->images, s);
     const double t3 = sph_seconds_now();
     phases->prepare += t1 - t0;
     phases->density += t2 - t1;
@@ -337,7 +345,7 @@ static int floor_past_limit(const sph_run_plan *plan, double first_cfl_dt)
 
 /* plan->warmup untimed steps, then the timed ones (plan->steps, or until
  * T); frames are written outside the timers. */
-static int run_steps(const sph_run_plan *plan, sph_run_result *r, char err[SPH_ERROR_SIZE])
+static int run_steps(sph_run_plan *plan, sph_run_result *r, char err[SPH_ERROR_SIZE])
 {
     run_clock clock = {.warmup = plan->warmup, .steps = plan->steps, .end = plan->end,
                        .frames = plan->frames_out ? plan->frames : 0, .next_frame = 1,
@@ -356,8 +364,8 @@ static int run_steps(const sph_run_plan *plan, sph_run_result *r, char err[SPH_E
         r->stability = one_step(plan, &clock, step, timed ? &r->phases : &warmup, &landing, &dts,
                                 r, &out_of_memory);
         if (out_of_memory) {
-            snprintf(err, SPH_ERROR_SIZE, "out of memory keeping the time steps or the "
-                                          "initial forces");
+            snprintf(err, SPH_ERROR_SIZE, "out of memory keeping the time steps, the "
+                                          "initial forces or a periodic box's images");
             status = -1;
             break;
         }
@@ -410,15 +418,30 @@ static void explain(const sph_run_plan *plan, sph_run_result *r)
                  " (the total energy is beyond the range of numbers)");
 }
 
-int sph_run(const sph_run_plan *plan, sph_run_result *r, char err[SPH_ERROR_SIZE])
+/* The initial state's densities by summation, a periodic box's images
+ * included. */
+static int initial_density(sph_run_plan *plan, char err[SPH_ERROR_SIZE])
+{
+    if (sph_images_attach(plan->images, plan->s, plan->variant, plan->config,
+                          &plan->workspace) != 0) {
+        snprintf(err, SPH_ERROR_SIZE, "out of memory making a periodic box's images");
+        return -1;
+    }
+    sph_compute_density(plan->variant, plan->s, plan->workspace);
+    sph_images_mirror_density(plan->images, plan->s);
+    sph_images_detach(plan->images, plan->s);
+    return 0;
+}
+
+int sph_run(sph_run_plan *plan, sph_run_result *r, char err[SPH_ERROR_SIZE])
 {
     sph_state *s = plan->s;
     memset(r, 0, sizeof *r);
     r->fixed_dt = plan->fixed_dt;
     r->timed_pairs_start = s->pairs;
     if (plan->init_only) {
-        if (sph_scheme_of_state(s)->sums_density)
-            sph_compute_density(plan->variant, s, plan->workspace);
+        if (sph_scheme_of_state(s)->sums_density && initial_density(plan, err) != 0)
+            return -1;
         r->timed_pairs_start = s->pairs;
         r->stability = check_state(s, r);
         return 0;

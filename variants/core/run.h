@@ -7,13 +7,17 @@
 #define SPH_RUN_H
 
 #include "npy.h"
+#include "generalized_walls.h"
 #include "observe.h"
+#include "periodic.h"
 #include "snapshot.h"
 #include "variant.h"
 
 /* Seconds of the timed steps in each phase of a step. */
 typedef struct sph_phase_seconds {
-    double prepare;   /* binning and sorting (variant->prepare) */
+    /* binning and sorting (variant->prepare); a periodic box's images; the
+     * generalized walls' extrapolation */
+    double prepare;
     double density;   /* variant->density */
     double accel;     /* variant->accel */
     double integrate; /* the dt, leapfrog, walls and the stability check */
@@ -22,7 +26,12 @@ typedef struct sph_phase_seconds {
 typedef struct sph_run_plan {
     sph_state *s;
     const sph_variant *variant;
+    const sph_run_config *config;
+    /* The variant's workspace; a periodic run makes it anew at each build of
+     * its images (the caller destroys the last one). */
     void *workspace;
+    sph_images *images; /* a periodic box's images (core/periodic.h), or NULL */
+    sph_walls *walls;   /* the generalized walls' workspace (core/generalized_walls.h), or NULL */
     int parallel_integrator; /* sph_variant_integrates_in_parallel */
     /* No steps: the initial state's densities (a scheme that sums them),
      * checked. */
@@ -69,7 +78,7 @@ size_t sph_run_frame_count(const sph_run_plan *plan);
  * final state's check. Returns 0 with *r, stable or not; -1 with one line in
  * err when the run could not go on (out of memory, a frame not written, a
  * dt floor past max_steps). */
-int sph_run(const sph_run_plan *plan, sph_run_result *r, char err[SPH_ERROR_SIZE]);
+int sph_run(sph_run_plan *plan, sph_run_result *r, char err[SPH_ERROR_SIZE]);
 
 /* The name of a stability verdict in words ("non-finite value", ...). */
 const char *sph_stability_reason(sph_stability stability);

@@ -105,7 +105,7 @@ static void wcsph_mass(sph_state *s, const sph_setup *setup, const sph_variant *
 }
 
 static const char *const no_knobs[] = {NULL};
-static const char *const wcsph_knobs[] = {"c0", "alpha", "delta", NULL};
+static const char *const wcsph_knobs[] = {"c0", "alpha", "delta", "nu", "pb", NULL};
 
 /* One row per scheme. The reference scheme keeps the seed's lattice (its
  * results stand); wcsph fills cells as the codes it is compared with do. */
@@ -159,12 +159,15 @@ static const sph_scheme_row schemes[SPH_SCHEME_COUNT] = {
             {"common", 0, SPH_FLOPS_WCSPH_COMMON, 0, 0, SPH_SQRTS_WCSPH_COMMON, 0, 0},
             {"force", 0, SPH_FLOPS_WCSPH_FORCE, 0, 0},
             {"accumulate", 0, SPH_FLOPS_WCSPH_ACCUMULATE, SPH_FLOPS_WCSPH_ACCUMULATE_ONCE, 0},
-            {"denominator", 0, SPH_FLOPS_WCSPH_DENOMINATOR, 0, SPH_DENSITY_DIFFUSION | SPH_VISCOSITY},
+            {"denominator", 0, SPH_FLOPS_WCSPH_DENOMINATOR, 0,
+             SPH_DENSITY_DIFFUSION | SPH_VISCOSITY | SPH_LAMINAR_VISCOSITY},
             {"density_diffusion", 0, SPH_FLOPS_WCSPH_DIFFUSION, SPH_FLOPS_WCSPH_DIFFUSION_ONCE,
              SPH_DENSITY_DIFFUSION, 0, SPH_DIVIDES_WCSPH_DIFFUSION, SPH_DIVIDES_WCSPH_DIFFUSION_ONCE},
             {"pressure", 0, SPH_FLOPS_WCSPH_PRESSURE, 0, SPH_PRESSURE},
             {"viscosity", 0, SPH_FLOPS_WCSPH_VISCOSITY, 0, SPH_VISCOSITY, 0,
              SPH_DIVIDES_WCSPH_VISCOSITY, 0},
+            {"laminar_viscosity", 0, SPH_FLOPS_WCSPH_LAMINAR, 0, SPH_LAMINAR_VISCOSITY, 0,
+             SPH_DIVIDES_WCSPH_LAMINAR, 0},
         },
         .particle_flops = SPH_FLOPS_WCSPH_PARTICLE,
         .boundary_particle_flops = SPH_FLOPS_WCSPH_BOUNDARY_PARTICLE,

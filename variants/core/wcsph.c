@@ -125,5 +125,8 @@ double sph_cfl_dt(const sph_state *s, int parallel)
     const double l = s->params.h / 2;
     const double force_limit = max_a2 > 0 ? sqrt(l / sqrt(max_a2)) : INFINITY;
     const double sound_limit = l / (s->params.c0 + s->max_mu);
-    return s->params.cfl * fmin(force_limit, sound_limit);
+    const double viscous_limit = (s->effects & SPH_LAMINAR_VISCOSITY) && s->params.nu > 0
+                                     ? SPH_VISCOUS_DT * l * l / s->params.nu
+                                     : INFINITY;
+    return fmin(s->params.cfl * fmin(force_limit, sound_limit), viscous_limit);
 }

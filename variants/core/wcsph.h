@@ -55,8 +55,11 @@ double sph_boundary_particle_count(double h, double spacing);
 void sph_boundary_limits(double spacing, double *low, double *high);
 
 /* The CFL time step of the last force evaluation,
- *   dt = C min( min_i sqrt(l / |a_i|), l / (c0 + max_ij |mu_ij|) ),
- * over the fluid particles, l = h/2, C = params.cfl. */
+ *   dt = min( C min( min_i sqrt(l / |a_i|), l / (c0 + max_ij |mu_ij|) ), 0.125 l^2 / nu ),
+ * over the fluid particles, l = h/2, C = params.cfl; the last, the laminar
+ * viscosity's diffusion limit (Morris et al. 1997), with that effect on and
+ * nu > 0 only, as PySPH's examples take it (taylor_green.py: dt_viscous). */
+#define SPH_VISCOUS_DT 0.125
 double sph_cfl_dt(const sph_state *s, int parallel);
 
 #endif

@@ -46,12 +46,16 @@ static const sph_variant *chosen_variant(const sph_options *o)
 
 /* What the run does, from the options: nothing of the parser goes further. */
 static sph_run_plan plan_of(const sph_options *o, sph_state *s, const sph_variant *variant,
-                            void *workspace, const sph_run_config *config)
+                            void *workspace, sph_images *images, sph_walls *walls,
+                            const sph_run_config *config)
 {
     const sph_run_plan plan = {
         .s = s,
         .variant = variant,
+        .config = config,
         .workspace = workspace,
+        .images = images,
+        .walls = walls,
         .parallel_integrator = sph_variant_integrates_in_parallel(variant, config),
         .init_only = o->init_only,
         .warmup = o->warmup,
@@ -138,8 +142,10 @@ int main(int argc, char **argv)
     omp_set_num_threads(config.threads);
 
     void *workspace = NULL;
-    sph_state *s = sph_set_up(&o, variant, &config, &workspace);
-    sph_run_plan plan = plan_of(&o, s, variant, workspace, &config);
+    sph_images *images = NULL;
+    sph_walls *walls = NULL;
+    sph_state *s = sph_set_up(&o, variant, &config, &workspace, &images, &walls);
+    sph_run_plan plan = plan_of(&o, s, variant, workspace, images, walls, &config);
     sph_force_snapshot snapshot = {0};
     plan.snapshot = o.forces_path ? &snapshot : NULL;
     plan.frames_out = open_frames(&o, &plan);
@@ -152,7 +158,9 @@ int main(int argc, char **argv)
     const int status = record(&o, &plan, &config, &result);
 
     sph_snapshot_free(&snapshot);
-    sph_variant_destroy(variant, workspace);
+    sph_variant_destroy(variant, plan.workspace);
+    sph_images_free(images);
+    sph_walls_free(walls);
     sph_state_free(s);
     sph_options_free(&o);
     return status;

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "core/effects.h"
+#include "core/periodic.h"
 #include "core/scheme.h"
 #include "core/variant.h"
 #include "json.h"
@@ -25,6 +26,7 @@ typedef enum {
     FLAG_EFFECTS,           /* a comma list of effects, or all, or none */
     FLAG_SWITCH,            /* no value: sets an int to 1 */
     FLAG_SCHEME,            /* a scheme's name (core/params.h) */
+    FLAG_AXES,              /* the box's periodic axes: x, y, x,y or none */
 } flag_kind;
 
 static const char *const kind_names[] = {
@@ -39,6 +41,7 @@ static const char *const kind_names[] = {
     [FLAG_EFFECTS] = "effects",
     [FLAG_SWITCH] = "switch",
     [FLAG_SCHEME] = "scheme",
+    [FLAG_AXES] = "axes",
 };
 
 typedef struct flag {
@@ -87,11 +90,20 @@ static const flag flags[] = {
      "params.alpha", "wcsph: artificial viscosity (effect viscosity)"},
     {NULL, "--delta", NULL, FLAG_NON_NEGATIVE_REAL, "DELTA", AT(params.delta), CORE_DEFAULT,
      "params.delta", "wcsph: density diffusion (effect density_diffusion)"},
+    {NULL, "--nu", NULL, FLAG_NON_NEGATIVE_REAL, "NU", AT(params.nu), CORE_DEFAULT, "params.nu",
+     "wcsph: kinematic viscosity of the laminar viscosity (effect laminar_viscosity)"},
+    {NULL, "--pb", NULL, FLAG_NON_NEGATIVE_REAL, "PB", AT(params.pb), CORE_DEFAULT, "params.pb",
+     "wcsph: background pressure added to Tait's p, against the tensile instability where p "
+     "< 0 (0: none)"},
     {NULL, "--cfl", NULL, FLAG_POSITIVE_REAL, "C", AT(params.cfl), NULL, "params.cfl",
      "wcsph: adaptive dt = C min(sqrt(l/|a|), l/(c0 + max|mu|)), C in (0, 1]; without it, "
      "--dt"},
     {NULL, "--effects", NULL, FLAG_EFFECTS, "LIST", AT(effects), "all", "effects",
      "effects to simulate, a comma list"},
+    {NULL, "--periodic", NULL, FLAG_AXES, "AXES", AT(params.periodic), "none", "periodic",
+     "periodic sides of the box [0, 1]^2: x, y, x,y or none; the cut-off h must stay below "
+     "half a periodic side; neither walls nor boundary_particles may be on (--effects all "
+     "leaves them out) (core/periodic.h)"},
     {NULL, "--mass", NULL, FLAG_POSITIVE_REAL, "M", AT(mass), NULL, NULL,
      "particle mass; without it, reference: normalised so that the densities best match "
      "rho0; wcsph: rho0 (h/S)^2"},
@@ -297,6 +309,10 @@ static int apply(const flag *f, const char *typed, const char *text, sph_options
     case FLAG_SWITCH:
         *(int *)target = 1;
         return 0;
+    case FLAG_AXES:
+        if (sph_parse_periodic(text, target) == 0)
+            return 0;
+        return failure(err, "%s expects x, y, x,y or none, got '%s'", typed, text);
     case FLAG_SCHEME: {
         const int scheme = sph_scheme_of(text);
         char known[128];
@@ -382,14 +398,18 @@ static int apply_scheme(sph_options *o, const unsigned char *given, char err[SPH
             apply(&flags[i], flags[i].name, row->value, o, err) != 0)
             return -1;
     }
+    /* "all" in a periodic box is all but the walls, which line every side. */
+    const int all = (o->effects & SPH_ALL_PENDING) != 0;
     if (sph_resolve_effects(o->params.scheme, &o->effects, err, SPH_ERROR_SIZE) != 0)
         return -1;
+    if (all && o->params.periodic)
+        o->effects &= ~(unsigned)(SPH_WALLS | SPH_BOUNDARY_PARTICLES);
     if (o->params.cfl > 0 && !scheme->adaptive_dt)
         return failure(err, "--cfl is a knob of a scheme with an adaptive dt (add --scheme %s)",
                        adaptive_scheme());
     if (o->params.cfl > 1)
         return failure(err, "--cfl must be in (0, 1], got %g", o->params.cfl);
-    return 0;
+    return sph_periodic_check(&o->params, o->effects, err);
 }
 
 /* The run length and how the flags combine, once every flag is read. */

@@ -43,13 +43,21 @@ static void time_step_fields(FILE *out, const sph_state *s, const sph_run_result
     fputs(", ", out);
 }
 
+/* The box's periodic axes as a JSON list: [], ["x"], ["y"] or ["x", "y"]. */
+static void periodic_field(FILE *out, unsigned periodic)
+{
+    fprintf(out, "\"periodic\": [%s%s%s], ", (periodic & SPH_PERIODIC_X) ? "\"x\"" : "",
+            periodic == SPH_PERIODIC_AXES ? ", " : "", (periodic & SPH_PERIODIC_Y) ? "\"y\"" : "");
+}
+
 /* The knobs of one scheme (its row's), null under a scheme that reads none of them. */
 static void knob_fields(FILE *out, const sph_state *s)
 {
     const sph_scheme_row *scheme = sph_scheme_of_state(s);
-    const char *keys[] = {"c0", "alpha", "delta"};
-    const double values[] = {s->params.c0, s->params.alpha, s->params.delta};
-    for (int i = 0; i < 3; ++i) {
+    const char *keys[] = {"c0", "alpha", "delta", "nu", "pb"};
+    const double values[] = {s->params.c0, s->params.alpha, s->params.delta, s->params.nu,
+                             s->params.pb};
+    for (int i = 0; i < 5; ++i) {
         fprintf(out, "\"%s\": ", keys[i]);
         if (sph_scheme_reads(scheme, keys[i]))
             sph_json_number(out, values[i]);
@@ -124,6 +132,7 @@ void sph_print_record(FILE *out, const sph_variant *variant, const sph_run_confi
     knob_fields(out, s);
     sph_json_number_field(out, "mass", s->mass, 0);
     effects_field(out, s->effects);
+    periodic_field(out, s->params.periodic);
     fprintf(out, "\"warmup_steps\": %lld, ", r->warmup_done);
     sph_json_number_field(out, "seconds", r->seconds, 0);
     phases_field(out, &r->phases);

@@ -104,7 +104,8 @@ static void check_initial_state(const sph_state *s, double spacing)
 }
 
 sph_state *sph_set_up(const sph_options *o, const sph_variant *variant,
-                      const sph_run_config *config, void **workspace)
+                      const sph_run_config *config, void **workspace, sph_images **images,
+                      sph_walls **walls)
 {
     sph_state *s = initial_state(o);
     const sph_setup setup = {.spacing = o->params.h / o->spacing_factor, .mass = o->mass,
@@ -118,6 +119,14 @@ sph_state *sph_set_up(const sph_options *o, const sph_variant *variant,
     *workspace = sph_variant_create(variant, s, config, &ok);
     if (!ok)
         sph_fail("out of memory creating the %s workspace for %zu particles", variant->name, s->n);
+    /* A mass by summation sees the images across the seams. */
+    *images = sph_images_create(s, config->skin, &ok);
+    if (!ok || sph_images_attach(*images, s, variant, config, workspace) != 0)
+        sph_fail("out of memory making the periodic box's images of %zu particles", s->n);
     scheme->set_mass(s, &setup, variant, *workspace);
+    sph_images_detach(*images, s);
+    *walls = sph_walls_create(s, &ok);
+    if (!ok)
+        sph_fail("out of memory making the generalized walls' workspace for %zu particles", s->n);
     return s;
 }

@@ -5,6 +5,8 @@
 #ifndef SPH_SETUP_H
 #define SPH_SETUP_H
 
+#include "core/generalized_walls.h"
+#include "core/periodic.h"
 #include "core/variant.h"
 #include "options.h"
 
@@ -12,8 +14,10 @@
 void sph_check_outputs(const sph_options *o);
 
 /* The initial state, set up by its scheme up to its mass, with the
- * variant's workspace in *workspace. */
+ * variant's workspace in *workspace and, in a periodic box, its images in
+ * *images, with generalized walls their workspace in *walls (else NULL). */
 sph_state *sph_set_up(const sph_options *o, const sph_variant *variant,
-                      const sph_run_config *config, void **workspace);
+                      const sph_run_config *config, void **workspace, sph_images **images,
+                      sph_walls **walls);
 
 #endif
