@@ -14,15 +14,19 @@
  * Decisions: p_w is kept at or above the background pressure (a wall pushes,
  * it never pulls fluid onto itself); a wall particle with no fluid within h
  * has p = pb and rho = rho0. The pair loops read one velocity per particle,
- * in every term: Adami keeps the wall's own velocity in the continuity
+ * in every term, where Adami keeps the wall's own velocity in the continuity
  * equation and puts 2 v_wall - v~_w, v~_w = sum_f v_f W_wf / sum_f W_wf
- * (eqs. 22-23), into the viscous terms only. That velocity in every term
- * let the still tank's fluid through the side walls (escaped at step 880 at
- * 40 cells across), as did v~_w (free slip; step 1976) and v~_w along the
- * wall only (step 7299 at 60 cells; the dam break at step 2825 at 50): so
- * the wall keeps its own velocity everywhere, a no-slip wall as the dynamic
- * boundary particles are, and free slip is not offered. Every variant reads
- * the boundary particles as they are, so the condition is the same in all of
+ * (eqs. 22-23), into the viscous terms only. Measured with verlet (still
+ * tank at 40 and 60 cells across to t = 3, dam break at 50 to T = 3):
+ *   the wall at rest (this code): tank corners at most 4.3%, 4.3%; residual
+ *     height RMS 0.031;
+ *   -v~_w in every term (Adami's no-slip): corners 7.3%, 6.8%; height 0.029;
+ *   -v~_w along the wall, 0 across it: corners 4.8%, 4.7%; height 0.035;
+ *   v~_w in every term (free slip): fluid through the walls (escaped) in
+ *     all three runs; v~_w along the wall only: the dam break's at step 2586.
+ * So the wall keeps its own velocity, a no-slip wall as the dynamic boundary
+ * particles are, and free slip is not offered. Every variant reads the
+ * boundary particles as they are, so the condition is the same in all of
  * them. */
 #ifndef SPH_GENERALIZED_WALLS_H
 #define SPH_GENERALIZED_WALLS_H
