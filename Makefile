@@ -187,11 +187,12 @@ bench: system $(VENV_STAMP) all bin/sph-bench
 	$(VENV)/bin/python -m harness bench -- $(BENCH_FLAGS)
 
 # What accuracy costs in time: every case and knob to its physical time, a
-# study folder results/accuracy-<UTC time>/ (ACCURACY=quick, about 7
-# minutes here, or ACCURACY=full, about 50), then the report and README's
-# accuracy summary redrawn from the newest studies. Where `make peers` has
-# installed PySPH, its own dam break and drop run beside them (PYSPH=auto; the
-# quick preset then takes about 8 minutes, the full one about 70); PYSPH=no
+# study folder results/accuracy-<UTC time>/ (ACCURACY=quick or full), then
+# the report and README's accuracy summary redrawn from the newest studies.
+# Where `make peers` has installed PySPH, its own dam break, drop and
+# Taylor-Green vortex (wcsph and edac) run beside them (PYSPH=auto; the quick
+# preset then took 13 minutes here, accuracy-20261218T182016Z; the full one
+# took about 70 before the vortex, which adds about half an hour); PYSPH=no
 # leaves them out, PYSPH=yes fails without PySPH.
 accuracy: $(VENV_STAMP) all
 	@tools/ensure-system.sh --optional ffmpeg
