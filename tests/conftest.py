@@ -52,8 +52,8 @@ def pytest_configure(config: pytest.Config) -> None:
 
 def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
     """`variant` runs once per registered variant; `parallel_variant`,
-    `reordering_variant` and `linear_variant` (cost exponent 1: the long runs)
-    once per variant with that property; `driver_scheme` once per scheme of the
+    `reordering_variant`, `linear_variant` (cost exponent 1: the long runs) and
+    `skin_variant` (lists kept across steps) once per variant with that property; `driver_scheme` once per scheme of the
     driver's table."""
     registry = metafunc.config.stash[REGISTRY]
     choices = {
@@ -62,6 +62,7 @@ def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
         "parallel_variant": tuple(v.name for v in registry if v.parallel),
         "reordering_variant": tuple(v.name for v in registry if v.reorders),
         "linear_variant": tuple(v.name for v in registry if v.cost_exponent == 1),
+        "skin_variant": tuple(v.name for v in registry if v.skin_lists),
     }
     for argument, names in choices.items():
         if argument in metafunc.fixturenames:

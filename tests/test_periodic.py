@@ -73,6 +73,37 @@ def test_reference_density_is_the_minimum_image_sum(sph, tmp_path: Path, variant
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
+def test_reference_forces_are_the_minimum_image_sums(sph, tmp_path: Path, variant: str, precision: str) -> None:
+    """The reference accelerations (docs/design.md section 2) from the summed densities, both over
+    the minimum images: the variants that keep the density pass's sums in arrays of their own
+    (gather, verlet, cluster) read the images' own sums, so these must be whole too."""
+    h, k, mu, rho0 = 0.12, 1000.0, 0.1, 1000.0
+    p = cloud(300, 3, precision, rho0)
+    state = save(tmp_path / "in.npy", p)
+    run = sph("--in", state, "--periodic", "x,y", "--h", h, "--mass", "1", "--steps", "1", "--dt", "1e-7",
+              "--effects", "pressure,viscosity", "--variant", variant, "--forces-out", tmp_path / "forces.npy",
+              precision=precision)
+    assert run.returncode == 0, run.stderr
+    x, y, vx, vy = (p[key].astype(float) for key in ("x", "y", "vx", "vy"))
+    dx, dy = separations(x, y)
+    r2 = dx * dx + dy * dy
+    close = (r2 < h * h) & ~np.eye(len(p), dtype=bool)
+    rho = 4 / (np.pi * h**2) + (4 / (np.pi * h**8) * np.where(close, (h * h - r2) ** 3, 0)).sum(axis=1)
+    q = np.sqrt(r2) / h
+    u = np.where(close, 1 - q, 0)
+    w0 = u / (np.pi * h**4 * rho[:, None] * rho[None, :])
+    # A pair closer than 1e-6 h drops its pressure term (SPH_COINCIDENT_Q): particles 0 and 4.
+    apart = close & (r2 > (1e-6 * h) ** 2)
+    wp = np.where(apart, w0 * 15 * k * (rho[:, None] + rho[None, :] - 2 * rho0) * u / np.where(apart, q, 1), 0)
+    wv = w0 * -40 * mu
+    ax = (wp * dx + wv * (vx[:, None] - vx[None, :])).sum(axis=1)
+    ay = (wp * dy + wv * (vy[:, None] - vy[None, :])).sum(axis=1)
+    got = in_id_order(tmp_path / "forces.npy")
+    assert np.max(np.abs(got["rho"] - rho) / rho) < AGREEMENT[precision]
+    assert np.max(np.hypot(got["ax"] - ax, got["ay"] - ay)) / np.max(np.hypot(ax, ay)) < 10 * AGREEMENT[precision]
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
 def test_wcsph_forces_are_the_minimum_image_sums(sph, tmp_path: Path, variant: str, precision: str) -> None:
     """The wcsph pair terms (docs/design.md section 2b) over the minimum images: continuity and
     density diffusion in drho/dt, pressure, artificial and laminar viscosity in a."""
@@ -142,6 +173,16 @@ def test_a_flow_across_the_seams_follows_the_oracle(sph, tmp_path: Path, variant
     assert max_position_error(mine, final, periodic=("x", "y")) < RUN_AGREEMENT[precision]
 
 
+def test_lists_survive_the_images_between_builds(sph, skin_variant: str) -> None:
+    """A lattice at rest fills the periodic box: the images never need choosing again, and a
+    variant with skin lists builds them once, though it sorts the images among the particles
+    (they go back to the same places each evaluation)."""
+    run = sph("--periodic", "x,y", "--scheme", "wcsph", "--c0", "10", "--effects", "pressure", "--box", "0,0,1,1",
+              "--steps", "50", "--variant", skin_variant)
+    assert run.returncode == 0, run.stderr
+    assert run.result["list_builds"] == 1
+
+
 def test_a_particle_on_the_far_side_wraps_to_the_near_one(sph, tmp_path: Path) -> None:
     """x = 1 exactly is the seam: it is written as 0, and it meets the particles at x = 0.98 and
     x = 0.02 alike, while those two, 0.04 apart across the seam, stay beyond h = 0.03."""
@@ -158,6 +199,18 @@ def test_a_particle_on_the_far_side_wraps_to_the_near_one(sph, tmp_path: Path) -
     self_term, pair = 4 / (np.pi * h**2), 4 / (np.pi * h**8) * (h * h - 0.02**2) ** 3
     assert out["rho"][0] == pytest.approx(self_term + 2 * pair, rel=1e-12)
     assert out["rho"][1] == pytest.approx(self_term + pair, rel=1e-12)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--h", "0.45", "--skin", "1.3"], "h (1 + skin) = 0.45 (1 + 1.3) is not below the periodic side 1"),
+    (["--periodic", "y", "--scheme", "wcsph", "--c0", "10", "--effects", "gravity,pressure"],
+     "--periodic y with effect gravity"),
+    (["--box", "0,0,1.5,0.5"], "fluid region 1 reaches past the periodic x sides [0, 1]")])
+def test_a_periodic_box_refuses_what_it_cannot_simulate(sph, args: list[str], message: str) -> None:
+    run = sph("--periodic", "x", "--effects", "pressure", *args, "--steps", "1")
+    assert run.returncode == 1
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], run.stderr
 
 
 @pytest.mark.parametrize("h", ["0.5", "0.7"])

@@ -39,7 +39,8 @@ def force_errors(forces: np.ndarray, oracle: np.ndarray, accel_floor: float = 0.
     to it measures float's cancellation of two terms of size |g|, not a wrong force (the still
     tank, 2 steps: 7.5e-4 of max |a| = 1.1, 8.4e-5 of |g| = 9.8). drho/dt's likewise, with
     `drho_floor` (drho_floor_of): in a divergence-free flow on a lattice the continuity terms
-    cancel (the Taylor-Green vortex, 2 steps: 5.8e-2 of max |drho| = 3e-5)."""
+    cancel (the Taylor-Green vortex, 2 steps: the oracle's max |drho| is 2e-14, float's round-off
+    far above it)."""
     if not np.array_equal(forces["id"], oracle["id"]):
         raise ValueError("the two force records hold different particles")
     rho = float(np.max(np.abs(forces["rho"] - oracle["rho"]) / oracle["rho"]))
@@ -48,13 +49,18 @@ def force_errors(forces: np.ndarray, oracle: np.ndarray, accel_floor: float = 0.
     return ForceErrors(rho, accel, _relative_error(forces["drho"], oracle["drho"], drho_floor))
 
 
-def drho_floor_of(run: dict) -> float:
-    """The size of one continuity term of a run, rho0 v_rms / l (l = h/2, v_rms from its kinetic
-    energy): what drho/dt's error is measured against where the terms cancel (force_errors); 0
-    for a run without those numbers (the reference scheme reports no c0)."""
+def drho_floor_of(run: dict, particles: np.ndarray) -> float:
+    """rho0 v_rms / D, v_rms from the run's kinetic energy and D the particles' extent (the
+    larger side of their bounding box): the rate of density change of a flow that varies over
+    the fluid's extent, what drho/dt's error is measured against where the continuity terms
+    cancel (force_errors). It stays below the measured max |drho| where the terms do not
+    cancel (2 steps, the double oracle: the dam break 0.46 of it, the elliptical drop 1.26x, the
+    still tank 0.004x) and far above it where they do (the Taylor-Green vortex: 0.72 against
+    2e-14). 0 for a run without those numbers or particles."""
     try:
         speed2 = 2 * float(run["kinetic_energy"]) / (float(run["mass"]) * float(run["n"]))
-        return float(run["rho0"]) * float(np.sqrt(speed2)) / (float(run["h"]) / 2)
+        extent = max(float(np.ptp(particles["x"])), float(np.ptp(particles["y"])))
+        return float(run["rho0"]) * float(np.sqrt(speed2)) / extent if extent > 0 else 0.0
     except (KeyError, TypeError, ValueError, ZeroDivisionError):
         return 0.0
 

@@ -52,7 +52,7 @@ def _compare(variant: str, got: dict, oracle: dict, steps: int) -> dict:
     # where gravity acts (harness/analysis/compare.py force_errors).
     run = oracle["result"]
     floor = abs(float(run.get("g") or 0.0)) if BODY_FORCE in (run.get("effects") or []) else 0.0
-    errors = force_errors(got["forces"], oracle["forces"], floor, drho_floor_of(run))
+    errors = force_errors(got["forces"], oracle["forces"], floor, drho_floor_of(run, oracle["final"]))
     oracle_energy = oracle["result"]["kinetic_energy"]
     return {
         "variant": variant,

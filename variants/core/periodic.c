@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "effects.h"
+#include "scheme.h"
 
 /* The band is widened by this fraction, so that rounding in a position
  * never leaves out a particle on the band's edge (one image too many is
@@ -25,6 +26,13 @@ struct sph_images {
     double *anchor;   /* per particle id: x, y at the last build */
     uint32_t *index;  /* per id, images included: its index in the array */
     size_t index_capacity;
+    /* Per image: where the last force evaluation left it in the array (a
+     * variant that reorders may have sorted the images among the
+     * particles); the next puts it back there, so that the variant finds
+     * the array as it left it. taken[k]: index k holds an image. */
+    uint32_t *slot;
+    unsigned char *taken;
+    int slotted; /* the slots are from the last detach, not a new build */
     long long builds;
 };
 
@@ -52,7 +60,8 @@ const char *sph_periodic_name(unsigned axes)
     return names[axes & SPH_PERIODIC_AXES];
 }
 
-int sph_periodic_check(const sph_params *params, unsigned effects, char err[SPH_ERROR_SIZE])
+int sph_periodic_check(const sph_params *params, unsigned effects, double skin,
+                       char err[SPH_ERROR_SIZE])
 {
     if (!params->periodic)
         return 0;
@@ -70,6 +79,21 @@ int sph_periodic_check(const sph_params *params, unsigned effects, char err[SPH_
                  "h = %g is not below half the periodic side (%g / 2): a particle would meet "
                  "a neighbour and its image, or its own image",
                  params->h, side);
+        return -1;
+    }
+    if (!(params->h * (1 + skin) < side)) {
+        snprintf(err, SPH_ERROR_SIZE,
+                 "h (1 + skin) = %g (1 + %g) is not below the periodic side %g: particles "
+                 "drifting skin h / 2 past the seams between image builds could miss a pair; "
+                 "use a smaller --skin",
+                 params->h, skin, side);
+        return -1;
+    }
+    if ((params->periodic & SPH_PERIODIC_Y) && (effects & SPH_GRAVITY)) {
+        snprintf(err, SPH_ERROR_SIZE,
+                 "--periodic %s with effect gravity: gravity pulls along y, so the fluid would "
+                 "fall through the periodic y for ever; leave out gravity or the y axis",
+                 sph_periodic_name(params->periodic));
         return -1;
     }
     return 0;
@@ -104,7 +128,13 @@ sph_images *sph_images_create(const sph_state *s, double skin, int *ok)
         im->low[axis] = SPH_BOX_MIN;
         im->length[axis] = SPH_BOX_MAX - SPH_BOX_MIN;
     }
-    im->band = s->params.h * (1 + skin) * (1 + BAND_MARGIN);
+    /* A scheme that sums its density sums it for the images too: those
+     * within h (1 + skin) of the box then need their own neighbours within h,
+     * so the band reaches h further (the variants that keep the density
+     * pass's sums in arrays of their own read the images' sums, not the
+     * copies sph_images_mirror_density makes). */
+    const double reach = sph_scheme_of_state(s)->sums_density ? 2 + skin : 1 + skin;
+    im->band = s->params.h * reach * (1 + BAND_MARGIN);
     const double trigger = skin * s->params.h / 2;
     im->trigger2 = trigger * trigger;
     im->owned = s->n;
@@ -119,6 +149,8 @@ void sph_images_free(sph_images *im)
     free(im->shift);
     free(im->anchor);
     free(im->index);
+    free(im->slot);
+    free(im->taken);
     free(im);
 }
 
@@ -222,12 +254,26 @@ static void index_records(sph_images *im, const sph_state *s)
         im->index[s->particles[i].id] = (uint32_t)i;
 }
 
-/* The images' records behind the particles, copies of their sources. */
-static void append_images(sph_images *im, sph_state *s)
+/* Opens the array up again at the last evaluation's image slots, the
+ * particles moving back to the places they had between them (from the
+ * back, so nothing is overwritten before it moves). */
+static void reopen_slots(sph_images *im, sph_state *s)
+{
+    sph_particle *p = s->particles;
+    size_t from = im->owned;
+    for (size_t to = im->owned + im->count; to-- > 0;)
+        if (!im->taken[to])
+            p[to] = p[--from];
+}
+
+/* The images' records, copies of their sources: behind the particles after
+ * a build, else at their slots. index[] must hold the particles' places. */
+static void place_images(sph_images *im, sph_state *s)
 {
     sph_particle *p = s->particles;
     for (size_t k = 0; k < im->count; ++k) {
-        sph_particle *image = &p[im->owned + k];
+        const size_t at = im->slotted ? im->slot[k] : im->owned + k;
+        sph_particle *image = &p[at];
         *image = p[im->index[im->source[k]]];
         image->x += im->shift[2 * k];
         image->y += im->shift[2 * k + 1];
@@ -254,10 +300,17 @@ static int rebuild(sph_images *im, sph_state *s, const sph_variant *variant,
         return -1;
     s->particles = grown;
     ++im->builds;
-    if (reserve_index(im, im->owned + im->count) != 0)
+    unsigned char *taken = realloc(im->taken, im->owned + im->count + 1);
+    uint32_t *slot = realloc(im->slot, (im->count + 1) * sizeof *slot);
+    if (taken)
+        im->taken = taken;
+    if (slot)
+        im->slot = slot;
+    if (!taken || !slot || reserve_index(im, im->owned + im->count) != 0)
         return -1;
+    im->slotted = 0;
     index_records(im, s);
-    append_images(im, s);
+    place_images(im, s);
     int ok = 1;
     *workspace = sph_variant_create(variant, s, config, &ok);
     return ok ? 0 : -1;
@@ -270,8 +323,15 @@ int sph_images_attach(sph_images *im, sph_state *s, const sph_variant *variant,
         return 0;
     if (build_due(im, s))
         return rebuild(im, s, variant, config, workspace);
-    index_records(im, s);
-    append_images(im, s);
+    if (im->slotted) {
+        reopen_slots(im, s);
+        for (size_t i = 0; i < im->owned + im->count; ++i)
+            if (!im->taken[i])
+                im->index[s->particles[i].id] = (uint32_t)i;
+    } else {
+        index_records(im, s);
+    }
+    place_images(im, s);
     return 0;
 }
 
@@ -293,11 +353,17 @@ void sph_images_detach(sph_images *im, sph_state *s)
         return;
     sph_particle *p = s->particles;
     size_t kept = 0;
-    for (size_t i = 0; i < s->n; ++i)
-        if (p[i].id < im->owned) {
-            if (kept != i)
-                p[kept] = p[i];
-            ++kept;
+    for (size_t i = 0; i < s->n; ++i) {
+        const int image = p[i].id >= im->owned;
+        im->taken[i] = (unsigned char)image;
+        if (image) {
+            im->slot[p[i].id - im->owned] = (uint32_t)i;
+            continue;
         }
+        if (kept != i)
+            p[kept] = p[i];
+        ++kept;
+    }
     s->n = kept;
+    im->slotted = 1;
 }

@@ -13,15 +13,22 @@
  *   the pair (i, image of j) to i and the pair (image of i, j) to j, so
  *   each particle gets each of its pairs exactly once.
  * - A particle must never meet a neighbour and that neighbour's image, nor
- *   its own image: the cut-off h must stay below half the periodic side
- *   (sph_periodic_check).
+ *   its own image: the cut-off h must stay below half the periodic side;
+ *   and no pair may need a shift of two sides, which positions drifting
+ *   skin h / 2 past the seams between builds could ask: h (1 + skin) must
+ *   stay below the side (sph_periodic_check).
  * - The band is h (1 + skin), and the images are rebuilt once a particle
  *   has moved skin h / 2 since the last build (the Verlet variants' own
  *   rule, core/variant.h): two particles then closer than h were closer
  *   than h (1 + skin) at the build, so one of them, or its image, was in
- *   the band. Between builds the same images, in the same order, follow
- *   their sources, so a variant that keeps its lists across steps (verlet,
- *   cluster) keeps valid ones; a build makes the variant's workspace anew.
+ *   the band. A scheme that sums its density sums the images' too, so its
+ *   band reaches h further: the images that meet a particle have all their
+ *   own neighbours. Between builds the same images follow their sources and
+ *   go back to the places in the array the last evaluation left them at
+ *   (a variant that reorders may have sorted them among the particles), so
+ *   a variant that keeps its lists across steps (verlet, cluster) finds the
+ *   array as it left it and keeps them; a build makes the variant's
+ *   workspace anew.
  * - Positions wrap into the box at each build, so a particle is at most
  *   skin h / 2 past a periodic side between builds; the particle files
  *   write it wrapped (core/npy.c). */
@@ -43,11 +50,14 @@ int sph_parse_periodic(const char *text, unsigned *axes);
 /* "x,y", "x", "y" or "none". */
 const char *sph_periodic_name(unsigned axes);
 
-/* Whether the parameters and effects allow the periodic axes: the cut-off
- * below half of each periodic side, and no wall on a periodic box (the
- * walls and boundary particles line all four sides). 0, or -1 with one
- * line in err. */
-int sph_periodic_check(const sph_params *params, unsigned effects, char err[SPH_ERROR_SIZE]);
+/* Whether the parameters, the effects and the run's skin allow the
+ * periodic axes: the cut-off below half of each periodic side and h (1 +
+ * skin) below it, no wall on a periodic box (the walls and boundary
+ * particles line all four sides), and no gravity along a periodic y (the
+ * fluid would fall for ever, its potential energy jumping at each wrap).
+ * 0, or -1 with one line in err. */
+int sph_periodic_check(const sph_params *params, unsigned effects, double skin,
+                       char err[SPH_ERROR_SIZE]);
 
 /* x wrapped into [low, low + length) along a periodic axis. */
 double sph_periodic_wrap(double x, double low, double length);

@@ -96,8 +96,8 @@ static const flag flags[] = {
      "wcsph: background pressure added to Tait's p, against the tensile instability where p "
      "< 0 (0: none)"},
     {NULL, "--cfl", NULL, FLAG_POSITIVE_REAL, "C", AT(params.cfl), NULL, "params.cfl",
-     "wcsph: adaptive dt = C min(sqrt(l/|a|), l/(c0 + max|mu|)), C in (0, 1]; without it, "
-     "--dt"},
+     "wcsph: adaptive dt = C min(sqrt(l/|a|), l/(c0 + max|mu|)), C in (0, 1], and at most "
+     "0.125 l^2/nu with laminar_viscosity; without it, --dt"},
     {NULL, "--effects", NULL, FLAG_EFFECTS, "LIST", AT(effects), "all", "effects",
      "effects to simulate, a comma list"},
     {NULL, "--periodic", NULL, FLAG_AXES, "AXES", AT(params.periodic), "none", "periodic",
@@ -404,12 +404,35 @@ static int apply_scheme(sph_options *o, const unsigned char *given, char err[SPH
         return -1;
     if (all && o->params.periodic)
         o->effects &= ~(unsigned)(SPH_WALLS | SPH_BOUNDARY_PARTICLES);
+    if (all && (o->params.periodic & SPH_PERIODIC_Y))
+        o->effects &= ~(unsigned)SPH_GRAVITY;
     if (o->params.cfl > 0 && !scheme->adaptive_dt)
         return failure(err, "--cfl is a knob of a scheme with an adaptive dt (add --scheme %s)",
                        adaptive_scheme());
     if (o->params.cfl > 1)
         return failure(err, "--cfl must be in (0, 1], got %g", o->params.cfl);
-    return sph_periodic_check(&o->params, o->effects, err);
+    return 0;
+}
+
+/* A fill's regions inside the box along its periodic axes: a region past a
+ * seam would fill the same places twice once its particles wrap. */
+static int check_periodic_regions(const sph_options *o, char err[SPH_ERROR_SIZE])
+{
+    for (size_t i = 0; i < o->region_count; ++i) {
+        const sph_region *r = &o->regions[i];
+        for (int axis = 0; axis < 2; ++axis) {
+            if (!(o->params.periodic & (axis ? SPH_PERIODIC_Y : SPH_PERIODIC_X)))
+                continue;
+            const double low = r->kind == SPH_REGION_BOX ? r->a[axis] : r->a[axis] - r->b[0];
+            const double high = r->kind == SPH_REGION_BOX ? r->b[axis] : r->a[axis] + r->b[0];
+            if (low < SPH_BOX_MIN || high > SPH_BOX_MAX)
+                return failure(err,
+                               "fluid region %zu reaches past the periodic %c sides [%g, %g]: "
+                               "its particles would wrap onto others",
+                               i + 1, axis ? 'y' : 'x', SPH_BOX_MIN, SPH_BOX_MAX);
+        }
+    }
+    return 0;
 }
 
 /* The run length and how the flags combine, once every flag is read. */
@@ -429,6 +452,10 @@ static int check_combination(sph_options *o, const unsigned char *given,
     if (o->skin > SPH_MAX_SKIN)
         return failure(err, "--skin %g is more than %g (lists of radius %g h)", o->skin,
                        SPH_MAX_SKIN, 1 + SPH_MAX_SKIN);
+    if (sph_periodic_check(&o->params, o->effects, o->skin, err) != 0)
+        return -1;
+    if (o->params.periodic && !o->in && check_periodic_regions(o, err) != 0)
+        return -1;
     if (o->init_only && (o->frames_path || o->forces_path))
         return failure(err, "--init-only writes only --out; --frames and --forces-out need "
                             "steps (--steps 1 gives the initial frame and forces)");
@@ -570,7 +597,7 @@ void sph_print_help(FILE *out)
           "JSON line names the problem -- non_finite, escaped, dt_collapse or energy_growth --\n"
           "the step and the particle id).\n"
           "JSON keys: variant parallel precision scheme n boundary_particles steps threads dt\n"
-          "dt_min dt_median dt_max cfl h rho0 k mu g c0 alpha delta mass effects\n"
+          "dt_min dt_median dt_max cfl h rho0 k mu g c0 alpha delta nu pb mass effects periodic\n"
           "warmup_steps seconds phases{prepare,density,accel,integrate} ns_per_particle_step\n"
           "kinetic_energy potential_energy momentum centre_of_mass max_abs_density_deviation\n"
           "coincident_pairs pair_candidates pair_interactions list_builds list_candidates skin\n"

@@ -81,7 +81,8 @@ static void phases_field(FILE *out, const sph_phase_seconds *phases)
  * interactions: the real ones, within h; list_candidates: the candidates
  * a list build checked, no pair term evaluated); the coincident ones over
  * the whole run, in pairs (a gather meets each pair pair_visits times).
- * The skin of a variant with lists, else null. */
+ * The skin of a variant with lists or of a periodic box's images (their
+ * band and rebuilds), else null. */
 static void pairs_fields(FILE *out, const sph_variant *variant, const sph_run_config *config,
                          const sph_state *s, const sph_run_result *r)
 {
@@ -93,7 +94,7 @@ static void pairs_fields(FILE *out, const sph_variant *variant, const sph_run_co
             s->pairs.interactions - r->timed_pairs_start.interactions,
             s->pairs.list_builds - r->timed_pairs_start.list_builds,
             s->pairs.list_candidates - r->timed_pairs_start.list_candidates);
-    if (variant->skin_lists)
+    if (variant->skin_lists || s->params.periodic)
         sph_json_number(out, config->skin);
     else
         fputs("null", out);
