@@ -39,6 +39,7 @@ def test_peers_run_at_their_series_resolutions(drivers, preset: str) -> None:
             cells = [c for c in series.cells[preset] if peer.most_cells is None or c <= peer.most_cells]
             sphbench = sorted(c.scene.params["h"] for c in configurations
                               if c.case == case.name and c.knob == "h" and c.scene.name == series.scene
+                              and c.label == series.label
                               and round(series.h(c.scene, 1) / c.scene.params["h"]) in cells)
             assert sorted(run.h for run in mine) == pytest.approx(sphbench, rel=1e-12)
             assert len(mine) == len(cells) >= 2

@@ -510,23 +510,38 @@ def test_an_unstable_configuration_is_a_row(tmp_path: Path, binaries, flag_table
     assert "front_rms" not in row
 
 
+def test_a_labelled_series_names_its_rows(tmp_path: Path, binaries, drivers) -> None:
+    """The generalized walls' tank series runs with their effect and its rows carry the
+    series' label in the scheme column, its errors measured."""
+    from harness.studies.accuracy import AccuracyConfig, run_configuration
+
+    coarsest = max((c for c in plan_configurations(drivers["float"], "quick", ("still_tank",))
+                    if c.knob == "h" and c.label == "wcsph-generalized"), key=lambda c: c.scene.params["h"])
+    config = AccuracyConfig(binaries=binaries, results_dir=tmp_path)
+    row, _ = run_configuration(coarsest, drivers["float"], 0, config)
+    assert row["status"] == "ok" and row["scheme"] == "wcsph-generalized"
+    assert "generalized_walls" in row["effects"] and np.isfinite(row["pressure_rms"])
+
+
 @pytest.mark.parametrize("preset", sorted(ACCURACY_PRESETS))
 def test_accuracy_presets_plan_every_case_and_knob(drivers, preset: str) -> None:
     """Each preset (full included, which no test runs) plans at least 4 resolutions per case and
-    scheme (an order's interval needs 4), every knob, and one picture of each kind; every
+    scheme (an order's interval needs 4), the generalized walls' series under their label, every knob, and one picture of each kind; every
     resolution's fill holds whole cells across the column (a dense list of them is
     tests/test_scene.py's)."""
     configurations = plan_configurations(drivers["float"], preset, CASE_NAMES)
     resolutions: dict[tuple[str, str], int] = {}
     for configuration in configurations:
         if configuration.knob == "h":
-            key = (configuration.case, configuration.scene.scheme)
+            key = (configuration.case, configuration.label or configuration.scene.scheme)
             resolutions[key] = resolutions.get(key, 0) + 1
+            assert ("generalized_walls" in configuration.scene.effects) == (key[1] == "wcsph-generalized")
             region = configuration.scene.fluid[0]
             width = region.hi[0] - region.lo[0] if hasattr(region, "hi") else 2 * region.radius
             cells = width / configuration.scene.spacing
             assert cells == pytest.approx(round(cells), abs=1e-9), (configuration.case, configuration.value)
     assert resolutions.keys() == {("dam_break", "reference"), ("dam_break", "wcsph"), ("still_tank", "wcsph"),
+                                  ("dam_break", "wcsph-generalized"), ("still_tank", "wcsph-generalized"),
                                   ("elliptical_drop", "wcsph"), ("taylor_green", "wcsph")}
     assert min(resolutions.values()) >= 4
     assert {c.knob for c in configurations} == {"h", "spacing_factor", "dt", "cfl", "alpha", "delta", "walls",

@@ -54,13 +54,17 @@ class Series:
     so that the region holds whole cells at every resolution. `scale_dt`: the scheme's
     fixed time step scales with h (scene_at_h); adaptive ones keep the scene's first dt.
     `picture`: the name under which the report's frames are kept, at the base resolution.
-    `along_h`: False for a series that only gives its base to the variations."""
+    `along_h`: False for a series that only gives its base to the variations. `change` sets
+    the series apart from its scene (another wall treatment), and `label` then names it in
+    the rows' scheme column, where a case runs one scheme twice."""
 
     scene: str
     cells: Mapping[str, tuple[int, ...]]
     scale_dt: bool = False
     picture: str | None = None
     along_h: bool = True
+    change: Callable[[Scene], Scene] | None = None
+    label: str | None = None
 
     def h(self, scene: Scene, cells: int) -> float:
         region = scene.fluid[0]
@@ -69,7 +73,8 @@ class Series:
 
     def at(self, scene: Scene, cells: int) -> Scene:
         h = self.h(scene, cells)
-        return scene_at_h(scene, h) if self.scale_dt else with_params(scene, h=h)
+        at = scene_at_h(scene, h) if self.scale_dt else with_params(scene, h=h)
+        return self.change(at) if self.change else at
 
 
 @dataclass(frozen=True)
@@ -337,6 +342,15 @@ def taylor_green_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarra
 WCSPH_WALLS = ("gravity", "pressure", "viscosity", "density_diffusion", "walls")
 # Adami, Hu & Adams's wall pressure on the boundary particles (docs/physics.md).
 GENERALIZED_WALLS = "generalized_walls"
+# The wcsph series again with that wall pressure, along h: its rows' scheme column.
+GENERALIZED_LABEL = "wcsph-generalized"
+DAM_BREAK_WCSPH_CELLS = {"quick": (16, 25, 36, 50), "full": (25, 50, 72, 100)}
+TANK_CELLS = {"quick": (30, 40, 50, 60), "full": (40, 50, 80, 100)}
+
+
+def with_generalized_walls(scene: Scene) -> Scene:
+    return with_effects(scene, (*scene.effects, GENERALIZED_WALLS))
+
 DROP_CELLS = {"quick": (26, 40, 60, 80), "full": (26, 40, 80, 160)}
 
 CASES: tuple[AccuracyCase, ...] = (
@@ -346,8 +360,9 @@ CASES: tuple[AccuracyCase, ...] = (
                     "Moyce (1952), RMS over their rows (front: Z up to the far wall; height: T > 0 to T = 3)",
         series=(Series("dam_break", {"quick": (13, 18, 26, 36), "full": (13, 26, 52, 104)}, scale_dt=True,
                        picture="dam_break-reference"),
-                Series("dam_break_wcsph", {"quick": (16, 25, 36, 50), "full": (25, 50, 72, 100)},
-                       picture="dam_break-wcsph")),
+                Series("dam_break_wcsph", DAM_BREAK_WCSPH_CELLS, picture="dam_break-wcsph"),
+                Series("dam_break_wcsph", DAM_BREAK_WCSPH_CELLS, change=with_generalized_walls,
+                       label=GENERALIZED_LABEL)),
         variations=(
             Variation(0, "spacing_factor", "1.5", lambda s: with_params(s, spacing_factor=1.5)),
             # The reference scheme's fixed dt, halved (its base dt scales with h).
@@ -357,7 +372,7 @@ CASES: tuple[AccuracyCase, ...] = (
             *(Variation(1, "alpha", f"{a:g}", lambda s, a=a: with_params(s, alpha=a)) for a in (0.05, 0.2)),
             Variation(1, "delta", "0", lambda s: with_params(s, delta=0.0)),
             Variation(1, "walls", "walls", lambda s: with_effects(s, WCSPH_WALLS)),
-            Variation(1, "walls", "generalized", lambda s: with_effects(s, (*s.effects, GENERALIZED_WALLS))),
+            Variation(1, "walls", "generalized", with_generalized_walls),
             Variation(1, "precision", "double", precision="double"),
             # Knobs that must not change accuracy beyond round-off.
             Variation(1, "variant", "binned", variant="binned"),
@@ -374,9 +389,10 @@ CASES: tuple[AccuracyCase, ...] = (
         name="still_tank",
         description="pressure against rho0 g (H - y) over rho0 g H, deeper than h below the surface, in the "
                     "interior and the bottom corners (within h of the floor and a side wall), over t >= 2 of 3",
-        series=(Series("still_tank_wcsph", {"quick": (30, 40, 50, 60), "full": (40, 50, 80, 100)}),),
+        series=(Series("still_tank_wcsph", TANK_CELLS),
+                Series("still_tank_wcsph", TANK_CELLS, change=with_generalized_walls, label=GENERALIZED_LABEL)),
         variations=(Variation(0, "walls", "walls", lambda s: with_effects(s, WCSPH_WALLS)),
-                    Variation(0, "walls", "generalized", lambda s: with_effects(s, (*s.effects, GENERALIZED_WALLS)))),
+                    Variation(0, "walls", "generalized", with_generalized_walls)),
         end=lambda scene: TANK_END, frames=30, metrics=tank_metrics,
         columns=("pressure_rms", "pressure_max", "corner_rms", "corner_max", "kinetic_final", "kinetic_peak",
                  "kinetic_curve", "column_width", "column_height"),

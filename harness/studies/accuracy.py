@@ -69,6 +69,7 @@ class Configuration:
     variant: str = SYMMETRIC  # the study's variant, chosen once in harness/analysis/cases.py
     options: dict[str, Any] = field(default_factory=dict)
     picture: str | None = None  # keep frames under this name for the report's pictures (first repetition)
+    label: str | None = None  # the rows' scheme column when not the scheme's name (Series.label)
 
 
 @dataclass(frozen=True)
@@ -139,7 +140,8 @@ def plan_case(case: AccuracyCase, preset: str, load: Callable[[str], Scene]) -> 
         for index, count in enumerate(cells):
             at = series.at(scene, count)
             configurations.append(Configuration(case.name, at, "h", f"{at.params['h']:g}",
-                                                picture=series.picture if index == BASE else None))
+                                                picture=series.picture if index == BASE else None,
+                                                label=series.label))
     for variation in case.variations:
         configurations.append(Configuration(case.name, variation.change(bases[variation.series]), variation.knob,
                                             variation.value, precision=variation.precision,
@@ -269,6 +271,8 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
                h=scene.params["h"], time_to_solution=result.get("seconds"), wall_seconds=wall,
                seconds_per_step=result["seconds"] / result["steps"] if result.get("steps") else float("nan"),
                date=utc_now().isoformat(timespec="seconds"), **errors)
+    if configuration.label:
+        row["scheme"] = configuration.label
     return row, result.get("build")
 
 
