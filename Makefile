@@ -40,7 +40,7 @@ PYSPH ?= auto
 PEERS ?= quick
 PEERS_FLAGS ?=
 
-.PHONY: all test sweep report bench accuracy peers skin ladder stress sanitize fuzz fuzz-system clean system venv compare
+.PHONY: all test sweep report bench accuracy peers skin ladder stress sanitize slurm-test fuzz fuzz-system clean system venv compare
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
@@ -243,6 +243,14 @@ SANITIZE_TESTS := tests/test_stress.py tests/test_hard_cases.py tests/test_bad_i
 sanitize: system $(VENV_STAMP) all bin/sph-asan bin/sph-asan-double
 	SPHBENCH_DRIVERS=asan ASAN_OPTIONS=detect_leaks=1:exitcode=86 UBSAN_OPTIONS=print_stacktrace=1:exitcode=86 \
 		$(VENV)/bin/python -m pytest -n 2 $(SANITIZE_TESTS)
+
+# --executor slurm against a real single-node SLURM (docs/cluster.md): Debian's
+# slurm-wlm and munge installed where missing (as root), then tests/slurm starts
+# munged, slurmctld and slurmd itself and stops exactly those, by PID. Where the
+# machine cannot run SLURM the tests skip with the reason in one line.
+slurm-test: $(VENV_STAMP) all
+	@tools/ensure-slurm.sh
+	SPHBENCH_SLURM=1 $(VENV)/bin/python -m pytest -p no:xdist -s -rs tests/slurm
 
 # Did a commit make the code faster? BASE (a commit, branch, tag or HEAD~1)
 # built in a git worktree under build/ab/, against HEAD (default: the working

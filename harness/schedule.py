@@ -47,6 +47,10 @@ class StepSchedule:
     max_steps: int
     first_point_steps: int
     fixed_steps: int | None = None
+    # With it, a variant's first point at any n runs steps_for(n, pair_budget): a cluster's jobs
+    # start together, each with no smaller point to predict from (docs/cluster.md); here the
+    # first point is the smallest n, where it gives first_point_steps.
+    pair_budget: float | None = None
     _history: dict[str, list[tuple[int, float]]] = field(default_factory=dict)
     _plans: dict[tuple[str, int], StepPlan] = field(default_factory=dict)
 
@@ -80,7 +84,9 @@ class StepSchedule:
             return StepPlan(None, None, "a smaller n of this variant was already over the point budget")
         predicted = self.predict(variant, n)
         if predicted is None:
-            return StepPlan(self.fixed_steps or self.first_point_steps)
+            first = steps_for(n, self.pair_budget, self.min_steps, self.max_steps) if self.pair_budget \
+                else self.first_point_steps
+            return StepPlan(self.fixed_steps or first)
         if predicted * (self.fixed_steps or self.min_steps) > self.point_budget:
             return StepPlan(
                 None,

@@ -30,6 +30,12 @@ from harness.files import check_folder, is_safe_name, portable, prepare_folder, 
 from harness.provenance import git_state, machine_state, study_stamp, utc_now
 
 # The schema of runs.csv; docs/results.md documents every column.
+# Where a run went when a study ran on a cluster (harness/studies/executor.py): the job's node,
+# its physical cores, its SLURM job id, and why a job that ended without its rows did (its rows' status is one of
+# JOB_STATUSES; `sphbench resume` runs them again).
+JOB_COLUMNS = ("node", "node_cores", "job_id", "job_reason")
+JOB_STATUSES = ("job_failed", "job_timeout", "job_cancelled")
+
 RUN_COLUMNS = (
     "study", "variant", "scene", "scheme", "effects", "h", "n", "boundary_particles", "threads",
     "oversubscribed", "steps", "warmup_steps",
@@ -40,7 +46,7 @@ RUN_COLUMNS = (
     "failed_step",
     "failed_particle",
     "wall_seconds", "date", "build_compiler", "build_flags", "cpu_model", "git_commit", "load_1m", "session",
-    "other_cores",
+    "other_cores", *JOB_COLUMNS,
 )
 
 
@@ -73,6 +79,24 @@ class Study:
         if not math.isfinite(number):
             raise StudyError(f"{self.folder}: meta.json's settings.{key} is not finite: {value!r}")
         return number
+
+
+def one_machine(study: Study) -> tuple[Study, dict[str, int]]:
+    """The study's rows from one machine: where its ok rows ran on several CPU models (a
+    cluster's nodes, docs/cluster.md), the model with the most of them; every number drawn
+    then compares runs of one kind of machine, never averaged across kinds. Also, per CPU
+    model left out, how many rows it had."""
+    if "cpu_model" not in study.runs or "status" not in study.runs:
+        return study, {}
+    counts = study.runs.loc[study.runs["status"] == "ok", "cpu_model"].dropna().value_counts()
+    if len(counts) < 2:
+        return study, {}
+    kept = str(counts.index[0])
+    models = study.runs["cpu_model"]
+    left_out = {str(model): int(count) for model, count in models[models.notna() & (models != kept)]
+                .value_counts().items()}
+    return Study(study.folder, study.meta, study.runs[models.isna() | (models == kept)].reset_index(drop=True)), \
+        left_out
 
 
 @dataclass(frozen=True)
@@ -333,11 +357,36 @@ def load_study(folder: Path, required: tuple[str, ...] = TIMED_COLUMNS) -> Study
 
 def load_for_resume(folder: Path, required: tuple[str, ...] = ()) -> Study:
     """The interrupted study in `folder`, after dropping a last row that a kill cut short
-    (it never finished; a row is one write, so this is rare)."""
+    (it never finished; a row is one write, so this is rare) and the rows of cluster jobs
+    that ended without their runs (JOB_STATUSES): those runs are missing, and run again. A
+    study that is complete but for such rows is resumable."""
     runs = Path(folder) / "runs.csv"
     if runs.is_file():
         _drop_cut_row(runs)
-    return load_study(folder, required)
+        dropped = _drop_job_rows(runs)
+    study = load_study(folder, required)
+    if runs.is_file() and dropped:
+        study.meta.update(complete=False)
+    return study
+
+
+def _drop_job_rows(runs: Path) -> int:
+    """Rewrite runs.csv (atomically) without the rows of jobs that ended without their runs;
+    how many there were."""
+    with open(runs, newline="", encoding="utf-8") as stream:
+        lines = list(csv.reader(stream))
+    if not lines or "status" not in lines[0]:
+        return 0
+    status = lines[0].index("status")
+    kept = [lines[0], *(line for line in lines[1:] if not (len(line) > status and line[status] in JOB_STATUSES))]
+    dropped = len(lines) - len(kept)
+    if dropped:
+        text = io.StringIO()
+        csv.writer(text).writerows(kept)
+        write_text_atomically(runs, text.getvalue())
+        print(f"harness: {runs}: {dropped} run(s) whose cluster job ended without them are run again",
+              file=sys.stderr)
+    return dropped
 
 
 def study_status(meta: dict[str, Any], runs: int | None = None) -> str | None:

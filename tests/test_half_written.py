@@ -115,12 +115,13 @@ def test_animate_refuses_an_output_it_cannot_write_before_any_work(tmp_path: Pat
                                                                    one_error_line) -> None:
     """A missing folder, a path under a file, /proc, a FIFO and a symbolic link at --out: one
     line, exit 2, and the FIFO and the link are left as they were (the driver refuses them too)."""
-    fifo, link, target = tmp_path / "fifo.mp4", tmp_path / "link.mp4", tmp_path / "target.mp4"
+    # GIF names: an .mp4 without ffmpeg becomes a GIF beside it, and the check is of the path written.
+    fifo, link, target = tmp_path / "fifo.gif", tmp_path / "link.gif", tmp_path / "target.gif"
     os.mkfifo(fifo)
     target.write_bytes(b"kept")
     link.symlink_to(target)
-    for out, words in ((tmp_path / "missing" / "f.mp4", "does not exist"), (frames / "f.mp4", "is not a folder"),
-                       (Path("/proc/f.mp4"), "cannot write in /proc"), (fifo, "FIFO"), (link, "symbolic link")):
+    for out, words in ((tmp_path / "missing" / "f.gif", "does not exist"), (frames / "f.gif", "is not a folder"),
+                       (Path("/proc/f.gif"), "cannot write in /proc"), (fifo, "FIFO"), (link, "symbolic link")):
         done = harness("animate", frames, "--out", out, "--binary", binaries["float"], "--no-progress")
         assert done.returncode == 2 and words in one_error_line(done), (out, done.stderr)
     assert stat.S_ISFIFO(fifo.lstat().st_mode) and link.is_symlink() and target.read_bytes() == b"kept"

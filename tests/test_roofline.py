@@ -614,15 +614,16 @@ def _cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> set[str]:
     return set()
 
 
-def _hottest_loop(body: list[tuple[int, str]]) -> list[str]:
-    """The instructions of the backward jump's loop with the most FMAs in it."""
+def _hottest_loop(body: list[tuple[int, str]], counted: str = r"vfmadd") -> list[str]:
+    """The instructions of the backward jump's loop with the most of `counted` (a regular
+    expression; FMAs by default) in it."""
     loops = []
     for address, text in body:
         jump = re.match(r"^j\w+\s+([0-9a-f]+) <", text)
         if jump and int(jump.group(1), 16) <= address:
             start = int(jump.group(1), 16)
             loops.append([t for a, t in body if start <= a <= address])
-    return max(loops, key=lambda loop: sum(t.startswith("vfmadd") for t in loop), default=[])
+    return max(loops, key=lambda loop: sum(bool(re.match(counted, t)) for t in loop), default=[])
 
 
 @pytest.mark.parametrize("precision, size", [("float", 4), ("double", 8)])
@@ -673,6 +674,7 @@ def test_the_sqrt_and_divide_chains_are_the_instructions_they_time(bench_functio
             continue
         # Every vector of chains is its own operation in the round loop: at least 8 (12 ymm with
         # AVX2, 24 zmm with AVX-512). Lanes that started equal once let GCC merge half of them.
-        loop = _hottest_loop(bench_functions[name])
+        # The loop with the most of them: an AVX-512 build's first loop fills the lanes (Zen 4).
+        loop = _hottest_loop(bench_functions[name], rf"v?{instruction}{packed_suffix}\b")
         packed = [text for text in loop if re.match(rf"v?{instruction}{packed_suffix}\b", text)]
         assert len(packed) >= 8 and not scalar, loop

@@ -92,6 +92,10 @@ class ThreadReport:
 
 def thread_report(study: Study) -> ThreadReport:
     cores = int(study.number("cores", study.meta.get("machine", {}).get("cores") or 1) or 1)
+    # On a cluster, the nodes' own cores (the rows' node_cores), not the submitting machine's.
+    node_cores = pd.to_numeric(study.runs.get("node_cores", pd.Series(dtype=float)), errors="coerce").dropna()
+    if len(node_cores):
+        cores = int(node_cores.min())
     summary = point_summary(study.runs)
     if summary.empty:
         raise StudyError(f"{study.folder}: no successful runs to report")

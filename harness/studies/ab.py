@@ -38,6 +38,7 @@ from harness.provenance import git_state
 from harness.schedule import StepSchedule, steps_for
 from harness.analysis.comparison import DEFAULT_THRESHOLD
 from harness.studies.points import Point, run_point, skipped_row
+from harness.studies.executor import executor_for
 from harness.studies.runner import DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, StudyOptions, open_study, run_plan, set_up
 from harness.studies.sweep import DEFAULT_PAIR_BUDGET, SweepSize, measure_sizes
 from harness.scene import scene_at_h
@@ -165,7 +166,7 @@ def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None)
                             min_steps=config.min_steps, max_steps=config.max_steps,
                             first_point_steps=steps_for(sizes[0].n, DEFAULT_PAIR_BUDGET, config.min_steps,
                                                         config.max_steps),
-                            fixed_steps=config.steps)
+                            fixed_steps=config.steps, pair_budget=DEFAULT_PAIR_BUDGET)
     settings = {**config.settings(),
                 "sides": {name: {"commit": side.commit, "dirty": side.dirty,
                                  "built_in": portable(side.source, config.repo_root),
@@ -191,7 +192,9 @@ def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None)
     rows, interrupted = run_plan(writer, plan, run_one,
                                  lambda item: dict(side=item[3], variant=item[2], n=item[1].n, repetition=item[0]),
                                  progress, done, lambda item, row: (schedule.plan(item[2], item[1].n),
-                                                                    _learn(schedule, item, row)))
+                                                                    _learn(schedule, item, row)),
+                                 # Both sides of a point share its job (its node), interleaved as planned.
+                                 executor=executor_for(config), point=lambda item: (item[2], item[1].n))
     writer.finish(interrupted)
     return writer.folder, interrupted
 

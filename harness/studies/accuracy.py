@@ -43,6 +43,7 @@ from harness.errors import HarnessInputError
 from harness.files import write_npy_atomically, write_text_atomically
 from harness.options import names, option
 from harness.particles import load_particles
+from harness.studies.executor import ExecutorOptions, executor_for
 from harness.studies.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
 from harness.studies.points import flatten_result
 from harness.provenance import utc_now
@@ -101,7 +102,7 @@ ACCURACY_PRESETS = {
 
 
 @dataclass(frozen=True, kw_only=True)
-class AccuracyConfig:
+class AccuracyConfig(ExecutorOptions):
     binaries: dict[str, Path]
     results_dir: Path = option("--results-dir", "parent of the study folder", default=REPO_ROOT / "results",
                                parse=Path, default_text="results/")
@@ -123,7 +124,8 @@ class AccuracyConfig:
 
     def settings(self) -> dict[str, Any]:
         return {"preset": self.preset, "cases": list(self.cases), "repetitions": self.repetitions,
-                "name": self.name, "timeout": self.timeout, "pysph": self.pysph, "wait_quiet": self.wait_quiet}
+                "name": self.name, "timeout": self.timeout, "pysph": self.pysph, "wait_quiet": self.wait_quiet,
+                **self.executor_settings()}
 
 
 def plan_case(case: AccuracyCase, preset: str, load: Callable[[str], Scene]) -> list[Configuration]:
@@ -204,6 +206,7 @@ def run_accuracy_study(config: AccuracyConfig, progress: bool = True) -> tuple[P
     repetitions = preset.repetitions if config.repetitions is None else config.repetitions
     if repetitions < 1:
         raise HarnessInputError(f"--repetitions must be >= 1, got {repetitions}")
+    executor = executor_for(config)
     output = check_study_output(config.name, config.results_dir)
     drivers = {precision: Driver.load(binary) for precision, binary in config.binaries.items()}
     configurations = plan_configurations(drivers["float"], config.preset, config.cases)
@@ -233,7 +236,7 @@ def run_accuracy_study(config: AccuracyConfig, progress: bool = True) -> tuple[P
             return dict(case=planned.case, code=planned.peer.code, cells=planned.cells)
         return dict(case=planned.case, knob=planned.knob, value=planned.value, repetition=repetition)
 
-    rows, interrupted = run_plan(writer, plan, run_one, label, progress)
+    rows, interrupted = run_plan(writer, plan, run_one, label, progress, executor=executor)
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 

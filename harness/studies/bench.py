@@ -15,12 +15,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from harness.build import REPO_ROOT
 from harness.errors import HarnessInputError
 from harness.files import portable
 from harness.options import option
 from harness.analysis.roofline import MACHINE_KERNELS
 from harness.study import StudyWriter, check_study_output
+from harness.studies.executor import Executor, ExecutorOptions, LocalExecutor, executor_for
 
 BENCH_COLUMNS = (
     "study", "kernel", "variant", "scene", "n", "threads", "repetition", "status", "iterations",
@@ -40,7 +43,7 @@ class BenchError(RuntimeError):
 
 
 @dataclass(frozen=True, kw_only=True)
-class BenchConfig:
+class BenchConfig(ExecutorOptions):
     binary: Path = option("--binary", "benchmark binary (`make bin/sph-bench` builds it)",
                           default=REPO_ROOT / "bin" / "sph-bench", parse=Path, default_text="bin/sph-bench")
     results_dir: Path = option("--results-dir", "parent of the study folder", default=REPO_ROOT / "results",
@@ -50,13 +53,29 @@ class BenchConfig:
 
 
 def run_bench_study(config: BenchConfig) -> Path:
-    return run_bench(config.binary, config.results_dir, list(config.flags), config.repo_root)
+    return run_bench(config.binary, config.results_dir, list(config.flags), config.repo_root, executor_for(config))
 
 
-def run_bench(binary: Path, results_dir: Path, flags: list[str], repo_root: Path = REPO_ROOT) -> Path:
-    """Run the benchmarks (their console table is the progress) and ingest the JSON."""
+@dataclass(frozen=True)
+class BenchRun:
+    """The benchmark binary's one process, where the executor puts it (a cluster job's log
+    takes its console table)."""
+
+    command: tuple[str, ...]
+    cwd: Path
+
+    def __call__(self, _: Any, log: Any) -> tuple[dict[str, Any], None]:
+        done = subprocess.run(list(self.command), stdout=sys.stderr, check=False, cwd=self.cwd)
+        return {"status": "ok", "returncode": done.returncode}, None
+
+
+def run_bench(binary: Path, results_dir: Path, flags: list[str], repo_root: Path = REPO_ROOT,
+              executor: Executor | None = None) -> Path:
+    """Run the benchmarks (their console table is the progress) and ingest the JSON; on a
+    cluster (`executor`), as one job, whose node, CPU model and id meta.json's `job` records."""
     if not Path(binary).is_file():
         raise HarnessInputError(f"{binary} not found: build it with `make bin/sph-bench` (needs libbenchmark-dev)")
+    executor = executor or LocalExecutor()
     writer = StudyWriter(check_study_output("bench", results_dir), "bench", {"flags": flags}, repo_root,
                          columns=BENCH_COLUMNS)
     out = Path(writer.folder / "bench.json").resolve()
@@ -66,10 +85,15 @@ def run_bench(binary: Path, results_dir: Path, flags: list[str], repo_root: Path
                "--benchmark_out_format=json"]
     if not command[0].startswith("/"):
         command[0] = "./" + command[0]
-    done = subprocess.run(command, stdout=sys.stderr, check=False, cwd=repo_root)
-    if done.returncode != 0 or not out.exists():
+    with tqdm(disable=True) as bar:
+        ((_, row, _),) = executor.run([0], BenchRun(tuple(command), Path(repo_root)), lambda _: {}, bar,
+                                      writer.folder)
+    if not executor.local:
+        writer.meta["job"] = {key: row.get(key) for key in ("node", "cpu_model", "job_id", "status", "job_reason")}
+    if row.get("status") != "ok" or row.get("returncode") != 0 or not out.exists():
         writer.finish(interrupted=True)
-        raise BenchError(f"{binary} failed (exit {done.returncode}); partial output in {writer.folder}")
+        why = row.get("job_reason") or f"exit {row.get('returncode')}"
+        raise BenchError(f"{binary} failed ({why}); partial output in {writer.folder}")
     ingest(out, writer)
     return writer.folder
 

@@ -25,6 +25,7 @@ from harness.options import names, option
 from harness.studies.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.registry import Registry
+from harness.studies.executor import executor_for
 from harness.studies.runner import (DEFAULT_REPETITIONS, DamBreakOptions, SpacingPreset, check_options,
                                     dam_break_scenes, open_study, run_plan)
 from harness.scene import BODY_FORCE, WALL_EFFECTS, Scene, with_effects, with_params
@@ -125,7 +126,8 @@ def run_effect_sweep(config: EffectSweepConfig, progress: bool = True,
 
     rows, interrupted = run_plan(writer, plan, run_one,
                                  lambda item: dict(scheme=item[1].scene.scheme, variant=item[1].variant,
-                                                   effect_set=item[2], repetition=item[0]), progress, done)
+                                                   effect_set=item[2], repetition=item[0]), progress, done,
+                                 executor=executor_for(config))
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 

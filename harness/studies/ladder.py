@@ -26,6 +26,7 @@ from harness.scene import Scene
 from harness.studies.developed import (DevelopedOptions, developed_scenes, developed_study_scenes, development_variant,
                                         pilot_steps)
 from harness.studies.points import Point, run_point
+from harness.studies.executor import executor_for
 from harness.studies.runner import DEFAULT_REPETITIONS, SpacingPreset, check_options, open_study, run_plan
 from harness.analysis.stats import warn_few_repetitions
 from harness.study import RUN_COLUMNS, Study, StudyOutput
@@ -87,7 +88,7 @@ def run_ladder(config: LadderConfig, progress: bool = True,
 
     rows, interrupted = run_plan(writer, plan, run_one,
                                  lambda item: dict(scheme=item[1].scheme, variant=item[2], threads=item[3],
-                                                   repetition=item[0]), progress, done)
+                                                   repetition=item[0]), progress, done, executor=executor_for(config))
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 

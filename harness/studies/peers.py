@@ -59,6 +59,7 @@ from harness.studies.points import Point, run_point
 from harness.provenance import physical_cores, utc_now
 from harness.registry import Registry
 from harness.options import floats, ints, option
+from harness.studies.executor import executor_for
 from harness.studies.runner import DEFAULT_REPETITIONS, DEFAULT_WARMUP, StudyOptions, check_options, run_plan
 from harness.scene import Box, Scene, load_scene, scene_at_h, validate_geometry
 from harness.schedule import clamp_steps
@@ -393,7 +394,8 @@ def run_peers_study(config: PeersConfig, progress: bool = True) -> tuple[Path, p
     plan = plan_runs(config.dxs, config.thread_counts, config.repetitions)
     rows, interrupted = run_plan(writer, plan, run_one,
                                  lambda run: dict(code=run.code, dx=run.dx, threads=run.threads,
-                                                  repetition=run.repetition), progress)
+                                                  repetition=run.repetition), progress,
+                                 executor=executor_for(config))
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
@@ -26,6 +26,7 @@ from harness.registry import Registry
 from harness.scene import Scene, load_scene, scene_at_h
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import RUN_COLUMNS, Study, StudyError, StudyOutput, StudyWriter, check_study_output
+from harness.studies.executor import Executor, ExecutorOptions, LocalExecutor, executor_for
 
 DEFAULT_REPETITIONS = MIN_REPETITIONS_FOR_INTERVAL
 DEFAULT_TARGET_SECONDS = 0.3
@@ -50,9 +51,10 @@ def wait_quiet_option() -> Any:
 
 
 @dataclass(frozen=True, kw_only=True)
-class StudyOptions:
+class StudyOptions(ExecutorOptions):
     """The options of every study; a study's config adds its own, and redefines a field where
-    its default or its help differs (harness/options.py: each field is its option)."""
+    its default or its help differs (harness/options.py: each field is its option). Where
+    the runs go: ExecutorOptions (harness/studies/executor.py)."""
 
     scene_path: Path = option("--scene", "scene", default=DEFAULT_SCENE, parse=Path,
                               default_text="scenes/dam_break.toml")
@@ -142,6 +144,7 @@ def check_options(options: StudyOptions) -> StudyOutput:
         raise HarnessInputError(f"--steps must be >= 1, got {options.steps}")
     check_positive(("--target-seconds", options.target_seconds))
     check_timeout(options.timeout)
+    executor_for(options)  # its checks, before the study makes its folder
     return check_study_output(options.name, options.results_dir)
 
 
@@ -180,27 +183,34 @@ def open_study(output: StudyOutput, kind: str, settings: dict[str, Any], repo_ro
 def run_plan(writer: StudyWriter, plan: Sequence[Item],
              run_one: Callable[[Item, tqdm], tuple[dict[str, Any], dict[str, Any] | None]],
              label: Callable[[Item], dict[str, Any]], progress: bool, done: Sequence[dict[str, Any]] = (),
-             replay: Callable[[Item, dict[str, Any]], None] | None = None) -> tuple[list[dict[str, Any]], bool]:
-    """Run every planned item in order, each row appended to runs.csv as it ends.
+             replay: Callable[[Item, dict[str, Any]], None] | None = None,
+             executor: Executor | None = None,
+             point: Callable[[Item], Hashable] | None = None) -> tuple[list[dict[str, Any]], bool]:
+    """Run every planned item, each row appended to runs.csv as it ends: here in plan order,
+    or on the cluster as each job ends (`executor`: executor_for(the study's config);
+    harness/studies/executor.py), one job per `point` (default: the label without the
+    repetition), its items in plan order.
 
-    `done` are the rows a resumed study already has: they must be the plan's first items (each
+    `done` are the rows a resumed study already has: each must be one of the plan's items (each
     label's values are the row's columns), `replay` gives each to the study (a schedule learns
     from it as if it had just run), and only the rest of the plan runs.
     Returns every row and whether Ctrl-C stopped the plan (the rows so far stay written).
     """
-    check_done(plan, done, label, writer.folder)
+    executor = executor or LocalExecutor()
+    had = match_done(plan, done, label, writer.folder)
     writer.note_plan(len(plan))
-    for item, row in zip(plan, done):
+    for index in sorted(had):
         if replay is not None:
-            replay(item, row)
+            replay(plan[index], had[index])
     rows: list[dict[str, Any]] = list(done)
-    before_runs(writer)
+    if executor.local:
+        before_runs(writer)
+    missing = [item for index, item in enumerate(plan) if index not in had]
     try:
         with tqdm(total=len(plan), initial=len(done), desc=f"sweep {writer.meta['study']}", unit="run",
                   file=sys.stderr, disable=not progress) as bar:
-            for item in plan[len(done):]:
-                bar.set_postfix(**label(item))
-                row, build = run_one(item, bar)
+            for _, row, build in executor.run(missing, run_one, label, bar, writer.folder, point):
+                row = {"study": writer.meta["study"], **row}  # a job that ended without its run has none
                 writer.append(row, build)
                 rows.append(row)
                 bar.update()
@@ -209,17 +219,31 @@ def run_plan(writer: StudyWriter, plan: Sequence[Item],
     return rows, False
 
 
-def check_done(plan: Sequence[Item], done: Sequence[dict[str, Any]], label: Callable[[Item], dict[str, Any]],
-               folder: Path) -> None:
-    """StudyError unless the rows a study has are its plan's first items, one by one."""
+def match_done(plan: Sequence[Item], done: Sequence[dict[str, Any]], label: Callable[[Item], dict[str, Any]],
+               folder: Path) -> dict[int, dict[str, Any]]:
+    """{plan index: its row} for the rows a study has; StudyError unless each row is one of
+    its plan's items (in plan order, as a local study writes them, or in any order, as jobs
+    end on a cluster), none of them twice."""
     if len(done) > len(plan):
         raise StudyError(f"{folder}: runs.csv has {len(done)} rows, its settings plan {len(plan)}")
-    for index, (item, row) in enumerate(zip(plan, done)):
-        differing = {key: value for key, value in label(item).items() if key in row and not _same(row[key], value)}
-        if differing:
-            key = next(iter(differing))
-            raise StudyError(f"{folder}: runs.csv row {index + 1} has {key}={row[key]}, its settings plan "
-                             f"{key}={differing[key]} there: not a study these settings made")
+    labels = [label(item) for item in plan]
+    free = list(range(len(plan)))
+    had: dict[int, dict[str, Any]] = {}
+    for index, row in enumerate(done):
+        match = next((at for at in free if _matches(row, labels[at])), None)
+        if match is None:
+            planned = labels[index]
+            differing = {key: value for key, value in planned.items() if key in row and not _same(row[key], value)}
+            key = next(iter(differing), next(iter(planned), "row"))
+            raise StudyError(f"{folder}: runs.csv row {index + 1} has {key}={row.get(key)}, its settings plan "
+                             f"{key}={planned.get(key)} there: not a study these settings made")
+        free.remove(match)
+        had[match] = row
+    return had
+
+
+def _matches(row: dict[str, Any], planned: dict[str, Any]) -> bool:
+    return all(_same(row[key], value) for key, value in planned.items() if key in row)
 
 
 def _same(stored: Any, planned: Any) -> bool:

@@ -36,7 +36,9 @@ from harness.flags import FlagTable
 from harness.options import names, option
 from harness.particles import particle_dtype
 from harness.scene import load_scene
-from harness.study import StudyOutput, StudyWriter, check_study_output
+from harness.study import JOB_COLUMNS, StudyOutput, StudyWriter, check_study_output
+from harness.studies.executor import ExecutorOptions, executor_for
+from harness.studies.runner import run_plan
 
 PRECISIONS = ("float", "double")
 BUILD_QUERY_TIMEOUT = 600.0  # only a hang: the query fills 36 particles
@@ -48,7 +50,7 @@ AGREEMENT_IN_H = {"float": 5e-3, "double": 1e-9}
 COLUMNS = ("study", "case", "variant", "scheme", "precision", "form", "steps", "expected", "outcome",
            "matches", "returncode", "failed_step", "failed_particle", "n", "naive_deviation_in_h",
            "wall_seconds", "peak_memory_mib", "message", "build_compiler", "build_flags", "cpu_model",
-           "git_commit")
+           "git_commit", "status", *JOB_COLUMNS)
 
 
 class Fill(NamedTuple):
@@ -328,7 +330,7 @@ NAIVE_LONG_MAX_N = 1000
 
 
 @dataclass(frozen=True, kw_only=True)
-class StressConfig:
+class StressConfig(ExecutorOptions):
     binaries: dict[str, Path]
     results_dir: Path = option("--results-dir", "parent of the study folder", default=REPO_ROOT / "results",
                                parse=Path, default_text="results/")
@@ -346,7 +348,7 @@ class StressConfig:
 
     def settings(self) -> dict[str, Any]:
         return {"form": self.form, "cases": list(self.cases), "variants": list(self.variants),
-                "precisions": list(self.precisions), "timeout": self.timeout}
+                "precisions": list(self.precisions), "timeout": self.timeout, **self.executor_settings()}
 
 
 def check_config(config: StressConfig, driver: Driver) -> tuple[tuple[str, ...], StudyOutput]:
@@ -363,6 +365,7 @@ def check_config(config: StressConfig, driver: Driver) -> tuple[tuple[str, ...],
         raise HarnessInputError(f"unknown variant {', '.join(missing)} (known: {', '.join(driver.registry.names)})")
     if not config.precisions or any(p not in PRECISIONS for p in config.precisions):
         raise HarnessInputError(f"--precisions must be a list of {', '.join(PRECISIONS)}")
+    executor_for(config)  # its checks, before the study makes its folder
     return tuple(variants), check_study_output(config.name, config.results_dir)
 
 
@@ -429,31 +432,35 @@ def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path,
                                     BUILD_QUERY_TIMEOUT)["build"] for precision in config.precisions}
     writer = StudyWriter(output, "stress", config.settings(), config.repo_root, COLUMNS)
     writer.meta["builds"] = builds
-    rows: list[dict[str, Any]] = []
 
-    def record(row: dict[str, Any]) -> None:
+    def stamped(row: dict[str, Any]) -> dict[str, Any]:
         build = builds[row["precision"]]
-        rows.append({"study": config.name, **row, "build_compiler": build["compiler"], "build_flags": build["flags"]})
-        writer.append(rows[-1], build)
+        return {"study": config.name, **row, "build_compiler": build["compiler"], "build_flags": build["flags"]}
 
-    interrupted = False
-    with tempfile.TemporaryDirectory(prefix="sphbench-stress-") as folder, \
-            tqdm(total=len(plan), desc="stress", unit="run", disable=not progress) as bar:
-        try:
-            for case, variant, scheme, precision in plan:
-                bar.set_postfix(case=case.name, variant=variant, scheme=scheme, precision=precision)
-                row = run_case(case, config.binaries, variant, scheme, precision, Path(folder),
-                               driver.registry.oracle.name, driver.flags, config.form, config.timeout)
-                record(row)
-                bar.update()
-            if config.form == "long":
+    def run_one(item: tuple[Any, str, str, str], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
+        case, variant, scheme, precision = item
+        # Each run's own scratch folder: on a cluster the job runs where this machine's is not.
+        with tempfile.TemporaryDirectory(prefix="sphbench-stress-") as folder:
+            row = run_case(case, config.binaries, variant, scheme, precision, Path(folder),
+                           driver.registry.oracle.name, driver.flags, config.form, config.timeout)
+        return stamped(row), builds[precision]
+
+    rows, interrupted = run_plan(writer, plan, run_one,
+                                 lambda item: dict(case=item[0].name, variant=item[1], scheme=item[2],
+                                                   precision=item[3]), progress, executor=executor_for(config))
+    if config.form == "long" and not interrupted:
+        with tempfile.TemporaryDirectory(prefix="sphbench-stress-") as folder, \
+                tqdm(desc="stress, long form", unit="run", disable=not progress) as bar:
+            try:
                 for row in (_shipped_scene_rows(config, driver, variants, Path(folder), bar)
                             + _large_n_rows(config, driver.flags, variants, driver.registry.linear(), bar)):
-                    record(row)
-        except KeyboardInterrupt:
-            interrupted = True
+                    rows.append(stamped(row))
+                    writer.append(rows[-1], builds[row["precision"]])
+            except KeyboardInterrupt:
+                interrupted = True
     table = pd.DataFrame(rows)
-    mismatches = int((~table["matches"].astype(bool)).sum()) if not table.empty else 0
+    # A run whose job ended without it (no `matches`) is a mismatch too.
+    mismatches = int((table["matches"] != True).sum()) if not table.empty else 0  # noqa: E712
     writer.finish(interrupted, {"mismatches": mismatches})
     return writer.folder, table, interrupted
 

@@ -30,6 +30,7 @@ from harness.errors import HarnessInputError, check_positive
 from harness.analysis.fit import DEFAULT_MIN_N, FIT_NOTE, SlopeFit, fit_variants
 from harness.studies.points import Point, run_point, skipped_row
 from harness.options import floats, option
+from harness.studies.executor import executor_for
 from harness.studies.runner import (DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, DEFAULT_REPETITIONS, StudyOptions, StudySetup,
                             open_study, run_plan, set_up)
 from harness.scene import Box, Circle, Scene, scene_at_h
@@ -131,6 +132,7 @@ def run_n_sweep(config: SweepConfig, progress: bool = True, resume: Study | None
         max_steps=config.max_steps,
         first_point_steps=steps_for(sizes[0].n, config.pair_budget, config.min_steps, config.max_steps),
         fixed_steps=config.steps,
+        pair_budget=config.pair_budget,
     )
     writer, done = open_study(setup.output, "n_sweep", config.settings(), config.repo_root, resume)
     plan = [(repetition, size, variant) for repetition in range(config.repetitions)
@@ -146,7 +148,7 @@ def run_n_sweep(config: SweepConfig, progress: bool = True, resume: Study | None
 
     rows, interrupted = run_plan(writer, plan, run_one,
                                  lambda item: dict(variant=item[2], n=item[1].n, repetition=item[0]), progress,
-                                 done, replay)
+                                 done, replay, executor=executor_for(config))
     frame = pd.DataFrame(rows)
     fits, errors = fit_variants(frame, config.min_n)
     writer.finish(interrupted, extra={"fits": {v: fit.to_dict() for v, fit in fits.items()},

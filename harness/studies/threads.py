@@ -21,6 +21,7 @@ from harness.studies.points import Point, run_point
 from harness.provenance import physical_cores
 from harness.registry import Registry
 from harness.options import ints, names, option
+from harness.studies.executor import executor_for
 from harness.studies.runner import (DEFAULT_REPETITIONS, StudyOptions, StudySetup, open_study, run_plan,
                                     set_up)
 from harness.scene import Scene, scene_at_h
@@ -96,7 +97,7 @@ def run_thread_sweep(config: ThreadSweepConfig, progress: bool = True,
 
     rows, interrupted = run_plan(writer, plan, run_one,
                                  lambda item: dict(variant=item[1], threads=item[2], repetition=item[0]), progress,
-                                 done)
+                                 done, executor=executor_for(config))
     writer.finish(interrupted)
     return writer.folder, pd.DataFrame(rows), interrupted
 
