@@ -248,7 +248,7 @@ sanitize: system $(VENV_STAMP) all bin/sph-asan bin/sph-asan-double
 # slurm-wlm and munge installed where missing (as root), then tests/slurm starts
 # munged, slurmctld and slurmd itself and stops exactly those, by PID. Where the
 # machine cannot run SLURM the tests skip with the reason in one line.
-slurm-test: $(VENV_STAMP) all
+slurm-test: $(VENV_STAMP) all bin/sph-bench
 	@tools/ensure-slurm.sh
 	SPHBENCH_SLURM=1 $(VENV)/bin/python -m pytest -p no:xdist -s -rs tests/slurm
 

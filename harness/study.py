@@ -167,9 +167,14 @@ class StudyWriter:
         runs = study.folder / "runs.csv"
         header = _header_of(runs)
         start = study_stamp()
-        if start.machine.get("cpu_model") != study.meta.get("machine", {}).get("cpu_model"):
+        # A cluster study's runs ran on its nodes, each row naming its own; where it is submitted
+        # from does not matter.
+        on_cluster = (study.meta.get("settings") or {}).get("executor") == "slurm"
+        if not on_cluster and start.machine.get("cpu_model") != study.meta.get("machine", {}).get("cpu_model"):
             raise StudyError(f"{study.folder}: ran on {study.meta.get('machine', {}).get('cpu_model')}, this machine is "
                              f"{start.machine.get('cpu_model')}: resume it where it ran, or run it again here")
+        # Every check passed: now the rows of cluster jobs that ended without their runs go.
+        _drop_job_rows(runs)
         commit, dirty = git_state(repo_root)
         if commit != study.meta.get("git_commit"):
             print(f"harness: warning: {study.folder.name} ran at commit {study.meta.get('git_commit')}, this is "
@@ -195,6 +200,13 @@ class StudyWriter:
         writer.builds = {(str(compiler), str(flags)) for compiler, flags
                          in study.runs.reindex(columns=["build_compiler", "build_flags"]).dropna().itertuples(index=False)}
         return writer
+
+    def discard(self) -> None:
+        """Remove a new study that holds no run (what ran nothing is no study), and the
+        folders above it that it made."""
+        self._stream.close()
+        shutil.rmtree(self.folder, ignore_errors=True)
+        remove_empty(getattr(self, "made", []))
 
     def note_plan(self, planned: int) -> None:
         """How many runs the study plans (a resumed one: all of them, those it had included)."""
@@ -357,17 +369,20 @@ def load_study(folder: Path, required: tuple[str, ...] = TIMED_COLUMNS) -> Study
 
 def load_for_resume(folder: Path, required: tuple[str, ...] = ()) -> Study:
     """The interrupted study in `folder`, after dropping a last row that a kill cut short
-    (it never finished; a row is one write, so this is rare) and the rows of cluster jobs
-    that ended without their runs (JOB_STATUSES): those runs are missing, and run again. A
-    study that is complete but for such rows is resumable."""
+    (it never finished; a row is one write, so this is rare). The rows of cluster jobs that
+    ended without their runs (JOB_STATUSES) are left out of the study returned, not yet of
+    runs.csv (StudyWriter.reopen drops them there once every check has passed): those runs
+    are missing, and run again. A study that is complete but for such rows is resumable."""
     runs = Path(folder) / "runs.csv"
     if runs.is_file():
         _drop_cut_row(runs)
-        dropped = _drop_job_rows(runs)
     study = load_study(folder, required)
-    if runs.is_file() and dropped:
-        study.meta.update(complete=False)
-    return study
+    if "status" not in study.runs:
+        return study
+    failed = study.runs["status"].isin(JOB_STATUSES)
+    if not failed.any():
+        return study
+    return Study(study.folder, {**study.meta, "complete": False}, study.runs[~failed].reset_index(drop=True))
 
 
 def _drop_job_rows(runs: Path) -> int:

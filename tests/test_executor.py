@@ -180,7 +180,7 @@ def test_slurm_without_its_commands_is_one_line_before_any_folder(harness, one_e
 
 
 @pytest.mark.parametrize("args, words", [
-    (("--slurm-time", "0"), "--slurm-time must be >= 1"),
+    (("--slurm-time", "1"), "--slurm-time must be >= 2"),
     (("--slurm-array-parallelism", "0"), "--slurm-array-parallelism must be >= 1"),
     (("--slurm-cpus-per-task", "0"), "--slurm-cpus-per-task must be >= 1"),
     (("--slurm-poll", "0"), "--slurm-poll must be > 0"),
@@ -203,3 +203,77 @@ def test_a_study_from_several_cpu_models_is_reported_from_one(tmp_path: Path) ->
     same = Study(tmp_path, {"kind": "n_sweep"}, runs.assign(cpu_model="EPYC"))
     kept, left_out = one_machine(same)
     assert kept is same and left_out == {}
+
+
+class FakeJob:
+    """A submitted job as SlurmExecutor reads it: its id and where submitit keeps its files."""
+
+    def __init__(self, folder: Path, job_id: str) -> None:
+        self.job_id = job_id
+        self.paths = type("Paths", (), {"result_pickle": folder / f"{job_id}_result.pkl",
+                                        "stderr": folder / f"{job_id}.err"})()
+
+
+def _collected(executor: SlurmExecutor, jobs: list[FakeJob], rounds: int) -> list[dict[str, Any]]:
+    pending = dict(enumerate(jobs))
+    rows = []
+    for _ in range(rounds):
+        for index, state in executor._ended(pending).items():
+            job = pending.pop(index)
+            rows += [row for _, row, _ in executor._collect(job, [("naive", 0)], state, label)]
+    return rows
+
+
+def test_a_job_that_leaves_the_queue_without_a_result_is_a_failed_row(tmp_path: Path, monkeypatch) -> None:
+    """Seen running, then no longer shown (or its array forgotten), no result: job_failed after
+    LOST_SECONDS, never a wait for ever; COMPLETED without a result file: job_failed after the
+    grace."""
+    monkeypatch.setattr(executor_module, "LOST_SECONDS", 0.0)
+    monkeypatch.setattr(executor_module, "RESULT_GRACE_SECONDS", 0.0)
+    shown = iter([({"7_0": "RUNNING", "7_1": "COMPLETED"}, {"7"}), ({}, set())])
+    monkeypatch.setattr(executor_module, "queue_states", lambda arrays: next(shown))
+    executor = SlurmExecutor(SLURM)
+    rows = _collected(executor, [FakeJob(tmp_path, "7_0"), FakeJob(tmp_path, "7_1")], rounds=2)
+    reasons = {row["job_id"]: row["job_reason"] for row in rows}
+    assert {row["status"] for row in rows} == {"job_failed"} and set(reasons) == {"7_0", "7_1"}
+    assert "left the queue's view" in reasons["7_0"] and "no result file" in reasons["7_1"]
+    assert all(row["cpu_model"] is None and row["node"] is None for row in rows)
+
+
+def test_a_refused_submission_leaves_no_study_folder(tmp_path: Path) -> None:
+    class Refusing:
+        def __init__(self, folder: Path) -> None:
+            pass
+
+        def map_array(self, *_: Any) -> list[Any]:
+            raise RuntimeError("sbatch: error: invalid partition specified: nope")
+
+    writer = _writer(tmp_path)
+    with pytest.raises(executor_module.SubmitError, match="invalid partition specified"):
+        run_plan(writer, PLAN, measured, label, False, executor=SlurmExecutor(SLURM, backend=Refusing))
+    assert not writer.folder.exists()
+
+
+def test_a_refused_resume_keeps_the_failed_jobs_rows(tmp_path: Path, harness) -> None:
+    """A study `resume` cannot finish (a ladder) with job_failed rows: refused in one line, and
+    its runs.csv as it was (the rows are dropped only once every check has passed)."""
+    writer = StudyWriter(check_study_output("ladder", tmp_path), "ladder", {"executor": "slurm"}, tmp_path)
+    writer.append({"study": "ladder", "variant": "binned", "repetition": 0, "status": "ok"})
+    writer.append({"study": "ladder", "variant": "gather", "repetition": 0, "status": "job_failed",
+                   "job_reason": "SLURM state FAILED"})
+    writer.finish()
+    before = (writer.folder / "runs.csv").read_text()
+    done = harness("resume", writer.folder)
+    assert done.returncode == 2 and "cannot be resumed" in done.stderr
+    assert (writer.folder / "runs.csv").read_text() == before
+
+
+def test_ctrl_c_while_submitting_is_held_until_the_ids_are_known() -> None:
+    """SIGINT inside held_interrupt does not interrupt the block; the block learns it came."""
+    import os
+    import signal
+
+    with executor_module.held_interrupt() as came:
+        os.kill(os.getpid(), signal.SIGINT)
+        assert came == [True]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

@@ -23,7 +23,7 @@ from harness.files import portable
 from harness.options import option
 from harness.analysis.roofline import MACHINE_KERNELS
 from harness.study import StudyWriter, check_study_output
-from harness.studies.executor import Executor, ExecutorOptions, LocalExecutor, executor_for
+from harness.studies.executor import Executor, ExecutorOptions, LocalExecutor, SubmitError, executor_for
 
 BENCH_COLUMNS = (
     "study", "kernel", "variant", "scene", "n", "threads", "repetition", "status", "iterations",
@@ -85,9 +85,16 @@ def run_bench(binary: Path, results_dir: Path, flags: list[str], repo_root: Path
                "--benchmark_out_format=json"]
     if not command[0].startswith("/"):
         command[0] = "./" + command[0]
-    with tqdm(disable=True) as bar:
-        ((_, row, _),) = executor.run([0], BenchRun(tuple(command), Path(repo_root)), lambda _: {}, bar,
-                                      writer.folder)
+    try:
+        with tqdm(disable=True) as bar:
+            ((_, row, _),) = executor.run([0], BenchRun(tuple(command), Path(repo_root)), lambda _: {}, bar,
+                                          writer.folder)
+    except KeyboardInterrupt:
+        writer.finish(interrupted=True)
+        raise
+    except SubmitError:
+        writer.discard()
+        raise
     if not executor.local:
         writer.meta["job"] = {key: row.get(key) for key in ("node", "cpu_model", "job_id", "status", "job_reason")}
     if row.get("status") != "ok" or row.get("returncode") != 0 or not out.exists():

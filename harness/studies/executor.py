@@ -15,11 +15,14 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Hashable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
@@ -43,8 +46,13 @@ ENDED_STATES = {"COMPLETED", "FAILED", "TIMEOUT", "CANCELLED", "NODE_FAIL", "OUT
                 "BOOT_FAIL", "DEADLINE", "REVOKED", "SPECIAL_EXIT"}
 # A job that ended COMPLETED has written its result; a shared file system may show it late.
 RESULT_GRACE_SECONDS = 30.0
+# A job scontrol showed and no longer shows, or whose array it does not know, with no result
+# for this long has ended unseen (MinJobAge passed while this process was stopped, say).
+LOST_SECONDS = 60.0
+GONE = "GONE"
 DEFAULT_POLL_SECONDS = 5.0
 SLURM_COMMANDS = ("sbatch", "scontrol", "scancel")
+MIN_SLURM_MINUTES = 2
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,6 +82,10 @@ class ExecutorOptions:
                                                         "slurm_exclusive", "slurm_poll")}
 
 
+class SubmitError(HarnessInputError):
+    """sbatch refused the array: nothing ran (run_plan removes a new study's empty folder)."""
+
+
 class Executor(Protocol):
     """Runs planned items and yields (item, row, build) as each row comes back."""
 
@@ -101,10 +113,11 @@ def executor_for(options: ExecutorOptions) -> Executor:
     SLURM where its commands are missing (before the study makes its folder)."""
     if options.executor not in EXECUTORS:
         raise HarnessInputError(f"--executor must be one of {', '.join(EXECUTORS)}, got {options.executor!r}")
-    for flag, value in (("--slurm-time", options.slurm_time),
-                        ("--slurm-array-parallelism", options.slurm_array_parallelism)):
-        if value < 1:
-            raise HarnessInputError(f"{flag} must be >= 1, got {value}")
+    if options.slurm_time < MIN_SLURM_MINUTES:
+        raise HarnessInputError(f"--slurm-time must be >= {MIN_SLURM_MINUTES} (submitit warns a job 90 s before its "
+                                f"limit and ends it there), got {options.slurm_time}")
+    if options.slurm_array_parallelism < 1:
+        raise HarnessInputError(f"--slurm-array-parallelism must be >= 1, got {options.slurm_array_parallelism}")
     if options.slurm_cpus_per_task is not None and options.slurm_cpus_per_task < 1:
         raise HarnessInputError(f"--slurm-cpus-per-task must be >= 1, got {options.slurm_cpus_per_task}")
     if not options.slurm_poll > 0:
@@ -178,8 +191,8 @@ def job_rows(items: Sequence[Any], label: Label, status: str, job_id: str | None
              reason: str) -> list[tuple[Any, dict[str, Any]]]:
     """The rows of a job's planned runs when the job ended without them, each with its item
     (run_plan adds the study's name)."""
-    return [(item, {**label(item), "status": status, "job_id": job_id, "job_reason": reason, "steps": 0})
-            for item in items]
+    return [(item, {**label(item), "status": status, "job_id": job_id, "job_reason": reason, "steps": 0,
+                    "node": None, "node_cores": None, "cpu_model": None}) for item in items]
 
 
 def status_of(state: str) -> str:
@@ -226,6 +239,9 @@ class SlurmExecutor:
 
     def __init__(self, options: ExecutorOptions, backend: Callable[[Path], Any] | None = None) -> None:
         self.options = options
+        self._seen: set[str] = set()             # jobs scontrol has shown by their own id
+        self._missing: dict[str, float] = {}     # since when a seen job is no longer shown
+        self._completed: dict[str, float] = {}   # since when a job is COMPLETED without its result
         # submitit's executor class for a folder (tests: DebugExecutor); None: SlurmExecutor
         self.backend = backend
 
@@ -255,15 +271,27 @@ class SlurmExecutor:
             return
         cpus = self.options.slurm_cpus_per_task or self._most_threads(items, label)
         executor = self._submitit(Path(folder) / "slurm", cpus)
+        jobs: list[Any] = []
+        pending: dict[int, Any] = {}
         try:
-            jobs = executor.map_array(PointJob(run_one), groups)
-        except Exception as exc:  # sbatch refused the array: one line, nothing half-submitted
-            raise HarnessInputError(f"--executor slurm: the job array was not submitted: {last_line(str(exc))}") \
-                from exc
-        pending = dict(enumerate(jobs))
-        finished = 0
-        bar.set_postfix(jobs=f"0/{len(jobs)}", array=str(jobs[0].job_id).split("_")[0])
-        try:
+            # Ctrl-C while sbatch submits waits until the array's ids are known, so that the
+            # finally below can cancel what was queued.
+            with held_interrupt() as interrupted:
+                try:
+                    jobs = executor.map_array(PointJob(run_one), groups)
+                except Exception as exc:  # sbatch refused the array (or died of the Ctrl-C)
+                    if interrupted:
+                        print("harness: interrupted while submitting: jobs named sphbench may be queued "
+                              "(squeue -n sphbench; scancel them)", file=sys.stderr)
+                        raise KeyboardInterrupt from exc
+                    raise SubmitError(f"--executor slurm: the job array was not submitted: "
+                                      f"{error_line(str(exc))}") from exc
+            pending = dict(enumerate(jobs))
+            if interrupted:
+                raise KeyboardInterrupt
+            array = str(jobs[0].job_id).split("_")[0]
+            finished = 0
+            bar.set_postfix(jobs=f"0/{len(jobs)}", array=array)
             while pending:
                 ended = self._ended(pending)
                 for index in ended:
@@ -271,7 +299,7 @@ class SlurmExecutor:
                     for item, row, build in self._collect(job, groups[index], ended[index], label):
                         yield item, row, build
                     finished += 1
-                    bar.set_postfix(jobs=f"{finished}/{len(jobs)}", running=len(pending))
+                    bar.set_postfix(jobs=f"{finished}/{len(jobs)}", running=len(pending), array=array)
                 if pending and not ended:
                     time.sleep(self.options.slurm_poll)
         finally:
@@ -286,23 +314,34 @@ class SlurmExecutor:
                    + ([study] if isinstance(study, int) else []))
 
     def _ended(self, pending: dict[int, Any]) -> dict[int, str]:
-        """The pending jobs that have ended, each with its state."""
+        """The pending jobs that have ended, each with its state: its result written, a SLURM
+        state after which it never runs again, or GONE, a job that left the queue's view
+        without a result (scontrol forgets ended jobs after MinJobAge) for LOST_SECONDS."""
         if self.backend is not None:  # submitit's DebugExecutor runs a job when its result is asked
             return {index: "COMPLETED" for index in pending}
-        states = queue_states(sorted({str(job.job_id).split("_")[0] for job in pending.values()}))
+        states, known = queue_states(sorted({str(job.job_id).split("_")[0] for job in pending.values()}))
+        now = time.monotonic()
         ended = {}
         for index, job in pending.items():
+            job_id = str(job.job_id)
             if Path(job.paths.result_pickle).exists():
                 ended[index] = "COMPLETED"
                 continue
-            state = states.get(str(job.job_id))
+            state = states.get(job_id)
+            if state is not None:
+                self._seen.add(job_id)
+                self._missing.pop(job_id, None)
+            elif job_id in self._seen or job_id.split("_")[0] not in known:
+                since = self._missing.setdefault(job_id, now)
+                if now - since >= LOST_SECONDS:
+                    ended[index] = GONE
+                continue
             if state is None or state.split()[0] not in ENDED_STATES:
                 continue
             if state.startswith("COMPLETED"):
                 # Its result is on its way (a shared file system lags): wait for it a while.
-                first = getattr(job, "_sphbench_completed", None) or time.monotonic()
-                job._sphbench_completed = first
-                if time.monotonic() - first < RESULT_GRACE_SECONDS:
+                since = self._completed.setdefault(job_id, now)
+                if now - since < RESULT_GRACE_SECONDS:
                     continue
             ended[index] = state
         return ended
@@ -310,23 +349,49 @@ class SlurmExecutor:
     def _collect(self, job: Any, items: Sequence[Any], state: str,
                  label: Label) -> Iterator[tuple[Any, dict[str, Any], dict[str, Any] | None]]:
         job_id = str(job.job_id)
-        if state.startswith("COMPLETED"):
-            # The job's own error (a driver that failed): its last line; the job's log has the rest.
-            error = job.exception()
-            if error is not None:
-                reason = error_line(str(error)) or type(error).__name__
-                for item, row in job_rows(items, label, status_of_error(str(error)), job_id, reason):
+        has_result = self.backend is not None or Path(job.paths.result_pickle).exists()
+        if state.startswith("COMPLETED") and has_result:
+            try:
+                # The job's own error (a driver that failed): its line; the job's log has the rest.
+                error = job.exception()
+                results = job.result() if error is None else None
+            except Exception as exc:  # a result file cut short, or one submitit cannot read
+                error, results = exc, None
+            if results is None:
+                text = str(error)
+                reason = error_line(text) or type(error).__name__
+                for item, row in job_rows(items, label, status_of_error(text), job_id, reason):
                     yield item, row, None
                 return
-            for item, (row, build) in zip(items, job.result()):
+            for item, (row, build) in zip(items, results):
                 yield item, {**row, "job_id": row.get("job_id") or job_id}, build
             return
-        reason = f"SLURM state {state}"
+        if state == GONE:
+            reason = f"left the queue's view without a result for {LOST_SECONDS:g} s"
+        elif state.startswith("COMPLETED"):
+            reason = f"SLURM state COMPLETED, but no result file after {RESULT_GRACE_SECONDS:g} s"
+        else:
+            reason = f"SLURM state {state}"
         stderr = last_line(_read(Path(job.paths.stderr)))
         if stderr:
             reason += f": {stderr}"
-        for item, row in job_rows(items, label, status_of(state), job_id, reason):
+        status = JOB_FAILED if state == GONE or state.startswith("COMPLETED") else status_of(state)
+        for item, row in job_rows(items, label, status, job_id, reason):
             yield item, row, None
+
+
+@contextmanager
+def held_interrupt() -> Iterator[list[bool]]:
+    """SIGINT held for the block (in the main thread): the list it yields says whether one came."""
+    came: list[bool] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield came
+        return
+    previous = signal.signal(signal.SIGINT, lambda *_: came.append(True))
+    try:
+        yield came
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _read(path: Path) -> str | None:
@@ -357,15 +422,18 @@ def parse_scontrol(text: str) -> dict[str, str]:
     return states
 
 
-def queue_states(arrays: Sequence[str]) -> dict[str, str]:
+def queue_states(arrays: Sequence[str]) -> tuple[dict[str, str], set[str]]:
     """Every task's state of the job arrays, from scontrol (finished jobs stay listed for
-    SLURM's MinJobAge, 300 s by default; polls come far more often)."""
+    SLURM's MinJobAge, 300 s by default; polls come far more often), and the arrays scontrol
+    knows (an array it has forgotten, or a failed call, is not among them)."""
     states: dict[str, str] = {}
+    known: set[str] = set()
     for array in arrays:
         done = subprocess.run(["scontrol", "show", "job", "-o", array], capture_output=True, text=True, check=False)
         if done.returncode == 0:
             states.update(parse_scontrol(done.stdout))
-    return states
+            known.add(array)
+    return states, known
 
 
 def cancel(arrays: Sequence[str]) -> None:

@@ -26,7 +26,7 @@ from harness.registry import Registry
 from harness.scene import Scene, load_scene, scene_at_h
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import RUN_COLUMNS, Study, StudyError, StudyOutput, StudyWriter, check_study_output
-from harness.studies.executor import Executor, ExecutorOptions, LocalExecutor, executor_for
+from harness.studies.executor import Executor, ExecutorOptions, LocalExecutor, SubmitError, executor_for
 
 DEFAULT_REPETITIONS = MIN_REPETITIONS_FOR_INTERVAL
 DEFAULT_TARGET_SECONDS = 0.3
@@ -172,7 +172,8 @@ def before_runs(writer: StudyWriter) -> None:
 def open_study(output: StudyOutput, kind: str, settings: dict[str, Any], repo_root: Path,
                resume: Study | None = None, columns: tuple[str, ...] = RUN_COLUMNS) -> tuple[StudyWriter, list[dict[str, Any]]]:
     """A new study folder, or with `resume` the interrupted study reopened: the writer, and the
-    rows it already has (in plan order: run_plan appends them so)."""
+    rows it already has (in plan order from a local run, in the order its jobs ended from a
+    cluster: run_plan matches them to the plan either way)."""
     if resume is None:
         return StudyWriter(output, kind, settings, repo_root, columns), []
     if resume.kind != kind:
@@ -216,6 +217,10 @@ def run_plan(writer: StudyWriter, plan: Sequence[Item],
                 bar.update()
     except KeyboardInterrupt:
         return rows, True
+    except SubmitError:
+        if not rows:  # a new study that the cluster refused: nothing ran, no folder stays
+            writer.discard()
+        raise
     return rows, False
 
 
@@ -232,11 +237,9 @@ def match_done(plan: Sequence[Item], done: Sequence[dict[str, Any]], label: Call
     for index, row in enumerate(done):
         match = next((at for at in free if _matches(row, labels[at])), None)
         if match is None:
-            planned = labels[index]
-            differing = {key: value for key, value in planned.items() if key in row and not _same(row[key], value)}
-            key = next(iter(differing), next(iter(planned), "row"))
-            raise StudyError(f"{folder}: runs.csv row {index + 1} has {key}={row.get(key)}, its settings plan "
-                             f"{key}={planned.get(key)} there: not a study these settings made")
+            shown = ", ".join(f"{key}={row.get(key)}" for key in labels[0] if key in row) if labels else ""
+            raise StudyError(f"{folder}: runs.csv row {index + 1} ({shown}) is none of its settings' planned runs, "
+                             "or one of them twice: not a study these settings made")
         free.remove(match)
         had[match] = row
     return had
