@@ -171,12 +171,25 @@ def test_every_study_takes_the_executor_options(harness, command: str) -> None:
         assert flag in done.stdout, (command, flag)
 
 
-def test_slurm_without_its_commands_is_one_line_before_any_folder(harness, one_error_line, tmp_path: Path) -> None:
-    if not executor_module.missing_commands():
-        pytest.skip("this machine has SLURM's commands")
-    done = harness("sweep-threads", "--results-dir", tmp_path, "--no-progress", "--executor", "slurm")
-    assert done.returncode == 2 and "not found: run the study on a SLURM submit host" in one_error_line(done)
-    assert not any(tmp_path.iterdir())
+def test_slurm_without_its_commands_is_one_line_before_any_folder(binaries, one_error_line, tmp_path: Path) -> None:
+    """A PATH without sbatch, scontrol and scancel (an empty folder; the driver given by its
+    path): one line, exit 2, no study folder."""
+    import os
+    import subprocess
+    import sys
+
+    from harness.build import REPO_ROOT
+
+    empty = tmp_path / "bin"
+    empty.mkdir()
+    results = tmp_path / "results"
+    done = subprocess.run([sys.executable, "-m", "harness", "sweep-threads", "--results-dir", str(results),
+                           "--no-progress", "--binary", str(binaries["float"]), "--executor", "slurm"],
+                          cwd=REPO_ROOT, env={**os.environ, "PATH": str(empty)}, capture_output=True, text=True,
+                          timeout=600, check=False)
+    line = one_error_line(done)
+    assert done.returncode == 2 and "sbatch, scontrol, scancel not found: run the study on a SLURM submit host" in line
+    assert not results.exists()
 
 
 @pytest.mark.parametrize("args, words", [

@@ -232,15 +232,17 @@ def match_done(plan: Sequence[Item], done: Sequence[dict[str, Any]], label: Call
     if len(done) > len(plan):
         raise StudyError(f"{folder}: runs.csv has {len(done)} rows, its settings plan {len(plan)}")
     labels = [label(item) for item in plan]
-    free = list(range(len(plan)))
+    taken: set[int] = set()
     had: dict[int, dict[str, Any]] = {}
     for index, row in enumerate(done):
-        match = next((at for at in free if _matches(row, labels[at])), None)
+        # A local study's rows are its plan's first items: row i is item i, found at once.
+        match = index if index not in taken and _matches(row, labels[index]) else \
+            next((at for at in range(len(plan)) if at not in taken and _matches(row, labels[at])), None)
         if match is None:
             shown = ", ".join(f"{key}={row.get(key)}" for key in labels[0] if key in row) if labels else ""
             raise StudyError(f"{folder}: runs.csv row {index + 1} ({shown}) is none of its settings' planned runs, "
                              "or one of them twice: not a study these settings made")
-        free.remove(match)
+        taken.add(match)
         had[match] = row
     return had
 
