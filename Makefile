@@ -40,7 +40,7 @@ PYSPH ?= auto
 PEERS ?= quick
 PEERS_FLAGS ?=
 
-.PHONY: all test sweep report bench accuracy peers skin ladder stress sanitize slurm-test fuzz fuzz-system clean system venv compare
+.PHONY: all test sweep report bench accuracy peers skin ladder stress sanitize slurm-test fuzz fuzz-system clean system venv compare perf-check
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
 all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
@@ -264,6 +264,21 @@ COMPARE_FLAGS ?=
 compare: $(VENV_STAMP) all
 	@test -n "$(BASE)" || { echo "make compare: say which commit to compare against, e.g. make compare BASE=HEAD~1" >&2; exit 2; }
 	$(VENV)/bin/python -m harness ab --base "$(BASE)" $(if $(HEAD),--head "$(HEAD)") $(COMPARE_FLAGS)
+
+# After every change under variants/: the working tree against BASE (default:
+# the commit the pinned ladder was measured at), every O(n) variant on both
+# schemes' developed dam breaks (the pinned ladder's states), one thread, 7
+# pairs interleaved in one study results/perf-check-<UTC time>/. A benchmark,
+# not a test: it prints the table and fails naming each point significantly
+# slower beyond 5% (docs/testing.md). PERF_FLAGS adds options.
+PERF_FLAGS ?=
+perf-check: $(VENV_STAMP) all
+	@ladder=$$($(VENV)/bin/python -m harness baseline show ladder --field folder) || exit 2; \
+	base="$(BASE)"; \
+	if [ -z "$$base" ]; then base=$$($(VENV)/bin/python -m harness baseline show ladder --field commit) || exit 2; fi; \
+	echo "perf-check: the working tree against $$base, from $$ladder"; \
+	$(VENV)/bin/python -m harness ab --name perf-check --base "$$base" --developed-from "$$ladder" \
+		--threads 1 --repetitions 7 --target-seconds 0.15 --wait-quiet 60 $(PERF_FLAGS)
 
 # reports/ from the studies results/baseline.toml pins, else the newest of
 # each kind from this machine (the committed reference set on a fresh clone);

@@ -140,6 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
     baseline.add_argument("items", nargs="*", help="study folders (set) or kinds (unset)")
     baseline.add_argument("--results-dir", type=Path, default=REPO_ROOT / "results",
                           help="the results folder whose baseline.toml it is (default: results/)")
+    baseline.add_argument("--field", choices=("folder", "commit"),
+                          help="with show KIND: print only that study's folder, or the commit it was measured at "
+                          "(for scripts: make perf-check)")
     baseline.set_defaults(handler=_baseline_command)
 
     report = commands.add_parser("report", help="regenerate reports/ from results (no reruns)")
@@ -303,8 +306,19 @@ def _baseline_command(args: argparse.Namespace) -> int:
     results = Path(args.results_dir)
     pinned = read_baseline(results)
     reported = [kind.kind for kind in STUDY_KINDS if kind.report_option]
-    if args.action == "show" and args.items:
-        raise HarnessInputError("baseline show takes no folders or kinds")
+    if args.action == "show" and (len(args.items) > 1 or args.items and args.items[0] not in reported):
+        raise HarnessInputError(f"baseline show takes at most one kind, among {', '.join(reported)}")
+    if args.field is not None and (args.action != "show" or not args.items):
+        raise HarnessInputError("--field goes with show KIND")
+    if args.field is not None:
+        study = report_studies(results, {args.items[0]: None}, cpu_model()).get(args.items[0])
+        if study is None:
+            raise HarnessInputError(f"no {args.items[0]} study in {results}, pinned or from this machine")
+        commit = study.meta.get("git_commit")
+        if args.field == "commit" and not commit:
+            raise HarnessInputError(f"{study.folder}: its meta.json names no commit")
+        print(study.folder if args.field == "folder" else commit)
+        return 0
     if args.action == "set":
         if not args.items:
             raise HarnessInputError("baseline set: name at least one study folder")
@@ -333,7 +347,7 @@ def _baseline_command(args: argparse.Namespace) -> int:
             print(f"wrote {write_baseline(results, pinned)}")
     used = report_studies(results, dict.fromkeys(reported), cpu_model())
     here = cpu_model()
-    for kind in reported:
+    for kind in args.items if args.action == "show" and args.items else reported:
         study = used.get(kind)
         how = "pinned" if kind in pinned else "newest from this machine" if study is not None and \
             _cpu(study) == here else "newest, from another machine"

@@ -53,17 +53,18 @@ class Flag:
     @property
     def default_value(self) -> float | int | str | None:
         """The default read as the flag's kind (a number for the numeric kinds)."""
-        return self._read(self.default)
+        return self.read(self.default)
 
     def default_for(self, scheme: str, given: Iterable[str] = ()) -> float | int | str | None:
         """The default under `scheme`, where the table gives the scheme its own and none of the
         flags (long names) its `unless` names is among `given`."""
         own = (self.scheme_defaults or {}).get(scheme)
         if own is None or set(own["unless"]) & set(given):
-            return self._read(self.default)
-        return self._read(own["value"])
+            return self.read(self.default)
+        return self.read(own["value"])
 
-    def _read(self, text: str | None) -> float | int | str | None:
+    def read(self, text: str | None) -> float | int | str | None:
+        """A value's text as this flag's kind would take it (reals and counts as numbers)."""
         if text is None:
             return None
         if self.kind in REAL_KINDS:

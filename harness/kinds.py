@@ -220,8 +220,15 @@ def _run_ab(config: AbConfig, progress: bool, resume: Study | None) -> Outcome:
     caveat = "; measured under load, so not a finding: rerun on a quiet machine (--wait-quiet)" \
         if under_load(load_study(folder).runs) else ""
     return Outcome(folder, interrupted, f"{len(slower)} of {len(comparison.points)} points significantly slower at "
-                   f"head beyond {comparison.threshold:.0%} (see {folder}/AB.md){caveat}" if not slower.empty else None,
-                   ("runs.csv", "meta.json", "AB.md", "ab.png"))
+                   f"head beyond {comparison.threshold:.0%}: {_named(slower)} (see {folder}/AB.md){caveat}"
+                   if not slower.empty else None, ("runs.csv", "meta.json", "AB.md", "ab.png"))
+
+
+def _named(points: Any) -> str:
+    """Each point of a comparison's table by what tells it apart, with its ratio and interval:
+    'dam_break_wcsph gather threads=1 1.21x [1.18, 1.25]'."""
+    return "; ".join(f"{row.scene} {row.variant} threads={row.threads} {row.ratio:.3g}x "
+                     f"[{row.low:.3g}, {row.high:.3g}]" for row in points.itertuples(index=False))
 
 
 def write_ab(folder: Path) -> Comparison:

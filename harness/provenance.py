@@ -41,6 +41,18 @@ def git_state(repo_root: Path) -> tuple[str | None, bool | None]:
     return commit, (bool(status) if status is not None else None)
 
 
+# What a study's times depend on: the variants, their shared core, the registry and the
+# benchmarks' kernels; the driver's option parsing and recording (variants/driver/) time nothing.
+TIMED_SOURCES = ("variants", ":(exclude)variants/driver")
+
+
+def sources_changed_since(repo_root: Path, commit: str) -> list[str] | None:
+    """The timed sources (TIMED_SOURCES) that differ between `commit` and the working tree,
+    sorted; None where git cannot tell (no repository, a commit this clone lacks)."""
+    changed = _git(repo_root, "diff", "--name-only", commit, "--", *TIMED_SOURCES)
+    return None if changed is None else sorted(line for line in changed.splitlines() if line)
+
+
 def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
     """The CPU model name from /proc/cpuinfo, or what platform knows elsewhere."""
     try:

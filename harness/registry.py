@@ -101,15 +101,21 @@ class VariantInfo:
     oracle: bool
     recommended: bool    # bin/sph's default
     setup: bool
+    # Its acceleration's pair loops are vector code in every compiled case (tests/test_vector_code.py
+    # reads their object code); a driver from before the trait says nothing: False.
+    vector_pairs: bool = False
     memory: MemoryModel | None = None  # its roofline model (every registered variant has one)
 
 
 _PLAIN_FIELDS = tuple(name for name in VariantInfo.__dataclass_fields__ if name != "memory")
+# The traits added after the registry's JSON first shipped: an older driver's listing lacks them.
+_LATER_FIELDS = ("vector_pairs",)
 
 
 def _variant(entry: Any) -> VariantInfo:
     memory = entry.get("memory")
-    return VariantInfo(**{field: entry[field] for field in _PLAIN_FIELDS},
+    return VariantInfo(**{field: entry[field] for field in _PLAIN_FIELDS
+                          if field not in _LATER_FIELDS or field in entry},
                        memory=MemoryModel.from_json(memory) if memory else None)
 
 
@@ -159,6 +165,10 @@ class Registry:
     def setup(self) -> VariantInfo:
         """The variant that makes initial states (fill and mass normalisation)."""
         return next((variant for variant in self.variants if variant.setup), self.oracle)
+
+    def vectorised(self) -> tuple[str, ...]:
+        """The variants whose acceleration's pair loops are vector code, in registry order."""
+        return tuple(variant.name for variant in self.variants if variant.vector_pairs)
 
     def linear(self) -> tuple[str, ...]:
         """The variants whose work grows as n (cell lists), in registry order."""

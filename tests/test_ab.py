@@ -54,7 +54,34 @@ def test_a_build_slowed_on_purpose_is_found_slower(tmp_path: Path, worktrees: Pa
     slowed = ab(harness, tmp_path / "slow-head", worktrees, variant, "--base", "HEAD", "--head", "HEAD",
                 "--head-make", SLOW)
     assert slowed.returncode == 1, slowed.stderr
-    assert "significantly slower at head" in slowed.stderr.strip().splitlines()[-1]
+    last = slowed.stderr.strip().splitlines()[-1]
+    assert "significantly slower at head" in last and f"dam_break {variant} threads=1" in last, last
+    _from_developed_states(tmp_path, worktrees, harness)
+
+
+def _from_developed_states(tmp_path: Path, worktrees: Path, harness) -> None:
+    """--developed-from: both builds time a ladder's developed states (each scheme's dam break,
+    copied into the study), every O(n) variant asked for, at the states' n; the -O0 base
+    (built already) is slower on both schemes."""
+    ladder = harness("sweep-ladder", "--spacing", "0.02", "--repetitions", "1", "--steps", "2", "--develop-time",
+                     "0.02", "--variants", "verlet", "--threads", "1", "--results-dir", tmp_path / "ladder",
+                     "--no-progress")
+    assert ladder.returncode == 0, ladder.stderr
+    (source,) = (tmp_path / "ladder").iterdir()
+    done = harness("ab", "--base", "HEAD", "--base-make", SLOW, "--developed-from", source, "--variants", "verlet",
+                   "--repetitions", "7", "--steps", "3", "--warmup", "1", "--worktrees", worktrees,
+                   "--results-dir", tmp_path / "developed", "--no-progress")
+    assert done.returncode == 0, done.stderr
+    (folder,) = (tmp_path / "developed").iterdir()
+    for state in source.glob("*-developed.npy"):
+        assert (folder / state.name).read_bytes() == state.read_bytes()
+    runs = pd.read_csv(folder / "runs.csv")
+    made = json.loads((source / "meta.json").read_text())["settings"]["developed"]
+    assert sorted(runs.groupby("scene")["n"].unique().map(lambda n: int(n[0])).items()) == \
+        sorted((scene, entry["n"]) for scene, entry in made.items())
+    assert len(runs) == 2 * 2 * 7 and (runs["status"] == "ok").all()
+    points = [line for line in (folder / "AB.md").read_text().splitlines() if line.startswith("| verlet")]
+    assert len(points) == 2 and all(line.split("|")[8].strip() == "faster" for line in points), points
 
 
 @pytest.mark.parametrize("args, words", [

@@ -60,6 +60,24 @@ def test_the_baseline_pins_the_study_the_report_uses(two_sweeps, harness) -> Non
     assert done.returncode == 0 and read_baseline(results) == {}
 
 
+def test_show_kind_field_prints_one_value_for_scripts(two_sweeps, harness, one_error_line) -> None:
+    """`baseline show KIND --field folder|commit` (make perf-check reads them): the study the
+    report would use and the commit it was measured at, one line each; a kind the report has
+    no section for, --field without a kind and a kind with no study are one line, exit 2."""
+    old, new = two_sweeps
+    results = old.parent
+    folder = harness("baseline", "show", "n_sweep", "--field", "folder", "--results-dir", results)
+    assert folder.returncode == 0 and folder.stdout.strip() == str(new), folder.stderr
+    commit = harness("baseline", "show", "n_sweep", "--field", "commit", "--results-dir", results)
+    assert commit.returncode == 0 and commit.stdout.strip() == json.loads((new / "meta.json").read_text())["git_commit"]
+    shown = harness("baseline", "show", "n_sweep", "--results-dir", results)
+    assert shown.stdout.strip() == f"n_sweep: {new.name} (newest from this machine)"
+    for args, words in ((("show", "ab", "--field", "folder"), "at most one kind"), (("show", "--field", "commit"),
+                        "--field goes with show KIND"), (("show", "ladder", "--field", "folder"), "no ladder study")):
+        done = harness("baseline", *args, "--results-dir", results)
+        assert done.returncode == 2 and words in one_error_line(done), done.stderr
+
+
 def test_a_failed_study_is_never_a_baseline_and_never_picked(two_sweeps, harness, one_error_line) -> None:
     old, new = two_sweeps
     meta = json.loads((new / "meta.json").read_text())

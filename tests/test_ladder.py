@@ -104,6 +104,35 @@ def test_states_of_another_flow_are_refused(tmp_path: Path, harness) -> None:
     assert both.returncode == 2 and "developed already" in both.stderr, both.stderr
     for result, folder in ((edited, "edited"), (broken, "broken"), (both, "both")):
         assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / folder).exists(), result.stderr
+    _knobs_the_development_did_not_record(tmp_path, first, common, harness)
+
+
+def _knobs_the_development_did_not_record(tmp_path: Path, first: Path, common: list[str], harness) -> None:
+    """A knob its development did not record (a flag added since, as --nu and --pb were) reads as
+    the driver's default for it: the same flow at the default, another flow elsewhere."""
+    import shutil
+
+    def recorded_without(folder: Path, flags: tuple[str, ...], extra: list[str]) -> None:
+        meta = json.loads((folder / "meta.json").read_text())
+        command = meta["settings"]["developed"]["dam_break_wcsph"]["command"]
+        for flag in flags:
+            at = command.index(flag)
+            del command[at:at + 2]
+        command += extra
+        (folder / "meta.json").write_text(json.dumps(meta))
+
+    older = tmp_path / "older"
+    shutil.copytree(first, older)
+    recorded_without(older, ("--nu", "--pb"), [])
+    done = harness("sweep-ladder", *common, "--repetitions", "1", "--developed-from", older, "--results-dir",
+                   tmp_path / "from-older")
+    assert done.returncode == 0, done.stderr
+    viscous = tmp_path / "viscous"
+    shutil.copytree(first, viscous)
+    recorded_without(viscous, ("--nu",), ["--nu", "0.5"])
+    refused = harness("sweep-ladder", *common, "--developed-from", viscous, "--results-dir", tmp_path / "no")
+    assert refused.returncode == 2 and "developed with --nu 0.5, this study's scene gives 0.0" in refused.stderr, \
+        refused.stderr
 
 
 def test_real_interactions_count_each_particle_s_neighbours_once_per_force_evaluation() -> None:

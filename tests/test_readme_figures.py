@@ -12,7 +12,8 @@ import pytest
 
 from harness.analysis.summaries import accuracy_report
 from harness.build import REPO_ROOT
-from harness.report.document import accuracy_section, accuracy_summary, readme_summary, readme_with_summary
+from harness.report.document import (accuracy_section, accuracy_summary, provenance_line, readme_summary,
+                                     readme_with_summary)
 from harness.study import load_study
 
 README = REPO_ROOT / "README.md"
@@ -40,7 +41,12 @@ def test_report_accuracy_section_is_the_committed_studys() -> None:
     name = re.search(r"Study `(accuracy-[^`]+)`", section)
     assert name, "the section names no study"
     study = load_study(REPO_ROOT / "results" / name.group(1))
-    assert section.rstrip("\n") == accuracy_section(study, accuracy_report(study)).rstrip("\n")
+    # The line under the heading says which commit measured it and what changed since: it moves
+    # with the sources (a later change under variants/), not with the study's figures.
+    heading, _, body = section.partition("\n")
+    line, _, rest = body.lstrip("\n").partition("\n")
+    assert line.startswith(provenance_line(study).split(";")[0])
+    assert f"{heading}\n{rest}".rstrip("\n") == accuracy_section(study, accuracy_report(study)).rstrip("\n")
 
 
 def test_a_changed_figure_is_caught() -> None:

@@ -29,6 +29,7 @@ from harness.analysis.roofline import (RooflineModel, StepModel, attainable, dis
                                        machine_roofs, measured_points, pair_term_counts, pair_term_flops, roof_at,
                                        roofline_report)
 from harness.study import Study, StudyWriter, check_study_output, load_study
+from disassembly import disassemble, functions_of, loops_of
 
 REFERENCE_ALL = ("gravity", "pressure", "viscosity", "walls")
 WCSPH_ALL = ("gravity", "pressure", "viscosity", "density_diffusion", "boundary_particles")
@@ -576,21 +577,6 @@ def test_the_counters_agree_with_their_definitions(bench_binary: Path) -> None:
 VECTOR_BYTES = {"xmm": 16, "ymm": 32, "zmm": 64}
 
 
-def _functions(disassembly: str) -> dict[str, list[tuple[int, str]]]:
-    """objdump -d's functions: name -> [(address, instruction text)]."""
-    functions: dict[str, list[tuple[int, str]]] = {}
-    current: list[tuple[int, str]] | None = None
-    for line in disassembly.splitlines():
-        header = re.match(r"^[0-9a-f]+ <(.*)>:$", line)
-        if header:
-            current = functions.setdefault(header.group(1), [])
-            continue
-        instruction = re.match(r"^\s+([0-9a-f]+):\s+(.*)$", line)
-        if instruction and current is not None:
-            current.append((int(instruction.group(1), 16), instruction.group(2).strip()))
-    return functions
-
-
 def functions_named(functions: dict[str, list[tuple[int, str]]], part: str) -> list[str]:
     return [name for name in functions if part in name]
 
@@ -600,9 +586,7 @@ def bench_functions(bench_binary: Path) -> dict[str, list[tuple[int, str]]]:
     """bin/sph-bench disassembled once for the module's instruction checks (x86-64 only)."""
     if platform.machine() != "x86_64":
         pytest.skip(f"the checks read x86-64 instructions; this machine is {platform.machine()}")
-    done = subprocess.run(["objdump", "-d", "--no-show-raw-insn", "-C", str(bench_binary)],
-                          capture_output=True, text=True, check=True)
-    return _functions(done.stdout)
+    return functions_of(disassemble(bench_binary))
 
 
 def _cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> set[str]:
@@ -617,13 +601,7 @@ def _cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> set[str]:
 def _hottest_loop(body: list[tuple[int, str]], counted: str = r"vfmadd") -> list[str]:
     """The instructions of the backward jump's loop with the most of `counted` (a regular
     expression; FMAs by default) in it."""
-    loops = []
-    for address, text in body:
-        jump = re.match(r"^j\w+\s+([0-9a-f]+) <", text)
-        if jump and int(jump.group(1), 16) <= address:
-            start = int(jump.group(1), 16)
-            loops.append([t for a, t in body if start <= a <= address])
-    return max(loops, key=lambda loop: sum(bool(re.match(counted, t)) for t in loop), default=[])
+    return max(loops_of(body), key=lambda loop: sum(bool(re.match(counted, t)) for t in loop), default=[])
 
 
 @pytest.mark.parametrize("precision, size", [("float", 4), ("double", 8)])

@@ -71,12 +71,16 @@ SPH_INLINE void binned_accel_gather(const unsigned terms, sph_state *s, const sp
     sph_add_pair_counts(s, &counts);
 }
 
+SPH_PAIR_TERM_FUNCTIONS(binned_accel_terms, binned_accel_gather,
+                        (sph_state *s, const sph_bins *bins, sph_kernel_constants c),
+                        (s, bins, &c))
+
 void sph_binned_accel(sph_state *s, void *workspace)
 {
     const sph_bins *bins = &((sph_cell_workspace *)workspace)->bins;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_accel_start(s, &c, 0);
-    SPH_DISPATCH_PAIR_TERMS(s, binned_accel_gather, s, bins, &c);
+    SPH_DISPATCH_PAIR_TERMS(s, binned_accel_terms, s, bins, c);
 }
 
 static const sph_memory_model memory = {

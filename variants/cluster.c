@@ -591,6 +591,11 @@ SPH_INLINE void cluster_accel_rows(const unsigned terms, sph_state *s, cluster_w
     cluster_rows(0, terms, s, w, c, totals);
 }
 
+SPH_PAIR_TERM_FUNCTIONS(cluster_accel_terms, cluster_accel_rows,
+                        (sph_state *s, cluster_workspace *w, sph_kernel_constants c,
+                         sph_pair_counts *totals),
+                        (s, w, &c, totals))
+
 /* rho_i = 4m/(pi h^2) + sum_{j in listed clusters, r < h} 4m/(pi h^8) (h^2 - r^2)^3. */
 static void cluster_density(sph_state *s, void *workspace)
 {
@@ -615,7 +620,7 @@ static void cluster_accel(sph_state *s, void *workspace)
     if (s->n == 0)
         return;
 #pragma omp parallel num_threads(w->threads)
-    SPH_DISPATCH_PAIR_TERMS(s, cluster_accel_rows, s, w, &c, &totals);
+    SPH_DISPATCH_PAIR_TERMS(s, cluster_accel_terms, s, w, c, &totals);
     sph_add_pair_counts(s, &totals);
 }
 
@@ -670,6 +675,7 @@ const sph_variant sph_variant_cluster = {
     .reorders = 1,
     .skin_lists = 1,
     .memory = &memory,
+    .vector_pairs = 1,
     .cost_exponent = 1,
     .create = cluster_create,
     .destroy = cluster_destroy,

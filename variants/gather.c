@@ -488,6 +488,11 @@ static void gather_density(sph_state *s, void *workspace)
     sph_add_pair_counts(s, &totals);
 }
 
+SPH_PAIR_TERM_FUNCTIONS(gather_accel_terms, gather_accel_rows,
+                        (sph_state *s, gather_workspace *w, sph_kernel_constants c,
+                         sph_pair_counts *totals),
+                        (s, w, &c, totals))
+
 /* a_i = g + sum_{j in the stencil, j != i, r < h} f_ij, and in the wcsph
  * scheme drho_i/dt (the pair terms of core/kernel.h). */
 static void gather_accel(sph_state *s, void *workspace)
@@ -497,7 +502,7 @@ static void gather_accel(sph_state *s, void *workspace)
     sph_pair_counts totals = {0};
     s->max_mu = 0;
 #pragma omp parallel num_threads(w->sort.threads)
-    SPH_DISPATCH_PAIR_TERMS(s, gather_accel_rows, s, w, &c, &totals);
+    SPH_DISPATCH_PAIR_TERMS(s, gather_accel_terms, s, w, c, &totals);
     sph_add_pair_counts(s, &totals);
 }
 
@@ -550,6 +555,7 @@ const sph_variant sph_variant_gather = {
     .sorted_cells = 0,
     .recommended = 1,
     .memory = &memory,
+    .vector_pairs = 1,
     .cost_exponent = 1,
     .create = gather_create,
     .destroy = gather_destroy,

@@ -64,12 +64,16 @@ SPH_INLINE void naive_accel_pairs(const unsigned terms, sph_state *s,
     sph_add_pair_counts(s, &counts);
 }
 
+SPH_PAIR_TERM_FUNCTIONS(naive_accel_terms, naive_accel_pairs,
+                        (sph_state *s, sph_kernel_constants c),
+                        (s, &c))
+
 static void naive_accel(sph_state *s, void *workspace)
 {
     (void)workspace;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_accel_start(s, &c, 0);
-    SPH_DISPATCH_PAIR_TERMS(s, naive_accel_pairs, s, &c);
+    SPH_DISPATCH_PAIR_TERMS(s, naive_accel_terms, s, c);
 }
 
 /* All pairs i < j: the j loop re-reads the array from cache (it fits the

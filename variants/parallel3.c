@@ -75,6 +75,11 @@ SPH_INLINE void parallel3_accel_pairs(const unsigned terms, sph_state *s,
     }
 }
 
+SPH_PAIR_TERM_FUNCTIONS(parallel3_accel_terms, parallel3_accel_pairs,
+                        (sph_state *s, sph_cell_workspace *w, sph_kernel_constants c,
+                         sph_pair_counts *total),
+                        (s, w, &c, total))
+
 static void parallel3_accel(sph_state *s, void *workspace)
 {
     sph_cell_workspace *w = workspace;
@@ -83,7 +88,7 @@ static void parallel3_accel(sph_state *s, void *workspace)
     sph_accel_start(s, &c, 1);
     clear_seen(s, w->seen);
 #pragma omp parallel
-    SPH_DISPATCH_PAIR_TERMS(s, parallel3_accel_pairs, s, w, &c, &total);
+    SPH_DISPATCH_PAIR_TERMS(s, parallel3_accel_terms, s, w, c, &total);
     sph_add_pair_counts(s, &total);
 }
 

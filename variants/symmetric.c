@@ -28,11 +28,15 @@ SPH_INLINE void symmetric_accel_pairs(const unsigned terms, sph_state *s,
     sph_add_pair_counts(s, &counts);
 }
 
+SPH_PAIR_TERM_FUNCTIONS(symmetric_accel_terms, symmetric_accel_pairs,
+                        (sph_state *s, sph_cell_workspace *w, sph_kernel_constants c),
+                        (s, w, &c))
+
 static void symmetric_accel(sph_state *s, void *workspace)
 {
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_accel_start(s, &c, 0);
-    SPH_DISPATCH_PAIR_TERMS(s, symmetric_accel_pairs, s, workspace, &c);
+    SPH_DISPATCH_PAIR_TERMS(s, symmetric_accel_terms, s, workspace, c);
 }
 
 static const sph_memory_model memory = {

@@ -456,6 +456,11 @@ SPH_INLINE void verlet_accel_rows(const unsigned terms, sph_state *s, verlet_wor
     verlet_rows(0, terms, s, w, c, totals);
 }
 
+SPH_PAIR_TERM_FUNCTIONS(verlet_accel_terms, verlet_accel_rows,
+                        (sph_state *s, verlet_workspace *w, sph_kernel_constants c,
+                         sph_pair_counts *totals),
+                        (s, w, &c, totals))
+
 /* rho_i = 4m/(pi h^2) + sum_{j listed, r < h} 4m/(pi h^8) (h^2 - r^2)^3. */
 static void verlet_density(sph_state *s, void *workspace)
 {
@@ -476,7 +481,7 @@ static void verlet_accel(sph_state *s, void *workspace)
     sph_pair_counts totals = {0};
     s->max_mu = 0;
 #pragma omp parallel num_threads(w->threads)
-    SPH_DISPATCH_PAIR_TERMS(s, verlet_accel_rows, s, w, &c, &totals);
+    SPH_DISPATCH_PAIR_TERMS(s, verlet_accel_terms, s, w, c, &totals);
     sph_add_pair_counts(s, &totals);
 }
 
@@ -522,6 +527,7 @@ const sph_variant sph_variant_verlet = {
     .reorders = 1,
     .skin_lists = 1,
     .memory = &memory,
+    .vector_pairs = 1,
     .cost_exponent = 1,
     .create = verlet_create,
     .destroy = verlet_destroy,

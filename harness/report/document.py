@@ -9,6 +9,7 @@ effects.png, roofline.png (harness/analysis/roofline.py) and REPORT.md. Nothing 
 from __future__ import annotations
 
 import json
+import shlex
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,7 @@ from harness.analysis.summaries import (
     thread_report,
 )
 from harness.analysis.cases import CASES, SPHBENCH, TANK_END, TANK_WINDOW, AccuracyCase
+from harness.build import REPO_ROOT
 from harness.errors import HarnessInputError
 from harness.analysis.fit import MIN_RESOLUTIONS_FOR_INTERVAL
 from harness.files import prepare_folder, remove_empty, write_text_atomically, written_together
@@ -43,6 +45,7 @@ from harness.analysis.load import load_note
 from harness.analysis.roofline import RooflineModel, RooflineReport, roofline_report
 from harness.analysis.ladder import LadderReport, ladder_report
 from harness.analysis.skin import SkinReport, skin_report
+from harness.provenance import sources_changed_since
 from harness.registry import Registry
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study, one_machine, study_status
@@ -226,18 +229,51 @@ def machines_note(studies: list[Study], header: Study) -> str:
 
 def _on_machine(section: str, study: Study, header_cpu: str | None) -> str:
     """The section with its machine named under its heading, a warning when it is not the
-    Machine section's, and one when the study did not complete and succeed."""
+    Machine section's, the commit it was measured at (and whether its sources changed since:
+    provenance_line), and a warning when the study did not complete and succeed."""
     heading, _, body = section.partition("\n")
     cpu = _cpu_of(study)
     line = "" if header_cpu is None else f"Measured on {cpu}." if cpu == header_cpu else (
         f"**Another machine**: measured on {cpu}, not on the Machine section's {header_cpu}: do not set its "
         "numbers beside the other sections'.")
+    line += (" " if line else "") + provenance_line(study)
     status = study_status(study.meta, len(study.runs))
     if status:
         word = status.split()[0].rstrip(":")
         line += (" " if line else "") + (f"**Study {word}**: `{study.folder.name}` was {status}; what follows "
                                          "is what it reached, not the study it planned.")
     return f"{heading}\n\n{line}\n{body}" if line else section
+
+
+# Changed files named in a staleness line before the rest are counted.
+NAMED_CHANGES = 8
+
+
+def provenance_line(study: Study, repo_root: Path = REPO_ROOT) -> str:
+    """The commit the study was measured at, and, where the timed sources (the variants and
+    their core: provenance.TIMED_SOURCES) changed since, which, with the command that measures
+    it again: 'Measured at `f229f87`; `variants/gather.c` changed since: `sphbench sweep-ladder
+    ...`.'"""
+    commit = study.meta.get("git_commit")
+    if not commit:
+        return "Measured at an unrecorded commit."
+    text = f"Measured at `{commit[:7]}`{' with uncommitted changes' if study.meta.get('git_dirty') else ''}"
+    changed = sources_changed_since(repo_root, commit)
+    if changed is None:
+        return f"{text}; whether its sources changed since cannot be told here (this clone lacks that commit)."
+    if not changed:
+        return f"{text}; its sources are as they were then."
+    named = ", ".join(f"`{path}`" for path in changed[:NAMED_CHANGES])
+    more = f" and {len(changed) - NAMED_CHANGES} more" if len(changed) > NAMED_CHANGES else ""
+    return f"{text}; **{named}{more} changed since**, so its numbers may be stale: `{_again(study)}` measures " \
+           "it again."
+
+
+def _again(study: Study) -> str:
+    """The command that ran the study, as a user would type it (sphbench ...)."""
+    words = [str(word) for word in study.meta.get("command_line") or []]
+    arguments = [word for word in words[1:] if word != "--no-progress"]
+    return shlex.join(["sphbench", *arguments]) if arguments else f"sphbench {study.kind}"
 
 
 def variants_section(registry: Registry, studies: list[Study]) -> str:

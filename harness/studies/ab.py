@@ -7,7 +7,10 @@ side's build, so one commit built two ways (a compile flag, a build slowed on pu
 compares the same way.
 
 The points are the n sweep's (harness/studies/sweep.py): the scene at each h, each variant,
-each repetition a fresh process, steps from the same schedule for both sides. The two sides
+each repetition a fresh process, steps from the same schedule for both sides. With
+`--developed-from` a ladder or skin study's developed states instead (harness/studies/developed.py):
+each scheme's dam break at that study's n, mid-flow, every O(n) variant by default, each
+(scheme, variant) timing the steps one pilot of the head build chose (`make perf-check`). The two sides
 alternate process by process, and which goes first alternates with the repetition (base, head;
 head, base; ...), so slow drift of the machine falls on both alike (Hoefler & Belli,
 "Scientific benchmarking of parallel computing systems", SC15, rule 9: interleave what you
@@ -25,6 +28,7 @@ import shlex
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 from tqdm import tqdm
@@ -37,11 +41,12 @@ from harness.options import floats, fraction, option
 from harness.provenance import git_state
 from harness.schedule import StepSchedule, steps_for
 from harness.analysis.comparison import DEFAULT_THRESHOLD
+from harness.studies.developed import Developed, developed_scenes, pilot_steps, source_scenes
 from harness.studies.points import Point, run_point, skipped_row
 from harness.studies.executor import executor_for
 from harness.studies.runner import DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, StudyOptions, open_study, run_plan, set_up
 from harness.studies.sweep import DEFAULT_PAIR_BUDGET, SweepSize, measure_sizes
-from harness.scene import scene_at_h
+from harness.scene import Scene, scene_at_h
 from harness.study import RUN_COLUMNS, Study
 
 COLUMNS = (*RUN_COLUMNS, "side")
@@ -94,6 +99,10 @@ class AbConfig(StudyOptions):
                              parse=Path, default_text="build/ab/")
     repetitions: int = option("--repetitions", "pairs of fresh processes (one per side) per point; 6 or more for "
                               "a significant verdict", default=DEFAULT_PAIRS, parse=int)
+    developed_from: Path | None = option("--developed-from", "a ladder or skin study folder: both builds time its "
+                                         "developed states (each scheme's dam break at its n, mid-flow; every O(n) "
+                                         "variant by default) instead of the scene at each --h", default=None,
+                                         parse=Path)
     min_steps: int = DEFAULT_MIN_STEPS
     max_steps: int = DEFAULT_MAX_STEPS
 
@@ -142,6 +151,16 @@ def _driver(binary: Path, commit: str) -> Driver:
                                 "commits from after the flag table and the registry's JSON") from exc
 
 
+@dataclass(frozen=True)
+class Case:
+    """What a point runs: the scene at one h and its n, or a developed state of it."""
+
+    scene: Scene
+    h: float
+    n: int
+    developed: Developed | None = None
+
+
 def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None) -> tuple[Path, bool]:
     """Run both builds over the points, alternating; returns (folder, interrupted)."""
     if config.threads < 1:
@@ -151,36 +170,61 @@ def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None)
     if not 0 <= config.threshold < 1:
         raise HarnessInputError(f"--threshold must be in [0, 1), got {config.threshold}")
     config, sides = build_sides(config)
+    developed = config.developed_from is not None
     setup = set_up(dataclasses.replace(config, binary=sides["head"].driver.binary),
-                   default_variants=lambda registry: registry.names)
+                   default_variants=lambda registry: registry.linear() if developed else registry.names)
     for side in sides.values():
-        side.driver.registry.check(setup.variants)
-    scenes = [scene_at_h(setup.scene, h) for h in config.hs]
-    sizes = measure_sizes(config, setup, scenes)
-    _check_same_sizes(sizes, sides["base"].driver, config.timeout)
+        _check_variants(side, setup.variants)
     if config.repetitions < MIN_PAIRS:
         print(f"harness: warning: {config.repetitions} pair{'s' if config.repetitions != 1 else ''}: fewer than "
               f"{MIN_PAIRS}, so the signed-rank test cannot reach p < 0.05 and every verdict will be no change",
               file=sys.stderr)
-    schedule = StepSchedule(target_seconds=config.target_seconds, point_budget=config.point_budget,
-                            min_steps=config.min_steps, max_steps=config.max_steps,
-                            first_point_steps=steps_for(sizes[0].n, DEFAULT_PAIR_BUDGET, config.min_steps,
-                                                        config.max_steps),
-                            fixed_steps=config.steps, pair_budget=DEFAULT_PAIR_BUDGET)
     settings = {**config.settings(),
                 "sides": {name: {"commit": side.commit, "dirty": side.dirty,
                                  "built_in": portable(side.source, config.repo_root),
                                  "make_variables": list(config.base_make if name == "base" else config.head_make)}
                           for name, side in sides.items()}}
-    writer, done = open_study(setup.output, "ab", settings, config.repo_root, resume, COLUMNS)
-    plan = [(repetition, size, variant, side) for repetition in range(config.repetitions) for size in sizes
+    head = sides["head"].driver
+    if developed:
+        scenes, source_settings = source_scenes(Path(config.developed_from), head)
+        with developed_scenes(head, scenes, "", 0.0, config.timeout, config.developed_from,
+                              source_settings) as (states, keep):
+            fixed = {(scene.name, variant): config.steps or pilot_steps(
+                head, scene, variant, states[scene.name], config.warmup, config.target_seconds, config.min_steps,
+                config.max_steps, config.timeout) for scene in scenes for variant in setup.variants}
+            settings = {**settings, "pilot_steps": {f"{scene}/{variant}": count
+                                                    for (scene, variant), count in fixed.items()},
+                        "developed": {name: state.settings() for name, state in states.items()}}
+            writer, done = open_study(setup.output, "ab", settings, config.repo_root, resume, COLUMNS)
+            keep(writer)
+        cases = [Case(scene, scene.params["h"], states[scene.name].n, states[scene.name]) for scene in scenes]
+        schedule = None
+    else:
+        scenes = [scene_at_h(setup.scene, h) for h in config.hs]
+        sizes = measure_sizes(config, setup, scenes)
+        _check_same_sizes(sizes, sides["base"].driver, config.timeout)
+        schedule = StepSchedule(target_seconds=config.target_seconds, point_budget=config.point_budget,
+                                min_steps=config.min_steps, max_steps=config.max_steps,
+                                first_point_steps=steps_for(sizes[0].n, DEFAULT_PAIR_BUDGET, config.min_steps,
+                                                            config.max_steps),
+                                fixed_steps=config.steps, pair_budget=DEFAULT_PAIR_BUDGET)
+        writer, done = open_study(setup.output, "ab", settings, config.repo_root, resume, COLUMNS)
+        cases, fixed = [Case(size.scene, size.h, size.n) for size in sizes], {}
+    plan = [(repetition, case, variant, side) for repetition in range(config.repetitions) for case in cases
             for variant in setup.variants for side in (SIDES if repetition % 2 == 0 else SIDES[::-1])]
 
-    def run_one(item: tuple[int, SweepSize, str, str], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
-        repetition, size, variant, name = item
+    def run_one(item: tuple[int, Case, str, str], bar: tqdm) -> tuple[dict[str, Any], dict[str, Any] | None]:
+        repetition, case, variant, name = item
         side = sides[name]
-        steps = schedule.plan(variant, size.n)
-        point = Point(config.name, size.scene, variant, size.h, size.n, config.threads, steps.steps or 0,
+        state = case.developed
+        if state is not None:
+            point = Point(config.name, case.scene, variant, case.h, case.n, config.threads,
+                          fixed[(case.scene.name, variant)], config.warmup, repetition, state.state, state.options())
+            row, build = run_point(point, side.driver, setup.cores, config.timeout, bar)
+            return {**row, "side": name, "git_commit": side.commit}, build
+        assert schedule is not None
+        steps = schedule.plan(variant, case.n)
+        point = Point(config.name, case.scene, variant, case.h, case.n, config.threads, steps.steps or 0,
                       config.warmup, repetition)
         if steps.skipped:
             row, build = skipped_row(point, steps.reason, setup.cores), None
@@ -189,21 +233,38 @@ def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None)
             _learn(schedule, item, row)
         return {**row, "side": name, "git_commit": side.commit}, build
 
+    def replay(item: tuple[int, Case, str, str], row: dict[str, Any]) -> None:
+        if schedule is not None:
+            schedule.plan(item[2], item[1].n)
+            _learn(schedule, item, row)
+
     rows, interrupted = run_plan(writer, plan, run_one,
-                                 lambda item: dict(side=item[3], variant=item[2], n=item[1].n, repetition=item[0]),
-                                 progress, done, lambda item, row: (schedule.plan(item[2], item[1].n),
-                                                                    _learn(schedule, item, row)),
+                                 lambda item: dict(side=item[3], scene=item[1].scene.name, variant=item[2],
+                                                   n=item[1].n, repetition=item[0]),
+                                 progress, done, replay,
                                  # Both sides of a point share its job (its node), interleaved as planned.
-                                 executor=executor_for(config), point=lambda item: (item[2], item[1].n))
+                                 executor=executor_for(config), point=lambda item: (item[1].scene.name, item[2],
+                                                                                    item[1].n))
     writer.finish(interrupted)
     return writer.folder, interrupted
 
 
-def _learn(schedule: StepSchedule, item: tuple[int, SweepSize, str, str], row: dict[str, Any]) -> None:
+def _check_variants(side: Side, variants: Sequence[str]) -> None:
+    """Each variant is one the side's driver has; HarnessInputError naming the side and its
+    commit where not (a variant added after the base's commit)."""
+    missing = [variant for variant in variants if side.driver.registry.get(variant) is None]
+    if missing:
+        built = "the working tree" if side.source == "working tree" else f"commit {(side.commit or '')[:12]}"
+        raise HarnessInputError(f"the {side.name} build ({built}) has no variant {', '.join(map(repr, missing))} "
+                                f"(its driver knows: {', '.join(side.driver.registry.names)}); choose --variants "
+                                "both builds have")
+
+
+def _learn(schedule: StepSchedule, item: tuple[int, Case, str, str], row: dict[str, Any]) -> None:
     """The schedule predicts the steps of larger points from the head's first repetition."""
-    repetition, size, variant, name = item
+    repetition, case, variant, name = item
     if repetition == 0 and name == "head" and row.get("status") == "ok":
-        schedule.record(variant, size.n, float(row["seconds_per_step"]))
+        schedule.record(variant, case.n, float(row["seconds_per_step"]))
 
 
 def _check_same_sizes(sizes: list[SweepSize], base: Driver, timeout: float) -> None:

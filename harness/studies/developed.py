@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from harness.build import REPO_ROOT
 from harness.driver import Driver, RunError, openmp_environment
 from harness.errors import HarnessInputError
 from harness.options import option
@@ -131,14 +132,8 @@ def reused(driver: Driver, scenes: Sequence[Scene], source: Path, settings: dict
     """The developed states of the study `source`, copied into `folder`, with what its
     development measured; HarnessInputError (one line) when it is no such study, lacks a scene's
     state, or was developed otherwise (SHARED_SETTINGS, the build's precision)."""
-    if not source.is_dir():
-        raise HarnessInputError(f"--developed-from {source}: no such folder")
-    try:
-        meta = json.loads((source / "meta.json").read_text(encoding="utf-8"))
-        theirs, made = meta["settings"], meta["settings"]["developed"]
-    except (OSError, ValueError, KeyError, TypeError):
-        raise HarnessInputError(f"--developed-from {source}: not a study with developed states "
-                                "(a ladder or skin study's meta.json)") from None
+    theirs = _source_settings(source)
+    made = theirs["developed"]
     differing = [key for key in SHARED_SETTINGS if theirs.get(key) != settings.get(key)]
     if differing:
         key = differing[0]
@@ -159,6 +154,36 @@ def reused(driver: Driver, scenes: Sequence[Scene], source: Path, settings: dict
         states[scene.name] = Developed(copy, int(entry["n"]), float(entry["mass"]), entry.get("c0"),
                                        float(entry["time"]), tuple(str(part) for part in entry["command"]))
     return states
+
+
+def _source_settings(source: Path) -> dict[str, Any]:
+    """The settings of the study `source`, which holds developed states; HarnessInputError
+    (one line) where it is no such study."""
+    if not source.is_dir():
+        raise HarnessInputError(f"--developed-from {source}: no such folder")
+    try:
+        settings = json.loads((source / "meta.json").read_text(encoding="utf-8"))["settings"]
+        if not isinstance(settings["developed"], dict):
+            raise TypeError
+    except (OSError, ValueError, KeyError, TypeError):
+        raise HarnessInputError(f"--developed-from {source}: not a study with developed states "
+                                "(a ladder or skin study's meta.json)") from None
+    return settings
+
+
+def source_scenes(source: Path, driver: Driver, repo_root: Path = REPO_ROOT) -> tuple[list[Scene], dict[str, Any]]:
+    """The dam breaks the study `source` developed, at its spacing, and its settings (what
+    `reused` checks the states against): a study that times another's states as they were
+    made, whatever its own options (`sphbench ab --developed-from`)."""
+    settings = _source_settings(source)
+    try:
+        scene_paths = tuple(Path(path) if Path(path).is_absolute() else Path(repo_root) / path
+                            for path in settings["scene_paths"])
+        spacing = float(settings["spacing"])
+    except (KeyError, TypeError, ValueError):
+        raise HarnessInputError(f"--developed-from {source}: its meta.json names no scenes and spacing") from None
+    options = DamBreakOptions(binary=driver.binary, scene_paths=scene_paths, spacing=spacing)
+    return dam_break_scenes(options, driver), settings
 
 
 def _check_state(source: Path, state: Path, n: int, precision: str | None) -> None:
@@ -197,16 +222,35 @@ def _flags(command: Sequence[str]) -> dict[str, str]:
 def _check_development(driver: Driver, scene: Scene, source: Path, recorded: list[str],
                        settings: dict[str, Any]) -> None:
     """The recorded development ran this study's scene as it reads now (every flag of the
-    flow: the physics, the fill, the box, the effects, the time)."""
+    flow: the physics, the fill, the box, the effects, the time). A flag one command lacks
+    counts as the value the driver takes without it (a knob added after the development, at
+    its default, is the same flow)."""
     initial = Path("initial.npy") if scene.has_velocity else None
     ours = _flags(driver.command(scene, "-", initial, time=settings.get("develop_time"), out=Path("-"),
                                  threads=1)[1:])
     theirs = _flags(recorded)
     for flag in sorted((set(ours) | set(theirs)) - _NOT_THE_FLOW):
-        if ours.get(flag) != theirs.get(flag):
+        if _resolved(driver, ours, flag) != _resolved(driver, theirs, flag):
             raise HarnessInputError(f"--developed-from {source}: its {scene.name} was developed with {flag} "
                                     f"{theirs.get(flag, '(none)')}, this study's scene gives "
                                     f"{ours.get(flag, '(none)')}: another flow")
+
+
+def _resolved(driver: Driver, flags: dict[str, str], name: str) -> Any:
+    """The value flag `name` takes in a command of these flags, as the driver resolves it: its
+    text read as its kind, or, where it is not given, its default (under the command's scheme,
+    given its other flags); the text as it is for a flag this driver does not know."""
+    known = {flag.name: flag for flag in driver.flags}
+    flag = known.get(name)
+    if flag is None:
+        return flags.get(name)
+    if name in flags:
+        try:
+            return flag.read(flags[name])
+        except ValueError:
+            return flags[name]
+    scheme = flags.get("--scheme", known["--scheme"].default if "--scheme" in known else None)
+    return flag.default_for(str(scheme), given=flags)
 
 
 @contextmanager

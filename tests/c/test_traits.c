@@ -99,6 +99,7 @@ static inline __attribute__((always_inline)) void record_terms(const unsigned te
 {
     *seen = terms;
 }
+SPH_PAIR_TERM_FUNCTIONS(record_terms_case, record_terms, (unsigned *seen), (seen))
 
 static void check_dispatch(void)
 {
@@ -117,7 +118,7 @@ static void check_dispatch(void)
                 continue;
             s->effects = effects;
             unsigned seen = ~0u;
-            SPH_DISPATCH_PAIR_TERMS(s, record_terms, &seen);
+            SPH_DISPATCH_PAIR_TERMS(s, record_terms_case, &seen);
             check(seen == ((effects & row->terms_mask) | row->terms),
                   "a subset of its effects reached another loop", "dispatch", row->name);
         }

@@ -1,5 +1,6 @@
 /* Effects a scene can ask for, per scheme. The mask is read once per step
- * and turned into a compile-time constant by SPH_DISPATCH_PAIR_TERMS, so a
+ * and turned into a compile-time constant by SPH_DISPATCH_PAIR_TERMS (a
+ * function per case, SPH_PAIR_TERM_FUNCTIONS), so a
  * disabled effect costs no loads and no flops inside a pair loop; with no
  * pair effect at all no pair loop runs (core/variant.c). */
 #ifndef SPH_EFFECTS_H
@@ -54,56 +55,88 @@ int sph_resolve_effects(sph_scheme scheme, unsigned *mask, char *err, unsigned l
 /* Name of one effect bit, or NULL. */
 const char *sph_effect_name(unsigned bit);
 
-/* The scheme bit of a pair-term constant: SPH_DISPATCH_PAIR_TERMS passes
- * loop(TERMS, ...) with TERMS = the pair effects | SPH_TERMS_WCSPH for the
- * wcsph scheme, so one constant picks the scheme and its terms. */
+/* The scheme bit of a pair-term constant: each case of
+ * SPH_PAIR_TERM_FUNCTIONS calls loop(TERMS, ...) with TERMS = the pair
+ * effects | SPH_TERMS_WCSPH for the wcsph scheme, so one constant picks the
+ * scheme and its terms. */
 #define SPH_TERMS_WCSPH (1u << 16)
 
 /* Each scheme's pair-term effects, the effects that change a pair term
- * (core/kernel.h): SPH_SUBSETS_<count>(its bit in TERMS, its term effects,
- * loop, ...) gives a case for every subset of them. A new term effect is one
- * more argument in its schemes' lines (and SPH_SUBSETS_<count + 1> where
- * none has as many yet); the masks are the schemes' rows' too
- * (core/scheme.c, terms_mask). */
+ * (core/kernel.h): SPH_SUBSETS_<count>(X, its name, its bit in TERMS, then
+ * each term effect's bit and name, ...) gives a case for every subset of
+ * them. A new term effect is one more pair of arguments in its schemes'
+ * lines (and SPH_SUBSETS_<count + 1> where none has as many yet); the masks
+ * are the schemes' rows' too (core/scheme.c, terms_mask). */
 #define SPH_REFERENCE_TERMS (SPH_PRESSURE | SPH_VISCOSITY)
 #define SPH_WCSPH_TERMS                                                                   \
     (SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION | SPH_LAMINAR_VISCOSITY)
-#define SPH_SCHEME_TERM_CASES(loop, ...)                                                  \
-    SPH_SUBSETS_2(0u, SPH_PRESSURE, SPH_VISCOSITY, loop, __VA_ARGS__)                     \
-    SPH_SUBSETS_4(SPH_TERMS_WCSPH, SPH_PRESSURE, SPH_VISCOSITY, SPH_DENSITY_DIFFUSION,    \
-                  SPH_LAMINAR_VISCOSITY, loop, __VA_ARGS__)
+#define SPH_SCHEME_TERM_CASES(X, name, ...)                                               \
+    SPH_SUBSETS_2(X, name##__reference, 0u, SPH_PRESSURE, pressure, SPH_VISCOSITY,        \
+                  viscosity, __VA_ARGS__)                                                 \
+    SPH_SUBSETS_4(X, name##__wcsph, SPH_TERMS_WCSPH, SPH_PRESSURE, pressure,              \
+                  SPH_VISCOSITY, viscosity, SPH_DENSITY_DIFFUSION, density_diffusion,     \
+                  SPH_LAMINAR_VISCOSITY, laminar_viscosity, __VA_ARGS__)
 
-/* A case per subset of the term bits t1..tk over base, each calling loop
- * with its constant. */
-#define SPH_TERMS_CASE(terms, loop, ...)                                                  \
+/* X(TERMS, NAME, ...) once per subset of the term bits t1..tk over base;
+ * NAME is name followed by __<effect> for each term effect of the subset
+ * (gather_accel__wcsph__pressure__viscosity): the symbol a disassembly or
+ * a profile shows for that case, and what tests/test_vector_code.py
+ * reads. */
+#define SPH_SUBSETS_0(X, name, base, ...) X(base, name, __VA_ARGS__)
+#define SPH_SUBSETS_1(X, name, base, t1, n1, ...)                                         \
+    SPH_SUBSETS_0(X, name, base, __VA_ARGS__)                                             \
+    SPH_SUBSETS_0(X, name##__##n1, (base) | (t1), __VA_ARGS__)
+#define SPH_SUBSETS_2(X, name, base, t1, n1, t2, n2, ...)                                 \
+    SPH_SUBSETS_1(X, name, base, t1, n1, __VA_ARGS__)                                     \
+    SPH_SUBSETS_1(X, name##__##n2, (base) | (t2), t1, n1, __VA_ARGS__)
+#define SPH_SUBSETS_3(X, name, base, t1, n1, t2, n2, t3, n3, ...)                         \
+    SPH_SUBSETS_2(X, name, base, t1, n1, t2, n2, __VA_ARGS__)                             \
+    SPH_SUBSETS_2(X, name##__##n3, (base) | (t3), t1, n1, t2, n2, __VA_ARGS__)
+#define SPH_SUBSETS_4(X, name, base, t1, n1, t2, n2, t3, n3, t4, n4, ...)                 \
+    SPH_SUBSETS_3(X, name, base, t1, n1, t2, n2, t3, n3, __VA_ARGS__)                     \
+    SPH_SUBSETS_3(X, name##__##n4, (base) | (t4), t1, n1, t2, n2, t3, n3, __VA_ARGS__)
+
+#define SPH_UNPARENTHESIZE(...) __VA_ARGS__
+/* One function of its own per case: a pair loop compiled inside one
+ * function with all the others is allocated registers as part of
+ * a function too large for GCC to treat each inner loop as a region of its
+ * own, and its loop invariants (x_i, y_i, h^2, the array bases) are then
+ * reloaded from the stack at every candidate. noinline, since a static
+ * function called once would be inlined straight back into the dispatch. */
+#define SPH_TERMS_FUNCTION(terms, name, loop, params, args)                               \
+    static __attribute__((noinline)) void name params                                     \
+    {                                                                                     \
+        loop((terms), SPH_UNPARENTHESIZE args);                                           \
+    }
+#define SPH_TERMS_CASE(terms, name, ...)                                                  \
     case (terms):                                                                         \
-        loop((terms), __VA_ARGS__);                                                       \
+        name(__VA_ARGS__);                                                                \
         break;
-#define SPH_SUBSETS_0(base, loop, ...) SPH_TERMS_CASE(base, loop, __VA_ARGS__)
-#define SPH_SUBSETS_1(base, t1, loop, ...)                                                \
-    SPH_SUBSETS_0(base, loop, __VA_ARGS__) SPH_SUBSETS_0((base) | (t1), loop, __VA_ARGS__)
-#define SPH_SUBSETS_2(base, t1, t2, loop, ...)                                            \
-    SPH_SUBSETS_1(base, t1, loop, __VA_ARGS__)                                            \
-    SPH_SUBSETS_1((base) | (t2), t1, loop, __VA_ARGS__)
-#define SPH_SUBSETS_3(base, t1, t2, t3, loop, ...)                                        \
-    SPH_SUBSETS_2(base, t1, t2, loop, __VA_ARGS__)                                        \
-    SPH_SUBSETS_2((base) | (t3), t1, t2, loop, __VA_ARGS__)
-#define SPH_SUBSETS_4(base, t1, t2, t3, t4, loop, ...)                                    \
-    SPH_SUBSETS_3(base, t1, t2, t3, loop, __VA_ARGS__)                                    \
-    SPH_SUBSETS_3((base) | (t4), t1, t2, t3, loop, __VA_ARGS__)
 
-/* Calls loop(TERMS, ...) with TERMS a constant naming the scheme and its
- * pair-term effects on; loop must be an always-inline function so that each
- * case is a separately compiled pair loop with the dead terms removed. The
- * switch's value is the state's effects within its scheme's term effects,
- * plus its scheme's bit: always one of the generated cases. */
-#define SPH_DISPATCH_PAIR_TERMS(s, loop, ...)                                              \
+/* At file scope: defines name__<scheme>[__<effect>...](params), one
+ * function per case, each calling loop(TERMS, args) with TERMS its literal
+ * constant; loop must be an always-inline function so that each case is a
+ * separately compiled pair loop with the dead terms removed. params and
+ * args are parenthesised lists. A parameter the loop reads in its inner
+ * loops is best passed by value (the kernel constants): through a pointer
+ * the compiler must assume a store to a particle's fields may change it.
+ * The functions may run inside an `omp parallel` region of their caller and
+ * hold orphaned `omp for` loops: a region inside them would be outlined
+ * before the constant reaches it. */
+#define SPH_PAIR_TERM_FUNCTIONS(name, loop, params, args)                                 \
+    SPH_SCHEME_TERM_CASES(SPH_TERMS_FUNCTION, name, loop, params, args)
+
+/* Calls the case of SPH_PAIR_TERM_FUNCTIONS(name, ...) that s's scheme and
+ * effects select, with the arguments given. The switch's value is the
+ * state's effects within its scheme's term effects, plus its scheme's bit:
+ * always one of the generated cases. */
+#define SPH_DISPATCH_PAIR_TERMS(s, name, ...)                                              \
     do {                                                                                   \
         const sph_scheme_row *dispatch_scheme_ = sph_scheme_of_state((s));                 \
         const unsigned dispatch_terms_ =                                                   \
             ((s)->effects & dispatch_scheme_->terms_mask) | dispatch_scheme_->terms;       \
         switch (dispatch_terms_) {                                                         \
-            SPH_SCHEME_TERM_CASES(loop, __VA_ARGS__)                                       \
+            SPH_SCHEME_TERM_CASES(SPH_TERMS_CASE, name, __VA_ARGS__)                       \
         default:                                                                           \
             __builtin_unreachable();                                                       \
         }                                                                                  \

@@ -97,6 +97,11 @@ typedef struct sph_variant {
     int oracle;
     /* The one to run when none is named: bin/sph's default. */
     int recommended;
+    /* Its acceleration's pair loops evaluate the pair terms in vector lanes
+     * (`omp simd` over a particle's neighbours or across particles), in
+     * every case SPH_PAIR_TERM_FUNCTIONS compiles: tests/test_vector_code.py
+     * reads each case's object code for packed arithmetic. */
+    int vector_pairs;
     /* Its memory model for the roofline; every variant has one (a test
      * checks), so that none is ever modelled by another's. */
     const sph_memory_model *memory;

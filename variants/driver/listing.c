@@ -73,6 +73,7 @@ static void print_json(FILE *out)
         sph_json_bool_field(out, "oracle", v->oracle, 0);
         sph_json_bool_field(out, "recommended", v == sph_variant_recommended(), 0);
         sph_json_bool_field(out, "setup", v == setup, 0);
+        sph_json_bool_field(out, "vector_pairs", v->vector_pairs, 0);
         memory_field(out, v->memory);
         sph_json_string_field(out, "description", v->description, 1);
         fputs("}", out);
