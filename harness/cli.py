@@ -306,17 +306,23 @@ def _baseline_command(args: argparse.Namespace) -> int:
     results = Path(args.results_dir)
     pinned = read_baseline(results)
     reported = [kind.kind for kind in STUDY_KINDS if kind.report_option]
-    if args.action == "show" and (len(args.items) > 1 or args.items and args.items[0] not in reported):
-        raise HarnessInputError(f"baseline show takes at most one kind, among {', '.join(reported)}")
+    if args.action == "show" and len(args.items) > 1:
+        raise HarnessInputError(f"baseline show takes at most one kind, got {len(args.items)}")
+    if args.action == "show" and args.items and args.items[0] not in reported:
+        raise HarnessInputError(f"baseline show: no kind {args.items[0]!r} (the report's kinds: "
+                                f"{', '.join(reported)})")
     if args.field is not None and (args.action != "show" or not args.items):
         raise HarnessInputError("--field goes with show KIND")
     if args.field is not None:
         study = report_studies(results, {args.items[0]: None}, cpu_model()).get(args.items[0])
         if study is None:
-            raise HarnessInputError(f"no {args.items[0]} study in {results}, pinned or from this machine")
+            raise HarnessInputError(f"no {args.items[0]} study in {results}")
         commit = study.meta.get("git_commit")
         if args.field == "commit" and not commit:
             raise HarnessInputError(f"{study.folder}: its meta.json names no commit")
+        if args.field == "commit" and study.meta.get("git_dirty"):
+            print(f"harness: warning: {study.folder.name} was measured with uncommitted changes beside commit "
+                  f"{commit[:12]}: that commit is not quite what it measured", file=sys.stderr)
         print(study.folder if args.field == "folder" else commit)
         return 0
     if args.action == "set":

@@ -25,7 +25,7 @@ from harness.analysis.ladder import ladder_report
 from harness.analysis.skin import skin_report
 from harness.analysis.summaries import bench_report, effect_report, n_sweep_report, ranking, thread_report
 from harness.errors import check_timeout
-from harness.report.comparison import plot_comparison, print_table, write_markdown
+from harness.report.comparison import named_points, plot_comparison, print_table, write_markdown
 from harness.studies.ab import AbConfig, run_ab
 from harness.studies.accuracy import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
 from harness.studies.bench import BenchConfig, run_bench_study
@@ -220,15 +220,9 @@ def _run_ab(config: AbConfig, progress: bool, resume: Study | None) -> Outcome:
     caveat = "; measured under load, so not a finding: rerun on a quiet machine (--wait-quiet)" \
         if under_load(load_study(folder).runs) else ""
     return Outcome(folder, interrupted, f"{len(slower)} of {len(comparison.points)} points significantly slower at "
-                   f"head beyond {comparison.threshold:.0%}: {_named(slower)} (see {folder}/AB.md){caveat}"
+                   f"head beyond {comparison.threshold:.0%}: {named_points(slower, comparison.points)} (see "
+                   f"{folder}/AB.md){caveat}"
                    if not slower.empty else None, ("runs.csv", "meta.json", "AB.md", "ab.png"))
-
-
-def _named(points: Any) -> str:
-    """Each point of a comparison's table by what tells it apart, with its ratio and interval:
-    'dam_break_wcsph gather threads=1 1.21x [1.18, 1.25]'."""
-    return "; ".join(f"{row.scene} {row.variant} threads={row.threads} {row.ratio:.3g}x "
-                     f"[{row.low:.3g}, {row.high:.3g}]" for row in points.itertuples(index=False))
 
 
 def write_ab(folder: Path) -> Comparison:

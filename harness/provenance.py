@@ -41,16 +41,25 @@ def git_state(repo_root: Path) -> tuple[str | None, bool | None]:
     return commit, (bool(status) if status is not None else None)
 
 
-# What a study's times depend on: the variants, their shared core, the registry and the
-# benchmarks' kernels; the driver's option parsing and recording (variants/driver/) time nothing.
-TIMED_SOURCES = ("variants", ":(exclude)variants/driver")
+# What a study's times depend on: the C sources (the variants, their core, the driver whose
+# options hold the defaults the runs take, the benchmarks' kernels) and the build's flags.
+TIMED_SOURCES = ("variants", "Makefile")
 
 
 def sources_changed_since(repo_root: Path, commit: str) -> list[str] | None:
     """The timed sources (TIMED_SOURCES) that differ between `commit` and the working tree,
-    sorted; None where git cannot tell (no repository, a commit this clone lacks)."""
+    new files not yet committed included, sorted; None where git cannot tell (no repository,
+    a commit this clone lacks)."""
     changed = _git(repo_root, "diff", "--name-only", commit, "--", *TIMED_SOURCES)
-    return None if changed is None else sorted(line for line in changed.splitlines() if line)
+    new = _git(repo_root, "ls-files", "--others", "--exclude-standard", "--", *TIMED_SOURCES)
+    if changed is None or new is None:
+        return None
+    return sorted({line for line in (changed + "\n" + new).splitlines() if line})
+
+
+def in_repository(repo_root: Path) -> bool:
+    """Whether git sees a repository with a commit at repo_root."""
+    return _git(repo_root, "rev-parse", "HEAD") is not None
 
 
 def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:

@@ -55,7 +55,7 @@ def test_a_build_slowed_on_purpose_is_found_slower(tmp_path: Path, worktrees: Pa
                 "--head-make", SLOW)
     assert slowed.returncode == 1, slowed.stderr
     last = slowed.stderr.strip().splitlines()[-1]
-    assert "significantly slower at head" in last and f"dam_break {variant} threads=1" in last, last
+    assert "significantly slower at head" in last and f": {variant} n=" in last, last
     _from_developed_states(tmp_path, worktrees, harness)
 
 
@@ -69,7 +69,7 @@ def _from_developed_states(tmp_path: Path, worktrees: Path, harness) -> None:
     assert ladder.returncode == 0, ladder.stderr
     (source,) = (tmp_path / "ladder").iterdir()
     done = harness("ab", "--base", "HEAD", "--base-make", SLOW, "--developed-from", source, "--variants", "verlet",
-                   "--repetitions", "7", "--steps", "3", "--warmup", "1", "--worktrees", worktrees,
+                   "--repetitions", "7", "--target-seconds", "0.02", "--warmup", "1", "--worktrees", worktrees,
                    "--results-dir", tmp_path / "developed", "--no-progress")
     assert done.returncode == 0, done.stderr
     (folder,) = (tmp_path / "developed").iterdir()
@@ -80,6 +80,10 @@ def _from_developed_states(tmp_path: Path, worktrees: Path, harness) -> None:
     assert sorted(runs.groupby("scene")["n"].unique().map(lambda n: int(n[0])).items()) == \
         sorted((scene, entry["n"]) for scene, entry in made.items())
     assert len(runs) == 2 * 2 * 7 and (runs["status"] == "ok").all()
+    # Each (scheme, variant) times the steps its one pilot chose, on both sides and every pair.
+    pilots = json.loads((folder / "meta.json").read_text())["settings"]["pilot_steps"]
+    assert sorted(pilots) == sorted(f"{scene}/verlet" for scene in made)
+    assert all(set(rows["steps"]) == {pilots[f"{scene}/verlet"]} for scene, rows in runs.groupby("scene"))
     points = [line for line in (folder / "AB.md").read_text().splitlines() if line.startswith("| verlet")]
     assert len(points) == 2 and all(line.split("|")[8].strip() == "faster" for line in points), points
 
@@ -89,6 +93,7 @@ def _from_developed_states(tmp_path: Path, worktrees: Path, harness) -> None:
     (("--base", "HEAD", "--head-make", SLOW), "--head-make needs --head"),
     (("--base", "HEAD", "--base-make", "not a variable"), "NAME=VALUE"),
     (("--base", "HEAD", "--worktrees", "/proc/version/worktrees"), "--worktrees"),
+    (("--base", "HEAD", "--developed-from", "/nonexistent/ladder"), "no such folder"),
 ])
 def test_ab_bad_input_is_one_line(tmp_path: Path, worktrees: Path, harness, one_error_line, args, words) -> None:
     if "--worktrees" not in args:

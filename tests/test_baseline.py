@@ -72,8 +72,9 @@ def test_show_kind_field_prints_one_value_for_scripts(two_sweeps, harness, one_e
     assert commit.returncode == 0 and commit.stdout.strip() == json.loads((new / "meta.json").read_text())["git_commit"]
     shown = harness("baseline", "show", "n_sweep", "--results-dir", results)
     assert shown.stdout.strip() == f"n_sweep: {new.name} (newest from this machine)"
-    for args, words in ((("show", "ab", "--field", "folder"), "at most one kind"), (("show", "--field", "commit"),
-                        "--field goes with show KIND"), (("show", "ladder", "--field", "folder"), "no ladder study")):
+    for args, words in ((("show", "ab", "--field", "folder"), "no kind 'ab'"), (("show", "ladder", "bench"),
+                        "at most one kind, got 2"), (("show", "--field", "commit"), "--field goes with show KIND"),
+                        (("show", "ladder", "--field", "folder"), "no ladder study")):
         done = harness("baseline", *args, "--results-dir", results)
         assert done.returncode == 2 and words in one_error_line(done), done.stderr
 

@@ -1,7 +1,7 @@
 """The line under each report section that says which commit measured its study and whether
-the timed sources (variants/ less variants/driver/) changed since, in a git repository the
-test makes: unchanged, changed (named, with the command that measures it again), a change
-only in the driver's option code (not a timed source), and a commit the clone lacks."""
+the timed sources (variants/ and the Makefile) changed since, in a git repository the test
+makes: unchanged, changed (named, with the command that measures it again), a file that times
+nothing, uncommitted changes git cannot show, new files, a commit the clone lacks, no git."""
 
 from __future__ import annotations
 
@@ -35,10 +35,13 @@ def test_the_line_says_what_changed_since_the_study(tmp_path: Path) -> None:
     _git(repo, "add", ".")
     _git(repo, "commit", "-qm", "first")
     commit = _git(repo, "rev-parse", "HEAD")
-    assert provenance_line(_study(commit), repo) == f"Measured at `{commit[:7]}`; its sources are as they were then."
-    (repo / "variants/driver/options.c").write_text("two\n")
+    assert provenance_line(_study(commit), repo) == f"Measured at `{commit[:7]}`; the report's sources are the same."
+    assert "which git cannot show" in provenance_line(_study(commit, dirty=True), repo)
     (repo / "README.md").write_text("two\n")
-    assert "as they were then" in provenance_line(_study(commit), repo)  # neither times anything
+    assert "the same" in provenance_line(_study(commit), repo)  # times nothing
+    (repo / "variants/driver/options.c").write_text("two\n")  # holds the runs' defaults
+    assert "`variants/driver/options.c` changed since" in provenance_line(_study(commit), repo)
+    (repo / "variants/driver/options.c").write_text("one\n")
     (repo / "variants/gather.c").write_text("two\n")
     (repo / "variants/core/kernel.h").write_text("two\n")
     _git(repo, "commit", "-qam", "second")
@@ -46,9 +49,9 @@ def test_the_line_says_what_changed_since_the_study(tmp_path: Path) -> None:
     assert line == (f"Measured at `{commit[:7]}` with uncommitted changes; **`variants/core/kernel.h`, "
                     "`variants/gather.c` changed since**, so its numbers may be stale: `sphbench sweep-ladder "
                     "--preset full` measures it again.")
-    for index in range(NAMED_CHANGES + 2):
+    for index in range(NAMED_CHANGES + 2):  # new files, not yet committed, count too
         (repo / f"variants/v{index}.c").write_text("new\n")
-    _git(repo, "add", ".")
     assert f"and {2 + 2} more changed since" in provenance_line(_study(commit), repo)
-    assert "cannot be told here" in provenance_line(_study("0" * 40), repo)
+    assert "this clone lacks that commit" in provenance_line(_study("0" * 40), repo)
+    assert "outside git" in provenance_line(_study(commit), tmp_path)
     assert provenance_line(_study(None), repo) == "Measured at an unrecorded commit."

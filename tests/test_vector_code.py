@@ -53,6 +53,8 @@ def _cases(functions: dict[str, list[tuple[int, str]]], variant: str) -> dict[tu
     suffix dropped)."""
     found = {}
     for symbol in functions:
+        if ".cold" in symbol:  # a function's rarely run part, split off: not the case itself
+            continue
         parts = symbol.split(".")[0].split("__")
         if parts[0] == f"{variant}_accel_terms" and len(parts) >= 2:
             found[(parts[1], frozenset(parts[2:]))] = symbol
@@ -109,10 +111,11 @@ def _built(obj: Path) -> Path:
 
 
 def test_the_registry_names_vector_variants(drivers: dict[str, Driver]) -> None:
-    """The trait is the driver's, in both builds, and some variant has it (else the check below
-    would check nothing)."""
-    assert drivers["float"].registry.vectorised()
-    assert drivers["float"].registry.vectorised() == drivers["double"].registry.vectorised()
+    """The trait is the driver's, in both builds, and the variant bin/sph runs by default has it
+    (a variant that lost it would drop out of the check below unnoticed)."""
+    registry = drivers["float"].registry
+    assert registry.recommended.name in registry.vectorised()
+    assert registry.vectorised() == drivers["double"].registry.vectorised()
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
@@ -130,7 +133,8 @@ def test_the_check_fails_on_one_function_for_every_case(drivers: dict[str, Drive
                                                         tmp_path: Path) -> None:
     """A variant whose cases are compiled into one function (the dispatch's switch inlined, as
     before SPH_PAIR_TERM_FUNCTIONS) fails the check, one line per case; so does one whose
-    square roots are scalar."""
+    square roots are scalar, and one whose loop around its packed square root is mostly
+    scalar arithmetic (written in assembly, so no compiler decides it)."""
     driver = drivers["float"]
     schemes = {scheme.name: scheme for scheme in driver.flags.schemes}
     source = tmp_path / "inlined.c"
@@ -149,4 +153,12 @@ def test_the_check_fails_on_one_function_for_every_case(drivers: dict[str, Drive
     scalar = vector_code_failures(obj, "scalar", schemes)
     assert any("wcsph (no term effect): no loop of scalar_accel_terms__wcsph holds a packed square root" in line
                for line in scalar), scalar
+    mixed = tmp_path / "mixed.s"
+    mixed.write_text("\t.text\n\t.globl mixed_accel_terms__wcsph\n\t.type mixed_accel_terms__wcsph, @function\n"
+                     "mixed_accel_terms__wcsph:\n.Lloop:\n\tvsqrtps %xmm0, %xmm0\n\tvmulss %xmm1, %xmm1, %xmm1\n"
+                     "\tvaddss %xmm1, %xmm2, %xmm2\n\tdec %edi\n\tjnz .Lloop\n\tret\n", encoding="utf-8")
+    subprocess.run(["gcc", "-c", str(mixed), "-o", str(tmp_path / "mixed.o")], check=True)
+    found = vector_code_failures(tmp_path / "mixed.o", "mixed", schemes)
+    assert any("wcsph (no term effect): the loop of its packed square root does 1 packed and 2 scalar" in line
+               for line in found), found
 

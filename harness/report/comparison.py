@@ -30,6 +30,15 @@ def _label(row: pd.Series, keys: list[str]) -> str:
     return " ".join(f"{row[key]}" if key == "variant" else f"{key}={row[key]}" for key in keys)
 
 
+def named_points(points: pd.DataFrame, among: pd.DataFrame) -> str:
+    """`points` (rows of a comparison's table) each by the keys that tell it apart among all
+    the table's points `among`, with its ratio and interval, for a one-line message:
+    'gather scene=dam_break_wcsph n=164836 1.21x [1.18, 1.25]; ...'."""
+    keys = _shown_keys(among)
+    return "; ".join(f"{_label(row, keys)} {row['ratio']:.3g}x [{row['low']:.3g}, {row['high']:.3g}]"
+                     for _, row in points.iterrows())
+
+
 def header_lines(comparison: Comparison) -> list[str]:
     """Who is A and who is B: the study, the machine, the commit and the build, never hidden."""
     lines = []

@@ -45,7 +45,7 @@ from harness.analysis.load import load_note
 from harness.analysis.roofline import RooflineModel, RooflineReport, roofline_report
 from harness.analysis.ladder import LadderReport, ladder_report
 from harness.analysis.skin import SkinReport, skin_report
-from harness.provenance import sources_changed_since
+from harness.provenance import in_repository, sources_changed_since
 from harness.registry import Registry
 from harness.analysis.stats import MIN_REPETITIONS_FOR_INTERVAL
 from harness.study import Study, one_machine, study_status
@@ -176,7 +176,10 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
             path = out / "roofline.png"
             plot_roofline(roofline_result.roofs, roofline_result.points, roofline_result.precision, path, colours)
             written.append(path)
-            sections.append(roofline_section(roofline_result, bench_study, n_study, thread_study, ladder_study))
+            sections.append(_sourced(roofline_section(roofline_result, bench_study, n_study, thread_study,
+                                                      ladder_study),
+                                     [study for study in (bench_study, n_study, thread_study, ladder_study)
+                                      if study is not None]))
         if effect_study is not None:
             sections.append(_on_machine(effect_section(effect_study, effect_result), effect_study, header_cpu))
         if skin_study is not None:
@@ -257,16 +260,28 @@ def provenance_line(study: Study, repo_root: Path = REPO_ROOT) -> str:
     commit = study.meta.get("git_commit")
     if not commit:
         return "Measured at an unrecorded commit."
-    text = f"Measured at `{commit[:7]}`{' with uncommitted changes' if study.meta.get('git_dirty') else ''}"
+    dirty = bool(study.meta.get("git_dirty"))
+    text = f"Measured at `{commit[:7]}`{' with uncommitted changes' if dirty else ''}"
     changed = sources_changed_since(repo_root, commit)
     if changed is None:
-        return f"{text}; whether its sources changed since cannot be told here (this clone lacks that commit)."
+        why = "this clone lacks that commit" if in_repository(repo_root) else "the report was made outside git"
+        return f"{text}; whether its sources changed since cannot be told here ({why})."
     if not changed:
-        return f"{text}; its sources are as they were then."
+        if dirty:
+            return f"{text}, which git cannot show: whether its sources differ from the report's cannot be told."
+        return f"{text}; the report's sources are the same."
     named = ", ".join(f"`{path}`" for path in changed[:NAMED_CHANGES])
     more = f" and {len(changed) - NAMED_CHANGES} more" if len(changed) > NAMED_CHANGES else ""
     return f"{text}; **{named}{more} changed since**, so its numbers may be stale: `{_again(study)}` measures " \
            "it again."
+
+
+def _sourced(section: str, studies: list[Study]) -> str:
+    """A section drawn from several studies (the roofline) with each study's provenance line
+    under its heading."""
+    heading, _, body = section.partition("\n")
+    lines = "\n".join(f"- `{study.folder.name}`: {provenance_line(study)}" for study in studies)
+    return f"{heading}\n\n{lines}\n{body}" if studies else section
 
 
 def _again(study: Study) -> str:

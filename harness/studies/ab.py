@@ -41,7 +41,8 @@ from harness.options import floats, fraction, option
 from harness.provenance import git_state
 from harness.schedule import StepSchedule, steps_for
 from harness.analysis.comparison import DEFAULT_THRESHOLD
-from harness.studies.developed import Developed, developed_scenes, pilot_steps, source_scenes
+from harness.studies.developed import (Developed, check_same_flow, check_source, developed_scenes, pilot_steps,
+                                        source_scenes)
 from harness.studies.points import Point, run_point, skipped_row
 from harness.studies.executor import executor_for
 from harness.studies.runner import DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS, StudyOptions, open_study, run_plan, set_up
@@ -169,10 +170,14 @@ def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None)
         raise HarnessInputError("the h list is empty")
     if not 0 <= config.threshold < 1:
         raise HarnessInputError(f"--threshold must be in [0, 1), got {config.threshold}")
-    config, sides = build_sides(config)
     developed = config.developed_from is not None
+    if developed:
+        check_source(Path(config.developed_from), config.precision)  # before any build
+    config, sides = build_sides(config)
     setup = set_up(dataclasses.replace(config, binary=sides["head"].driver.binary),
                    default_variants=lambda registry: registry.linear() if developed else registry.names)
+    if not config.variants:
+        setup = dataclasses.replace(setup, variants=_shared_variants(sides, setup.variants))
     for side in sides.values():
         _check_variants(side, setup.variants)
     if config.repetitions < MIN_PAIRS:
@@ -186,10 +191,14 @@ def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None)
                           for name, side in sides.items()}}
     head = sides["head"].driver
     if developed:
-        scenes, source_settings = source_scenes(Path(config.developed_from), head)
+        scenes, theirs = source_scenes(Path(config.developed_from), head)
+        for scene in scenes:
+            check_same_flow(scene, head, sides["base"].driver, f"commit {(sides['base'].commit or '')[:12]}")
         with developed_scenes(head, scenes, "", 0.0, config.timeout, config.developed_from,
-                              source_settings) as (states, keep):
-            fixed = {(scene.name, variant): config.steps or pilot_steps(
+                              theirs) as (states, keep):
+            # A resumed study times the steps its pilots chose, not new pilots'.
+            piloted = (resume.meta.get("settings") or {}).get("pilot_steps", {}) if resume is not None else {}
+            fixed = {(scene.name, variant): config.steps or piloted.get(f"{scene.name}/{variant}") or pilot_steps(
                 head, scene, variant, states[scene.name], config.warmup, config.target_seconds, config.min_steps,
                 config.max_steps, config.timeout) for scene in scenes for variant in setup.variants}
             settings = {**settings, "pilot_steps": {f"{scene}/{variant}": count
@@ -247,6 +256,17 @@ def run_ab(config: AbConfig, progress: bool = True, resume: Study | None = None)
                                                                                     item[1].n))
     writer.finish(interrupted)
     return writer.folder, interrupted
+
+
+def _shared_variants(sides: dict[str, Side], variants: Sequence[str]) -> tuple[str, ...]:
+    """The default variants the base build has too, with a note naming those left out (a variant
+    added since the base's commit has nothing to compare with)."""
+    base = sides["base"]
+    left_out = [variant for variant in variants if base.driver.registry.get(variant) is None]
+    if left_out:
+        print(f"harness: note: the base build (commit {(base.commit or '')[:12]}) has no variant "
+              f"{', '.join(left_out)}: left out", file=sys.stderr)
+    return tuple(variant for variant in variants if variant not in left_out)
 
 
 def _check_variants(side: Side, variants: Sequence[str]) -> None:

@@ -132,7 +132,7 @@ def reused(driver: Driver, scenes: Sequence[Scene], source: Path, settings: dict
     """The developed states of the study `source`, copied into `folder`, with what its
     development measured; HarnessInputError (one line) when it is no such study, lacks a scene's
     state, or was developed otherwise (SHARED_SETTINGS, the build's precision)."""
-    theirs = _source_settings(source)
+    theirs = source_settings(source)
     made = theirs["developed"]
     differing = [key for key in SHARED_SETTINGS if theirs.get(key) != settings.get(key)]
     if differing:
@@ -156,32 +156,67 @@ def reused(driver: Driver, scenes: Sequence[Scene], source: Path, settings: dict
     return states
 
 
-def _source_settings(source: Path) -> dict[str, Any]:
+# The studies that develop their states (an A/B study copies another's, with no scenes of its own).
+DEVELOPING_KINDS = ("ladder", "skin_sweep")
+
+
+def source_settings(source: Path) -> dict[str, Any]:
     """The settings of the study `source`, which holds developed states; HarnessInputError
     (one line) where it is no such study."""
     if not source.is_dir():
         raise HarnessInputError(f"--developed-from {source}: no such folder")
     try:
-        settings = json.loads((source / "meta.json").read_text(encoding="utf-8"))["settings"]
+        meta = json.loads((source / "meta.json").read_text(encoding="utf-8"))
+        kind, settings = meta.get("kind"), meta["settings"]
         if not isinstance(settings["developed"], dict):
             raise TypeError
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
         raise HarnessInputError(f"--developed-from {source}: not a study with developed states "
                                 "(a ladder or skin study's meta.json)") from None
+    if kind not in DEVELOPING_KINDS:
+        raise HarnessInputError(f"--developed-from {source}: its kind is {kind}, not a ladder or skin study (name "
+                                "the study whose states it copied)")
     return settings
 
 
-def source_scenes(source: Path, driver: Driver, repo_root: Path = REPO_ROOT) -> tuple[list[Scene], dict[str, Any]]:
-    """The dam breaks the study `source` developed, at its spacing, and its settings (what
-    `reused` checks the states against): a study that times another's states as they were
-    made, whatever its own options (`sphbench ab --developed-from`)."""
-    settings = _source_settings(source)
+def check_source(source: Path, precision: str, repo_root: Path = REPO_ROOT) -> None:
+    """What can be checked of the study `source` without a driver: it develops its states,
+    names its scenes (files that exist) and spacing, and holds each state in this precision;
+    HarnessInputError (one line) for the first that fails. A study that builds first calls
+    this before the build."""
+    settings = source_settings(source)
+    _scene_paths_and_spacing(source, settings, repo_root)
+    for name in settings["developed"]:
+        state = source / f"{name}-developed.npy"
+        if not state.is_file():
+            raise HarnessInputError(f"--developed-from {source}: no developed state of {name} ({state.name})")
+        try:
+            theirs = precision_of(load_particles(state).dtype)
+        except ParticleFileError as exc:
+            raise HarnessInputError(f"--developed-from {source}: {exc}") from None
+        if theirs != precision:
+            raise HarnessInputError(f"--developed-from {source}: {state.name} is {theirs}, this build {precision}")
+
+
+def _scene_paths_and_spacing(source: Path, settings: dict[str, Any], repo_root: Path) -> tuple[tuple[Path, ...], float]:
     try:
         scene_paths = tuple(Path(path) if Path(path).is_absolute() else Path(repo_root) / path
                             for path in settings["scene_paths"])
         spacing = float(settings["spacing"])
     except (KeyError, TypeError, ValueError):
         raise HarnessInputError(f"--developed-from {source}: its meta.json names no scenes and spacing") from None
+    missing = [path for path in scene_paths if not path.is_file()]
+    if missing:
+        raise HarnessInputError(f"--developed-from {source}: its scene {missing[0]} is no file here")
+    return scene_paths, spacing
+
+
+def source_scenes(source: Path, driver: Driver, repo_root: Path = REPO_ROOT) -> tuple[list[Scene], dict[str, Any]]:
+    """The dam breaks the study `source` developed, at its spacing, and its settings (what
+    `reused` checks the states against): a study that times another's states as they were
+    made, whatever its own options (`sphbench ab --developed-from`)."""
+    settings = source_settings(source)
+    scene_paths, spacing = _scene_paths_and_spacing(source, settings, repo_root)
     options = DamBreakOptions(binary=driver.binary, scene_paths=scene_paths, spacing=spacing)
     return dam_break_scenes(options, driver), settings
 
@@ -225,32 +260,55 @@ def _check_development(driver: Driver, scene: Scene, source: Path, recorded: lis
     flow: the physics, the fill, the box, the effects, the time). A flag one command lacks
     counts as the value the driver takes without it (a knob added after the development, at
     its default, is the same flow)."""
-    initial = Path("initial.npy") if scene.has_velocity else None
-    ours = _flags(driver.command(scene, "-", initial, time=settings.get("develop_time"), out=Path("-"),
-                                 threads=1)[1:])
+    ours = _flow_flags(driver, scene, settings.get("develop_time"))
     theirs = _flags(recorded)
     for flag in sorted((set(ours) | set(theirs)) - _NOT_THE_FLOW):
-        if _resolved(driver, ours, flag) != _resolved(driver, theirs, flag):
+        if _resolved((driver,), ours, flag) != _resolved((driver,), theirs, flag):
+            given = ours.get(flag, "(none)" if _known(driver, flag) else f"(none: this driver has no {flag})")
             raise HarnessInputError(f"--developed-from {source}: its {scene.name} was developed with {flag} "
-                                    f"{theirs.get(flag, '(none)')}, this study's scene gives "
-                                    f"{ours.get(flag, '(none)')}: another flow")
+                                    f"{theirs.get(flag, '(none)')}, this study's scene gives {given}: another flow")
 
 
-def _resolved(driver: Driver, flags: dict[str, str], name: str) -> Any:
-    """The value flag `name` takes in a command of these flags, as the driver resolves it: its
-    text read as its kind, or, where it is not given, its default (under the command's scheme,
-    given its other flags); the text as it is for a flag this driver does not know."""
-    known = {flag.name: flag for flag in driver.flags}
-    flag = known.get(name)
+def check_same_flow(scene: Scene, head: Driver, base: Driver, base_name: str) -> None:
+    """Both builds run `scene` as the same flow: every flag of the flow resolves to the same
+    value on both (a flag one driver lacks, at the other's default, is the same flow);
+    HarnessInputError naming the flag otherwise (an older base that drops a knob the scene sets
+    would time another flow)."""
+    ours, theirs = _flow_flags(head, scene, None), _flow_flags(base, scene, None)
+    for flag in sorted((set(ours) | set(theirs)) - _NOT_THE_FLOW):
+        if _resolved((head, base), ours, flag) != _resolved((base, head), theirs, flag):
+            given = theirs.get(flag, "(none)" if _known(base, flag) else f"(none: its driver has no {flag})")
+            raise HarnessInputError(f"the base build ({base_name}) runs {scene.name} with {flag} {given}, the "
+                                    f"head build with {ours.get(flag, '(none)')}: the two would time different "
+                                    "flows")
+
+
+def _flow_flags(driver: Driver, scene: Scene, time: float | None) -> dict[str, str]:
+    """{flag: value} of the command with which `driver` runs `scene` (to `time`)."""
+    initial = Path("initial.npy") if scene.has_velocity else None
+    return _flags(driver.command(scene, "-", initial, time=time, out=Path("-"), threads=1)[1:])
+
+
+def _known(driver: Driver, name: str) -> bool:
+    return any(flag.name == name for flag in driver.flags)
+
+
+def _resolved(drivers: Sequence[Driver], flags: dict[str, str], name: str) -> Any:
+    """The value flag `name` takes in a command of these flags, as the first of `drivers` that
+    has the flag resolves it: its text read as its kind, or, where it is not given, its default
+    (under the command's scheme, given its other flags); the text as it is for a flag no
+    driver knows."""
+    flag = next((known for driver in drivers for known in driver.flags if known.name == name), None)
     if flag is None:
         return flags.get(name)
-    if name in flags:
-        try:
+    try:
+        if name in flags:
             return flag.read(flags[name])
-        except ValueError:
-            return flags[name]
-    scheme = flags.get("--scheme", known["--scheme"].default if "--scheme" in known else None)
-    return flag.default_for(str(scheme), given=flags)
+        scheme = flags.get("--scheme") or next((known.default for driver in drivers for known in driver.flags
+                                                if known.name == "--scheme"), None)
+        return flag.default_for(str(scheme), given=flags)
+    except ValueError:
+        return flags.get(name)
 
 
 @contextmanager

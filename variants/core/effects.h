@@ -78,8 +78,9 @@ const char *sph_effect_name(unsigned bit);
                   SPH_LAMINAR_VISCOSITY, laminar_viscosity, __VA_ARGS__)
 
 /* X(TERMS, NAME, ...) once per subset of the term bits t1..tk over base;
- * NAME is name followed by __<effect> for each term effect of the subset
- * (gather_accel__wcsph__pressure__viscosity): the symbol a disassembly or
+ * NAME is name followed by __<effect> for each term effect of the subset,
+ * in the order the scheme's line gives them
+ * (gather_accel_terms__wcsph__pressure__viscosity): the symbol a disassembly or
  * a profile shows for that case, and what tests/test_vector_code.py
  * reads. */
 #define SPH_SUBSETS_0(X, name, base, ...) X(base, name, __VA_ARGS__)
@@ -87,14 +88,14 @@ const char *sph_effect_name(unsigned bit);
     SPH_SUBSETS_0(X, name, base, __VA_ARGS__)                                             \
     SPH_SUBSETS_0(X, name##__##n1, (base) | (t1), __VA_ARGS__)
 #define SPH_SUBSETS_2(X, name, base, t1, n1, t2, n2, ...)                                 \
-    SPH_SUBSETS_1(X, name, base, t1, n1, __VA_ARGS__)                                     \
-    SPH_SUBSETS_1(X, name##__##n2, (base) | (t2), t1, n1, __VA_ARGS__)
+    SPH_SUBSETS_1(X, name, base, t2, n2, __VA_ARGS__)                                     \
+    SPH_SUBSETS_1(X, name##__##n1, (base) | (t1), t2, n2, __VA_ARGS__)
 #define SPH_SUBSETS_3(X, name, base, t1, n1, t2, n2, t3, n3, ...)                         \
-    SPH_SUBSETS_2(X, name, base, t1, n1, t2, n2, __VA_ARGS__)                             \
-    SPH_SUBSETS_2(X, name##__##n3, (base) | (t3), t1, n1, t2, n2, __VA_ARGS__)
+    SPH_SUBSETS_2(X, name, base, t2, n2, t3, n3, __VA_ARGS__)                             \
+    SPH_SUBSETS_2(X, name##__##n1, (base) | (t1), t2, n2, t3, n3, __VA_ARGS__)
 #define SPH_SUBSETS_4(X, name, base, t1, n1, t2, n2, t3, n3, t4, n4, ...)                 \
-    SPH_SUBSETS_3(X, name, base, t1, n1, t2, n2, t3, n3, __VA_ARGS__)                     \
-    SPH_SUBSETS_3(X, name##__##n4, (base) | (t4), t1, n1, t2, n2, t3, n3, __VA_ARGS__)
+    SPH_SUBSETS_3(X, name, base, t2, n2, t3, n3, t4, n4, __VA_ARGS__)                     \
+    SPH_SUBSETS_3(X, name##__##n1, (base) | (t1), t2, n2, t3, n3, t4, n4, __VA_ARGS__)
 
 #define SPH_UNPARENTHESIZE(...) __VA_ARGS__
 /* One function of its own per case: a pair loop compiled inside one
