@@ -16,8 +16,10 @@ COMPILER_ID := $(CC) $(shell $(CC) -dumpfullversion 2>/dev/null)
 BUILD_DEFINES = -DSPH_COMPILER='"$(COMPILER_ID)"' -DSPH_CFLAGS='"$(strip $(CFLAGS_COMMON) $(1))"'
 
 CORE_SOURCES := $(wildcard variants/core/*.c)
+# Each physics scheme's folder (variants/schemes/<name>/, docs/adding-a-scheme.md).
+SCHEME_SOURCES := $(wildcard variants/schemes/*/*.c)
 VARIANT_SOURCES := $(wildcard variants/*.c)
-LIBRARY_SOURCES := $(CORE_SOURCES) $(VARIANT_SOURCES)
+LIBRARY_SOURCES := $(CORE_SOURCES) $(SCHEME_SOURCES) $(VARIANT_SOURCES)
 # The driver by role: options (the one flag table), record (the JSON line),
 # main (set-up, the step loop, exit codes) and their helpers.
 DRIVER_SOURCES := $(wildcard variants/driver/*.c)

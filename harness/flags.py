@@ -88,7 +88,7 @@ class Flag:
 
 @dataclass(frozen=True)
 class FlopTerm:
-    """One term of a scheme's pair flops (variants/core/kernel.h, SPH_FLOPS_*): the pass it
+    """One term of a scheme's pair flops (its variants/schemes/<name>/pair.h, SPH_FLOPS_*): the pass it
     runs in ("density" or "accel"), i's share, what applying it to j as well adds, the
     effects any of which switch it on (empty: always), and the square roots and divides among
     its flops (divides_once: what applying it to j as well adds)."""
@@ -105,7 +105,7 @@ class FlopTerm:
 
 @dataclass(frozen=True)
 class Scheme:
-    """A physics scheme, its row of variants/core/scheme.c: the effects it defines, what "all"
+    """A physics scheme, its row (variants/schemes/<name>/<name>.c): the effects it defines, what "all"
     means in it, how it fills its regions ("lattice": points (i dx, j dx); "cells": cell
     centres from the regions' low corner; variants/core/params.h) and its traits. The harness
     asks these, never the scheme's name."""

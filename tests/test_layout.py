@@ -213,3 +213,49 @@ def test_the_cli_starts_without_matplotlib_or_scipy() -> None:
     done = subprocess.run([sys.executable, "-c", probe], cwd=REPO_ROOT, capture_output=True, text=True,
                           timeout=120, check=True)
     assert done.stdout.strip() == "", done.stdout
+
+
+def scheme_rows() -> list[tuple[str, str]]:
+    """(NAME, name) of each row of SPH_SCHEMES in variants/schemes/schemes.h."""
+    text = (REPO_ROOT / "variants/schemes/schemes.h").read_text(encoding="utf-8")
+    body = re.search(r"#define SPH_SCHEMES\(X, \.\.\.\)((?:[^\n]*\\\n)*[^\n]*)", text).group(1)
+    return re.findall(r"X\((\w+), (\w+), __VA_ARGS__\)", body)
+
+
+def scheme_fields(upper: str, name: str) -> set[str]:
+    """The record and pair fields a scheme's fields.h declares."""
+    text = (REPO_ROOT / f"variants/schemes/{name}/fields.h").read_text(encoding="utf-8")
+    record = re.search(rf"#define SPH_{upper}_RECORD\b((?:[^\n]*\\\n)*[^\n]*)", text).group(1)
+    pair = re.search(rf"#define SPH_{upper}_PAIR_FIELDS\(X, \.\.\.\)([^\n]*)", text).group(1)
+    return set(re.findall(r"real \*?(\w+);", record)) | set(re.findall(r"X\((\w+),", pair))
+
+
+def test_every_scheme_is_a_folder_and_a_row(flag_table) -> None:
+    """docs/adding-a-scheme.md's list holds: every row of SPH_SCHEMES has its folder with its
+    fields.h, pair.h and <name>.c, its fields.h included by schemes.h, its pair.h by pairs.h,
+    and the driver lists exactly those schemes."""
+    rows = scheme_rows()
+    assert [name for _, name in rows] == [scheme.name for scheme in flag_table.schemes]
+    schemes_h = (REPO_ROOT / "variants/schemes/schemes.h").read_text(encoding="utf-8")
+    pairs_h = (REPO_ROOT / "variants/schemes/pairs.h").read_text(encoding="utf-8")
+    for upper, name in rows:
+        folder = REPO_ROOT / "variants/schemes" / name
+        assert {path.name for path in folder.iterdir()} >= {"fields.h", "pair.h", f"{name}.c"}, name
+        assert f'#include "{name}/fields.h"' in schemes_h, name
+        assert f'#include "{name}/pair.h"' in pairs_h, name
+        assert f"const sph_scheme_row sph_scheme_{name} =" in (folder / f"{name}.c").read_text(encoding="utf-8")
+        assert upper == name.upper()
+
+
+def test_no_variant_names_a_scheme_or_its_fields() -> None:
+    """A variant's file asks the generated helpers (core/kernel.h, core/pair_cache.h): it names no
+    scheme's bit, index or trait and no field of a scheme's own."""
+    rows = scheme_rows()
+    words = {word for upper, name in rows for word in
+             (f"SPH_TERMS_{upper}", f"SPH_SCHEME_{upper}", f"SPH_{upper}_", *scheme_fields(upper, name))}
+    words |= {"tait"}
+    assert "pressure_term" in words  # the parse finds wcsph's field
+    sources = sorted((REPO_ROOT / "variants").glob("*.[ch]"))
+    offenders = {path.name: sorted(word for word in words if re.search(rf"\b{re.escape(word)}", text))
+                 for path in sources if (text := path.read_text(encoding="utf-8"))}
+    assert not {name: found for name, found in offenders.items() if found}

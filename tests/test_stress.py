@@ -12,7 +12,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness.studies.stress import AGREEMENT_IN_H, CASE_NAMES, CASES, PRECISIONS, outcome_table, run_case
+from harness.errors import HarnessInputError
+from harness.studies.stress import (AGREEMENT_IN_H, CASE_NAMES, CASES, EXPECTED, PRECISIONS, check_expectations,
+                                     outcome_table, run_case)
 
 BY_NAME = {case.name: case for case in CASES}
 
@@ -34,11 +36,24 @@ def test_stress_case(binaries, registry, flag_table, tmp_path: Path, case: str, 
     assert deviation is None or deviation <= AGREEMENT_IN_H[precision], row
 
 
-def test_every_case_states_every_scheme(flag_table) -> None:
-    for case in CASES:
-        assert set(case.expected) == {scheme.name for scheme in flag_table.schemes}, case.name
-        assert all(outcome in ("ok", "error", "non_finite", "escaped", "dt_collapse", "energy_growth")
-                   for outcome in case.expected.values()), case.name
+def test_every_scheme_states_every_case(flag_table) -> None:
+    schemes = [scheme.name for scheme in flag_table.schemes]
+    check_expectations(schemes)
+    assert set(EXPECTED) == set(schemes)
+    for scheme in schemes:
+        assert set(EXPECTED[scheme]) == set(CASE_NAMES), scheme
+        assert all(expect.outcome in ("ok", "error", "non_finite", "escaped", "dt_collapse", "energy_growth")
+                   for expect in EXPECTED[scheme].values()), scheme
+
+
+def test_a_scheme_without_its_block_is_refused_in_one_line(monkeypatch) -> None:
+    import harness.studies.stress as stress
+    with pytest.raises(HarnessInputError, match="no expected outcomes for scheme 'edac'"):
+        check_expectations(["reference", "edac"])
+    partial = {**EXPECTED, "edac": {name: stress.Expect("ok") for name in CASE_NAMES[1:]}}
+    monkeypatch.setattr(stress, "EXPECTED", partial)
+    with pytest.raises(HarnessInputError, match=f"no outcome for {CASE_NAMES[0]}"):
+        check_expectations(["edac"])
 
 
 def test_outcome_table_marks_what_was_not_expected() -> None:

@@ -19,7 +19,7 @@ void sph_binned_density(sph_state *s, void *workspace)
         uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
         const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
         const real xi = p[i].x, yi = p[i].y;
-        real rho = c.density_self;
+        real rho = sph_density_self(&c);
         for (int b = 0; b < count; ++b) {
             for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
                 const real dx = xi - p[j].x, dy = yi - p[j].y;
@@ -49,7 +49,7 @@ SPH_INLINE void binned_accel_gather(const unsigned terms, sph_state *s, const sp
         uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
         const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
         const real xi = p[i].x, yi = p[i].y;
-        const sph_pair_self self = sph_pair_self_of(&p[i]);
+        const sph_pair_self self = sph_pair_self_of(terms, &p[i]);
         sph_pair_sums sums = {.max_mu = all.max_mu};
         for (int b = 0; b < count; ++b) {
             for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {

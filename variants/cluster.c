@@ -38,6 +38,7 @@
 #include "core/counting_sort.h"
 #include "core/grid.h"
 #include "core/kernel.h"
+#include "core/pair_cache.h"
 #include "core/scheme.h"
 #include "core/traffic.h"
 #include "core/variant.h"
@@ -98,13 +99,12 @@ static void cluster_destroy(void *workspace)
     if (!w)
         return;
     sph_counting_sort_free(&w->sort);
-    void *arrays[] = {w->key,     w->start,    w->spare,        w->a.x,       w->a.y,
-                      w->a.vx,    w->a.vy,     w->a.rho,        w->a.pressure_term,
-                      w->x_built, w->y_built,  w->record,       w->box,       w->filled,
-                      w->bin_low, w->bin_high, w->column_start, w->offset,    w->length,
-                      w->list,    w->masks};
+    void *arrays[] = {w->key,     w->start,    w->spare,        w->x_built, w->y_built,
+                      w->record,  w->box,      w->filled,       w->bin_low, w->bin_high,
+                      w->column_start, w->offset, w->length,    w->list,    w->masks};
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k)
         free(arrays[k]);
+    sph_pair_arrays_free(&w->a);
     free(w);
 }
 
@@ -136,11 +136,11 @@ static void *cluster_create(const sph_state *s, const sph_run_config *config, in
     w->column_start = malloc((n / CLUSTER_SIZE + 2) * sizeof *w->column_start);
     w->offset = malloc((cluster_capacity + 1) * sizeof *w->offset);
     w->length = malloc(cluster_capacity * sizeof *w->length);
-    real **arrays[] = {&w->a.x,   &w->a.y,             &w->a.vx,    &w->a.vy,
-                       &w->a.rho, &w->a.pressure_term, &w->x_built, &w->y_built};
+    real **arrays[] = {&w->x_built, &w->y_built};
     int failed = !w->key || !w->start || !w->spare || !w->record || !w->box || !w->filled ||
                  !w->bin_low || !w->bin_high || !w->column_start || !w->offset || !w->length ||
-                 sph_counting_sort_init(&w->sort, n, config->threads) != 0;
+                 sph_counting_sort_init(&w->sort, n, config->threads) != 0 ||
+                 sph_pair_arrays_create(&w->a, w->slot_capacity, 0) != 0;
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k) {
         *arrays[k] = malloc(w->slot_capacity * sizeof(real));
         failed |= *arrays[k] == NULL;
@@ -196,7 +196,7 @@ static uint32_t bin_of(const cluster_workspace *w, double y)
 /* The build's sort and slots: the records in (column, bin) order, each
  * column's records in slots from a cluster boundary on, its last cluster
  * filled up with pads; each slot's fields, record and build position. */
-static void sort_into_clusters(sph_state *s, cluster_workspace *w, int tait,
+static void sort_into_clusters(sph_state *s, cluster_workspace *w, unsigned scheme,
                                const sph_kernel_constants *c)
 {
     double low[2], high[2];
@@ -234,12 +234,9 @@ static void sort_into_clusters(sph_state *s, cluster_workspace *w, int tait,
                                 (k - w->start[column * (uint32_t)w->bins]);
             target[k] = p[i];
             w->record[slot] = k;
-            w->a.x[slot] = w->x_built[slot] = p[i].x;
-            w->a.y[slot] = w->y_built[slot] = p[i].y;
-            w->a.vx[slot] = p[i].vx;
-            w->a.vy[slot] = p[i].vy;
-            w->a.rho[slot] = p[i].rho;
-            w->a.pressure_term[slot] = tait ? sph_tait_pressure_term(c, p[i].rho) : 0;
+            w->x_built[slot] = p[i].x;
+            w->y_built[slot] = p[i].y;
+            sph_pair_arrays_load(scheme, c, &w->a, slot, &p[i]);
         }
     }
     /* A column's last cluster filled up with its last record's position at
@@ -251,11 +248,10 @@ static void sort_into_clusters(sph_state *s, cluster_workspace *w, int tait,
         const size_t end_slot = (size_t)w->column_start[column + 1] * CLUSTER_SIZE;
         for (size_t slot = first_slot + records; slot < end_slot; ++slot) {
             const size_t last = first_slot + records - 1;
-            w->a.x[slot] = w->x_built[slot] = w->a.x[last];
-            w->a.y[slot] = w->y_built[slot] = w->a.y[last];
+            sph_pair_arrays_copy(&w->a, slot, last);
+            w->x_built[slot] = w->a.x[last];
+            w->y_built[slot] = w->a.y[last];
             w->a.vx[slot] = w->a.vy[slot] = 0;
-            w->a.rho[slot] = w->a.rho[last];
-            w->a.pressure_term[slot] = w->a.pressure_term[last];
             w->record[slot] = UINT32_MAX;
         }
     }
@@ -431,10 +427,12 @@ static void build_lists(cluster_workspace *w, long long *checked)
     *checked += met;
 }
 
-/* The records' fields into their slots, and whether the lists still hold:
+/* The records' pair fields into their slots (core/pair_cache.h), and
+ * whether the lists still hold:
  * no record has moved skin h / 2 from where its slot was at the build (a
  * NaN displacement is a move too far). The pads stay where they were. */
-static int refresh(sph_state *s, cluster_workspace *w, int tait, const sph_kernel_constants *c)
+static int refresh(sph_state *s, cluster_workspace *w, unsigned scheme,
+                   const sph_kernel_constants *c)
 {
     const sph_particle *p = s->particles;
     const long long clusters = (long long)w->clusters;
@@ -445,14 +443,7 @@ static int refresh(sph_state *s, cluster_workspace *w, int tait, const sph_kerne
         const size_t first = (size_t)k * CLUSTER_SIZE;
         for (size_t slot = first; slot < first + w->filled[k]; ++slot) {
             const sph_particle *q = &p[w->record[slot]];
-            w->a.x[slot] = q->x;
-            w->a.y[slot] = q->y;
-            w->a.vx[slot] = q->vx;
-            w->a.vy[slot] = q->vy;
-            if (tait) {
-                w->a.rho[slot] = q->rho;
-                w->a.pressure_term[slot] = sph_tait_pressure_term(c, q->rho);
-            }
+            sph_pair_arrays_load(scheme, c, &w->a, slot, q);
             const real dx = q->x - w->x_built[slot], dy = q->y - w->y_built[slot];
             stale |= !(dx * dx + dy * dy <= move2);
         }
@@ -464,11 +455,11 @@ static int refresh(sph_state *s, cluster_workspace *w, int tait, const sph_kerne
 static void cluster_prepare(sph_state *s, void *workspace)
 {
     cluster_workspace *w = workspace;
-    const int tait = sph_scheme_of_state(s)->tait;
+    const unsigned scheme = sph_pair_scheme_bit(s);
     const sph_kernel_constants c = sph_kernel_constants_of(s);
-    if (s->n == 0 || (w->built && refresh(s, w, tait, &c)))
+    if (s->n == 0 || (w->built && refresh(s, w, scheme, &c)))
         return;
-    sort_into_clusters(s, w, tait, &c);
+    sort_into_clusters(s, w, scheme, &c);
     measure_clusters(w);
     sph_pair_counts counts = {.list_builds = 1};
     build_lists(w, &counts.candidates);
@@ -543,7 +534,6 @@ SPH_INLINE void cluster_rows(const int density, const unsigned terms, sph_state 
 {
     sph_particle *p = s->particles;
     const long long clusters = (long long)w->clusters;
-    const int wcsph = (terms & SPH_TERMS_WCSPH) != 0;
     sph_pair_counts all = {0};
 #pragma omp for schedule(static) nowait
     for (long long i = 0; i < clusters; ++i) {
@@ -558,16 +548,11 @@ SPH_INLINE void cluster_rows(const int density, const unsigned terms, sph_state 
             all.coincident += lanes.coincident[l];
             all.max_mu = lanes.mu[l] > all.max_mu ? lanes.mu[l] : all.max_mu;
             if (density) {
-                w->a.rho[slot] = c->density_self + lanes.rho[l];
+                w->a.rho[slot] = sph_density_self(c) + lanes.rho[l];
                 q->rho = w->a.rho[slot];
                 continue;
             }
-            q->ax = lanes.ax[l];
-            q->ay = c->gravity_y + lanes.ay[l];
-            if (wcsph) {
-                q->drho = lanes.drho[l];
-                q->pressure_term = w->a.pressure_term[slot];
-            }
+            sph_pair_sums_store(terms, c, &w->a, slot, q, lanes.ax[l], lanes.ay[l], lanes.drho[l]);
         }
     }
 #pragma omp critical(cluster_totals)

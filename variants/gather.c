@@ -32,6 +32,7 @@
 #include "core/counting_sort.h"
 #include "core/grid.h"
 #include "core/kernel.h"
+#include "core/pair_cache.h"
 #include "core/variant.h"
 #include "core/traffic.h"
 
@@ -60,9 +61,9 @@ typedef struct gather_workspace {
     uint32_t *key;          /* cell of each particle, in array order before the sort */
     uint32_t *start;        /* first sorted index of each cell (cells + 1) */
     sph_particle *spare;    /* target of the sort */
-    /* The particles' fields in sorted order, which is the array's order
-     * after prepare. */
-    real *x, *y, *vx, *vy, *rho, *pressure_term;
+    /* The particles' pair fields in sorted order, which is the array's
+     * order after prepare (core/pair_cache.h). */
+    sph_pair_arrays a;
     /* The reference density's neighbour lists, reused by the acceleration
      * of the same step (positions do not move between them): up to
      * NEIGHBOUR_SLOTS per particle, count[i] > NEIGHBOUR_SLOTS when i had
@@ -83,9 +84,7 @@ static void gather_destroy(void *workspace)
     free(w->neighbours);
     free(w->count);
     free(w->spare);
-    real *arrays[] = {w->x, w->y, w->vx, w->vy, w->rho, w->pressure_term};
-    for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k)
-        free(arrays[k]);
+    sph_pair_arrays_free(&w->a);
     free(w);
 }
 
@@ -101,19 +100,13 @@ static void *gather_create(const sph_state *s, const sph_run_config *config, int
     w->spare = malloc(n * sizeof *w->spare);
     /* LANES spare entries past n in every array the grouped acceleration
      * reads, so a group at the end may run past it: counts of 0, fields of 1
-     * (never a denormal, never 0 to divide by). */
+     * (sph_pair_arrays_create). */
     w->neighbours = calloc(n * NEIGHBOUR_SLOTS + LANES, sizeof *w->neighbours);
     w->count = calloc(n + LANES, sizeof *w->count);
     w->n = n;
-    real **arrays[] = {&w->x, &w->y, &w->vx, &w->vy, &w->rho, &w->pressure_term};
     int failed = !w->key || !w->start || !w->spare || !w->neighbours || !w->count ||
                  sph_counting_sort_init(&w->sort, n, config->threads) != 0;
-    for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k) {
-        *arrays[k] = malloc((n + LANES) * sizeof(real));
-        failed |= *arrays[k] == NULL;
-        for (size_t j = n; *arrays[k] && j < n + LANES; ++j)
-            (*arrays[k])[j] = 1;
-    }
+    failed |= sph_pair_arrays_create(&w->a, n, LANES) != 0;
     if (failed) {
         gather_destroy(w);
         return NULL;
@@ -123,8 +116,8 @@ static void *gather_create(const sph_state *s, const sph_run_config *config, int
 }
 
 /* The sort: cell keys and the bounding box in one pass, the counting sort,
- * then each record to its place with its fields into the arrays (and, in
- * the wcsph scheme, p/rho^2 from rho). */
+ * then each record to its place with its pair fields into the arrays
+ * (core/pair_cache.h). */
 static void gather_prepare(sph_state *s, void *workspace)
 {
     gather_workspace *w = workspace;
@@ -137,7 +130,7 @@ static void gather_prepare(sph_state *s, void *workspace)
     const sph_grid *g = &w->grid;
     const uint32_t cells = (uint32_t)g->nx * (uint32_t)g->ny;
     const long long n = (long long)s->n;
-    const int tait = sph_scheme_of_state(s)->tait;
+    const unsigned scheme = sph_pair_scheme_bit(s);
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     const sph_particle *p = s->particles;
     sph_particle *target = w->spare;
@@ -159,14 +152,7 @@ static void gather_prepare(sph_state *s, void *workspace)
         for (size_t i = first; i < end; ++i) {
             const uint32_t k = sph_counting_sort_place(&w->sort, thread, w->key[i]);
             target[k] = p[i];
-            w->x[k] = p[i].x;
-            w->y[k] = p[i].y;
-            w->vx[k] = p[i].vx;
-            w->vy[k] = p[i].vy;
-            if (tait) {
-                w->rho[k] = p[i].rho;
-                w->pressure_term[k] = sph_tait_pressure_term(&c, p[i].rho);
-            }
+            sph_pair_arrays_load(scheme, &c, &w->a, k, &p[i]);
         }
     }
     w->low[0] = low_x;
@@ -209,18 +195,17 @@ SPH_INLINE void gather_list(const unsigned terms, const sph_kernel_constants *c,
                             const gather_workspace *w, size_t i, const uint32_t *near,
                             size_t count, gather_sums *sums)
 {
-    const int wcsph = (terms & SPH_TERMS_WCSPH) != 0;
-    const real xi = w->x[i], yi = w->y[i];
-    const sph_pair_self self = {w->vx[i], w->vy[i], w->rho[i], wcsph ? w->pressure_term[i] : 0};
+    const sph_pair_arrays *a = &w->a;
+    const real xi = a->x[i], yi = a->y[i];
+    const sph_pair_self self = SPH_PAIR_SELF_AT(a, i);
     real ax = 0, ay = 0, drho = 0, max_mu = sums->max_mu;
     int coincident = 0;
 #pragma omp simd reduction(+ : ax, ay, drho, coincident) reduction(max : max_mu)
     for (size_t k = 0; k < count; ++k) {
         const uint32_t j = near[k];
-        const real dx = xi - w->x[j], dy = yi - w->y[j];
+        const real dx = xi - a->x[j], dy = yi - a->y[j];
         const real r2 = dx * dx + dy * dy;
-        const sph_pair_self other = {w->vx[j], w->vy[j], w->rho[j],
-                                     wcsph ? w->pressure_term[j] : 0};
+        const sph_pair_self other = SPH_PAIR_SELF_AT(a, j);
         const sph_pair_term t = sph_pair(terms, c, &self, &other, dx, dy, r2);
         ax += t.fx;
         ay += t.fy;
@@ -244,7 +229,7 @@ SPH_INLINE void gather_list(const unsigned terms, const sph_kernel_constants *c,
 static inline void density_of(const sph_kernel_constants *c, gather_workspace *w, size_t i,
                               const sph_stencil *st, gather_sums *sums, long long *candidates)
 {
-    const real *x = w->x, *y = w->y;
+    const real *x = w->a.x, *y = w->a.y;
     const real xi = x[i], yi = y[i];
     uint32_t near[NEIGHBOUR_SLOTS + 1];
     size_t count = 0;
@@ -279,7 +264,7 @@ SPH_INLINE void gather_stencil(const unsigned terms, const sph_kernel_constants 
 {
     uint32_t near[NEAR_CAPACITY];
     size_t count = 0;
-    const real xi = w->x[i], yi = w->y[i];
+    const real xi = w->a.x[i], yi = w->a.y[i];
     for (int r = 0; r < st->rows; ++r) {
         const size_t low = st->low[r], high = st->high[r];
         *candidates += (long long)(high - low);
@@ -289,7 +274,7 @@ SPH_INLINE void gather_stencil(const unsigned terms, const sph_kernel_constants 
                 gather_list(terms, c, w, i, near, count, sums);
                 count = 0;
             }
-            count = near_of(w->x, w->y, xi, yi, c->h2, i, block, end, near, count);
+            count = near_of(w->a.x, w->a.y, xi, yi, c->h2, i, block, end, near, count);
         }
     }
     gather_list(terms, c, w, i, near, count, sums);
@@ -300,12 +285,7 @@ SPH_INLINE void store_accel(const unsigned terms, const sph_kernel_constants *c,
                             const gather_workspace *w, sph_particle *p, size_t i,
                             const gather_sums *sums)
 {
-    p[i].ax = sums->ax;
-    p[i].ay = c->gravity_y + sums->ay;
-    if (terms & SPH_TERMS_WCSPH) {
-        p[i].drho = sums->drho;
-        p[i].pressure_term = w->pressure_term[i];
-    }
+    sph_pair_sums_store(terms, c, &w->a, i, &p[i], sums->ax, sums->ay, sums->drho);
 }
 
 /* The acceleration of the particles first..first+lanes-1 (lanes <=
@@ -323,9 +303,8 @@ SPH_INLINE void gather_group(const unsigned terms, const sph_kernel_constants *c
                              const gather_workspace *w, size_t first, size_t lanes,
                              gather_sums sums[LANES])
 {
-    const int wcsph = (terms & SPH_TERMS_WCSPH) != 0;
-    const real *x = w->x, *y = w->y, *vx = w->vx, *vy = w->vy, *rho = w->rho;
-    const real *pressure_term = w->pressure_term;
+    const sph_pair_arrays *a = &w->a;
+    const real *x = a->x, *y = a->y;
     uint32_t count[LANES], steps = 0;
     /* Lanes past the group (the next row's particles, or the arrays' spare
      * entries past n) are read, with nothing to do. */
@@ -347,8 +326,8 @@ SPH_INLINE void gather_group(const unsigned terms, const sph_kernel_constants *c
             const uint32_t j = slot[i];
             const real dx = x[i] - x[j], dy = y[i] - y[j];
             const real r2 = dx * dx + dy * dy;
-            const sph_pair_self self = {vx[i], vy[i], rho[i], wcsph ? pressure_term[i] : 0};
-            const sph_pair_self other = {vx[j], vy[j], rho[j], wcsph ? pressure_term[j] : 0};
+            const sph_pair_self self = SPH_PAIR_SELF_AT(a, i);
+            const sph_pair_self other = SPH_PAIR_SELF_AT(a, j);
             const sph_pair_term t = sph_pair(terms, c, &self, &other, dx, dy, r2);
             ax[l] += valid ? t.fx : 0;
             ay[l] += valid ? t.fy : 0;
@@ -389,7 +368,7 @@ SPH_INLINE void gather_rows_listed(const unsigned terms, sph_state *s, gather_wo
             for (size_t l = 0; l < lanes; ++l) {
                 const size_t i = first + l;
                 if (w->count[i] > NEIGHBOUR_SLOTS) {
-                    const uint32_t cell = sph_grid_cell(g, w->x[i], w->y[i]);
+                    const uint32_t cell = sph_grid_cell(g, w->a.x[i], w->a.y[i]);
                     const sph_stencil st = sph_grid_stencil(&w->grid, w->start, (int)(cell % (uint32_t)g->nx), cy);
                     sums[l] = (gather_sums){.max_mu = 0};
                     gather_stencil(terms, c, w, i, &st, &sums[l], &candidates);
@@ -443,8 +422,8 @@ SPH_INLINE void gather_rows(const int density, const unsigned terms, sph_state *
                 all.coincident += sums.coincident;
                 all.max_mu = sums.max_mu;
                 if (density) {
-                    w->rho[i] = c->density_self + sums.rho;
-                    p[i].rho = w->rho[i];
+                    w->a.rho[i] = sph_density_self(c) + sums.rho;
+                    p[i].rho = w->a.rho[i];
                     continue;
                 }
                 store_accel(terms, c, w, p, i, &sums);

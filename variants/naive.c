@@ -44,7 +44,7 @@ SPH_INLINE void naive_accel_pairs(const unsigned terms, sph_state *s,
     sph_pair_sums all = {0};
     for (size_t i = 0; i < n; ++i) {
         const real xi = p[i].x, yi = p[i].y;
-        const sph_pair_self self = sph_pair_self_of(&p[i]);
+        const sph_pair_self self = sph_pair_self_of(terms, &p[i]);
         sph_pair_sums sums = {.max_mu = all.max_mu};
         for (size_t j = i + 1; j < n; ++j) {
             const real dx = xi - p[j].x, dy = yi - p[j].y;

@@ -27,7 +27,7 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned terms, sph_s
     uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
     const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
     const real xi = p[i].x, yi = p[i].y;
-    const sph_pair_self self = sph_pair_self_of(&p[i]);
+    const sph_pair_self self = sph_pair_self_of(terms, &p[i]);
     real rho = 0;
     sph_pair_sums sums = {.max_mu = (real)counts->max_mu};
     /* Counted in locals: seen is a char array, which may alias *counts. */

@@ -37,6 +37,7 @@
 #include "core/counting_sort.h"
 #include "core/grid.h"
 #include "core/kernel.h"
+#include "core/pair_cache.h"
 #include "core/scheme.h"
 #include "core/traffic.h"
 #include "core/variant.h"
@@ -91,11 +92,11 @@ static void verlet_destroy(void *workspace)
     if (!w)
         return;
     sph_counting_sort_free(&w->sort);
-    void *arrays[] = {w->key,     w->start,   w->home,   w->spare, w->a.x,
-                      w->a.y,     w->a.vx,    w->a.vy,   w->a.rho, w->a.pressure_term,
+    void *arrays[] = {w->key,     w->start,   w->home,   w->spare,
                       w->x_built, w->y_built, w->offset, w->list};
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k)
         free(arrays[k]);
+    sph_pair_arrays_free(&w->a);
     free(w);
 }
 
@@ -120,10 +121,10 @@ static void *verlet_create(const sph_state *s, const sph_run_config *config, int
     w->spare = malloc(n * sizeof *w->spare);
     w->groups = (n + VERLET_LANES - 1) / VERLET_LANES;
     w->offset = calloc(w->groups + 1, sizeof *w->offset);
-    real **arrays[] = {&w->a.x,   &w->a.y,   &w->a.vx,  &w->a.vy, &w->a.rho, &w->a.pressure_term,
-                       &w->x_built, &w->y_built};
+    real **arrays[] = {&w->x_built, &w->y_built};
     int failed = !w->key || !w->start || !w->home || !w->spare || !w->offset ||
-                 sph_counting_sort_init(&w->sort, n, config->threads) != 0;
+                 sph_counting_sort_init(&w->sort, n, config->threads) != 0 ||
+                 sph_pair_arrays_create(&w->a, n, VERLET_LANES) != 0;
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k) {
         *arrays[k] = malloc((n + VERLET_LANES) * sizeof(real));
         failed |= *arrays[k] == NULL;
@@ -138,10 +139,12 @@ static void *verlet_create(const sph_state *s, const sph_run_config *config, int
     return w;
 }
 
-/* The records' fields into the arrays, and whether the lists still hold:
+/* The records' pair fields into the arrays (core/pair_cache.h), and
+ * whether the lists still hold:
  * no record has moved skin h / 2 from where its index was at the build. A
  * NaN displacement is a move too far. */
-static int refresh(sph_state *s, verlet_workspace *w, int tait, const sph_kernel_constants *c)
+static int refresh(sph_state *s, verlet_workspace *w, unsigned scheme,
+                   const sph_kernel_constants *c)
 {
     const sph_particle *p = s->particles;
     const long long n = (long long)s->n;
@@ -149,14 +152,7 @@ static int refresh(sph_state *s, verlet_workspace *w, int tait, const sph_kernel
     int stale = 0;
 #pragma omp parallel for num_threads(w->threads) schedule(static) reduction(| : stale)
     for (long long i = 0; i < n; ++i) {
-        w->a.x[i] = p[i].x;
-        w->a.y[i] = p[i].y;
-        w->a.vx[i] = p[i].vx;
-        w->a.vy[i] = p[i].vy;
-        if (tait) {
-            w->a.rho[i] = p[i].rho;
-            w->a.pressure_term[i] = sph_tait_pressure_term(c, p[i].rho);
-        }
+        sph_pair_arrays_load(scheme, c, &w->a, (size_t)i, &p[i]);
         const real dx = p[i].x - w->x_built[i], dy = p[i].y - w->y_built[i];
         stale |= !(dx * dx + dy * dy <= move2);
     }
@@ -165,7 +161,7 @@ static int refresh(sph_state *s, verlet_workspace *w, int tait, const sph_kernel
 
 /* The build's sort: cell keys, the counting sort, each record to its place
  * with its fields into the arrays and its cell and position kept. */
-static void sort_by_cell(sph_state *s, verlet_workspace *w, int tait,
+static void sort_by_cell(sph_state *s, verlet_workspace *w, unsigned scheme,
                          const sph_kernel_constants *c)
 {
     double low[2], high[2];
@@ -190,14 +186,9 @@ static void sort_by_cell(sph_state *s, verlet_workspace *w, int tait,
             const uint32_t k = sph_counting_sort_place(&w->sort, thread, w->key[i]);
             target[k] = p[i];
             w->home[k] = w->key[i];
-            w->a.x[k] = w->x_built[k] = p[i].x;
-            w->a.y[k] = w->y_built[k] = p[i].y;
-            w->a.vx[k] = p[i].vx;
-            w->a.vy[k] = p[i].vy;
-            if (tait) {
-                w->a.rho[k] = p[i].rho;
-                w->a.pressure_term[k] = sph_tait_pressure_term(c, p[i].rho);
-            }
+            w->x_built[k] = p[i].x;
+            w->y_built[k] = p[i].y;
+            sph_pair_arrays_load(scheme, c, &w->a, k, &p[i]);
         }
     }
     w->spare = s->particles;
@@ -315,11 +306,11 @@ static void build_lists(verlet_workspace *w, size_t n, long long *checked)
 static void verlet_prepare(sph_state *s, void *workspace)
 {
     verlet_workspace *w = workspace;
-    const int tait = sph_scheme_of_state(s)->tait;
+    const unsigned scheme = sph_pair_scheme_bit(s);
     const sph_kernel_constants c = sph_kernel_constants_of(s);
-    if (w->built && refresh(s, w, tait, &c))
+    if (w->built && refresh(s, w, scheme, &c))
         return;
-    sort_by_cell(s, w, tait, &c);
+    sort_by_cell(s, w, scheme, &c);
     sph_pair_counts counts = {.list_builds = 1};
     build_lists(w, s->n, &counts.candidates);
     counts.list_candidates = counts.candidates;
@@ -393,16 +384,11 @@ SPH_INLINE void store(const int density, const unsigned terms, const sph_kernel_
                       verlet_workspace *w, sph_particle *p, size_t i, const verlet_sums *sums)
 {
     if (density) {
-        w->a.rho[i] = c->density_self + sums->rho;
+        w->a.rho[i] = sph_density_self(c) + sums->rho;
         p[i].rho = w->a.rho[i];
         return;
     }
-    p[i].ax = sums->ax;
-    p[i].ay = c->gravity_y + sums->ay;
-    if (terms & SPH_TERMS_WCSPH) {
-        p[i].drho = sums->drho;
-        p[i].pressure_term = w->a.pressure_term[i];
-    }
+    sph_pair_sums_store(terms, c, &w->a, i, &p[i], sums->ax, sums->ay, sums->drho);
 }
 
 /* One pass over every particle (density set: the reference density, else

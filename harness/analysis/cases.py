@@ -322,7 +322,7 @@ def vortex_measures(times: np.ndarray, frames: np.ndarray, pressures: np.ndarray
 
 
 def tait_pressure(rho: np.ndarray, rho0: float, c0: float) -> np.ndarray:
-    """Tait's p = B ((rho/rho0)^7 - 1), B = c0^2 rho0 / 7 (variants/core/kernel.h), without a
+    """Tait's p = B ((rho/rho0)^7 - 1), B = c0^2 rho0 / 7 (variants/schemes/wcsph/pair.h), without a
     background pressure: the pressure the exact solution compares with."""
     return c0 * c0 * rho0 / 7 * ((np.asarray(rho, dtype=float) / rho0) ** 7 - 1)
 

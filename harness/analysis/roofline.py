@@ -11,7 +11,7 @@ bandwidth) and the distance to it (attainable / achieved).
 Every number of the model is the driver's: flops come from the pair counts
 the kernels count themselves (candidates: distances computed; interactions:
 pair terms evaluated), times each scheme's flops per pair term
-(`--list-flags`, variants/core/kernel.h's SPH_FLOPS_*), plus the per-particle
+(`--list-flags`, each scheme's pair.h's SPH_FLOPS_*), plus the per-particle
 work; bytes from each variant's memory model (`--list-variants --json`,
 its row's sph_memory_model), with the build's sizeof(sph_particle) and
 sizeof(real), and the re-sort's schedule the driver's default --sort-every

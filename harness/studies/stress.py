@@ -2,10 +2,10 @@
 builds, each with the outcome it must have (issue 11).
 
 A case is a row of CASES: driver flags (and, where a fill cannot make it, a
-particle file written here) per scheme, the outcome expected of each scheme
-(`ok`, a clean stop with its status, or `error`: bad input, exit 1), and
-whether its physics is well defined enough to agree with the naive variant
-after its steps. `sphbench stress` runs them all into
+particle file written here) and whether its physics is well defined enough to
+agree with the naive variant after its steps. Each scheme has its block in
+EXPECTED: its outcome of every case (`ok`, a clean stop with its status, or
+`error`: bad input, exit 1) and the flags the case adds under it. `sphbench stress` runs them all into
 `results/stress-<UTC time>/` and prints the table case x variant x scheme;
 `--form long` (`make stress`) runs every case for more steps, every shipped
 scene for 20,000 steps, and a few steps at n = 3e6 with the peak memory of
@@ -21,7 +21,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -118,95 +118,149 @@ def _two_close(path: Path, precision: str, fill: Fill) -> None:
 
 @dataclass(frozen=True)
 class StressCase:
+    """A hard case: its flags under every scheme, and the file it runs from where a fill cannot make it."""
+
     name: str
     description: str
     args: tuple[str, ...]
-    expected: dict[str, str]          # scheme -> ok | error | a stop status
     writer: Writer | None = None      # writes the --in file where the fill cannot make the case
     steps: int = 20
     agrees_with_naive: bool = False
-    scheme_args: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
 
-WCSPH_NO_GRAVITY = ("--c0", "20")
+@dataclass(frozen=True)
+class Expect:
+    """A scheme's outcome of a case (ok | error | a stop status), and the flags the case adds under it."""
+
+    outcome: str
+    args: tuple[str, ...] = ()
+
+
 FIXED_DT = ("-t", "1e-4")
 CASES: tuple[StressCase, ...] = (
     StressCase("coincident", "two particles on one point in a block (walls off)",
-               ("--effects", "pressure,viscosity"), {"reference": "ok", "wcsph": "ok"}, _coincident,
-               agrees_with_naive=True, scheme_args={"wcsph": WCSPH_NO_GRAVITY}),
-    # Reflecting walls for wcsph: boundary particles at h/20 would stand in 20 layers (3e4 of them).
+               ("--effects", "pressure,viscosity"), _coincident, agrees_with_naive=True),
     StressCase("clump", "400 particles inside one h x h square (h/dx = 20)",
-               ("--box", "0.4,0.4,0.45,0.45", "--spacing-factor", "20"),
-               {"reference": "energy_growth", "wcsph": "ok"},
-               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls")}),
-    # Under wcsph the boundary particles are cell centres outside the box, their first layer half a
-    # spacing beyond each wall, so a particle on a wall or corner lies inside it and runs.
+               ("--box", "0.4,0.4,0.45,0.45", "--spacing-factor", "20")),
     StressCase("walls-and-corners", "particles exactly on the corners and walls of the box", (),
-               {"reference": "ok", "wcsph": "ok"}, _on_walls_and_corners, agrees_with_naive=True,
-               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,boundary_particles")}),
-    # wcsph at Mach 0.1 (c0 = 2000) with the adaptive dt, for as many steps as take it to the wall: at
-    # its default c0 = 10 sqrt(g H) of a 0.1-high block the impact is supersonic, and whether that
-    # ends in energy_growth depended on the build (measured: float ok, double not).
-    StressCase("wall-fast", "a block hitting the wall at 200 m/s (|v| dt = 0.4 h)", (),
-               {"reference": "ok", "wcsph": "ok"}, _towards_the_wall(200.0),
-               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls", "--c0", "2000", "--cfl",
-                                      "0.2", "--steps", "800")}),
-    StressCase("wall-tunnelling", "a block at 2e4 m/s: 2 box widths per step", (),
-               {"reference": "escaped", "wcsph": "escaped"}, _towards_the_wall(2e4),
-               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls")}),
-    StressCase("dt-beyond-cfl", "the dam break at dt = 1e-2, 100x the reference's step", ("-t", "1e-2"),
-               {"reference": "escaped", "wcsph": "escaped"}, steps=200),
-    # Reflecting walls for wcsph too: boundary particles at h/2.6 = 4e-5 round the unit box would be 3e5.
-    # --cfl is a wcsph knob: the reference refuses it.
+               _on_walls_and_corners, agrees_with_naive=True),
+    StressCase("wall-fast", "a block hitting the wall at 200 m/s (|v| dt = 0.4 h)", (), _towards_the_wall(200.0)),
+    StressCase("wall-tunnelling", "a block at 2e4 m/s: 2 box widths per step", (), _towards_the_wall(2e4)),
+    StressCase("dt-beyond-cfl", "the dam break at dt = 1e-2, 100x the reference's step", ("-t", "1e-2"), steps=200),
+    # --cfl is a scheme knob: a scheme without an adaptive dt refuses it.
     StressCase("dt-collapse", "an adaptive dt that falls 1e4-fold in one step (c0 = 1e-3, a closing pair)",
-               ("--effects", "pressure,viscosity", "--c0", "0.001", "--cfl", "0.2"),
-               {"reference": "error", "wcsph": "dt_collapse"}, _closing_pair, steps=5),
+               ("--effects", "pressure,viscosity", "--c0", "0.001", "--cfl", "0.2"), _closing_pair, steps=5),
     StressCase("tiny-h", "h = 1e-4 in a box of 1e-3", ("--box", "0.5,0.5,0.501,0.501", "-s", "1e-4", "-t", "1e-7"),
-               {"reference": "ok", "wcsph": "ok"}, agrees_with_naive=True,
-               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls")}),
-    # Reflecting walls for wcsph: boundary particles would stand in h/dx = 400 layers.
+               agrees_with_naive=True),
     StressCase("huge-h", "h = 100: every particle sees every other",
-               ("--box", "0,0,1,1", "-s", "100", "--spacing-factor", "400"),
-               {"reference": "ok", "wcsph": "ok"}, agrees_with_naive=True,
-               scheme_args={"wcsph": ("--effects", "gravity,pressure,viscosity,walls")}),
-    StressCase("single", "one particle", ("--box", "0.5,0.5,0.51,0.51"), {"reference": "ok", "wcsph": "ok"},
+               ("--box", "0,0,1,1", "-s", "100", "--spacing-factor", "400"), agrees_with_naive=True),
+    StressCase("single", "one particle", ("--box", "0.5,0.5,0.51,0.51"), agrees_with_naive=True),
+    StressCase("two", "two particles 0.3 h apart (walls off)", ("--effects", "pressure,viscosity"), _two_close,
                agrees_with_naive=True),
-    StressCase("two", "two particles 0.3 h apart (walls off)", ("--effects", "pressure,viscosity"),
-               {"reference": "ok", "wcsph": "ok"}, _two_close, agrees_with_naive=True,
-               scheme_args={"wcsph": WCSPH_NO_GRAVITY}),
-    StressCase("one-row", "one row of particles", ("--box", "0,0.5,1,0.51"), {"reference": "ok", "wcsph": "ok"},
-               agrees_with_naive=True),
-    StressCase("empty", "a region that holds no grid point", ("--box", "0.51,0.51,0.5101,0.5101"),
-               {"reference": "error", "wcsph": "error"}),
+    StressCase("one-row", "one row of particles", ("--box", "0,0.5,1,0.51"), agrees_with_naive=True),
+    StressCase("empty", "a region that holds no grid point", ("--box", "0.51,0.51,0.5101,0.5101")),
     StressCase("flying-apart", "walls off, a disc bursting outwards at 10 |r|", ("--effects", "pressure,viscosity"),
-               {"reference": "ok", "wcsph": "ok"}, _flying_apart, agrees_with_naive=True,
-               scheme_args={"wcsph": WCSPH_NO_GRAVITY}),
-    # A fixed dt of 1e-4 (the reference's default; wcsph's default is the CFL's, which holds these).
-    StressCase("stiff", "k = 1e9 (reference) / c0 = 1e5 (wcsph) at a fixed dt = 1e-4", FIXED_DT,
-               {"reference": "escaped", "wcsph": "escaped"},
-               scheme_args={"reference": ("-k", "1e9"), "wcsph": ("--c0", "1e5")}),
-    StressCase("stiff-adaptive", "c0 = 1e5 (wcsph) at its default, the CFL's dt", (),
-               {"reference": "ok", "wcsph": "ok"}, scheme_args={"wcsph": ("--c0", "1e5")}),
-    StressCase("viscous", "mu = 1e6 (reference) / alpha = 100 (wcsph) at a fixed dt = 1e-4", FIXED_DT,
-               {"reference": "escaped", "wcsph": "escaped"},
-               scheme_args={"reference": ("-v", "1e6"), "wcsph": ("--alpha", "100")}),
-    # The reference's walls hold the first 20 steps (g dt^2 = 0.01 per step); wcsph's fixed dt at its
-    # default c0 = 10 sqrt(g H) is 2e4 dt / (h/2) past its acoustic limit.
-    StressCase("gravity-1e6", "g = 1e6 at a fixed dt = 1e-4", ("-g", "1e6", *FIXED_DT),
-               {"reference": "ok", "wcsph": "escaped"}),
-    # The reference's k stays 1e3: at rho0 = 1e-6 its pressure is 1e9 times stiffer relative to rho.
-    StressCase("rho0-tiny", "rho0 = 1e-6", ("-d", "1e-6"), {"reference": "escaped", "wcsph": "ok"},
-               agrees_with_naive=True),
-    StressCase("rho0-huge", "rho0 = 1e12", ("-d", "1e12"), {"reference": "ok", "wcsph": "ok"},
-               agrees_with_naive=True),
-    StressCase("sort-every-1", "re-sort every step", ("--sort-every", "1"), {"reference": "ok", "wcsph": "ok"},
-               agrees_with_naive=True),
-    StressCase("sort-never", "--sort-every 1e18", ("--sort-every", "1000000000000000000"),
-               {"reference": "ok", "wcsph": "ok"}, agrees_with_naive=True),
-    StressCase("threads-64", "64 threads on 2 cores", ("--threads", "64"), {"reference": "ok", "wcsph": "ok"},
-               agrees_with_naive=True),
+               _flying_apart, agrees_with_naive=True),
+    StressCase("stiff", "k = 1e9 (reference) / c0 = 1e5 (wcsph) at a fixed dt = 1e-4", FIXED_DT),
+    StressCase("stiff-adaptive", "c0 = 1e5 (wcsph) at its default, the CFL's dt", ()),
+    StressCase("viscous", "mu = 1e6 (reference) / alpha = 100 (wcsph) at a fixed dt = 1e-4", FIXED_DT),
+    StressCase("gravity-1e6", "g = 1e6 at a fixed dt = 1e-4", ("-g", "1e6", *FIXED_DT)),
+    StressCase("rho0-tiny", "rho0 = 1e-6", ("-d", "1e-6"), agrees_with_naive=True),
+    StressCase("rho0-huge", "rho0 = 1e12", ("-d", "1e12"), agrees_with_naive=True),
+    StressCase("sort-every-1", "re-sort every step", ("--sort-every", "1"), agrees_with_naive=True),
+    StressCase("sort-never", "--sort-every 1e18", ("--sort-every", "1000000000000000000"), agrees_with_naive=True),
+    StressCase("threads-64", "64 threads on 2 cores", ("--threads", "64"), agrees_with_naive=True),
 )
+
+WCSPH_NO_GRAVITY = ("--c0", "20")
+# Reflecting walls where boundary particles would be too many or too deep for the case.
+WCSPH_WALLS = ("--effects", "gravity,pressure,viscosity,walls")
+# Each scheme's block: its outcome of every case and the flags each adds under it. A new scheme is one
+# block (docs/adding-a-scheme.md); the suite refuses to start while a scheme the driver lists has none.
+EXPECTED: dict[str, dict[str, Expect]] = {
+    "reference": {
+        "coincident": Expect("ok"),
+        "clump": Expect("energy_growth"),
+        "walls-and-corners": Expect("ok"),
+        "wall-fast": Expect("ok"),
+        "wall-tunnelling": Expect("escaped"),
+        "dt-beyond-cfl": Expect("escaped"),
+        "dt-collapse": Expect("error"),
+        "tiny-h": Expect("ok"),
+        "huge-h": Expect("ok"),
+        "single": Expect("ok"),
+        "two": Expect("ok"),
+        "one-row": Expect("ok"),
+        "empty": Expect("error"),
+        "flying-apart": Expect("ok"),
+        "stiff": Expect("escaped", ("-k", "1e9")),
+        "stiff-adaptive": Expect("ok"),
+        "viscous": Expect("escaped", ("-v", "1e6")),
+        # Its walls hold the first 20 steps (g dt^2 = 0.01 per step).
+        "gravity-1e6": Expect("ok"),
+        # Its k stays 1e3: at rho0 = 1e-6 its pressure is 1e9 times stiffer relative to rho.
+        "rho0-tiny": Expect("escaped"),
+        "rho0-huge": Expect("ok"),
+        "sort-every-1": Expect("ok"),
+        "sort-never": Expect("ok"),
+        "threads-64": Expect("ok"),
+    },
+    "wcsph": {
+        "coincident": Expect("ok", WCSPH_NO_GRAVITY),
+        # Boundary particles at h/20 would stand in 20 layers (3e4 of them).
+        "clump": Expect("ok", WCSPH_WALLS),
+        # Its boundary particles are cell centres outside the box, their first layer half a spacing
+        # beyond each wall, so a particle on a wall or corner lies inside it and runs.
+        "walls-and-corners": Expect("ok", ("--effects", "gravity,pressure,viscosity,boundary_particles")),
+        # At Mach 0.1 (c0 = 2000) with the adaptive dt, for as many steps as take it to the wall: at its
+        # default c0 = 10 sqrt(g H) of a 0.1-high block the impact is supersonic, and whether that ends in
+        # energy_growth depended on the build (measured: float ok, double not).
+        "wall-fast": Expect("ok", (*WCSPH_WALLS, "--c0", "2000", "--cfl", "0.2", "--steps", "800")),
+        "wall-tunnelling": Expect("escaped", WCSPH_WALLS),
+        "dt-beyond-cfl": Expect("escaped"),
+        "dt-collapse": Expect("dt_collapse"),
+        # Boundary particles at h/2.6 = 4e-5 round the unit box would be 3e5.
+        "tiny-h": Expect("ok", WCSPH_WALLS),
+        # Boundary particles would stand in h/dx = 400 layers.
+        "huge-h": Expect("ok", WCSPH_WALLS),
+        "single": Expect("ok"),
+        "two": Expect("ok", WCSPH_NO_GRAVITY),
+        "one-row": Expect("ok"),
+        "empty": Expect("error"),
+        "flying-apart": Expect("ok", WCSPH_NO_GRAVITY),
+        # A fixed dt of 1e-4 (the reference's default; its default is the CFL's, which holds these).
+        "stiff": Expect("escaped", ("--c0", "1e5")),
+        "stiff-adaptive": Expect("ok", ("--c0", "1e5")),
+        "viscous": Expect("escaped", ("--alpha", "100")),
+        # Its fixed dt at its default c0 = 10 sqrt(g H) is 2e4 dt / (h/2) past its acoustic limit.
+        "gravity-1e6": Expect("escaped"),
+        "rho0-tiny": Expect("ok"),
+        "rho0-huge": Expect("ok"),
+        "sort-every-1": Expect("ok"),
+        "sort-never": Expect("ok"),
+        "threads-64": Expect("ok"),
+    },
+}
 CASE_NAMES = tuple(case.name for case in CASES)
+
+
+def check_expectations(schemes: Sequence[str]) -> None:
+    """Refuses, in one line, a scheme without its block in EXPECTED or a block that misses a case."""
+    for scheme in schemes:
+        block = EXPECTED.get(scheme)
+        if block is None:
+            raise HarnessInputError(f"the stress suite has no expected outcomes for scheme '{scheme}': add its block "
+                                    "to EXPECTED in harness/studies/stress.py (docs/adding-a-scheme.md)")
+        missing = [name for name in CASE_NAMES if name not in block]
+        if missing:
+            raise HarnessInputError(f"the stress suite's block for scheme '{scheme}' has no outcome for "
+                                    f"{', '.join(missing)} (EXPECTED in harness/studies/stress.py)")
+
+
+def expectation(case: str, scheme: str) -> Expect:
+    """What `scheme` must do in `case` (check_expectations first)."""
+    check_expectations((scheme,))
+    return EXPECTED[scheme][case]
 
 
 def default_fill(flags: FlagTable, scheme: str) -> Fill:
@@ -220,7 +274,7 @@ def case_command(case: StressCase, binary: Path, variant: str, scheme: str, fold
     """The driver command of `case` (writing its input file into `folder`, laid out at the
     driver's default fill spacing of `scheme`)."""
     command = [str(binary), "--scheme", scheme, "--variant", variant, "--steps", str(steps),
-               *case.args, *case.scheme_args.get(scheme, ())]
+               *case.args, *expectation(case.name, scheme).args]
     if case.writer is not None:
         path = folder / f"{case.name}-{scheme}-{precision}.npy"
         if not path.exists():
@@ -309,7 +363,7 @@ def run_case(case: StressCase, binaries: dict[str, Path], variant: str, scheme: 
         _, oracle_positions = _final_positions(oracle_command, folder / "out-oracle.npy", timeout)
         if oracle_positions is not None:
             deviation = float(np.abs(positions - oracle_positions).max() / float(outcome.result["h"]))
-    expected = case.expected[scheme]
+    expected = expectation(case.name, scheme).outcome
     matches = outcome.outcome == expected and (
         deviation is None or deviation <= AGREEMENT_IN_H[precision])
     result = outcome.result or {}
@@ -422,6 +476,7 @@ def run_stress_study(config: StressConfig, progress: bool = True) -> tuple[Path,
     """Every case x variant x scheme x build (and, long, the shipped scenes and n = 3e6) into
     results/<name>-<UTC time>/; Ctrl-C leaves the rows so far, marked interrupted."""
     driver = Driver.load(config.binaries["float"])
+    check_expectations([scheme.name for scheme in driver.flags.schemes])
     variants, output = check_config(config, driver)
     cases = [case for case in CASES if case.name in config.cases]
     plan = [(case, variant, scheme.name, precision) for case in cases for scheme in driver.flags.schemes

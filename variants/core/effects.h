@@ -6,6 +6,7 @@
 #ifndef SPH_EFFECTS_H
 #define SPH_EFFECTS_H
 
+#include "../schemes/schemes.h"
 #include "params.h"
 #include "scheme.h"
 
@@ -29,16 +30,6 @@ enum {
 #include "effects.def"
 #undef SPH_EFFECT
     ,
-    /* What each scheme defines ("all" of the reference is all four). */
-    SPH_REFERENCE_EFFECTS = SPH_GRAVITY | SPH_PRESSURE | SPH_VISCOSITY | SPH_WALLS,
-    SPH_WCSPH_EFFECTS = SPH_GRAVITY | SPH_PRESSURE | SPH_VISCOSITY | SPH_WALLS |
-                        SPH_DENSITY_DIFFUSION | SPH_BOUNDARY_PARTICLES | SPH_LAMINAR_VISCOSITY |
-                        SPH_GENERALIZED_WALLS,
-    /* "all" in wcsph: boundary particles are its walls, the dynamic ones;
-     * the laminar viscosity (it needs its nu: a dam break has none) and the
-     * generalized walls are asked for by name. */
-    SPH_WCSPH_ALL = SPH_WCSPH_EFFECTS &
-                    ~(SPH_WALLS | SPH_LAMINAR_VISCOSITY | SPH_GENERALIZED_WALLS),
     /* Stands for "all" until the scheme is known (sph_resolve_effects). */
     SPH_ALL_PENDING = 1u << 30,
 };
@@ -55,27 +46,25 @@ int sph_resolve_effects(sph_scheme scheme, unsigned *mask, char *err, unsigned l
 /* Name of one effect bit, or NULL. */
 const char *sph_effect_name(unsigned bit);
 
-/* The scheme bit of a pair-term constant: each case of
+/* Each scheme's bit in a pair-term constant: each case of
  * SPH_PAIR_TERM_FUNCTIONS calls loop(TERMS, ...) with TERMS = the pair
- * effects | SPH_TERMS_WCSPH for the wcsph scheme, so one constant picks the
- * scheme and its terms. */
-#define SPH_TERMS_WCSPH (1u << 16)
+ * effects | the scheme's SPH_TERMS_<NAME>, so one constant picks the scheme
+ * and its terms. */
+#define SPH_TERMS_BIT(NAME, name, ...) SPH_TERMS_##NAME = 1u << (16 + SPH_SCHEME_##NAME),
+enum { SPH_EACH_SCHEME(SPH_TERMS_BIT) };
+#undef SPH_TERMS_BIT
 
-/* Each scheme's pair-term effects, the effects that change a pair term
- * (core/kernel.h): SPH_SUBSETS_<count>(X, its name, its bit in TERMS, then
- * each term effect's bit and name, ...) gives a case for every subset of
- * them. A new term effect is one more pair of arguments in its schemes'
- * lines (and SPH_SUBSETS_<count + 1> where none has as many yet); the masks
- * are the schemes' rows' too (core/scheme.c, terms_mask). */
-#define SPH_REFERENCE_TERMS (SPH_PRESSURE | SPH_VISCOSITY)
-#define SPH_WCSPH_TERMS                                                                   \
-    (SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION | SPH_LAMINAR_VISCOSITY)
-#define SPH_SCHEME_TERM_CASES(X, name, ...)                                               \
-    SPH_SUBSETS_2(X, name##__reference, 0u, SPH_PRESSURE, pressure, SPH_VISCOSITY,        \
-                  viscosity, __VA_ARGS__)                                                 \
-    SPH_SUBSETS_4(X, name##__wcsph, SPH_TERMS_WCSPH, SPH_PRESSURE, pressure,              \
-                  SPH_VISCOSITY, viscosity, SPH_DENSITY_DIFFUSION, density_diffusion,     \
-                  SPH_LAMINAR_VISCOSITY, laminar_viscosity, __VA_ARGS__)
+/* Every scheme's cases: its fields.h's SPH_<NAME>_TERM_SUBSETS, which
+ * lists its term effects, the effects that change its pair term (its
+ * pair.h): SPH_SUBSETS_<count>(X, its name, its bit, then each term
+ * effect's bit and name, ...) gives a case for every subset of them. A new
+ * term effect is one more pair of arguments in its schemes' lines (and
+ * SPH_SUBSETS_<count + 1> where none has as many yet); the masks are the
+ * schemes' rows' too (terms_mask). */
+#define SPH_SCHEME_TERM_SUBSETS_OF(NAME, name, X, function, ...)                          \
+    SPH_##NAME##_TERM_SUBSETS(X, function, __VA_ARGS__)
+#define SPH_SCHEME_TERM_CASES(X, function, ...)                                           \
+    SPH_SCHEMES(SPH_SCHEME_TERM_SUBSETS_OF, X, function, __VA_ARGS__)
 
 /* X(TERMS, NAME, ...) once per subset of the term bits t1..tk over base;
  * NAME is name followed by __<effect> for each term effect of the subset,

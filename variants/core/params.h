@@ -4,8 +4,13 @@
 #ifndef SPH_PARAMS_H
 #define SPH_PARAMS_H
 
-/* A scheme is an index into the table of core/scheme.h. */
-typedef enum { SPH_SCHEME_REFERENCE = 0, SPH_SCHEME_WCSPH = 1, SPH_SCHEME_COUNT } sph_scheme;
+#include "../schemes/schemes.h"
+
+/* A scheme is an index into the table of core/scheme.h: SPH_SCHEME_<NAME>,
+ * one per row of SPH_SCHEMES (schemes/schemes.h), in its order. */
+#define SPH_SCHEME_ENUM(NAME, name, ...) SPH_SCHEME_##NAME,
+typedef enum { SPH_EACH_SCHEME(SPH_SCHEME_ENUM) SPH_SCHEME_COUNT } sph_scheme;
+#undef SPH_SCHEME_ENUM
 
 /* How a scheme fills its fluid regions (core/init.h): the seed's lattice
  * points (i dx, j dx), or the centres ((i + 1/2) dx, (j + 1/2) dx) of the

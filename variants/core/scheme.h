@@ -1,8 +1,9 @@
 /* A physics scheme is one row of a table, as a variant is one row of the
  * registry: its name, the effects it defines, its defaults, how it sets up
  * a state, its sound speed, the passes it needs and its energy terms. The
- * driver and the variants ask the row; none compares scheme names. Adding a
- * scheme is a row here, its pair terms in core/kernel.h and its set-up. */
+ * driver and the variants ask the row; none compares scheme names. Each
+ * row is defined in its scheme's folder (schemes/<name>/<name>.c) and
+ * listed in SPH_SCHEMES (schemes/schemes.h); docs/adding-a-scheme.md. */
 #ifndef SPH_SCHEME_H
 #define SPH_SCHEME_H
 
@@ -36,7 +37,7 @@ typedef struct sph_scheme_default {
 
 enum { SPH_SCHEME_MAX_DEFAULTS = 4 };
 
-/* One term of a scheme's pair flops (core/kernel.h, SPH_FLOPS_*): the pass
+/* One term of a scheme's pair flops (its pair.h, SPH_FLOPS_*): the pass
  * it runs in, i's share, what applying it to j as well adds, the effects
  * any of which switch it on (0: always), and the square roots and divides
  * among its flops (SPH_SQRTS_*, SPH_DIVIDES_*; divides_once: j's too). */
@@ -57,14 +58,15 @@ typedef struct sph_scheme_row {
     unsigned effects;   /* the effects it defines (effects.h) */
     unsigned all;       /* what "all" means in it */
     /* Its bit in the pair-term constant of SPH_DISPATCH_PAIR_TERMS, which
-     * picks its pair terms (core/kernel.h): 0 or SPH_TERMS_WCSPH. */
+     * picks its pair terms (core/kernel.h): SPH_TERMS_<NAME>. */
     unsigned terms;
-    /* Its effects that change a pair term (SPH_<SCHEME>_TERMS, effects.h):
+    /* Its effects that change a pair term (SPH_<NAME>_TERMS, its fields.h):
      * every subset of them has its own compiled pair loop. */
     unsigned terms_mask;
     /* The density is a sum over neighbours, a pass of its own before the
      * accelerations (rho_i = sum_j m W_ij); otherwise it is integrated from
-     * drho/dt, which the acceleration's pair loop computes. */
+     * drho/dt, which the acceleration's pair loop computes
+     * (SPH_<NAME>_SUMS_DENSITY, its fields.h). */
     int sums_density;
     /* Tait's equation of state, p = B ((rho/rho0)^7 - 1): the pressure term
      * p/rho^2 is set once per force evaluation, and the total energy counts
@@ -93,6 +95,11 @@ typedef struct sph_scheme_row {
     void (*set_mass)(sph_state *s, const sph_setup *setup, const sph_variant *variant,
                      void *workspace);
 } sph_scheme_row;
+
+/* Each scheme's row, sph_scheme_<name>, defined in its folder. */
+#define SPH_SCHEME_ROW_DECLARATION(NAME, name, ...) extern const sph_scheme_row sph_scheme_##name;
+SPH_EACH_SCHEME(SPH_SCHEME_ROW_DECLARATION)
+#undef SPH_SCHEME_ROW_DECLARATION
 
 /* The rows, in sph_scheme order; SPH_SCHEME_COUNT of them. */
 const sph_scheme_row *sph_scheme_at(sph_scheme scheme);

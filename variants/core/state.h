@@ -12,6 +12,8 @@
 #include "params.h"
 #include "real.h"
 
+#define SPH_SCHEME_RECORD_FIELDS(NAME, name, ...) SPH_##NAME##_RECORD
+
 typedef struct sph_particle {
     real x, y;     /* position */
     real vx, vy;   /* velocity at the full step */
@@ -20,7 +22,8 @@ typedef struct sph_particle {
     real rho;      /* density (wcsph: at the full step, predicted like v) */
     real rhoh;     /* wcsph: density at the half step (leapfrog) */
     real drho;     /* wcsph: drho/dt, the continuity equation plus diffusion */
-    real pressure_term; /* wcsph: p / rho^2, set once per force evaluation */
+    /* Each scheme's fields of its own (its fields.h, SPH_<NAME>_RECORD). */
+    SPH_EACH_SCHEME(SPH_SCHEME_RECORD_FIELDS)
     uint32_t id;   /* stable identity: index in every file */
     uint32_t next; /* next particle in the same bin (binned variants only) */
 } sph_particle;

@@ -1,0 +1,47 @@
+/* The WCSPH scheme (docs/design.md section 2b): what the core generates
+ * from, as macros (schemes/schemes.h). */
+#ifndef SPH_WCSPH_FIELDS_H
+#define SPH_WCSPH_FIELDS_H
+
+#define SPH_WCSPH_EFFECTS                                                                 \
+    (SPH_GRAVITY | SPH_PRESSURE | SPH_VISCOSITY | SPH_WALLS | SPH_DENSITY_DIFFUSION |     \
+     SPH_BOUNDARY_PARTICLES | SPH_LAMINAR_VISCOSITY | SPH_GENERALIZED_WALLS)
+/* "all": boundary particles are its walls, the dynamic ones; the laminar
+ * viscosity (it needs its nu: a dam break has none) and the generalized
+ * walls are asked for by name. */
+#define SPH_WCSPH_ALL                                                                     \
+    (SPH_WCSPH_EFFECTS & ~(SPH_WALLS | SPH_LAMINAR_VISCOSITY | SPH_GENERALIZED_WALLS))
+
+/* Its term effects (see reference/fields.h). */
+#define SPH_WCSPH_TERMS                                                                   \
+    (SPH_PRESSURE | SPH_VISCOSITY | SPH_DENSITY_DIFFUSION | SPH_LAMINAR_VISCOSITY)
+#define SPH_WCSPH_TERM_SUBSETS(X, name, ...)                                              \
+    SPH_SUBSETS_4(X, name##__wcsph, SPH_TERMS_WCSPH, SPH_PRESSURE, pressure, SPH_VISCOSITY, \
+                  viscosity, SPH_DENSITY_DIFFUSION, density_diffusion,                    \
+                  SPH_LAMINAR_VISCOSITY, laminar_viscosity, __VA_ARGS__)
+
+/* The density is integrated from drho/dt, which the acceleration's pair
+ * loop computes (the core's rhoh and drho fields). */
+#define SPH_WCSPH_SUMS_DENSITY 0
+
+/* Its field of the particle record: p / rho^2 with Tait's p, set at the
+ * start of each force evaluation (sph_wcsph_particle_start). */
+#define SPH_WCSPH_RECORD real pressure_term;
+
+/* Its kernel constants, with the smoothing length l = h/2, set by
+ * sph_wcsph_constants (wcsph/wcsph.c). */
+#define SPH_WCSPH_CONSTANTS                                                               \
+    real gradient_scale;   /* -5 aD / l^2, aD = 7/(4 pi l^2): F_ij = gradient_scale (1 - r/h)^3 */ \
+    real eta2;             /* 0.01 l^2 */                                                 \
+    real smoothing_length; /* l */                                                        \
+    real viscosity_wcsph;  /* alpha c0 */                                                 \
+    real diffusion_scale;  /* 2 delta l c0 */                                             \
+    real laminar_scale;    /* 4 nu m */                                                   \
+    real tait_b;           /* B = c0^2 rho0 / gamma */                                    \
+    real tait_offset;      /* B - pb */                                                   \
+    real inv_rho0;
+
+/* What its pair term reads of both particles beyond x, y, vx, vy and rho. */
+#define SPH_WCSPH_PAIR_FIELDS(X, ...) X(pressure_term, __VA_ARGS__)
+
+#endif
