@@ -71,13 +71,14 @@ def test_outcome_table_marks_what_was_not_expected() -> None:
     assert table.loc[("a", "wcsph"), "binned"] == "ok (2e-06 h)"
 
 
-def test_stress_study_end_to_end(tmp_path: Path, harness) -> None:
+def test_stress_study_end_to_end(tmp_path: Path, harness, flag_table) -> None:
     done = harness("stress", "--cases", "single,empty", "--variants", "naive,binned", "--precisions", "float",
                    "--results-dir", tmp_path, "--no-progress")
     assert done.returncode == 0, done.stderr
     (folder,) = tmp_path.iterdir()
     runs = pd.read_csv(folder / "runs.csv")
-    assert len(runs) == 2 * 2 * 2 and runs["matches"].all()
+    # 2 cases x 2 variants x every scheme the driver lists
+    assert len(runs) == 2 * 2 * len(flag_table.schemes) and runs["matches"].all()
     assert set(runs["outcome"]) == {"ok", "error"}
     assert "single" in done.stdout and "0 not as expected" in done.stdout
 

@@ -8,25 +8,25 @@
 #include "core/variant.h"
 #include "core/traffic.h"
 
-/* rho_i = 4m/(pi h^2) + sum_{j in nearby bins, j != i, r < h} 4m/(pi h^8) (h^2 - r^2)^3 */
-void sph_binned_density(sph_state *s, void *workspace)
+/* rho_i = 4m/(pi h^2) + sum_{j in nearby bins, j != i, r < h} 4m/(pi h^8) (h^2 - r^2)^3
+ * (the scheme's summation density, its bit terms: core/kernel.h) */
+SPH_INLINE void binned_density_gather(const unsigned terms, sph_state *s, const sph_bins *bins,
+                                      const sph_kernel_constants *c)
 {
-    const sph_bins *bins = &((sph_cell_workspace *)workspace)->bins;
-    const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_particle *p = s->particles;
     long long candidates = 0, interactions = 0;
     for (size_t i = 0; i < s->n; ++i) {
         uint32_t nearby[SPH_MAX_NEIGHBOR_BINS];
         const int count = sph_bins_neighbors(bins, p[i].x, p[i].y, s->params.h, nearby);
         const real xi = p[i].x, yi = p[i].y;
-        real rho = sph_density_self(&c);
+        real rho = sph_density_self(terms, c);
         for (int b = 0; b < count; ++b) {
             for (uint32_t j = bins->head[nearby[b]]; j != SPH_NO_PARTICLE; j = p[j].next) {
                 const real dx = xi - p[j].x, dy = yi - p[j].y;
                 const real r2 = dx * dx + dy * dy;
                 ++candidates;
-                if (r2 < c.h2 && j != i) {
-                    rho += sph_density_pair(&c, r2);
+                if (r2 < c->h2 && j != i) {
+                    rho += sph_density_pair(terms, c, r2);
                     ++interactions;
                 }
             }
@@ -35,6 +35,16 @@ void sph_binned_density(sph_state *s, void *workspace)
     }
     const sph_pair_counts counts = {.candidates = candidates, .interactions = interactions};
     sph_add_pair_counts(s, &counts);
+}
+
+SPH_DENSITY_FUNCTIONS(binned_density_terms, binned_density_gather,
+                      (sph_state *s, const sph_bins *bins, sph_kernel_constants c), (s, bins, &c))
+
+void sph_binned_density(sph_state *s, void *workspace)
+{
+    const sph_bins *bins = &((sph_cell_workspace *)workspace)->bins;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    SPH_DISPATCH_DENSITY(s, binned_density_terms, s, bins, c);
 }
 
 /* a_i = g + sum_{j in nearby bins, j != i, r < h} f_ij, and in the wcsph

@@ -548,7 +548,7 @@ SPH_INLINE void cluster_rows(const int density, const unsigned terms, sph_state 
             all.coincident += lanes.coincident[l];
             all.max_mu = lanes.mu[l] > all.max_mu ? lanes.mu[l] : all.max_mu;
             if (density) {
-                w->a.rho[slot] = sph_density_self(c) + lanes.rho[l];
+                w->a.rho[slot] = sph_density_self(terms, c) + lanes.rho[l];
                 q->rho = w->a.rho[slot];
                 continue;
             }
@@ -570,6 +570,11 @@ SPH_INLINE void cluster_density_rows(const unsigned terms, sph_state *s, cluster
     cluster_rows(1, terms, s, w, c, totals);
 }
 
+SPH_DENSITY_FUNCTIONS(cluster_density_terms, cluster_density_rows,
+                      (sph_state *s, cluster_workspace *w, sph_kernel_constants c,
+                       sph_pair_counts *totals),
+                      (s, w, &c, totals))
+
 SPH_INLINE void cluster_accel_rows(const unsigned terms, sph_state *s, cluster_workspace *w,
                                    const sph_kernel_constants *c, sph_pair_counts *totals)
 {
@@ -590,7 +595,7 @@ static void cluster_density(sph_state *s, void *workspace)
     if (s->n == 0)
         return;
 #pragma omp parallel num_threads(w->threads)
-    cluster_density_rows(0u, s, w, &c, &totals);
+    SPH_DISPATCH_DENSITY(s, cluster_density_terms, s, w, c, &totals);
     sph_add_pair_counts(s, &totals);
 }
 

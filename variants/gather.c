@@ -226,8 +226,9 @@ SPH_INLINE void gather_list(const unsigned terms, const sph_kernel_constants *c,
  * beyond h), the neighbours listed as they are met (a list past
  * NEIGHBOUR_SLOTS keeps overwriting its last entry and is marked overflowed
  * in w->count[i]), the list kept for the acceleration, column by column. */
-static inline void density_of(const sph_kernel_constants *c, gather_workspace *w, size_t i,
-                              const sph_stencil *st, gather_sums *sums, long long *candidates)
+static inline void density_of(const unsigned terms, const sph_kernel_constants *c,
+                              gather_workspace *w, size_t i, const sph_stencil *st,
+                              gather_sums *sums, long long *candidates)
 {
     const real *x = w->a.x, *y = w->a.y;
     const real xi = x[i], yi = y[i];
@@ -241,7 +242,7 @@ static inline void density_of(const sph_kernel_constants *c, gather_workspace *w
             const real dx = xi - x[j], dy = yi - y[j];
             const real r2 = dx * dx + dy * dy;
             const int close = (r2 < c->h2) & (j != i);
-            const real term = sph_density_pair(c, r2);
+            const real term = sph_density_pair(terms, c, r2);
             rho += close ? term : 0;
             near[count < NEIGHBOUR_SLOTS ? count : NEIGHBOUR_SLOTS] = (uint32_t)j;
             count += (size_t)close;
@@ -415,14 +416,14 @@ SPH_INLINE void gather_rows(const int density, const unsigned terms, sph_state *
             for (size_t i = w->start[cell]; i < w->start[cell + 1]; ++i) {
                 gather_sums sums = {.max_mu = all.max_mu};
                 if (density)
-                    density_of(c, w, i, &st, &sums, &candidates);
+                    density_of(terms, c, w, i, &st, &sums, &candidates);
                 else
                     gather_stencil(terms, c, w, i, &st, &sums, &candidates);
                 all.interactions += sums.interactions;
                 all.coincident += sums.coincident;
                 all.max_mu = sums.max_mu;
                 if (density) {
-                    w->a.rho[i] = sph_density_self(c) + sums.rho;
+                    w->a.rho[i] = sph_density_self(terms, c) + sums.rho;
                     p[i].rho = w->a.rho[i];
                     continue;
                 }
@@ -445,6 +446,11 @@ SPH_INLINE void gather_density_rows(const unsigned terms, sph_state *s, gather_w
     gather_rows(1, terms, s, w, c, totals);
 }
 
+SPH_DENSITY_FUNCTIONS(gather_density_terms, gather_density_rows,
+                      (sph_state *s, gather_workspace *w, sph_kernel_constants c,
+                       sph_pair_counts *totals),
+                      (s, w, &c, totals))
+
 SPH_INLINE void gather_accel_rows(const unsigned terms, sph_state *s, gather_workspace *w,
                                   const sph_kernel_constants *c, sph_pair_counts *totals)
 {
@@ -462,7 +468,7 @@ static void gather_density(sph_state *s, void *workspace)
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_pair_counts totals = {0};
 #pragma omp parallel num_threads(w->sort.threads)
-    gather_density_rows(0u, s, w, &c, &totals);
+    SPH_DISPATCH_DENSITY(s, gather_density_terms, s, w, c, &totals);
     w->lists_ready = 1;
     sph_add_pair_counts(s, &totals);
 }

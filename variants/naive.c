@@ -4,23 +4,22 @@
 #include "core/variant.h"
 #include "core/traffic.h"
 
-/* rho_i = 4m/(pi h^2) + sum_{j != i, r < h} 4m/(pi h^8) (h^2 - r^2)^3 */
-static void naive_density(sph_state *s, void *workspace)
+/* rho_i = 4m/(pi h^2) + sum_{j != i, r < h} 4m/(pi h^8) (h^2 - r^2)^3 (the
+ * scheme's summation density, its bit terms: core/kernel.h) */
+SPH_INLINE void naive_density_pairs(const unsigned terms, sph_state *s,
+                                    const sph_kernel_constants *c)
 {
-    (void)workspace;
-    const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_particle *p = s->particles;
     const size_t n = s->n;
     long long interactions = 0;
-    sph_density_start(s, &c, 0);
     for (size_t i = 0; i < n; ++i) {
         const real xi = p[i].x, yi = p[i].y;
         real rho_i = 0;
         for (size_t j = i + 1; j < n; ++j) {
             const real dx = xi - p[j].x, dy = yi - p[j].y;
             const real r2 = dx * dx + dy * dy;
-            if (r2 < c.h2) {
-                const real rho_ij = sph_density_pair(&c, r2);
+            if (r2 < c->h2) {
+                const real rho_ij = sph_density_pair(terms, c, r2);
                 rho_i += rho_ij;
                 p[j].rho += rho_ij;
                 ++interactions;
@@ -31,6 +30,17 @@ static void naive_density(sph_state *s, void *workspace)
     const sph_pair_counts counts = {.candidates = (long long)(n * (n - 1) / 2),
                                      .interactions = interactions};
     sph_add_pair_counts(s, &counts);
+}
+
+SPH_DENSITY_FUNCTIONS(naive_density_terms, naive_density_pairs,
+                      (sph_state *s, sph_kernel_constants c), (s, &c))
+
+static void naive_density(sph_state *s, void *workspace)
+{
+    (void)workspace;
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_density_start(s, &c, 0);
+    SPH_DISPATCH_DENSITY(s, naive_density_terms, s, c);
 }
 
 /* a_i = g + sum_{j != i, r < h} f_ij with f_ji = -f_ij, and in the wcsph

@@ -26,25 +26,42 @@ static void clear_seen(sph_state *s, unsigned char *seen)
          bin_ < end_; ++bin_)                                                                   \
         for (uint32_t i = (bins)->head[bin_]; i != SPH_NO_PARTICLE; i = (particles)[i].next)
 
+/* The density's pairs, called by every thread of a parallel region as the
+ * acceleration's are below (terms the scheme's bit, a literal constant). */
+SPH_INLINE void parallel3_density_pairs(const unsigned terms, sph_state *s,
+                                        sph_cell_workspace *w, const sph_kernel_constants *c,
+                                        sph_pair_counts *total)
+{
+    const sph_bins *bins = &w->bins;
+    sph_pair_counts counts = {0};
+    for (int pass = 0; pass < 3; ++pass) {
+#pragma omp for schedule(dynamic, 1)
+        for (int column = pass; column < bins->nx; column += 3) {
+            FOR_EACH_IN_COLUMN(bins, s->particles, column, i)
+            sph_symmetric_density_of(terms, s, bins, w->seen, i, c, &counts);
+        }
+    }
+#pragma omp critical(parallel3_counts)
+    {
+        total->candidates += counts.candidates;
+        total->interactions += counts.interactions;
+    }
+}
+
+SPH_DENSITY_FUNCTIONS(parallel3_density_terms, parallel3_density_pairs,
+                      (sph_state *s, sph_cell_workspace *w, sph_kernel_constants c,
+                       sph_pair_counts *total),
+                      (s, w, &c, total))
+
 static void parallel3_density(sph_state *s, void *workspace)
 {
     sph_cell_workspace *w = workspace;
-    const sph_bins *bins = &w->bins;
     const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_pair_counts total = {0};
     sph_density_start(s, &c, 1);
     clear_seen(s, w->seen);
-    long long candidates = 0, interactions = 0;
-    for (int pass = 0; pass < 3; ++pass) {
-#pragma omp parallel for schedule(dynamic, 1) reduction(+ : candidates, interactions)
-        for (int column = pass; column < bins->nx; column += 3) {
-            sph_pair_counts counts = {0};
-            FOR_EACH_IN_COLUMN(bins, s->particles, column, i)
-            sph_symmetric_density_of(s, bins, w->seen, i, &c, &counts);
-            candidates += counts.candidates;
-            interactions += counts.interactions;
-        }
-    }
-    const sph_pair_counts total = {.candidates = candidates, .interactions = interactions};
+#pragma omp parallel
+    SPH_DISPATCH_DENSITY(s, parallel3_density_terms, s, w, c, &total);
     sph_add_pair_counts(s, &total);
 }
 

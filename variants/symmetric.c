@@ -6,16 +6,24 @@
 #include "symmetric.h"
 #include "core/traffic.h"
 
-static void symmetric_density(sph_state *s, void *workspace)
+SPH_INLINE void symmetric_density_pairs(const unsigned terms, sph_state *s,
+                                        sph_cell_workspace *w, const sph_kernel_constants *c)
 {
-    sph_cell_workspace *w = workspace;
-    const sph_kernel_constants c = sph_kernel_constants_of(s);
-    sph_density_start(s, &c, 0);
     memset(w->seen, 0, s->n);
     sph_pair_counts counts = {0};
     for (uint32_t i = 0; i < s->n; ++i)
-        sph_symmetric_density_of(s, &w->bins, w->seen, i, &c, &counts);
+        sph_symmetric_density_of(terms, s, &w->bins, w->seen, i, c, &counts);
     sph_add_pair_counts(s, &counts);
+}
+
+SPH_DENSITY_FUNCTIONS(symmetric_density_terms, symmetric_density_pairs,
+                      (sph_state *s, sph_cell_workspace *w, sph_kernel_constants c), (s, w, &c))
+
+static void symmetric_density(sph_state *s, void *workspace)
+{
+    const sph_kernel_constants c = sph_kernel_constants_of(s);
+    sph_density_start(s, &c, 0);
+    SPH_DISPATCH_DENSITY(s, symmetric_density_terms, s, workspace, c);
 }
 
 SPH_INLINE void symmetric_accel_pairs(const unsigned terms, sph_state *s,

@@ -46,7 +46,7 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned terms, sph_s
             if (accel) {
                 sph_pair_both(terms, c, &self, &p[j], dx, dy, r2, &sums);
             } else {
-                const real rho_ij = sph_density_pair(c, r2);
+                const real rho_ij = sph_density_pair(terms, c, r2);
                 rho += rho_ij;
                 p[j].rho += rho_ij;
             }
@@ -62,12 +62,13 @@ SPH_INLINE void sph_symmetric_visit(const int accel, const unsigned terms, sph_s
     counts->max_mu = sums.max_mu;
 }
 
-/* The density half of sph_symmetric_visit. */
-SPH_INLINE void sph_symmetric_density_of(sph_state *s, const sph_bins *bins, unsigned char *seen,
-                                         uint32_t i, const sph_kernel_constants *c,
-                                         sph_pair_counts *counts)
+/* The density half of sph_symmetric_visit (terms: the scheme's bit, a
+ * literal constant at every call: SPH_DENSITY_FUNCTIONS). */
+SPH_INLINE void sph_symmetric_density_of(const unsigned terms, sph_state *s,
+                                         const sph_bins *bins, unsigned char *seen, uint32_t i,
+                                         const sph_kernel_constants *c, sph_pair_counts *counts)
 {
-    sph_symmetric_visit(0, 0u, s, bins, seen, i, c, counts);
+    sph_symmetric_visit(0, terms, s, bins, seen, i, c, counts);
 }
 
 /* The acceleration half of sph_symmetric_visit. */

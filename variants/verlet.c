@@ -384,7 +384,7 @@ SPH_INLINE void store(const int density, const unsigned terms, const sph_kernel_
                       verlet_workspace *w, sph_particle *p, size_t i, const verlet_sums *sums)
 {
     if (density) {
-        w->a.rho[i] = sph_density_self(c) + sums->rho;
+        w->a.rho[i] = sph_density_self(terms, c) + sums->rho;
         p[i].rho = w->a.rho[i];
         return;
     }
@@ -436,6 +436,11 @@ SPH_INLINE void verlet_density_rows(const unsigned terms, sph_state *s, verlet_w
     verlet_rows(1, terms, s, w, c, totals);
 }
 
+SPH_DENSITY_FUNCTIONS(verlet_density_terms, verlet_density_rows,
+                      (sph_state *s, verlet_workspace *w, sph_kernel_constants c,
+                       sph_pair_counts *totals),
+                      (s, w, &c, totals))
+
 SPH_INLINE void verlet_accel_rows(const unsigned terms, sph_state *s, verlet_workspace *w,
                                   const sph_kernel_constants *c, sph_pair_counts *totals)
 {
@@ -454,7 +459,7 @@ static void verlet_density(sph_state *s, void *workspace)
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     sph_pair_counts totals = {0};
 #pragma omp parallel num_threads(w->threads)
-    verlet_density_rows(0u, s, w, &c, &totals);
+    SPH_DISPATCH_DENSITY(s, verlet_density_terms, s, w, c, &totals);
     sph_add_pair_counts(s, &totals);
 }
 

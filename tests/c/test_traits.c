@@ -5,7 +5,9 @@
  *     state after the steps is bitwise the same on 1 and 3 threads.
  * On the reference dam break at h = 0.04, both schemes. And the generated
  * effect dispatch (core/effects.h): every subset of every scheme's effects
- * reaches the pair loop compiled for exactly its scheme and term effects.
+ * reaches the pair loop compiled for exactly its scheme and term effects,
+ * and a density pass the case of its scheme exactly when the scheme sums
+ * its density.
  * Prints one line per failure and a closing "N passed, N failed". */
 #include <stdio.h>
 #include <stdlib.h>
@@ -100,6 +102,8 @@ static inline __attribute__((always_inline)) void record_terms(const unsigned te
     *seen = terms;
 }
 SPH_PAIR_TERM_FUNCTIONS(record_terms_case, record_terms, (unsigned *seen), (seen))
+/* The same for the density passes: a case per scheme that sums its density. */
+SPH_DENSITY_FUNCTIONS(record_density_case, record_terms, (unsigned *seen), (seen))
 
 static void check_dispatch(void)
 {
@@ -113,6 +117,12 @@ static void check_dispatch(void)
             continue;
         check((row->terms_mask & ~row->effects) == 0, "its term effects are its own", "dispatch",
               row->name);
+        unsigned density = ~0u;
+        SPH_DISPATCH_DENSITY(s, record_density_case, &density);
+        check(density == (row->sums_density ? row->terms : ~0u),
+              row->sums_density ? "its density pass reached no case, or another scheme's"
+                                : "a scheme that integrates its density reached a density case",
+              "dispatch", row->name);
         for (unsigned effects = 0; effects <= SPH_KNOWN_EFFECTS; ++effects) {
             if (effects & ~row->effects)
                 continue;

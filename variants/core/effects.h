@@ -132,4 +132,40 @@ enum { SPH_EACH_SCHEME(SPH_TERMS_BIT) };
         }                                                                                  \
     } while (0)
 
+/* The bit of scheme in a pair-term constant, for code that holds the
+ * scheme as a value (SPH_TERMS_BIT above). */
+static inline unsigned sph_scheme_terms_bit(sph_scheme scheme)
+{
+    return 1u << (16 + (unsigned)scheme);
+}
+
+/* The density passes' cases, one per scheme that sums its density (its
+ * SPH_<NAME>_DENSITY_CASES): at file scope SPH_DENSITY_FUNCTIONS(name,
+ * loop, (params), (args)) defines name__<scheme>(params), each calling
+ * loop(its bit, args) as SPH_PAIR_TERM_FUNCTIONS does, and
+ * SPH_DISPATCH_DENSITY(s, name, args...) calls the state's (none under a
+ * scheme that does not sum its density, whose density pass is never run:
+ * core/variant.c). */
+#define SPH_DENSITY_FUNCTION(bit, scheme, name, loop, params, args)                       \
+    SPH_TERMS_FUNCTION(bit, name##__##scheme, loop, params, args)
+#define SPH_SCHEME_DENSITY_FUNCTIONS(NAME, name, ...)                                     \
+    SPH_##NAME##_DENSITY_CASES(SPH_DENSITY_FUNCTION, __VA_ARGS__)
+#define SPH_DENSITY_FUNCTIONS(name, loop, params, args)                                   \
+    SPH_SCHEMES(SPH_SCHEME_DENSITY_FUNCTIONS, name, loop, params, args)
+
+#define SPH_DENSITY_CASE(bit, scheme, name, ...)                                          \
+    case (bit):                                                                           \
+        name##__##scheme(__VA_ARGS__);                                                    \
+        break;
+#define SPH_SCHEME_DENSITY_CASES(NAME, name, ...)                                         \
+    SPH_##NAME##_DENSITY_CASES(SPH_DENSITY_CASE, __VA_ARGS__)
+#define SPH_DISPATCH_DENSITY(s, name, ...)                                                 \
+    do {                                                                                   \
+        switch (sph_scheme_terms_bit((s)->params.scheme)) {                                \
+            SPH_SCHEMES(SPH_SCHEME_DENSITY_CASES, name, __VA_ARGS__)                       \
+        default:                                                                           \
+            break;                                                                         \
+        }                                                                                  \
+    } while (0)
+
 #endif

@@ -20,7 +20,7 @@ void sph_density_start(sph_state *s, const sph_kernel_constants *c, int parallel
 {
     sph_particle *p = s->particles;
     const long long n = (long long)s->n;
-    const real self = sph_density_self(c);
+    const real self = sph_density_self(sph_scheme_terms_bit(s->params.scheme), c);
 #pragma omp parallel for schedule(static) if (parallel)
     for (long long i = 0; i < n; ++i)
         p[i].rho = self;

@@ -101,17 +101,33 @@ SPH_INLINE sph_pair_term sph_pair(const unsigned terms, const sph_kernel_constan
 }
 #undef SPH_PAIR_OF
 
-/* The summation density's pair term, 4m/(pi h^8) (h^2 - r^2)^3 for r2 <
- * h^2, and a particle's own share, 4m/(pi h^2): the reference scheme's,
- * the one scheme whose row sums its density. */
-SPH_INLINE real sph_density_pair(const sph_kernel_constants *c, real r2)
+/* The summation density's pair term (r2 < h^2) and a particle's own share,
+ * of the scheme that terms selects among those that sum their density
+ * (their SPH_<NAME>_DENSITY_CASES): the reference's 4m/(pi h^8) (h^2 -
+ * r^2)^3 and 4m/(pi h^2). */
+#define SPH_DENSITY_PAIR_OF(bit, name, ...)                                               \
+    if (terms & (bit))                                                                    \
+        return sph_##name##_density_pair(c, r2);
+#define SPH_SCHEME_DENSITY_PAIR_OF(NAME, name, ...) SPH_##NAME##_DENSITY_CASES(SPH_DENSITY_PAIR_OF, )
+SPH_INLINE real sph_density_pair(const unsigned terms, const sph_kernel_constants *c, real r2)
 {
-    return sph_reference_density_pair(c, r2);
+    SPH_EACH_SCHEME(SPH_SCHEME_DENSITY_PAIR_OF)
+    return 0;
 }
-SPH_INLINE real sph_density_self(const sph_kernel_constants *c)
+#undef SPH_SCHEME_DENSITY_PAIR_OF
+#undef SPH_DENSITY_PAIR_OF
+
+#define SPH_DENSITY_SELF_OF(bit, name, ...)                                               \
+    if (terms & (bit))                                                                    \
+        return sph_##name##_density_self(c);
+#define SPH_SCHEME_DENSITY_SELF_OF(NAME, name, ...) SPH_##NAME##_DENSITY_CASES(SPH_DENSITY_SELF_OF, )
+SPH_INLINE real sph_density_self(const unsigned terms, const sph_kernel_constants *c)
 {
-    return c->density_self;
+    SPH_EACH_SCHEME(SPH_SCHEME_DENSITY_SELF_OF)
+    return 0;
 }
+#undef SPH_SCHEME_DENSITY_SELF_OF
+#undef SPH_DENSITY_SELF_OF
 
 /* A scheme's pair field in an initializer: loaded only under its own
  * terms (0 otherwise). An initializer, not stores into a zeroed struct:
@@ -179,7 +195,7 @@ SPH_INLINE sph_kept_pair sph_kept_pair_of(const int density, const unsigned term
     const real keep = (real)close;
     sph_kept_pair out = {0, 0, 0, 0, 0, close, 0};
     if (density) {
-        out.rho = keep * sph_density_pair(c, r2);
+        out.rho = keep * sph_density_pair(terms, c, r2);
         return out;
     }
     const sph_pair_self self = SPH_PAIR_SELF_AT(a, i);

@@ -71,7 +71,7 @@ static const char recommended[] = "recommended";
 static const flag flags[] = {
     {"physics (defaults of the reference code)", "--scheme", NULL, FLAG_SCHEME, "NAME",
      AT(params.scheme), "reference", "scheme",
-     "physics scheme: reference (Bindel's teaching code) or wcsph (docs/design.md section 2b)"},
+     "physics scheme (docs/physics.md; each described under Schemes below), one"},
     {NULL, "--h", "-s", FLAG_POSITIVE_REAL, "H", AT(params.h), CORE_DEFAULT, "params.h",
      "cut-off radius h: pairs closer than h interact (wcsph: smoothing length h/2)"},
     {NULL, "--dt", "-t", FLAG_POSITIVE_REAL, "DT", AT(params.dt), CORE_DEFAULT, "params.dt",
@@ -566,6 +566,11 @@ void sph_print_help(FILE *out)
         fprintf(out, "  %-30s %s", usage, f->help);
         if (f->kind == FLAG_EFFECTS)
             fprintf(out, " of %s", known);
+        if (f->kind == FLAG_SCHEME) {
+            char schemes[256];
+            sph_scheme_names(schemes, sizeof schemes);
+            fprintf(out, " of %s", schemes);
+        }
         char own[160] = "";
         for (int scheme = 0, used = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
             const sph_scheme_default *row = scheme_default_row(sph_scheme_at((sph_scheme)scheme), f);
@@ -581,6 +586,11 @@ void sph_print_help(FILE *out)
             fprintf(out, " (%s%s)\n", value, own);
         else
             fputc('\n', out);
+    }
+    fputs("\nSchemes:\n", out);
+    for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {
+        const sph_scheme_row *row = sph_scheme_at((sph_scheme)scheme);
+        fprintf(out, "  %-10s %s\n", row->name, row->description);
     }
     fputs("\nEffects by scheme ('all' is the scheme's own list):\n", out);
     for (int scheme = 0; scheme < SPH_SCHEME_COUNT; ++scheme) {

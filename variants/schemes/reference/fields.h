@@ -16,8 +16,12 @@
                   SPH_VISCOSITY, viscosity, __VA_ARGS__)
 
 /* The density is a sum over neighbours, rho_i = sum_j m W_ij, a pass of its
- * own before the accelerations. */
+ * own before the accelerations: 1, and its one density case, X(its bit, its
+ * name, ...), for the density passes (core/effects.h,
+ * SPH_DENSITY_FUNCTIONS), which its pair.h's sph_reference_density_pair
+ * and sph_reference_density_self serve. */
 #define SPH_REFERENCE_SUMS_DENSITY 1
+#define SPH_REFERENCE_DENSITY_CASES(X, ...) X(SPH_TERMS_REFERENCE, reference, __VA_ARGS__)
 
 /* Its fields of the particle record beyond the core's (core/state.h): none. */
 #define SPH_REFERENCE_RECORD

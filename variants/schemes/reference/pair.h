@@ -23,6 +23,12 @@ SPH_INLINE real sph_reference_density_pair(const sph_kernel_constants *c, real r
     return c->density_scale * z * z * z;
 }
 
+/* A particle's own share of its summed density, 4m/(pi h^2). */
+SPH_INLINE real sph_reference_density_self(const sph_kernel_constants *c)
+{
+    return c->density_self;
+}
+
 /* Reference acceleration of i due to j (r2 < h^2). With q = r/h, u = 1 - q,
  * w0 = m/(pi h^4) u/(rho_i rho_j):
  *   f_ij = w0 (15k (rho_i + rho_j - 2 rho0) (u/q) (x_i - x_j) - 40 mu (v_i - v_j)) */

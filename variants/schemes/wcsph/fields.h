@@ -21,8 +21,9 @@
                   SPH_LAMINAR_VISCOSITY, laminar_viscosity, __VA_ARGS__)
 
 /* The density is integrated from drho/dt, which the acceleration's pair
- * loop computes (the core's rhoh and drho fields). */
+ * loop computes (the core's rhoh and drho fields): 0, and no density case. */
 #define SPH_WCSPH_SUMS_DENSITY 0
+#define SPH_WCSPH_DENSITY_CASES(X, ...)
 
 /* Its field of the particle record: p / rho^2 with Tait's p, set at the
  * start of each force evaluation (sph_wcsph_particle_start). */
