@@ -68,6 +68,35 @@ def hydrostatic_error(particles: np.ndarray, rho0: float, gravity: float, c0: fl
     return ErrorSummary.of((pressure - rho0 * gravity * (top - y[deep])) / (rho0 * gravity * top))
 
 
+def weight_above(particles: np.ndarray, mass: float, gravity: float, width: float) -> np.ndarray:
+    """The weight per unit width of the fluid above each particle, g m (N_above + N_level / 2) / width:
+    the pressure hydrostatics asks of it whatever height the column has settled to, N_above the
+    particles higher than it and N_level those at its height (itself included), half of which
+    stand above its centre. On a lattice of cells at rest density this is rho0 g (top - y); a
+    column that sinks keeps its weight, where rho0 g (top - y) would grow with the sinking."""
+    from scipy.stats import rankdata
+
+    y = particles["y"].astype(np.float64)
+    # rankdata's average rank from the top: N_above + (N_level + 1) / 2.
+    return gravity * mass * (rankdata(-y, method="average") - 0.5) / width
+
+
+def weight_error(particles: np.ndarray, rho0: float, gravity: float, c0: float, mass: float, width: float,
+                 top: float, depth_from: float, where: np.ndarray | None = None) -> ErrorSummary:
+    """(p - weight_above) / (rho0 g top) over the particles deeper than depth_from below the
+    surface `top` (among those `where` marks, when given): hydrostatic_error against the weight
+    of the fluid above each particle (weight_above, over every particle of the frame)."""
+    y = particles["y"].astype(np.float64)
+    deep = y < top - depth_from
+    if where is not None:
+        deep &= where
+    if not deep.any():
+        raise ValueError("no particle lies deeper than depth_from below the surface (in the region asked)")
+    weight = weight_above(particles, mass, gravity, width)[deep]
+    pressure = tait_pressure(particles["rho"][deep], rho0, c0)
+    return ErrorSummary.of((pressure - weight) / (rho0 * gravity * top))
+
+
 def tank_regions(particles: np.ndarray, width: float, band: float) -> tuple[np.ndarray, np.ndarray]:
     """(interior, corners) masks of a tank [0, width] x [0, ...]: the interior farther than
     `band` from the floor and both side walls; the corners within `band` of the floor and of a

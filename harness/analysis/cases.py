@@ -23,8 +23,8 @@ import numpy as np
 import pandas as pd
 
 from harness.analysis import taylor_green
-from harness.analysis.accuracy import (Column, at_experiment, cloud_axes, elastic_energy, ellipse_semi_axes, floor_front,
-                              hydrostatic_error, linear_map_distance, residual_height, tank_regions)
+from harness.analysis.accuracy import (Column, ErrorSummary, at_experiment, cloud_axes, elastic_energy, ellipse_semi_axes, floor_front,
+                              hydrostatic_error, linear_map_distance, residual_height, tank_regions, weight_error)
 from harness.build import REPO_ROOT
 from harness.particles import kinetic_energy, potential_energy
 from harness.scene import UNIT_BOX, Box, Scene, scene_at_h, with_effects, with_params
@@ -240,26 +240,36 @@ def dam_break_picture(scene: Scene, result: dict[str, Any], frames: np.ndarray) 
 
 
 def tank_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> dict[str, Any]:
-    """Pressure against rho0 g (H - y) deeper than h below the surface, in the interior
-    (farther than h from the floor and the side walls) and in the bottom corners (within h of
-    the floor and a side wall), h being the kernel's reach, over the frames of the last
-    TANK_WINDOW of the run: RMS of the frames' RMS errors and the worst frame's max; the
-    kinetic energy per frame (its curve), at the end and at its peak."""
+    """Pressure deeper than h below the surface, in the interior (farther than h from the floor
+    and the side walls) and in the bottom corners (within h of the floor and a side wall), h
+    being the kernel's reach, over the frames of the last TANK_WINDOW of the run, against two
+    references: rho0 g (H - y) (pressure_*, corner_*) and the weight of the fluid above each
+    particle (weight_*, weight_corner_*: the fair one where a column sinks, as it does over
+    dynamic boundary particles); RMS of the frames' RMS errors and the worst frame's max; each
+    RMS's floor, the same metric on the initial state; the kinetic energy per frame (its
+    curve), at the end and at its peak."""
     spacing, h = scene.spacing, float(scene.params["h"])
     tank = Column.of(frames[0], spacing, wall=UNIT_BOX[0], floor=UNIT_BOX[0])
     top = tank.floor + tank.height
+    rho0, gravity, c0, mass = result["rho0"], result["g"], result["c0"], result["mass"]
     window = frames[_frame_times(result, frames) >= (1 - TANK_WINDOW) * result["time"] * (1 - 1e-9)]
-    interior, corners = [], []
-    for frame in window:
+
+    def errors(frame: np.ndarray) -> tuple[ErrorSummary, ErrorSummary, ErrorSummary, ErrorSummary]:
         inside, corner = tank_regions(frame, tank.width, h)
-        interior.append(hydrostatic_error(frame, result["rho0"], result["g"], result["c0"], top, h, inside))
-        corners.append(hydrostatic_error(frame, result["rho0"], result["g"], result["c0"], top, h, corner))
+        return (hydrostatic_error(frame, rho0, gravity, c0, top, h, inside),
+                hydrostatic_error(frame, rho0, gravity, c0, top, h, corner),
+                weight_error(frame, rho0, gravity, c0, mass, tank.width, top, h, inside),
+                weight_error(frame, rho0, gravity, c0, mass, tank.width, top, h, corner))
+
+    measured = [errors(frame) for frame in window]
+    start = errors(frames[0])
     kinetic = np.asarray(kinetic_energy(frames, result["mass"]), dtype=float)
-    return {"pressure_rms": float(np.sqrt(np.mean([e.rms**2 for e in interior]))),
-            "pressure_max": max(e.max for e in interior),
-            "corner_rms": float(np.sqrt(np.mean([e.rms**2 for e in corners]))),
-            "corner_max": max(e.max for e in corners),
-            "kinetic_final": float(kinetic[-1]), "kinetic_peak": float(kinetic.max()),
+    metrics: dict[str, Any] = {}
+    for k, name in enumerate(("pressure", "corner", "weight", "weight_corner")):
+        metrics[f"{name}_rms"] = float(np.sqrt(np.mean([e[k].rms**2 for e in measured])))
+        metrics[f"{name}_max"] = max(e[k].max for e in measured)
+        metrics[f"{name}_rms_floor"] = start[k].rms
+    return {**metrics, "kinetic_final": float(kinetic[-1]), "kinetic_peak": float(kinetic.max()),
             "kinetic_curve": json.dumps([float(f"{value:.4g}") for value in kinetic]),
             "column_width": tank.width, "column_height": tank.height}
 
@@ -394,10 +404,15 @@ CASES: tuple[AccuracyCase, ...] = (
         variations=(Variation(0, "walls", "walls", lambda s: with_effects(s, WCSPH_WALLS)),
                     Variation(0, "walls", "generalized", with_generalized_walls)),
         end=lambda scene: TANK_END, frames=30, metrics=tank_metrics,
-        columns=("pressure_rms", "pressure_max", "corner_rms", "corner_max", "kinetic_final", "kinetic_peak",
+        columns=("pressure_rms", "pressure_max", "corner_rms", "corner_max", "weight_rms", "weight_max",
+                 "weight_corner_rms", "weight_corner_max", "pressure_rms_floor", "corner_rms_floor",
+                 "weight_rms_floor", "weight_corner_rms_floor", "kinetic_final", "kinetic_peak",
                  "kinetic_curve", "column_width", "column_height"),
         errors=("pressure_rms", "corner_rms"), levels=(0.05, 0.02),
-        side=("pressure_max", "corner_max", "kinetic_final", "kinetic_peak")),
+        side=("pressure_max", "corner_max", "weight_rms", "weight_corner_rms", "weight_max", "weight_corner_max",
+              "kinetic_final", "kinetic_peak"),
+        floors={"pressure_rms": "pressure_rms_floor", "corner_rms": "corner_rms_floor",
+                "weight_rms": "weight_rms_floor", "weight_corner_rms": "weight_corner_rms_floor"}),
     AccuracyCase(
         name="elliptical_drop",
         description="the semi-axes and area of the cloud's second moments at t = 0.0076 against Monaghan's "

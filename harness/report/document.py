@@ -715,7 +715,9 @@ def _case_section(case: AccuracyCase, summary: pd.DataFrame, result: AccuracyRep
     rows = summary[summary["case"] == case.name]
     lines = [f"\n### {case.name}\n", f"Error: {case.description}.\n"]
     along = rows[rows["knob"] == "h"].sort_values(["scheme", "h"], ascending=[True, False])
-    shown = [column for column in dict.fromkeys((*case.errors, *case.side, *case.floors.values())) if column in rows]
+    # A column the study did not measure (one added to the case since) is left out, not shown empty.
+    shown = [column for column in dict.fromkeys((*case.errors, *case.side, *case.floors.values()))
+             if column in rows and rows[column].notna().any()]
     if not along.empty:
         lines += ["Per resolution (one value per h; the time is the median of the repetitions):\n",
                   _table(along[["scheme", "h", "n", "status", "time", *shown]].rename(columns={"time": "seconds"}))]
