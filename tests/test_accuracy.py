@@ -60,27 +60,30 @@ def test_hydrostatic_column_has_no_error() -> None:
 
 def test_the_weight_above_a_lattice_at_rest_density_is_rho0_g_depth() -> None:
     """A 50 x 30 lattice of cells dx = 0.01 at mass rho0 dx^2: the weight per unit width above each
-    particle is rho0 g (top - y), rows tied; the column sunk by 0.3 dx keeps that weight, where
-    rho0 g (top - y) grows by 0.3 rho0 g dx; disorder reorders the count, not the total."""
+    particle is rho0 g (top - y); the column sunk by 0.3 dx keeps that weight, where rho0 g (top - y)
+    grows by 0.3 rho0 g dx; uneven rows keep their rows' weight."""
     rho0, gravity, c0, dx, width = 1000.0, 9.8, 20.0, 0.01, 0.5
     mass, top = rho0 * dx * dx, 0.3
     x, y = [a.ravel() for a in np.meshgrid(np.arange(dx / 2, width, dx), np.arange(dx / 2, top, dx), indexing="ij")]
     lattice = particles(x, y)
-    assert weight_above(lattice, mass, gravity, width) == pytest.approx(rho0 * gravity * (top - y))
+    assert weight_above(lattice, mass, gravity, width, dx) == pytest.approx(rho0 * gravity * (top - y))
     sunk = particles(x, y - 0.3 * dx)
-    assert weight_above(sunk, mass, gravity, width) == pytest.approx(rho0 * gravity * (top - y))
+    assert weight_above(sunk, mass, gravity, width, dx) == pytest.approx(rho0 * gravity * (top - y))
+    # Rows made uneven by up to 0.1 dx: each particle's weight follows its own height, rho0 g (top -
+    # y) within 0.05 rho0 g dx (the rest of its row's unevenness), where a count of the particles
+    # strictly above would step by up to a whole row across each.
     jittered = particles(x, y + np.random.default_rng(1).uniform(-0.1, 0.1, y.size) * dx)
-    assert weight_above(jittered, mass, gravity, width).sum() == pytest.approx(
-        (rho0 * gravity * (top - y)).sum())
+    deviation = weight_above(jittered, mass, gravity, width, dx) - rho0 * gravity * (top - jittered["y"])
+    assert np.abs(deviation).max() < 0.05 * rho0 * gravity * dx
     # Densities hydrostatic for the sunk heights: rho0 g (top - y) sees no error; the weight sees the
     # 0.3 rho0 g dx the sinking added.
     b = c0 * c0 * rho0 / 7
     sunk["rho"] = rho0 * (1 + rho0 * gravity * (top - sunk["y"]) / b) ** (1 / 7)
     assert hydrostatic_error(sunk, rho0, gravity, c0, top, 0.05).max < 1e-9
-    error = weight_error(sunk, rho0, gravity, c0, mass, width, top, 0.05)
+    error = weight_error(sunk, rho0, gravity, c0, mass, width, dx, top, 0.05)
     assert error.bias == pytest.approx(0.3 * dx / top) and error.max == pytest.approx(0.3 * dx / top)
     with pytest.raises(ValueError, match="deeper"):
-        weight_error(sunk, rho0, gravity, c0, mass, width, top, 1.0)
+        weight_error(sunk, rho0, gravity, c0, mass, width, dx, top, 1.0)
 
 
 def test_ellipse_semi_axes_follow_monaghan() -> None:

@@ -521,10 +521,12 @@ def test_a_labelled_series_names_its_rows(tmp_path: Path, binaries, drivers) -> 
     row, _ = run_configuration(coarsest, drivers["float"], 0, config)
     assert row["status"] == "ok" and row["scheme"] == "wcsph-generalized"
     assert "generalized_walls" in row["effects"] and np.isfinite(row["pressure_rms"])
-    # Both references measured, each with its floor: the fill's hydrostatic densities on cells at
-    # rest density give both references' pressure to float round-off.
+    # Both references measured, each with its floor. The fill's rows at the exact column's heights
+    # (core/wcsph.h) carry the weight above them to float round-off; rho0 g (H - y) misses the
+    # column's compression (under 1% of rho0 g H: its floor).
     assert all(np.isfinite(row[column]) for column in ("weight_rms", "weight_corner_rms", "weight_max"))
-    assert all(0 <= row[f"{name}_rms_floor"] < 1e-3 for name in ("pressure", "corner", "weight", "weight_corner"))
+    assert all(0 <= row[f"{name}_rms_floor"] < 1e-4 for name in ("weight", "weight_corner"))
+    assert all(0 <= row[f"{name}_rms_floor"] < 1e-2 for name in ("pressure", "corner"))
 
 
 @pytest.mark.parametrize("preset", sorted(ACCURACY_PRESETS))

@@ -68,21 +68,29 @@ def hydrostatic_error(particles: np.ndarray, rho0: float, gravity: float, c0: fl
     return ErrorSummary.of((pressure - rho0 * gravity * (top - y[deep])) / (rho0 * gravity * top))
 
 
-def weight_above(particles: np.ndarray, mass: float, gravity: float, width: float) -> np.ndarray:
-    """The weight per unit width of the fluid above each particle, g m (N_above + N_level / 2) / width:
-    the pressure hydrostatics asks of it whatever height the column has settled to, N_above the
-    particles higher than it and N_level those at its height (itself included), half of which
-    stand above its centre. On a lattice of cells at rest density this is rho0 g (top - y); a
-    column that sinks keeps its weight, where rho0 g (top - y) would grow with the sinking."""
-    from scipy.stats import rankdata
-
-    y = particles["y"].astype(np.float64)
-    # rankdata's average rank from the top: N_above + (N_level + 1) / 2.
-    return gravity * mass * (rankdata(-y, method="average") - 0.5) / width
+def weight_above(particles: np.ndarray, mass: float, gravity: float, width: float, spacing: float) -> np.ndarray:
+    """The weight per unit width of the fluid above each particle, g m C_i / width: the pressure
+    hydrostatics asks of it whatever height its column has settled to. C_i = sum_j
+    clip((y_j - y_i)/spacing + 1/2, 0, 1) counts the particles higher than it, those within
+    half a fill spacing of its height (its own row, itself included) by the share of their
+    row above its centre: half, on a lattice. On cells at rest density this is rho0 g (top - y);
+    a column that sinks keeps its weight, where rho0 g (top - y) grows with the sinking; a row
+    the flow has made uneven (its particles a little above and below each other) keeps its
+    row's weight too, where a count of the particles strictly above would step by a whole row
+    across it."""
+    y = particles["y"].astype(np.float64).ravel()
+    order = np.sort(y)
+    prefix = np.concatenate([[0.0], np.cumsum(order)])
+    low = np.searchsorted(order, y - spacing / 2, side="right")
+    high = np.searchsorted(order, y + spacing / 2, side="left")
+    # Particles above the band count 1 each; those in it (y - s/2, y + s/2) count (y_j - y)/s + 1/2.
+    band = high - low
+    ramp = (prefix[high] - prefix[low] - band * y) / spacing + band / 2
+    return gravity * mass * ((y.size - high) + ramp) / width
 
 
 def weight_error(particles: np.ndarray, rho0: float, gravity: float, c0: float, mass: float, width: float,
-                 top: float, depth_from: float, where: np.ndarray | None = None) -> ErrorSummary:
+                 spacing: float, top: float, depth_from: float, where: np.ndarray | None = None) -> ErrorSummary:
     """(p - weight_above) / (rho0 g top) over the particles deeper than depth_from below the
     surface `top` (among those `where` marks, when given): hydrostatic_error against the weight
     of the fluid above each particle (weight_above, over every particle of the frame)."""
@@ -92,7 +100,7 @@ def weight_error(particles: np.ndarray, rho0: float, gravity: float, c0: float, 
         deep &= where
     if not deep.any():
         raise ValueError("no particle lies deeper than depth_from below the surface (in the region asked)")
-    weight = weight_above(particles, mass, gravity, width)[deep]
+    weight = weight_above(particles, mass, gravity, width, spacing)[deep]
     pressure = tait_pressure(particles["rho"][deep], rho0, c0)
     return ErrorSummary.of((pressure - weight) / (rho0 * gravity * top))
 

@@ -258,8 +258,8 @@ def tank_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> di
         inside, corner = tank_regions(frame, tank.width, h)
         return (hydrostatic_error(frame, rho0, gravity, c0, top, h, inside),
                 hydrostatic_error(frame, rho0, gravity, c0, top, h, corner),
-                weight_error(frame, rho0, gravity, c0, mass, tank.width, top, h, inside),
-                weight_error(frame, rho0, gravity, c0, mass, tank.width, top, h, corner))
+                weight_error(frame, rho0, gravity, c0, mass, tank.width, spacing, top, h, inside),
+                weight_error(frame, rho0, gravity, c0, mass, tank.width, spacing, top, h, corner))
 
     measured = [errors(frame) for frame in window]
     start = errors(frames[0])
@@ -402,7 +402,12 @@ CASES: tuple[AccuracyCase, ...] = (
         series=(Series("still_tank_wcsph", TANK_CELLS),
                 Series("still_tank_wcsph", TANK_CELLS, change=with_generalized_walls, label=GENERALIZED_LABEL)),
         variations=(Variation(0, "walls", "walls", lambda s: with_effects(s, WCSPH_WALLS)),
-                    Variation(0, "walls", "generalized", with_generalized_walls)),
+                    Variation(0, "walls", "generalized", with_generalized_walls),
+                    # The kernel's lattice sum, 0.974 of exact at h/dx 2.6, is 0.999 at 4: a
+                    # pressure gradient on the lattice 2.6% short, or 0.1% (issue 38).
+                    Variation(0, "spacing_factor", "4", lambda s: with_params(s, spacing_factor=4.0)),
+                    Variation(0, "spacing_factor", "4 generalized",
+                              lambda s: with_generalized_walls(with_params(s, spacing_factor=4.0)))),
         end=lambda scene: TANK_END, frames=30, metrics=tank_metrics,
         columns=("pressure_rms", "pressure_max", "corner_rms", "corner_max", "weight_rms", "weight_max",
                  "weight_corner_rms", "weight_corner_max", "pressure_rms_floor", "corner_rms_floor",
