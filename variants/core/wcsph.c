@@ -25,17 +25,50 @@ double sph_default_sound_speed(const sph_state *s, double spacing)
     return 10 * sqrt(g * sph_fluid_column_of(s, spacing).height);
 }
 
-void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id)
+/* a = rho0 g / B: the column's compression per unit depth at the surface. */
+static double compressibility(const sph_state *s)
 {
     const sph_params *p = &s->params;
     const double g = (s->effects & SPH_GRAVITY) ? p->g : 0;
     const double b = p->c0 * p->c0 * p->rho0 / SPH_TAIT_GAMMA;
+    return g > 0 && b > 0 ? p->rho0 * g / b : 0;
+}
+
+/* The geometric depth of mass depth d in the exact column, gamma = 7:
+ *   D(d) = gamma / ((gamma - 1) a) ((1 + a d)^((gamma - 1)/gamma) - 1),
+ * from dD/dd = rho0 / rho(d), rho(d) = rho0 (1 + a d)^(1/gamma). */
+static double geometric_depth(double a, double d)
+{
+    const double gamma = SPH_TAIT_GAMMA;
+    return gamma / ((gamma - 1) * a) * (pow(1 + a * d, (gamma - 1) / gamma) - 1);
+}
+
+double sph_hydrostatic_heights(sph_state *s, sph_fluid_column column)
+{
+    const double a = compressibility(s);
+    if (!(a > 0))
+        return column.top;
+    const double bottom = column.top - column.height;
+    const double top = bottom + geometric_depth(a, column.height);
+    for (size_t i = 0; i < s->n; ++i) {
+        if (s->particles[i].id >= s->fluid_count)
+            continue;
+        const double depth = fmax(column.top - s->particles[i].y, 0);
+        s->particles[i].y = (real)(top - geometric_depth(a, depth));
+    }
+    return top;
+}
+
+void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id)
+{
+    const sph_params *p = &s->params;
+    const double a = compressibility(s);
+    const double gamma = SPH_TAIT_GAMMA;
     for (size_t i = 0; i < s->n; ++i) {
         if (s->particles[i].id < first_id)
             continue;
         const double depth = fmax(top - s->particles[i].y, 0);
-        const double compression = g > 0 ? p->rho0 * g * depth / b : 0;
-        s->particles[i].rho = (real)(p->rho0 * pow(1 + compression, 1.0 / SPH_TAIT_GAMMA));
+        s->particles[i].rho = (real)(p->rho0 * pow(1 + (gamma - 1) / gamma * a * depth, 1 / (gamma - 1)));
     }
 }
 

@@ -20,9 +20,25 @@ sph_fluid_column sph_fluid_column_of(const sph_state *s, double spacing);
  * fall from H gives (density varies ~1%); 0 without gravity. */
 double sph_default_sound_speed(const sph_state *s, double spacing);
 
-/* rho = rho0 (1 + rho0 g (top - y) / B)^(1/7), B = c0^2 rho0 / 7, below the
- * top (rho0 above it and without gravity), for the particles with ids from
- * first_id on (0: all; fluid_count: the boundary particles only). */
+/* The exact hydrostatic column of Tait's fluid, dp/dD = rho g at depth D
+ * below the surface, p = B ((rho/rho0)^7 - 1), B = c0^2 rho0 / 7, a = rho0 g
+ * / B: p = rho0 g d and rho = rho0 (1 + a d)^(1/7) at mass depth d (the
+ * depth the fluid above would fill at rest density: p is its weight), at
+ * geometric depth D(d) = (7/(6a)) ((1 + a d)^(6/7) - 1).
+ *
+ * A fill puts its rows at rest-density spacing, each standing for its
+ * cell's mass (m = rho0 dx^2); sph_hydrostatic_heights moves each fluid row
+ * from lattice depth d = top - y to D(d) below the new surface, keeping the
+ * column's bottom face (the floor): the rows then stand rho0/rho apart, so
+ * m n = rho wherever rho is hydrostatic and the pressure force a row feels
+ * is the weight of the rows above. Returns the new surface (column.top
+ * without gravity). */
+double sph_hydrostatic_heights(sph_state *s, sph_fluid_column column);
+
+/* rho = rho0 (1 + (6/7) a (top - y))^(1/6), the exact column's density at
+ * geometric depth top - y (rho0 above the top and without gravity), for the
+ * particles with ids from first_id on (0: all; fluid_count: the boundary
+ * particles only). */
 void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id);
 
 /* The box's walls as fixed particles (the dynamic boundary condition,

@@ -31,12 +31,16 @@ static double wcsph_sound_speed(const sph_params *p)
     return p->c0;
 }
 
-/* The speed of sound (10 sqrt(g H) unless given), hydrostatic densities for
- * a fill (a file's own densities otherwise), and the boundary particles
- * with hydrostatic densities of their own. */
+/* The speed of sound (10 sqrt(g H) unless given), for a fill its rows at
+ * the exact hydrostatic column's heights with its densities (a file's own
+ * heights and densities otherwise), and the boundary particles with
+ * hydrostatic densities of their own. */
 static int wcsph_set_up(sph_state *s, const sph_setup *setup, char err[SPH_ERROR_SIZE])
 {
     const sph_fluid_column column = sph_fluid_column_of(s, setup->spacing);
+    /* A file's state keeps its heights: the hydrostatic column's surface is
+     * then the fill's measure of it. */
+    double surface = column.top;
     if (s->params.c0 == 0) {
         s->params.c0 = sph_default_sound_speed(s, setup->spacing);
         /* c0 is read by the pair terms and the CFL step only (and by the
@@ -59,7 +63,8 @@ static int wcsph_set_up(sph_state *s, const sph_setup *setup, char err[SPH_ERROR
                 return -1;
             }
     } else {
-        sph_hydrostatic_density(s, column.top, 0);
+        surface = sph_hydrostatic_heights(s, column);
+        sph_hydrostatic_density(s, surface, 0);
     }
     if (s->effects & SPH_BOUNDARY_PARTICLES) {
         if (!(setup->spacing < s->params.h)) {
@@ -84,7 +89,7 @@ static int wcsph_set_up(sph_state *s, const sph_setup *setup, char err[SPH_ERROR
                      "out of memory (or past 32-bit ids) adding the boundary particles");
             return -1;
         }
-        sph_hydrostatic_density(s, column.top, (uint32_t)s->fluid_count);
+        sph_hydrostatic_density(s, surface, (uint32_t)s->fluid_count);
     }
     return 0;
 }
