@@ -455,7 +455,7 @@ static int refresh(sph_state *s, cluster_workspace *w, unsigned scheme,
 static void cluster_prepare(sph_state *s, void *workspace)
 {
     cluster_workspace *w = workspace;
-    const unsigned scheme = sph_pair_scheme_bit(s);
+    const unsigned scheme = sph_scheme_terms_bit(s->params.scheme);
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     if (s->n == 0 || (w->built && refresh(s, w, scheme, &c)))
         return;

@@ -130,7 +130,7 @@ static void gather_prepare(sph_state *s, void *workspace)
     const sph_grid *g = &w->grid;
     const uint32_t cells = (uint32_t)g->nx * (uint32_t)g->ny;
     const long long n = (long long)s->n;
-    const unsigned scheme = sph_pair_scheme_bit(s);
+    const unsigned scheme = sph_scheme_terms_bit(s->params.scheme);
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     const sph_particle *p = s->particles;
     sph_particle *target = w->spare;

@@ -306,7 +306,7 @@ static void build_lists(verlet_workspace *w, size_t n, long long *checked)
 static void verlet_prepare(sph_state *s, void *workspace)
 {
     verlet_workspace *w = workspace;
-    const unsigned scheme = sph_pair_scheme_bit(s);
+    const unsigned scheme = sph_scheme_terms_bit(s->params.scheme);
     const sph_kernel_constants c = sph_kernel_constants_of(s);
     if (w->built && refresh(s, w, scheme, &c))
         return;

@@ -117,6 +117,8 @@ static void check_dispatch(void)
             continue;
         check((row->terms_mask & ~row->effects) == 0, "its term effects are its own", "dispatch",
               row->name);
+        check(row->terms == sph_scheme_terms_bit((sph_scheme)scheme),
+              "its row's bit is not the bit of its index", "dispatch", row->name);
         unsigned density = ~0u;
         SPH_DISPATCH_DENSITY(s, record_density_case, &density);
         check(density == (row->sums_density ? row->terms : ~0u),

@@ -2,8 +2,6 @@
 
 #include <stdlib.h>
 
-#include "scheme.h"
-
 /* Every array of a, as one list, for allocating, freeing and copying. */
 #define SPH_SCHEME_ARRAY_SLOTS(NAME, name, ...) SPH_##NAME##_PAIR_FIELDS(SPH_ARRAY_SLOT, NAME)
 #define SPH_ARRAY_SLOT(field, ...) &a->field,
@@ -39,9 +37,4 @@ void sph_pair_arrays_copy(const sph_pair_arrays *a, size_t to, size_t from)
     real *const *slots[] = SPH_PAIR_ARRAY_SLOTS(a);
     for (size_t k = 0; k < sizeof slots / sizeof slots[0]; ++k)
         (*slots[k])[to] = (*slots[k])[from];
-}
-
-unsigned sph_pair_scheme_bit(const sph_state *s)
-{
-    return sph_scheme_of_state(s)->terms;
 }

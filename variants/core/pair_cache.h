@@ -20,10 +20,6 @@
 int sph_pair_arrays_create(sph_pair_arrays *a, size_t n, size_t spare);
 void sph_pair_arrays_free(sph_pair_arrays *a);
 
-/* The scheme of a state as the bit of a pair-term constant
- * (SPH_TERMS_<NAME>): what sph_pair_arrays_load takes, read once per pass. */
-unsigned sph_pair_scheme_bit(const sph_state *s);
-
 #define SPH_STORE_STARTED_FIELD(field, ...) a->field[k] = started.field;
 #define SPH_SCHEME_STORE_STARTED(NAME, name, ...)                                         \
     if (scheme & SPH_TERMS_##NAME) {                                                      \
@@ -36,8 +32,8 @@ unsigned sph_pair_scheme_bit(const sph_state *s);
 /* Record p into index k of the arrays: its position and velocity, its
  * density where its scheme integrates it (a scheme that sums it writes it
  * in its density pass, which the roofline's passes count there), and the
- * pair fields of its scheme (scheme: sph_pair_scheme_bit) as the scheme's
- * particle start sets them. */
+ * pair fields of its scheme (scheme: its bit, sph_scheme_terms_bit) as the
+ * scheme's particle start sets them. */
 SPH_INLINE void sph_pair_arrays_load(const unsigned scheme, const sph_kernel_constants *c,
                                      const sph_pair_arrays *a, size_t k, const sph_particle *p)
 {

@@ -5,9 +5,10 @@
  * Every X of SPH_SCHEMES takes (NAME, name, ...).
  * Everything the core and the variants know of a scheme is generated from
  * these rows and from what its folder declares (docs/adding-a-scheme.md):
- *   <name>/fields.h  its effects, term effects, record fields, kernel
- *                    constants and pair fields, as macros (this file's
- *                    includes: nothing here may need a type);
+ *   <name>/fields.h  its effects, term effects, whether it sums its
+ *                    density, record fields, kernel constants and pair
+ *                    fields, as macros (this file's includes: nothing here
+ *                    may need a type);
  *   <name>/pair.h    its pair terms, their flops and its per-particle hooks
  *                    (the includes of schemes/pairs.h);
  *   <name>/<name>.c  its row (core/scheme.h) and its set-up.
