@@ -158,7 +158,13 @@ def test_a_job_past_its_time_is_a_row(slurm_cluster, tmp_path: Path) -> None:
 
 def test_ctrl_c_cancels_the_array_and_leaves_a_readable_study(slurm_cluster, binaries, tmp_path: Path) -> None:
     """SIGINT while the jobs run: the harness cancels its array (the queue empties), exits as an
-    interrupted study does, and the study folder reads as interrupted."""
+    interrupted study does, and the study folder reads as interrupted. It starts on an empty
+    queue: an earlier test's job may still be completing there (the one past its time is ended
+    by its USR2), and a job already queued would send the SIGINT before the harness has begun."""
+    deadline = time.monotonic() + 120
+    while slurm_cluster.queue():
+        assert time.monotonic() < deadline, slurm_cluster.queue()
+        time.sleep(0.5)
     process = subprocess.Popen([sys.executable, "-m", "harness", "sweep-n", "--h", "0.05,0.04", "--variants",
                                 "naive", "--repetitions", "2", "--min-n", "0", "--warmup", "0", "--steps", "2000",
                                 "--no-progress", "--binary", str(binaries["float"]), "--results-dir",
