@@ -26,11 +26,16 @@ static void clear_seen(sph_state *s, unsigned char *seen)
          bin_ < end_; ++bin_)                                                                   \
         for (uint32_t i = (bins)->head[bin_]; i != SPH_NO_PARTICLE; i = (particles)[i].next)
 
-/* The density's pairs, called by every thread of a parallel region as the
- * acceleration's are below (terms the scheme's bit, a literal constant). */
-SPH_INLINE void parallel3_density_pairs(const unsigned terms, sph_state *s,
-                                        sph_cell_workspace *w, const sph_kernel_constants *c,
-                                        sph_pair_counts *total)
+/* One pass over the pairs (accel set: the acceleration's, else the
+ * density's), called by every thread of a parallel region with terms a
+ * literal constant: the region is outside the dispatch (an `omp parallel`
+ * inside it would be outlined once, before inlining, with terms a run-time
+ * value), so each case is compiled with its own terms. The three column
+ * passes end in the `omp for` barriers; each thread counts its own pairs
+ * and adds them to *total at the end. */
+SPH_INLINE void parallel3_pairs(const int accel, const unsigned terms, sph_state *s,
+                                sph_cell_workspace *w, const sph_kernel_constants *c,
+                                sph_pair_counts *total)
 {
     const sph_bins *bins = &w->bins;
     sph_pair_counts counts = {0};
@@ -38,14 +43,23 @@ SPH_INLINE void parallel3_density_pairs(const unsigned terms, sph_state *s,
 #pragma omp for schedule(dynamic, 1)
         for (int column = pass; column < bins->nx; column += 3) {
             FOR_EACH_IN_COLUMN(bins, s->particles, column, i)
-            sph_symmetric_density_of(terms, s, bins, w->seen, i, c, &counts);
+            sph_symmetric_visit(accel, terms, s, bins, w->seen, i, c, &counts);
         }
     }
 #pragma omp critical(parallel3_counts)
     {
         total->candidates += counts.candidates;
         total->interactions += counts.interactions;
+        total->coincident += counts.coincident;
+        total->max_mu = counts.max_mu > total->max_mu ? counts.max_mu : total->max_mu;
     }
+}
+
+SPH_INLINE void parallel3_density_pairs(const unsigned terms, sph_state *s,
+                                        sph_cell_workspace *w, const sph_kernel_constants *c,
+                                        sph_pair_counts *total)
+{
+    parallel3_pairs(0, terms, s, w, c, total);
 }
 
 SPH_DENSITY_FUNCTIONS(parallel3_density_terms, parallel3_density_pairs,
@@ -65,31 +79,11 @@ static void parallel3_density(sph_state *s, void *workspace)
     sph_add_pair_counts(s, &total);
 }
 
-/* Called by every thread of a parallel region with terms a literal
- * constant: the region is outside the dispatch (an `omp parallel` inside it
- * would be outlined once, before inlining, with terms a run-time value),
- * so each case is compiled with its own terms. Each thread counts its own
- * pairs and adds them to *total at the end. */
 SPH_INLINE void parallel3_accel_pairs(const unsigned terms, sph_state *s,
                                       sph_cell_workspace *w, const sph_kernel_constants *c,
                                       sph_pair_counts *total)
 {
-    const sph_bins *bins = &w->bins;
-    sph_pair_counts counts = {0};
-    for (int pass = 0; pass < 3; ++pass) {
-#pragma omp for schedule(dynamic, 1)
-        for (int column = pass; column < bins->nx; column += 3) {
-            FOR_EACH_IN_COLUMN(bins, s->particles, column, i)
-            sph_symmetric_accel_of(terms, s, bins, w->seen, i, c, &counts);
-        }
-    }
-#pragma omp critical(parallel3_counts)
-    {
-        total->candidates += counts.candidates;
-        total->interactions += counts.interactions;
-        total->coincident += counts.coincident;
-        total->max_mu = counts.max_mu > total->max_mu ? counts.max_mu : total->max_mu;
-    }
+    parallel3_pairs(1, terms, s, w, c, total);
 }
 
 SPH_PAIR_TERM_FUNCTIONS(parallel3_accel_terms, parallel3_accel_pairs,

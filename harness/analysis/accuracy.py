@@ -59,13 +59,19 @@ def hydrostatic_error(particles: np.ndarray, rho0: float, gravity: float, c0: fl
     below the surface `top` (the surface layer, where the kernel is cut, is left out), and
     among those only the ones `where` marks when given."""
     y = particles["y"].astype(np.float64)
+    deep = _deep(y, top, depth_from, where)
+    pressure = tait_pressure(particles["rho"][deep], rho0, c0)
+    return ErrorSummary.of((pressure - rho0 * gravity * (top - y[deep])) / (rho0 * gravity * top))
+
+
+def _deep(y: np.ndarray, top: float, depth_from: float, where: np.ndarray | None) -> np.ndarray:
+    """The particles deeper than depth_from below `top`, among those `where` marks when given."""
     deep = y < top - depth_from
     if where is not None:
         deep &= where
     if not deep.any():
         raise ValueError("no particle lies deeper than depth_from below the surface (in the region asked)")
-    pressure = tait_pressure(particles["rho"][deep], rho0, c0)
-    return ErrorSummary.of((pressure - rho0 * gravity * (top - y[deep])) / (rho0 * gravity * top))
+    return deep
 
 
 def weight_above(particles: np.ndarray, mass: float, gravity: float, width: float, spacing: float) -> np.ndarray:
@@ -94,12 +100,7 @@ def weight_error(particles: np.ndarray, rho0: float, gravity: float, c0: float, 
     """(p - weight_above) / (rho0 g top) over the particles deeper than depth_from below the
     surface `top` (among those `where` marks, when given): hydrostatic_error against the weight
     of the fluid above each particle (weight_above, over every particle of the frame)."""
-    y = particles["y"].astype(np.float64)
-    deep = y < top - depth_from
-    if where is not None:
-        deep &= where
-    if not deep.any():
-        raise ValueError("no particle lies deeper than depth_from below the surface (in the region asked)")
+    deep = _deep(particles["y"].astype(np.float64), top, depth_from, where)
     weight = weight_above(particles, mass, gravity, width, spacing)[deep]
     pressure = tait_pressure(particles["rho"][deep], rho0, c0)
     return ErrorSummary.of((pressure - weight) / (rho0 * gravity * top))

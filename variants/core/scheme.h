@@ -96,6 +96,13 @@ typedef struct sph_scheme_row {
                      void *workspace);
 } sph_scheme_row;
 
+/* The fields of a row that its fields.h already says, for its initializer:
+ * SPH_SCHEME_ROW_FROM_FIELDS(WCSPH), (its effects, "all", bit, term
+ * effects, whether it sums its density). */
+#define SPH_SCHEME_ROW_FROM_FIELDS(NAME)                                                  \
+    .effects = SPH_##NAME##_EFFECTS, .all = SPH_##NAME##_ALL, .terms = SPH_TERMS_##NAME,  \
+    .terms_mask = SPH_##NAME##_TERMS, .sums_density = SPH_##NAME##_SUMS_DENSITY
+
 /* Each scheme's row, sph_scheme_<name>, defined in its folder. */
 #define SPH_SCHEME_ROW_DECLARATION(NAME, name, ...) extern const sph_scheme_row sph_scheme_##name;
 SPH_EACH_SCHEME(SPH_SCHEME_ROW_DECLARATION)

@@ -112,11 +112,7 @@ const sph_scheme_row sph_scheme_wcsph = {
     .description = "weakly compressible SPH: continuity density, Tait pressure, "
                    "boundary particles",
     .fill = SPH_FILL_CELLS,
-    .effects = SPH_WCSPH_EFFECTS,
-    .all = SPH_WCSPH_ALL,
-    .terms = SPH_TERMS_WCSPH,
-    .sums_density = SPH_WCSPH_SUMS_DENSITY,
-    .terms_mask = SPH_WCSPH_TERMS,
+    SPH_SCHEME_ROW_FROM_FIELDS(WCSPH),
     .tait = 1,
     .adaptive_dt = 1,
     .sound_speed_name = "c0",
