@@ -114,10 +114,15 @@ class Driver:
         """
         command = self.command(scene, self.registry.setup.name, init_only=True, out=path)
         result = run_driver(command, timeout)
-        if scene.has_velocity:
+        pressure = scene.has_pressure and self.flags.scheme(scene.scheme).pressure_from_density
+        if scene.has_velocity or pressure:
             particles = load_particles(path)
-            particles["vx"], particles["vy"] = scene.initial_velocity(
-                particles["x"].astype(np.float64), particles["y"].astype(np.float64))
+            x, y = particles["x"].astype(np.float64), particles["y"].astype(np.float64)
+            particles["vx"], particles["vy"] = scene.initial_velocity(x, y)
+            if pressure:
+                # The scheme reads p = c0^2 (rho - rho0) from the file (its row's trait).
+                rho0, c0 = float(scene.params["rho0"]), float(scene.params["c0"])
+                particles["rho"] = rho0 + scene.initial_pressure(x, y) / (c0 * c0)
             save_particles(path, particles)
         return result
 
@@ -125,7 +130,7 @@ class Driver:
         """The initial state a run of `scene` needs written, in `directory`: for a scene
         with initial velocities `initial.npy` (written here), otherwise None (the driver
         fills the regions itself)."""
-        if not scene.has_velocity:
+        if not (scene.has_velocity or scene.has_pressure):
             return None
         path = Path(directory) / "initial.npy"
         self.write_initial_state(scene, path, timeout)

@@ -124,6 +124,9 @@ class Scheme:
     particle_flops: float = 0       # per fluid particle and step
     boundary_particle_flops: float = 0
     particle_divides: float = 0     # per particle (fluid or boundary) and step
+    # Its pressure is a field of its own, which a state read from a file starts from its
+    # densities: p = c0^2 (rho - rho0) (the harness writes a scene's initial pressure so).
+    pressure_from_density: bool = False
 
 
 @dataclass(frozen=True)
@@ -205,7 +208,8 @@ def _scheme(name: str, entry: Any) -> Scheme:
     return Scheme(name, tuple(entry["effects"]), tuple(entry["all"]), str(entry["fill"]), str(entry["description"]),
                   bool(entry["sums_density"]), bool(entry["tait"]), bool(entry["adaptive_dt"]),
                   str(entry["sound_speed"]), tuple(entry["knobs"]), flops, float(entry["particle_flops"]),
-                  float(entry["boundary_particle_flops"]), float(entry["particle_divides"]))
+                  float(entry["boundary_particle_flops"]), float(entry["particle_divides"]),
+                  bool(entry.get("pressure_from_density", False)))  # a driver from before edac lacks it
 
 
 def scene_name(flag: Flag) -> str:

@@ -171,6 +171,28 @@ class Scene:
             free &= ~mine
         return vx, vy
 
+    @property
+    def has_pressure(self) -> bool:
+        """Whether a region sets its fluid's initial pressure (a Taylor-Green vortex's)."""
+        return any(region.taylor_green != 0 for region in self.fluid)
+
+    def initial_pressure(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """p(p) of the first region holding each point, as initial_velocity finds it: a
+        region's taylor_green = U sets the vortex's p = -rho0 U^2 (cos 4 pi x + cos 4 pi y)/4, as
+        PySPH's examples/taylor_green.py starts it; 0 elsewhere."""
+        p = np.zeros_like(x)
+        free = np.ones(x.shape, dtype=bool)
+        (ox, oy), spacing = fill_origin(self), self.spacing
+        grid_x = ox + np.round((x - ox) / spacing) * spacing
+        grid_y = oy + np.round((y - oy) / spacing) * spacing
+        for region in self.fluid:
+            mine = free & region.holds(grid_x, grid_y, spacing)
+            if region.taylor_green:
+                u = region.taylor_green
+                p[mine] = -self.params["rho0"] * u * u * (np.cos(4 * np.pi * x[mine]) + np.cos(4 * np.pi * y[mine])) / 4
+            free &= ~mine
+        return p
+
     def value_for(self, flag: Flag) -> Any:
         """What this scene gives the flag with a scene key: a number, the effects, or its regions."""
         assert flag.scene_key is not None

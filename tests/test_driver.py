@@ -52,14 +52,14 @@ def test_help_documents_every_flag(sph) -> None:
         line = next(line for line in run.stdout.splitlines() if re.search(rf"(^|\s){re.escape(flag['name'])}(\s|$)", line))
         if flag["short"]:
             assert line.split()[0] == flag["short"] + ",", line
-        own = (flag["scheme_defaults"] or {}).get("wcsph")
-        unless = " unless " + " or ".join(own["unless"]) if own and own["unless"] else ""
-        wcsph = f"wcsph {own['value']}{unless}" if own else ""
+        # Each scheme's own default after the core's, in the driver's order of the schemes.
+        schemes = "; ".join(f"{scheme} {own['value']}" + (" unless " + " or ".join(own["unless"]) if own["unless"] else "")
+                            for scheme, own in (flag["scheme_defaults"] or {}).items())
         if flag["default"] is not None:
-            expected = f"({flag['default']}; {wcsph})" if wcsph else f"({flag['default']})"
+            expected = f"({flag['default']}; {schemes})" if schemes else f"({flag['default']})"
             assert line.rstrip().endswith(expected), line
-        elif wcsph:
-            assert line.rstrip().endswith(f"({wcsph})"), line
+        elif schemes:
+            assert line.rstrip().endswith(f"({schemes})"), line
 
 
 def registry_def_names() -> list[str]:
@@ -86,7 +86,8 @@ def test_list_flags_is_the_table_the_parser_reads(sph) -> None:
     value given to a flag lands where the JSON line reports it."""
     table = json.loads(sph("--list-flags").stdout)
     assert table["effects"] == ["gravity", "pressure", "viscosity", "walls", "density_diffusion",
-                                "boundary_particles", "laminar_viscosity", "generalized_walls"]
+                                "boundary_particles", "laminar_viscosity", "generalized_walls",
+                                "pressure_evolution", "pressure_damping", "transport_velocity"]
     assert table["schemes"]["reference"]["effects"] == ["gravity", "pressure", "viscosity", "walls"]
     assert "walls" not in table["schemes"]["wcsph"]["all"]
     names = [flag["name"] for flag in table["flags"]] + [flag["short"] for flag in table["flags"] if flag["short"]]

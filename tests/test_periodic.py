@@ -232,7 +232,7 @@ def test_a_periodic_box_takes_no_walls(sph, args: list[str], effect: str) -> Non
     assert len(run.stderr.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("scheme", ["reference", "wcsph"])
+@pytest.mark.parametrize("scheme", ["reference", "wcsph", "edac"])
 def test_all_effects_in_a_periodic_box_leave_out_the_walls(sph, scheme: str) -> None:
     run = sph("--scheme", scheme, "--c0", "10", "--periodic", "x", "--steps", "1")
     assert run.returncode == 0, run.stderr

@@ -173,7 +173,7 @@ def test_the_docs_byte_table_is_the_model(model: RooflineModel, registry) -> Non
     for info in registry:
         line = next(line for line in text.splitlines() if line.startswith(f"| `{info.name}` |"))
         cells = [cell.strip() for cell in line.strip("|").split("|")]
-        for scheme, cell in zip(("reference", "wcsph"), cells[1:3]):
+        for scheme, cell in zip(("reference", "wcsph", "edac"), cells[1:4]):
             step = model.step(info.name, scheme, None, "float", 1, 1, 0, 0)
             assert float(cell) == pytest.approx(step.bytes), (info.name, scheme)
 
@@ -478,9 +478,11 @@ def test_points_take_their_compute_roof_from_their_mix(bench_study_with_vector_r
 
 
 def test_the_model_s_divides_per_square_root_are_the_vector_loop_s(model: RooflineModel) -> None:
-    """verlet's object code evaluates its pair terms in vector lanes, one compiled loop per subset
-    of the effects that change a term: its packed divides per packed square root are the model's
-    over those subsets (each loop compiled the same number of times)."""
+    """verlet's object code evaluates its pair terms in vector lanes, one compiled acceleration
+    loop per subset of the effects that change a term (its functions *_accel_terms__*): their
+    packed divides per packed square root are the model's over those subsets (each loop compiled
+    the same number of times). Its density passes are left out: GCC vectorises a density loop
+    in more places than an acceleration loop."""
     import itertools
 
     if platform.machine() != "x86_64":
@@ -494,15 +496,16 @@ def test_the_model_s_divides_per_square_root_are_the_vector_loop_s(model: Roofli
     assert made.returncode == 0, made.stderr
     text = subprocess.run(["objdump", "-d", "--no-show-raw-insn", str(obj)], capture_output=True, text=True,
                           check=True).stdout
-    packed_sqrt = len(re.findall(r"\bv?sqrtp[sd]\b", text))
-    packed_div = len(re.findall(r"\bv?divp[sd]\b", text))
+    accel = "".join(re.findall(r"^[0-9a-f]+ <[^>]*_accel_terms__[^>]*>:\n(?:.+\n)*", text, flags=re.MULTILINE))
+    packed_sqrt = len(re.findall(r"\bv?sqrtp[sd]\b", accel))
+    packed_div = len(re.findall(r"\bv?divp[sd]\b", accel))
     sqrts = divides = 0.0
     for scheme in model.schemes.values():
         switches = sorted({effect for term in scheme.pair_flops for effect in term.when})
         for size in range(len(switches) + 1):
             for on in itertools.combinations(switches, size):
-                sqrts += sum(pair_term_counts(scheme, on, False, "sqrts").values())
-                divides += sum(pair_term_counts(scheme, on, False, "divides").values())
+                sqrts += pair_term_counts(scheme, on, False, "sqrts")["accel"]
+                divides += pair_term_counts(scheme, on, False, "divides")["accel"]
     assert packed_sqrt > 0 and sqrts > 0
     assert packed_div * sqrts == pytest.approx(packed_sqrt * divides), (packed_sqrt, packed_div, sqrts, divides)
 

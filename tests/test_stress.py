@@ -48,12 +48,12 @@ def test_every_scheme_states_every_case(flag_table) -> None:
 
 def test_a_scheme_without_its_block_is_refused_in_one_line(monkeypatch) -> None:
     import harness.studies.stress as stress
-    with pytest.raises(HarnessInputError, match="no expected outcomes for scheme 'edac'"):
-        check_expectations(["reference", "edac"])
-    partial = {**EXPECTED, "edac": {name: stress.Expect("ok") for name in CASE_NAMES[1:]}}
+    with pytest.raises(HarnessInputError, match="no expected outcomes for scheme 'isph'"):
+        check_expectations(["reference", "isph"])
+    partial = {**EXPECTED, "isph": {name: stress.Expect("ok") for name in CASE_NAMES[1:]}}
     monkeypatch.setattr(stress, "EXPECTED", partial)
     with pytest.raises(HarnessInputError, match=f"no outcome for {CASE_NAMES[0]}"):
-        check_expectations(["edac"])
+        check_expectations(["isph"])
 
 
 def test_outcome_table_marks_what_was_not_expected() -> None:

@@ -421,7 +421,7 @@ def test_effect_sweep_times_every_subset_and_reports_it(tmp_path: Path, binaries
     assert (runs["status"] == "ok").all() and (runs["steps"] == 3).all()
     assert set(runs["scheme"]) == {"reference", "wcsph"}
     flags = Driver.load(binaries["float"]).flags
-    for scheme in flags.schemes:
+    for scheme in (scheme for scheme in flags.schemes if scheme.name in set(runs["scheme"])):
         sets = effect_sets(scheme)
         rows = runs[runs["scheme"] == scheme.name]
         assert set(rows["effect_set"]) == set(sets) and len(rows) == 2 * len(sets)
@@ -548,7 +548,7 @@ def test_accuracy_presets_plan_every_case_and_knob(drivers, preset: str) -> None
             assert cells == pytest.approx(round(cells), abs=1e-9), (configuration.case, configuration.value)
     assert resolutions.keys() == {("dam_break", "reference"), ("dam_break", "wcsph"), ("still_tank", "wcsph"),
                                   ("dam_break", "wcsph-generalized"), ("still_tank", "wcsph-generalized"),
-                                  ("elliptical_drop", "wcsph"), ("taylor_green", "wcsph")}
+                                  ("elliptical_drop", "wcsph"), ("taylor_green", "wcsph"), ("taylor_green", "edac")}
     assert min(resolutions.values()) >= 4
     assert {c.knob for c in configurations} == {"h", "spacing_factor", "dt", "cfl", "alpha", "delta", "walls",
                                                 "precision", "variant", "sort_every", "pb"}

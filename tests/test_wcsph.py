@@ -179,7 +179,7 @@ def test_elliptical_drop_follows_the_ode(drivers, flag_table, tmp_path: Path, li
     assert abs(measured - exact) / exact < ELLIPSE_TOLERANCE
 
 
-@pytest.mark.parametrize("scheme", ["reference", "wcsph"])
+@pytest.mark.parametrize("scheme", ["reference", "wcsph", "edac"])
 @pytest.mark.parametrize("effects", ["gravity,walls", "gravity", "none"])
 def test_left_out_effects_run_no_pair_work(sph, variant: str, scheme: str, effects: str) -> None:
     """With no pair effect on, no neighbour loop runs (and no binning or density, see
@@ -198,18 +198,22 @@ def pairs_within(particles: np.ndarray, h: float) -> int:
     return int(np.count_nonzero(np.triu(distance2 < h * h, k=1)))
 
 
-@pytest.mark.parametrize("scheme", ["reference", "wcsph"])
-def test_each_scheme_loops_over_its_pairs_as_often_as_it_reads_them(sph, tmp_path: Path, registry,
+LOOP_EFFECTS = {"reference": "gravity,pressure,viscosity,walls", "wcsph": "gravity,pressure,viscosity,walls",
+                "edac": "gravity,pressure,pressure_evolution,walls"}
+
+
+@pytest.mark.parametrize("scheme", ["reference", "wcsph", "edac"])
+def test_each_scheme_loops_over_its_pairs_as_often_as_it_reads_them(sph, tmp_path: Path, registry, flag_table,
                                                                     variant: str, scheme: str) -> None:
-    """One step meets each pair within h once per pair loop and visit: the reference
-    scheme runs two loops (density, then acceleration), wcsph one (its density is
-    integrated, its rate computed in the acceleration's loop)."""
+    """One step meets each pair within h once per pair loop and visit: a scheme that sums its
+    density runs two loops (density, then acceleration: reference, edac), wcsph one (its
+    density is integrated, its rate computed in the acceleration's loop)."""
     start = tmp_path / "start.npy"
-    args = ["--scheme", scheme, "--effects", "gravity,pressure,viscosity,walls"]
+    args = ["--scheme", scheme, "--effects", LOOP_EFFECTS[scheme]]
     assert sph(*args, "--init-only", "--out", start).returncode == 0
     run = sph(*args, "--in", start, "--variant", variant, "--steps", "1")
     assert run.returncode == 0, run.stderr
-    loops = 2 if scheme == "reference" else 1
+    loops = 2 if flag_table.scheme(scheme).sums_density else 1
     expected = loops * registry[variant].pair_visits * pairs_within(load_particles(start), run.result["h"])
     assert run.result["pair_interactions"] == expected
 
@@ -230,18 +234,21 @@ def test_dt_collapse_stops_the_run(sph, tmp_path: Path) -> None:
     assert "time step collapsed at step 2" in run.stderr
 
 
-@pytest.mark.parametrize("scheme", ["reference", "wcsph"])
+@pytest.mark.parametrize("scheme", ["reference", "wcsph", "edac"])
 def test_time_lands_on_frames_and_end(sph, tmp_path: Path, scheme: str) -> None:
     """--time T: steps of the fixed dt, each one before a frame time (T/FRAMES apart)
     shortened to land on it, no sliver left where the dt divides the interval."""
     frames_path = tmp_path / "frames.npy"
+    # edac's dam break is unstable at so long a fixed dt (it has no artificial viscosity): its
+    # body force and walls only, no pair loop.
+    effects = ["--effects", "gravity,walls"] if scheme == "edac" else []
     # Frame times 0.0035, 0.007, 0.0105 with dt = 1e-3: 3 full steps and a half one each.
-    run = sph("--scheme", scheme, "--dt", "1e-3", "--time", "0.0105", "-F", "3", "--frames", frames_path)
+    run = sph("--scheme", scheme, *effects, "--dt", "1e-3", "--time", "0.0105", "-F", "3", "--frames", frames_path)
     assert run.returncode == 0, run.stderr
     assert run.result["steps"] == 12 and run.result["dt"] == 1e-3 and run.result["dt_min"] == 1e-3
     assert load_particles(frames_path).shape == (4, run.result["n"])
     # 0.01 / 1e-3 in floating point is not exactly 10 steps: it must still be 10.
-    run = sph("--scheme", scheme, "--dt", "1e-3", "--time", "0.01")
+    run = sph("--scheme", scheme, *effects, "--dt", "1e-3", "--time", "0.01")
     assert run.returncode == 0 and run.result["steps"] == 10
 
 

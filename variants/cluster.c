@@ -471,7 +471,7 @@ static void cluster_prepare(sph_state *s, void *workspace)
 /* An i-cluster's running sums, one lane per particle. */
 typedef struct cluster_lanes {
     real rho[CLUSTER_SIZE], ax[CLUSTER_SIZE], ay[CLUSTER_SIZE], drho[CLUSTER_SIZE];
-    real mu[CLUSTER_SIZE];
+    real mu[CLUSTER_SIZE], shift_x[CLUSTER_SIZE], shift_y[CLUSTER_SIZE];
     int close[CLUSTER_SIZE], coincident[CLUSTER_SIZE];
     long long checked;
 } cluster_lanes;
@@ -494,6 +494,10 @@ SPH_INLINE void block(const int density, const unsigned terms, const sph_kernel_
             lanes->ax[l] += t.ax;
             lanes->ay[l] += t.ay;
             lanes->drho[l] += t.drho;
+            if (sph_terms_shift(terms)) {
+                lanes->shift_x[l] += t.shift_x;
+                lanes->shift_y[l] += t.shift_y;
+            }
             lanes->mu[l] = t.abs_mu > lanes->mu[l] ? t.abs_mu : lanes->mu[l];
             lanes->close[l] += t.close;
             lanes->coincident[l] += t.coincident;
@@ -552,7 +556,8 @@ SPH_INLINE void cluster_rows(const int density, const unsigned terms, sph_state 
                 q->rho = w->a.rho[slot];
                 continue;
             }
-            sph_pair_sums_store(terms, c, &w->a, slot, q, lanes.ax[l], lanes.ay[l], lanes.drho[l]);
+            sph_pair_sums_store(terms, c, &w->a, slot, q, lanes.ax[l], lanes.ay[l], lanes.drho[l],
+                                lanes.shift_x[l], lanes.shift_y[l]);
         }
     }
 #pragma omp critical(cluster_totals)

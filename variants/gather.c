@@ -182,7 +182,7 @@ static inline size_t near_of(const real *x, const real *y, real xi, real yi, rea
 
 /* One particle's sums over its neighbours. */
 typedef struct gather_sums {
-    real rho, ax, ay, drho, max_mu;
+    real rho, ax, ay, drho, max_mu, shift_x, shift_y;
     long long interactions, coincident;
 } gather_sums;
 
@@ -198,9 +198,9 @@ SPH_INLINE void gather_list(const unsigned terms, const sph_kernel_constants *c,
     const sph_pair_arrays *a = &w->a;
     const real xi = a->x[i], yi = a->y[i];
     const sph_pair_self self = SPH_PAIR_SELF_AT(a, i);
-    real ax = 0, ay = 0, drho = 0, max_mu = sums->max_mu;
+    real ax = 0, ay = 0, drho = 0, shift_x = 0, shift_y = 0, max_mu = sums->max_mu;
     int coincident = 0;
-#pragma omp simd reduction(+ : ax, ay, drho, coincident) reduction(max : max_mu)
+#pragma omp simd reduction(+ : ax, ay, drho, shift_x, shift_y, coincident) reduction(max : max_mu)
     for (size_t k = 0; k < count; ++k) {
         const uint32_t j = near[k];
         const real dx = xi - a->x[j], dy = yi - a->y[j];
@@ -210,12 +210,18 @@ SPH_INLINE void gather_list(const unsigned terms, const sph_kernel_constants *c,
         ax += t.fx;
         ay += t.fy;
         drho += t.drho_i;
+        if (sph_terms_shift(terms)) {
+            shift_x += t.shift_x;
+            shift_y += t.shift_y;
+        }
         coincident += t.coincident;
         max_mu = t.abs_mu > max_mu ? t.abs_mu : max_mu;
     }
     sums->ax += ax;
     sums->ay += ay;
     sums->drho += drho;
+    sums->shift_x += shift_x;
+    sums->shift_y += shift_y;
     sums->max_mu = max_mu;
     sums->coincident += coincident;
     sums->interactions += (long long)count;
@@ -286,7 +292,8 @@ SPH_INLINE void store_accel(const unsigned terms, const sph_kernel_constants *c,
                             const gather_workspace *w, sph_particle *p, size_t i,
                             const gather_sums *sums)
 {
-    sph_pair_sums_store(terms, c, &w->a, i, &p[i], sums->ax, sums->ay, sums->drho);
+    sph_pair_sums_store(terms, c, &w->a, i, &p[i], sums->ax, sums->ay, sums->drho, sums->shift_x,
+                        sums->shift_y);
 }
 
 /* The acceleration of the particles first..first+lanes-1 (lanes <=
@@ -315,6 +322,7 @@ SPH_INLINE void gather_group(const unsigned terms, const sph_kernel_constants *c
         steps = count[l] > steps ? count[l] : steps;
     }
     real ax[LANES] = {0}, ay[LANES] = {0}, drho[LANES] = {0}, mu[LANES] = {0};
+    real shift_x[LANES] = {0}, shift_y[LANES] = {0};
     int dropped[LANES] = {0};
     for (uint32_t k = 0; k < steps; ++k) {
         const uint32_t *slot = &w->neighbours[(size_t)k * w->n];
@@ -333,6 +341,10 @@ SPH_INLINE void gather_group(const unsigned terms, const sph_kernel_constants *c
             ax[l] += valid ? t.fx : 0;
             ay[l] += valid ? t.fy : 0;
             drho[l] += valid ? t.drho_i : 0;
+            if (sph_terms_shift(terms)) {
+                shift_x[l] += valid ? t.shift_x : 0;
+                shift_y[l] += valid ? t.shift_y : 0;
+            }
             dropped[l] += valid & t.coincident;
             const real abs_mu = valid ? t.abs_mu : 0;
             mu[l] = abs_mu > mu[l] ? abs_mu : mu[l];
@@ -342,6 +354,8 @@ SPH_INLINE void gather_group(const unsigned terms, const sph_kernel_constants *c
         sums[l].ax = ax[l];
         sums[l].ay = ay[l];
         sums[l].drho = drho[l];
+        sums[l].shift_x = shift_x[l];
+        sums[l].shift_y = shift_y[l];
         sums[l].max_mu = mu[l];
         sums[l].coincident = dropped[l];
         sums[l].interactions = count[l];

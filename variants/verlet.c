@@ -322,6 +322,7 @@ static void verlet_prepare(sph_state *s, void *workspace)
 typedef struct verlet_sums {
     real rho, ax, ay, drho, max_mu;
     long long checked, real_pairs, coincident;
+    real shift_x, shift_y;
 } verlet_sums;
 
 /* The sums of group g's particles over its slots: slot by slot, the lanes
@@ -335,6 +336,7 @@ SPH_INLINE void group_sums(const int density, const unsigned terms,
     const size_t length = w->offset[g + 1] - w->offset[g];
     real rho[VERLET_LANES] = {0}, ax[VERLET_LANES] = {0}, ay[VERLET_LANES] = {0};
     real drho[VERLET_LANES] = {0}, mu[VERLET_LANES] = {0};
+    real shift_x[VERLET_LANES] = {0}, shift_y[VERLET_LANES] = {0};
     int close_pairs[VERLET_LANES] = {0}, coincident[VERLET_LANES] = {0};
     for (size_t k = 0; k < length; ++k) {
         const uint32_t *slot = slots + k * VERLET_LANES;
@@ -346,14 +348,19 @@ SPH_INLINE void group_sums(const int density, const unsigned terms,
             ax[l] += t.ax;
             ay[l] += t.ay;
             drho[l] += t.drho;
+            if (sph_terms_shift(terms)) {
+                shift_x[l] += t.shift_x;
+                shift_y[l] += t.shift_y;
+            }
             mu[l] = t.abs_mu > mu[l] ? t.abs_mu : mu[l];
             close_pairs[l] += t.close;
             coincident[l] += t.coincident;
         }
     }
     for (size_t l = 0; l < VERLET_LANES; ++l)
-        sums[l] = (verlet_sums){rho[l],         ax[l],          ay[l],        drho[l], mu[l],
-                                (long long)length, close_pairs[l], coincident[l]};
+        sums[l] = (verlet_sums){rho[l],         ax[l],          ay[l],          drho[l],
+                                mu[l],          (long long)length, close_pairs[l], coincident[l],
+                                shift_x[l],     shift_y[l]};
 }
 
 /* The sums of particle i over its build's cells (a build without lists). */
@@ -371,6 +378,8 @@ SPH_INLINE verlet_sums stencil_sums(const int density, const unsigned terms,
             sums.ax += t.ax;
             sums.ay += t.ay;
             sums.drho += t.drho;
+            sums.shift_x += t.shift_x;
+            sums.shift_y += t.shift_y;
             sums.max_mu = t.abs_mu > sums.max_mu ? t.abs_mu : sums.max_mu;
             sums.real_pairs += t.close;
             sums.coincident += t.coincident;
@@ -388,7 +397,8 @@ SPH_INLINE void store(const int density, const unsigned terms, const sph_kernel_
         p[i].rho = w->a.rho[i];
         return;
     }
-    sph_pair_sums_store(terms, c, &w->a, i, &p[i], sums->ax, sums->ay, sums->drho);
+    sph_pair_sums_store(terms, c, &w->a, i, &p[i], sums->ax, sums->ay, sums->drho, sums->shift_x,
+                        sums->shift_y);
 }
 
 /* One pass over every particle (density set: the reference density, else

@@ -345,7 +345,9 @@ def taylor_green_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarra
     speed = float(scene.fluid[0].taylor_green)
     side = UNIT_BOX[1] - UNIT_BOX[0]
     reynolds = speed * side / float(result["nu"])
-    pressures = tait_pressure(frames["rho"], float(result["rho0"]), float(result["c0"]))
+    # A scheme without Tait's equation (edac integrates p) writes no pressure into its frames.
+    pressures = (tait_pressure(frames["rho"], float(result["rho0"]), float(result["c0"])) if result["tait"]
+                 else np.full(frames["rho"].shape, np.nan))
     return vortex_measures(_frame_times(result, frames), frames, pressures, speed, reynolds, float(result["h"]), side)
 
 
@@ -443,7 +445,8 @@ CASES: tuple[AccuracyCase, ...] = (
         description="the Taylor-Green vortex at Re = 100 against its exact decay at t = 2, as PySPH's "
                     "examples/taylor_green.py measures it: the largest speed's decay (L-inf), the speed's L1 and "
                     "the pressure's L1 with the mean removed, each relative",
-        series=(Series("taylor_green", {"quick": (20, 25, 32, 40), "full": (25, 50, 100, 200)}),),
+        series=(Series("taylor_green", {"quick": (20, 25, 32, 40), "full": (25, 50, 100, 200)}),
+                Series("taylor_green_edac", {"quick": (20, 25, 32, 40), "full": (25, 50, 100, 200)})),
         variations=(
             Variation(0, "delta", "0.1", lambda s: with_effects(s, (*s.effects, "density_diffusion"))),
             Variation(0, "alpha", "0.02", lambda s: with_params(with_effects(s, (*s.effects, "viscosity")), alpha=0.02)),

@@ -257,7 +257,8 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
         try:
             result = driver.run(command, config.timeout, env=openmp_environment(1))
             frames = load_particles(frames_path)
-            errors = case.metrics(scene, result, frames)
+            # The metrics also read the scheme's equation of state (its row's tait).
+            errors = case.metrics(scene, {**result, "tait": driver.flags.scheme(scene.scheme).tait}, frames)
             if pictures is not None and configuration.picture and case.picture is not None:
                 keep_pictures(pictures / configuration.picture, *case.picture(scene, result, frames))
         except RunError as exc:

@@ -175,6 +175,9 @@ CASES: tuple[StressCase, ...] = (
 WCSPH_NO_GRAVITY = ("--c0", "20")
 # Reflecting walls where boundary particles would be too many or too deep for the case.
 WCSPH_WALLS = ("--effects", "gravity,pressure,viscosity,walls")
+EDAC_NO_GRAVITY = ("--c0", "20")
+# The cases' pressure and viscosity, in edac's terms (it has no artificial viscosity).
+EDAC_PRESSURE = ("--effects", "pressure,pressure_evolution,pressure_damping")
 # Each scheme's block: its outcome of every case and the flags each adds under it. A new scheme is one
 # block (docs/adding-a-scheme.md); the suite refuses to start while a scheme the driver lists has none.
 EXPECTED: dict[str, dict[str, Expect]] = {
@@ -233,6 +236,35 @@ EXPECTED: dict[str, dict[str, Expect]] = {
         "stiff-adaptive": Expect("ok", ("--c0", "1e5")),
         "viscous": Expect("escaped", ("--alpha", "100")),
         # Its fixed dt at its default c0 = 10 sqrt(g H) is 2e4 dt / (h/2) past its acoustic limit.
+        "gravity-1e6": Expect("escaped"),
+        "rho0-tiny": Expect("ok"),
+        "rho0-huge": Expect("ok"),
+        "sort-every-1": Expect("ok"),
+        "sort-never": Expect("ok"),
+        "threads-64": Expect("ok"),
+    },
+    "edac": {
+        "coincident": Expect("ok", (*EDAC_NO_GRAVITY, *EDAC_PRESSURE)),
+        "clump": Expect("ok"),
+        "walls-and-corners": Expect("ok"),
+        "wall-fast": Expect("ok", ("--c0", "2000", "--cfl", "0.2", "--steps", "800")),
+        "wall-tunnelling": Expect("escaped"),
+        "dt-beyond-cfl": Expect("escaped"),
+        # Without an artificial viscosity (wcsph's |mu| in the CFL's c0 + max |mu|) the closing pair
+        # keeps its dt within the case's 5 steps.
+        "dt-collapse": Expect("ok", EDAC_PRESSURE),
+        "tiny-h": Expect("ok"),
+        # 16 particles summed with h = 100 weigh 1e-4 rho0: its pressure term's 1/rho^2 blows up.
+        "huge-h": Expect("energy_growth"),
+        "single": Expect("ok"),
+        "two": Expect("ok", (*EDAC_NO_GRAVITY, *EDAC_PRESSURE)),
+        "one-row": Expect("ok"),
+        "empty": Expect("error"),
+        "flying-apart": Expect("ok", (*EDAC_NO_GRAVITY, *EDAC_PRESSURE)),
+        "stiff": Expect("escaped", ("--c0", "1e5")),
+        "stiff-adaptive": Expect("ok", ("--c0", "1e5")),
+        "viscous": Expect("escaped", ("--effects", "gravity,pressure,pressure_evolution,pressure_damping,walls,"
+                                      "laminar_viscosity", "--nu", "1e4")),
         "gravity-1e6": Expect("escaped"),
         "rho0-tiny": Expect("ok"),
         "rho0-huge": Expect("ok"),

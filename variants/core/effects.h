@@ -85,6 +85,9 @@ enum { SPH_EACH_SCHEME(SPH_TERMS_BIT) };
 #define SPH_SUBSETS_4(X, name, base, t1, n1, t2, n2, t3, n3, t4, n4, ...)                 \
     SPH_SUBSETS_3(X, name, base, t2, n2, t3, n3, t4, n4, __VA_ARGS__)                     \
     SPH_SUBSETS_3(X, name##__##n1, (base) | (t1), t2, n2, t3, n3, t4, n4, __VA_ARGS__)
+#define SPH_SUBSETS_5(X, name, base, t1, n1, t2, n2, t3, n3, t4, n4, t5, n5, ...)         \
+    SPH_SUBSETS_4(X, name, base, t2, n2, t3, n3, t4, n4, t5, n5, __VA_ARGS__)             \
+    SPH_SUBSETS_4(X, name##__##n1, (base) | (t1), t2, n2, t3, n3, t4, n4, t5, n5, __VA_ARGS__)
 
 #define SPH_UNPARENTHESIZE(...) __VA_ARGS__
 /* One function of its own per case: a pair loop compiled inside one

@@ -1,6 +1,7 @@
 #include "integrate.h"
 
 #include "effects.h"
+#include "kernel.h"
 
 /* The kick of a step spans half the last step and half this one,
  * (dt_previous + dt)/2: dt with a fixed step, exactly (computed in double). */
@@ -56,18 +57,32 @@ static inline void reflect(sph_particle *p)
         damp_reflect(1, high, p);
 }
 
+/* The field a scheme integrates (its SPH_<NAME>_INTEGRATED), with the
+ * velocity's leapfrog: half = (start ? full : half) + rate kick, full =
+ * half + rate dt/2. */
+#define SPH_INTEGRATE_FIELD(full, half, p, start, dt, kick)                               \
+    (p)->half = ((start) ? (p)->full : (p)->half) + (p)->drho * (kick);                   \
+    (p)->full = (p)->half + (p)->drho * (dt) / 2;
+#define SPH_INTEGRATE_FIELD_OF(NAME, name, p, scheme, start, dt, kick)                    \
+    if ((scheme) == SPH_SCHEME_##NAME) {                                                  \
+        SPH_##NAME##_INTEGRATED(SPH_INTEGRATE_FIELD, p, start, dt, kick)                  \
+    }
+
 /* One particle's leapfrog, per scheme and per first or later step:
  *   reference start: vh = v + a dt/2;  v += a dt;  x += vh dt
  *   reference step:  vh += a kick;  v = vh + a dt/2;  x += vh dt
- *   a scheme that integrates its density (wcsph): the same for v and rho
- *   alike (rho from drho/dt); boundary
- *   particles (ids from fluid_count on) keep their place and zero velocity,
- *   only their density moves. */
-static inline void move(sph_particle *p, int integrates_density, int start, real dt, real kick, uint32_t fluid)
+ *   a scheme that integrates a field (wcsph's density, edac's pressure):
+ *   the same for v and the field alike (from the core's rate drho);
+ *   boundary particles (ids from fluid_count on) keep their place and zero
+ *   velocity, only their field moves. With shift set (the scheme's shift
+ *   effect), x moves with the transport velocity vh + a_shift dt (Adami, Hu
+ *   & Adams 2013): PySPH's EDACTVFStep advects with uhat = u + dt a_shift
+ *   in its corrector, so a step shifts x by a_shift dt^2. */
+static inline void move(sph_particle *p, sph_scheme scheme, int integrates_field, int shift,
+                        int start, real dt, real kick, uint32_t fluid)
 {
-    if (integrates_density) {
-        p->rhoh = (start ? p->rho : p->rhoh) + p->drho * kick;
-        p->rho = p->rhoh + p->drho * dt / 2;
+    if (integrates_field) {
+        SPH_SCHEMES(SPH_INTEGRATE_FIELD_OF, p, scheme, start, dt, kick)
         if (p->id >= fluid)
             return;
         p->vhx = (start ? p->vx : p->vhx) + p->ax * kick;
@@ -85,16 +100,24 @@ static inline void move(sph_particle *p, int integrates_density, int start, real
         p->vx = p->vhx + p->ax * dt / 2;
         p->vy = p->vhy + p->ay * dt / 2;
     }
+    if (shift) {
+        p->x += (p->vhx + p->shift_ax * dt) * dt;
+        p->y += (p->vhy + p->shift_ay * dt) * dt;
+        return;
+    }
     p->x += p->vhx * dt;
     p->y += p->vhy * dt;
 }
+#undef SPH_INTEGRATE_FIELD
 
 /* One pass: each particle moved, reflected by the walls and checked, so the
  * step reads and writes every record once. The first failing particle in
  * array order is found by a min reduction, as sph_check_stability does. */
 static sph_stability leapfrog(sph_state *s, int start, int parallel, uint32_t *failed_particle)
 {
-    const int integrates_density = !sph_scheme_of_state(s)->sums_density;
+    const sph_scheme scheme = s->params.scheme;
+    const int integrates_field = sph_terms_integrate_field(sph_scheme_terms_bit(scheme));
+    const int shift = sph_terms_shift(sph_scheme_terms_bit(scheme) | s->effects);
     const int walls = (s->effects & SPH_WALLS) != 0;
     const real dt = (real)s->params.dt;
     const real kick = start ? dt / 2 : kick_of(s);
@@ -104,7 +127,7 @@ static sph_stability leapfrog(sph_state *s, int start, int parallel, uint32_t *f
     long long first = n;
 #pragma omp parallel for schedule(static) if (parallel) reduction(min : first)
     for (long long i = 0; i < n; ++i) {
-        move(&p[i], integrates_density, start, dt, kick, fluid);
+        move(&p[i], scheme, integrates_field, shift, start, dt, kick, fluid);
         if (walls)
             reflect(&p[i]);
         if (sph_particle_stability(s, &p[i]) != SPH_STABLE && i < first)

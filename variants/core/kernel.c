@@ -33,6 +33,7 @@ void sph_density_start(sph_state *s, const sph_kernel_constants *c, int parallel
         for (long long i = 0; i < n; ++i) {                                               \
             p[i].ax = 0;                                                                  \
             p[i].ay = c->gravity_y;                                                       \
+            p[i].shift_ax = p[i].shift_ay = 0;                                            \
             sph_##name##_particle_start(c, &p[i]);                                        \
         }                                                                                 \
         break;

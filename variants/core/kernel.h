@@ -42,13 +42,15 @@ typedef struct sph_pair_self {
 /* Particle i's running sums over its pairs. */
 typedef struct sph_pair_sums {
     real ax, ay, drho;
+    real shift_x, shift_y; /* a scheme with its shift effect on: the transport acceleration */
     real max_mu;          /* wcsph with viscosity: the largest |mu_ij| */
     long long coincident; /* reference: pairs whose pressure term was dropped */
 } sph_pair_sums;
 
 /* What one pair gives: f is i's acceleration (j's is -f in every scheme);
- * drho_i and drho_j the density rates (a scheme that integrates its
- * density); abs_mu = |mu_ij| (wcsph with viscosity); coincident = 1 when
+ * drho_i and drho_j the rates of the integrated field (a scheme that
+ * integrates one: wcsph's density, edac's pressure); shift i's transport
+ * acceleration (j's is -shift; a scheme with its shift effect on); abs_mu = |mu_ij| (wcsph with viscosity); coincident = 1 when
  * the reference pressure term was dropped.
  * The terms are written without branches: a dropped term is computed with
  * safe operands and then multiplied by 0 or 1. A select of the term itself
@@ -59,6 +61,7 @@ typedef struct sph_pair_sums {
 typedef struct sph_pair_term {
     real fx, fy, drho_i, drho_j, abs_mu;
     int coincident;
+    real shift_x, shift_y;
 } sph_pair_term;
 
 /* The flops of the schemes' terms as written, for the roofline
@@ -75,17 +78,36 @@ typedef struct sph_pair_term {
 
 #include "../schemes/pairs.h"
 
-/* Whether the scheme that terms selects integrates its density (its drho
- * sums are kept): a constant wherever terms is. */
-#define SPH_INTEGRATES_DENSITY_OF(NAME, name, ...)                                        \
-    if (terms & SPH_TERMS_##NAME)                                                         \
-        return !SPH_##NAME##_SUMS_DENSITY;
-SPH_INLINE int sph_terms_integrate_density(const unsigned terms)
+/* Whether the scheme that terms selects integrates a field in time (its
+ * SPH_<NAME>_INTEGRATED lists one; its drho sums are kept): a constant
+ * wherever terms is. */
+#define SPH_INTEGRATED_FIELD_SEEN(full, half, ...) integrates = 1;
+#define SPH_INTEGRATES_FIELD_OF(NAME, name, ...)                                          \
+    if (terms & SPH_TERMS_##NAME) {                                                       \
+        int integrates = 0;                                                               \
+        SPH_##NAME##_INTEGRATED(SPH_INTEGRATED_FIELD_SEEN, )                              \
+        return integrates;                                                                \
+    }
+SPH_INLINE int sph_terms_integrate_field(const unsigned terms)
 {
-    SPH_EACH_SCHEME(SPH_INTEGRATES_DENSITY_OF)
+    SPH_EACH_SCHEME(SPH_INTEGRATES_FIELD_OF)
     return 0;
 }
-#undef SPH_INTEGRATES_DENSITY_OF
+#undef SPH_INTEGRATES_FIELD_OF
+#undef SPH_INTEGRATED_FIELD_SEEN
+
+/* Whether terms holds its scheme's shift effect (its fields.h,
+ * SPH_<NAME>_SHIFT_EFFECT): the pair terms' shift is then summed into the
+ * core's shift_ax, shift_ay. A constant wherever terms is. */
+#define SPH_SHIFTS_OF(NAME, name, ...)                                                    \
+    if (terms & SPH_TERMS_##NAME)                                                         \
+        return (terms & SPH_##NAME##_SHIFT_EFFECT) != 0;
+SPH_INLINE int sph_terms_shift(const unsigned terms)
+{
+    SPH_EACH_SCHEME(SPH_SHIFTS_OF)
+    return 0;
+}
+#undef SPH_SHIFTS_OF
 
 /* The pair term of the scheme that terms selects. */
 #define SPH_PAIR_OF(NAME, name, ...)                                                      \
@@ -96,7 +118,7 @@ SPH_INLINE sph_pair_term sph_pair(const unsigned terms, const sph_kernel_constan
                                   real dy, real r2)
 {
     SPH_EACH_SCHEME(SPH_PAIR_OF)
-    const sph_pair_term none = {0, 0, 0, 0, 0, 0};
+    const sph_pair_term none = {0};
     return none;
 }
 #undef SPH_PAIR_OF
@@ -183,6 +205,7 @@ typedef struct sph_pair_arrays {
 typedef struct sph_kept_pair {
     real rho, ax, ay, drho, abs_mu;
     int close, coincident;
+    real shift_x, shift_y;
 } sph_kept_pair;
 
 SPH_INLINE sph_kept_pair sph_kept_pair_of(const int density, const unsigned terms,
@@ -193,7 +216,7 @@ SPH_INLINE sph_kept_pair sph_kept_pair_of(const int density, const unsigned term
     const real r2 = dx * dx + dy * dy;
     const int close = (r2 < c->h2) & (j != i);
     const real keep = (real)close;
-    sph_kept_pair out = {0, 0, 0, 0, 0, close, 0};
+    sph_kept_pair out = {.close = close};
     if (density) {
         out.rho = keep * sph_density_pair(terms, c, r2);
         return out;
@@ -206,6 +229,10 @@ SPH_INLINE sph_kept_pair sph_kept_pair_of(const int density, const unsigned term
     out.drho = keep * t.drho_i;
     out.abs_mu = keep * t.abs_mu;
     out.coincident = close & t.coincident;
+    if (sph_terms_shift(terms)) {
+        out.shift_x = keep * t.shift_x;
+        out.shift_y = keep * t.shift_y;
+    }
     return out;
 }
 
@@ -227,8 +254,12 @@ SPH_INLINE void sph_pair_gather(const unsigned terms, const sph_kernel_constants
     sph_pair_count(&t, sums);
     sums->ax += t.fx;
     sums->ay += t.fy;
-    if (sph_terms_integrate_density(terms))
+    if (sph_terms_integrate_field(terms))
         sums->drho += t.drho_i;
+    if (sph_terms_shift(terms)) {
+        sums->shift_x += t.shift_x;
+        sums->shift_y += t.shift_y;
+    }
 }
 
 /* The pair (i, j) applied to both particles at once: i's share to its sums,
@@ -244,9 +275,15 @@ SPH_INLINE void sph_pair_both(const unsigned terms, const sph_kernel_constants *
     sums->ay += t.fy;
     pj->ax -= t.fx;
     pj->ay -= t.fy;
-    if (sph_terms_integrate_density(terms)) {
+    if (sph_terms_integrate_field(terms)) {
         sums->drho += t.drho_i;
         pj->drho += t.drho_j;
+    }
+    if (sph_terms_shift(terms)) {
+        sums->shift_x += t.shift_x;
+        sums->shift_y += t.shift_y;
+        pj->shift_ax -= t.shift_x;
+        pj->shift_ay -= t.shift_y;
     }
 }
 
@@ -255,8 +292,12 @@ SPH_INLINE void sph_pair_sums_add(const unsigned terms, sph_particle *p, const s
 {
     p->ax += sums->ax;
     p->ay += sums->ay;
-    if (sph_terms_integrate_density(terms))
+    if (sph_terms_integrate_field(terms))
         p->drho += sums->drho;
+    if (sph_terms_shift(terms)) {
+        p->shift_ax += sums->shift_x;
+        p->shift_ay += sums->shift_y;
+    }
 }
 
 /* Adds one force evaluation's pair counts to the run's. */
@@ -277,9 +318,10 @@ static inline void sph_add_pair_counts(sph_state *s, const sph_pair_counts *coun
  * rho_i = 4m/(pi h^2). */
 void sph_density_start(sph_state *s, const sph_kernel_constants *c, int parallel);
 
-/* Acceleration: the body force, a_i = (0, -g) with gravity, else 0, then
- * the scheme's start of each particle (its pair.h, sph_<name>_particle_start:
- * wcsph's drho_i = 0 and p_i/rho_i^2), and max_mu = 0. */
+/* Acceleration: the body force, a_i = (0, -g) with gravity, else 0, the
+ * transport acceleration 0, then the scheme's start of each particle (its
+ * pair.h, sph_<name>_particle_start: wcsph's drho_i = 0 and p_i/rho_i^2),
+ * and max_mu = 0. */
 void sph_accel_start(sph_state *s, const sph_kernel_constants *c, int parallel);
 
 #endif

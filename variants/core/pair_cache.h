@@ -55,17 +55,20 @@ SPH_INLINE void sph_pair_arrays_load(const unsigned scheme, const sph_kernel_con
     }
 
 /* Index k's acceleration sums into its record p, with the body force, the
- * density rate where its scheme integrates the density, and its scheme's
+ * rate of the field its scheme integrates (if any), its transport
+ * acceleration where its shift effect is on (else 0), and its scheme's
  * pair fields as the arrays hold them (the record's start values). terms
  * is a literal constant wherever the sums are. */
 SPH_INLINE void sph_pair_sums_store(const unsigned terms, const sph_kernel_constants *c,
                                     const sph_pair_arrays *a, size_t k, sph_particle *p,
-                                    real ax, real ay, real drho)
+                                    real ax, real ay, real drho, real shift_x, real shift_y)
 {
     p->ax = ax;
     p->ay = c->gravity_y + ay;
-    if (sph_terms_integrate_density(terms))
+    if (sph_terms_integrate_field(terms))
         p->drho = drho;
+    p->shift_ax = sph_terms_shift(terms) ? shift_x : 0;
+    p->shift_ay = sph_terms_shift(terms) ? shift_y : 0;
     SPH_EACH_SCHEME(SPH_SCHEME_STORE_BACK)
 }
 #undef SPH_SCHEME_STORE_BACK

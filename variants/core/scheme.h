@@ -49,7 +49,7 @@ typedef struct sph_flop_term {
     double sqrts, divides, divides_once;
 } sph_flop_term;
 
-enum { SPH_SCHEME_MAX_FLOP_TERMS = 8 };
+enum { SPH_SCHEME_MAX_FLOP_TERMS = 10 };
 
 typedef struct sph_scheme_row {
     const char *name;
@@ -74,6 +74,9 @@ typedef struct sph_scheme_row {
     int tait;
     /* Takes --cfl, the adaptive time step (core/wcsph.h, sph_cfl_dt). */
     int adaptive_dt;
+    /* Its pressure is a field of its own, which a state read from a file
+     * (--in) starts from its densities: p = c0^2 (rho - rho0). */
+    int pressure_from_density;
     /* The speed of sound its pressure sets, c, and its formula's name: the
      * acoustic limit c dt < h/2 and the energy guard's Mach 0.1 read it. */
     const char *sound_speed_name;

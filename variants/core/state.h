@@ -12,6 +12,9 @@
 #include "params.h"
 #include "real.h"
 
+/* Each scheme's fields (its fields.h, SPH_<NAME>_RECORD: an anonymous
+ * struct, or nothing), side by side in one union: a run has one scheme, so
+ * the record is as large as the core's fields and the largest scheme's. */
 #define SPH_SCHEME_RECORD_FIELDS(NAME, name, ...) SPH_##NAME##_RECORD
 
 typedef struct sph_particle {
@@ -20,10 +23,18 @@ typedef struct sph_particle {
     real vhx, vhy; /* velocity at the half step (leapfrog) */
     real ax, ay;   /* acceleration */
     real rho;      /* density (wcsph: at the full step, predicted like v) */
-    real rhoh;     /* wcsph: density at the half step (leapfrog) */
-    real drho;     /* wcsph: drho/dt, the continuity equation plus diffusion */
-    /* Each scheme's fields of its own (its fields.h, SPH_<NAME>_RECORD). */
-    SPH_EACH_SCHEME(SPH_SCHEME_RECORD_FIELDS)
+    /* The rate of the field its scheme integrates in time (its fields.h,
+     * SPH_<NAME>_INTEGRATED): wcsph's drho/dt, the continuity equation plus
+     * diffusion; edac's dp/dt. Named for the density, the first such field. */
+    real drho;
+    /* The transport acceleration, of a scheme that advects its particles
+     * with a velocity other than their own (its fields.h,
+     * SPH_<NAME>_SHIFT_EFFECT): x moves with vh + a_shift dt (edac's
+     * background pressure, Adami, Hu & Adams 2013). */
+    real shift_ax, shift_ay;
+    union {
+        SPH_EACH_SCHEME(SPH_SCHEME_RECORD_FIELDS)
+    };
     uint32_t id;   /* stable identity: index in every file */
     uint32_t next; /* next particle in the same bin (binned variants only) */
 } sph_particle;

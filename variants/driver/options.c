@@ -85,18 +85,18 @@ static const flag flags[] = {
     {NULL, "--g", "-g", FLAG_NON_NEGATIVE_REAL, "G", AT(params.g), CORE_DEFAULT, "params.g",
      "gravity, pulling along -y"},
     {NULL, "--c0", NULL, FLAG_POSITIVE_REAL, "C0", AT(params.c0), NULL, "params.c0",
-     "wcsph: speed of sound; without it 10 sqrt(g H), H the fluid's initial height"},
+     "wcsph, edac: speed of sound; without it 10 sqrt(g H), H the fluid's initial height"},
     {NULL, "--alpha", NULL, FLAG_NON_NEGATIVE_REAL, "ALPHA", AT(params.alpha), CORE_DEFAULT,
      "params.alpha", "wcsph: artificial viscosity (effect viscosity)"},
     {NULL, "--delta", NULL, FLAG_NON_NEGATIVE_REAL, "DELTA", AT(params.delta), CORE_DEFAULT,
      "params.delta", "wcsph: density diffusion (effect density_diffusion)"},
     {NULL, "--nu", NULL, FLAG_NON_NEGATIVE_REAL, "NU", AT(params.nu), CORE_DEFAULT, "params.nu",
-     "wcsph: kinematic viscosity of the laminar viscosity (effect laminar_viscosity)"},
+     "wcsph, edac: kinematic viscosity of the laminar viscosity (effect laminar_viscosity)"},
     {NULL, "--pb", NULL, FLAG_NON_NEGATIVE_REAL, "PB", AT(params.pb), CORE_DEFAULT, "params.pb",
      "wcsph: background pressure added to Tait's p, against the tensile instability where p "
-     "< 0 (0: none)"},
+     "< 0 (0: none); edac: the transport velocity's (effect transport_velocity)"},
     {NULL, "--cfl", NULL, FLAG_POSITIVE_REAL, "C", AT(params.cfl), NULL, "params.cfl",
-     "wcsph: adaptive dt = C min(sqrt(l/|a|), l/(c0 + max|mu|)), C in (0, 1], and at most "
+     "wcsph, edac: adaptive dt = C min(sqrt(l/|a|), l/(c0 + max|mu|)), C in (0, 1], and at most "
      "0.125 l^2/nu with laminar_viscosity; without it, --dt"},
     {NULL, "--effects", NULL, FLAG_EFFECTS, "LIST", AT(effects), "all", "effects",
      "effects to simulate, a comma list"},
@@ -106,7 +106,7 @@ static const flag flags[] = {
      "leaves them out) (core/periodic.h)"},
     {NULL, "--mass", NULL, FLAG_POSITIVE_REAL, "M", AT(mass), NULL, NULL,
      "particle mass; without it, reference: normalised so that the densities best match "
-     "rho0; wcsph: rho0 (h/S)^2"},
+     "rho0; wcsph, edac: rho0 (h/S)^2"},
     {"run length", "--frame-count", "-F", FLAG_COUNT, "FRAMES", AT(frames), "400", "run.frames",
      "frames"},
     {NULL, "--steps-per-frame", "-f", FLAG_COUNT, "STEPS", AT(steps_per_frame), "100",
@@ -128,7 +128,7 @@ static const flag flags[] = {
     {"initial state (without --in, --box or --circle: the reference dam break)", "--in", NULL,
      FLAG_TEXT, "FILE.npy", AT(in), NULL, NULL,
      "read particles (id <u4, x y vx vy rho as <f4 or <f8; ids 0..n-1; wcsph starts from "
-     "their rho)"},
+     "their rho, edac from p = c0^2 (rho - rho0))"},
     {NULL, "--box", NULL, FLAG_BOX, "X0,Y0,X1,Y1", AT(regions), NULL, "fluid.box",
      "fill grid points with X0 <= x < X1, Y0 <= y < Y1 (repeatable)"},
     {NULL, "--circle", NULL, FLAG_CIRCLE, "CX,CY,R", AT(regions), NULL, "fluid.circle",
@@ -670,6 +670,7 @@ void sph_print_flags_json(FILE *out)
         sph_json_bool_field(out, "sums_density", row->sums_density, 0);
         sph_json_bool_field(out, "tait", row->tait, 0);
         sph_json_bool_field(out, "adaptive_dt", row->adaptive_dt, 0);
+        sph_json_bool_field(out, "pressure_from_density", row->pressure_from_density, 0);
         sph_json_string_field(out, "sound_speed", row->sound_speed_name, 0);
         fputs("\"knobs\": [", out);
         for (const char *const *knob = row->knobs; *knob; ++knob) {

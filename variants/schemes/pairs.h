@@ -6,5 +6,6 @@
 
 #include "reference/pair.h"
 #include "wcsph/pair.h"
+#include "edac/pair.h"
 
 #endif

@@ -19,7 +19,8 @@
 
 #define SPH_SCHEMES(X, ...)                                                               \
     X(REFERENCE, reference, __VA_ARGS__)                                                  \
-    X(WCSPH, wcsph, __VA_ARGS__)
+    X(WCSPH, wcsph, __VA_ARGS__)                                                          \
+    X(EDAC, edac, __VA_ARGS__)
 
 /* X(NAME, name, ...) once per row: X takes the row and whatever SPH_SCHEMES
  * passes on after X (here nothing). */
@@ -27,5 +28,6 @@
 
 #include "reference/fields.h"
 #include "wcsph/fields.h"
+#include "edac/fields.h"
 
 #endif

@@ -23,8 +23,17 @@
 #define SPH_REFERENCE_SUMS_DENSITY 1
 #define SPH_REFERENCE_DENSITY_CASES(X, ...) X(SPH_TERMS_REFERENCE, reference, __VA_ARGS__)
 
-/* Its fields of the particle record beyond the core's (core/state.h): none. */
+/* Its fields of the particle record beyond the core's (core/state.h), as an
+ * anonymous struct: none. */
 #define SPH_REFERENCE_RECORD
+
+/* The field it integrates in time from the core's rate drho, as X(the full
+ * step's field, its half step's, ...) (core/integrate.c): none. */
+#define SPH_REFERENCE_INTEGRATED(X, ...)
+
+/* The effect that advects its particles with a transport velocity (the
+ * core's shift_ax, shift_ay): none. */
+#define SPH_REFERENCE_SHIFT_EFFECT 0u
 
 /* Its kernel constants (core/kernel.h, sph_kernel_constants), set by
  * sph_reference_constants (reference/reference.c). */

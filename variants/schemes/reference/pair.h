@@ -36,7 +36,7 @@ SPH_INLINE sph_pair_term sph_reference_pair(const unsigned terms, const sph_kern
                                             const sph_pair_self *i, const sph_pair_self *j,
                                             real dx, real dy, real r2)
 {
-    sph_pair_term t = {0, 0, 0, 0, 0, 0};
+    sph_pair_term t = {0};
     const real q = real_sqrt(r2) * c->inv_h;
     const real u = 1 - q;
     const real w0 = c->w0_scale * u / (i->rho * j->rho);

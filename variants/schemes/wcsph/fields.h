@@ -25,9 +25,22 @@
 #define SPH_WCSPH_SUMS_DENSITY 0
 #define SPH_WCSPH_DENSITY_CASES(X, ...)
 
-/* Its field of the particle record: p / rho^2 with Tait's p, set at the
- * start of each force evaluation (sph_wcsph_particle_start). */
-#define SPH_WCSPH_RECORD real pressure_term;
+/* Its fields of the particle record, as an anonymous struct (core/state.h):
+ * the density at the half step (the leapfrog's) and p / rho^2 with Tait's
+ * p, set at the start of each force evaluation (sph_wcsph_particle_start). */
+#define SPH_WCSPH_RECORD                                                                  \
+    struct {                                                                              \
+        real rhoh;                                                                        \
+        real pressure_term;                                                               \
+    };
+
+/* The field it integrates in time from the core's rate drho, as X(the full
+ * step's field, its half step's, ...) (core/integrate.c): the density. */
+#define SPH_WCSPH_INTEGRATED(X, ...) X(rho, rhoh, __VA_ARGS__)
+
+/* The effect that advects its particles with a transport velocity (the
+ * core's shift_ax, shift_ay): none. */
+#define SPH_WCSPH_SHIFT_EFFECT 0u
 
 /* Its kernel constants, with the smoothing length l = h/2, set by
  * sph_wcsph_constants (wcsph/wcsph.c). */

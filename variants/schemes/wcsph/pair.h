@@ -41,7 +41,7 @@ SPH_INLINE sph_pair_term sph_wcsph_pair(const unsigned terms, const sph_kernel_c
                                         const sph_pair_self *i, const sph_pair_self *j, real dx,
                                         real dy, real r2)
 {
-    sph_pair_term t = {0, 0, 0, 0, 0, 0};
+    sph_pair_term t = {0};
     const real fall = 1 - real_sqrt(r2) * c->inv_h;
     const real gradient = c->gradient_scale * fall * fall * fall;
     const real vx = i->vx - j->vx, vy = i->vy - j->vy;
