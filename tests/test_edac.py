@@ -146,7 +146,7 @@ def test_a_free_blob_conserves_momentum(sph, tmp_path: Path, variant: str, preci
 
 
 # The shipped vortex (scenes/taylor_green_edac.toml) at nx = 25 to t = 2, measured as the
-# accuracy study does: tg_linf 0.021, tg_l1 0.11 (wcsph's scenes/taylor_green.toml at nx = 25:
+# accuracy study does: tg_linf 0.010, tg_l1 0.051 (wcsph's scenes/taylor_green.toml at nx = 25:
 # 0.73 and 0.77). Allowed 0.05 and 0.2: a vortex kept, not one dissipated.
 VORTEX_LINF_BOUND, VORTEX_L1_BOUND = 0.05, 0.2
 

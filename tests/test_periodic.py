@@ -237,7 +237,7 @@ def test_all_effects_in_a_periodic_box_leave_out_the_walls(sph, scheme: str) -> 
     run = sph("--scheme", scheme, "--c0", "10", "--periodic", "x", "--steps", "1")
     assert run.returncode == 0, run.stderr
     assert run.result["periodic"] == ["x"]
-    assert not {"walls", "boundary_particles"} & set(run.result["effects"])
+    assert not {"walls", "boundary_particles", "generalized_walls"} & set(run.result["effects"])
 
 
 def test_an_unknown_axis_is_refused(sph) -> None:

@@ -462,7 +462,9 @@ def test_accuracy_study_end_to_end(tmp_path: Path, harness, fake_pysph) -> None:
     runs = pd.read_csv(folder / "runs.csv")
     assert set(runs["case"]) == {"elliptical_drop", "energy"} and (runs["status"] == "ok").all()
     peer = runs[runs["code"] == "pysph"].sort_values("h")
-    sphbench = runs[runs["code"] == "sphbench"]
+    # The wcsph series the peer is compared with (the edac series runs at its own h/dx).
+    sphbench = runs[(runs["code"] == "sphbench") & (runs["scheme"] == "wcsph")]
+    assert set(runs.loc[runs["code"] == "sphbench", "scheme"]) == {"wcsph", "edac"}
     assert set(peer["case"]) == {"elliptical_drop"} and len(peer) == 4 and (peer["scheme"] == "pysph").all()
     assert sorted(peer["h"]) == sorted(sphbench.loc[(sphbench["case"] == "elliptical_drop")
                                                     & (sphbench["knob"] == "h"), "h"])
@@ -541,14 +543,17 @@ def test_accuracy_presets_plan_every_case_and_knob(drivers, preset: str) -> None
         if configuration.knob == "h":
             key = (configuration.case, configuration.label or configuration.scene.scheme)
             resolutions[key] = resolutions.get(key, 0) + 1
-            assert ("generalized_walls" in configuration.scene.effects) == (key[1] == "wcsph-generalized")
+            # wcsph's generalized walls are their own series; edac's walled cases have them in their scenes.
+            walled = key[1] == "wcsph-generalized" or (key[1] == "edac" and key[0] in ("dam_break", "still_tank"))
+            assert ("generalized_walls" in configuration.scene.effects) == walled
             region = configuration.scene.fluid[0]
             width = region.hi[0] - region.lo[0] if hasattr(region, "hi") else 2 * region.radius
             cells = width / configuration.scene.spacing
             assert cells == pytest.approx(round(cells), abs=1e-9), (configuration.case, configuration.value)
     assert resolutions.keys() == {("dam_break", "reference"), ("dam_break", "wcsph"), ("still_tank", "wcsph"),
                                   ("dam_break", "wcsph-generalized"), ("still_tank", "wcsph-generalized"),
-                                  ("elliptical_drop", "wcsph"), ("taylor_green", "wcsph"), ("taylor_green", "edac")}
+                                  ("elliptical_drop", "wcsph"), ("taylor_green", "wcsph"), ("taylor_green", "edac"),
+                                  ("dam_break", "edac"), ("still_tank", "edac"), ("elliptical_drop", "edac")}
     assert min(resolutions.values()) >= 4
     assert {c.knob for c in configurations} == {"h", "spacing_factor", "dt", "cfl", "alpha", "delta", "walls",
                                                 "precision", "variant", "sort_every", "pb"}

@@ -53,14 +53,23 @@ def tait_pressure(rho: np.ndarray, rho0: float, c0: float) -> np.ndarray:
     return b * ((np.asarray(rho, dtype=np.float64) / rho0) ** TAIT_GAMMA - 1)
 
 
+def file_pressure(rho: np.ndarray, rho0: float, c0: float, tait: bool = True) -> np.ndarray:
+    """The pressure a particle file's rho stands for: Tait's p (tait_pressure) under a scheme
+    with Tait's equation; else, under a scheme whose pressure is a field of its own (its row's
+    pressure_from_density: edac), the rho0 + p/c0^2 its files hold, p = c0^2 (rho - rho0)."""
+    if tait:
+        return tait_pressure(rho, rho0, c0)
+    return c0 * c0 * (np.asarray(rho, dtype=np.float64) - rho0)
+
+
 def hydrostatic_error(particles: np.ndarray, rho0: float, gravity: float, c0: float, top: float,
-                      depth_from: float, where: np.ndarray | None = None) -> ErrorSummary:
+                      depth_from: float, where: np.ndarray | None = None, tait: bool = True) -> ErrorSummary:
     """(p - rho0 g (top - y)) / (rho0 g top) over the particles deeper than depth_from
     below the surface `top` (the surface layer, where the kernel is cut, is left out), and
-    among those only the ones `where` marks when given."""
+    among those only the ones `where` marks when given; p the file's (file_pressure)."""
     y = particles["y"].astype(np.float64)
     deep = _deep(y, top, depth_from, where)
-    pressure = tait_pressure(particles["rho"][deep], rho0, c0)
+    pressure = file_pressure(particles["rho"][deep], rho0, c0, tait)
     return ErrorSummary.of((pressure - rho0 * gravity * (top - y[deep])) / (rho0 * gravity * top))
 
 
@@ -96,13 +105,14 @@ def weight_above(particles: np.ndarray, mass: float, gravity: float, width: floa
 
 
 def weight_error(particles: np.ndarray, rho0: float, gravity: float, c0: float, mass: float, width: float,
-                 spacing: float, top: float, depth_from: float, where: np.ndarray | None = None) -> ErrorSummary:
+                 spacing: float, top: float, depth_from: float, where: np.ndarray | None = None,
+                 tait: bool = True) -> ErrorSummary:
     """(p - weight_above) / (rho0 g top) over the particles deeper than depth_from below the
     surface `top` (among those `where` marks, when given): hydrostatic_error against the weight
     of the fluid above each particle (weight_above, over every particle of the frame)."""
     deep = _deep(particles["y"].astype(np.float64), top, depth_from, where)
     weight = weight_above(particles, mass, gravity, width, spacing)[deep]
-    pressure = tait_pressure(particles["rho"][deep], rho0, c0)
+    pressure = file_pressure(particles["rho"][deep], rho0, c0, tait)
     return ErrorSummary.of((pressure - weight) / (rho0 * gravity * top))
 
 

@@ -24,7 +24,7 @@ import pandas as pd
 
 from harness.analysis import taylor_green
 from harness.analysis.accuracy import (Column, ErrorSummary, at_experiment, cloud_axes, elastic_energy, ellipse_semi_axes, floor_front,
-                              hydrostatic_error, linear_map_distance, residual_height, tank_regions, weight_error)
+                              file_pressure, hydrostatic_error, linear_map_distance, residual_height, tank_regions, weight_error)
 from harness.build import REPO_ROOT
 from harness.particles import kinetic_energy, potential_energy
 from harness.scene import UNIT_BOX, Box, Scene, scene_at_h, with_effects, with_params
@@ -252,14 +252,15 @@ def tank_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> di
     tank = Column.of(frames[0], spacing, wall=UNIT_BOX[0], floor=UNIT_BOX[0])
     top = tank.floor + tank.height
     rho0, gravity, c0, mass = result["rho0"], result["g"], result["c0"], result["mass"]
+    tait = bool(result["tait"])
     window = frames[_frame_times(result, frames) >= (1 - TANK_WINDOW) * result["time"] * (1 - 1e-9)]
 
     def errors(frame: np.ndarray) -> tuple[ErrorSummary, ErrorSummary, ErrorSummary, ErrorSummary]:
         inside, corner = tank_regions(frame, tank.width, h)
-        return (hydrostatic_error(frame, rho0, gravity, c0, top, h, inside),
-                hydrostatic_error(frame, rho0, gravity, c0, top, h, corner),
-                weight_error(frame, rho0, gravity, c0, mass, tank.width, spacing, top, h, inside),
-                weight_error(frame, rho0, gravity, c0, mass, tank.width, spacing, top, h, corner))
+        return (hydrostatic_error(frame, rho0, gravity, c0, top, h, inside, tait),
+                hydrostatic_error(frame, rho0, gravity, c0, top, h, corner, tait),
+                weight_error(frame, rho0, gravity, c0, mass, tank.width, spacing, top, h, inside, tait),
+                weight_error(frame, rho0, gravity, c0, mass, tank.width, spacing, top, h, corner, tait))
 
     measured = [errors(frame) for frame in window]
     start = errors(frames[0])
@@ -331,12 +332,6 @@ def vortex_measures(times: np.ndarray, frames: np.ndarray, pressures: np.ndarray
             "tg_decay": json.dumps([round(value, 6) for value in decay])}
 
 
-def tait_pressure(rho: np.ndarray, rho0: float, c0: float) -> np.ndarray:
-    """Tait's p = B ((rho/rho0)^7 - 1), B = c0^2 rho0 / 7 (variants/schemes/wcsph/pair.h), without a
-    background pressure: the pressure the exact solution compares with."""
-    return c0 * c0 * rho0 / 7 * ((np.asarray(rho, dtype=float) / rho0) ** 7 - 1)
-
-
 def taylor_green_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarray) -> dict[str, Any]:
     """The vortex's errors against its exact decay, as PySPH's example measures them (its speed's
     decay, L1 of the speed, L1 of the pressure with the mean removed, and with PySPH's local
@@ -345,9 +340,7 @@ def taylor_green_metrics(scene: Scene, result: dict[str, Any], frames: np.ndarra
     speed = float(scene.fluid[0].taylor_green)
     side = UNIT_BOX[1] - UNIT_BOX[0]
     reynolds = speed * side / float(result["nu"])
-    # A scheme without Tait's equation (edac integrates p) writes no pressure into its frames.
-    pressures = (tait_pressure(frames["rho"], float(result["rho0"]), float(result["c0"])) if result["tait"]
-                 else np.full(frames["rho"].shape, np.nan))
+    pressures = file_pressure(frames["rho"], float(result["rho0"]), float(result["c0"]), bool(result["tait"]))
     return vortex_measures(_frame_times(result, frames), frames, pressures, speed, reynolds, float(result["h"]), side)
 
 
@@ -374,7 +367,8 @@ CASES: tuple[AccuracyCase, ...] = (
                        picture="dam_break-reference"),
                 Series("dam_break_wcsph", DAM_BREAK_WCSPH_CELLS, picture="dam_break-wcsph"),
                 Series("dam_break_wcsph", DAM_BREAK_WCSPH_CELLS, change=with_generalized_walls,
-                       label=GENERALIZED_LABEL)),
+                       label=GENERALIZED_LABEL),
+                Series("dam_break_edac", DAM_BREAK_WCSPH_CELLS)),
         variations=(
             Variation(0, "spacing_factor", "1.5", lambda s: with_params(s, spacing_factor=1.5)),
             # The reference scheme's fixed dt, halved (its base dt scales with h).
@@ -402,7 +396,8 @@ CASES: tuple[AccuracyCase, ...] = (
         description="pressure against rho0 g (H - y) over rho0 g H, deeper than h below the surface, in the "
                     "interior and the bottom corners (within h of the floor and a side wall), over t >= 2 of 3",
         series=(Series("still_tank_wcsph", TANK_CELLS),
-                Series("still_tank_wcsph", TANK_CELLS, change=with_generalized_walls, label=GENERALIZED_LABEL)),
+                Series("still_tank_wcsph", TANK_CELLS, change=with_generalized_walls, label=GENERALIZED_LABEL),
+                Series("still_tank_edac", TANK_CELLS)),
         variations=(Variation(0, "walls", "walls", lambda s: with_effects(s, WCSPH_WALLS)),
                     Variation(0, "walls", "generalized", with_generalized_walls),
                     # The kernel's lattice sum, 0.974 of exact at h/dx 2.6, is 0.999 at 4: a
@@ -424,7 +419,8 @@ CASES: tuple[AccuracyCase, ...] = (
         name="elliptical_drop",
         description="the semi-axes and area of the cloud's second moments at t = 0.0076 against Monaghan's "
                     "(1994) ODE, and the RMS distance from the exact linear map over the radius",
-        series=(Series("elliptical_drop", DROP_CELLS, picture="elliptical_drop"),),
+        series=(Series("elliptical_drop", DROP_CELLS, picture="elliptical_drop"),
+                Series("elliptical_drop_edac", DROP_CELLS)),
         variations=(
             # The drop stretches its lattice 3.8x along y, to h/dy = 1.34 at h/dx 2.6: its area then
             # grows (measured at dx 0.05 and 0.025); more neighbours keep it.

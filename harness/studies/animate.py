@@ -28,9 +28,10 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from harness.analysis.accuracy import tait_pressure
+from harness.analysis.accuracy import file_pressure
 from harness.driver import Driver
 from harness.errors import HarnessInputError, WriteError
+from harness.flags import Scheme
 from harness.files import check_output_file, write_atomically
 from harness.particles import ParticleFileError, load_particles
 from harness.scene import load_scene
@@ -64,8 +65,8 @@ def animate(source: Path, out: Path | None, colour: str, driver: Driver, fps: in
     else:
         raise HarnessInputError(f"{source}: expected a scene (.toml) or a frames file (.npy)")
     _check_frames(frames, source)
-    tait = result is not None and driver.flags.scheme(str(result["scheme"])).tait
-    values = _colour_values(frames, colour, result, tait)
+    scheme = driver.flags.scheme(str(result["scheme"])) if result is not None else None
+    values = _colour_values(frames, colour, result, scheme)
     _check_finite(values, f"a {colour} of", source)
     _write_film(frames, values, colour, path, fps, progress)
     return path
@@ -170,15 +171,17 @@ def _last_reason(messages: list[str]) -> str:
     return lines[-1] if lines else ""
 
 
-def _colour_values(frames: np.ndarray, colour: str, result: dict[str, Any] | None, tait: bool) -> np.ndarray:
-    """Speed, or the pressure of the run's scheme: Tait's where its row says so, else the
+def _colour_values(frames: np.ndarray, colour: str, result: dict[str, Any] | None,
+                   scheme: Scheme | None) -> np.ndarray:
+    """Speed, or the pressure of the run's scheme: Tait's where its row says so, the pressure
+    its files hold where its pressure is a field of its own (file_pressure), else the
     reference's k (rho - rho0) (Bindel's equation of state)."""
     if colour == "speed":
         return np.hypot(frames["vx"].astype(np.float64), frames["vy"].astype(np.float64))
-    assert result is not None
+    assert result is not None and scheme is not None
     rho = frames["rho"].astype(np.float64)
-    if tait:
-        return tait_pressure(rho, result["rho0"], result["c0"])
+    if scheme.tait or scheme.pressure_from_density:
+        return file_pressure(rho, result["rho0"], result["c0"], scheme.tait)
     return result["k"] * (rho - result["rho0"])
 
 

@@ -178,6 +178,7 @@ WCSPH_WALLS = ("--effects", "gravity,pressure,viscosity,walls")
 EDAC_NO_GRAVITY = ("--c0", "20")
 # The cases' pressure and viscosity, in edac's terms (it has no artificial viscosity).
 EDAC_PRESSURE = ("--effects", "pressure,pressure_evolution,pressure_damping")
+EDAC_WALLS = ("--effects", "gravity,pressure,pressure_evolution,pressure_damping,walls")
 # Each scheme's block: its outcome of every case and the flags each adds under it. A new scheme is one
 # block (docs/adding-a-scheme.md); the suite refuses to start while a scheme the driver lists has none.
 EXPECTED: dict[str, dict[str, Expect]] = {
@@ -245,17 +246,18 @@ EXPECTED: dict[str, dict[str, Expect]] = {
     },
     "edac": {
         "coincident": Expect("ok", (*EDAC_NO_GRAVITY, *EDAC_PRESSURE)),
-        "clump": Expect("ok"),
+        # Reflecting walls where wcsph's block takes them (too many or too deep boundary particles).
+        "clump": Expect("ok", EDAC_WALLS),
         "walls-and-corners": Expect("ok"),
-        "wall-fast": Expect("ok", ("--c0", "2000", "--cfl", "0.2", "--steps", "800")),
-        "wall-tunnelling": Expect("escaped"),
+        "wall-fast": Expect("ok", (*EDAC_WALLS, "--c0", "2000", "--cfl", "0.2", "--steps", "800")),
+        "wall-tunnelling": Expect("escaped", EDAC_WALLS),
         "dt-beyond-cfl": Expect("escaped"),
         # Without an artificial viscosity (wcsph's |mu| in the CFL's c0 + max |mu|) the closing pair
         # keeps its dt within the case's 5 steps.
         "dt-collapse": Expect("ok", EDAC_PRESSURE),
-        "tiny-h": Expect("ok"),
+        "tiny-h": Expect("ok", EDAC_WALLS),
         # 16 particles summed with h = 100 weigh 1e-4 rho0: its pressure term's 1/rho^2 blows up.
-        "huge-h": Expect("energy_growth"),
+        "huge-h": Expect("energy_growth", EDAC_WALLS),
         "single": Expect("ok"),
         "two": Expect("ok", (*EDAC_NO_GRAVITY, *EDAC_PRESSURE)),
         "one-row": Expect("ok"),

@@ -106,8 +106,41 @@ typedef struct wall_sums {
     double weight, pressure, head;
 } wall_sums;
 
+/* The pressure of the state's scheme at a fluid particle (its
+ * sph_<name>_fluid_pressure: wcsph's Tait p, edac's own field). */
+#define SPH_FLUID_PRESSURE_CASE(NAME, name, ...)                                         \
+    case SPH_SCHEME_##NAME:                                                               \
+        return sph_##name##_fluid_pressure(params, f);
+#define SPH_SCHEME_FLUID_PRESSURE_CASE(NAME, name, ...)                                   \
+    SPH_##NAME##_WALL_CASES(SPH_FLUID_PRESSURE_CASE, )
+static double fluid_pressure(const sph_params *params, const sph_particle *f)
+{
+    switch (params->scheme) {
+        SPH_EACH_SCHEME(SPH_SCHEME_FLUID_PRESSURE_CASE)
+    default:
+        return 0;
+    }
+}
+
+/* A boundary particle's fields from its extrapolated pressure (the
+ * scheme's sph_<name>_wall_pressure). */
+#define SPH_WALL_PRESSURE_CASE(NAME, name, ...)                                           \
+    case SPH_SCHEME_##NAME:                                                               \
+        sph_##name##_wall_pressure(params, wall, pressure);                               \
+        break;
+#define SPH_SCHEME_WALL_PRESSURE_CASE(NAME, name, ...)                                    \
+    SPH_##NAME##_WALL_CASES(SPH_WALL_PRESSURE_CASE, )
+static void set_wall_pressure(const sph_params *params, sph_particle *wall, double pressure)
+{
+    switch (params->scheme) {
+        SPH_EACH_SCHEME(SPH_SCHEME_WALL_PRESSURE_CASE)
+    default:
+        break;
+    }
+}
+
 static wall_sums sums_at(const sph_walls *w, const sph_state *s, const sph_particle *wall,
-                         double tait_b, double gravity_y)
+                         double gravity_y)
 {
     const sph_params *params = &s->params;
     const double h = params->h, h2 = h * h;
@@ -127,9 +160,7 @@ static wall_sums sums_at(const sph_walls *w, const sph_state *s, const sph_parti
                  * W ~ (1 - s)^4 (1 + 4 s); the constant cancels in each ratio. */
                 const double q = sqrt(r2) / h, fall = 1 - q;
                 const double weight = fall * fall * fall * fall * (1 + 4 * q);
-                const double ratio = f->rho / params->rho0;
-                const double ratio2 = ratio * ratio;
-                const double p_f = tait_b * (ratio2 * ratio2 * ratio2 * ratio - 1) + params->pb;
+                const double p_f = fluid_pressure(params, f);
                 sums.weight += weight;
                 sums.pressure += p_f * weight;
                 sums.head += f->rho * gravity_y * dy * weight;
@@ -144,7 +175,6 @@ void sph_walls_extrapolate(sph_walls *w, sph_state *s, int parallel)
         return;
     sort_near_fluid(w, s);
     const sph_params *params = &s->params;
-    const double tait_b = params->c0 * params->c0 * params->rho0 / SPH_TAIT_GAMMA;
     const double gravity_y = (s->effects & SPH_GRAVITY) ? -params->g : 0;
     const long long n = (long long)s->n;
     sph_particle *particles = s->particles;
@@ -153,11 +183,13 @@ void sph_walls_extrapolate(sph_walls *w, sph_state *s, int parallel)
         sph_particle *wall = &particles[i];
         if (wall->id < s->fluid_count)
             continue;
-        const wall_sums sums = sums_at(w, s, wall, tait_b, gravity_y);
-        const double pressure =
-            sums.weight > 0 ? (sums.pressure + sums.head) / sums.weight : params->pb;
-        const double gauge = fmax(pressure - params->pb, 0);
-        wall->rho = (real)(params->rho0 * pow(gauge / tait_b + 1, 1.0 / SPH_TAIT_GAMMA));
+        const wall_sums sums = sums_at(w, s, wall, gravity_y);
+        /* A wall with no fluid within h takes the pressure of fluid at rest
+         * density and no pressure of its own (wcsph's pb, edac's 0). */
+        const sph_particle rest = {.rho = (real)params->rho0};
+        const double pressure = sums.weight > 0 ? (sums.pressure + sums.head) / sums.weight
+                                                : fluid_pressure(params, &rest);
+        set_wall_pressure(params, wall, pressure);
         wall->vx = 0;
         wall->vy = 0;
     }

@@ -1,23 +1,29 @@
 /* The generalized wall boundary condition of Adami, Hu & Adams, "A
  * generalized wall boundary condition for smoothed particle hydrodynamics",
  * J. Comput. Phys. 231 (2012) 7057-7075 (docs/physics.md, "Generalized
- * walls"), on the wcsph scheme's boundary particles (effect
- * generalized_walls, with boundary_particles).
+ * walls"), on the boundary particles of a scheme with a wall case (its
+ * fields.h, SPH_<NAME>_WALL_CASES: wcsph, edac; effect generalized_walls,
+ * with boundary_particles).
  *
  * Before each force evaluation every boundary particle w takes from the
- * fluid particles f within h (W the scheme's Wendland kernel, x_wf = x_w -
+ * fluid particles f within h (W the schemes' Wendland kernel, x_wf = x_w -
  * x_f, g the body force; a fixed wall has no acceleration of its own):
- *   pressure  p_w = (sum_f p_f W_wf + g . sum_f rho_f x_wf W_wf) / sum_f W_wf   (eq. 27)
- *   density   rho_w from p_w by Tait's equation inverted (eq. 28), so that
- *             the pair terms read p_w / rho_w^2 as they read any particle's
+ *   pressure  p_w = (sum_f p_f W_wf + g . sum_f rho_f x_wf W_wf) / sum_f W_wf   (eq. 27),
+ *             p_f the scheme's (sph_<name>_fluid_pressure: wcsph's Tait p,
+ *             edac's own field)
+ *   its fields from p_w by the scheme (sph_<name>_wall_pressure): wcsph's
+ *             density by Tait's equation inverted (eq. 28), so that the pair
+ *             terms read p_w / rho_w^2 as they read any particle's, p_w kept
+ *             at or above pb; edac's pressure, kept at or above 0
  *   velocity  the wall's own, 0.
- * Decisions: p_w is kept at or above the background pressure (a wall pushes,
- * it never pulls fluid onto itself); a wall particle with no fluid within h
- * has p = pb and rho = rho0. The pair loops read one velocity per particle,
+ * Decisions: a wall never pulls fluid onto itself (the floors above); a
+ * wall particle with no fluid within h takes the pressure of fluid at rest
+ * (wcsph's pb, edac's 0). The pair loops read one velocity per particle,
  * in every term, where Adami keeps the wall's own velocity in the continuity
  * equation and puts 2 v_wall - v~_w, v~_w = sum_f v_f W_wf / sum_f W_wf
- * (eqs. 22-23), into the viscous terms only. Measured with verlet (still
- * tank at 40 and 60 cells across to t = 3, dam break at 50 to T = 3):
+ * (eqs. 22-23), into the viscous terms only. Measured with verlet under
+ * wcsph (still tank at 40 and 60 cells across to t = 3, dam break at 50 to
+ * T = 3):
  *   the wall at rest (this code): tank corners at most 4.3%, 4.3%; residual
  *     height RMS 0.031;
  *   -v~_w in every term (Adami's no-slip): corners 7.3%, 6.8%; height 0.029;

@@ -1,6 +1,7 @@
 #include "npy.h"
 
 #include "periodic.h"
+#include "scheme.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -298,6 +299,8 @@ static real written_position(real x, unsigned periodic, unsigned axis)
 static void pack_particles(const sph_state *s, unsigned char *buffer)
 {
     const unsigned periodic = s->params.periodic;
+    double (*const file_density)(const sph_params *, const sph_particle *) =
+        sph_scheme_of_state(s)->file_density;
     for (size_t i = 0; i < s->n; ++i) {
         const sph_particle *p = &s->particles[i];
         if (p->id >= s->fluid_count)
@@ -308,7 +311,7 @@ static void pack_particles(const sph_state *s, unsigned char *buffer)
         put_real(&out, written_position(p->y, periodic, SPH_PERIODIC_Y));
         put_real(&out, p->vx);
         put_real(&out, p->vy);
-        put_real(&out, p->rho);
+        put_real(&out, file_density ? (real)file_density(&s->params, p) : p->rho);
     }
 }
 

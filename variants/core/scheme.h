@@ -75,8 +75,12 @@ typedef struct sph_scheme_row {
     /* Takes --cfl, the adaptive time step (core/wcsph.h, sph_cfl_dt). */
     int adaptive_dt;
     /* Its pressure is a field of its own, which a state read from a file
-     * (--in) starts from its densities: p = c0^2 (rho - rho0). */
+     * (--in) starts from its densities, p = c0^2 (rho - rho0), and which
+     * file_density writes there: rho0 + p/c0^2 (a written state then
+     * restarts with its pressure; its summed density is the positions'). */
     int pressure_from_density;
+    /* The density a particle file holds of p (NULL: its rho). */
+    double (*file_density)(const sph_params *params, const sph_particle *p);
     /* The speed of sound its pressure sets, c, and its formula's name: the
      * acoustic limit c dt < h/2 and the energy guard's Mach 0.1 read it. */
     const char *sound_speed_name;

@@ -1,6 +1,7 @@
 #include "wcsph.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 
 #include "effects.h"
@@ -162,4 +163,30 @@ double sph_cfl_dt(const sph_state *s, int parallel)
                                      ? SPH_VISCOUS_DT * l * l / s->params.nu
                                      : INFINITY;
     return fmin(s->params.cfl * fmin(force_limit, sound_limit), viscous_limit);
+}
+
+int sph_set_up_boundary_particles(sph_state *s, double spacing, char err[SPH_ERROR_SIZE])
+{
+    if (!(spacing < s->params.h)) {
+        snprintf(err, SPH_ERROR_SIZE,
+                 "boundary particles need a fill spacing below h: --spacing-factor %g gives "
+                 "h/S = %g >= h = %g, and no layer would be within reach of the fluid",
+                 s->params.h / spacing, spacing, s->params.h);
+        return -1;
+    }
+    const double walls = sph_boundary_particle_count(s->params.h, spacing);
+    if (walls > SPH_MAX_BOUNDARY_PARTICLES) {
+        snprintf(err, SPH_ERROR_SIZE,
+                 "boundary particles at fill spacing %g would number %.0f (%.0f layers "
+                 "round the box), past the limit of %.0f; use a coarser spacing (a larger "
+                 "-s or a smaller --spacing-factor) or walls",
+                 spacing, walls, ceil(s->params.h / spacing), SPH_MAX_BOUNDARY_PARTICLES);
+        return -1;
+    }
+    if (sph_add_boundary_particles(s, spacing) != 0) {
+        snprintf(err, SPH_ERROR_SIZE,
+                 "out of memory (or past 32-bit ids) adding the boundary particles");
+        return -1;
+    }
+    return 0;
 }

@@ -5,6 +5,7 @@
 #ifndef SPH_WCSPH_H
 #define SPH_WCSPH_H
 
+#include "npy.h"
 #include "state.h"
 
 /* The fluid's extent in y, counting half a fill spacing above the top row
@@ -53,6 +54,11 @@ void sph_hydrostatic_density(sph_state *s, double top, uint32_t first_id);
  * Returns 0, or -1 when out of memory, past 32-bit ids or past
  * SPH_MAX_BOUNDARY_PARTICLES. */
 int sph_add_boundary_particles(sph_state *s, double spacing);
+
+/* The boundary particles of a scheme's set-up, checked first: a fill
+ * spacing below h, at most SPH_MAX_BOUNDARY_PARTICLES of them. Returns 0,
+ * or -1 with one line in err. */
+int sph_set_up_boundary_particles(sph_state *s, double spacing, char err[SPH_ERROR_SIZE]);
 
 /* The most boundary particles a run adds: 2^24, about 1 GB of particles in
  * float (1.7 GB in double) before any workspace; the layers of the unit box

@@ -398,12 +398,13 @@ static int apply_scheme(sph_options *o, const unsigned char *given, char err[SPH
             apply(&flags[i], flags[i].name, row->value, o, err) != 0)
             return -1;
     }
-    /* "all" in a periodic box is all but the walls, which line every side. */
+    /* "all" in a periodic box is all but the walls, which line every side
+     * (the generalized walls with the boundary particles they need). */
     const int all = (o->effects & SPH_ALL_PENDING) != 0;
     if (sph_resolve_effects(o->params.scheme, &o->effects, err, SPH_ERROR_SIZE) != 0)
         return -1;
     if (all && o->params.periodic)
-        o->effects &= ~(unsigned)(SPH_WALLS | SPH_BOUNDARY_PARTICLES);
+        o->effects &= ~(unsigned)(SPH_WALLS | SPH_BOUNDARY_PARTICLES | SPH_GENERALIZED_WALLS);
     if (all && (o->params.periodic & SPH_PERIODIC_Y))
         o->effects &= ~(unsigned)SPH_GRAVITY;
     if (o->params.cfl > 0 && !scheme->adaptive_dt)

@@ -24,6 +24,25 @@ void sph_edac_constants(const sph_state *s, sph_kernel_constants *c)
     c->edac_background_scale = (real)(p->pb * m);
 }
 
+double sph_edac_fluid_pressure(const sph_params *params, const sph_particle *f)
+{
+    (void)params;
+    return f->pressure;
+}
+
+void sph_edac_wall_pressure(const sph_params *params, sph_particle *wall, double pressure)
+{
+    (void)params;
+    wall->pressure = wall->pressure_half = (real)fmax(pressure, 0);
+}
+
+/* What its files hold in their rho: its pressure as a density by the linear
+ * equation of state, rho0 + p/c0^2, which edac_set_up reads back. */
+static double edac_file_density(const sph_params *params, const sph_particle *p)
+{
+    return params->rho0 + p->pressure / (params->c0 * params->c0);
+}
+
 /* The artificial compressibility's speed of sound is c0. */
 static double edac_sound_speed(const sph_params *p)
 {
@@ -71,6 +90,19 @@ static int edac_set_up(sph_state *s, const sph_setup *setup, char err[SPH_ERROR_
         }
         p->pressure = p->pressure_half = (real)pressure;
     }
+    if (s->effects & SPH_BOUNDARY_PARTICLES) {
+        const size_t fluid = s->n;
+        if (sph_set_up_boundary_particles(s, setup->spacing, err) != 0)
+            return -1;
+        /* The walls start at rest density with the column's pressure
+         * continued through them (the generalized walls then extrapolate it
+         * from the fluid; dynamic ones integrate it as the fluid's). */
+        for (size_t i = fluid; i < s->n; ++i) {
+            sph_particle *p = &s->particles[i];
+            p->rho = (real)rho0;
+            p->pressure = p->pressure_half = (real)(rho0 * g * fmax(column.top - p->y, 0));
+        }
+    }
     return 0;
 }
 
@@ -98,6 +130,7 @@ const sph_scheme_row sph_scheme_edac = {
     SPH_SCHEME_ROW_FROM_FIELDS(EDAC),
     .adaptive_dt = 1,
     .pressure_from_density = 1,
+    .file_density = edac_file_density,
     .sound_speed_name = "c0",
     .sound_speed = edac_sound_speed,
     .knobs = edac_knobs,

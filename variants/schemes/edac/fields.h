@@ -8,14 +8,17 @@
 
 #define SPH_EDAC_EFFECTS                                                                  \
     (SPH_GRAVITY | SPH_PRESSURE | SPH_WALLS | SPH_LAMINAR_VISCOSITY |                     \
-     SPH_PRESSURE_EVOLUTION | SPH_PRESSURE_DAMPING | SPH_TRANSPORT_VELOCITY)
-/* "all": the pressure with its equation and damping, gravity, and the
- * damped-reflection walls (it has no boundary particles yet); the laminar
- * viscosity (it needs its nu) and the transport velocity (its pb, and an
- * internal flow: PySPH turns it off at a free surface) are asked for by
- * name. */
+     SPH_PRESSURE_EVOLUTION | SPH_PRESSURE_DAMPING | SPH_TRANSPORT_VELOCITY |              \
+     SPH_BOUNDARY_PARTICLES | SPH_GENERALIZED_WALLS)
+/* "all": the pressure with its equation and damping, gravity, and boundary
+ * particles with the generalized walls (PySPH's EDAC walls; dynamic ones
+ * let the still tank's motion grow 5x more by t = 3); the laminar
+ * viscosity (it needs its nu), the transport velocity (its pb, and an
+ * internal flow: PySPH turns it off at a free surface) and the
+ * damped-reflection walls are asked for by name. */
 #define SPH_EDAC_ALL                                                                      \
-    (SPH_GRAVITY | SPH_PRESSURE | SPH_PRESSURE_EVOLUTION | SPH_PRESSURE_DAMPING | SPH_WALLS)
+    (SPH_GRAVITY | SPH_PRESSURE | SPH_PRESSURE_EVOLUTION | SPH_PRESSURE_DAMPING |         \
+     SPH_BOUNDARY_PARTICLES | SPH_GENERALIZED_WALLS)
 
 /* Its term effects (see reference/fields.h). */
 #define SPH_EDAC_TERMS                                                                    \
@@ -47,6 +50,10 @@
 /* The effect that advects its particles with the transport velocity (the
  * core's shift_ax, shift_ay: the background pressure's acceleration). */
 #define SPH_EDAC_SHIFT_EFFECT SPH_TRANSPORT_VELOCITY
+
+/* Its case of the generalized walls (core/generalized_walls.c): its pair.h
+ * declares sph_edac_fluid_pressure and sph_edac_wall_pressure. */
+#define SPH_EDAC_WALL_CASES(X, ...) X(EDAC, edac, __VA_ARGS__)
 
 /* Its kernel constants, with the smoothing length l = h/2 of the Wendland
  * C2 kernel, set by sph_edac_constants (edac/edac.c). */

@@ -14,6 +14,15 @@
 /* Its constants of sph_kernel_constants (edac/fields.h). */
 void sph_edac_constants(const sph_state *s, sph_kernel_constants *c);
 
+/* The generalized walls' hooks (core/generalized_walls.h): a fluid
+ * particle's pressure is its own field; a boundary particle takes the
+ * extrapolated pressure (PySPH's SolidWallPressureBC), kept at or above 0
+ * as PySPH's dam break clamps it (clamp_p: below 0 the wall would pull the
+ * fluid onto itself, and the still tank's motion at its side walls grows
+ * 6x faster), and keeps the density its summation gives. */
+double sph_edac_fluid_pressure(const sph_params *params, const sph_particle *f);
+void sph_edac_wall_pressure(const sph_params *params, sph_particle *wall, double pressure);
+
 /* The summation density's pair term (r2 < h^2), PySPH's SummationDensity
  * with the Wendland C2 kernel of support h = 2l:
  *   m W_ij = m aD (1 - s)^4 (1 + 4s),  s = r/h,  aD = 7/(4 pi l^2) */

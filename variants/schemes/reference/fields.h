@@ -35,6 +35,11 @@
  * core's shift_ax, shift_ay): none. */
 #define SPH_REFERENCE_SHIFT_EFFECT 0u
 
+/* Its case of the generalized walls (core/generalized_walls.c), X(NAME,
+ * name, ...) where its pair.h declares their hooks: none (it has no
+ * boundary particles). */
+#define SPH_REFERENCE_WALL_CASES(X, ...)
+
 /* Its kernel constants (core/kernel.h, sph_kernel_constants), set by
  * sph_reference_constants (reference/reference.c). */
 #define SPH_REFERENCE_CONSTANTS                                                           \

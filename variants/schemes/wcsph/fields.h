@@ -42,6 +42,10 @@
  * core's shift_ax, shift_ay): none. */
 #define SPH_WCSPH_SHIFT_EFFECT 0u
 
+/* Its case of the generalized walls (core/generalized_walls.c): its pair.h
+ * declares sph_wcsph_fluid_pressure and sph_wcsph_wall_pressure. */
+#define SPH_WCSPH_WALL_CASES(X, ...) X(WCSPH, wcsph, __VA_ARGS__)
+
 /* Its kernel constants, with the smoothing length l = h/2, set by
  * sph_wcsph_constants (wcsph/wcsph.c). */
 #define SPH_WCSPH_CONSTANTS                                                               \

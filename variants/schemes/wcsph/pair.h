@@ -11,6 +11,14 @@
 /* Its constants of sph_kernel_constants (wcsph/fields.h). */
 void sph_wcsph_constants(const sph_state *s, sph_kernel_constants *c);
 
+/* The generalized walls' hooks (core/generalized_walls.h): a fluid
+ * particle's pressure, Tait's p from its rho with pb; and a boundary
+ * particle's density from its extrapolated pressure, Tait's equation
+ * inverted (Adami et al. 2012, eq. 28), p kept at or above pb (a wall
+ * pushes, it never pulls fluid onto itself). */
+double sph_wcsph_fluid_pressure(const sph_params *params, const sph_particle *f);
+void sph_wcsph_wall_pressure(const sph_params *params, sph_particle *wall, double pressure);
+
 /* wcsph: p / rho^2 with the Tait equation p = B ((rho/rho0)^7 - 1) + pb,
  * the power by multiplications, written B ratio^7 - (B - pb): a background
  * pressure pb costs no flop. pb (0 by default) is the remedy of Morris, Fox

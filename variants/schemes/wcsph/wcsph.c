@@ -25,6 +25,21 @@ void sph_wcsph_constants(const sph_state *s, sph_kernel_constants *c)
     c->inv_rho0 = (real)(1 / p->rho0);
 }
 
+double sph_wcsph_fluid_pressure(const sph_params *params, const sph_particle *f)
+{
+    const double tait_b = params->c0 * params->c0 * params->rho0 / SPH_TAIT_GAMMA;
+    const double ratio = f->rho / params->rho0;
+    const double ratio2 = ratio * ratio;
+    return tait_b * (ratio2 * ratio2 * ratio2 * ratio - 1) + params->pb;
+}
+
+void sph_wcsph_wall_pressure(const sph_params *params, sph_particle *wall, double pressure)
+{
+    const double tait_b = params->c0 * params->c0 * params->rho0 / SPH_TAIT_GAMMA;
+    const double gauge = fmax(pressure - params->pb, 0);
+    wall->rho = (real)(params->rho0 * pow(gauge / tait_b + 1, 1.0 / SPH_TAIT_GAMMA));
+}
+
 /* Tait's p = B ((rho/rho0)^7 - 1), B = c0^2 rho0 / 7: c = c0 at rho0. */
 static double wcsph_sound_speed(const sph_params *p)
 {
@@ -67,28 +82,8 @@ static int wcsph_set_up(sph_state *s, const sph_setup *setup, char err[SPH_ERROR
         sph_hydrostatic_density(s, surface, 0);
     }
     if (s->effects & SPH_BOUNDARY_PARTICLES) {
-        if (!(setup->spacing < s->params.h)) {
-            snprintf(err, SPH_ERROR_SIZE,
-                     "boundary particles need a fill spacing below h: --spacing-factor %g gives "
-                     "h/S = %g >= h = %g, and no layer would be within reach of the fluid",
-                     s->params.h / setup->spacing, setup->spacing, s->params.h);
+        if (sph_set_up_boundary_particles(s, setup->spacing, err) != 0)
             return -1;
-        }
-        const double walls = sph_boundary_particle_count(s->params.h, setup->spacing);
-        if (walls > SPH_MAX_BOUNDARY_PARTICLES) {
-            snprintf(err, SPH_ERROR_SIZE,
-                     "boundary particles at fill spacing %g would number %.0f (%.0f layers "
-                     "round the box), past the limit of %.0f; use a coarser spacing (a larger "
-                     "-s or a smaller --spacing-factor) or walls",
-                     setup->spacing, walls, ceil(s->params.h / setup->spacing),
-                     SPH_MAX_BOUNDARY_PARTICLES);
-            return -1;
-        }
-        if (sph_add_boundary_particles(s, setup->spacing) != 0) {
-            snprintf(err, SPH_ERROR_SIZE,
-                     "out of memory (or past 32-bit ids) adding the boundary particles");
-            return -1;
-        }
         sph_hydrostatic_density(s, surface, (uint32_t)s->fluid_count);
     }
     return 0;
