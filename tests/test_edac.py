@@ -69,18 +69,20 @@ def moving_blob(tmp_path: Path) -> Path:
 
 # One force evaluation, float variant vs the double naive oracle, within the shared tolerances
 # (harness/tolerances.py): the dam break under edac's "all" (gravity, the pressure with its
-# equation and damping, walls) from its hydrostatic start, and the perturbed vortex in its
-# periodic box with every pair term on. Measured over every variant: rho within 1e-6, a within
-# 9.3e-7 of max |a|, dp/dt within 9.1e-6 of max |dp/dt| (double: 1.3e-14).
+# equation and damping, the generalized walls) from its hydrostatic start, and the perturbed
+# vortex in its periodic box with every pair term on, and again with the average pressure.
+# Measured over every variant: rho within 1e-6, a within 9.3e-7 of max |a|, dp/dt within 9.2e-6
+# of max |dp/dt| (double: 1.3e-14).
 def one_evaluation_cases(tmp_path: Path) -> dict[str, list[str]]:
+    vortex = [*EDAC, "--in", str(vortex_state(tmp_path, 20)), "--periodic", "x,y", "--h", str(4 / 20), *ALL_TERMS]
     return {
         "dam-break": [*EDAC],
-        "vortex": [*EDAC, "--in", str(vortex_state(tmp_path, 20)), "--periodic", "x,y", "--h", str(4 / 20),
-                   *ALL_TERMS],
+        "vortex": vortex,
+        "vortex-average-pressure": [*vortex, "--effects", f"{ALL_TERMS[1]},average_pressure"],
     }
 
 
-@pytest.mark.parametrize("case", ["dam-break", "vortex"])
+@pytest.mark.parametrize("case", ["dam-break", "vortex", "vortex-average-pressure"])
 def test_one_evaluation_matches_double_oracle(sph, tmp_path: Path, variant: str, oracle: str, case: str) -> None:
     args = one_evaluation_cases(tmp_path)[case]
     records = {}
@@ -96,15 +98,17 @@ def test_one_evaluation_matches_double_oracle(sph, tmp_path: Path, variant: str,
 
 # 100 steps of the perturbed vortex with every pair term on, the transport velocity moving the
 # particles, in the periodic box, on 2 threads: max position error against the double oracle,
-# measured over every variant float 4.9e-7, double 2.4e-16. Allowed 5e-6 and 1e-13.
+# measured over every variant float 4.9e-7, double 2.4e-16 (with the average pressure 6.7e-7 and
+# 3.4e-16). Allowed 5e-6 and 1e-13.
 VORTEX_AGREEMENT = {"float": 5e-6, "double": 1e-13}
 
 
+@pytest.mark.parametrize("extra", ["", ",average_pressure"], ids=["terms", "average-pressure"])
 @pytest.mark.parametrize("precision", ["float", "double"])
 def test_the_transported_vortex_follows_the_oracle(sph, tmp_path: Path, variant: str, oracle: str,
-                                                   precision: str) -> None:
+                                                   precision: str, extra: str) -> None:
     args = [*EDAC, "--in", vortex_state(tmp_path, 20), "--periodic", "x,y", "--h", str(4 / 20), *ALL_TERMS,
-            "--dt", "1e-3", "--steps", "100"]
+            "--effects", ALL_TERMS[1] + extra, "--dt", "1e-3", "--steps", "100"]
     got = sph(*args, "--variant", variant, "--threads", "2", "--out", tmp_path / "got.npy", precision=precision)
     expected = sph(*args, "--variant", oracle, "--out", tmp_path / "oracle.npy", precision="double")
     assert got.returncode == 0 and expected.returncode == 0, got.stderr + expected.stderr
@@ -123,6 +127,40 @@ def test_the_transport_velocity_moves_the_particles(sph, tmp_path: Path) -> None
         assert sph(*args, "--variant", "naive", precision="double").returncode == 0
         finals[name] = load_particles(tmp_path / f"{name}.npy")
     assert max_position_error(finals["with"], finals["without"], periodic=("x", "y")) > 1e-4
+
+
+def test_the_average_pressure_follows_its_formula(sph, tmp_path: Path, oracle: str) -> None:
+    """One evaluation of the perturbed vortex with and without the average pressure (Basa, Quinlan
+    & Lastiwka 2009; docs/physics.md): the difference of the accelerations is
+    pavg_i m sum_j S_ij F_ij x_ij, pavg_i the mean pressure within h of i, itself and the periodic
+    images included, computed here from the positions and the double oracle's own densities."""
+    nx, h = 20, 4 / 20
+    state = vortex_state(tmp_path, nx, precision="double")
+    records = {}
+    for name, effects in (("without", ALL_TERMS[1]), ("with", f"{ALL_TERMS[1]},average_pressure")):
+        path = tmp_path / f"{name}.npy"
+        run = sph(*EDAC, "--in", state, "--periodic", "x,y", "--h", str(h), *ALL_TERMS, "--effects", effects,
+                  "--variant", oracle, "--steps", "1", "--forces-out", path, precision="double")
+        assert run.returncode == 0, run.stderr
+        records[name] = np.sort(np.load(path), order="id")
+    mass = run.result["mass"]
+    particles = np.sort(load_particles(state), order="id")
+    pressure = 10.0 ** 2 * (particles["rho"] - 1)
+    x = np.stack([particles["x"], particles["y"]], axis=1)
+    offset = x[:, None, :] - x[None, :, :]
+    offset -= np.round(offset / SIDE) * SIDE
+    r = np.hypot(offset[..., 0], offset[..., 1])
+    near = r < h
+    average = (near * pressure[None, :]).sum(axis=1) / near.sum(axis=1)
+    l = h / 2
+    gradient = np.where(near, -5 * 7 / (4 * np.pi * l ** 2) * (1 - r / h) ** 3 / l ** 2, 0)
+    rho = records["without"]["rho"]
+    volumes = 1 / rho[:, None] ** 2 + 1 / rho[None, :] ** 2
+    lattice_error = mass * np.einsum("ij,ijk->ik", volumes * gradient, offset)
+    expected = average[:, None] * lattice_error
+    got = np.stack([records["with"][axis] - records["without"][axis] for axis in ("ax", "ay")], axis=1)
+    assert np.max(np.abs(expected)) > 1e-3 * np.max(np.abs(records["without"]["ax"])), "a term that moves"
+    assert np.max(np.abs(got - expected)) < 1e-9 * np.max(np.abs(expected))
 
 
 # A free disc with a rough velocity field, 300 adaptive steps with every pair term on: every
@@ -170,6 +208,9 @@ def test_the_vortex_keeps_its_amplitude(drivers, flag_table, tmp_path: Path) -> 
     (["--effects", "pressure,viscosity"], "sph: error: effect 'viscosity' is not defined by the edac scheme"),
     (["--effects", "pressure,transport_velocity", "--c0", "10"],
      "sph: error: the edac transport_velocity needs a background pressure --pb > 0"),
+    (["--effects", "pressure,average_pressure"],
+     "sph: error: effect average_pressure scales the transport velocity's background-pressure sum: "
+     "it needs transport_velocity"),
 ])
 def test_edac_refuses_what_it_cannot_run(sph, args: list[str], message: str) -> None:
     run = sph(*EDAC, *args, "--steps", "1")

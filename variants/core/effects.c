@@ -84,5 +84,11 @@ int sph_resolve_effects(sph_scheme scheme, unsigned *mask, char *err, unsigned l
                  "boundary_particles");
         return -1;
     }
+    if ((*mask & SPH_AVERAGE_PRESSURE) && !(*mask & SPH_TRANSPORT_VELOCITY)) {
+        snprintf(err, err_size,
+                 "effect average_pressure scales the transport velocity's background-pressure "
+                 "sum: it needs transport_velocity");
+        return -1;
+    }
     return 0;
 }

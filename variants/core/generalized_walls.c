@@ -106,14 +106,12 @@ typedef struct wall_sums {
     double weight, pressure, head;
 } wall_sums;
 
-/* The pressure of the state's scheme at a fluid particle (its
- * sph_<name>_fluid_pressure: wcsph's Tait p, edac's own field). */
 #define SPH_FLUID_PRESSURE_CASE(NAME, name, ...)                                         \
     case SPH_SCHEME_##NAME:                                                               \
         return sph_##name##_fluid_pressure(params, f);
 #define SPH_SCHEME_FLUID_PRESSURE_CASE(NAME, name, ...)                                   \
     SPH_##NAME##_WALL_CASES(SPH_FLUID_PRESSURE_CASE, )
-static double fluid_pressure(const sph_params *params, const sph_particle *f)
+double sph_walls_fluid_pressure(const sph_params *params, const sph_particle *f)
 {
     switch (params->scheme) {
         SPH_EACH_SCHEME(SPH_SCHEME_FLUID_PRESSURE_CASE)
@@ -160,7 +158,7 @@ static wall_sums sums_at(const sph_walls *w, const sph_state *s, const sph_parti
                  * W ~ (1 - s)^4 (1 + 4 s); the constant cancels in each ratio. */
                 const double q = sqrt(r2) / h, fall = 1 - q;
                 const double weight = fall * fall * fall * fall * (1 + 4 * q);
-                const double p_f = fluid_pressure(params, f);
+                const double p_f = sph_walls_fluid_pressure(params, f);
                 sums.weight += weight;
                 sums.pressure += p_f * weight;
                 sums.head += f->rho * gravity_y * dy * weight;
@@ -188,7 +186,7 @@ void sph_walls_extrapolate(sph_walls *w, sph_state *s, int parallel)
          * density and no pressure of its own (wcsph's pb, edac's 0). */
         const sph_particle rest = {.rho = (real)params->rho0};
         const double pressure = sums.weight > 0 ? (sums.pressure + sums.head) / sums.weight
-                                                : fluid_pressure(params, &rest);
+                                                : sph_walls_fluid_pressure(params, &rest);
         set_wall_pressure(params, wall, pressure);
         wall->vx = 0;
         wall->vy = 0;

@@ -46,6 +46,11 @@ typedef struct sph_walls sph_walls;
 sph_walls *sph_walls_create(const sph_state *s, int *ok);
 void sph_walls_free(sph_walls *walls);
 
+/* The pressure of the state's scheme at a particle, as its pair terms read
+ * it (its sph_<name>_fluid_pressure: wcsph's Tait p, edac's own field); 0
+ * under a scheme without a wall case. */
+double sph_walls_fluid_pressure(const sph_params *params, const sph_particle *f);
+
 /* Sets every boundary particle's rho and velocity from the fluid round it;
  * with parallel set, in an OpenMP loop. */
 void sph_walls_extrapolate(sph_walls *walls, sph_state *s, int parallel);

@@ -312,6 +312,12 @@ static sph_stability one_step(sph_run_plan *plan, const run_clock *clock, long l
     sph_images_mirror_density(plan->images, s);
     const double t2 = sph_seconds_now();
     sph_phase_accel(plan->variant, s, plan->workspace, plan->parallel_integrator);
+    /* After the variant's accelerations, which it has written back into the
+     * records, and before the images go: they are neighbours too. */
+    if (sph_average_pressure_apply(plan->average_pressure, s, plan->parallel_integrator) != 0) {
+        *out_of_memory = 1;
+        return SPH_STABLE;
+    }
     sph_images_detach(plan->images, s);
     const double t3 = sph_seconds_now();
     phases->prepare += t1 - t0;
@@ -365,7 +371,8 @@ static int run_steps(sph_run_plan *plan, sph_run_result *r, char err[SPH_ERROR_S
                                 r, &out_of_memory);
         if (out_of_memory) {
             snprintf(err, SPH_ERROR_SIZE, "out of memory keeping the time steps, the "
-                                          "initial forces or a periodic box's images");
+                                          "initial forces, a periodic box's images or "
+                                          "the average pressure's cells");
             status = -1;
             break;
         }

@@ -5,6 +5,7 @@
 #ifndef SPH_SETUP_H
 #define SPH_SETUP_H
 
+#include "core/average_pressure.h"
 #include "core/generalized_walls.h"
 #include "core/periodic.h"
 #include "core/variant.h"
@@ -15,9 +16,10 @@ void sph_check_outputs(const sph_options *o);
 
 /* The initial state, set up by its scheme up to its mass, with the
  * variant's workspace in *workspace and, in a periodic box, its images in
- * *images, with generalized walls their workspace in *walls (else NULL). */
+ * *images, with generalized walls their workspace in *walls, with the
+ * average pressure its workspace in *average (each else NULL). */
 sph_state *sph_set_up(const sph_options *o, const sph_variant *variant,
                       const sph_run_config *config, void **workspace, sph_images **images,
-                      sph_walls **walls);
+                      sph_walls **walls, sph_average_pressure **average);
 
 #endif
