@@ -87,7 +87,8 @@ def test_list_flags_is_the_table_the_parser_reads(sph) -> None:
     table = json.loads(sph("--list-flags").stdout)
     assert table["effects"] == ["gravity", "pressure", "viscosity", "walls", "density_diffusion",
                                 "boundary_particles", "laminar_viscosity", "generalized_walls",
-                                "pressure_evolution", "pressure_damping", "transport_velocity", "average_pressure"]
+                                "pressure_evolution", "pressure_damping", "transport_velocity", "average_pressure",
+                                "artificial_stress"]
     assert table["schemes"]["reference"]["effects"] == ["gravity", "pressure", "viscosity", "walls"]
     assert "walls" not in table["schemes"]["wcsph"]["all"]
     names = [flag["name"] for flag in table["flags"]] + [flag["short"] for flag in table["flags"] if flag["short"]]

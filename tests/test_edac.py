@@ -99,11 +99,12 @@ def test_one_evaluation_matches_double_oracle(sph, tmp_path: Path, variant: str,
 # 100 steps of the perturbed vortex with every pair term on, the transport velocity moving the
 # particles, in the periodic box, on 2 threads: max position error against the double oracle,
 # measured over every variant float 4.9e-7, double 2.4e-16 (with the average pressure 6.7e-7 and
-# 3.4e-16). Allowed 5e-6 and 1e-13.
+# 3.4e-16, with the artificial stress 4.4e-7 and 3.5e-16). Allowed 5e-6 and 1e-13.
 VORTEX_AGREEMENT = {"float": 5e-6, "double": 1e-13}
 
 
-@pytest.mark.parametrize("extra", ["", ",average_pressure"], ids=["terms", "average-pressure"])
+@pytest.mark.parametrize("extra", ["", ",average_pressure", ",artificial_stress"],
+                         ids=["terms", "average-pressure", "artificial-stress"])
 @pytest.mark.parametrize("precision", ["float", "double"])
 def test_the_transported_vortex_follows_the_oracle(sph, tmp_path: Path, variant: str, oracle: str,
                                                    precision: str, extra: str) -> None:
@@ -163,6 +164,60 @@ def test_the_average_pressure_follows_its_formula(sph, tmp_path: Path, oracle: s
     assert np.max(np.abs(got - expected)) < 1e-9 * np.max(np.abs(expected))
 
 
+def _pair_geometry(particles: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Minimum-image offsets x_i - x_j in the unit box, the within-h mask (self included) and
+    F_ij of the Wendland C2 kernel, grad_i W_ij = F_ij x_ij (schemes/edac/pair.h)."""
+    x = np.stack([particles["x"], particles["y"]], axis=1).astype(float)
+    offset = x[:, None, :] - x[None, :, :]
+    offset -= np.round(offset / SIDE) * SIDE
+    r = np.hypot(offset[..., 0], offset[..., 1])
+    near = r < h
+    l = h / 2
+    gradient = np.where(near, -5 * 7 / (4 * np.pi * l ** 2) * (1 - r / h) ** 3 / l ** 2, 0)
+    return offset, near, gradient
+
+
+def test_the_artificial_stress_follows_its_formula(sph, tmp_path: Path, oracle: str) -> None:
+    """Adami, Hu & Adams's artificial stress (docs/physics.md): two double steps of the perturbed
+    vortex with and without it. The first is the same in both (the lead v~ - v is 0 at the
+    start); at the second the accelerations differ by
+    m sum_j S_ij F_ij (A_i + A_j) x_ij / 2, A x = rho v (d . x), d the first step's
+    background-pressure acceleration times dt, and so the final velocities by 1.5 dt times that
+    (v = vh + a dt/2 after the kick vh += a dt). Computed here from the first step's state."""
+    nx, h, dt = 20, 4 / 20, 1e-3
+    state = vortex_state(tmp_path, nx, precision="double")
+    common = [*EDAC, "--periodic", "x,y", "--h", str(h), *ALL_TERMS, "--variant", oracle, "--dt", str(dt)]
+    stress = f"{ALL_TERMS[1]},artificial_stress"
+    first = sph(*common, "--in", state, "--effects", stress, "--steps", "1", "--out", tmp_path / "one.npy",
+                "--forces-out", tmp_path / "forces.npy", precision="double")
+    assert first.returncode == 0, first.stderr
+    finals = {}
+    for name, effects in (("without", ALL_TERMS[1]), ("with", stress)):
+        run = sph(*common, "--in", state, "--effects", effects, "--steps", "2", "--out", tmp_path / f"{name}.npy",
+                  precision="double")
+        assert run.returncode == 0, run.stderr
+        finals[name] = np.sort(load_particles(tmp_path / f"{name}.npy"), order="id")
+    mass, pb = first.result["mass"], first.result["pb"]
+    start = np.sort(load_particles(state), order="id")
+    offset, near, gradient = _pair_geometry(start, h)
+    rho = np.sort(np.load(tmp_path / "forces.npy"), order="id")["rho"]
+    volumes = 1 / rho[:, None] ** 2 + 1 / rho[None, :] ** 2
+    lead = -pb * mass * np.einsum("ij,ijk->ik", volumes * gradient, offset) * dt
+    one = np.sort(load_particles(tmp_path / "one.npy"), order="id")
+    offset, near, gradient = _pair_geometry(one, h)
+    rho = mass * np.where(near, 7 / (4 * np.pi * (h / 2) ** 2) * (1 - np.hypot(offset[..., 0], offset[..., 1]) / h)
+                          ** 4 * (1 + 4 * np.hypot(offset[..., 0], offset[..., 1]) / h), 0).sum(axis=1)
+    volumes = 1 / rho[:, None] ** 2 + 1 / rho[None, :] ** 2
+    v = np.stack([one["vx"], one["vy"]], axis=1).astype(float)
+    along = rho[:, None] * np.einsum("ik,ijk->ij", lead, offset)
+    along_j = rho[None, :] * np.einsum("jk,ijk->ij", lead, offset)
+    weight = 0.5 * mass * volumes * gradient
+    expected = (np.einsum("ij,ij,ik->ik", weight, along, v) + np.einsum("ij,ij,jk->ik", weight, along_j, v))
+    got = np.stack([finals["with"][axis] - finals["without"][axis] for axis in ("vx", "vy")], axis=1) / (1.5 * dt)
+    assert np.max(np.abs(expected)) > 0
+    assert np.max(np.abs(got - expected)) < 1e-6 * np.max(np.abs(expected))
+
+
 # A free disc with a rough velocity field, 300 adaptive steps with every pair term on: every
 # term is antisymmetric in the pair and the transport velocity moves positions only. Measured
 # max |P(t) - P(0)| / sum m|v| over every variant: float 2.8e-8, double 6.4e-17. Allowed 1e-6
@@ -211,6 +266,8 @@ def test_the_vortex_keeps_its_amplitude(drivers, flag_table, tmp_path: Path) -> 
     (["--effects", "pressure,average_pressure"],
      "sph: error: effect average_pressure scales the transport velocity's background-pressure sum: "
      "it needs transport_velocity"),
+    (["--effects", "pressure,artificial_stress"],
+     "sph: error: effect artificial_stress is the transport velocity's lead v~ - v: it needs transport_velocity"),
 ])
 def test_edac_refuses_what_it_cannot_run(sph, args: list[str], message: str) -> None:
     run = sph(*EDAC, *args, "--steps", "1")

@@ -90,5 +90,11 @@ int sph_resolve_effects(sph_scheme scheme, unsigned *mask, char *err, unsigned l
                  "sum: it needs transport_velocity");
         return -1;
     }
+    if ((*mask & SPH_ARTIFICIAL_STRESS) && !(*mask & SPH_TRANSPORT_VELOCITY)) {
+        snprintf(err, err_size,
+                 "effect artificial_stress is the transport velocity's lead v~ - v: it needs "
+                 "transport_velocity");
+        return -1;
+    }
     return 0;
 }

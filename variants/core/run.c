@@ -304,8 +304,13 @@ static sph_stability one_step(sph_run_plan *plan, const run_clock *clock, long l
         *out_of_memory = 1;
         return SPH_STABLE;
     }
-    /* Before the variant's prepare, which may copy the particles' fields. */
+    /* Before the variant's prepare, which may copy the particles' fields
+     * or move the records. */
     sph_walls_extrapolate(plan->walls, s, plan->parallel_integrator);
+    if (sph_transport_corrections_keep(plan->transport_corrections, s) != 0) {
+        *out_of_memory = 1;
+        return SPH_STABLE;
+    }
     sph_phase_prepare(plan->variant, s, plan->workspace);
     const double t1 = sph_seconds_now();
     sph_phase_density(plan->variant, s, plan->workspace);
@@ -314,7 +319,7 @@ static sph_stability one_step(sph_run_plan *plan, const run_clock *clock, long l
     sph_phase_accel(plan->variant, s, plan->workspace, plan->parallel_integrator);
     /* After the variant's accelerations, which it has written back into the
      * records, and before the images go: they are neighbours too. */
-    if (sph_average_pressure_apply(plan->average_pressure, s, plan->parallel_integrator) != 0) {
+    if (sph_transport_corrections_apply(plan->transport_corrections, s, plan->parallel_integrator) != 0) {
         *out_of_memory = 1;
         return SPH_STABLE;
     }
@@ -372,7 +377,7 @@ static int run_steps(sph_run_plan *plan, sph_run_result *r, char err[SPH_ERROR_S
         if (out_of_memory) {
             snprintf(err, SPH_ERROR_SIZE, "out of memory keeping the time steps, the "
                                           "initial forces, a periodic box's images or "
-                                          "the average pressure's cells");
+                                          "the transport corrections' cells");
             status = -1;
             break;
         }

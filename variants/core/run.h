@@ -6,7 +6,7 @@
 #ifndef SPH_RUN_H
 #define SPH_RUN_H
 
-#include "average_pressure.h"
+#include "transport_corrections.h"
 #include "npy.h"
 #include "generalized_walls.h"
 #include "observe.h"
@@ -20,7 +20,7 @@ typedef struct sph_phase_seconds {
      * generalized walls' extrapolation */
     double prepare;
     double density;   /* variant->density */
-    double accel;     /* variant->accel; the average pressure */
+    double accel;     /* variant->accel; the transport corrections */
     double integrate; /* the dt, leapfrog, walls and the stability check */
 } sph_phase_seconds;
 
@@ -33,8 +33,8 @@ typedef struct sph_run_plan {
     void *workspace;
     sph_images *images; /* a periodic box's images (core/periodic.h), or NULL */
     sph_walls *walls;   /* the generalized walls' workspace (core/generalized_walls.h), or NULL */
-    /* the average pressure's workspace (core/average_pressure.h), or NULL */
-    sph_average_pressure *average_pressure;
+    /* the transport velocity's corrections' workspace (core/transport_corrections.h), or NULL */
+    sph_transport_corrections *transport_corrections;
     int parallel_integrator; /* sph_variant_integrates_in_parallel */
     /* No steps: the initial state's densities (a scheme that sums them),
      * checked. */

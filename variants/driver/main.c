@@ -47,7 +47,7 @@ static const sph_variant *chosen_variant(const sph_options *o)
 /* What the run does, from the options: nothing of the parser goes further. */
 static sph_run_plan plan_of(const sph_options *o, sph_state *s, const sph_variant *variant,
                             void *workspace, sph_images *images, sph_walls *walls,
-                            sph_average_pressure *average, const sph_run_config *config)
+                            sph_transport_corrections *corrections, const sph_run_config *config)
 {
     const sph_run_plan plan = {
         .s = s,
@@ -56,7 +56,7 @@ static sph_run_plan plan_of(const sph_options *o, sph_state *s, const sph_varian
         .workspace = workspace,
         .images = images,
         .walls = walls,
-        .average_pressure = average,
+        .transport_corrections = corrections,
         .parallel_integrator = sph_variant_integrates_in_parallel(variant, config),
         .init_only = o->init_only,
         .warmup = o->warmup,
@@ -145,9 +145,9 @@ int main(int argc, char **argv)
     void *workspace = NULL;
     sph_images *images = NULL;
     sph_walls *walls = NULL;
-    sph_average_pressure *average = NULL;
-    sph_state *s = sph_set_up(&o, variant, &config, &workspace, &images, &walls, &average);
-    sph_run_plan plan = plan_of(&o, s, variant, workspace, images, walls, average, &config);
+    sph_transport_corrections *corrections = NULL;
+    sph_state *s = sph_set_up(&o, variant, &config, &workspace, &images, &walls, &corrections);
+    sph_run_plan plan = plan_of(&o, s, variant, workspace, images, walls, corrections, &config);
     sph_force_snapshot snapshot = {0};
     plan.snapshot = o.forces_path ? &snapshot : NULL;
     plan.frames_out = open_frames(&o, &plan);
@@ -163,7 +163,7 @@ int main(int argc, char **argv)
     sph_variant_destroy(variant, plan.workspace);
     sph_images_free(images);
     sph_walls_free(walls);
-    sph_average_pressure_free(average);
+    sph_transport_corrections_free(corrections);
     sph_state_free(s);
     sph_options_free(&o);
     return status;

@@ -105,7 +105,7 @@ static void check_initial_state(const sph_state *s, double spacing)
 
 sph_state *sph_set_up(const sph_options *o, const sph_variant *variant,
                       const sph_run_config *config, void **workspace, sph_images **images,
-                      sph_walls **walls, sph_average_pressure **average)
+                      sph_walls **walls, sph_transport_corrections **corrections)
 {
     sph_state *s = initial_state(o);
     const sph_setup setup = {.spacing = o->params.h / o->spacing_factor, .mass = o->mass,
@@ -128,8 +128,8 @@ sph_state *sph_set_up(const sph_options *o, const sph_variant *variant,
     *walls = sph_walls_create(s, &ok);
     if (!ok)
         sph_fail("out of memory making the generalized walls' workspace for %zu particles", s->n);
-    *average = sph_average_pressure_create(s, &ok);
+    *corrections = sph_transport_corrections_create(s, &ok);
     if (!ok)
-        sph_fail("out of memory making the average pressure's workspace");
+        sph_fail("out of memory making the transport corrections' workspace");
     return s;
 }

@@ -5,7 +5,7 @@
 #ifndef SPH_SETUP_H
 #define SPH_SETUP_H
 
-#include "core/average_pressure.h"
+#include "core/transport_corrections.h"
 #include "core/generalized_walls.h"
 #include "core/periodic.h"
 #include "core/variant.h"
@@ -17,9 +17,10 @@ void sph_check_outputs(const sph_options *o);
 /* The initial state, set up by its scheme up to its mass, with the
  * variant's workspace in *workspace and, in a periodic box, its images in
  * *images, with generalized walls their workspace in *walls, with the
- * average pressure its workspace in *average (each else NULL). */
+ * transport velocity's corrections (the average pressure, the artificial
+ * stress) their workspace in *corrections (each else NULL). */
 sph_state *sph_set_up(const sph_options *o, const sph_variant *variant,
                       const sph_run_config *config, void **workspace, sph_images **images,
-                      sph_walls **walls, sph_average_pressure **average);
+                      sph_walls **walls, sph_transport_corrections **corrections);
 
 #endif

@@ -9,13 +9,14 @@
 #define SPH_EDAC_EFFECTS                                                                  \
     (SPH_GRAVITY | SPH_PRESSURE | SPH_WALLS | SPH_LAMINAR_VISCOSITY |                     \
      SPH_PRESSURE_EVOLUTION | SPH_PRESSURE_DAMPING | SPH_TRANSPORT_VELOCITY |              \
-     SPH_BOUNDARY_PARTICLES | SPH_GENERALIZED_WALLS | SPH_AVERAGE_PRESSURE)
+     SPH_BOUNDARY_PARTICLES | SPH_GENERALIZED_WALLS | SPH_AVERAGE_PRESSURE |              \
+     SPH_ARTIFICIAL_STRESS)
 /* "all": the pressure with its equation and damping, gravity, and boundary
  * particles with the generalized walls (PySPH's EDAC walls; dynamic ones
  * let the still tank's motion grow 5x more by t = 3); the laminar
  * viscosity (it needs its nu), the transport velocity (its pb, and an
  * internal flow: PySPH turns it off at a free surface) with its average
- * pressure, and the damped-reflection walls are asked for by name. */
+ * pressure and artificial stress, and the damped-reflection walls are asked for by name. */
 #define SPH_EDAC_ALL                                                                      \
     (SPH_GRAVITY | SPH_PRESSURE | SPH_PRESSURE_EVOLUTION | SPH_PRESSURE_DAMPING |         \
      SPH_BOUNDARY_PARTICLES | SPH_GENERALIZED_WALLS)
