@@ -556,7 +556,7 @@ def test_accuracy_presets_plan_every_case_and_knob(drivers, preset: str) -> None
                                   ("dam_break", "edac"), ("still_tank", "edac"), ("elliptical_drop", "edac")}
     assert min(resolutions.values()) >= 4
     assert {c.knob for c in configurations} == {"h", "spacing_factor", "dt", "cfl", "alpha", "delta", "walls",
-                                                "precision", "variant", "sort_every", "pb"}
+                                                "precision", "variant", "sort_every", "pb", "effects"}
     assert sorted(c.picture for c in configurations if c.picture) == ["dam_break-reference", "dam_break-wcsph",
                                                                       "elliptical_drop"]
 

@@ -448,6 +448,12 @@ CASES: tuple[AccuracyCase, ...] = (
             Variation(0, "alpha", "0.02", lambda s: with_params(with_effects(s, (*s.effects, "viscosity")), alpha=0.02)),
             Variation(0, "spacing_factor", "4", lambda s: with_params(s, spacing_factor=4.0)),
             Variation(0, "pb", "5", lambda s: with_params(s, pb=5.0)),
+            # edac: the transport velocity's strength is pb dt (docs/physics.md, "What the
+            # background pressure buys"), and PySPH's two corrections of it.
+            *(Variation(1, "pb", f"{pb:g}", lambda s, pb=pb: with_params(s, pb=pb)) for pb in (200.0, 400.0)),
+            Variation(1, "cfl", "0.1", lambda s: with_params(s, cfl=0.1)),
+            *(Variation(1, "effects", f"+{effect}", lambda s, e=effect: with_effects(s, (*s.effects, e)))
+              for effect in ("average_pressure", "artificial_stress")),
         ),
         end=lambda scene: float(scene.run["time"]), frames=20, metrics=taylor_green_metrics,
         columns=("tg_linf", "tg_l1", "tg_p_l1", "tg_p_l1_local", "tg_linf_floor", "tg_p_l1_local_floor", "tg_decay"),
