@@ -115,9 +115,13 @@ class Driver:
         command = self.command(scene, self.registry.setup.name, init_only=True, out=path)
         result = run_driver(command, timeout)
         pressure = scene.has_pressure and self.flags.scheme(scene.scheme).pressure_from_density
-        if scene.has_velocity or pressure:
+        if scene.has_velocity or pressure or scene.has_perturbation:
             particles = load_particles(path)
             x, y = particles["x"].astype(np.float64), particles["y"].astype(np.float64)
+            if scene.has_perturbation:
+                # Moved first: the velocity and pressure are the field's at the particle.
+                x, y = scene.perturbed_positions(x, y)
+                particles["x"], particles["y"] = x, y
             particles["vx"], particles["vy"] = scene.initial_velocity(x, y)
             if pressure:
                 # The scheme reads p = c0^2 (rho - rho0) from the file (its row's trait).
@@ -128,9 +132,9 @@ class Driver:
 
     def initial_state(self, scene: Scene, directory: Path, timeout: float = 600.0) -> Path | None:
         """The initial state a run of `scene` needs written, in `directory`: for a scene
-        with initial velocities `initial.npy` (written here), otherwise None (the driver
-        fills the regions itself)."""
-        if not (scene.has_velocity or scene.has_pressure):
+        with initial velocities or a perturbed fill `initial.npy` (written here), otherwise
+        None (the driver fills the regions itself)."""
+        if not (scene.has_velocity or scene.has_pressure or scene.has_perturbation):
             return None
         path = Path(directory) / "initial.npy"
         self.write_initial_state(scene, path, timeout)

@@ -51,8 +51,12 @@ from harness.flags import COUNT_KINDS, REAL_KINDS, Flag, FlagTable, SceneKeys, S
 OWN_TOP_KEYS = ("name", "description", "params", "run", "fluid")
 PERIODIC_AXES = ("x", "y")
 VELOCITY_KEYS = ("velocity", "velocity_gradient", "taylor_green")
-BOX_KEYS = ("type", "min", "max", *VELOCITY_KEYS)
-CIRCLE_KEYS = ("type", "centre", "radius", *VELOCITY_KEYS)
+START_KEYS = (*VELOCITY_KEYS, "perturb")
+BOX_KEYS = ("type", "min", "max", *START_KEYS)
+CIRCLE_KEYS = ("type", "centre", "radius", *START_KEYS)
+# A perturbation below half a spacing keeps every particle nearest its own grid point, which
+# is how the start's velocity and pressure find its region (Scene.initial_velocity).
+PERTURB_LIMIT = 0.5
 WALL_EFFECTS = ("walls", "boundary_particles")
 # Sets the boundary particles' pressure (Adami et al. 2012): it needs them.
 GENERALIZED_WALLS = ("generalized_walls", "boundary_particles")
@@ -83,6 +87,7 @@ class Box:
     velocity: tuple[float, float] = NO_VELOCITY
     velocity_gradient: tuple[tuple[float, float], tuple[float, float]] = NO_GRADIENT
     taylor_green: float = 0.0  # the amplitude U of a Taylor-Green vortex added (Scene.initial_velocity)
+    perturb: float = 0.0  # a random shift of the fill, in spacings (Scene.perturbed_positions)
 
     def holds(self, x: np.ndarray, y: np.ndarray, spacing: float) -> np.ndarray:
         """The fill's own test (variants/core/init.c), its tolerance included."""
@@ -103,6 +108,7 @@ class Circle:
     velocity: tuple[float, float] = NO_VELOCITY
     velocity_gradient: tuple[tuple[float, float], tuple[float, float]] = NO_GRADIENT
     taylor_green: float = 0.0
+    perturb: float = 0.0
 
     def holds(self, x: np.ndarray, y: np.ndarray, spacing: float) -> np.ndarray:
         """The fill's own test (variants/core/init.c), its tolerance included."""
@@ -170,6 +176,37 @@ class Scene:
                 vy[mine] += u * np.sin(px) * np.cos(py)
             free &= ~mine
         return vx, vy
+
+    @property
+    def has_perturbation(self) -> bool:
+        """Whether a region's fill is shifted off its lattice (then the harness writes the
+        initial state)."""
+        return any(region.perturb != 0 for region in self.fluid)
+
+    def perturbed_positions(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The fill's points shifted as PySPH's examples/taylor_green.py --perturb shifts its
+        lattice: by perturb spacings times a uniform draw in [0, 1) along each axis (seeded, so
+        every run of a scene starts alike), in the first region holding each point, and
+        wrapped into the box along its periodic axes. Below half a spacing, so each particle
+        stays nearest its own grid point."""
+        rng = np.random.default_rng(1)
+        draw_x, draw_y = rng.random(x.shape), rng.random(y.shape)
+        factor = np.zeros_like(x)
+        free = np.ones(x.shape, dtype=bool)
+        (ox, oy), spacing = fill_origin(self), self.spacing
+        grid_x = ox + np.round((x - ox) / spacing) * spacing
+        grid_y = oy + np.round((y - oy) / spacing) * spacing
+        for region in self.fluid:
+            mine = free & region.holds(grid_x, grid_y, spacing)
+            factor[mine] = region.perturb * spacing
+            free &= ~mine
+        moved_x, moved_y = x + factor * draw_x, y + factor * draw_y
+        low, high = UNIT_BOX
+        if "x" in self.periodic:
+            moved_x = low + np.mod(moved_x - low, high - low)
+        if "y" in self.periodic:
+            moved_y = low + np.mod(moved_y - low, high - low)
+        return moved_x, moved_y
 
     @property
     def has_pressure(self) -> bool:
@@ -464,14 +501,23 @@ def _region(table: dict[str, Any], key: str, kinds: tuple[str, ...], where: _Whe
         for axis in range(2):
             if not hi[axis] > lo[axis]:
                 raise where.error(f"{key}.max", f"must exceed min on every axis, got min {list(lo)} max {list(hi)}")
-        return Box(lo, hi, *_velocity(table, key, where))
+        return Box(lo, hi, *_start(table, key, where))
     _check_keys(table, CIRCLE_KEYS, key + ".", where)
     centre = _pair(table, "centre", key, where)
     radius = _required(table, "radius", key, where)
     _check_real(radius, f"{key}.radius", where)
     if not radius > 0:
         raise where.error(f"{key}.radius", f"must be > 0, got {radius!r}")
-    return Circle(centre, float(radius), *_velocity(table, key, where))
+    return Circle(centre, float(radius), *_start(table, key, where))
+
+
+def _start(table: dict[str, Any], key: str, where: _Where) -> tuple[Any, ...]:
+    """A region's velocity, velocity_gradient, taylor_green amplitude and perturb."""
+    perturb = table.get("perturb", 0.0)
+    _check_real(perturb, f"{key}.perturb", where)
+    if not 0 <= perturb < PERTURB_LIMIT:
+        raise where.error(f"{key}.perturb", f"must be in [0, {PERTURB_LIMIT:g}) spacings, got {perturb!r}")
+    return (*_velocity(table, key, where), float(perturb))
 
 
 def _velocity(table: dict[str, Any], key: str, where: _Where) -> tuple[Any, ...]:

@@ -238,17 +238,19 @@ def test_a_free_blob_conserves_momentum(sph, tmp_path: Path, variant: str, preci
     assert np.max(np.abs(drift)) / scale < MOMENTUM_TOLERANCE[precision]
 
 
-# The shipped vortex (scenes/taylor_green_edac.toml) at nx = 25 to t = 2, measured as the
-# accuracy study does: tg_linf 0.010, tg_l1 0.051 (wcsph's scenes/taylor_green.toml at nx = 25:
-# 0.73 and 0.77). Allowed 0.05 and 0.2: a vortex kept, not one dissipated.
-VORTEX_LINF_BOUND, VORTEX_L1_BOUND = 0.05, 0.2
+# The shipped vortex (scenes/taylor_green_edac.toml, its fill perturbed 0.05 dx) at nx = 50 on
+# the accuracy study's refinement path (pb there the scene's 100), to t = 2, measured as the
+# study does with verlet: tg_linf 0.0186, tg_l1 0.0117 (double 0.0191, 0.0119; wcsph's tg_linf
+# at nx = 50 0.78, results/accuracy-vortex-20261225T030939Z). Allowed 0.03 and 0.03, the issue's
+# target for l1: a vortex kept, at its amplitude.
+VORTEX_LINF_BOUND, VORTEX_L1_BOUND = 0.03, 0.03
 
 
 def test_the_vortex_keeps_its_amplitude(drivers, flag_table, tmp_path: Path) -> None:
     driver = drivers["float"]
-    scene = load_scene(REPO / "scenes/taylor_green_edac.toml", flag_table)
-    scene = with_params(scene, h=float(scene.params["spacing_factor"]) / 25)
     case = case_named("taylor_green")
+    series = next(series for series in case.series if series.scene == "taylor_green_edac")
+    scene = series.at(load_scene(REPO / "scenes/taylor_green_edac.toml", flag_table), 50)
     initial = driver.initial_state(scene, tmp_path)
     frames_path = tmp_path / "frames.npy"
     command = driver.command(scene, "verlet", initial, time=case.end(scene), frame_count=case.frames,

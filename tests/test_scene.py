@@ -3,6 +3,8 @@ and the driver command carries every setting."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import subprocess
 from pathlib import Path
@@ -112,6 +114,11 @@ BAD_SCENES = [
     (VALID + "velocity = [1.0]\n", "fluid[0].velocity"),
     (VALID + "velocity_gradient = [[1.0, 0.0]]\n", "fluid[0].velocity_gradient"),
     (VALID + 'velocity_gradient = [[1.0, 0.0], [0.0, "x"]]\n', "fluid[0].velocity_gradient"),
+    # A perturbed fill: a number of spacings in [0, 0.5).
+    (VALID + "perturb = 0.5\n", "fluid[0].perturb"),
+    (VALID + "perturb = -0.1\n", "fluid[0].perturb"),
+    (VALID + 'perturb = "a"\n', "fluid[0].perturb"),
+    (VALID + "perturb = nan\n", "fluid[0].perturb"),
 ]
 
 
@@ -322,6 +329,32 @@ def test_initial_state_from_driver(tmp_path: Path, path: Path, drivers, flag_tab
     if "walls" in scene.effects or "boundary_particles" in scene.effects:
         assert np.all((particles["x"] >= 0) & (particles["x"] <= 1))
         assert np.all((particles["y"] >= 0) & (particles["y"] <= 1))
+
+
+def test_a_perturbed_fill_moves_each_particle_within_its_share(tmp_path: Path, drivers, flag_table) -> None:
+    """perturb = f shifts each of the region's particles by f spacings times a uniform draw in
+    [0, 1) per axis, the same at every call, and gives it the field at its new place; a second
+    region without it stays on its lattice."""
+    text = VALID.replace('"walls"]', "]") + "perturb = 0.3\ntaylor_green = 1.0\n" + (
+        '[[fluid]]\ntype = "box"\nmin = [0.5, 0.0]\nmax = [1.0, 0.5]\n')
+    scene = load_scene(write(tmp_path, text), flag_table)
+    assert scene.has_perturbation
+    lattice = drivers["double"].write_initial_state(dataclasses.replace(
+        scene, fluid=tuple(dataclasses.replace(region, perturb=0.0) for region in scene.fluid)), tmp_path / "a.npy")
+    moved = drivers["double"].write_initial_state(scene, tmp_path / "b.npy")
+    assert lattice["n"] == moved["n"]
+    before, after = load_particles(tmp_path / "a.npy"), load_particles(tmp_path / "b.npy")
+    first = scene.fluid[0].holds(before["x"], before["y"], scene.spacing)
+    shift_x = after["x"] - before["x"]
+    shift_y = after["y"] - before["y"]
+    limit = 0.3 * scene.spacing
+    assert np.all((shift_x[first] >= 0) & (shift_x[first] < limit)) and np.all((shift_y[first] >= 0) & (shift_y[first] < limit))
+    assert np.std(shift_x[first]) > limit / 10, "a random shift, not a constant one"
+    assert np.all(shift_x[~first] == 0) and np.all(shift_y[~first] == 0)
+    vx, vy = scene.initial_velocity(after["x"], after["y"])
+    assert np.array_equal(after["vx"], vx) and np.array_equal(after["vy"], vy)
+    again = drivers["double"].write_initial_state(scene, tmp_path / "c.npy")
+    assert again["n"] == moved["n"] and np.array_equal(load_particles(tmp_path / "c.npy"), after)
 
 
 def test_scene_with_velocities_needs_an_initial_state(tmp_path: Path, drivers, flag_table) -> None:

@@ -56,7 +56,8 @@ class Series:
     `picture`: the name under which the report's frames are kept, at the base resolution.
     `along_h`: False for a series that only gives its base to the variations. `change` sets
     the series apart from its scene (another wall treatment), and `label` then names it in
-    the rows' scheme column, where a case runs one scheme twice."""
+    the rows' scheme column, where a case runs one scheme twice. `path` sets what else
+    follows the resolution (the refinement path, given the cells)."""
 
     scene: str
     cells: Mapping[str, tuple[int, ...]]
@@ -65,6 +66,7 @@ class Series:
     along_h: bool = True
     change: Callable[[Scene], Scene] | None = None
     label: str | None = None
+    path: Callable[[Scene, int], Scene] | None = None
 
     def h(self, scene: Scene, cells: int) -> float:
         region = scene.fluid[0]
@@ -74,6 +76,7 @@ class Series:
     def at(self, scene: Scene, cells: int) -> Scene:
         h = self.h(scene, cells)
         at = scene_at_h(scene, h) if self.scale_dt else with_params(scene, h=h)
+        at = self.path(at, cells) if self.path else at
         return self.change(at) if self.change else at
 
 
@@ -353,6 +356,19 @@ DAM_BREAK_WCSPH_CELLS = {"quick": (16, 25, 36, 50), "full": (25, 50, 72, 100)}
 TANK_CELLS = {"quick": (30, 40, 50, 60), "full": (40, 50, 80, 100)}
 
 
+# The vortex's cells across where edac's background pressure is the scene's own: PySPH's
+# taylor_green.py at nx = 50 with pb = rho0 c0^2.
+BACKGROUND_PRESSURE_CELLS = 50
+
+
+def background_pressure_along_h(scene: Scene, cells: int) -> Scene:
+    """edac's refinement path: pb proportional to h, the scene's pb at BACKGROUND_PRESSURE_CELLS.
+    The transport velocity's amplitude error grows with pb dt / h and does not fall along nx
+    at a fixed pb (docs/physics.md, "What the background pressure buys"): pb in proportion to
+    h makes it first order."""
+    return with_params(scene, pb=float(scene.params["pb"]) * BACKGROUND_PRESSURE_CELLS / cells)
+
+
 def with_generalized_walls(scene: Scene) -> Scene:
     return with_effects(scene, (*scene.effects, GENERALIZED_WALLS))
 
@@ -442,15 +458,18 @@ CASES: tuple[AccuracyCase, ...] = (
                     "examples/taylor_green.py measures it: the largest speed's decay (L-inf), the speed's L1 and "
                     "the pressure's L1 with the mean removed, each relative",
         series=(Series("taylor_green", {"quick": (20, 25, 32, 40), "full": (25, 50, 100, 200)}),
-                Series("taylor_green_edac", {"quick": (20, 25, 32, 40), "full": (25, 50, 100, 200)})),
+                Series("taylor_green_edac", {"quick": (20, 25, 32, 40), "full": (25, 50, 100, 200)},
+                       path=background_pressure_along_h)),
         variations=(
             Variation(0, "delta", "0.1", lambda s: with_effects(s, (*s.effects, "density_diffusion"))),
             Variation(0, "alpha", "0.02", lambda s: with_params(with_effects(s, (*s.effects, "viscosity")), alpha=0.02)),
             Variation(0, "spacing_factor", "4", lambda s: with_params(s, spacing_factor=4.0)),
             Variation(0, "pb", "5", lambda s: with_params(s, pb=5.0)),
-            # edac: the transport velocity's strength is pb dt (docs/physics.md, "What the
-            # background pressure buys"), and PySPH's two corrections of it.
-            *(Variation(1, "pb", f"{pb:g}", lambda s, pb=pb: with_params(s, pb=pb)) for pb in (200.0, 400.0)),
+            # edac: its base's pb halved and doubled (the transport velocity's strength is pb dt,
+            # docs/physics.md, "What the background pressure buys"), and PySPH's two
+            # corrections of it.
+            *(Variation(1, "pb", label, lambda s, f=factor: with_params(s, pb=f * float(s.params["pb"])))
+              for label, factor in (("base/2", 0.5), ("base*2", 2.0))),
             Variation(1, "cfl", "0.1", lambda s: with_params(s, cfl=0.1)),
             *(Variation(1, "effects", f"+{effect}", lambda s, e=effect: with_effects(s, (*s.effects, e)))
               for effect in ("average_pressure", "artificial_stress")),
