@@ -242,7 +242,11 @@ stress: $(VENV_STAMP) all
 # the hard cases and the bad-input tests: a sanitizer finding exits 86, which no
 # expected outcome is.
 SANITIZE_TESTS := tests/test_stress.py tests/test_hard_cases.py tests/test_bad_input.py
-sanitize: system $(VENV_STAMP) all bin/sph-asan bin/sph-asan-double
+# The sanitized builds take most of CI's time, one compile per core: each pair-term
+# subset of every variant is its own function (core/kernel.h).
+SANITIZE_JOBS := $(shell nproc 2>/dev/null || echo 2)
+sanitize: system $(VENV_STAMP) all
+	$(MAKE) -j$(SANITIZE_JOBS) bin/sph-asan bin/sph-asan-double
 	SPHBENCH_DRIVERS=asan ASAN_OPTIONS=detect_leaks=1:exitcode=86 UBSAN_OPTIONS=print_stacktrace=1:exitcode=86 \
 		$(VENV)/bin/python -m pytest -n 2 $(SANITIZE_TESTS)
 
