@@ -36,7 +36,7 @@ import dataclasses
 import math
 import sys
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -152,20 +152,27 @@ class Scene:
         return any(region.velocity != NO_VELOCITY or region.velocity_gradient != NO_GRADIENT
                    or region.taylor_green != 0 for region in self.fluid)
 
-    def initial_velocity(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """v(p) = velocity + velocity_gradient . p of the first region holding each point, as the
-        driver's fill decided it: on the fill's grid point, in double, not on the position the
-        particle file rounded (a point on a box's lower edge rounds to just below it in float).
-        A region's taylor_green = U adds the Taylor-Green vortex of the unit box, as PySPH's
-        examples/taylor_green.py starts it: u = -U cos 2 pi x sin 2 pi y, v = U sin 2 pi x cos 2 pi y
-        (harness/analysis/taylor_green.py, exact)."""
-        vx, vy = np.zeros_like(x), np.zeros_like(y)
+    def regions_holding(self, x: np.ndarray, y: np.ndarray) -> Iterator[tuple[Region, np.ndarray]]:
+        """Each fluid region with the mask of the points it holds first, as the driver's fill
+        decided it: asked with the fill's own test on each point's grid position in double,
+        not on the position the particle file rounded (a point on a box's lower edge rounds
+        to just below it in float), nor on one a perturbation moved by under half a spacing."""
         free = np.ones(x.shape, dtype=bool)
         (ox, oy), spacing = fill_origin(self), self.spacing
         grid_x = ox + np.round((x - ox) / spacing) * spacing
         grid_y = oy + np.round((y - oy) / spacing) * spacing
         for region in self.fluid:
             mine = free & region.holds(grid_x, grid_y, spacing)
+            yield region, mine
+            free &= ~mine
+
+    def initial_velocity(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """v(p) = velocity + velocity_gradient . p of the first region holding each point
+        (regions_holding). A region's taylor_green = U adds the Taylor-Green vortex of the unit
+        box, as PySPH's examples/taylor_green.py starts it: u = -U cos 2 pi x sin 2 pi y,
+        v = U sin 2 pi x cos 2 pi y (harness/analysis/taylor_green.py, exact)."""
+        vx, vy = np.zeros_like(x), np.zeros_like(y)
+        for region, mine in self.regions_holding(x, y):
             (gxx, gxy), (gyx, gyy) = region.velocity_gradient
             vx[mine] = region.velocity[0] + gxx * x[mine] + gxy * y[mine]
             vy[mine] = region.velocity[1] + gyx * x[mine] + gyy * y[mine]
@@ -174,7 +181,6 @@ class Scene:
                 px, py = 2 * np.pi * x[mine], 2 * np.pi * y[mine]
                 vx[mine] += -u * np.cos(px) * np.sin(py)
                 vy[mine] += u * np.sin(px) * np.cos(py)
-            free &= ~mine
         return vx, vy
 
     @property
@@ -192,14 +198,8 @@ class Scene:
         rng = np.random.default_rng(1)
         draw_x, draw_y = rng.random(x.shape), rng.random(y.shape)
         factor = np.zeros_like(x)
-        free = np.ones(x.shape, dtype=bool)
-        (ox, oy), spacing = fill_origin(self), self.spacing
-        grid_x = ox + np.round((x - ox) / spacing) * spacing
-        grid_y = oy + np.round((y - oy) / spacing) * spacing
-        for region in self.fluid:
-            mine = free & region.holds(grid_x, grid_y, spacing)
-            factor[mine] = region.perturb * spacing
-            free &= ~mine
+        for region, mine in self.regions_holding(x, y):
+            factor[mine] = region.perturb * self.spacing
         moved_x, moved_y = x + factor * draw_x, y + factor * draw_y
         low, high = UNIT_BOX
         if "x" in self.periodic:
@@ -218,16 +218,10 @@ class Scene:
         region's taylor_green = U sets the vortex's p = -rho0 U^2 (cos 4 pi x + cos 4 pi y)/4, as
         PySPH's examples/taylor_green.py starts it; 0 elsewhere."""
         p = np.zeros_like(x)
-        free = np.ones(x.shape, dtype=bool)
-        (ox, oy), spacing = fill_origin(self), self.spacing
-        grid_x = ox + np.round((x - ox) / spacing) * spacing
-        grid_y = oy + np.round((y - oy) / spacing) * spacing
-        for region in self.fluid:
-            mine = free & region.holds(grid_x, grid_y, spacing)
+        for region, mine in self.regions_holding(x, y):
             if region.taylor_green:
                 u = region.taylor_green
                 p[mine] = -self.params["rho0"] * u * u * (np.cos(4 * np.pi * x[mine]) + np.cos(4 * np.pi * y[mine])) / 4
-            free &= ~mine
         return p
 
     def value_for(self, flag: Flag) -> Any:

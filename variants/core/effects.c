@@ -61,6 +61,18 @@ int sph_parse_effects(const char *list, unsigned *mask, char *bad, unsigned long
     return 0;
 }
 
+/* The effects that act only with another: what each does to the other, for
+ * the refusal's one line. */
+static const struct {
+    unsigned effect, needs;
+    const char *why;
+} needs[] = {
+    {SPH_GENERALIZED_WALLS, SPH_BOUNDARY_PARTICLES, "sets the boundary particles' pressure"},
+    {SPH_AVERAGE_PRESSURE, SPH_TRANSPORT_VELOCITY,
+     "scales the transport velocity's background-pressure sum"},
+    {SPH_ARTIFICIAL_STRESS, SPH_TRANSPORT_VELOCITY, "is the transport velocity's lead v~ - v"},
+};
+
 int sph_resolve_effects(sph_scheme scheme, unsigned *mask, char *err, unsigned long err_size)
 {
     const sph_scheme_row *row = sph_scheme_at(scheme);
@@ -78,23 +90,11 @@ int sph_resolve_effects(sph_scheme scheme, unsigned *mask, char *err, unsigned l
                  "effects walls and boundary_particles are two kinds of wall; choose one");
         return -1;
     }
-    if ((*mask & SPH_GENERALIZED_WALLS) && !(*mask & SPH_BOUNDARY_PARTICLES)) {
-        snprintf(err, err_size,
-                 "effect generalized_walls sets the boundary particles' pressure: it needs "
-                 "boundary_particles");
-        return -1;
-    }
-    if ((*mask & SPH_AVERAGE_PRESSURE) && !(*mask & SPH_TRANSPORT_VELOCITY)) {
-        snprintf(err, err_size,
-                 "effect average_pressure scales the transport velocity's background-pressure "
-                 "sum: it needs transport_velocity");
-        return -1;
-    }
-    if ((*mask & SPH_ARTIFICIAL_STRESS) && !(*mask & SPH_TRANSPORT_VELOCITY)) {
-        snprintf(err, err_size,
-                 "effect artificial_stress is the transport velocity's lead v~ - v: it needs "
-                 "transport_velocity");
-        return -1;
-    }
+    for (size_t i = 0; i < sizeof needs / sizeof needs[0]; ++i)
+        if ((*mask & needs[i].effect) && !(*mask & needs[i].needs)) {
+            snprintf(err, err_size, "effect %s %s: it needs %s", sph_effect_name(needs[i].effect),
+                     needs[i].why, sph_effect_name(needs[i].needs));
+            return -1;
+        }
     return 0;
 }
