@@ -45,11 +45,17 @@ PEERS_FLAGS ?=
 .PHONY: all test sweep report bench accuracy peers skin ladder stress sanitize slurm-test fuzz fuzz-system clean system venv compare perf-check
 # Keep the object files of the C test programs (make would delete them as intermediates).
 .SECONDARY:
-all: bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
+PROGRAMS := bin/sph bin/sph-double build/tests/npy_roundtrip build/tests/npy_roundtrip-double \
      build/tests/test_bins build/tests/test_bins-double build/tests/test_traits \
      build/tests/test_traits-double build/tests/test_lists build/tests/test_lists-double \
      build/tests/npy_fuzz_replay \
      build/tests/npy_fuzz_replay-double
+# The C build on every core: each pair-term subset of every variant is its own
+# function (core/kernel.h), so a fresh build is many compiles. Only this step
+# is parallel, so the system check and the venv still come first.
+JOBS := $(shell nproc 2>/dev/null || echo 2)
+all: system
+	@$(MAKE) --no-print-directory -j$(JOBS) $(PROGRAMS)
 
 # One library per precision, so the benchmarks and the tests link exactly the
 # code the driver runs.
@@ -102,7 +108,7 @@ bin/sph: $(patsubst variants/%.c,build/float/%.o,$(DRIVER_SOURCES)) build/float/
 # adds the roofline's triad bandwidth and peak flop-rate benchmarks (docs/roofline.md).
 CXXFLAGS_BENCH := -std=c++17 -O3 -march=native -fno-math-errno -fopenmp -Wall -Wextra
 BENCH_SOURCES := variants/bench/bench_kernels.cc variants/bench/bench_machine.cc
-bin/sph-bench: $(BENCH_SOURCES) build/float/libsph.a | system
+bin/sph-bench: $(BENCH_SOURCES) build/float/libsph.a | system all
 	@mkdir -p bin
 	$(CXX) $(CXXFLAGS_BENCH) -Ivariants $(call BUILD_DEFINES,$(float_FLAGS)) \
 		-DSPH_BENCH_COMPILER='"$(CXX) $(shell $(CXX) -dumpfullversion 2>/dev/null)"' \
@@ -242,11 +248,9 @@ stress: $(VENV_STAMP) all
 # the hard cases and the bad-input tests: a sanitizer finding exits 86, which no
 # expected outcome is.
 SANITIZE_TESTS := tests/test_stress.py tests/test_hard_cases.py tests/test_bad_input.py
-# The sanitized builds take most of CI's time, one compile per core: each pair-term
-# subset of every variant is its own function (core/kernel.h).
-SANITIZE_JOBS := $(shell nproc 2>/dev/null || echo 2)
+# The sanitized builds, one compile per core as `all`'s.
 sanitize: system $(VENV_STAMP) all
-	$(MAKE) -j$(SANITIZE_JOBS) bin/sph-asan bin/sph-asan-double
+	$(MAKE) -j$(JOBS) bin/sph-asan bin/sph-asan-double
 	SPHBENCH_DRIVERS=asan ASAN_OPTIONS=detect_leaks=1:exitcode=86 UBSAN_OPTIONS=print_stacktrace=1:exitcode=86 \
 		$(VENV)/bin/python -m pytest -n 2 $(SANITIZE_TESTS)
 
