@@ -476,7 +476,9 @@ CASES: tuple[AccuracyCase, ...] = (
         ),
         end=lambda scene: float(scene.run["time"]), frames=20, metrics=taylor_green_metrics,
         columns=("tg_linf", "tg_l1", "tg_p_l1", "tg_p_l1_local", "tg_linf_floor", "tg_p_l1_local_floor", "tg_decay"),
-        errors=("tg_linf", "tg_l1", "tg_p_l1"), levels=(0.8, 0.5, 0.1),
+        # 0.02: the decay error PySPH's edac reaches at nx = 50, so the table says which code
+        # gets there in less time.
+        errors=("tg_linf", "tg_l1", "tg_p_l1"), levels=(0.8, 0.1, 0.02),
         floors={"tg_linf": "tg_linf_floor"}, quantities=("tg_decay",),
         side=("tg_p_l1_local", "tg_p_l1_local_floor", "tg_linf_floor"),
         # PySPH takes 7 minutes at nx = 50 on one core of the 2-core machine and about 8 times
