@@ -25,7 +25,7 @@ def test_the_threshold_is_the_study_s_threads_plus_the_margin() -> None:
     assert check is not None and check.threshold == 2 + BUSY_MARGIN and check.busy == 1 and check.highest == 2.6
     assert "Measured under load" in load_note(runs) and "1 of 3 runs" in load_note(runs)
     assert "quiet" in load_note(runs.assign(load_1m=[0.1, 1.0, 2.0]))
-    assert load_check(runs.drop(columns=["load_1m"])) is None and "predates" in load_note(runs.drop(columns=["load_1m"]))
+    assert load_check(runs.drop(columns=["load_1m"])) is None and "recorded no load average" in load_note(runs.drop(columns=["load_1m"]))
 
 
 def test_the_machine_state_reads_the_load() -> None:

@@ -484,6 +484,12 @@ def test_accuracy_study_end_to_end(tmp_path: Path, harness, fake_pysph) -> None:
     assert (drop["time_to_solution"] > 0).all() and drop["time_to_solution"].iloc[0] > drop["time_to_solution"].iloc[-1]
     assert runs.loc[runs["case"] == "energy", "energy_drift_per_time"].abs().max() < 0.05
     assert json.loads((folder / "meta.json").read_text())["kind"] == "accuracy"
+    # Every run, sphbench's and the peer's, records how busy the machine was, and the study's
+    # end says so (the load average may be 0.00 on an idle machine, never missing).
+    assert runs["load_1m"].notna().all() and (runs["load_1m"] >= 0).all()
+    assert runs["other_cores"].notna().all() and (runs["other_cores"] >= 0).all()
+    assert "recorded no load average" not in done.stdout
+    assert "The machine was quiet" in done.stdout or "Measured under load" in done.stdout
     reports = tmp_path / "reports"
     done = harness("report", "--results-dir", results, "--reports-dir", reports)
     assert done.returncode == 0, done.stderr

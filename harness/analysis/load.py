@@ -76,7 +76,8 @@ def load_note(runs: pd.DataFrame) -> str:
     """One sentence for a report section: how busy the machine was while the study ran."""
     check = load_check(runs)
     if check is None:
-        return "The study recorded no load average (it predates the machine check)."
+        return ("The study's runs recorded no load average (its runs predate their machine check; meta.json "
+                "keeps the load as the study began).")
     others = (f"; other work kept at most {check.highest_other:.2f} cores busy beside a run"
               if check.highest_other is not None else "")
     if check.too_short:

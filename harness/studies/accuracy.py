@@ -46,7 +46,7 @@ from harness.particles import load_particles
 from harness.studies.executor import ExecutorOptions, executor_for
 from harness.studies.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
 from harness.studies.points import flatten_result
-from harness.provenance import utc_now
+from harness.provenance import other_cores, run_stamp
 from harness.studies.runner import run_plan, wait_quiet_option
 from harness.scene import Scene, load_scene
 from harness.analysis.stats import warn_few_repetitions
@@ -253,9 +253,11 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
         frames_path, final_path = work / "frames.npy", work / "final.npy"
         command = driver.command(scene, configuration.variant, initial, time=case.end(scene), frame_count=case.frames,
                                  frames=frames_path, out=final_path, **configuration.options)
+        start = run_stamp()  # the date, and how busy the machine was as the run started
         started = time.monotonic()
         try:
             result = driver.run(command, config.timeout, env=openmp_environment(1))
+            busy = other_cores(start)
             frames = load_particles(frames_path)
             # The metrics also read the scheme's equation of state (its row's tait).
             errors = case.metrics(scene, {**result, "tait": driver.flags.scheme(scene.scheme).tait}, frames)
@@ -266,7 +268,7 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
                 raise
             (bar.write if bar else print)(f"warning: {configuration.case} {configuration.knob}={configuration.value}: "
                                           f"{exc}")
-            result, errors = exc.result, {}
+            result, errors, busy = exc.result, {}, other_cores(start)
     wall = time.monotonic() - started
     row = flatten_result(result)
     row.update(study=config.name, code=SPHBENCH, scene=scene.name, case=configuration.case, knob=configuration.knob,
@@ -274,7 +276,7 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
                sort_every=configuration.options.get("sort_every"), repetition=repetition, threads=1,
                h=scene.params["h"], time_to_solution=result.get("seconds"), wall_seconds=wall,
                seconds_per_step=result["seconds"] / result["steps"] if result.get("steps") else float("nan"),
-               date=utc_now().isoformat(timespec="seconds"), **errors)
+               date=start.date, load_1m=start.load_1m, other_cores=busy, **errors)
     if configuration.label:
         row["scheme"] = configuration.label
     return row, result.get("build")
@@ -291,7 +293,8 @@ def run_peer(run: PeerRun, config: AccuracyConfig, bar: tqdm | None = None) -> d
     or times out is a row with its status and the reason, and a warning line."""
     row: dict[str, Any] = dict(study=config.name, code=run.peer.code, scheme=run.peer.scheme_name, case=run.case,
                                scene=run.scene, variant=run.peer.application, knob="h", value=f"{run.h:g}", h=run.h, repetition=0,
-                               threads=1, precision="double", date=utc_now().isoformat(timespec="seconds"))
+                               threads=1, precision="double")
+    start = run_stamp()
     started = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="sphbench-pysph-accuracy-") as folder:
         command = pysph_command(config, run, Path(folder) / "out")
@@ -300,7 +303,8 @@ def run_peer(run: PeerRun, config: AccuracyConfig, bar: tqdm | None = None) -> d
                                   env={**os.environ, **openmp_environment(1)})
         except subprocess.TimeoutExpired:
             done = None
-    row["wall_seconds"] = time.monotonic() - started
+    row.update(wall_seconds=time.monotonic() - started, date=start.date, load_1m=start.load_1m,
+               other_cores=other_cores(start))
     lines = [] if done is None else [line for line in done.stdout.splitlines() if line.startswith("{")]
     if done is None or done.returncode != 0 or not lines:
         reason = (f"timed out after {config.timeout:g} s" if done is None else
