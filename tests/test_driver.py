@@ -127,6 +127,15 @@ def test_driver_docs_list_every_flag(sph) -> None:
     assert documented == listed
 
 
+def test_driver_docs_list_every_flag_kind(sph) -> None:
+    """docs/driver.md's `--list-flags` section names exactly the value kinds the table uses."""
+    flags = json.loads(sph("--list-flags").stdout)["flags"]
+    text = (REPO_ROOT / "docs/driver.md").read_text()
+    section = text[text.index("### `--list-flags`"):]
+    sentence = section[section.index("`kind` ("):section.index("`metavar`")]
+    assert set(re.findall(r"`([a-z_]+)`", sentence)) - {"kind"} == {flag["kind"] for flag in flags}
+
+
 def test_threads_and_mass_flags_are_reported(sph) -> None:
     run = sph("--steps", "2", "--threads", "2", "--mass", "1.5")
     assert run.returncode == 0, run.stderr
