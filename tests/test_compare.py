@@ -15,7 +15,7 @@ from scipy.stats import mannwhitneyu, wilcoxon
 
 from harness.analysis.comparison import (_interval_rank, _paired_rank, compare_runs, compare_sides, compare_studies,
                                          hodges_lehmann_ratio, paired_ratio, signed_rank_null_counts, signed_rank_p,
-                                         u_null_counts, verdict)
+                                         smallest_p, u_null_counts, verdict)
 from harness.build import REPO_ROOT
 from harness.study import RUN_COLUMNS, Study, StudyWriter, check_study_output
 
@@ -113,6 +113,24 @@ def test_studies_with_known_shifts_get_their_verdicts(tmp_path: Path) -> None:
     assert set(points.loc["same", "verdict"]) == {"no change"}
     slow = points.loc[("slow", 1000)]
     assert slow["ratio"] == pytest.approx(1.3, rel=0.03) and slow["low"] < 1.3 < slow["high"]
+
+
+def test_the_smallest_p_is_each_points_own_and_never_contradicts_a_verdict(tmp_path: Path) -> None:
+    """5 runs against 3 can reach p = 2/56 (all of B above all of A), so a clear slowdown there
+    is significant and no note says that no verdict can be; 3 against 3 cannot."""
+    assert smallest_p(5, 3, paired=False) == pytest.approx(2 / 56) == smallest_p(3, 5, paired=False)
+    assert smallest_p(3, 3, paired=False) == pytest.approx(0.1) and smallest_p(5, 5, paired=True) == 2 / 32
+    assert smallest_p(0, 4, paired=False) == 1.0
+    low, high = np.arange(5.0), np.arange(3.0) + 10
+    assert mannwhitneyu(high, low, alternative="two-sided").pvalue == pytest.approx(smallest_p(5, 3, paired=False))
+    five = _study(tmp_path, "five", {"v": 100.0}, "cpu X", reps=5, seed=1)
+    three = _study(tmp_path, "three", {"v": 130.0}, "cpu X", reps=3, seed=2)
+    uneven = compare_studies(five, three, 0.05)
+    assert set(uneven.points["verdict"]) == {"slower"} and (uneven.points["p_value"] < 0.05).all()
+    assert not any("no verdict can be significant" in note for note in uneven.notes)
+    even = compare_studies(_study(tmp_path, "three-a", {"v": 100.0}, "cpu X", reps=3, seed=3), three, 0.05)
+    assert set(even.points["verdict"]) == {"no change"}
+    assert any("2 of 2 points" in note and "no verdict can be significant" in note for note in even.notes)
 
 
 def test_compare_prints_names_both_machines_writes_and_exits_1_on_a_slowdown(tmp_path: Path, harness) -> None:

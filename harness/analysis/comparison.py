@@ -304,6 +304,15 @@ def _load_notes(runs: dict[str, pd.DataFrame]) -> list[str]:
     return notes
 
 
+def smallest_p(count_a: int, count_b: int, paired: bool) -> float:
+    """The smallest two-sided p the test can give for these sample counts, without ties: the
+    signed-rank test's 2 / 2^n over n pairs, Mann-Whitney's 2 / C(m + n, m) (all of one side
+    below all of the other); 1 where a side is empty."""
+    if min(count_a, count_b) < 1:
+        return 1.0
+    return min(1.0, 2 / 2 ** count_a if paired else 2 / math.comb(count_a + count_b, count_a))
+
+
 def _notes(side_a: dict[str, Any], side_b: dict[str, Any], points: pd.DataFrame, paired: bool) -> list[str]:
     notes = []
     if side_a["cpu_model"] != side_b["cpu_model"]:
@@ -314,16 +323,17 @@ def _notes(side_a: dict[str, Any], side_b: dict[str, Any], points: pd.DataFrame,
     if side_a["kind"] != side_b["kind"]:
         notes.append(f"two kinds of study: A {side_a['kind']}, B {side_b['kind']}")
     if not points.empty:
-        fewest = int(min(points["samples_a"].min(), points["samples_b"].min()))
-        if paired:
-            smallest_p = 2 / 2 ** fewest if fewest > 0 else 1.0
-            test = "signed-rank test of the pairs"
-        else:
-            smallest_p = 2 / math.comb(2 * fewest, fewest) if fewest > 0 else 1.0
-            test = "Mann-Whitney test"
-        if smallest_p >= ALPHA:
-            notes.append(f"{fewest} {'pairs' if paired else 'repetitions'} per point at the fewest: the {test} cannot "
-                         f"reach p < {ALPHA:g} (its smallest p is {smallest_p:.3g}), so no verdict can be significant")
+        test = "signed-rank test of the pairs" if paired else "Mann-Whitney test"
+        counts = list(zip(points["samples_a"].astype(int), points["samples_b"].astype(int)))
+        reach = [smallest_p(count_a, count_b, paired) for count_a, count_b in counts]
+        short = [(count, p_min) for count, p_min in zip(counts, reach) if p_min >= ALPHA]
+        if short:
+            (count_a, count_b), p_min = min(short, key=lambda item: item[1])
+            runs = f"{count_a} pairs" if paired else f"{count_a} runs of A against {count_b} of B"
+            which = ("no verdict can be significant" if len(short) == len(counts) else
+                     f"the verdicts of those {len(short)} of {len(counts)} points are no change")
+            notes.append(f"{len(short)} of {len(counts)} points have too few runs for the {test} to reach "
+                         f"p < {ALPHA:g} (at best {runs}: its smallest p is {p_min:.3g}), so {which}")
         if points["low"].isna().any():
             notes.append("some points have too few repetitions for a 95% interval (NaN)")
     return notes
