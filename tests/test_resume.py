@@ -161,3 +161,35 @@ def test_a_killed_effect_sweep_resumed_reuses_its_pilots(tmp_path: Path, binarie
     assert runs[identity].to_dict("records") == expected[identity].to_dict("records")
     assert json.loads((folder / "meta.json").read_text())["settings"]["pilots"] == pilots
     assert (runs["session"] == 2).any()
+
+
+def _default_sigint() -> None:
+    """The child's Ctrl-C is Python's default, whatever the test runner's own disposition."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def test_ctrl_c_held_down_still_closes_the_study(tmp_path: Path, binaries, registry) -> None:
+    """Ctrl-C held down sends several: the first closes the study (its rows, meta.json marked
+    interrupted, the summary, the resume line, exit 1) and the rest are ignored, instead of
+    killing the harness by SIGINT half-way through that."""
+    results = tmp_path / "results"
+    args = sweep_args(results, binaries["float"], list(registry.linear()[:2]), "--steps", "30")
+    process = subprocess.Popen([sys.executable, "-m", "harness", *args], cwd=REPO_ROOT, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        found = list(results.glob("*/runs.csv"))
+        if found and len(found[0].read_text().splitlines()) - 1 >= 2:
+            break
+        assert process.poll() is None, "the sweep ended before it could be interrupted"
+        time.sleep(0.005)
+    for _ in range(20):
+        if process.poll() is not None:
+            break
+        process.send_signal(signal.SIGINT)
+        time.sleep(0.05)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 1, (process.returncode, stderr)
+    assert "Traceback" not in stderr and "finishes it" in stderr, stderr
+    (folder,) = results.iterdir()
+    assert json.loads((folder / "meta.json").read_text())["interrupted"] is True

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import signal
 import sys
+import threading
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -216,12 +218,21 @@ def run_plan(writer: StudyWriter, plan: Sequence[Item],
                 rows.append(row)
                 bar.update()
     except KeyboardInterrupt:
+        ignore_further_interrupts()
         return rows, True
     except SubmitError:
         if not rows:  # a new study that the cluster refused: nothing ran, no folder stays
             writer.discard()
         raise
     return rows, False
+
+
+def ignore_further_interrupts() -> None:
+    """After the first Ctrl-C the study is being closed (its rows written, its meta marked
+    interrupted, its summary printed): a second one must not kill the harness half-way through
+    that (a key held down sends several). Only the main thread may set a handler."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def match_done(plan: Sequence[Item], done: Sequence[dict[str, Any]], label: Callable[[Item], dict[str, Any]],
