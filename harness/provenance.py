@@ -222,6 +222,12 @@ def run_stamp() -> RunStamp:
                     time.monotonic())
 
 
+def run_fields(start: RunStamp) -> dict[str, Any]:
+    """A run's row fields of its stamp, called as the run has ended: when it began, the load
+    average then, and the cores other work kept busy beside it since (other_cores)."""
+    return {"date": start.date, "load_1m": start.load_1m, "other_cores": other_cores(start)}
+
+
 def _busy_seconds(stat: Path = Path("/proc/stat")) -> float | None:
     """Non-idle CPU time of all CPUs since boot (user, nice, system, irq, softirq and steal:
     time the hypervisor gave another guest is time this run did not get)."""

@@ -46,7 +46,7 @@ from harness.particles import load_particles
 from harness.studies.executor import ExecutorOptions, executor_for
 from harness.studies.peers import DEFAULT_PYTHON, PeersUnavailable, check_pysph
 from harness.studies.points import flatten_result
-from harness.provenance import other_cores, run_stamp
+from harness.provenance import run_fields, run_stamp
 from harness.studies.runner import run_plan, wait_quiet_option
 from harness.scene import Scene, load_scene
 from harness.analysis.stats import warn_few_repetitions
@@ -257,7 +257,7 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
         started = time.monotonic()
         try:
             result = driver.run(command, config.timeout, env=openmp_environment(1))
-            busy = other_cores(start)
+            stamp = run_fields(start)
             frames = load_particles(frames_path)
             # The metrics also read the scheme's equation of state (its row's tait).
             errors = case.metrics(scene, {**result, "tait": driver.flags.scheme(scene.scheme).tait}, frames)
@@ -268,7 +268,7 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
                 raise
             (bar.write if bar else print)(f"warning: {configuration.case} {configuration.knob}={configuration.value}: "
                                           f"{exc}")
-            result, errors, busy = exc.result, {}, other_cores(start)
+            result, errors, stamp = exc.result, {}, run_fields(start)
     wall = time.monotonic() - started
     row = flatten_result(result)
     row.update(study=config.name, code=SPHBENCH, scene=scene.name, case=configuration.case, knob=configuration.knob,
@@ -276,7 +276,7 @@ def run_configuration(configuration: Configuration, driver: Driver, repetition: 
                sort_every=configuration.options.get("sort_every"), repetition=repetition, threads=1,
                h=scene.params["h"], time_to_solution=result.get("seconds"), wall_seconds=wall,
                seconds_per_step=result["seconds"] / result["steps"] if result.get("steps") else float("nan"),
-               date=start.date, load_1m=start.load_1m, other_cores=busy, **errors)
+               **stamp, **errors)
     if configuration.label:
         row["scheme"] = configuration.label
     return row, result.get("build")
@@ -303,8 +303,7 @@ def run_peer(run: PeerRun, config: AccuracyConfig, bar: tqdm | None = None) -> d
                                   env={**os.environ, **openmp_environment(1)})
         except subprocess.TimeoutExpired:
             done = None
-    row.update(wall_seconds=time.monotonic() - started, date=start.date, load_1m=start.load_1m,
-               other_cores=other_cores(start))
+    row.update(wall_seconds=time.monotonic() - started, **run_fields(start))
     lines = [] if done is None else [line for line in done.stdout.splitlines() if line.startswith("{")]
     if done is None or done.returncode != 0 or not lines:
         reason = (f"timed out after {config.timeout:g} s" if done is None else

@@ -13,7 +13,7 @@ from typing import Any
 from tqdm import tqdm
 
 from harness.driver import Driver, RunError, openmp_environment
-from harness.provenance import other_cores, run_stamp
+from harness.provenance import run_fields, run_stamp
 from harness.scene import Scene
 
 
@@ -64,9 +64,7 @@ def run_point(point: Point, driver: Driver, cores: int, timeout: float,
         oversubscribed=point.threads > cores,
         seconds_per_step=row["seconds"] / steps if steps else float("nan"),
         wall_seconds=time.monotonic() - started,
-        load_1m=start.load_1m,
-        other_cores=other_cores(start),
-        date=start.date,
+        **run_fields(start),
     )
     return row, result.get("build")
 
