@@ -89,33 +89,3 @@ def test_generalized_walls_need_boundary_particles(sph) -> None:
     assert run.returncode == 1
     assert run.stderr.strip() == ("sph: error: effect generalized_walls sets the boundary particles' pressure: "
                                   "it needs boundary_particles")
-
-
-
-@pytest.mark.parametrize("precision", ["float", "double"])
-def test_a_wall_never_pulls_a_fluid_sheet_under_tension_onto_itself(sph, tmp_path: Path,
-                                                                     precision: str) -> None:
-    """A sheet of edac fluid two lattice columns thick along the left wall, at rest under a
-    fixed negative pressure (no pressure equation), no gravity. The fluid's own pair forces
-    cancel in its momentum, so the sheet's mean velocity is the walls' doing alone. A wall
-    whose pair pressure went negative with the fluid's pulled such a sheet into itself (how
-    a thin jet under tension ran through the wall); each wall takes the least pressure at
-    which it pulls none of its fluid neighbours, with the densities of the step before, so
-    after the first step the walls push the sheet away."""
-    cells = 40
-    centres = (np.arange(cells) + 0.5) / cells
-    x, y = np.meshgrid(centres[:2], centres)
-    p = np.zeros(x.size, dtype=particle_dtype(precision))
-    p["id"] = np.arange(x.size)
-    # edac reads p = c0^2 (rho - rho0): -1000 Pa at c0 = 10, rho0 = 1000.
-    p["x"], p["y"], p["rho"] = x.ravel(), y.ravel(), 1000 - 10
-    state = save(tmp_path / "sheet.npy", p)
-    out = tmp_path / "out.npy"
-    run = sph("--in", state, "--scheme", "edac", "--h", str(4 / cells), "--c0", "10",
-              "--effects", "pressure,boundary_particles,generalized_walls", "--steps", "10",
-              "--dt", "1e-4", "--out", out, precision=precision)
-    assert run.returncode == 0, run.stderr
-    sheet = load_particles(out)
-    sheet = sheet[sheet["id"] < x.size]
-    assert sheet.size == x.size
-    assert float(np.mean(sheet["vx"])) > 0

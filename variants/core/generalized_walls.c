@@ -103,7 +103,7 @@ static void sort_near_fluid(sph_walls *w, const sph_state *s)
 /* What a boundary particle takes from the fluid round it (the module's
  * header gives the formulas). */
 typedef struct wall_sums {
-    double weight, pressure, head, hold;
+    double weight, pressure, head;
 } wall_sums;
 
 #define SPH_FLUID_PRESSURE_CASE(NAME, name, ...)                                         \
@@ -137,29 +137,12 @@ static void set_wall_pressure(const sph_params *params, sph_particle *wall, doub
     }
 }
 
-/* The least pressure at which a boundary particle pulls no fluid particle
- * within h onto itself (the scheme's sph_<name>_wall_hold). */
-#define SPH_WALL_HOLD_CASE(NAME, name, ...)                                               \
-    case SPH_SCHEME_##NAME:                                                               \
-        return sph_##name##_wall_hold(params, wall, f);
-#define SPH_SCHEME_WALL_HOLD_CASE(NAME, name, ...)                                        \
-    SPH_##NAME##_WALL_CASES(SPH_WALL_HOLD_CASE, )
-static double wall_hold(const sph_params *params, const sph_particle *wall,
-                        const sph_particle *f)
-{
-    switch (params->scheme) {
-        SPH_EACH_SCHEME(SPH_SCHEME_WALL_HOLD_CASE)
-    default:
-        return -HUGE_VAL;
-    }
-}
-
 static wall_sums sums_at(const sph_walls *w, const sph_state *s, const sph_particle *wall,
                          double gravity_y)
 {
     const sph_params *params = &s->params;
     const double h = params->h, h2 = h * h;
-    wall_sums sums = {0, 0, 0, -HUGE_VAL};
+    wall_sums sums = {0, 0, 0};
     const int cx = cell_index(w, wall->x), cy = cell_index(w, wall->y);
     for (int row = cy > 0 ? cy - 1 : 0; row <= cy + 1 && row < w->side_cells; ++row)
         for (int column = cx > 0 ? cx - 1 : 0; column <= cx + 1 && column < w->side_cells;
@@ -179,7 +162,6 @@ static wall_sums sums_at(const sph_walls *w, const sph_state *s, const sph_parti
                 sums.weight += weight;
                 sums.pressure += p_f * weight;
                 sums.head += f->rho * gravity_y * dy * weight;
-                sums.hold = fmax(sums.hold, wall_hold(params, wall, f));
             }
         }
     return sums;
@@ -205,7 +187,7 @@ void sph_walls_extrapolate(sph_walls *w, sph_state *s, int parallel)
         const sph_particle rest = {.rho = (real)params->rho0};
         const double pressure = sums.weight > 0 ? (sums.pressure + sums.head) / sums.weight
                                                 : sph_walls_fluid_pressure(params, &rest);
-        set_wall_pressure(params, wall, fmax(pressure, sums.hold));
+        set_wall_pressure(params, wall, pressure);
         wall->vx = 0;
         wall->vy = 0;
     }

@@ -16,13 +16,9 @@
  *             terms read p_w / rho_w^2 as they read any particle's, p_w kept
  *             at or above pb; edac's pressure, kept at or above 0
  *   velocity  the wall's own, 0.
- *   hold      p_w is raised to at least the largest over f of the scheme's
- *             sph_<name>_wall_hold: the least pressure at which the pair
- *             (f, w) does not pull f onto the wall (edac's, for fluid under
- *             tension; wcsph has none).
- * Decisions: a wall never pulls fluid onto itself (the floors and the hold
- * above); a wall particle with no fluid within h takes the pressure of
- * fluid at rest (wcsph's pb, edac's 0). The pair loops read one velocity per particle,
+ * Decisions: a wall never pulls fluid onto itself (the floors above); a
+ * wall particle with no fluid within h takes the pressure of fluid at rest
+ * (wcsph's pb, edac's 0). The pair loops read one velocity per particle,
  * in every term, where Adami keeps the wall's own velocity in the continuity
  * equation and puts 2 v_wall - v~_w, v~_w = sum_f v_f W_wf / sum_f W_wf
  * (eqs. 22-23), into the viscous terms only. Measured with verlet under

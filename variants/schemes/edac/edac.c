@@ -24,13 +24,6 @@ void sph_edac_constants(const sph_state *s, sph_kernel_constants *c)
     c->edac_background_scale = (real)(p->pb * m);
 }
 
-double sph_edac_wall_hold(const sph_params *params, const sph_particle *wall,
-                          const sph_particle *f)
-{
-    (void)params;
-    return -(double)f->pressure * wall->rho / f->rho;
-}
-
 double sph_edac_fluid_pressure(const sph_params *params, const sph_particle *f)
 {
     (void)params;

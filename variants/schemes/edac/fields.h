@@ -53,7 +53,7 @@
 #define SPH_EDAC_SHIFT_EFFECT SPH_TRANSPORT_VELOCITY
 
 /* Its case of the generalized walls (core/generalized_walls.c): its pair.h
- * declares sph_edac_fluid_pressure, sph_edac_wall_pressure and sph_edac_wall_hold. */
+ * declares sph_edac_fluid_pressure and sph_edac_wall_pressure. */
 #define SPH_EDAC_WALL_CASES(X, ...) X(EDAC, edac, __VA_ARGS__)
 
 /* Its kernel constants, with the smoothing length l = h/2 of the Wendland

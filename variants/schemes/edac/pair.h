@@ -19,16 +19,7 @@ void sph_edac_constants(const sph_state *s, sph_kernel_constants *c);
  * extrapolated pressure (PySPH's SolidWallPressureBC), kept at or above 0
  * as PySPH's dam break clamps it (clamp_p: below 0 the wall would pull the
  * fluid onto itself, and the still tank's motion at its side walls grows
- * 6x faster), and keeps the density its summation gives. Its hold: the pair
- * pressure p~_fw = (rho_w p_f + rho_f p_w)/(rho_f + rho_w) turns negative
- * with a fluid particle's own p_f < 0 (a thin jet under tension: the EDAC
- * pressure has no free-surface condition) and would pull the fluid into the
- * wall, the fluid's free side having no neighbours to balance it, so the
- * wall takes at least -p_f rho_w / rho_f, where that pair pressure is 0,
- * with the densities summed at the step before (the walls are set before
- * the density pass). */
-double sph_edac_wall_hold(const sph_params *params, const sph_particle *wall,
-                          const sph_particle *f);
+ * 6x faster), and keeps the density its summation gives. */
 double sph_edac_fluid_pressure(const sph_params *params, const sph_particle *f);
 void sph_edac_wall_pressure(const sph_params *params, sph_particle *wall, double pressure);
 

@@ -43,7 +43,7 @@
 #define SPH_WCSPH_SHIFT_EFFECT 0u
 
 /* Its case of the generalized walls (core/generalized_walls.c): its pair.h
- * declares sph_wcsph_fluid_pressure, sph_wcsph_wall_pressure and sph_wcsph_wall_hold. */
+ * declares sph_wcsph_fluid_pressure and sph_wcsph_wall_pressure. */
 #define SPH_WCSPH_WALL_CASES(X, ...) X(WCSPH, wcsph, __VA_ARGS__)
 
 /* Its kernel constants, with the smoothing length l = h/2, set by

@@ -15,12 +15,7 @@ void sph_wcsph_constants(const sph_state *s, sph_kernel_constants *c);
  * particle's pressure, Tait's p from its rho with pb; and a boundary
  * particle's density from its extrapolated pressure, Tait's equation
  * inverted (Adami et al. 2012, eq. 28), p kept at or above pb (a wall
- * pushes, it never pulls fluid onto itself). No hold beyond that floor
- * (-HUGE_VAL): wcsph's fluid pressure is Tait's of its continuity density,
- * which rises as fluid nears a wall, and its dam break and tank have kept
- * their fluid inside the walls at every resolution studied. */
-double sph_wcsph_wall_hold(const sph_params *params, const sph_particle *wall,
-                           const sph_particle *f);
+ * pushes, it never pulls fluid onto itself). */
 double sph_wcsph_fluid_pressure(const sph_params *params, const sph_particle *f);
 void sph_wcsph_wall_pressure(const sph_params *params, sph_particle *wall, double pressure);
 

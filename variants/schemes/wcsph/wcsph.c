@@ -25,15 +25,6 @@ void sph_wcsph_constants(const sph_state *s, sph_kernel_constants *c)
     c->inv_rho0 = (real)(1 / p->rho0);
 }
 
-double sph_wcsph_wall_hold(const sph_params *params, const sph_particle *wall,
-                           const sph_particle *f)
-{
-    (void)params;
-    (void)wall;
-    (void)f;
-    return -HUGE_VAL;
-}
-
 double sph_wcsph_fluid_pressure(const sph_params *params, const sph_particle *f)
 {
     const double tait_b = params->c0 * params->c0 * params->rho0 / SPH_TAIT_GAMMA;
