@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
+import re
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,6 +82,21 @@ def build_revision(repo_root: Path, commit: str, worktrees: Path, precision: str
     if done.returncode != 0 or not (tree / target).is_file():
         raise BuildError(f"`make -s {target} {' '.join(make_args)}` failed at {commit[:12]} in {tree}: {_tail(done)}")
     return RevisionBuild(tree / target, commit, tree)
+
+
+REGISTRY = "variants/registry.def"
+_REGISTRY_ROW = re.compile(r"^SPH_VARIANT\((\w+)\)", re.MULTILINE)
+
+
+def variants_at(repo_root: Path, commit: str) -> tuple[str, ...] | None:
+    """The variant names a commit's registry lists, read from git before anything is built (the
+    built driver's --list-variants is the authority after); None where the commit has no
+    registry file to read."""
+    done = subprocess.run(["git", "show", f"{commit}:{REGISTRY}"], cwd=repo_root, capture_output=True, text=True,
+                          check=False)
+    if done.returncode != 0:
+        return None
+    return tuple(_REGISTRY_ROW.findall(done.stdout))
 
 
 def _tail(done: subprocess.CompletedProcess[str]) -> str:

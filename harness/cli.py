@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from harness.analysis.comparison import DEFAULT_THRESHOLD, compare_studies
+from harness.analysis.comparison import DEFAULT_THRESHOLD, Comparison, compare_studies, compare_variants
 from harness.analysis.load import load_check
 from harness.analysis.roofline import RooflineModel, RooflineModelError
 from harness.build import REPO_ROOT, BuildError, ensure_built
@@ -102,10 +102,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_driver_options(film)
     film.set_defaults(handler=_animate_command)
 
-    compare = commands.add_parser("compare", help="study B against study A, point by point: the ratio, its interval, "
-                                  "a verdict; exit 1 on a significant slowdown beyond the threshold")
-    compare.add_argument("a", type=Path, help="study folder A, the baseline")
-    compare.add_argument("b", type=Path, help="study folder B")
+    compare = commands.add_parser("compare", help="study B against study A, or variant B against variant A of one "
+                                  "study (--variants), point by point: the ratio, its interval, a verdict; exit 1 "
+                                  "on a significant slowdown beyond the threshold")
+    compare.add_argument("a", type=Path, help="study folder A, the baseline (with --variants: the one study)")
+    compare.add_argument("b", type=Path, nargs="?", default=None, help="study folder B (none with --variants)")
+    compare.add_argument("--variants", type=names, default=(),
+                         help="A,B: two variants of study a, paired by point and repetition (default: two studies)")
     compare.add_argument("--threshold", type=fraction, default=DEFAULT_THRESHOLD,
                          help=f"change that counts, as 5%% or 0.05 (default: {DEFAULT_THRESHOLD:.0%}%)")
     compare.add_argument("--reports-dir", type=Path, default=REPO_ROOT / "reports",
@@ -269,11 +272,11 @@ def _animate_command(args: argparse.Namespace) -> int:
 
 
 def _compare_command(args: argparse.Namespace) -> int:
-    a, b = load_study(args.a), load_study(args.b)
-    comparison = compare_studies(a, b, args.threshold)
+    comparison = _comparison(args)
     if comparison.points.empty:
-        raise HarnessInputError(f"{a.folder.name} and {b.folder.name} share no point with ok runs (a point is a "
-                                "scene, variant, scheme, effects, n, threads and precision both ran)")
+        between = (f"{comparison.a['study']} and {comparison.b['study']}")
+        raise HarnessInputError(f"{between} share no point with ok runs (a point is a scene, variant, scheme, "
+                                "effects, n, threads and precision both ran; with --variants, all but the variant)")
     made = prepare_folder(Path(args.reports_dir))
     plot = Path(args.reports_dir) / "compare.png"
     try:
@@ -292,13 +295,28 @@ def _compare_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _comparison(args: argparse.Namespace) -> Comparison:
+    """Two studies, or (--variants A,B) two variants of one."""
+    if args.variants:
+        if args.b is not None:
+            raise HarnessInputError("--variants compares two variants of one study: give one study folder, not two")
+        if len(args.variants) != 2:
+            raise HarnessInputError(f"--variants takes two variants, A,B; got {len(args.variants)}")
+        return compare_variants(load_study(args.a), *args.variants, threshold=args.threshold)
+    if args.b is None:
+        raise HarnessInputError("compare needs two study folders, A and B, or one with --variants A,B")
+    return compare_studies(load_study(args.a), load_study(args.b), args.threshold)
+
+
 def _check_command(args: argparse.Namespace) -> int:
     table = check_scene(args.scene, ensure_built(REPO_ROOT), args.variants, args.steps, args.timeout)
-    print(table.drop(columns=["failures"]).to_string(index=False, float_format=lambda value: f"{value:.3g}"))
-    failed = table[~table["forces_within_tolerance"]]
+    print(table.drop(columns=["failures", "forces_within_tolerance"])
+          .to_string(index=False, float_format=lambda value: f"{value:.3g}"))
+    failed = table[table["verdict"] != "ok"]
     if not failed.empty:
-        return _fail("check: outside the tolerances (harness/tolerances.py): " + "; ".join(
-            f"{row.variant} {row.failures}" for row in failed.itertuples(index=False)), FAILED_EXIT)
+        return _fail(f"check: {len(failed)} of {len(table)} rows failed (tolerances: harness/tolerances.py): " +
+                     "; ".join(f"{row.variant} from the {row.state} state: {row.failures}"
+                               for row in failed.itertuples(index=False)), FAILED_EXIT)
     return 0
 
 

@@ -156,8 +156,11 @@ def _run_ladder(config: LadderConfig, progress: bool, resume: Study | None) -> O
 def _summarise_ladder(study: Study) -> None:
     if study.ok_runs.empty:
         return
-    print(ladder_report(study).summary[["scheme", "variant", "threads", "median", "ns_per_real_interaction",
-                                        "checked_per_real", "builds_per_step", "speedup_vs_own"]]
+    summary = ladder_report(study).summary
+    base = study.meta.get("settings", {}).get("base_variant")
+    columns = ["scheme", "variant", "threads", "median", "ns_per_real_interaction", "checked_per_real",
+               "builds_per_step", "speedup_vs_own", *(["vs_base"] if base is not None else [])]
+    print(summary[columns].rename(columns={"vs_base": f"vs {base}"})
           .to_string(index=False, float_format=lambda value: f"{value:.4g}"))
 
 
@@ -172,7 +175,7 @@ def _summarise_accuracy(study: Study) -> None:
     errors = dict.fromkeys(column for case in ACCURACY_CASES for column in case.errors)
     columns = [column for column in ("case", "code", "knob", "value", "scheme", "n", "status", "time_to_solution",
                                      *errors) if column in rows]
-    keys = [key for key in ("case", "code", "knob", "value", "scheme") if key in rows]  # older studies lack code
+    keys = [key for key in ("case", "code", "knob", "value", "scheme") if key in rows]
     if not rows.empty:
         print(rows[columns].groupby(keys, sort=False, dropna=False)
               .median(numeric_only=True).to_string(float_format=lambda value: f"{value:.4g}"))

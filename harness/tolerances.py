@@ -12,5 +12,11 @@ ACCEL_TOLERANCE = 1e-4
 # multiplies rho_i - rho_j, hydrostatic differences about 1e-4 of rho that
 # float holds to ~6e-8 of rho: a few 1e-4 lost to cancellation.
 DRHO_TOLERANCE = 2e-3
+# `sphbench check` judges a float variant against the tolerances above or, where the float
+# build of the oracle's own algorithm is already beyond one (round-off in a state near rest,
+# whose net forces are small differences of large pair terms), against this many times that
+# float oracle's error: a variant that computes other sums than the oracle's is still far
+# beyond it, float arithmetic's own limit is not.
+FLOAT_FLOOR_FACTOR = 2.0
 # Max position difference after 50 steps of the dam break, float vs double.
 POSITION_TOLERANCE_50_STEPS = 1e-6

@@ -101,3 +101,18 @@ def test_ab_bad_input_is_one_line(tmp_path: Path, worktrees: Path, harness, one_
     done = harness("ab", *args, "--results-dir", tmp_path)
     assert done.returncode == 2 and words in one_error_line(done)
     assert not any(tmp_path.glob("ab-*"))
+
+
+def test_ab_refuses_a_variant_the_base_lacks_before_it_builds(tmp_path: Path, worktrees: Path, harness,
+                                                               one_error_line) -> None:
+    """A variant the base commit's registry lacks (one added since) is refused from the registry
+    git holds, naming the base and its commit, before a worktree is made or a build begins."""
+    base = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True,
+                          check=True).stdout.strip()
+    done = harness("ab", "--base", "HEAD", "--variants", "binned,mybinned", "--worktrees", worktrees,
+                   "--results-dir", tmp_path)
+    line = one_error_line(done)
+    assert done.returncode == 2
+    assert f"the base commit {base[:12]} has no variant 'mybinned'" in line and "binned, sorted" in line
+    assert not worktrees.exists() or not any(worktrees.iterdir())
+    assert not any(tmp_path.glob("ab-*"))

@@ -14,6 +14,7 @@ import pytest
 from scipy.stats import mannwhitneyu, wilcoxon
 
 from harness.analysis.comparison import (_interval_rank, _paired_rank, compare_runs, compare_sides, compare_studies,
+                                         compare_variants,
                                          hodges_lehmann_ratio, paired_ratio, signed_rank_null_counts, signed_rank_p,
                                          smallest_p, u_null_counts, verdict)
 from harness.build import REPO_ROOT
@@ -172,3 +173,42 @@ def test_a_comparison_measured_under_load_says_its_verdicts_are_not_findings(tmp
     loaded = Study(b.folder, b.meta, b.runs.assign(load_1m=4.0))
     (note,) = [note for note in compare_studies(a, loaded).notes if "under load" in note]
     assert "of B" in note and "not findings" in note
+
+
+def test_two_variants_of_one_study_pair_by_repetition(tmp_path: Path) -> None:
+    """mine is 10% slower than binned in every repetition while the machine drifts 3x between
+    repetitions, both at n 1000 and 4000: paired by point and repetition, the slowdown is found
+    at each n with the signed-rank test; the third variant stays out."""
+    drift = [1.0, 2.9, 1.4, 2.2, 1.1, 3.0, 1.8]
+    rows = [dict(variant=variant, scene="dam_break", scheme="reference", effects="", n=n, threads=1,
+                 precision="float", repetition=r, status="ok", ns_per_particle_step=100 * d * factor)
+            for r, d in enumerate(drift) for n in (1000, 4000)
+            for variant, factor in (("binned", 1.0), ("mine", 1.1), ("verlet", 0.3))]
+    study = Study(tmp_path / "n_sweep-x", {"kind": "n_sweep", "machine": {"cpu_model": "cpu X"}}, pd.DataFrame(rows))
+    comparison = compare_variants(study, "binned", "mine")
+    points = comparison.points.set_index("n")
+    assert comparison.paired and sorted(points.index) == [1000, 4000]
+    assert set(points["verdict"]) == {"slower"} and points["hl_ratio"].tolist() == pytest.approx([1.1, 1.1])
+    assert set(points["variant"]) == {"mine / binned"} and (points["samples_a"] == 7).all()
+    assert comparison.a["study"] == "n_sweep-x binned" and comparison.b["study"] == "n_sweep-x mine"
+    unpaired = compare_runs(study.runs[study.runs["variant"] == "binned"].drop(columns=["variant"]),
+                            study.runs[study.runs["variant"] == "mine"].drop(columns=["variant"]))
+    assert set(unpaired["verdict"]) == {"no change"}
+
+
+def test_compare_variants_writes_a_verdict_and_refuses_bad_input(tmp_path: Path, harness, one_error_line) -> None:
+    study = _study(tmp_path, "s", {"binned": 100.0, "mine": 150.0}, "cpu X", reps=7, seed=1)
+    reports = tmp_path / "reports"
+    done = harness("compare", study.folder, "--variants", "binned,mine", "--reports-dir", reports)
+    assert done.returncode == 1, done.stderr
+    assert "paired by repetition" in done.stdout and "slower" in done.stdout
+    text = (reports / "COMPARE.md").read_text()
+    assert "| mine / binned n=1000 | 7 |" in text and "ran every variant of a point in turn" in text
+    for args, words in ((("--variants", "binned,nosuch"), "has no runs of variant 'nosuch' (it ran: binned, mine)"),
+                        (("--variants", "binned"), "takes two variants"),
+                        (("--variants", "binned,binned"), "names 'binned' twice"),
+                        ((study.folder, "--variants", "binned,mine"), "give one study folder, not two"),
+                        ((), "needs two study folders")):
+        bad = harness("compare", study.folder, *args, "--reports-dir", tmp_path / "bad")
+        assert bad.returncode == 2 and words in one_error_line(bad), bad.stderr
+    assert not (tmp_path / "bad").exists()

@@ -148,11 +148,29 @@ def test_real_interactions_count_each_particle_s_neighbours_once_per_force_evalu
     assert row["checked_per_real"] == pytest.approx(3.0) and row["builds_per_step"] == pytest.approx(1.0)
 
 
+def test_a_base_variant_divides_each_row_at_its_scheme_and_thread_count() -> None:
+    """mine against binned: on one thread at binned's own 1-thread time, on two threads at
+    binned's 2-thread time; a serial base is taken at one thread; binned itself is 1."""
+    medians = {("binned", 1): 100.0, ("binned", 2): 60.0, ("mine", 1): 150.0, ("mine", 2): 66.0,
+               ("symmetric", 1): 50.0}
+    runs = pd.DataFrame([dict(scheme="wcsph", variant=variant, threads=threads, n=100, steps=10, list_builds=0,
+                              pair_candidates=10, pair_interactions=5, ns_per_particle_step=median, status="ok")
+                         for (variant, threads), median in medians.items()])
+    settings = {"pair_visits": {"binned": 2, "mine": 2, "symmetric": 1}, "pair_passes": {"wcsph": 1}}
+    assert "vs_base" not in ladder_summary(runs, settings)
+    summary = ladder_summary(runs, {**settings, "base_variant": "binned"}).set_index(["variant", "threads"])
+    assert summary["vs_base"].to_dict() == pytest.approx({("binned", 1): 1.0, ("binned", 2): 1.0, ("mine", 1): 1.5,
+                                                          ("mine", 2): 1.1, ("symmetric", 1): 0.5})
+    serial = ladder_summary(runs, {**settings, "base_variant": "symmetric"}).set_index(["variant", "threads"])
+    assert serial.loc[("mine", 2), "vs_base"] == pytest.approx(66.0 / 50.0)
+
+
 @pytest.mark.parametrize("args, words", [
     (["--threads", "2"], "including 1"),
     (["--develop-time", "-1"], "--develop-time must be > 0"),
     (["--develop-variant", "nobody"], "--develop-variant: no variant 'nobody'"),
     (["--variants", "nobody"], "unknown variant 'nobody'"),
+    (["--variants", "binned,verlet", "--base-variant", "gather"], "--base-variant 'gather' is not among"),
 ])
 def test_bad_ladder_options_are_one_line(tmp_path: Path, harness, one_error_line, args: list[str], words: str) -> None:
     done = harness("sweep-ladder", "--spacing", "0.02", *args, "--results-dir", tmp_path / "out", "--no-progress")

@@ -201,11 +201,61 @@ def test_unstable_sweep_points_are_kept_but_not_fitted(binaries, tmp_path: Path,
 
 
 def test_check_prints_a_table_within_tolerance(binaries, harness) -> None:
+    """Every state (the scene's start, a cloud and a mid-flight state at n >= 1000, the cloud in
+    a periodic box) for each variant, each row's verdict ok."""
     done = harness("check", "scenes/drop.toml", "--variants", "naive,symmetric", "--steps", "20")
     assert done.returncode == 0, done.stderr
-    lines = done.stdout.splitlines()
-    assert "rho_rel_error" in lines[0] and "position_error_after_20_steps" in lines[0]
-    assert any(line.split()[0] == "symmetric" and "True" in line for line in lines[1:])
+    header, *rows = done.stdout.splitlines()
+    assert "rho_rel_error" in header and "position_error_after_20_steps" in header and header.split()[-1] == "verdict"
+    cells = [row.split() for row in rows]
+    assert sorted({(cell[0], cell[1]) for cell in cells}) == sorted(
+        (state, variant) for state in ("start", "cloud", "mid-flight", "periodic") for variant in ("naive", "symmetric"))
+    assert all(cell[-1] == "ok" for cell in cells)
+    assert all(int(cell[2]) >= 1000 for cell in cells if cell[0] != "start")
+
+
+def test_check_states_give_every_direction_pairs_and_walls_where_the_scheme_has_them(binaries) -> None:
+    """The cloud is the fill moved within its extent and set moving, the same every time; a
+    wcsph dam break gets a state with the generalized walls (its scheme has them) and a periodic
+    one with the speed of sound of its first step, the reference's no wall state."""
+    import tempfile
+
+    from harness.driver import Driver
+    from harness.particles import load_particles
+    from harness.scene import load_scene
+    from harness.studies.check import CLOUD_N, check_states
+
+    driver = Driver.load(binaries["float"])
+    with tempfile.TemporaryDirectory() as folder:
+        wcsph = check_states(driver, load_scene(REPO_ROOT / "scenes/dam_break_wcsph.toml", driver.flags),
+                             Path(folder), 600.0)
+        assert [state.name for state in wcsph] == ["start", "cloud", "mid-flight", "periodic", "generalized walls"]
+        cloud, fill = load_particles(wcsph[1].start), load_particles(Path(folder) / "fill.npy")
+        assert len(cloud) >= CLOUD_N and np.hypot(cloud["vx"], cloud["vy"]).min() > 0
+        moved = np.hypot(cloud["x"] - fill["x"][:len(cloud)], cloud["y"] - fill["y"][:len(cloud)])
+        assert 0 < moved.max() <= 0.3 * np.sqrt(2) * wcsph[1].scene.spacing + 1e-9
+        assert wcsph[3].scene.periodic == ("x", "y") and wcsph[3].scene.params["c0"] > 0
+        assert "gravity" not in wcsph[3].scene.effects and "generalized_walls" in wcsph[4].scene.effects
+        again = check_states(driver, load_scene(REPO_ROOT / "scenes/dam_break_wcsph.toml", driver.flags),
+                             Path(folder), 600.0)
+        assert np.array_equal(load_particles(again[1].start), cloud)
+        reference = check_states(driver, load_scene(REPO_ROOT / "scenes/dam_break.toml", driver.flags),
+                                 Path(folder), 600.0)
+        assert [state.name for state in reference] == ["start", "cloud", "mid-flight", "periodic"]
+
+
+def test_an_unstable_variant_is_a_row_naming_it() -> None:
+    """A variant's run that blew up is its row, verdict unstable, with the step, particle and
+    status, so that the table is still printed; the oracle's own failure is one line."""
+    from harness.driver import RunError
+    from harness.studies.check import CheckState, _unstable
+
+    state = CheckState("cloud", None, Path("cloud.npy"))  # type: ignore[arg-type]
+    error = RunError("run unstable", 3, {"n": 1156, "status": "energy_growth", "failed_step": 1168,
+                                         "failed_particle": 77}, "")
+    row = _unstable("mybinned", state, error, 50)
+    assert row["verdict"] == "unstable" and row["variant"] == "mybinned" and row["state"] == "cloud"
+    assert row["failures"] == "run unstable: status 'energy_growth' at step 1168, particle 77"
 
 
 @pytest.mark.parametrize("scene", sorted((REPO_ROOT / "scenes").glob("*.toml")), ids=lambda path: path.stem)

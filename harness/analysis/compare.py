@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.tolerances import ACCEL_TOLERANCE, DRHO_TOLERANCE, RHO_TOLERANCE
+from harness.tolerances import ACCEL_TOLERANCE, DRHO_TOLERANCE, FLOAT_FLOOR_FACTOR, RHO_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -26,9 +26,23 @@ class ForceErrors:
     @property
     def failures(self) -> list[str]:
         """Each error beyond its tolerance, as 'field error > tolerance'."""
-        return [f"{name} {value:.3g} > {limit:g}" for name, value, limit in (
-            ("rho_rel_error", self.rho, RHO_TOLERANCE), ("accel_rel_error", self.accel, ACCEL_TOLERANCE),
-            ("drho_rel_error", self.drho, DRHO_TOLERANCE)) if not value < limit]
+        return self.failures_beyond(None)
+
+    def failures_beyond(self, floor: ForceErrors | None) -> list[str]:
+        """Each error beyond its tolerance or, where the float build of the oracle's own
+        algorithm (`floor`, its errors against the double oracle) is already beyond that,
+        beyond FLOAT_FLOOR_FACTOR times the floor's: float arithmetic's limit, not the variant's."""
+        limits = {"rho_rel_error": RHO_TOLERANCE, "accel_rel_error": ACCEL_TOLERANCE,
+                  "drho_rel_error": DRHO_TOLERANCE}
+        values = {"rho_rel_error": self.rho, "accel_rel_error": self.accel, "drho_rel_error": self.drho}
+        floors = ({} if floor is None else
+                  {"rho_rel_error": floor.rho, "accel_rel_error": floor.accel, "drho_rel_error": floor.drho})
+        failures = []
+        for name, value in values.items():
+            limit = max(limits[name], FLOAT_FLOOR_FACTOR * floors.get(name, 0.0))
+            if not value < limit:
+                failures.append(f"{name} {value:.3g} > {limit:.3g}")
+        return failures
 
 
 def force_errors(forces: np.ndarray, oracle: np.ndarray, accel_floor: float = 0.0,

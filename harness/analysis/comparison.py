@@ -39,6 +39,7 @@ import numpy as np
 import pandas as pd
 
 from harness.analysis.load import load_check
+from harness.errors import HarnessInputError
 from harness.study import Study, study_status
 
 MEASURE = "ns_per_particle_step"
@@ -248,6 +249,7 @@ class Comparison:
     threshold: float
     notes: list[str] = field(default_factory=list)
     paired: bool = False  # the runs paired by repetition (an A/B study): the signed-rank test
+    sides_are: str = "build"  # what A and B are: two builds (ab), or two variants of one study
 
     @property
     def regressions(self) -> pd.DataFrame:
@@ -284,6 +286,33 @@ def compare_sides(study: Study, threshold: float | None = None) -> Comparison:
     notes = (_notes(named["base"], named["head"], points, paired=True) + _load_notes({"the A/B study": runs})
              + _status_notes({"the A/B study": study}))
     return Comparison(named["base"], named["head"], points, threshold, notes, paired=True)
+
+
+def compare_variants(study: Study, variant_a: str, variant_b: str,
+                     threshold: float = DEFAULT_THRESHOLD) -> Comparison:
+    """Two variants of one study, point by point: variant A's runs as A, B's as B, matched on
+    every other key. Every study runs its repetitions as rounds, each running every variant of
+    a point in turn (its plan's outer loop), so the runs pair by repetition and take the
+    signed-rank test, as `ab`'s do; HarnessInputError where the study lacks a variant."""
+    runs = study.runs
+    present = sorted(set(runs["variant"].dropna().astype(str))) if "variant" in runs else []
+    missing = [name for name in (variant_a, variant_b) if name not in present]
+    if missing:
+        raise HarnessInputError(f"{study.folder.name} has no runs of variant {', '.join(map(repr, missing))} (it "
+                                f"ran: {', '.join(present) or 'none'})")
+    if variant_a == variant_b:
+        raise HarnessInputError(f"--variants names {variant_a!r} twice: give two variants, A then B")
+    sides = {name: runs[runs["variant"].astype(str) == name].drop(columns=["variant"])
+             for name in (variant_a, variant_b)}
+    paired = "repetition" in runs.columns
+    points = compare_runs(sides[variant_a], sides[variant_b], threshold, paired=paired)
+    points["variant"] = f"{variant_b} / {variant_a}"
+    side = _side(study)
+    named = {name: {**side, "study": f"{study.folder.name} {name}"} for name in (variant_a, variant_b)}
+    notes = (_notes(named[variant_a], named[variant_b], points, paired=paired) + _load_notes({"the study": runs})
+             + _status_notes({"the study": study}))
+    return Comparison(named[variant_a], named[variant_b], points, threshold, notes, paired=paired,
+                      sides_are="variant")
 
 
 def _status_notes(studies: dict[str, Study]) -> list[str]:

@@ -12,7 +12,11 @@ one value whatever the repetitions:
 - checked pairs per real pair: every distance computed (a list build's and a
   padded lane's included) over the pairs within h;
 - list builds per timed step, and the speed-up of a parallel variant on its
-  thread counts against its own one-thread run."""
+  thread counts against its own one-thread run;
+- with a base variant (the study's --base-variant), each row's median over the
+  base's at the same scheme and thread count (the base on one thread where it
+  is serial): above 1 slower. `sphbench compare --variants BASE,NAME` gives
+  the paired interval and verdict of the same runs."""
 
 from __future__ import annotations
 
@@ -60,7 +64,21 @@ def ladder_summary(runs: pd.DataFrame, settings: dict[str, Any], folder: str = "
     keys = list(zip(summary["scheme"], summary["variant"]))
     summary["speedup_vs_own"] = [one_thread.get(key, float("nan")) / median
                                  for key, median in zip(keys, summary["median"])]
+    base = settings.get("base_variant")
+    if base is not None:
+        summary["vs_base"] = _against(summary, base)
     return summary
+
+
+def _against(summary: pd.DataFrame, base: str) -> list[float]:
+    """Each row's median over the base variant's at its scheme and thread count, or on one
+    thread where the base ran on no other; NaN where the base has no row of the scheme."""
+    rows = summary[summary["variant"] == base].set_index(["scheme", "threads"])["median"]
+    ratios = []
+    for scheme, threads, median in zip(summary["scheme"], summary["threads"], summary["median"]):
+        reference = rows.get((scheme, threads), rows.get((scheme, 1), float("nan")))
+        ratios.append(median / reference)
+    return ratios
 
 
 def ladder_report(study: Study) -> LadderReport:

@@ -33,7 +33,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from harness.build import REPO_ROOT, build_revision, ensure_built, resolve_revision
+from harness.build import REGISTRY, REPO_ROOT, build_revision, ensure_built, resolve_revision, variants_at
 from harness.driver import Driver, RunError
 from harness.errors import HarnessInputError
 from harness.files import portable
@@ -126,6 +126,9 @@ def build_sides(config: AbConfig) -> tuple[AbConfig, dict[str, Side]]:
     base_commit = resolve_revision(root, config.base)
     head_commit = resolve_revision(root, config.head) if config.head is not None else None
     config = dataclasses.replace(config, base=base_commit, head=head_commit)
+    for name, commit in (("base", base_commit), ("head", head_commit)):
+        if commit is not None:
+            _check_registry(root, name, commit, config.variants)
     try:
         Path(config.worktrees).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -267,6 +270,17 @@ def _shared_variants(sides: dict[str, Side], variants: Sequence[str]) -> tuple[s
         print(f"harness: note: the base build (commit {(base.commit or '')[:12]}) has no variant "
               f"{', '.join(left_out)}: left out", file=sys.stderr)
     return tuple(variant for variant in variants if variant not in left_out)
+
+
+def _check_registry(root: Path, name: str, commit: str, variants: Sequence[str]) -> None:
+    """Before any build: each variant asked for is in the commit's registry; HarnessInputError
+    naming the side and its commit where not (a variant added after the base's commit)."""
+    known = variants_at(root, commit)
+    missing = [variant for variant in variants if known is not None and variant not in known]
+    if missing:
+        raise HarnessInputError(f"the {name} commit {commit[:12]} has no variant {', '.join(map(repr, missing))} in "
+                                f"its {REGISTRY} (it lists: {', '.join(known or ())}); choose --variants both "
+                                "commits have, or a --base from after the variant was added")
 
 
 def _check_variants(side: Side, variants: Sequence[str]) -> None:

@@ -37,7 +37,8 @@ PILOT_STEPS = 5
 
 @dataclass(frozen=True, kw_only=True)
 class DevelopedOptions(DamBreakOptions):
-    """A dam break per scheme at the same n, each timed from its state at develop_time."""
+    """A dam break per scheme at one fill spacing (the schemes' fills can differ by a row), each
+    timed from its state at develop_time."""
 
     develop_time: float = option("--develop-time", "simulated time each dam break runs, untimed, before the "
                                  "timed runs start from its state", default=0.25, parse=float)

@@ -50,6 +50,9 @@ class LadderConfig(DevelopedOptions):
                                    default=1.0, parse=float)
     thread_counts: tuple[int, ...] = option("--threads", "comma list of thread counts for the parallel variants, "
                                             "including 1", parse=ints, default=(1, 2))
+    base_variant: str | None = option("--base-variant", "a variant of the study every row's time is divided by, "
+                                      "at the same scheme and thread count (a column 'vs BASE')", default=None,
+                                      default_text="none")
 
 
 def run_ladder(config: LadderConfig, progress: bool = True,
@@ -101,4 +104,7 @@ def _set_up(config: LadderConfig) -> tuple[Driver, list[Scene], tuple[str, ...],
     scenes = developed_study_scenes(config, driver)
     variants = config.variants or driver.registry.linear()
     driver.registry.check(variants)
+    if config.base_variant is not None and config.base_variant not in variants:
+        raise HarnessInputError(f"--base-variant {config.base_variant!r} is not among the study's variants "
+                                f"({', '.join(variants)})")
     return driver, scenes, tuple(variants), output

@@ -90,21 +90,21 @@ DEFAULT_SCENES = (REPO_ROOT / "scenes/dam_break.toml", REPO_ROOT / "scenes/dam_b
 
 @dataclass(frozen=True)
 class SpacingPreset:
-    spacing: float  # the fill spacing h / spacing_factor, the same n in every scheme
+    spacing: float  # the fill spacing h / spacing_factor, one for every scheme (their n can differ by a row)
     repetitions: int
     description: str
 
 
 @dataclass(frozen=True, kw_only=True)
 class DamBreakOptions(StudyOptions):
-    """The options of a study of one dam break per scheme at the same n: scene_paths replaces
+    """The options of a study of one dam break per scheme at one fill spacing: scene_paths replaces
     StudyOptions' one scene."""
 
     scene_path: Path | None = None
     scene_paths: tuple[Path, ...] = option("--scenes", "comma list of scene files, one per scheme",
                                            default=DEFAULT_SCENES, parse=paths,
                                            default_text="scenes/dam_break.toml,scenes/dam_break_wcsph.toml")
-    spacing: float = option("--spacing", "fill spacing h/spacing_factor, the same n in every scheme", parse=float,
+    spacing: float = option("--spacing", "fill spacing h/spacing_factor, one for every scheme (the schemes fill differently, so their n can differ by a row)", parse=float,
                             preset=True)
 
 
