@@ -18,7 +18,7 @@ import math
 import shutil
 import sys
 import tomllib
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -109,6 +109,45 @@ class StudyOutput:
     name: str
 
 
+# The format of a study folder, meta.json's `format_version`. A change to what a study's files
+# hold adds a version and its step in MIGRATIONS, which reads a folder of the version before
+# as this one: the analyses then read one format, not every format the studies once had.
+FORMAT_VERSION = 2
+# The code of sphbench's own rows (a peer's rows name theirs: PySPH).
+OWN_CODE = "sphbench"
+
+
+def _own_rows_named(meta: dict[str, Any], runs: pd.DataFrame) -> tuple[dict[str, Any], pd.DataFrame]:
+    """1 -> 2: the accuracy study's rows name their code, sphbench's or a peer's; in a version-1
+    study a blank or absent code is sphbench's (its peers' rows always named theirs)."""
+    if meta.get("kind") == "accuracy":
+        runs = runs.copy()
+        runs["code"] = runs["code"].fillna(OWN_CODE).astype(str) if "code" in runs else OWN_CODE
+    return meta, runs
+
+
+# MIGRATIONS[v] reads a study of format v as format v + 1.
+MIGRATIONS: dict[int, Callable[[dict[str, Any], pd.DataFrame], tuple[dict[str, Any], pd.DataFrame]]] = {
+    1: _own_rows_named,
+}
+
+
+def migrated(folder: Path, meta: dict[str, Any], runs: pd.DataFrame) -> tuple[dict[str, Any], pd.DataFrame]:
+    """A study's meta and runs read as FORMAT_VERSION, one migration step at a time (a folder
+    without `format_version` is version 1); StudyError for a folder of a newer format."""
+    version = meta.get("format_version", 1)
+    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
+        raise StudyError(f"{folder}: meta.json's format_version {version!r} is not a version (1 to "
+                         f"{FORMAT_VERSION})")
+    if version > FORMAT_VERSION:
+        raise StudyError(f"{folder}: a study of format {version}, written by a newer sphbench (this one reads up "
+                         f"to {FORMAT_VERSION}): update this working tree")
+    while version < FORMAT_VERSION:
+        meta, runs = MIGRATIONS[version](meta, runs)
+        version += 1
+    return {**meta, "format_version": version}, runs
+
+
 class StudyWriter:
     """Creates the folder, writes meta.json, appends runs as they finish."""
 
@@ -123,6 +162,7 @@ class StudyWriter:
         commit, dirty = git_state(repo_root)
         command_line = [portable(argument, repo_root) for argument in sys.argv]
         self.meta: dict[str, Any] = {
+            "format_version": FORMAT_VERSION,
             "study": name,
             "kind": kind,
             "created": now.isoformat(timespec="seconds"),
@@ -364,6 +404,7 @@ def load_study(folder: Path, required: tuple[str, ...] = TIMED_COLUMNS) -> Study
     for column in ("n", "threads", "seconds_per_step"):
         if column in runs.columns:
             runs[column] = pd.to_numeric(runs[column], errors="coerce")
+    meta, runs = migrated(folder, meta, runs)
     return Study(folder, meta, runs)
 
 

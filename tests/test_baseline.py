@@ -174,3 +174,32 @@ def test_a_folder_that_is_no_study_is_said_so(tmp_path: Path, harness, one_error
     for folder in (tmp_path, tmp_path / "file"):
         done = harness("fit", folder)
         assert done.returncode == 2 and "not a study folder" in one_error_line(done)
+
+
+def test_an_older_study_is_read_through_its_migration(tmp_path: Path) -> None:
+    """A format-1 accuracy study (no format_version, sphbench's rows with no code) reads as
+    format 2 with its rows sphbench's; a newer format is one line; a new study writes the
+    current one."""
+    import json as json_module
+
+    import pandas as pd
+
+    from harness.study import FORMAT_VERSION, OWN_CODE, StudyError, load_study
+
+    folder = tmp_path / "accuracy-x"
+    folder.mkdir()
+    (folder / "meta.json").write_text(json_module.dumps({"kind": "accuracy", "settings": {}}))
+    pd.DataFrame([{"variant": "verlet", "n": 100, "threads": 1, "status": "ok", "seconds_per_step": 0.1,
+                   "code": None}, {"variant": "", "n": 100, "threads": 1, "status": "ok",
+                                   "seconds_per_step": 0.1, "code": "pysph"}]).to_csv(folder / "runs.csv", index=False)
+    study = load_study(folder)
+    assert study.meta["format_version"] == FORMAT_VERSION == 2
+    assert study.runs["code"].tolist() == [OWN_CODE, "pysph"]
+    (folder / "meta.json").write_text(json_module.dumps({"kind": "accuracy", "format_version": 99}))
+    with pytest.raises(StudyError, match="a study of format 99, written by a newer sphbench"):
+        load_study(folder)
+    from harness.study import RUN_COLUMNS, StudyWriter, check_study_output
+
+    writer = StudyWriter(check_study_output("new", tmp_path), "n_sweep", {}, REPO_ROOT, RUN_COLUMNS)
+    writer.finish()
+    assert json_module.loads((writer.folder / "meta.json").read_text())["format_version"] == FORMAT_VERSION

@@ -21,7 +21,7 @@ from harness.analysis.summaries import accuracy_report
 from harness.analysis.cases import CASES, metric_columns
 from harness.analysis.fit import FitError, order_fit, richardson_order
 from harness.particles import particle_dtype
-from harness.study import Study
+from harness.study import Study, migrated
 
 
 def particles(x: np.ndarray, y: np.ndarray, rho: np.ndarray | float = 1000.0) -> np.ndarray:
@@ -186,7 +186,10 @@ def accuracy_rows(repetitions: int = 3) -> list[dict]:
 
 
 def report_of(rows: list[dict], folder) -> object:
-    return accuracy_report(Study(folder, {"kind": "accuracy", "settings": {}}, pd.DataFrame(rows)))
+    """The report of rows written as a format-1 study (sphbench's rows without a code), read as
+    load_study reads one: through its migration."""
+    meta, runs = migrated(folder, {"kind": "accuracy", "settings": {}}, pd.DataFrame(rows))
+    return accuracy_report(Study(folder, meta, runs))
 
 
 def test_accuracy_report_on_known_rows(tmp_path) -> None:

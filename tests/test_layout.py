@@ -178,10 +178,13 @@ def test_no_variant_or_scheme_name_is_compared_outside_the_tests(registry, flag_
 
 
 def test_the_readme_is_short_and_its_numbers_generated() -> None:
-    """README.md is at most 150 lines: the two commands first, the rest a map; its figures are
-    the generated accuracy block (tests/test_readme_figures.py) and plots, not a typed log."""
+    """README.md is at most 120 lines of at most 200 characters: the two commands first, the rest
+    a map; its figures are the generated accuracy block (tests/test_readme_figures.py) and plots,
+    not a typed log."""
     lines = (REPO_ROOT / "README.md").read_text(encoding="utf-8").splitlines()
-    assert len(lines) <= 150, len(lines)
+    assert len(lines) <= 120, len(lines)
+    long = [number for number, line in enumerate(lines, 1) if len(line) > 200]
+    assert not long, f"README.md lines over 200 characters: {long}"
     assert any("make sweep" in line for line in lines[:25]) and any("make test" in line for line in lines[:25])
 
 

@@ -12,8 +12,8 @@ import pytest
 
 from harness.analysis.summaries import accuracy_report
 from harness.build import REPO_ROOT
-from harness.report.document import (accuracy_section, accuracy_summary, provenance_line, readme_summary,
-                                     readme_with_summary)
+from harness.report.document import (FOLD_ROWS, _anchor, _reached, _table, accuracy_section, provenance_line,
+                                     readme_accuracy, readme_summary, readme_with_summary)
 from harness.study import load_study
 
 README = REPO_ROOT / "README.md"
@@ -30,7 +30,8 @@ def named_study(text: str) -> str:
 def test_readme_accuracy_figures_are_the_committed_studys() -> None:
     block = readme_summary(README.read_text(encoding="utf-8"))
     study = load_study(REPO_ROOT / "results" / named_study(block))
-    assert block == accuracy_summary(study, accuracy_report(study))
+    assert block == readme_accuracy(study, accuracy_report(study))
+    assert "reports/accuracy.png" in block and len(block.splitlines()) <= 8
 
 
 def test_report_accuracy_section_is_the_committed_studys() -> None:
@@ -56,7 +57,7 @@ def test_a_changed_figure_is_caught() -> None:
     assert digit
     changed = block[:digit.start()] + str((int(digit.group()) + 1) % 10) + block[digit.end():]
     study = load_study(REPO_ROOT / "results" / named_study(block))
-    assert changed != accuracy_summary(study, accuracy_report(study))
+    assert changed != readme_accuracy(study, accuracy_report(study))
     # And the block is rewritten in place, the rest of the README kept.
     readme = README.read_text(encoding="utf-8")
     rewritten = readme_with_summary(readme, changed)
@@ -80,3 +81,32 @@ def test_report_with_a_readme_without_the_block_writes_nothing(tmp_path, harness
     assert done.returncode == 2 and "no accuracy summary block" in one_error_line(done)
     assert not reports.exists() or not any(reports.iterdir())
     assert readme.read_text() == "# no block here\n"
+
+
+def test_the_committed_report_opens_with_its_summary() -> None:
+    """REPORT.md's first section is the summary table: the four questions in a reader's order,
+    each linked to a heading the report has, and the accuracy answer the committed study's."""
+    text = REPORT.read_text(encoding="utf-8")
+    sections = text.split("\n## ")
+    assert sections[1].startswith("Summary")
+    rows = [line for line in sections[1].splitlines() if line.startswith("| ") and "?" in line.split(" | ")[0]]
+    assert [row.split(" | ")[0] for row in rows] == ["| What is fastest?", "| How does it scale?",
+                                                     "| What bounds it?", "| What does accuracy cost?"]
+    anchors = {_anchor(section.splitlines()[0]) for section in sections[1:]}
+    for row in rows:
+        link = re.search(r"\]\((#[^)]+)\)", row)
+        assert link and link.group(1) in anchors, row
+    study = load_study(REPO_ROOT / "results" / named_study(rows[-1]))
+    assert _reached(accuracy_report(study))[0] in rows[-1]
+
+
+def test_tables_escape_a_pipe_and_fold_when_long() -> None:
+    """A '|' in a cell (a variant's description) is escaped, not a new column; a table longer
+    than FOLD_ROWS folds under <details>."""
+    import pandas as pd
+
+    table = _table(pd.DataFrame({"variant": ["mine"], "description": ["cells | sorted"]}))
+    assert table.splitlines()[2] == "| mine | cells \\| sorted |"
+    long = _table(pd.DataFrame({"n": range(FOLD_ROWS + 1)}))
+    assert long.startswith("<details><summary>the table: 13 rows</summary>") and long.endswith("</details>")
+    assert "<details>" not in _table(pd.DataFrame({"n": range(FOLD_ROWS)}))

@@ -28,6 +28,7 @@ from harness.analysis.accuracy import (Column, ErrorSummary, at_experiment, clou
 from harness.build import REPO_ROOT
 from harness.particles import kinetic_energy, potential_energy
 from harness.scene import UNIT_BOX, Box, Scene, scene_at_h, with_effects, with_params
+from harness.study import OWN_CODE
 
 # The experiments' data, copied into the repository with their sources (tests/data).
 DATA = REPO_ROOT / "tests" / "data"
@@ -43,7 +44,7 @@ TANK_WINDOW = 1 / 3
 # The drop's frames for its distance from the exact map: the start, and then FRAMES more.
 SYMMETRIC = "symmetric"
 # The code of the study's own rows; a peer's rows name theirs (PeerSeries.code).
-SPHBENCH = "sphbench"
+SPHBENCH = OWN_CODE
 ENERGY_GAIN = 1.05
 
 

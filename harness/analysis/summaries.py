@@ -398,9 +398,6 @@ def accuracy_report(study: Study) -> AccuracyReport:
     runs = study.runs.copy()
     if runs.empty:
         raise StudyError(f"{study.folder}: no runs to report")
-    if "code" not in runs:
-        runs["code"] = SPHBENCH  # a study from before the peers ran in it: sphbench's rows only
-    runs["code"] = runs["code"].fillna(SPHBENCH).astype(str)
     unknown = sorted(set(runs["case"].astype(str)) - set(case.name for case in CASES))
     if unknown:
         raise StudyError(f"{study.folder}: cases {', '.join(unknown)} are not this sphbench's "

@@ -90,8 +90,10 @@ def markdown(comparison: Comparison, plot_name: str | None = None) -> str:
     keys = _shown_keys(points)
     lines = ["## B against A\n", *[f"- {line}" for line in header_lines(comparison)], ""]
     if comparison.paired:
-        lines.append(f"Per point, the medians of ns per particle-step; the runs pair by repetition (one of each "
-                     f"build back to back), so B/A is the Hodges-Lehmann estimate of the pairs' ratios (the median "
+        pairs = ("one of each build back to back" if comparison.sides_are == "build" else
+                 f"each repetition of the study ran every {comparison.sides_are} of a point in turn")
+        lines.append(f"Per point, the medians of ns per particle-step; the runs pair by repetition ({pairs}), "
+                     f"so B/A is the Hodges-Lehmann estimate of the pairs' ratios (the median "
                      f"of their Walsh averages) with its distribution-free 95% interval (from the Wilcoxon "
                      f"signed-rank statistic, its exact coverage at or above 95%), and p the two-sided signed-rank "
                      f"test; `slower` or `faster` where p < 0.05 and the ratio is beyond the "
@@ -153,6 +155,14 @@ def plot_comparison(comparison: Comparison, path: Path) -> None:
         axes.set_xlim(low / pad, high * pad)
     dots = "the pairs' Hodges-Lehmann ratio" if comparison.paired else "ratio of medians"
     axes.set_xlabel(f"B / A, ns per particle-step (dots: {dots}; bars: 95% interval)")
-    axes.set_title(f"{comparison.b['study']} over {comparison.a['study']}", fontsize="small")
+    loaded = [note for note in comparison.notes if note.startswith("measured under load")]
+    axes.set_title(f"{comparison.b['study']} over {comparison.a['study']}"
+                   + ("\nMEASURED UNDER LOAD: these verdicts are not findings" if loaded else ""),
+                   fontsize="small", color="tab:red" if loaded else "black")
     axes.grid(True, axis="x", which="both", alpha=0.25)
+    from matplotlib.lines import Line2D
+
+    axes.legend(handles=[Line2D([], [], color=colour, marker="o", label=verdict)
+                         for verdict, colour in colours.items()], fontsize="x-small", loc="upper left",
+                bbox_to_anchor=(1.01, 1.0), title="verdict", title_fontsize="x-small")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import shlex
+import textwrap
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -95,7 +96,7 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
     n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study, skin_study, ladder_study = (
         studies.get(kind) for kind in REPORTED_KINDS)
     beside = {} if readme is None or accuracy_study is None else {readme: readme_with_summary(
-        Path(readme).read_text(encoding="utf-8"), accuracy_summary(accuracy_study, accuracy_report(accuracy_study)))}
+        Path(readme).read_text(encoding="utf-8"), readme_accuracy(accuracy_study, accuracy_report(accuracy_study)))}
     # Into a staging folder, moved into place together (with the README): REPORT.md and its plots
     # are all new or, when a write fails (a full disk), all as they were.
     with written_together(Path(reports_dir), beside) as out:
@@ -164,6 +165,8 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
         if roofline_model is not None:
             sections.append(variants_section(roofline_model.registry, used))
         header_cpu = _cpu_of(study_for_machine)
+        sections.insert(1, summary_section(ladder_result, n_result, _scene(n_study) if n_study else "",
+                                           roofline_result, accuracy_study, accuracy_result))
         if ladder_study is not None:
             sections.append(_on_machine(ladder_section(ladder_study, ladder_result), ladder_study, header_cpu))
         if n_study is not None:
@@ -193,19 +196,131 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, rooflin
     return [Path(reports_dir) / path.name for path in written] + list(beside)
 
 
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading: lower case, punctuation dropped, spaces as '-'."""
+    kept = "".join(char for char in heading.lower() if char.isalnum() or char in " -_")
+    return "#" + kept.replace(" ", "-")
+
+
+def summary_section(ladder: LadderReport | None, n_sweep: NSweepReport | None, n_scene: str,
+                    roofline: RooflineReport | None, accuracy_study: Study | None,
+                    accuracy: AccuracyReport | None) -> str:
+    """The report's opening table: each section's headline number, in the order a reader asks
+    (what is fastest, how it scales, what bounds it, what accuracy costs), linked to its
+    section; a question no study answers says which command does."""
+    n_heading = f"Time per step against n ({n_scene})"
+    rows = [("What is fastest?", _fastest(ladder, n_sweep),
+             "The optimisation ladder" if ladder is not None else n_heading),
+            ("How does it scale?", _scaling(n_sweep), n_heading),
+            ("What bounds it?", _bounds(roofline), "Roofline"),
+            ("What does accuracy cost?", _accuracy_headline(accuracy_study, accuracy), "What accuracy costs")]
+    lines = ["## Summary\n", "Each answer is its section's headline, from the study that section names.\n",
+             "| question | answer | section |", "|---|---|---|"]
+    lines += [f"| {question} | {_escaped(answer)} | [{_escaped(heading)}]({_anchor(heading)}) |"
+              for question, answer, heading in rows]
+    return "\n".join(lines) + "\n"
+
+
+def _fastest(ladder: LadderReport | None, n_sweep: NSweepReport | None) -> str:
+    """Per scheme, the variant with the least ns per particle-step on one thread and on the most
+    threads the ladder ran (or the n sweep's at its common n)."""
+    if ladder is not None:
+        parts = []
+        for scheme, rows in ladder.summary.groupby("scheme", sort=True):
+            for threads in sorted({1, int(rows["threads"].max())}):
+                at = rows[rows["threads"] == threads]
+                if not at.empty:
+                    best = at.loc[at["median"].idxmin()]
+                    parts.append(f"{scheme} on {threads} thread{'s' if threads > 1 else ''}: {best['variant']} "
+                                 f"{best['median']:.4g} ns per particle-step")
+        return "; ".join(parts) + f" (n = {int(ladder.summary['n'].max())})"
+    if n_sweep is not None and n_sweep.common_n is not None:
+        at = n_sweep.summary[n_sweep.summary["n"] == n_sweep.common_n]
+        if not at.empty and "ns_per_particle_step" in at:
+            best = at.loc[at["ns_per_particle_step"].idxmin()]
+            return f"{best['variant']} {best['ns_per_particle_step']:.4g} ns per particle-step at n = {n_sweep.common_n}"
+    return "no ladder or n sweep: `make ladder`"
+
+
+def _scaling(n_sweep: NSweepReport | None) -> str:
+    """Each fitted variant's exponent of time per step in n, with its interval."""
+    if n_sweep is None or not n_sweep.fits:
+        return "no n sweep fit: `make sweep`"
+    return ", ".join(f"{variant} n^{fit.slope:.2f} [{fit.ci_low:.2f}, {fit.ci_high:.2f}]"
+                     for variant, fit in sorted(n_sweep.fits.items(), key=lambda item: item[1].slope))
+
+
+def _bounds(roofline: RooflineReport | None) -> str:
+    """How many points each roof bounds, and the nearest and farthest from their roof."""
+    if roofline is None or roofline.points.empty or "distance" not in roofline.points:
+        return "no roofline: `make bench` and a sweep"
+    points = roofline.points.dropna(subset=["distance"])
+    if points.empty:
+        return "no point with a roof: `make bench`"
+    counts = points["bound"].value_counts()
+    # distance: the attainable rate over the achieved one, 1 on the roof.
+    near, far = points.loc[points["distance"].idxmin()], points.loc[points["distance"].idxmax()]
+
+    def name(row: pd.Series) -> str:
+        threads = int(row["threads"])
+        return f"{row['variant']} {row['scheme']} on {threads} thread{'s' if threads > 1 else ''}"
+    return (", ".join(f"{count} points {bound}-bound" for bound, count in counts.items())
+            + f"; nearest its roof {name(near)}, {near['distance']:.2f}x below it; farthest {name(far)}, "
+            f"{far['distance']:.3g}x below")
+
+
+def _accuracy_headline(study: Study | None, accuracy: AccuracyReport | None) -> str:
+    """The smallest main error each case reached, and by what."""
+    if study is None or accuracy is None:
+        return "no accuracy study: `make accuracy`"
+    return ("the smallest main error each case reached: " + ("; ".join(_reached(accuracy)) or "none")
+            + f" (`results/{study.folder.name}`)")
+
+
+def _reached(accuracy: AccuracyReport) -> list[str]:
+    """Per case, the smallest magnitude of its main error (its first) over the ok runs along h,
+    with the scheme and h that reached it."""
+    summary = accuracy.summary
+    along = summary[(summary["knob"] == "h") & (summary["status"] == "ok")]
+    reached = []
+    for case in CASES:
+        rows = along[along["case"] == case.name]
+        main = case.errors[0]
+        if rows.empty or main not in rows:
+            continue
+        magnitude = pd.to_numeric(rows[main], errors="coerce").abs()
+        if magnitude.notna().any():
+            best = rows.loc[magnitude.idxmin()]
+            reached.append(f"{case.name} {main} {abs(float(best[main])):.3g} ({best['scheme']}, h = {best['h']:.3g})")
+    return reached
+
+
+def _escaped(text: str) -> str:
+    """Text for a Markdown table's cell: a '|' would end the cell."""
+    return text.replace("|", "\\|")
+
+
 def _scene(study: Study) -> str:
     scenes = study.runs["scene"].dropna().unique() if "scene" in study.runs else []
     return ", ".join(map(str, scenes)) or "scene"
 
 
+# A table longer than this is a detail: it folds under <details>, its row count shown.
+FOLD_ROWS = 12
+
+
 def _table(frame: pd.DataFrame) -> str:
-    """A pandas frame as a Markdown table (no extra dependency)."""
-    header = "| " + " | ".join(map(str, frame.columns)) + " |"
+    """A pandas frame as a Markdown table (no extra dependency), every cell's '|' escaped; a
+    long one folded under <details>."""
+    header = "| " + " | ".join(_escaped(str(column)) for column in frame.columns) + " |"
     rule = "|" + "|".join("---:" if pd.api.types.is_numeric_dtype(frame[c]) else "---" for c in frame.columns) + "|"
     lines = [header, rule]
     for row in frame.itertuples(index=False):
         lines.append("| " + " | ".join(_cell(value) for value in row) + " |")
-    return "\n".join(lines)
+    table = "\n".join(lines)
+    if len(frame) <= FOLD_ROWS:
+        return table
+    return f"<details><summary>the table: {len(frame)} rows</summary>\n\n{table}\n\n</details>"
 
 
 def _cell(value: Any) -> str:
@@ -213,7 +328,7 @@ def _cell(value: Any) -> str:
         return "yes" if value else ""
     if isinstance(value, (float, np.floating)):
         return "" if not np.isfinite(value) else f"{value:.4g}"
-    return str(value)
+    return _escaped(str(value))
 
 
 def _cpu_of(study: Study) -> str:
@@ -319,7 +434,7 @@ def machine_section(study: Study) -> str:
         ("git commit", f"{meta.get('git_commit')} (dirty: {meta.get('git_dirty')})"),
         ("date", meta.get("created")),
     ]
-    lines = ["## Machine\n", "| | |", "|---|---|"] + [f"| {k} | {v} |" for k, v in rows]
+    lines = ["## Machine\n", "| | |", "|---|---|"] + [f"| {_escaped(str(k))} | {_escaped(str(v))} |" for k, v in rows]
     return "\n".join(lines) + "\n"
 
 
@@ -537,9 +652,11 @@ def ladder_section(study: Study, result: LadderReport) -> str:
         "median": "ns per particle-step", "real_per_particle_step": "real interactions per particle-step",
         "ns_per_real_interaction": "ns per real interaction", "checked_per_real": "checked per real pair",
         "builds_per_step": "list builds per step", "speedup_vs_own": "vs its 1 thread"})
+    base = study.meta.get("settings", {}).get("base_variant")
+    table = table.rename(columns={"vs_base": f"vs {base}"})
     columns = ["scheme", "variant", "threads", "n", "ns per particle-step", "low", "high",
                "real interactions per particle-step", "ns per real interaction", "checked per real pair",
-               "list builds per step", "vs its 1 thread"]
+               "list builds per step", "vs its 1 thread", *([f"vs {base}"] if base is not None else [])]
     lines = ["## The optimisation ladder\n",
              f"Every O(n) variant on both dam breaks at one n, each timed from its dam break developed untimed "
              f"({times}) so that the flow moves as it does mid-run, the parallel variants on each thread count, "
@@ -762,9 +879,9 @@ def _case_section(case: AccuracyCase, summary: pd.DataFrame, result: AccuracyRep
 def accuracy_section(study: Study, result: AccuracyReport) -> str:
     summary = result.summary
     # Repetitions are sphbench's: a peer's application runs once per resolution.
-    own = summary[summary["code"] == SPHBENCH] if "code" in summary else summary
+    own = summary[summary["code"] == SPHBENCH]
     repetitions = int(own["runs"].min()) if not own.empty else 0
-    peers = sorted(set(summary["code"]) - {SPHBENCH}) if "code" in summary else []
+    peers = sorted(set(summary["code"]) - {SPHBENCH})
     lines = ["## What accuracy costs\n", f"Measured on {_cpu_of(study)}.\n",
              f"Study `{study.folder.name}` (`make accuracy`, `sphbench accuracy`): every case to its physical "
              "time with each knob varied from the case's base, one thread, in fresh processes. Time to solution is "
@@ -777,7 +894,10 @@ def accuracy_section(study: Study, result: AccuracyReport) -> str:
                 "(or none, from one run).\n"] if repetitions < MIN_REPETITIONS_FOR_INTERVAL else []),
              *([f"{', '.join(peers)} ran once per resolution: its time is one measurement, that of its solve "
                 "(set-up and compilation left out, its output files in).\n"] if peers else []),
-             "![accuracy](accuracy.png)\n", "![convergence](convergence.png)\n"]
+             "![accuracy](accuracy.png)\n", "![convergence](convergence.png)\n",
+             "In short, per case and scheme: its errors at the finest resolution, its orders in h and what "
+             "halving an error costs, and which code reaches each error level in less time:\n",
+             accuracy_summary(study, result) + "\n"]
     if (study.folder / "frames").is_dir():
         lines += ["The dam break at Martin & Moyce's times (the base resolution of each scheme), the measured "
                   "front and residual height solid, the experiment's dashed; the elliptical drop's last frame under "
@@ -801,7 +921,7 @@ def accuracy_section(study: Study, result: AccuracyReport) -> str:
     return "\n".join(lines) + "\n"
 
 
-# README.md's accuracy figures lie between these lines; `make report` (`report --readme`)
+# README.md's accuracy sentence and figure lie between these lines; `make report` (`report --readme`)
 # rewrites them from the study, and tests/test_readme_figures.py checks them against it.
 SUMMARY_BEGIN = "<!-- accuracy summary: generated by `make report` from the study it names; do not edit -->"
 SUMMARY_END = "<!-- accuracy summary: end -->"
@@ -826,8 +946,25 @@ def _coarsest_text(codes: str) -> str:
     return " (both at their coarsest runs)" if len(named) > 1 else f" ({named[0]} at its coarsest run)"
 
 
+# The README's sentence is wrapped to this width: the README keeps its lines short.
+README_WIDTH = 118
+
+
+def readme_accuracy(study: Study, result: AccuracyReport) -> str:
+    """README's accuracy block: one sentence, the smallest main error each case reached (its
+    first error, over every ok run along h, sphbench's and a peer's) and by what, with a link
+    to the report's section; and the figure. Every number from the study."""
+    preset = study.meta.get("settings", {}).get("preset", "?")
+    sentence = (f"What accuracy costs (`results/{study.folder.name}`, `make accuracy` preset {preset}): the smallest "
+                f"main error each case reached is {', '.join(_reached(result)) or 'none'}; each case's orders in h, "
+                "what halving an error costs in time and PySPH beside it are in "
+                "[REPORT.md](reports/REPORT.md#what-accuracy-costs).")
+    lines = textwrap.wrap(sentence, README_WIDTH, break_long_words=False, break_on_hyphens=False)
+    return "\n".join(lines) + "\n\n![error against time to solution](reports/accuracy.png)"
+
+
 def accuracy_summary(study: Study, result: AccuracyReport) -> str:
-    """The README's bullet of accuracy figures: per case and scheme its errors at the finest
+    """The report's bullets of accuracy figures: per case and scheme its errors at the finest
     resolution and its orders in h (with their intervals, or none), and what halving an error
     costs where its order's interval excludes 0; every number from the study."""
     summary = result.summary

@@ -32,21 +32,35 @@ def new_figure(size: tuple[float, float]) -> Figure:
     return figure
 
 
+# Paul Tol's "muted" palette (personal.sron.nl/~pault, 2021): nine colours that stay apart
+# under every common colour-vision deficiency, and none of them black or grey, the colours of
+# the guides and the roofs.
+TOL_MUTED = ("#CC6677", "#332288", "#DDCC77", "#117733", "#88CCEE", "#882255", "#44AA99", "#999933", "#AA4499")
+# A marker per variant beside its colour, so that two lines stay apart in grey print too.
+VARIANT_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*", "h", "<", ">", "p")
+
+
 def colour_table(count: int) -> tuple:
-    """tab10's colours, tab20's beyond ten lines."""
+    """Tol's nine muted colours, tab20's beyond nine lines."""
     import matplotlib
 
-    return matplotlib.colormaps["tab10" if count <= 10 else "tab20"].colors
+    return TOL_MUTED if count <= len(TOL_MUTED) else matplotlib.colormaps["tab20"].colors
 
 
 def variant_colours(variants: Iterable[str]) -> dict[str, str]:
-    """One colour per variant, in name order from tab10 (tab20 beyond ten variants): a report
-    draws every figure with the one mapping, so a variant keeps its colour from plot to plot."""
+    """One colour per variant, in name order (colour_table): a report draws every figure with
+    the one mapping, so a variant keeps its colour from plot to plot."""
     from matplotlib.colors import to_hex
 
     names = sorted({str(name) for name in variants})
     table = colour_table(len(names))
     return {name: to_hex(table[index % len(table)]) for index, name in enumerate(names)}
+
+
+def variant_markers(variants: Iterable[str]) -> dict[str, str]:
+    """One marker per variant, in name order, as variant_colours."""
+    names = sorted({str(name) for name in variants})
+    return {name: VARIANT_MARKERS[index % len(VARIANT_MARKERS)] for index, name in enumerate(names)}
 
 
 def _colours(colours: Colours | None, variants: Iterable[str]) -> Colours:
@@ -68,13 +82,15 @@ def plot_n_sweep(
     figure = new_figure((9.0, 5.0))
     axes = figure.add_subplot()
     palette = _colours(colours, frame["variant"] if not frame.empty else [])
+    shapes = variant_markers(frame["variant"] if not frame.empty else [])
     for variant, rows in frame.groupby("variant", sort=True):
         colour = palette[str(variant)]
         fit = fits.get(variant)
         label = f"{variant}: slope {fit.slope:.2f} [{fit.ci_low:.2f}, {fit.ci_high:.2f}]" if fit else f"{variant}: not fitted"
         # One legend entry per variant: the points are every repetition, the
         # solid line their median, the dashed line the fit over its range.
-        axes.scatter(rows["n"], rows["seconds_per_step"], s=14, alpha=0.45, color=colour, label=label)
+        axes.scatter(rows["n"], rows["seconds_per_step"], s=16, alpha=0.55, color=colour, marker=shapes[str(variant)],
+                     label=label)
         median = rows.groupby("n")["seconds_per_step"].median()
         axes.plot(median.index, median.to_numpy(), color=colour, linewidth=1.5)
         if fit is not None:
@@ -84,6 +100,12 @@ def plot_n_sweep(
     _unfitted_band(axes, frame, fits)
     axes.set_xscale("log")
     axes.set_yscale("log")
+    if not frame.empty:
+        # The data's range, not the guides': an O(n^2) line from the largest n falls decades
+        # below every point at the smallest.
+        times = frame["seconds_per_step"][frame["seconds_per_step"] > 0]
+        if len(times):
+            axes.set_ylim(float(times.min()) / 2, float(times.max()) * 2)
     axes.set_xlabel("particles n")
     axes.set_ylabel("time per step [s]")
     min_ns = sorted({fit.min_n for fit in fits.values()})
@@ -105,16 +127,21 @@ def plot_ns_per_particle_step(summary: pd.DataFrame, path: Path, title: str, col
     figure = new_figure((9.0, 5.0))
     axes = figure.add_subplot()
     palette = _colours(colours, summary["variant"] if not summary.empty else [])
+    shapes = variant_markers(summary["variant"] if not summary.empty else [])
     for variant, rows in summary.groupby("variant", sort=True):
         rows = rows.sort_values("n")
         colour = palette[str(variant)]
         scale = rows["ns_per_particle_step"] / rows["median"]
-        axes.fill_between(rows["n"], rows["low"] * scale, rows["high"] * scale, color=colour, alpha=0.18, linewidth=0)
-        axes.plot(rows["n"], rows["ns_per_particle_step"], color=colour, marker="o", markersize=3.5, label=variant)
+        # Error bars rather than bands: bands of eight variants overlap into one cloud.
+        axes.errorbar(rows["n"], rows["ns_per_particle_step"],
+                      yerr=[rows["ns_per_particle_step"] - rows["low"] * scale,
+                            rows["high"] * scale - rows["ns_per_particle_step"]],
+                      color=colour, marker=shapes[str(variant)], markersize=4, capsize=2, linewidth=1.2,
+                      elinewidth=0.8, label=variant)
     axes.set_xscale("log")
     axes.set_yscale("log")
     axes.set_xlabel("particles n")
-    axes.set_ylabel("ns per particle-step (median; band: its interval)")
+    axes.set_ylabel("ns per particle-step (median, its 95% interval)")
     axes.set_title(title, fontsize="small")
     axes.grid(True, which="both", alpha=0.25)
     if summary.empty:
@@ -193,7 +220,7 @@ def plot_skin(summary: pd.DataFrame, choice: float, path: Path) -> None:
     time_axes.set_title("time (median, 95% interval)")
     interval_axes.set_yscale("log")
     interval_axes.set_ylabel("timed steps per list build")
-    interval_axes.set_title("rebuild interval (open: no rebuild in the timed steps)")
+    interval_axes.set_title("rebuild interval\n(open: no rebuild in the timed steps)", fontsize="medium")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
 
 
@@ -295,7 +322,7 @@ def plot_effects(summary: pd.DataFrame, path: Path, colours: Colours | None = No
     """ns per particle-step per effect set, one panel per scheme, a bar per variant with
     its median interval."""
     schemes = list(dict.fromkeys(summary["scheme"])) if not summary.empty else []
-    figure = new_figure((6.5 * max(len(schemes), 1), 4.5))
+    figure = new_figure((6.5 * max(len(schemes), 1), 5.5))
     axes_list = figure.subplots(1, max(len(schemes), 1), squeeze=False)[0]
     palette = _colours(colours, summary["variant"] if not summary.empty else [])
     for axes, scheme in zip(axes_list, schemes):
@@ -309,7 +336,8 @@ def plot_effects(summary: pd.DataFrame, path: Path, colours: Colours | None = No
             errors = np.vstack([group["ns_per_particle_step"] - group["low"], group["high"] - group["ns_per_particle_step"]])
             axes.bar(positions, group["ns_per_particle_step"], width, yerr=errors, capsize=2,
                      color=palette[str(variant)], label=variant)
-        axes.set_xticks(np.arange(len(labels)), labels, rotation=25, ha="right", fontsize="small")
+        # Upright, so that long subset names stay clear of each other.
+        axes.set_xticks(np.arange(len(labels)), labels, rotation=90, fontsize="small")
         axes.set_title(f"{scheme} dam break, n = {int(rows['n'].iloc[0])}")
         axes.set_ylabel("ns per particle-step (median, 95% interval)")
         axes.grid(True, axis="y", alpha=0.25)
@@ -405,14 +433,15 @@ def plot_convergence(summary: pd.DataFrame, convergence: pd.DataFrame, panels: l
     """Each (case, error) along h, a line per scheme, one point per resolution, with the
     least-squares order in the legend and its t-interval where 4 or more resolutions give one."""
     rows = summary[(summary["knob"] == "h") & (summary["status"] == "ok")]
-    figure = new_figure((10.0, 4.8))
+    lines = sum(len(rows[rows["case"] == case].groupby("scheme")) for case, _ in panels)
+    # Tall enough for the legend beside the axes: a line per entry.
+    figure = new_figure((11.0, max(4.8, 1.2 + 0.2 * lines)))
     axes = figure.add_subplot()
     orders = ({(row["case"], row["scheme"], row["measure"]): row for _, row in convergence.iterrows()}
               if not convergence.empty else {})
     index = 0
     markers = scheme_markers(rows)
     # A colour per line, none used twice (tab20 beyond ten lines).
-    lines = sum(len(rows[rows["case"] == case].groupby("scheme")) for case, _ in panels)
     table = colour_table(lines)
     for case, column in panels:
         for scheme, group in rows[rows["case"] == case].groupby("scheme", sort=False):
@@ -580,10 +609,7 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
         source = getattr(row, "source", "")
         named.append(axes.scatter([row.intensity], [row.achieved_gflops], s=sizes.get(source, 40),
                                   marker=markers[row.scheme], color=colour if row.threads == 1 else "none",
-                                  edgecolors=colour, linewidths=1.4, zorder=3,
-                                  label=f"{row.variant} {row.scheme}"
-                                  + (f", {row.threads} threads" if row.threads > 1 else "")
-                                  + (f" ({source})" if len(sources) > 1 else "")))
+                                  edgecolors=colour, linewidths=1.4, zorder=3, alpha=0.85))
         # Its own compute roof, from its instruction mix: a dash above it, joined by a thin line.
         mix = getattr(row, "mix_gflops", float("nan"))
         if np.isfinite(mix) and mix > 0:
@@ -608,8 +634,28 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
         roofs_legend = axes.legend(handles=roof_lines, fontsize="x-small", loc="lower right",
                                    title="roofs", title_fontsize="x-small")
     if named:
-        axes.legend(handles=named, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                    title="points", title_fontsize="x-small")
+        # Three short legends, not one entry per point: variants by colour, schemes by marker,
+        # threads by fill (and the studies by size).
+        from matplotlib.lines import Line2D
+
+        shown = points[np.isfinite(points["intensity"]) & (points["achieved_gflops"] > 0)]
+        by_colour = [Line2D([], [], linestyle="", marker="o", color=palette[str(variant)], label=str(variant))
+                     for variant in sorted(set(shown["variant"].astype(str)))]
+        by_marker = [Line2D([], [], linestyle="", marker=markers[scheme], color="black", markerfacecolor="none",
+                            label=str(scheme)) for scheme in sorted(set(shown["scheme"]))]
+        by_fill = [Line2D([], [], linestyle="", marker="o", color="black", label="1 thread"),
+                   Line2D([], [], linestyle="", marker="o", color="black", markerfacecolor="none",
+                          label="more threads")]
+        by_fill += [Line2D([], [], linestyle="", marker="o", color="grey", markersize=np.sqrt(sizes[source]),
+                           label=str(source)) for source in sources if len(sources) > 1]
+        legends = [axes.legend(handles=by_colour, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                               title="variant", title_fontsize="x-small"),
+                   axes.legend(handles=by_marker, fontsize="x-small", loc="center left", bbox_to_anchor=(1.01, 0.45),
+                               title="scheme", title_fontsize="x-small"),
+                   axes.legend(handles=by_fill, fontsize="x-small", loc="lower left", bbox_to_anchor=(1.01, 0.0),
+                               title="threads, study", title_fontsize="x-small")]
+        for legend in legends[:-1]:
+            axes.add_artist(legend)
         if roofs_legend is not None:
             axes.add_artist(roofs_legend)
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
