@@ -210,10 +210,14 @@ accuracy: $(VENV_STAMP) all
 # The optimisation ladder in one study (docs/harness.md, sweep-ladder): every
 # O(n) variant on both dam breaks, developed untimed first, on 1 and 2
 # threads, interleaved (LADDER=quick, n = 38809, about 10 minutes; LADDER=full,
-# n = 165649), then the report redrawn with its ladder section.
+# n = 165649), then the report redrawn with its ladder section. VARIANTS=a,b
+# ladders those alone, with BASE_VARIANT=a the verdict of each against it
+# (docs/adding-a-variant.md, "Measure it"), and leaves the report alone: a
+# ladder of a few variants is a measurement, not the report's ladder.
 ladder: $(VENV_STAMP) all
-	$(VENV)/bin/python -m harness sweep-ladder --preset $(LADDER)
-	$(VENV)/bin/python -m harness report --newest ladder --readme README.md
+	$(VENV)/bin/python -m harness sweep-ladder --preset $(LADDER) $(if $(VARIANTS),--variants $(VARIANTS)) \
+		$(if $(BASE_VARIANT),--base-variant $(BASE_VARIANT))
+	$(if $(VARIANTS),,$(VENV)/bin/python -m harness report --newest ladder --readme README.md)
 
 # What a Verlet list's skin costs and buys (docs/harness.md, sweep-skin): every
 # variant with skinned lists on both dam breaks, developed untimed first, at

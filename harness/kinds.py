@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.analysis.cases import CASES as ACCURACY_CASES
-from harness.analysis.comparison import Comparison, compare_sides
+from harness.analysis.comparison import Comparison, compare_sides, compare_variants
 from harness.analysis.fit import fit_variants
 from harness.analysis.load import load_note, under_load
 from harness.analysis.peer_report import peer_summary
@@ -162,6 +162,12 @@ def _summarise_ladder(study: Study) -> None:
                "builds_per_step", "speedup_vs_own", *(["vs_base"] if base is not None else [])]
     print(summary[columns].rename(columns={"vs_base": f"vs {base}"})
           .to_string(index=False, float_format=lambda value: f"{value:.4g}"))
+    if base is not None:
+        # The verdict of each variant against the base, paired by repetition: the one command
+        # that answers "is my variant better?" (docs/adding-a-variant.md, "Measure it").
+        for variant in dict.fromkeys(summary["variant"]):
+            if variant != base:
+                print_table(compare_variants(study, base, str(variant)))
 
 
 def _run_accuracy(config: AccuracyConfig, progress: bool, resume: Study | None) -> Outcome:

@@ -21,8 +21,12 @@ def test_a_tiny_ladder_end_to_end(tmp_path: Path, harness, registry) -> None:
     variant --develop-variant names."""
     linear = [info for info in registry if info.cost_exponent == 1]
     done = harness("sweep-ladder", "--spacing", "0.02", "--repetitions", "1", "--steps", "4", "--develop-time",
-                   "0.02", "--develop-variant", linear[-1].name, "--results-dir", tmp_path, "--no-progress")
+                   "0.02", "--develop-variant", linear[-1].name, "--base-variant", linear[0].name,
+                   "--results-dir", tmp_path, "--no-progress")
     assert done.returncode == 0, done.stderr
+    # With a base variant: its column, and a paired verdict of every other variant against it.
+    assert f"vs {linear[0].name}" in done.stdout
+    assert done.stdout.count("paired by repetition") == len(linear) - 1
     folder = next(tmp_path.glob("ladder-*"))
     meta = json.loads((folder / "meta.json").read_text())
     for developed in meta["settings"]["developed"].values():
