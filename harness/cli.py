@@ -26,7 +26,7 @@ from harness.build import REPO_ROOT, BuildError, ensure_built
 from harness.driver import Driver, RunError
 from harness.errors import DISK_ERRORS, HarnessInputError, WriteError, check_timeout
 from harness.files import prepare_folder, remove_empty, written_together
-from harness.kinds import STUDY_KINDS, Outcome, StudyKind, kind_of, load_any, print_end
+from harness.kinds import REPORT_SECTIONS, STUDY_KINDS, Outcome, StudyKind, kind_of, load_any, print_end
 from harness.options import add_options, config_from, config_from_settings, fraction, names
 from harness.provenance import cpu_model
 from harness.report.comparison import plot_comparison, print_table, write_markdown
@@ -390,7 +390,8 @@ def _report_command(args: argparse.Namespace) -> int:
     accuracy_study = studies.get("accuracy")
     if args.readme is not None and accuracy_study is not None:
         check_readme(args.readme)  # before anything is written: a README without the block is bad input
-    written = write_report(studies, args.reports_dir, roofline_model=_roofline_model(), readme=args.readme)
+    written = write_report(studies, args.reports_dir, REPORT_SECTIONS, roofline_model=_roofline_model(),
+                           readme=args.readme)
     _print_used(studies, read_baseline(args.results_dir), args)
     for path in written:
         print(f"wrote {path}")

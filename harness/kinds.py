@@ -26,6 +26,8 @@ from harness.analysis.skin import skin_report
 from harness.analysis.summaries import bench_report, effect_report, n_sweep_report, ranking, thread_report
 from harness.errors import check_timeout
 from harness.report.comparison import named_points, plot_comparison, print_table, write_markdown
+from harness.report.document import (ACCURACY_SECTION, BENCH_SECTION, EFFECT_SECTION, LADDER_SECTION, N_SWEEP_SECTION,
+                                     PEER_SECTION, SKIN_SECTION, THREAD_SECTION, ReportSection)
 from harness.studies.ab import AbConfig, run_ab
 from harness.studies.accuracy import ACCURACY_PRESETS, AccuracyConfig, run_accuracy_study
 from harness.studies.bench import BenchConfig, run_bench_study
@@ -60,6 +62,7 @@ class StudyKind:
     presets: Mapping[str, Any] | None = None
     builds: str = "driver"    # "driver": --precision/--binary; "both": both precisions; "none": its own
     report_option: str | None = None  # `report --OPTION FOLDER`; None: the report has no section for it
+    report: ReportSection | None = None  # its section of the report (harness/report/document.py)
     resumable: bool = False   # `sphbench resume` finishes an interrupted one
     positional: tuple[str, str] | None = None  # (field, help) of a trailing argument list
     columns: tuple[str, ...] = TIMED_COLUMNS    # what its runs.csv must have
@@ -250,30 +253,31 @@ def _summarise_ab(study: Study) -> None:
 
 STUDY_KINDS: tuple[StudyKind, ...] = (
     StudyKind("n_sweep", "sweep-n", "time per step vs n over several h; a study folder in results/",
-              SweepConfig, _run_sweep, _summarise_sweep, PRESETS, report_option="--n-sweep", resumable=True),
+              SweepConfig, _run_sweep, _summarise_sweep, PRESETS, report_option="--n-sweep", resumable=True,
+              report=N_SWEEP_SECTION),
     StudyKind("thread_sweep", "sweep-threads", "time per step vs threads at one n; a study folder",
               ThreadSweepConfig, _run_threads, _summarise_threads, THREAD_PRESETS, report_option="--thread-sweep",
-              resumable=True),
+              resumable=True, report=THREAD_SECTION),
     StudyKind("effect_sweep", "sweep-effects", "time per step of every effect subset, both schemes; a study folder",
               EffectSweepConfig, _run_effects, _summarise_effects, EFFECT_PRESETS, report_option="--effects",
-              resumable=True),
+              resumable=True, report=EFFECT_SECTION),
     StudyKind("ladder", "sweep-ladder", "every O(n) variant on both dam breaks at one n, from a developed flow, on "
               "1 and 2 threads, interleaved in one study: the optimisation ladder; a study folder", LadderConfig,
-              _run_ladder, _summarise_ladder, LADDER_PRESETS, report_option="--ladder"),
+              _run_ladder, _summarise_ladder, LADDER_PRESETS, report_option="--ladder", report=LADDER_SECTION),
     StudyKind("skin_sweep", "sweep-skin", "time, rebuild interval and checked pairs against the Verlet skin, "
               "both schemes, from a developed dam break; a study folder", SkinSweepConfig, _run_skin,
-              _summarise_skin, SKIN_PRESETS, report_option="--skin"),
+              _summarise_skin, SKIN_PRESETS, report_option="--skin", report=SKIN_SECTION),
     StudyKind("accuracy", "accuracy", "error and time to solution of every case and knob; a study folder in "
               "results/", AccuracyConfig, _run_accuracy, _summarise_accuracy, ACCURACY_PRESETS, builds="both",
-              report_option="--accuracy"),
+              report_option="--accuracy", report=ACCURACY_SECTION),
     StudyKind("stress", "stress", "the stress suite: hard cases on every variant, scheme and build, each with its "
               "expected outcome; a study folder in results/", StressConfig, _run_stress, _summarise_stress,
               builds="both", columns=("case", "variant", "scheme", "outcome", "matches"), timed=False),
     StudyKind("peers", "peers", "sphbench's wcsph dam break beside PySPH's dam_break_2d at the same n and "
               "neighbours; a study folder in results/ (make peers)", PeersConfig, _run_peers, _summarise_peers,
-              PEERS_PRESETS, report_option="--peers"),
+              PEERS_PRESETS, report_option="--peers", report=PEER_SECTION),
     StudyKind("bench", "bench", "run the Google Benchmark kernel benchmarks into results/bench-<time>/",
-              BenchConfig, _run_bench, _summarise_bench, builds="none", report_option="--bench",
+              BenchConfig, _run_bench, _summarise_bench, builds="none", report_option="--bench", report=BENCH_SECTION,
               positional=("flags", "after --: flags for the benchmark binary (e.g. --benchmark_filter=..., "
                                    "--benchmark_repetitions=5)")),
     StudyKind("ab", "ab", "two commits (or builds) of the driver on the same points, interleaved process by process "
@@ -323,3 +327,6 @@ def print_end(study: Study, stream: Any = sys.stdout) -> None:
         finish = f"; `sphbench resume {study.folder}` finishes it" if kind.resumable and \
             not study.meta.get("complete") else ""
         print(f"study {status}{finish}", file=stream)
+
+# The report's sections, each declared in its kind's row above.
+REPORT_SECTIONS: tuple[ReportSection, ...] = tuple(kind.report for kind in STUDY_KINDS if kind.report is not None)

@@ -24,6 +24,7 @@ from harness.studies.peers import (COLUMNS, PeersUnavailable, PlannedRun, check_
                            timed_span)
 from harness.registry import Registry
 from harness.report.document import _table, write_report
+from harness.kinds import REPORT_SECTIONS
 from harness.scene import load_scene
 from harness.study import StudyWriter, check_study_output, load_study
 
@@ -243,7 +244,7 @@ def test_the_verdict_reports_the_measured_ratio(tmp_path: Path, ratio: float, wo
 
 def test_the_report_has_the_section_against_pysph(tmp_path: Path) -> None:
     folder = _synthetic_study(tmp_path / "results", ratio=6.0, repetitions=3)
-    written = write_report({"peers": load_study(folder)}, tmp_path / "reports")
+    written = write_report({"peers": load_study(folder)}, tmp_path / "reports", REPORT_SECTIONS)
     text = (tmp_path / "reports" / "REPORT.md").read_text()
     assert tmp_path / "reports" / "REPORT.md" in written
     section = text[text.index("## Against PySPH"):]

@@ -24,6 +24,7 @@ from harness.build import REPO_ROOT
 from harness.report.plot import plot_roofline
 from harness.provenance import cpu_model
 from harness.report.document import write_report
+from harness.kinds import REPORT_SECTIONS
 from harness.registry import MemoryModel, Pass, Registry, Traffic
 from harness.analysis.roofline import (RooflineModel, StepModel, attainable, distance, instruction_mix_roof,
                                        machine_roofs, measured_points, pair_term_counts, pair_term_flops, roof_at,
@@ -343,7 +344,7 @@ def test_nothing_to_show_gives_no_section() -> None:
 def test_report_has_the_roofline_section_and_plot(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
     reports = tmp_path / "reports"
     reports.mkdir()
-    written = write_report({"n_sweep": synthetic_n_sweep(tmp_path), "bench": bench_study}, reports, roofline_model=model)
+    written = write_report({"n_sweep": synthetic_n_sweep(tmp_path), "bench": bench_study}, reports, REPORT_SECTIONS, roofline_model=model)
     assert reports / "roofline.png" in written
     assert (reports / "roofline.png").read_bytes()[:4] == b"\x89PNG"
     text = (reports / "REPORT.md").read_text()
@@ -362,18 +363,18 @@ def test_report_has_the_roofline_section_and_plot(bench_study: Study, tmp_path: 
 def test_report_says_what_is_missing(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
     no_bench = tmp_path / "no_bench"
     no_bench.mkdir()
-    write_report({"n_sweep": synthetic_n_sweep(tmp_path)}, no_bench, roofline_model=model)
+    write_report({"n_sweep": synthetic_n_sweep(tmp_path)}, no_bench, REPORT_SECTIONS, roofline_model=model)
     text = (no_bench / "REPORT.md").read_text()
     assert "## Roofline" in text and "No roofs" in text and "make bench" in text
     assert (no_bench / "roofline.png").exists()
     only_bench = tmp_path / "only_bench"
     only_bench.mkdir()
-    write_report({"bench": bench_study}, only_bench)
+    write_report({"bench": bench_study}, only_bench, REPORT_SECTIONS)
     text = (only_bench / "REPORT.md").read_text()
     assert "No points" in text and "### Roofs" in text
     no_model = tmp_path / "no_model"
     no_model.mkdir()
-    write_report({"n_sweep": synthetic_n_sweep(tmp_path), "bench": bench_study}, no_model)
+    write_report({"n_sweep": synthetic_n_sweep(tmp_path), "bench": bench_study}, no_model, REPORT_SECTIONS)
     assert "no model of the driver" in (no_model / "REPORT.md").read_text()
 
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 import json
 import shlex
 import textwrap
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -53,24 +54,45 @@ from harness.study import Study, one_machine, study_status
 
 
 # The kinds with a section, in the report's order.
-REPORTED_KINDS = ("n_sweep", "thread_sweep", "bench", "effect_sweep", "accuracy", "peers", "skin_sweep", "ladder")
+@dataclass(frozen=True)
+class ReportSection:
+    """A study kind's part of the report, declared in its row of the study kinds
+    (harness/kinds.py, StudyKind.report): its statistics from its study (`analyse`, all of
+    them before any file is written), its section's text (`text`, given its study, its result
+    and every reported kind's (study, result), for the numbers it sets beside its own), the
+    figures it draws (`draw`, into the report's folder, with the one colour per variant) and
+    its place in the report. A kind's section is this one place."""
+
+    kind: str
+    place: int                                  # sections appear in increasing place
+    analyse: Callable[[Study], Any]
+    text: Callable[[Study, Any, Mapping[str, tuple[Study, Any]]], str]
+    draw: Callable[[Study, Any, Path, Mapping[str, str]], list[Path]] = lambda *_: []
+    coloured: bool = True          # its variants take part in the one colour per variant
+    names_its_machine: bool = False  # its text says its machine itself (the accuracy section)
+    absent: Callable[[], str] | None = None  # its text when there is no study of it; None: no section
 
 
-def write_report(studies: Mapping[str, Study], reports_dir: Path,
+# The roofline is the report's own, drawn from the studies of these kinds together; it follows
+# the last of their sections.
+ROOFLINE_INPUTS = ("bench", "n_sweep", "thread_sweep", "ladder")
+
+
+def write_report(studies: Mapping[str, Study], reports_dir: Path, sections: Sequence[ReportSection],
                  roofline_model: RooflineModel | None = None, readme: Path | None = None) -> list[Path]:
-    """Write the plots and REPORT.md from the study of each kind (meta.json's kind: n_sweep,
-    thread_sweep, bench, effect_sweep, accuracy, peers; a kind missing has no section, or one
-    that says how to make it); returns the files written. The roofline's points need the
+    """Write the plots and REPORT.md from the study of each kind (meta.json's kind) that has a
+    section (`sections`: harness/kinds.py's REPORT_SECTIONS; a kind missing has no section, or
+    one that says how to make it); returns the files written. The roofline's points need the
     driver's model of its variants (RooflineModel); without it the section says so. With
     `readme` (and an accuracy study) that README's accuracy summary is rewritten too, with the
     report's files: all of them new, or, should one fail, none."""
-    if all(studies.get(kind) is None for kind in REPORTED_KINDS):
+    if all(studies.get(section.kind) is None for section in sections):
         raise HarnessInputError("no study to report: run `make sweep` (or name results folders)")
     machines = {kind: one_machine(study) for kind, study in studies.items() if study is not None}
     made = prepare_folder(Path(reports_dir))
     try:
         return _write_report_files({kind: kept for kind, (kept, _) in machines.items()}, Path(reports_dir),
-                                   roofline_model, readme,
+                                   sorted(sections, key=lambda section: section.place), roofline_model, readme,
                                    {kind: left for kind, (_, left) in machines.items() if left})
     except BaseException:
         remove_empty(made)
@@ -91,109 +113,113 @@ def _machines_note(studies: Mapping[str, Study], left_out: Mapping[str, dict[str
     return ["**Machines.**\n", "\n".join(lines) + "\n"] if lines else []
 
 
-def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, roofline_model: RooflineModel | None,
-                        readme: Path | None, left_out: Mapping[str, dict[str, int]]) -> list[Path]:
-    n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study, skin_study, ladder_study = (
-        studies.get(kind) for kind in REPORTED_KINDS)
+def _result(results: Mapping[str, tuple[Study, Any]], kind: str) -> Any:
+    """The result of a reported kind, None where it has no study."""
+    return results[kind][1] if kind in results else None
+
+
+def _study_of(results: Mapping[str, tuple[Study, Any]], kind: str) -> Study | None:
+    return results[kind][0] if kind in results else None
+
+
+def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, sections: Sequence[ReportSection],
+                        roofline_model: RooflineModel | None, readme: Path | None,
+                        left_out: Mapping[str, dict[str, int]]) -> list[Path]:
+    present = [section for section in sections if studies.get(section.kind) is not None]
+    # Every statistic first, so that a study that cannot be reported leaves no file half-updated.
+    results = {section.kind: (studies[section.kind], section.analyse(studies[section.kind])) for section in present}
+    accuracy_study, accuracy_result = results.get("accuracy", (None, None))
     beside = {} if readme is None or accuracy_study is None else {readme: readme_with_summary(
-        Path(readme).read_text(encoding="utf-8"), readme_accuracy(accuracy_study, accuracy_report(accuracy_study)))}
+        Path(readme).read_text(encoding="utf-8"), readme_accuracy(accuracy_study, accuracy_result))}
+    inputs = [_study_of(results, kind) for kind in ROOFLINE_INPUTS]
+    bench, n_sweep, threads, ladder = inputs
+    roofline_result = roofline_report(bench, n_sweep, threads, roofline_model, ladder)
     # Into a staging folder, moved into place together (with the README): REPORT.md and its plots
     # are all new or, when a write fails (a full disk), all as they were.
     with written_together(Path(reports_dir), beside) as out:
-        written: list[Path] = []
-        sections = ["# sphbench report\n\nRegenerated by `make report` from the results alone; nothing is rerun.\n",
-                    *_machines_note(studies, left_out)]
-        # Every statistic first, so that a study that cannot be reported leaves no file half-updated.
-        n_result = n_sweep_report(n_study) if n_study is not None else None
-        thread_result = thread_report(thread_study) if thread_study is not None else None
-        bench_result = bench_report(bench_study) if bench_study is not None else None
-        roofline_result = roofline_report(bench_study, n_study, thread_study, roofline_model, ladder_study)
-        effect_result = effect_report(effect_study) if effect_study is not None else None
-        accuracy_result = accuracy_report(accuracy_study) if accuracy_study is not None else None
-        skin_result = skin_report(skin_study) if skin_study is not None else None
-        ladder_result = ladder_report(ladder_study) if ladder_study is not None else None
-        peer_text = peer_section(peer_study, _table)  # says how to make one when there is none
         # One colour per variant in every figure.
-        colours = variant_colours(variant for study in (n_study, thread_study, bench_study, effect_study, ladder_study)
-                                  if study is not None and "variant" in study.runs
+        colours = variant_colours(variant for section in present if section.coloured
+                                  for study in (studies[section.kind],) if "variant" in study.runs
                                   for variant in study.runs["variant"].dropna())
-        if n_study is not None:
-            ok = n_study.ok_runs
-            path = out / "n_sweep.png"
-            plot_n_sweep(ok, n_result.fits, path, title=f"{_scene(n_study)}: time per step vs n", colours=colours)
-            written.append(path)
-            path = out / "ns_per_particle_step.png"
-            plot_ns_per_particle_step(n_result.summary, path, f"{_scene(n_study)}: ns per particle-step vs n "
-                                      f"({n_study.folder.name})", colours)
-            written.append(path)
-            if n_result.common_n is not None:
-                phases = n_result.summary[n_result.summary["n"] == n_result.common_n]
-                path = out / "phases.png"
-                plot_phases(phases.reset_index(drop=True), n_result.common_n, path)
-                written.append(path)
-        if thread_study is not None:
-            path = out / "threads.png"
-            plot_threads(thread_result.summary, thread_result.amdahl, thread_result.cores, path, colours)
-            written.append(path)
-        if bench_study is not None:
-            path = out / "bench.png"
-            plot_bench(bench_result.summary, path, colours)
-            written.append(path)
-        if effect_result is not None:
-            path = out / "effects.png"
-            plot_effects(effect_result.summary, path, colours)
-            written.append(path)
-        if accuracy_result is not None:
-            panels = accuracy_panels(accuracy_result.summary)
-            for name, draw in (("accuracy.png", lambda path: plot_accuracy(accuracy_result.summary, panels, path)),
-                               ("convergence.png", lambda path: plot_convergence(
-                                   accuracy_result.summary, accuracy_result.convergence, panels, path))):
-                draw(out / name)
-                written.append(out / name)
-            written += _accuracy_pictures(accuracy_study, out)
-        if skin_result is not None:
-            plot_skin(skin_result.summary, skin_result.choice, out / "skin.png")
-            written.append(out / "skin.png")
-        if ladder_result is not None:
-            plot_ladder(ladder_result.summary, out / "ladder.png", colours)
-            written.append(out / "ladder.png")
-        study_for_machine = (n_study or thread_study or bench_study or effect_study or accuracy_study or peer_study
-                             or skin_study or ladder_study)
-        used = [study for study in (n_study, thread_study, bench_study, effect_study, accuracy_study, peer_study,
-                                    skin_study, ladder_study) if study is not None]
-        sections.append(machine_section(study_for_machine) + machines_note(used, study_for_machine))
-        if roofline_model is not None:
-            sections.append(variants_section(roofline_model.registry, used))
+        written: list[Path] = []
+        for section in present:
+            study, result = results[section.kind]
+            written += section.draw(study, result, out, colours)
+        used = [studies[section.kind] for section in present]
+        study_for_machine = used[0]
         header_cpu = _cpu_of(study_for_machine)
-        sections.insert(1, summary_section(ladder_result, n_result, _scene(n_study) if n_study else "",
-                                           roofline_result, accuracy_study, accuracy_result))
-        if ladder_study is not None:
-            sections.append(_on_machine(ladder_section(ladder_study, ladder_result), ladder_study, header_cpu))
-        if n_study is not None:
-            sections.append(_on_machine(n_sweep_section(n_study, n_result), n_study, header_cpu))
-        if thread_study is not None:
-            sections.append(_on_machine(thread_section(thread_study, thread_result), thread_study, header_cpu))
-        if bench_study is not None:
-            sections.append(_on_machine(bench_section(bench_study, bench_result, n_result), bench_study, header_cpu))
-        if roofline_result is not None:
-            path = out / "roofline.png"
-            plot_roofline(roofline_result.roofs, roofline_result.points, roofline_result.precision, path, colours)
-            written.append(path)
-            sections.append(_sourced(roofline_section(roofline_result, bench_study, n_study, thread_study,
-                                                      ladder_study),
-                                     [study for study in (bench_study, n_study, thread_study, ladder_study)
-                                      if study is not None]))
-        if effect_study is not None:
-            sections.append(_on_machine(effect_section(effect_study, effect_result), effect_study, header_cpu))
-        if skin_study is not None:
-            sections.append(_on_machine(skin_section(skin_study, skin_result), skin_study, header_cpu))
-        if accuracy_study is not None:
-            sections.append(_on_machine(accuracy_section(accuracy_study, accuracy_result), accuracy_study, None))
-        sections.append(_on_machine(peer_text, peer_study, header_cpu) if peer_study is not None else peer_text)
+        n_study = _study_of(results, "n_sweep")
+        texts = ["# sphbench report\n\nRegenerated by `make report` from the results alone; nothing is rerun.\n",
+                 summary_section(_result(results, "ladder"), _result(results, "n_sweep"),
+                                 _scene(n_study) if n_study is not None else "", roofline_result, accuracy_study,
+                                 accuracy_result),
+                 *_machines_note(studies, left_out),
+                 machine_section(study_for_machine) + machines_note(used, study_for_machine)]
+        if roofline_model is not None:
+            texts.append(variants_section(roofline_model.registry, used))
+        last_input = max((index for index, section in enumerate(sections) if section.kind in ROOFLINE_INPUTS
+                          and section in present), default=-1)
+        for index, section in enumerate(sections):
+            study = studies.get(section.kind)
+            if study is not None:
+                text = section.text(study, results[section.kind][1], results)
+                texts.append(_on_machine(text, study, None if section.names_its_machine else header_cpu))
+            elif section.absent is not None:
+                texts.append(section.absent())
+            if index == last_input and roofline_result is not None:
+                path = out / "roofline.png"
+                plot_roofline(roofline_result.roofs, roofline_result.points, roofline_result.precision, path, colours)
+                written.append(path)
+                texts.append(_sourced(roofline_section(roofline_result, *inputs),
+                                      [study for study in inputs if study is not None]))
         report = out / "REPORT.md"
-        write_text_atomically(report, "\n".join(sections))
+        write_text_atomically(report, "\n".join(texts))
         written.append(report)
     return [Path(reports_dir) / path.name for path in written] + list(beside)
+
+
+def _draw_n_sweep(study: Study, result: NSweepReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
+    paths = [out / "n_sweep.png", out / "ns_per_particle_step.png"]
+    plot_n_sweep(study.ok_runs, result.fits, paths[0], title=f"{_scene(study)}: time per step vs n", colours=colours)
+    plot_ns_per_particle_step(result.summary, paths[1], f"{_scene(study)}: ns per particle-step vs n "
+                              f"({study.folder.name})", colours)
+    if result.common_n is not None:
+        phases = result.summary[result.summary["n"] == result.common_n]
+        paths.append(out / "phases.png")
+        plot_phases(phases.reset_index(drop=True), result.common_n, paths[-1])
+    return paths
+
+
+def _draw_threads(study: Study, result: ThreadReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
+    plot_threads(result.summary, result.amdahl, result.cores, out / "threads.png", colours)
+    return [out / "threads.png"]
+
+
+def _draw_bench(study: Study, result: BenchReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
+    plot_bench(result.summary, out / "bench.png", colours)
+    return [out / "bench.png"]
+
+
+def _draw_effects(study: Study, result: EffectReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
+    plot_effects(result.summary, out / "effects.png", colours)
+    return [out / "effects.png"]
+
+
+def _draw_accuracy(study: Study, result: AccuracyReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
+    panels = accuracy_panels(result.summary)
+    plot_accuracy(result.summary, panels, out / "accuracy.png")
+    plot_convergence(result.summary, result.convergence, panels, out / "convergence.png")
+    return [out / "accuracy.png", out / "convergence.png", *_accuracy_pictures(study, out)]
+
+
+def _draw_skin(study: Study, result: SkinReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
+    plot_skin(result.summary, result.choice, out / "skin.png")
+    return [out / "skin.png"]
+
+
+def _draw_ladder(study: Study, result: LadderReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
+    plot_ladder(result.summary, out / "ladder.png", colours)
+    return [out / "ladder.png"]
 
 
 def _anchor(heading: str) -> str:
@@ -1030,3 +1056,26 @@ def check_readme(readme_path: Path) -> None:
         raise HarnessInputError(f"--readme {readme_path}: cannot read it: {exc.strerror or exc}") from None
     except HarnessInputError as exc:
         raise HarnessInputError(f"--readme {readme_path}: {exc}") from None
+
+
+# Each reporting kind's section (harness/kinds.py names each in its StudyKind row), in the order a
+# reader asks: what is fastest, how it scales, what bounds it (the roofline follows the timing
+# sections), what the effects and the skin cost, what accuracy costs, against a second code.
+LADDER_SECTION = ReportSection("ladder", 10, ladder_report, lambda study, result, _: ladder_section(study, result),
+                               _draw_ladder)
+N_SWEEP_SECTION = ReportSection("n_sweep", 20, n_sweep_report,
+                                lambda study, result, _: n_sweep_section(study, result), _draw_n_sweep)
+THREAD_SECTION = ReportSection("thread_sweep", 30, thread_report,
+                               lambda study, result, _: thread_section(study, result), _draw_threads)
+BENCH_SECTION = ReportSection("bench", 40, bench_report,
+                              lambda study, result, results: bench_section(study, result, _result(results, "n_sweep")),
+                              _draw_bench)
+EFFECT_SECTION = ReportSection("effect_sweep", 50, effect_report,
+                               lambda study, result, _: effect_section(study, result), _draw_effects)
+SKIN_SECTION = ReportSection("skin_sweep", 60, skin_report, lambda study, result, _: skin_section(study, result),
+                             _draw_skin, coloured=False)
+ACCURACY_SECTION = ReportSection("accuracy", 70, accuracy_report,
+                                 lambda study, result, _: accuracy_section(study, result), _draw_accuracy,
+                                 coloured=False, names_its_machine=True)
+PEER_SECTION = ReportSection("peers", 80, lambda study: None, lambda study, result, _: peer_section(study, _table),
+                             coloured=False, absent=lambda: peer_section(None, _table))
