@@ -152,3 +152,26 @@ def test_a_busy_loop_beside_a_sweep_shows_in_its_rows(tmp_path: Path, binaries, 
     runs = pd.read_csv(folder / "runs.csv")
     assert (runs["other_cores"] > 0.5).all(), (runs["other_cores"], done.stderr)
     assert "Measured under load" in done.stdout
+
+
+def test_a_study_run_under_load_marks_its_figures(tmp_path: Path, monkeypatch) -> None:
+    """Each figure of a timing study measured under load says so in red under its axes; a quiet
+    study's figures carry no mark."""
+    import harness.report.plot as plots
+    from harness.analysis.summaries import n_sweep_report
+    from harness.report.document import _draw_n_sweep
+    from harness.study import load_study
+
+    made = plots.new_figure
+    figures = []
+    monkeypatch.setattr(plots, "new_figure", lambda size: figures.append(made(size)) or figures[-1])
+    n_sweep = next(iter(sorted((REPO_ROOT / "results").glob("n_sweep-*"))))
+    for load, marked in ((4.0, True), (0.2, False)):
+        figures.clear()
+        study = load_study(_loaded_copy(n_sweep, tmp_path / f"load-{load}" / n_sweep.name, load))
+        out = tmp_path / f"out-{load}"
+        out.mkdir()
+        colours = plots.variant_colours(study.runs["variant"].dropna())
+        assert len(_draw_n_sweep(study, n_sweep_report(study), out, colours)) == len(figures) >= 2
+        marks = [figure._supxlabel.get_text() if figure._supxlabel is not None else "" for figure in figures]
+        assert all(("measured under load" in mark) == marked for mark in marks), marks

@@ -43,7 +43,7 @@ from harness.report.plot import (plot_accuracy, plot_bench, plot_convergence, pl
                                  plot_effects, plot_n_sweep, plot_ns_per_particle_step, plot_phases, plot_roofline,
                                  plot_ladder, plot_skin, plot_tank_energy, plot_threads, variant_colours)
 from harness.analysis.peer_report import peer_section
-from harness.analysis.load import load_note
+from harness.analysis.load import load_check, load_note
 from harness.analysis.roofline import RooflineModel, RooflineReport, roofline_report
 from harness.analysis.ladder import LadderReport, ladder_report
 from harness.analysis.skin import SkinReport, skin_report
@@ -178,30 +178,40 @@ def _write_report_files(studies: Mapping[str, Study], reports_dir: Path, section
     return [Path(reports_dir) / path.name for path in written] + list(beside)
 
 
+def _load_mark(study: Study) -> str | None:
+    """The mark a figure of a study measured under load carries (plot.load_mark), else None."""
+    check = load_check(study.runs) if "threads" in study.runs else None
+    if check is None or not check.busy:
+        return None
+    return (f"measured under load: {check.busy} of {check.total} runs of {study.folder.name} shared the machine; "
+            "these times are not findings")
+
+
 def _draw_n_sweep(study: Study, result: NSweepReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
-    paths = [out / "n_sweep.png", out / "ns_per_particle_step.png"]
-    plot_n_sweep(study.ok_runs, result.fits, paths[0], title=f"{_scene(study)}: time per step vs n", colours=colours)
+    paths, mark = [out / "n_sweep.png", out / "ns_per_particle_step.png"], _load_mark(study)
+    plot_n_sweep(study.ok_runs, result.fits, paths[0], title=f"{_scene(study)}: time per step vs n", colours=colours,
+                 mark=mark)
     plot_ns_per_particle_step(result.summary, paths[1], f"{_scene(study)}: ns per particle-step vs n "
-                              f"({study.folder.name})", colours)
+                              f"({study.folder.name})", colours, mark)
     if result.common_n is not None:
         phases = result.summary[result.summary["n"] == result.common_n]
         paths.append(out / "phases.png")
-        plot_phases(phases.reset_index(drop=True), result.common_n, paths[-1])
+        plot_phases(phases.reset_index(drop=True), result.common_n, paths[-1], mark)
     return paths
 
 
 def _draw_threads(study: Study, result: ThreadReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
-    plot_threads(result.summary, result.amdahl, result.cores, out / "threads.png", colours)
+    plot_threads(result.summary, result.amdahl, result.cores, out / "threads.png", colours, _load_mark(study))
     return [out / "threads.png"]
 
 
 def _draw_bench(study: Study, result: BenchReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
-    plot_bench(result.summary, out / "bench.png", colours)
+    plot_bench(result.summary, out / "bench.png", colours, _load_mark(study))
     return [out / "bench.png"]
 
 
 def _draw_effects(study: Study, result: EffectReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
-    plot_effects(result.summary, out / "effects.png", colours)
+    plot_effects(result.summary, out / "effects.png", colours, _load_mark(study))
     return [out / "effects.png"]
 
 
@@ -218,7 +228,7 @@ def _draw_skin(study: Study, result: SkinReport, out: Path, colours: Mapping[str
 
 
 def _draw_ladder(study: Study, result: LadderReport, out: Path, colours: Mapping[str, str]) -> list[Path]:
-    plot_ladder(result.summary, out / "ladder.png", colours)
+    plot_ladder(result.summary, out / "ladder.png", colours, _load_mark(study))
     return [out / "ladder.png"]
 
 

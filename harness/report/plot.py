@@ -67,12 +67,20 @@ def _colours(colours: Colours | None, variants: Iterable[str]) -> Colours:
     return colours if colours is not None else variant_colours(variants)
 
 
+def load_mark(figure: Figure, mark: str | None) -> None:
+    """A study measured under load says so on its figure, in red under the axes (the report's
+    load check, harness/analysis/load.py): its times are not findings."""
+    if mark:
+        figure.supxlabel(mark, color="tab:red", fontsize="small")
+
+
 def plot_n_sweep(
     frame: pd.DataFrame,
     fits: dict[str, SlopeFit],
     path: Path,
     title: str = "time per step vs particle count",
     colours: Colours | None = None,
+    mark: str | None = None,
 ) -> None:
     """Log-log time per step vs n: every repetition, the median, the fit, O(n) and O(n^2) guides.
 
@@ -117,10 +125,12 @@ def plot_n_sweep(
     else:
         axes.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0),
                     title="points: runs; solid: median;\ndashed: fit (95% interval)", title_fontsize="small")
+    load_mark(figure, mark)
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
 
 
-def plot_ns_per_particle_step(summary: pd.DataFrame, path: Path, title: str, colours: Colours | None = None) -> None:
+def plot_ns_per_particle_step(summary: pd.DataFrame, path: Path, title: str, colours: Colours | None = None,
+                              mark: str | None = None) -> None:
     """ns per particle-step against n, a line per variant (its median at each n, the median's
     interval as a band): the cost per particle that time per step hides, where the O(n)
     variants are flat lines apart rather than one squashed bundle."""
@@ -148,6 +158,7 @@ def plot_ns_per_particle_step(summary: pd.DataFrame, path: Path, title: str, col
         axes.text(0.5, 0.5, "no successful runs to plot", transform=axes.transAxes, ha="center")
     else:
         axes.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    load_mark(figure, mark)
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
 
 
@@ -171,7 +182,7 @@ def _unfitted_band(axes: Axes, frame: pd.DataFrame, fits: dict[str, SlopeFit]) -
         axes.axvspan(smallest * 0.9, min_n, color="grey", alpha=0.08, label=f"not fitted (n < {min_n:g})")
 
 
-def plot_ladder(summary: pd.DataFrame, path: Path, colours: Colours | None = None) -> None:
+def plot_ladder(summary: pd.DataFrame, path: Path, colours: Colours | None = None, mark: str | None = None) -> None:
     """A panel per scheme: each variant's ns per particle-step (median, 95% interval) on each
     thread count, a bar each from 0, in the registry's order from the top."""
     schemes = list(dict.fromkeys(summary["scheme"]))
@@ -193,6 +204,7 @@ def plot_ladder(summary: pd.DataFrame, path: Path, colours: Colours | None = Non
         axes.set_title(f"{scheme}, n = {int(rows['n'].iloc[0])}")
         axes.grid(True, axis="x", alpha=0.3)
     figure.suptitle("median of the repetitions, 95% interval; hatched: more than one thread", fontsize="small")
+    load_mark(figure, mark)
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
 
 
@@ -225,7 +237,7 @@ def plot_skin(summary: pd.DataFrame, choice: float, path: Path) -> None:
 
 
 def plot_threads(summary: pd.DataFrame, amdahl: dict[str, AmdahlFit], cores: int, path: Path,
-                 colours: Colours | None = None) -> None:
+                 colours: Colours | None = None, mark: str | None = None) -> None:
     """Speedup (against each variant's own one-thread run) and efficiency vs threads,
     with the ideal line (the upper bound) and the fitted Amdahl curve."""
     figure = new_figure((10.0, 6.0))
@@ -262,10 +274,11 @@ def plot_threads(summary: pd.DataFrame, amdahl: dict[str, AmdahlFit], cores: int
     efficiency_axes.set_ylabel("parallel efficiency = speedup / threads")
     efficiency_axes.axhline(1.0, color="grey", linestyle=":")
     efficiency_axes.set_title("efficiency")
+    load_mark(figure, mark)
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
 
 
-def plot_phases(phases: pd.DataFrame, n: int, path: Path) -> None:
+def plot_phases(phases: pd.DataFrame, n: int, path: Path, mark: str | None = None) -> None:
     """Share of each phase in a step, one stacked bar per variant at one n, with
     the median milliseconds per step written above each bar (the totals differ by
     orders of magnitude between variants, so shares are what can be compared)."""
@@ -284,10 +297,11 @@ def plot_phases(phases: pd.DataFrame, n: int, path: Path) -> None:
     axes.set_ylabel("share of the step time [%] (medians)")
     axes.set_title(f"where the time goes at n = {n} (prepare = binning and sorting)")
     axes.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    load_mark(figure, mark)
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=120))
 
 
-def plot_bench(summary: pd.DataFrame, path: Path, colours: Colours | None = None) -> None:
+def plot_bench(summary: pd.DataFrame, path: Path, colours: Colours | None = None, mark: str | None = None) -> None:
     """ns per particle per kernel call against n, one panel per kernel, dam break; a variant's
     colour the same in every panel, dashed at more than one thread."""
     kernels = [k for k in ("rebin", "sort", "density", "accel", "integrate") if k in set(summary.get("kernel", []))]
@@ -315,10 +329,11 @@ def plot_bench(summary: pd.DataFrame, path: Path, colours: Colours | None = None
     if entries:
         labels = sorted(entries)
         figure.legend([entries[label] for label in labels], labels, fontsize="x-small", loc="outside right upper")
+    load_mark(figure, mark)
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
 
 
-def plot_effects(summary: pd.DataFrame, path: Path, colours: Colours | None = None) -> None:
+def plot_effects(summary: pd.DataFrame, path: Path, colours: Colours | None = None, mark: str | None = None) -> None:
     """ns per particle-step per effect set, one panel per scheme, a bar per variant with
     its median interval."""
     schemes = list(dict.fromkeys(summary["scheme"])) if not summary.empty else []
@@ -342,6 +357,7 @@ def plot_effects(summary: pd.DataFrame, path: Path, colours: Colours | None = No
         axes.set_ylabel("ns per particle-step (median, 95% interval)")
         axes.grid(True, axis="y", alpha=0.25)
         axes.legend(fontsize="x-small")
+    load_mark(figure, mark)
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
 
 
