@@ -379,10 +379,23 @@ def scheme_markers(rows: pd.DataFrame) -> dict[str, str]:
     return markers
 
 
+# The knob whose series is a refinement path (every case's h, coarse to fine).
+REFINEMENT_KNOB = "h"
+
+
+def _front_line(rows: pd.DataFrame) -> pd.DataFrame:
+    """The panel's own Pareto front over time and its error: by time, each run with less error
+    than every faster one (a staircase down and to the right)."""
+    ordered = rows.sort_values(["time", "magnitude"])
+    best = ordered["magnitude"].cummin()
+    return ordered[ordered["magnitude"] <= best]
+
+
 def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Path) -> None:
     """Per (case, error) panel, the error's magnitude against time to solution (log-log): a
-    marker per scheme (PySPH's its own), a colour per code and knob, blow-ups drawn as crosses at the top, the case's
-    Pareto front (over time and all its errors) ringed."""
+    marker per scheme (PySPH's its own), a colour per code and knob, each refinement path (h)
+    joined from coarse to fine, the panel's own Pareto front as a staircase, the case's front
+    over time and all its errors ringed, blow-ups drawn as crosses at the top."""
     columns = min(max(len(panels), 1), 4)
     rows_of_panels = -(-max(len(panels), 1) // columns)
     figure = new_figure((4.6 * columns, 4.2 * rows_of_panels))
@@ -392,7 +405,8 @@ def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Pa
     # A colour per sphbench knob; a peer's runs in black, apart from every knob's colour.
     codes = summary["code"] if "code" in summary else pd.Series(SPHBENCH, index=summary.index)
     knobs = list(dict.fromkeys(summary.loc[codes == SPHBENCH, "knob"])) if not summary.empty else []
-    colours = {(SPHBENCH, knob): f"C{index % 10}" for index, knob in enumerate(knobs)}
+    table = colour_table(len(knobs))
+    colours = {(SPHBENCH, knob): table[index % len(table)] for index, knob in enumerate(knobs)}
     colours.update({(code, knob): "black" for code, knob in zip(codes, summary["knob"]) if code != SPHBENCH})
     markers = scheme_markers(summary)
     for axes, (case, column) in zip(axes_list, panels):
@@ -400,12 +414,22 @@ def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Pa
                                                        code=codes)
         ok = rows[(rows["status"] == "ok") & (rows["magnitude"] > 0)]
         for (code, scheme, knob), group in ok.groupby(["code", "scheme", "knob"], sort=False):
-            axes.scatter(group["time"], group["magnitude"], marker=markers[scheme],
-                         color=colours[(code, knob)], s=30, label=f"{scheme}: {knob}")
+            if knob == REFINEMENT_KNOB:
+                # A refinement path, joined from coarse to fine: what each halving of h costs.
+                path_rows = group.sort_values("h", ascending=False)
+                axes.plot(path_rows["time"], path_rows["magnitude"], marker=markers[scheme],
+                          color=colours[(code, knob)], markersize=5, linewidth=1.2)
+            else:
+                axes.scatter(group["time"], group["magnitude"], marker=markers[scheme],
+                             color=colours[(code, knob)], s=30)
+        staircase = _front_line(ok)
+        if len(staircase):
+            axes.step(staircase["time"], staircase["magnitude"], where="post", color="black", linewidth=0.9,
+                      alpha=0.7, zorder=1)
         front = ok[ok["pareto"]]
         if not front.empty:
             axes.scatter(front["time"], front["magnitude"], s=110, facecolors="none", edgecolors="black",
-                         linewidths=0.8, label="Pareto front (all errors)")
+                         linewidths=0.8)
         failed = rows[rows["status"] != "ok"]
         if not failed.empty and not ok.empty:
             axes.scatter(failed["time"].fillna(ok["time"].max()), np.full(len(failed), ok["magnitude"].max() * 2),
@@ -418,14 +442,27 @@ def plot_accuracy(summary: pd.DataFrame, panels: list[tuple[str, str]], path: Pa
         _plain_log_ticks(axes)
     for axes in axes_list[::columns]:
         axes.set_ylabel("error (magnitude)")
-    # One legend for every panel (a knob's colour and a scheme's marker are the same in each),
-    # beside them, off the data.
-    entries: dict[str, object] = {}
-    for axes in axes_list[:len(panels)]:
-        handles, labels = axes.get_legend_handles_labels()
-        entries.update(zip(labels, handles))
-    if entries:
-        figure.legend(list(entries.values()), list(entries.keys()), fontsize="x-small", loc="outside right upper")
+    # Two short legends for every panel (a knob's colour and a scheme's marker are the same in
+    # each), beside them, off the data: the knobs by colour, the schemes by marker.
+    from matplotlib.lines import Line2D
+
+    shown = summary[summary["status"] == "ok"] if not summary.empty else summary
+    by_colour = [Line2D([], [], color=colour, marker="o", linestyle="-" if knob == REFINEMENT_KNOB else "",
+                        label=(f"{knob} (refinement path)" if knob == REFINEMENT_KNOB else knob)
+                        if code == SPHBENCH else f"{code}: {knob}")
+                 for (code, knob), colour in colours.items()
+                 if not shown.empty and ((codes.loc[shown.index] == code) & (shown["knob"] == knob)).any()]
+    by_marker = [Line2D([], [], color="grey", marker=marker, linestyle="", label=scheme)
+                 for scheme, marker in markers.items()]
+    by_marker += [Line2D([], [], color="black", linewidth=0.9, label="Pareto front (this error)"),
+                  Line2D([], [], marker="o", markersize=9, markerfacecolor="none", color="black", linestyle="",
+                         label="Pareto front (all errors)"),
+                  Line2D([], [], marker="x", color="red", linestyle="", label="blew up")]
+    if by_colour:
+        figure.legend(handles=by_colour, fontsize="x-small", loc="outside right upper", title="knob (colour)",
+                      title_fontsize="x-small")
+        figure.legend(handles=by_marker, fontsize="x-small", loc="outside right lower",
+                      title="scheme (marker)", title_fontsize="x-small")
     write_atomically(Path(path), lambda tmp: figure.savefig(tmp, format="png", dpi=110))
 
 
