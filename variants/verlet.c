@@ -2,8 +2,11 @@
  * buffered lists of LAMMPS and GROMACS).
  * - A build sorts the particle records by cell (cells of width just over
  *   R = h (1 + skin), core/counting_sort.h), then lists for each particle
- *   every j within R of it, counted in one pass over the 3 x 3 stencil and
- *   filled in a second.
+ *   every j within R of it in one pass over the 3 x 3 stencil: each thread
+ *   packs its particles' neighbours into a scratch of its own (a vector
+ *   left-pack, 8 candidates at a time), and once the groups' lengths are
+ *   summed, moves them into the groups' slots. A second pass over the
+ *   stencil, to count before filling, would cost as much as the first.
  * - The lists are kept by groups of VERLET_LANES consecutive particles
  *   (neighbours in the sort): slot k of a group holds the k-th neighbour of
  *   each of its particles side by side, and the group's lists are as long
@@ -34,6 +37,13 @@
 
 #include <omp.h>
 
+#if defined(__AVX2__) && !defined(SPH_DOUBLE)
+#include <immintrin.h>
+/* The build's left-pack of 8 float candidates in one 256-bit vector; any
+ * other build (double, or no AVX2) packs one candidate at a time. */
+#define VERLET_PACK_LANES 8u
+#endif
+
 #include "core/counting_sort.h"
 #include "core/grid.h"
 #include "core/kernel.h"
@@ -55,6 +65,14 @@
 #define VERLET_LANES 8u
 /* A build's fill compacts this many candidates at a time. */
 #define VERLET_FILL_BLOCK 256u
+
+/* One thread's neighbours of a build, particle after particle (key[i] of
+ * them each), before they move into the groups' slots. */
+typedef struct verlet_scratch {
+    uint32_t *near;
+    size_t capacity;
+    int full; /* it could not grow: its particles are counted, not kept */
+} verlet_scratch;
 
 typedef struct verlet_workspace {
     sph_grid grid;
@@ -82,6 +100,12 @@ typedef struct verlet_workspace {
     double skin;          /* a fraction of h */
     double rebuild_move2; /* (skin h / 2)^2, less the margin */
     real list_r2;         /* R^2, with the margin */
+    verlet_scratch *scratch; /* one per thread */
+#ifdef VERLET_PACK_LANES
+    /* For each mask of the candidates kept, their lanes in order: the
+     * permutation that packs them to the front. */
+    uint32_t pack[1u << VERLET_PACK_LANES][VERLET_PACK_LANES];
+#endif
     size_t n;
     int threads;
 } verlet_workspace;
@@ -92,6 +116,9 @@ static void verlet_destroy(void *workspace)
     if (!w)
         return;
     sph_counting_sort_free(&w->sort);
+    for (int t = 0; w->scratch && t < w->threads; ++t)
+        free(w->scratch[t].near);
+    free(w->scratch);
     void *arrays[] = {w->key,     w->start,   w->home,   w->spare,
                       w->x_built, w->y_built, w->offset, w->list};
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k)
@@ -121,8 +148,19 @@ static void *verlet_create(const sph_state *s, const sph_run_config *config, int
     w->spare = malloc(n * sizeof *w->spare);
     w->groups = (n + VERLET_LANES - 1) / VERLET_LANES;
     w->offset = calloc(w->groups + 1, sizeof *w->offset);
+    w->scratch = calloc((size_t)(config->threads > 0 ? config->threads : 1), sizeof *w->scratch);
+#ifdef VERLET_PACK_LANES
+    for (unsigned mask = 0; mask < 1u << VERLET_PACK_LANES; ++mask) {
+        unsigned kept = 0;
+        for (unsigned lane = 0; lane < VERLET_PACK_LANES; ++lane)
+            if (mask >> lane & 1u)
+                w->pack[mask][kept++] = lane;
+        while (kept < VERLET_PACK_LANES)
+            w->pack[mask][kept++] = 0;
+    }
+#endif
     real **arrays[] = {&w->x_built, &w->y_built};
-    int failed = !w->key || !w->start || !w->home || !w->spare || !w->offset ||
+    int failed = !w->key || !w->start || !w->home || !w->spare || !w->offset || !w->scratch ||
                  sph_counting_sort_init(&w->sort, n, config->threads) != 0 ||
                  sph_pair_arrays_create(&w->a, n, VERLET_LANES) != 0;
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k) {
@@ -201,101 +239,159 @@ static sph_stencil stencil_at(const verlet_workspace *w, size_t i)
     return sph_grid_stencil(&w->grid, w->start, (int)(w->home[i] % nx), (int)(w->home[i] / nx));
 }
 
-/* Whether j != i lies within R of (xi, yi): the one test of both passes
- * of a build, so that the fill finds exactly what the count counted. */
+/* Whether j != i lies within R of (xi, yi). */
 static inline int within_list_radius(const verlet_workspace *w, real xi, real yi, size_t i, size_t j)
 {
     const real dx = xi - w->a.x[j], dy = yi - w->a.y[j];
     return (dx * dx + dy * dy < w->list_r2) & (j != i);
 }
 
-/* How many j of i's stencil are listed: a branch-free count, which GCC
- * vectorises. Adds the stencil's size to *checked. */
-static size_t count_of(const verlet_workspace *w, size_t i, long long *checked)
+/* The j in [low, high) within R of particle i, written to near (room for
+ * high - low + VERLET_LANES entries: a vector store writes whole vectors);
+ * returns their count. Branch-free: a branch on the distance would be
+ * mispredicted about once a candidate in three. */
+static size_t near_of(const verlet_workspace *w, uint32_t i, uint32_t low, uint32_t high,
+                      uint32_t *near)
 {
-    const sph_stencil st = stencil_at(w, i);
     const real xi = w->a.x[i], yi = w->a.y[i];
-    size_t count = 0;
-    for (int r = 0; r < st.rows; ++r) {
-        *checked += (long long)(st.high[r] - st.low[r]);
-#pragma omp simd reduction(+ : count)
-        for (size_t j = st.low[r]; j < st.high[r]; ++j)
-            count += (size_t)within_list_radius(w, xi, yi, i, j);
+    size_t found = 0;
+    uint32_t j = low;
+#ifdef VERLET_PACK_LANES
+    const __m256 vxi = _mm256_set1_ps(xi), vyi = _mm256_set1_ps(yi);
+    const __m256 radius2 = _mm256_set1_ps(w->list_r2);
+    const __m256i self = _mm256_set1_epi32((int)i), step = _mm256_set1_epi32(VERLET_PACK_LANES);
+    __m256i index = _mm256_add_epi32(_mm256_set1_epi32((int)low),
+                                     _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    for (; j + VERLET_PACK_LANES <= high; j += VERLET_PACK_LANES) {
+        const __m256 dx = _mm256_sub_ps(vxi, _mm256_loadu_ps(w->a.x + j));
+        const __m256 dy = _mm256_sub_ps(vyi, _mm256_loadu_ps(w->a.y + j));
+        const __m256 r2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
+        const unsigned within = (unsigned)_mm256_movemask_ps(_mm256_cmp_ps(r2, radius2, _CMP_LT_OQ));
+        const unsigned is_self =
+            (unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(index, self)));
+        const unsigned kept = within & ~is_self;
+        const __m256i order = _mm256_loadu_si256((const __m256i *)w->pack[kept]);
+        _mm256_storeu_si256((__m256i *)(near + found), _mm256_permutevar8x32_epi32(index, order));
+        found += (size_t)__builtin_popcount(kept);
+        index = _mm256_add_epi32(index, step);
     }
-    return count;
+#endif
+    for (; j < high; ++j) {
+        near[found] = j;
+        found += (size_t)within_list_radius(w, xi, yi, i, j);
+    }
+    return found;
 }
 
-/* The j of i's stencil within R, written to list one every `stride`
- * entries; returns their count, adds the stencil's size to *checked. A
- * branch-free compaction (every candidate written, the count moved only
- * for a neighbour: a branch on the distance is mispredicted about once a
- * candidate in three) into a buffer of VERLET_FILL_BLOCK candidates at a
- * time, so that no write passes the end of i's list. */
-static size_t fill_of(const verlet_workspace *w, size_t i, uint32_t *list, size_t stride,
-                      long long *checked)
+/* Room in a thread's scratch for `needed` entries: it grows by doubling,
+ * to at most `bound` (past which the build keeps no lists anyway); 0 when
+ * it cannot. */
+static int scratch_room(verlet_scratch *sc, size_t needed, size_t bound)
+{
+    if (needed <= sc->capacity)
+        return 1;
+    if (needed > bound)
+        return 0;
+    size_t capacity = sc->capacity ? 2 * sc->capacity : 4096;
+    capacity = capacity < needed ? needed : capacity > bound ? bound : capacity;
+    uint32_t *grown = realloc(sc->near, capacity * sizeof *grown);
+    if (!grown)
+        return 0;
+    sc->near = grown;
+    sc->capacity = capacity;
+    return 1;
+}
+
+/* Particle i's neighbours appended to its thread's scratch at *used (each
+ * stencil row through a block of VERLET_FILL_BLOCK candidates); returns
+ * their count, kept or not (a full scratch still counts). Adds the
+ * stencil's size to *checked. */
+static uint32_t gather_near(const verlet_workspace *w, verlet_scratch *sc, size_t i,
+                            size_t *used, size_t bound, long long *checked)
 {
     const sph_stencil st = stencil_at(w, i);
-    const real xi = w->a.x[i], yi = w->a.y[i];
-    uint32_t near[VERLET_FILL_BLOCK];
+    uint32_t near[VERLET_FILL_BLOCK + VERLET_LANES];
     size_t count = 0;
     for (int r = 0; r < st.rows; ++r) {
         *checked += (long long)(st.high[r] - st.low[r]);
-        for (size_t block = st.low[r]; block < st.high[r]; block += VERLET_FILL_BLOCK) {
-            const size_t end = block + VERLET_FILL_BLOCK < st.high[r] ? block + VERLET_FILL_BLOCK
-                                                                     : st.high[r];
-            size_t found = 0;
-            for (size_t j = block; j < end; ++j) {
-                near[found] = (uint32_t)j;
-                found += (size_t)within_list_radius(w, xi, yi, i, j);
-            }
-            for (size_t k = 0; k < found; ++k)
-                list[(count + k) * stride] = near[k];
+        for (uint32_t block = st.low[r]; block < st.high[r]; block += VERLET_FILL_BLOCK) {
+            const uint32_t end = st.high[r] - block > VERLET_FILL_BLOCK ? block + VERLET_FILL_BLOCK
+                                                                        : st.high[r];
+            const size_t found = near_of(w, (uint32_t)i, block, end, near);
+            sc->full |= !sc->full && !scratch_room(sc, *used + count + found, bound);
+            if (!sc->full)
+                memcpy(sc->near + *used + count, near, found * sizeof *near);
             count += found;
         }
     }
-    return count;
+    *used += count;
+    return (uint32_t)count;
 }
 
-/* The lists of the build: each particle's counted (into key), each group's
- * length its longest, the groups' offsets summed, then the lists filled
- * and padded with the particle itself; no lists when they would be too
- * long or the memory is not there. Adds the candidates met to *checked. */
+/* The lists of the build, in one pass over the stencil: each thread finds
+ * its groups' neighbours (into key and its scratch) and each group's length
+ * (its longest); the offsets are summed; then each thread moves its groups'
+ * neighbours into their slots, padded with the particle itself. No lists
+ * when they would be too long (past VERLET_MAX_MEAN_LIST entries per
+ * particle, a decision of the counts alone, the same on any thread count)
+ * or the memory is not there. Adds the candidates met to *checked. */
 static void build_lists(verlet_workspace *w, size_t n, long long *checked)
 {
-    const long long count = (long long)n, groups = (long long)w->groups;
+    const size_t bound = VERLET_MAX_MEAN_LIST * n;
     long long met = 0;
-#pragma omp parallel for num_threads(w->threads) schedule(static) reduction(+ : met)
-    for (long long i = 0; i < count; ++i)
-        w->key[i] = (uint32_t)count_of(w, (size_t)i, &met);
-    w->offset[0] = 0;
-    for (size_t g = 0; g < w->groups; ++g) {
-        uint32_t longest = 0;
-        for (size_t i = g * VERLET_LANES; i < n && i < (g + 1) * VERLET_LANES; ++i)
-            longest = w->key[i] > longest ? w->key[i] : longest;
-        w->offset[g + 1] = w->offset[g] + longest;
-    }
-    const size_t total = w->offset[w->groups] * VERLET_LANES;
-    w->listed = total <= VERLET_MAX_MEAN_LIST * n;
-    if (w->listed && total > w->list_capacity) {
-        /* A margin, so that a few growing builds do not each reallocate. */
-        const size_t capacity = total + total / 4 + VERLET_LANES;
-        uint32_t *grown = realloc(w->list, capacity * sizeof *grown);
-        w->listed = grown != NULL;
-        if (grown) {
-            w->list = grown;
-            w->list_capacity = capacity;
+#pragma omp parallel num_threads(w->threads) reduction(+ : met)
+    {
+        const int thread = omp_get_thread_num();
+        size_t first, end;
+        sph_counting_sort_chunk(w->groups, thread, omp_get_num_threads(), &first, &end);
+        verlet_scratch *sc = &w->scratch[thread];
+        sc->full = 0;
+        size_t used = 0;
+        for (size_t g = first; g < end; ++g) {
+            uint32_t longest = 0;
+            for (size_t i = g * VERLET_LANES; i < n && i < (g + 1) * VERLET_LANES; ++i) {
+                w->key[i] = gather_near(w, sc, i, &used, bound, &met);
+                longest = w->key[i] > longest ? w->key[i] : longest;
+            }
+            w->offset[g + 1] = longest;
         }
-    }
-    if (w->listed) {
-#pragma omp parallel for num_threads(w->threads) schedule(static) reduction(+ : met)
-        for (long long g = 0; g < groups; ++g) {
-            uint32_t *slots = w->list + w->offset[g] * VERLET_LANES;
-            const size_t length = w->offset[g + 1] - w->offset[g];
-            for (size_t l = 0; l < VERLET_LANES; ++l) {
-                const size_t i = (size_t)g * VERLET_LANES + l;
-                const size_t listed = i < n ? fill_of(w, i, slots + l, VERLET_LANES, &met) : 0;
-                for (size_t k = listed; k < length; ++k)
-                    slots[k * VERLET_LANES + l] = (uint32_t)i;
+#pragma omp barrier
+#pragma omp single
+        {
+            int full = 0;
+            for (int t = 0; t < omp_get_num_threads(); ++t)
+                full |= w->scratch[t].full;
+            w->offset[0] = 0;
+            for (size_t g = 0; g < w->groups; ++g)
+                w->offset[g + 1] += w->offset[g];
+            const size_t total = w->offset[w->groups] * VERLET_LANES;
+            w->listed = !full && total <= bound;
+            if (w->listed && total > w->list_capacity) {
+                /* A margin, so that a few growing builds do not each
+                 * reallocate. */
+                const size_t capacity = total + total / 4 + VERLET_LANES;
+                uint32_t *grown = realloc(w->list, capacity * sizeof *grown);
+                w->listed = grown != NULL;
+                if (grown) {
+                    w->list = grown;
+                    w->list_capacity = capacity;
+                }
+            }
+        }
+        if (w->listed) {
+            const uint32_t *from = sc->near;
+            for (size_t g = first; g < end; ++g) {
+                uint32_t *slots = w->list + w->offset[g] * VERLET_LANES;
+                const size_t length = w->offset[g + 1] - w->offset[g];
+                for (size_t l = 0; l < VERLET_LANES; ++l) {
+                    const size_t i = g * VERLET_LANES + l;
+                    const size_t listed = i < n ? w->key[i] : 0;
+                    for (size_t k = 0; k < listed; ++k)
+                        slots[k * VERLET_LANES + l] = from[k];
+                    for (size_t k = listed; k < length; ++k)
+                        slots[k * VERLET_LANES + l] = (uint32_t)i;
+                    from += listed;
+                }
             }
         }
     }
@@ -488,7 +584,7 @@ static void verlet_accel(sph_state *s, void *workspace)
 
 /* Per step: the records' fields copied to arrays (and the displacement),
  * the density and acceleration over the lists; per build (per_sort, once
- * every list_builds of a run): the sort, and the lists counted and filled.
+ * every list_builds of a run): the sort, and the lists packed.
  * The list entries per particle are the reference dam break's ~7 at the
  * default skin (~4.4 within h): 7 words per pair pass. */
 static const sph_memory_model memory = {
@@ -511,10 +607,12 @@ static const sph_memory_model memory = {
         {"accel p/rho^2", {0, 1, 0, 0}, {0, 0, 0, 0}, SPH_PASS_TAIT_PAIRS, 0},
         {"accel start", {1, 0, 0, 0}, {1, 0, 0, 0}, SPH_PASS_NO_PAIRS, 0},
         SPH_PASS_INTEGRATE,
-        /* the build: box, keys, count, the records and the arrays placed,
-         * the lists counted and filled over the stencil */
+        /* the build: box, keys, count, the records and the arrays placed;
+         * the stencil's x, y read once, each list (~7 entries) written to
+         * the thread's scratch and its count to key, then read back into
+         * the groups' slots */
         {"sort by cell", {4, 0, 3, 0}, {2, 8, 3, 0}, SPH_PASS_PAIRS, 1},
-        {"lists", {0, 4, 1, 16}, {0, 0, 7, 8}, SPH_PASS_PAIRS, 1},
+        {"lists", {0, 2, 8, 16}, {0, 0, 15, 8}, SPH_PASS_PAIRS, 1},
     },
 };
 
