@@ -292,14 +292,31 @@ def physical_cores(cpuinfo: Path = Path("/proc/cpuinfo")) -> int:
     return len(cores) or (os.cpu_count() or 1)
 
 
-def cpu_caches(cpu: Path = Path("/sys/devices/system/cpu/cpu0/cache")) -> list[dict[str, str]]:
-    """The cache levels of CPU 0 as the kernel lists them (level, type, size)."""
+def cpu_caches(cpu: Path = Path("/sys/devices/system/cpu/cpu0/cache")) -> list[dict[str, Any]]:
+    """The cache levels of CPU 0 as the kernel lists them (level, type, size), and how many
+    logical CPUs share each (shared_by, from its shared_cpu_list; the roofline's capacity of a
+    level on several threads)."""
     caches = []
     for index in sorted(cpu.glob("index*")):
-        entry = {name: _read_text(index / name) for name in ("level", "type", "size")}
+        entry: dict[str, Any] = {name: _read_text(index / name) for name in ("level", "type", "size")}
         if any(entry.values()):
+            sharing = _cpu_count(_read_text(index / "shared_cpu_list") or "")
+            if sharing:
+                entry["shared_by"] = sharing
             caches.append(entry)
     return caches
+
+
+def _cpu_count(cpu_list: str) -> int:
+    """How many CPUs a kernel CPU list ("0-1,4") names; 0 when unreadable."""
+    count = 0
+    for part in cpu_list.strip().split(","):
+        low, _, high = part.partition("-")
+        try:
+            count += int(high or low) - int(low) + 1
+        except ValueError:
+            return 0
+    return count
 
 
 def memory_bytes(meminfo: Path = Path("/proc/meminfo")) -> int | None:

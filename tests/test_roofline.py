@@ -26,9 +26,9 @@ from harness.provenance import cpu_model
 from harness.report.document import write_report
 from harness.kinds import REPORT_SECTIONS
 from harness.registry import MemoryModel, Pass, Registry, Traffic
-from harness.analysis.roofline import (RooflineModel, StepModel, attainable, distance, instruction_mix_roof,
-                                       machine_roofs, measured_points, pair_term_counts, pair_term_flops, roof_at,
-                                       roofline_report)
+from harness.analysis.roofline import (RooflineModel, StepModel, attainable, cache_capacities, distance,
+                                       instruction_mix_roof, machine_roofs, measured_points, memory_level,
+                                       pair_term_counts, pair_term_flops, roof_at, roofline_report)
 from harness.study import Study, StudyWriter, check_study_output, load_study
 from disassembly import disassemble, functions_of, loops_of
 
@@ -202,11 +202,16 @@ def _iteration(name: str, repetition: int, real_time: float, unit: str = "ms", *
             "cpu_time": real_time, "time_unit": unit, **counters}
 
 
-def synthetic_bench_json(path: Path, vector_rates: bool = False) -> Path:
+def synthetic_bench_json(path: Path, vector_rates: bool = False, cache_rates: bool = False) -> Path:
     """Triad and peak rows as bin/sph-bench writes them (a peak's name carries its min_time),
     their aggregates, and one kernel row; with vector_rates also float vector square roots at
-    2e9/s and divides at 4e9/s on one thread (twice that on two)."""
+    2e9/s and divides at 4e9/s on one thread (twice that on two); with cache_rates the L2 triad
+    at 100e9 B/s and the L3 one at 40e9 B/s per thread."""
     benchmarks = []
+    for threads in (1, 2) if cache_rates else ():
+        for kernel, rate in (("triad_l2", 100e9), ("triad_l3", 40e9)):
+            benchmarks.append(_iteration(f"{kernel}/double/threads:{threads}/min_time:0.050/real_time", 0, 0.5,
+                                         bytes_per_second=rate * threads, n=20000.0, bytes_per_call=640000.0))
     for threads in (1, 2) if vector_rates else ():
         for kernel, rate in (("peak_vsqrt", 2e9), ("peak_vdiv", 4e9)):
             benchmarks.append(_iteration(f"{kernel}/float/threads:{threads}/min_time:0.050/real_time", 0, 5.0,
@@ -239,6 +244,21 @@ def bench_study(tmp_path: Path) -> Study:
                          columns=BENCH_COLUMNS)
     ingest(synthetic_bench_json(tmp_path / "bench.json"), writer)
     return load_study(writer.folder)
+
+
+@pytest.fixture
+def bench_study_with_cache_rates(tmp_path: Path) -> Study:
+    """The bench study with the cache triads, on a machine of 1 MiB private L2s and a 32 MiB L3."""
+    (tmp_path / "cache").mkdir(exist_ok=True)
+    writer = StudyWriter(check_study_output("bench", tmp_path / "cache"), "bench", {"flags": []}, REPO_ROOT,
+                         columns=BENCH_COLUMNS)
+    ingest(synthetic_bench_json(tmp_path / "bench-cache.json", cache_rates=True), writer)
+    study = load_study(writer.folder)
+    machine = dict(study.meta["machine"], caches=[
+        {"level": "1", "type": "Data", "size": "48K", "shared_by": 1},
+        {"level": "2", "type": "Unified", "size": "1024K", "shared_by": 1},
+        {"level": "3", "type": "Unified", "size": "32768K", "shared_by": 2}])
+    return Study(study.folder, dict(study.meta, machine=machine), study.runs)
 
 
 @pytest.fixture
@@ -322,6 +342,51 @@ def test_points_at_the_largest_n_with_the_bound(bench_study: Study, tmp_path: Pa
     assert result.has_roofs and result.precision == "float"
 
 
+def test_cache_capacities_come_from_the_machine_record(bench_study_with_cache_rates: Study) -> None:
+    caches = cache_capacities(bench_study_with_cache_rates)
+    assert caches["2"] == (2**20, 1) and caches["3"] == (32 * 2**20, 2) and caches["1"] == (48 * 2**10, 1)
+    # an older record, without shared_by: one CPU each
+    old = Study(Path("old"), {"machine": {"caches": [{"level": "2", "type": "Unified", "size": "512K"},
+                                                      {"level": "1", "type": "Instruction", "size": "32K"}]}},
+                pd.DataFrame())
+    assert cache_capacities(old) == {"2": (512 * 2**10, 1)}
+    assert cache_capacities(None) == {}
+
+
+def test_a_working_set_meets_the_roof_of_the_level_it_fits(bench_study_with_cache_rates: Study,
+                                                            bench_study: Study) -> None:
+    roofs = machine_roofs(bench_study_with_cache_rates)
+    caches = cache_capacities(bench_study_with_cache_rates)
+    assert memory_level(0.5 * 2**20, 1, caches, roofs) == ("L2", "triad_l2")
+    assert memory_level(1.5 * 2**20, 1, caches, roofs) == ("L3", "triad_l3")
+    assert memory_level(1.5 * 2**20, 2, caches, roofs) == ("L2", "triad_l2")  # two threads, two L2s
+    assert memory_level(33 * 2**20, 2, caches, roofs) == ("DRAM", "triad")
+    assert roof_at(roofs, "triad_l2", "float", 2) == pytest.approx(200e9)
+    # without cache triads (an older bench study) every working set meets DRAM's roof
+    assert memory_level(0.5 * 2**20, 1, caches, machine_roofs(bench_study)) == ("DRAM", "triad")
+    # without the machine's caches likewise
+    assert memory_level(0.5 * 2**20, 1, {}, roofs) == ("DRAM", "triad")
+
+
+def test_points_take_the_bandwidth_of_their_level(bench_study_with_cache_rates: Study, bench_study: Study,
+                                                  tmp_path: Path, model: RooflineModel) -> None:
+    result = roofline_report(bench_study_with_cache_rates, synthetic_n_sweep(tmp_path), None, model)
+    binned = result.points.set_index("variant").loc["binned"]
+    step = model.step("binned", "reference", "gravity,pressure,viscosity,walls", "float", 16000, 10,
+                      50 * 16000 * 10, 8 * 16000 * 10)
+    # the largest pass's bytes times the particles: a lower bound of the step's working set
+    assert 0 < step.working_set < step.bytes
+    assert binned["working_set_mb"] == pytest.approx(step.working_set * 16000 / 1e6)
+    level = "L2" if step.working_set * 16000 <= 2**20 else "L3"
+    assert binned["level"] == level
+    assert binned["bandwidth_gbs"] == pytest.approx({"L2": 100.0, "L3": 40.0}[level])
+    assert binned["attainable_gflops"] == pytest.approx(416 / step.bytes * binned["bandwidth_gbs"])
+    assert not any("no cache triads" in note for note in result.notes)
+    older = roofline_report(bench_study, synthetic_n_sweep(tmp_path), None, model)
+    assert set(older.points["level"]) == {"DRAM"}
+    assert any("no cache triads" in note for note in older.notes)
+
+
 def test_a_study_without_scheme_or_effects_columns_is_the_default_scheme(tmp_path: Path) -> None:
     old = synthetic_n_sweep(tmp_path).runs.drop(columns=["scheme", "effects", "boundary_particles", "precision"])
     points = measured_points(old, "n sweep", "reference")
@@ -356,8 +421,11 @@ def test_report_has_the_roofline_section_and_plot(bench_study: Study, tmp_path: 
     assert cells[:4] == ["binned", "reference", "1", "16000"]
     bytes_ = 11 * model.builds["float"].record_bytes + 16
     assert float(cells[4]) == pytest.approx(416) and float(cells[5]) == pytest.approx(bytes_)
-    assert float(cells[8]) == pytest.approx(416 / bytes_ * 10.5, rel=1e-3) and cells[9] == "memory"
-    assert "| 1 | 10.5 |" in section  # the roofs table: triad GB/s at one thread
+    assert cells[9] == "DRAM" and float(cells[10]) == pytest.approx(10.5)  # no cache triads: DRAM's roof
+    assert float(cells[11]) == pytest.approx(416 / bytes_ * 10.5, rel=1e-3) and cells[12] == "memory"
+    roofs = section[section.index("### Roofs"):section.index("### Points")]
+    one = next(line for line in roofs.splitlines() if line.startswith("| 1 |"))
+    assert [cell.strip() for cell in one.strip("|").split("|")][3] == "10.5"  # the DRAM triad at one thread
 
 
 def test_report_says_what_is_missing(bench_study: Study, tmp_path: Path, model: RooflineModel) -> None:
@@ -530,6 +598,14 @@ def bench_binary(binaries) -> Path:
     return REPO_ROOT / "bin" / "sph-bench"
 
 
+def sysconf_cache(name: str) -> int:
+    """A cache size the C library reports (0 where it does not)."""
+    try:
+        return max(int(os.sysconf(name)), 0)
+    except (ValueError, OSError):
+        return 0
+
+
 def _run(binary: Path, pattern: str) -> list[dict]:
     done = subprocess.run([str(binary), f"--benchmark_filter={pattern}", "--benchmark_min_time=0.01",
                            "--benchmark_format=json"], capture_output=True, text=True, timeout=300)
@@ -541,7 +617,7 @@ def test_the_machine_benchmarks_are_listed_at_one_and_all_threads(bench_binary: 
     listing = subprocess.run([str(bench_binary), "--benchmark_list_tests=true", "--benchmark_filter=^(triad|peak)"],
                              capture_output=True, text=True)
     names = listing.stdout.split()
-    for family in ("triad/double", "peak_fma/float", "peak_fma/double", "peak_scalar/float", "peak_sqrt/float",
+    for family in ("triad/double", "triad_l2/double", "triad_l3/double", "peak_fma/float", "peak_fma/double", "peak_scalar/float", "peak_sqrt/float",
                    "peak_sqrt/double", "peak_div/float", "peak_div/double", "peak_vsqrt/float", "peak_vsqrt/double",
                    "peak_vdiv/float", "peak_vdiv/double"):
         assert any(name.startswith(f"{family}/threads:1/") for name in names), family
@@ -560,6 +636,16 @@ def test_the_counters_agree_with_their_definitions(bench_binary: Path) -> None:
     assert triad["bytes_per_second"] == pytest.approx(triad["bytes_per_call"] / seconds, rel=0.05)
     assert triad["stream_bytes_per_second"] == pytest.approx(0.75 * triad["bytes_per_second"])
     assert "error_occurred" not in triad
+    l2 = sysconf_cache("SC_LEVEL2_CACHE_SIZE")
+    for kernel, level in (("triad_l2", 2), ("triad_l3", 3)):
+        (cache,) = _run(bench_binary, f"^{kernel}/double/threads:1/")
+        assert "error_occurred" not in cache, cache
+        assert cache["bytes_per_call"] == 4 * 8 * cache["n"] and cache["working_set_bytes"] == 3 * 8 * cache["n"]
+        assert cache["stream_bytes_per_second"] == pytest.approx(0.75 * cache["bytes_per_second"])
+        if level == 2 and l2:
+            assert cache["working_set_bytes"] <= l2 / 2  # half of one L2 on one thread
+        if level == 3 and l2:
+            assert cache["working_set_bytes"] >= 2 * l2  # beyond what the L2 holds
     for kernel in ("peak_sqrt", "peak_div"):
         (slow,) = _run(bench_binary, f"^{kernel}/double/threads:1/")
         seconds = slow["real_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}[slow["time_unit"]]

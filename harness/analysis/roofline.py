@@ -1,12 +1,14 @@
 """The roofline (docs/roofline.md): a model of the flops, the square roots
-and divides among them and the DRAM bytes of one particle-step of each
-variant, the machine's roofs from the bench study's triad, peak and vector
-square root and divide benchmarks (variants/bench/bench_machine.cc), and each
-variant's measured point from an n sweep, a thread sweep and the ladder, of
-the bench study's machine: its intensity (flops / bytes), achieved GFLOP/s
-(flops per particle-step / ns per particle-step), its compute roof from its
-own instruction mix, the attainable bound min(compute roof, intensity x
-bandwidth) and the distance to it (attainable / achieved).
+and divides among them and the bytes of one particle-step of each variant,
+the machine's roofs from the bench study's triads (one per memory level: L2,
+L3, DRAM), peak and vector square root and divide benchmarks
+(variants/bench/bench_machine.cc), and each variant's measured point from an
+n sweep, a thread sweep and the ladder, of the bench study's machine: its
+intensity (flops / bytes), achieved GFLOP/s (flops per particle-step / ns per
+particle-step), its compute roof from its own instruction mix, the memory
+level its working set fits (the caches of the bench study's machine record),
+the attainable bound min(compute roof, intensity x that level's bandwidth)
+and the distance to it (attainable / achieved).
 
 Every number of the model is the driver's: flops come from the pair counts
 the kernels count themselves (candidates: distances computed; interactions:
@@ -21,6 +23,7 @@ default. Nothing here runs anything."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -34,7 +37,12 @@ from harness.analysis.stats import median_interval
 from harness.study import Study
 
 # The bench study's kernels that measure the machine, not a variant.
-MACHINE_KERNELS = ("triad", "peak_fma", "peak_scalar", "peak_sqrt", "peak_div", "peak_vsqrt", "peak_vdiv")
+MACHINE_KERNELS = ("triad", "triad_l2", "triad_l3", "peak_fma", "peak_scalar", "peak_sqrt", "peak_div", "peak_vsqrt",
+                   "peak_vdiv")
+# The memory levels a point's working set may fit, fastest first, each with the triad that
+# measures its bandwidth and the cache level of the machine record's list ("" for DRAM, which
+# holds any working set).
+MEMORY_LEVELS = (("L2", "triad_l2", "2"), ("L3", "triad_l3", "3"), ("DRAM", "triad", ""))
 PAIR_EFFECTS = {"pressure", "viscosity", "density_diffusion", "boundary_particles"}
 
 
@@ -89,6 +97,9 @@ class StepModel:
     interactions: float
     sqrts: float = 0    # the square roots among the flops, per fluid particle-step
     divides: float = 0  # the divides among them
+    # The bytes of the step's largest pass per fluid particle: what one pass streams, a lower
+    # bound of the step's working set (the passes mostly share the records).
+    working_set: float = 0
 
     @property
     def intensity(self) -> float:
@@ -168,10 +179,13 @@ class RooflineModel:
         flops += boundary_per_fluid * row.boundary_particle_flops
         if pairs:
             flops += particles * (memory.lookup_flops * len(terms) + memory.prepare_flops)
+        running = [step for step in memory.passes if pass_runs(step, row, on)]
         traffic = particles * sum(
             (traffic_bytes(step.read, build) + traffic_bytes(step.write, build)) / (self.sort_every if step.per_sort else 1)
-            for step in memory.passes if pass_runs(step, row, on))
-        return StepModel(flops, traffic, candidates, interactions, sqrts, divides)
+            for step in running)
+        largest = max((traffic_bytes(step.read, build) + traffic_bytes(step.write, build) for step in running),
+                      default=0.0)
+        return StepModel(flops, traffic, candidates, interactions, sqrts, divides, particles * largest)
 
     def step(self, variant: str, scheme: str, effects: Any, precision: str, n: float, steps: float,
              candidates: float, interactions: float, boundary_particles: float = 0,
@@ -230,7 +244,7 @@ def machine_roofs(study: Study | None) -> pd.DataFrame:
     rows = study.ok_runs[study.ok_runs["kernel"].isin(MACHINE_KERNELS)]
     records = []
     for (kernel, precision, threads), group in rows.groupby(["kernel", "precision", "threads"], sort=True):
-        column = "bytes_per_second" if kernel == "triad" else "flops_per_second"
+        column = "bytes_per_second" if kernel.startswith("triad") else "flops_per_second"
         if column not in group:
             continue
         interval = median_interval(pd.to_numeric(group[column], errors="coerce").to_numpy(dtype=float))
@@ -245,12 +259,54 @@ def machine_roofs(study: Study | None) -> pd.DataFrame:
 def roof_at(roofs: pd.DataFrame, kernel: str, precision: str, threads: int) -> float:
     """The rate measured at the largest thread count <= threads (the machine's all-thread
     rate above it); NaN when not measured."""
-    rows = roofs[(roofs["kernel"] == kernel) & ((roofs["precision"] == precision) | (kernel == "triad"))]
+    rows = roofs[(roofs["kernel"] == kernel) & ((roofs["precision"] == precision) | kernel.startswith("triad"))]
     if rows.empty:
         return float("nan")
     below = rows[rows["threads"] <= threads]
     chosen = below.loc[below["threads"].idxmax()] if not below.empty else rows.loc[rows["threads"].idxmin()]
     return float(chosen["rate"])
+
+
+def cache_capacities(study: Study | None) -> dict[str, tuple[float, int]]:
+    """The caches of the machine record of a study (provenance.cpu_caches): per level ("2",
+    "3") its size in bytes and how many logical CPUs share one (1 where the record is older
+    than the field: L2s are private to a core on the x86 machines this runs on); data and
+    unified caches only."""
+    found: dict[str, tuple[float, int]] = {}
+    caches = ((study.meta.get("machine") or {}).get("caches") or []) if study is not None else []
+    for cache in caches:
+        if str(cache.get("type", "")).lower() == "instruction":
+            continue
+        size = _bytes(str(cache.get("size", "")))
+        if size > 0:
+            found[str(cache.get("level", ""))] = (size, max(int(cache.get("shared_by", 1) or 1), 1))
+    return found
+
+
+def _bytes(text: str) -> float:
+    """A sysfs cache size ("1024K", "32M") in bytes; 0 when unreadable."""
+    match = re.fullmatch(r"\s*(\d+)\s*([KMG]?)i?B?\s*", text, flags=re.IGNORECASE)
+    if not match:
+        return 0.0
+    return float(match[1]) * {"": 1, "K": 2**10, "M": 2**20, "G": 2**30}[match[2].upper()]
+
+
+def memory_level(working_set: float, threads: int, caches: Mapping[str, tuple[float, int]],
+                 roofs: pd.DataFrame) -> tuple[str, str]:
+    """(level, triad kernel) of the fastest memory level that holds `working_set` bytes on
+    `threads` threads and whose bandwidth the bench study measured: an L2 holds its size times
+    the threads' share of them (each thread its own core), an L3 its size; DRAM holds any."""
+    for level, kernel, cache in MEMORY_LEVELS:
+        measured = not roofs.empty and (roofs["kernel"] == kernel).any()
+        if not cache:
+            return level, kernel
+        if cache not in caches or not measured:
+            continue
+        size, sharing = caches[cache]
+        capacity = size * max(threads / sharing, 1.0) if cache == "2" else size
+        if working_set <= capacity:
+            return level, kernel
+    return MEMORY_LEVELS[-1][0], MEMORY_LEVELS[-1][1]
 
 
 def _column(frame: pd.DataFrame, name: str, default: Any) -> pd.Series:
@@ -316,8 +372,8 @@ class RooflineReport:
 
 POINT_COLUMNS = ["source", "variant", "layout", "scheme", "threads", "n", "flops_per_particle_step",
                  "sqrts_per_particle_step", "divides_per_particle_step", "bytes_per_particle_step", "intensity",
-                 "achieved_gflops", "peak_gflops", "mix_gflops", "bandwidth_gbs", "attainable_gflops", "bound",
-                 "distance"]
+                 "achieved_gflops", "peak_gflops", "mix_gflops", "working_set_mb", "level", "bandwidth_gbs",
+                 "attainable_gflops", "bound", "distance"]
 
 
 def roofline_report(bench_study: Study | None, n_study: Study | None, thread_study: Study | None,
@@ -331,6 +387,7 @@ def roofline_report(bench_study: Study | None, n_study: Study | None, thread_stu
     Without a model of the driver's (no build) there are no points, and a note says so; a
     variant or scheme the driver does not describe gets no point, and a note names it."""
     roofs = machine_roofs(bench_study)
+    caches = cache_capacities(bench_study)
     frames = []
     default_scheme = model.default_scheme if model is not None else ""
     bench_cpu = _cpu(bench_study) if bench_study is not None and not roofs.empty else None
@@ -368,7 +425,9 @@ def roofline_report(bench_study: Study | None, n_study: Study | None, thread_stu
                                    roof_at(roofs, "peak_vdiv", row.precision, row.threads) / 1e9)
         without_mix |= not np.isfinite(mix) and np.isfinite(peak)
         compute = mix if np.isfinite(mix) else peak
-        bandwidth = roof_at(roofs, "triad", row.precision, row.threads) / 1e9
+        working_set = step.working_set * row.n
+        level, triad = memory_level(working_set, row.threads, caches, roofs)
+        bandwidth = roof_at(roofs, triad, row.precision, row.threads) / 1e9
         bound = float(attainable(step.intensity, compute, bandwidth))
         kind = "compute (mix)" if np.isfinite(mix) else "compute"
         records.append(dict(
@@ -376,7 +435,7 @@ def roofline_report(bench_study: Study | None, n_study: Study | None, thread_stu
             threads=row.threads, n=row.n, flops_per_particle_step=step.flops, sqrts_per_particle_step=step.sqrts,
             divides_per_particle_step=step.divides, bytes_per_particle_step=step.bytes,
             intensity=step.intensity, achieved_gflops=achieved, peak_gflops=peak, mix_gflops=mix,
-            bandwidth_gbs=bandwidth, attainable_gflops=bound,
+            working_set_mb=working_set / 1e6, level=level, bandwidth_gbs=bandwidth, attainable_gflops=bound,
             bound=("" if not np.isfinite(bound) else "memory" if step.intensity * bandwidth < compute else kind),
             distance=distance(bound, achieved) if np.isfinite(bound) else float("nan")))
     points = pd.DataFrame(records, columns=POINT_COLUMNS)
@@ -398,6 +457,10 @@ def roofline_report(bench_study: Study | None, n_study: Study | None, thread_stu
                      "`list_candidates` column: their list builds' distance checks are counted as pair terms, "
                      "so their flops and achieved rate are too high and their mix roof (those terms are "
                      "divide-heavy) too low; rerun that study")
+    if not roofs.empty and (roofs["kernel"] == "triad").any() and not roofs["kernel"].isin(["triad_l2", "triad_l3"]).any():
+        notes.append("the bench study has no cache triads (`triad_l2`, `triad_l3`: it is older than them), so "
+                     "every point is judged against the DRAM bandwidth, even one whose working set fits a cache; "
+                     "rerun `make bench`")
     if without_mix:
         notes.append("the bench study has no vector square root and divide rates (`peak_vsqrt`, `peak_vdiv`: "
                      "it is older than them), so the compute roof is the FMA peak alone, not the kernel's "
@@ -422,6 +485,7 @@ def _warnings(roofs: pd.DataFrame, points: pd.DataFrame) -> list[str]:
     above = points[points["distance"] < 1] if not points.empty else points
     if not above.empty:
         names = ", ".join(f"{r.variant} {r.scheme} {r.threads}t" for r in above.itertuples(index=False))
-        notes.append(f"above the bound (distance < 1): {names}; the byte model counts DRAM traffic, which a "
-                     "state that fits the caches does not make, or the roof was measured low")
+        notes.append(f"above the bound (distance < 1): {names}; the byte model counts every pass's bytes as "
+                     "traffic of the level the working set fits, and a pass that finds its data in a faster one "
+                     "(the records a pass before it left in L2) makes less, or the roof was measured low")
     return notes

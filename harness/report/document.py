@@ -599,14 +599,16 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
     lines = ["## Roofline\n",
              "The model of [docs/roofline.md](../docs/roofline.md): flops per particle-step from the pair "
              "counts (candidates and interactions) times the flops of each pair term, plus the per-particle "
-             "work; bytes per particle-step the DRAM traffic of the variant's passes over its arrays if they "
-             "stream from memory (larger than the caches: at an n whose state fits the last-level cache the "
-             "real traffic is lower and the slope does not bind). Intensity = flops / bytes; achieved = the "
+             "work; bytes per particle-step the traffic of the variant's passes over its arrays. Each point "
+             "is judged against the bandwidth of the memory level its working set fits (the bytes of its "
+             "largest pass times its particles, a lower bound of what a step touches, against the L2s of its "
+             "threads, the L3, else DRAM; a triad at each level measures it), so the roof it meets is the "
+             "highest it could claim. Intensity = flops / bytes; achieved = the "
              "model's flops / the measured ns per particle-step. The compute roof of a point is its own "
              "instruction mix's: its flops over max(other flops / FMA peak, square roots / vector sqrt rate + "
              "divides / vector divide rate), the divider working beside the FMA pipes. Attainable = "
-             "min(that roof, intensity x bandwidth) at the point's thread count; distance = attainable / "
-             "achieved.\n"]
+             "min(that roof, intensity x its level's bandwidth) at the point's thread count; distance = "
+             "attainable / achieved.\n"]
     sources = []
     if bench_study is not None and result.has_roofs:
         vector = result.roofs["kernel"].isin(["peak_vsqrt", "peak_vdiv"]).any()
@@ -640,7 +642,8 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
                 return float(match["rate"].iloc[0]) if not match.empty else float("nan")
             bandwidth = rate("triad") / 1e9
             peak = rate("peak_fma", result.precision) / 1e9
-            rows.append({"threads": int(threads), "triad GB/s (4 arrays)": bandwidth,
+            rows.append({"threads": int(threads), "L2 triad GB/s": rate("triad_l2") / 1e9,
+                         "L3 triad GB/s": rate("triad_l3") / 1e9, "triad GB/s (4 arrays)": bandwidth,
                          "STREAM GB/s (3 arrays)": 0.75 * bandwidth,
                          f"{result.precision} FMA peak GFLOP/s": peak,
                          "scalar mul+add GFLOP/s": rate("peak_scalar", result.precision) / 1e9,
@@ -651,7 +654,9 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
                          "ridge flop/byte": peak / bandwidth})
         lines += [f"### Roofs ({result.precision})\n", _table(pd.DataFrame(rows)),
                   "\nThe triad's bytes count the write-allocate read of the stored array (4 arrays x 8 B per "
-                  "element), as the byte model counts writes; STREAM's convention (3 arrays) beside it. The "
+                  "element), as the byte model counts writes; STREAM's convention (3 arrays) beside it; the "
+                  "DRAM triad's arrays are far beyond the last-level cache, the L2 one's fill half of each "
+                  "thread's L2, the L3 one's half of the L3 (empty: a bench study older than them). The "
                   "scalar ceiling is the rate of scalar multiplies and adds, the kind of code the variants' pair "
                   "loops compile to where they do not vectorise (no FMA contraction in ISO C mode). The "
                   "sqrt and divide rates are scalar throughputs (independent chains), the vector ones per lane "
@@ -669,10 +674,11 @@ def roofline_section(result: RooflineReport, bench_study: Study | None, n_study:
                                    "bytes_per_particle_step": "bytes/particle-step",
                                    "sqrts_per_particle_step": "sqrt", "divides_per_particle_step": "divide",
                                    "intensity": "intensity flop/B", "achieved_gflops": "achieved GFLOP/s",
-                                   "mix_gflops": "mix roof GFLOP/s", "attainable_gflops": "attainable GFLOP/s"})
+                                   "mix_gflops": "mix roof GFLOP/s", "attainable_gflops": "attainable GFLOP/s",
+                                   "working_set_mb": "working set MB", "bandwidth_gbs": "its GB/s"})
     columns = ["variant", "scheme", "threads", "n", "flops/particle-step", "bytes/particle-step",
-               "intensity flop/B", "achieved GFLOP/s", "attainable GFLOP/s", "bound", "distance", "sqrt", "divide",
-               "mix roof GFLOP/s", "source"]
+               "intensity flop/B", "achieved GFLOP/s", "working set MB", "level", "its GB/s", "attainable GFLOP/s",
+               "bound", "distance", "sqrt", "divide", "mix roof GFLOP/s", "source"]
     lines += ["### Points\n", _table(table[columns])]
     for note in result.notes:
         lines.append(f"\nNote: {note}.")

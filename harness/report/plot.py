@@ -640,6 +640,13 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
         roof_lines += axes.plot(x, np.minimum(top, x * bandwidth), color=colour, linewidth=1.8,
                                 linestyle="-" if row.threads == 1 else "--",
                                 label=f"{threads}: triad {bandwidth:.3g} GB/s, {precision} FMA peak {top:.3g} GFLOP/s")
+        # The cache levels' slopes, thinner, up to the same peak.
+        for kernel, level, style in (("triad_l2", "L2", (0, (1, 1))), ("triad_l3", "L3", "-.")):
+            cache = roofs[(roofs["kernel"] == kernel) & (roofs["threads"] == row.threads)]
+            if not cache.empty:
+                rate = float(cache["rate"].iloc[0]) / 1e9
+                roof_lines += axes.plot(x, np.minimum(top, x * rate), color=colour, linewidth=0.9, linestyle=style,
+                                        label=f"{threads}: {level} triad {rate:.3g} GB/s")
         scalar = roofs[(roofs["kernel"] == "peak_scalar") & (roofs["precision"] == precision)
                        & (roofs["threads"] == row.threads)]
         if not scalar.empty:
@@ -672,10 +679,11 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
             mixes.append(mix)
     axes.set_xscale("log")
     axes.set_yscale("log")
-    axes.set_xlabel("arithmetic intensity [flop / DRAM byte] (model)")
+    axes.set_xlabel("arithmetic intensity [flop / byte] (model)")
     axes.set_ylabel("GFLOP/s")
     axes.set_title(f"roofline ({precision}): points are the model's flops over the measured time per "
-                   "particle-step; filled 1 thread, hollow more"
+                   "particle-step, each under\nthe roof of the memory level its working set fits; filled 1 thread, "
+                   "hollow more"
                    + ("\na dash: the point's own instruction-mix roof (square roots, divides)" if mixes else ""),
                    fontsize="small")
     axes.grid(True, which="both", alpha=0.25)

@@ -4,6 +4,11 @@
 //   triad/double/threads:T        a[i] = b[i] + s c[i] over three arrays of
 //                                 doubles far beyond the last-level cache
 //                                 (STREAM's triad), on 1 and on all threads;
+//   triad_l2/double/threads:T     the same within the caches: three arrays
+//   triad_l3/double/threads:T     filling half of each thread's L2, or half
+//                                 of the L3 (and more than the L2s hold), the
+//                                 bandwidth roofs of a working set that fits
+//                                 there (issue 39);
 //   peak_fma/PRECISION/threads:T  independent chains x = fma(x, a, b), the
 //                                 machine's vector FMA peak;
 //   peak_scalar/float/threads:T   the same chains as scalar multiplies and
@@ -61,6 +66,33 @@ long triad_elements()
     return elements;
 }
 
+// The size in bytes of the cache of `level` (data or unified) Google
+// Benchmark reads from the system, and how many CPUs share one; 0 where it
+// lists none.
+struct CacheSize {
+    long bytes = 0;
+    long sharing = 1;
+};
+
+CacheSize cache_of(int level)
+{
+    CacheSize found;
+    for (const auto &cache : benchmark::CPUInfo::Get().caches)
+        if (cache.level == level && cache.type != "Instruction") {
+            found.bytes = static_cast<long>(cache.size);
+            found.sharing = std::max(1, cache.num_sharing);
+        }
+    return found;
+}
+
+// Elements per array of a triad whose three arrays fill half of `bytes`,
+// in whole 64-byte lines (8 doubles), at least one line each.
+long elements_within(long bytes)
+{
+    const long elements = bytes / 2 / 3 / static_cast<long>(sizeof(double));
+    return std::max(8L, elements / 8 * 8);
+}
+
 struct FreeDeleter {
     void operator()(double *p) const { std::free(p); }
 };
@@ -97,6 +129,77 @@ TriadArrays &triad_arrays()
 {
     static TriadArrays arrays;
     return arrays;
+}
+
+// The cache triads' arrays, `elements` each, allocated and first touched by
+// the calling thread (they are small; each run's threads then load their
+// chunks into their own caches in the untimed first call).
+struct CacheTriad {
+    long n;
+    Array a, b, c;
+    explicit CacheTriad(long elements) : n(elements), a(allocate(n)), b(allocate(n)), c(allocate(n))
+    {
+        for (long i = 0; i < n; ++i) {
+            a[i] = 0.0;
+            b[i] = 1.0;
+            c[i] = 2.0;
+        }
+    }
+};
+
+// `rounds` triads over [0, n) in one parallel region: each thread's static
+// chunk is the same every round, so it stays in that thread's caches, and no
+// round waits for another thread (nowait). The barrier stops the compiler
+// from merging the rounds (each stores what the last stored).
+__attribute__((noinline)) void triad_rounds(double *__restrict a, const double *__restrict b,
+                                            const double *__restrict c, double s, long n, int threads,
+                                            long rounds)
+{
+#pragma omp parallel num_threads(threads)
+    for (long round = 0; round < rounds; ++round) {
+#pragma omp for schedule(static) nowait
+        for (long i = 0; i < n; ++i)
+            a[i] = b[i] + s * c[i];
+        asm volatile("" ::: "memory");
+    }
+}
+
+// The triad within a cache level: level 2 sizes the arrays to half of one
+// L2 per thread (private L2s: the threads' chunks each in their own),
+// level 3 to half of the L3, and at least twice what the threads' L2s hold.
+// The same byte count as the DRAM triad (4 arrays, the write-allocate read
+// counted), so that one byte model meets every roof.
+void bench_cache_triad(benchmark::State &state, int level)
+{
+    const int threads = static_cast<int>(state.range(0));
+    const CacheSize l2 = cache_of(2), l3 = cache_of(3);
+    const CacheSize cache = level == 2 ? l2 : l3;
+    if (cache.bytes <= 0) {
+        state.SkipWithError("the system lists no cache of this level");
+        return;
+    }
+    long bytes = level == 2 ? cache.bytes * threads / l2.sharing : cache.bytes;
+    if (level == 3)
+        bytes = std::max(bytes, 4 * l2.bytes * threads / l2.sharing);
+    CacheTriad arrays(elements_within(bytes));
+    const long n = arrays.n;
+    // About 0.5 ms of work per call at the L2's bandwidth, whatever the size.
+    const long rounds = std::max(1L, (1L << 22) / n);
+    triad_rounds(arrays.a.get(), arrays.b.get(), arrays.c.get(), 3.0, n, threads, rounds);
+    for (auto _ : state) {
+        triad_rounds(arrays.a.get(), arrays.b.get(), arrays.c.get(), 3.0, n, threads, rounds);
+        benchmark::ClobberMemory();
+    }
+    const double element = static_cast<double>(sizeof(double));
+    const double calls = static_cast<double>(state.iterations()) * static_cast<double>(rounds);
+    state.SetBytesProcessed(static_cast<int64_t>(calls * 4.0 * static_cast<double>(n) * element));
+    state.counters["stream_bytes_per_second"] =
+        benchmark::Counter(calls * 3.0 * static_cast<double>(n) * element, benchmark::Counter::kIsRate);
+    state.counters["n"] = benchmark::Counter(static_cast<double>(n));
+    state.counters["bytes_per_call"] = benchmark::Counter(4.0 * static_cast<double>(n) * element);
+    state.counters["working_set_bytes"] = benchmark::Counter(3.0 * static_cast<double>(n) * element);
+    if (arrays.a[n / 2] != 1.0 + 3.0 * 2.0)
+        state.SkipWithError("triad: wrong result");
 }
 
 __attribute__((noinline)) void triad(double *__restrict a, const double *__restrict b,
@@ -323,6 +426,8 @@ constexpr double kPeakMinTime = 0.05;
 // registers the kernel benchmarks.
 const bool registered = [] {
     apply_threads(benchmark::RegisterBenchmark("triad/double", bench_triad));
+    apply_threads(benchmark::RegisterBenchmark("triad_l2/double", bench_cache_triad, 2))->MinTime(kPeakMinTime);
+    apply_threads(benchmark::RegisterBenchmark("triad_l3/double", bench_cache_triad, 3))->MinTime(kPeakMinTime);
     // Each peak at both precisions (peak_scalar in float only: the variants' pair loops).
     const struct {
         const char *family;
