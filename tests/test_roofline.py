@@ -374,8 +374,9 @@ def test_points_take_the_bandwidth_of_their_level(bench_study_with_cache_rates: 
     binned = result.points.set_index("variant").loc["binned"]
     step = model.step("binned", "reference", "gravity,pressure,viscosity,walls", "float", 16000, 10,
                       50 * 16000 * 10, 8 * 16000 * 10)
-    # the largest pass's bytes times the particles: a lower bound of the step's working set
+    # the bytes the largest pass touches (each kind once): a lower bound of the step's working set
     assert 0 < step.working_set < step.bytes
+    assert step.working_set >= model.builds["float"].record_bytes  # every pair pass reads the records
     assert binned["working_set_mb"] == pytest.approx(step.working_set * 16000 / 1e6)
     level = "L2" if step.working_set * 16000 <= 2**20 else "L3"
     assert binned["level"] == level

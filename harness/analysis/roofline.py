@@ -56,6 +56,15 @@ def traffic_bytes(traffic: Traffic, build: BuildFacts) -> float:
             + traffic.words * build.word_bytes + traffic.raw)
 
 
+def working_set_bytes(step: Pass, build: BuildFacts) -> float:
+    """The bytes per particle a pass touches, each kind of data once: the larger of what it reads
+    and writes of each (a pass that reads and writes the records touches them once; the reads
+    already count a written array's write-allocate read)."""
+    read, write = step.read, step.write
+    return traffic_bytes(Traffic(max(read.records, write.records), max(read.reals, write.reals),
+                                 max(read.words, write.words), max(read.raw, write.raw)), build)
+
+
 def pass_runs(step: Pass, scheme: Scheme, effects: set[str]) -> bool:
     """Whether a pass runs under the scheme's traits and the effects on."""
     pairs = bool(effects & PAIR_EFFECTS)
@@ -97,8 +106,8 @@ class StepModel:
     interactions: float
     sqrts: float = 0    # the square roots among the flops, per fluid particle-step
     divides: float = 0  # the divides among them
-    # The bytes of the step's largest pass per fluid particle: what one pass streams, a lower
-    # bound of the step's working set (the passes mostly share the records).
+    # The distinct bytes of the step's largest pass per fluid particle (working_set_bytes), a
+    # lower bound of what a step touches: the passes mostly share the records.
     working_set: float = 0
 
     @property
@@ -183,8 +192,8 @@ class RooflineModel:
         traffic = particles * sum(
             (traffic_bytes(step.read, build) + traffic_bytes(step.write, build)) / (self.sort_every if step.per_sort else 1)
             for step in running)
-        largest = max((traffic_bytes(step.read, build) + traffic_bytes(step.write, build) for step in running),
-                      default=0.0)
+        every_step = [step for step in running if not step.per_sort] or running
+        largest = max((working_set_bytes(step, build) for step in every_step), default=0.0)
         return StepModel(flops, traffic, candidates, interactions, sqrts, divides, particles * largest)
 
     def step(self, variant: str, scheme: str, effects: Any, precision: str, n: float, steps: float,

@@ -641,7 +641,7 @@ def plot_roofline(roofs: pd.DataFrame, points: pd.DataFrame, precision: str, pat
                                 linestyle="-" if row.threads == 1 else "--",
                                 label=f"{threads}: triad {bandwidth:.3g} GB/s, {precision} FMA peak {top:.3g} GFLOP/s")
         # The cache levels' slopes, thinner, up to the same peak.
-        for kernel, level, style in (("triad_l2", "L2", (0, (1, 1))), ("triad_l3", "L3", "-.")):
+        for kernel, level, style in (("triad_l2", "L2", (0, (3, 1, 1, 1, 1, 1))), ("triad_l3", "L3", "-.")):
             cache = roofs[(roofs["kernel"] == kernel) & (roofs["threads"] == row.threads)]
             if not cache.empty:
                 rate = float(cache["rate"].iloc[0]) / 1e9
