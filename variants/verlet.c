@@ -23,6 +23,11 @@
  *   are built again. The records keep their order between builds, and the
  *   lists are by index: what is measured is the record at each index, so
  *   records put in another order by someone else are moves like any other.
+ * - In a float AVX2 build the acceleration loads each slot's neighbours
+ *   from packed records (core/pair_cache.h): one 32-byte load a lane and an
+ *   8 x 8 transpose give all their fields, where gathering each field lane
+ *   by lane (GCC's emulated gathers: a scalar load and an insert each) cost
+ *   most of the pair loop. The density reads x and y only, from the arrays.
  * - Every slot is evaluated and kept only within h (a select): the terms
  *   are core/kernel.h's, so the physics is every variant's. Each particle
  *   writes only its own sums: OpenMP over groups, no atomics, the result
@@ -86,6 +91,11 @@ typedef struct verlet_workspace {
     /* The particles' fields in array order, copied every step; VERLET_LANES
      * entries of 1 past n, for the lanes of a last group past n. */
     sph_pair_arrays a;
+#ifdef SPH_PAIR_RECORDS
+    /* The same fields as packed records (core/pair_cache.h), which the
+     * acceleration's slots load whole. */
+    float *records;
+#endif
     /* Each particle's position at the build. */
     real *x_built, *y_built;
     /* Group g (particles g VERLET_LANES ...) has the slots
@@ -124,6 +134,9 @@ static void verlet_destroy(void *workspace)
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k)
         free(arrays[k]);
     sph_pair_arrays_free(&w->a);
+#ifdef SPH_PAIR_RECORDS
+    free(w->records);
+#endif
     free(w);
 }
 
@@ -163,6 +176,10 @@ static void *verlet_create(const sph_state *s, const sph_run_config *config, int
     int failed = !w->key || !w->start || !w->home || !w->spare || !w->offset || !w->scratch ||
                  sph_counting_sort_init(&w->sort, n, config->threads) != 0 ||
                  sph_pair_arrays_create(&w->a, n, VERLET_LANES) != 0;
+#ifdef SPH_PAIR_RECORDS
+    w->records = sph_pair_records_create(n, VERLET_LANES);
+    failed |= w->records == NULL;
+#endif
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k) {
         *arrays[k] = malloc((n + VERLET_LANES) * sizeof(real));
         failed |= *arrays[k] == NULL;
@@ -175,6 +192,17 @@ static void *verlet_create(const sph_state *s, const sph_run_config *config, int
     }
     *ok = 1;
     return w;
+}
+
+/* Record p's pair fields into index k of the arrays (core/pair_cache.h)
+ * and of the packed records. */
+static inline void load_at(verlet_workspace *w, unsigned scheme, const sph_kernel_constants *c,
+                           size_t k, const sph_particle *p)
+{
+    sph_pair_arrays_load(scheme, c, &w->a, k, p);
+#ifdef SPH_PAIR_RECORDS
+    sph_pair_record_store(&w->a, w->records, k);
+#endif
 }
 
 /* The records' pair fields into the arrays (core/pair_cache.h), and
@@ -190,7 +218,7 @@ static int refresh(sph_state *s, verlet_workspace *w, unsigned scheme,
     int stale = 0;
 #pragma omp parallel for num_threads(w->threads) schedule(static) reduction(| : stale)
     for (long long i = 0; i < n; ++i) {
-        sph_pair_arrays_load(scheme, c, &w->a, (size_t)i, &p[i]);
+        load_at(w, scheme, c, (size_t)i, &p[i]);
         const real dx = p[i].x - w->x_built[i], dy = p[i].y - w->y_built[i];
         stale |= !(dx * dx + dy * dy <= move2);
     }
@@ -226,7 +254,7 @@ static void sort_by_cell(sph_state *s, verlet_workspace *w, unsigned scheme,
             w->home[k] = w->key[i];
             w->x_built[k] = p[i].x;
             w->y_built[k] = p[i].y;
-            sph_pair_arrays_load(scheme, c, &w->a, k, &p[i]);
+            load_at(w, scheme, c, k, &p[i]);
         }
     }
     w->spare = s->particles;
@@ -302,10 +330,11 @@ static int scratch_room(verlet_scratch *sc, size_t needed, size_t bound)
     return 1;
 }
 
-/* Particle i's neighbours appended to its thread's scratch at *used (each
- * stencil row through a block of VERLET_FILL_BLOCK candidates); returns
- * their count, kept or not (a full scratch still counts). Adds the
- * stencil's size to *checked. */
+/* Particle i's neighbours appended to its thread's scratch at *used, each
+ * stencil row by blocks of VERLET_FILL_BLOCK candidates: straight into the
+ * scratch where it has room for a block's every candidate, else through a
+ * buffer, so that no write passes its end. Returns their count, kept or
+ * not (a full scratch still counts). Adds the stencil's size to *checked. */
 static uint32_t gather_near(const verlet_workspace *w, verlet_scratch *sc, size_t i,
                             size_t *used, size_t bound, long long *checked)
 {
@@ -317,10 +346,15 @@ static uint32_t gather_near(const verlet_workspace *w, verlet_scratch *sc, size_
         for (uint32_t block = st.low[r]; block < st.high[r]; block += VERLET_FILL_BLOCK) {
             const uint32_t end = st.high[r] - block > VERLET_FILL_BLOCK ? block + VERLET_FILL_BLOCK
                                                                         : st.high[r];
+            const size_t at = *used + count;
+            if (!sc->full && at + (end - block) + VERLET_LANES <= sc->capacity) {
+                count += near_of(w, (uint32_t)i, block, end, sc->near + at);
+                continue;
+            }
             const size_t found = near_of(w, (uint32_t)i, block, end, near);
-            sc->full |= !sc->full && !scratch_room(sc, *used + count + found, bound);
+            sc->full |= !sc->full && !scratch_room(sc, at + found, bound);
             if (!sc->full)
-                memcpy(sc->near + *used + count, near, found * sizeof *near);
+                memcpy(sc->near + at, near, found * sizeof *near);
             count += found;
         }
     }
@@ -421,6 +455,34 @@ typedef struct verlet_sums {
     real shift_x, shift_y;
 } verlet_sums;
 
+#ifdef SPH_PAIR_RECORDS
+typedef sph_pair_lanes verlet_lanes;
+#else
+typedef struct verlet_lanes {
+    int none;
+} verlet_lanes;
+#endif
+
+/* What slot entry j adds to i's sums (lane l of its group): in the
+ * acceleration of a build with packed records, from the slot's records as
+ * transposed into lanes, else from the arrays. */
+SPH_INLINE sph_kept_pair slot_pair(const int density, const unsigned terms,
+                                   const sph_kernel_constants *c, const verlet_workspace *w,
+                                   size_t i, uint32_t j, const verlet_lanes *lanes, size_t l)
+{
+#ifdef SPH_PAIR_RECORDS
+    if (!density) {
+        const sph_pair_self other = SPH_PAIR_SELF_AT(&lanes->f, l);
+        return sph_kept_pair_with(0, terms, c, &w->a, i, lanes->f.x[l], lanes->f.y[l], &other,
+                                  j != i);
+    }
+#else
+    (void)lanes;
+    (void)l;
+#endif
+    return sph_kept_pair_of(density, terms, c, &w->a, i, j);
+}
+
 /* The sums of group g's particles over its slots: slot by slot, the lanes
  * (one particle each) side by side in a vector loop. */
 SPH_INLINE void group_sums(const int density, const unsigned terms,
@@ -436,10 +498,15 @@ SPH_INLINE void group_sums(const int density, const unsigned terms,
     int close_pairs[VERLET_LANES] = {0}, coincident[VERLET_LANES] = {0};
     for (size_t k = 0; k < length; ++k) {
         const uint32_t *slot = slots + k * VERLET_LANES;
+        verlet_lanes lanes;
+#ifdef SPH_PAIR_RECORDS
+        /* The density reads j's x and y only: from the arrays. */
+        if (!density)
+            sph_pair_records_gather(w->records, slot, &lanes);
+#endif
 #pragma omp simd
         for (size_t l = 0; l < VERLET_LANES; ++l) {
-            const sph_kept_pair t =
-                sph_kept_pair_of(density, terms, c, &w->a, first + l, slot[l]);
+            const sph_kept_pair t = slot_pair(density, terms, c, w, first + l, slot[l], &lanes, l);
             rho[l] += t.rho;
             ax[l] += t.ax;
             ay[l] += t.ay;
@@ -491,6 +558,9 @@ SPH_INLINE void store(const int density, const unsigned terms, const sph_kernel_
     if (density) {
         w->a.rho[i] = sph_density_self(terms, c) + sums->rho;
         p[i].rho = w->a.rho[i];
+#ifdef SPH_PAIR_RECORDS
+        w->records[SPH_RECORD_FLOATS * i + SPH_RECORD_RHO] = w->a.rho[i];
+#endif
         return;
     }
     sph_pair_sums_store(terms, c, &w->a, i, &p[i], sums->ax, sums->ay, sums->drho, sums->shift_x,
@@ -606,6 +676,12 @@ static const sph_memory_model memory = {
         {"accel pairs", {1, 5, 7, 8}, {1, 0, 0, 0}, SPH_PASS_PAIRS, 0},
         {"accel p/rho^2", {0, 1, 0, 0}, {0, 0, 0, 0}, SPH_PASS_TAIT_PAIRS, 0},
         {"accel start", {1, 0, 0, 0}, {1, 0, 0, 0}, SPH_PASS_NO_PAIRS, 0},
+#ifdef SPH_PAIR_RECORDS
+        /* a float AVX2 build: the packed records (8 floats) written with the
+         * arrays (write-allocate) and read by the acceleration */
+        {"packed records", {0, 16, 0, 0}, {0, 8, 0, 0}, SPH_PASS_PAIRS, 0},
+        {"packed records placed", {0, 8, 0, 0}, {0, 8, 0, 0}, SPH_PASS_PAIRS, 1},
+#endif
         SPH_PASS_INTEGRATE,
         /* the build: box, keys, count, the records and the arrays placed;
          * the stencil's x, y read once, each list (~7 entries) written to

@@ -208,13 +208,17 @@ typedef struct sph_kept_pair {
     real shift_x, shift_y;
 } sph_kept_pair;
 
-SPH_INLINE sph_kept_pair sph_kept_pair_of(const int density, const unsigned terms,
-                                          const sph_kernel_constants *c,
-                                          const sph_pair_arrays *a, size_t i, size_t j)
+/* The same from j's position and pair fields as given (a variant that
+ * holds them elsewhere than in the arrays: verlet's packed records);
+ * distinct is j != i. */
+SPH_INLINE sph_kept_pair sph_kept_pair_with(const int density, const unsigned terms,
+                                            const sph_kernel_constants *c,
+                                            const sph_pair_arrays *a, size_t i, real xj,
+                                            real yj, const sph_pair_self *other, int distinct)
 {
-    const real dx = a->x[i] - a->x[j], dy = a->y[i] - a->y[j];
+    const real dx = a->x[i] - xj, dy = a->y[i] - yj;
     const real r2 = dx * dx + dy * dy;
-    const int close = (r2 < c->h2) & (j != i);
+    const int close = (r2 < c->h2) & distinct;
     const real keep = (real)close;
     sph_kept_pair out = {.close = close};
     if (density) {
@@ -222,8 +226,7 @@ SPH_INLINE sph_kept_pair sph_kept_pair_of(const int density, const unsigned term
         return out;
     }
     const sph_pair_self self = SPH_PAIR_SELF_AT(a, i);
-    const sph_pair_self other = SPH_PAIR_SELF_AT(a, j);
-    const sph_pair_term t = sph_pair(terms, c, &self, &other, dx, dy, r2);
+    const sph_pair_term t = sph_pair(terms, c, &self, other, dx, dy, r2);
     out.ax = keep * t.fx;
     out.ay = keep * t.fy;
     out.drho = keep * t.drho_i;
@@ -234,6 +237,14 @@ SPH_INLINE sph_kept_pair sph_kept_pair_of(const int density, const unsigned term
         out.shift_y = keep * t.shift_y;
     }
     return out;
+}
+
+SPH_INLINE sph_kept_pair sph_kept_pair_of(const int density, const unsigned terms,
+                                          const sph_kernel_constants *c,
+                                          const sph_pair_arrays *a, size_t i, size_t j)
+{
+    const sph_pair_self other = SPH_PAIR_SELF_AT(a, j);
+    return sph_kept_pair_with(density, terms, c, a, i, a->x[j], a->y[j], &other, j != i);
 }
 
 /* A pair's counts into i's sums. */

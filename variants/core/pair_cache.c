@@ -38,3 +38,16 @@ void sph_pair_arrays_copy(const sph_pair_arrays *a, size_t to, size_t from)
     for (size_t k = 0; k < sizeof slots / sizeof slots[0]; ++k)
         (*slots[k])[to] = (*slots[k])[from];
 }
+
+#ifdef SPH_PAIR_RECORDS
+float *sph_pair_records_create(size_t n, size_t spare)
+{
+    const size_t floats = (n + spare) * SPH_RECORD_FLOATS;
+    /* A whole number of records: aligned_alloc's size is a multiple of its
+     * alignment, a record's 32 bytes. */
+    float *records = aligned_alloc(sizeof(__m256), floats * sizeof *records);
+    for (size_t k = 0; records && k < floats; ++k)
+        records[k] = 1;
+    return records;
+}
+#endif
