@@ -70,6 +70,9 @@
 #define VERLET_LANES 8u
 /* A build's fill compacts this many candidates at a time. */
 #define VERLET_FILL_BLOCK 256u
+/* Each thread's scratch to begin with (it grows by doubling): never a null
+ * pointer to offset or copy into. */
+#define VERLET_SCRATCH_START 4096u
 
 /* One thread's neighbours of a build, particle after particle (key[i] of
  * them each), before they move into the groups' slots. */
@@ -148,7 +151,7 @@ static void *verlet_create(const sph_state *s, const sph_run_config *config, int
     if (!w)
         return NULL;
     w->n = n;
-    w->threads = config->threads;
+    w->threads = config->threads > 0 ? config->threads : 1;
     w->skin = config->skin;
     const double h = s->params.h;
     const double move = 0.5 * config->skin * h;
@@ -161,7 +164,7 @@ static void *verlet_create(const sph_state *s, const sph_run_config *config, int
     w->spare = malloc(n * sizeof *w->spare);
     w->groups = (n + VERLET_LANES - 1) / VERLET_LANES;
     w->offset = calloc(w->groups + 1, sizeof *w->offset);
-    w->scratch = calloc((size_t)(config->threads > 0 ? config->threads : 1), sizeof *w->scratch);
+    w->scratch = calloc((size_t)w->threads, sizeof *w->scratch);
 #ifdef VERLET_PACK_LANES
     for (unsigned mask = 0; mask < 1u << VERLET_PACK_LANES; ++mask) {
         unsigned kept = 0;
@@ -173,7 +176,13 @@ static void *verlet_create(const sph_state *s, const sph_run_config *config, int
     }
 #endif
     real **arrays[] = {&w->x_built, &w->y_built};
-    int failed = !w->key || !w->start || !w->home || !w->spare || !w->offset || !w->scratch ||
+    int failed = !w->scratch;
+    for (int t = 0; w->scratch && t < w->threads; ++t) {
+        w->scratch[t].near = malloc(VERLET_SCRATCH_START * sizeof *w->scratch[t].near);
+        w->scratch[t].capacity = w->scratch[t].near ? VERLET_SCRATCH_START : 0;
+        failed |= w->scratch[t].near == NULL;
+    }
+    failed |= !w->key || !w->start || !w->home || !w->spare || !w->offset ||
                  sph_counting_sort_init(&w->sort, n, config->threads) != 0 ||
                  sph_pair_arrays_create(&w->a, n, VERLET_LANES) != 0;
 #ifdef SPH_PAIR_RECORDS
@@ -353,7 +362,7 @@ static uint32_t gather_near(const verlet_workspace *w, verlet_scratch *sc, size_
             }
             const size_t found = near_of(w, (uint32_t)i, block, end, near);
             sc->full |= !sc->full && !scratch_room(sc, at + found, bound);
-            if (!sc->full)
+            if (!sc->full && found)
                 memcpy(sc->near + at, near, found * sizeof *near);
             count += found;
         }
