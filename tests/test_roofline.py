@@ -237,23 +237,24 @@ def synthetic_bench_json(path: Path, vector_rates: bool = False, cache_rates: bo
     return path
 
 
+def synthetic_bench_study(tmp_path: Path, name: str, **rates: bool) -> Study:
+    """A bench study of synthetic_bench_json's rows (with `rates` passed on), in its own folder."""
+    (tmp_path / name).mkdir(exist_ok=True)
+    writer = StudyWriter(check_study_output("bench", tmp_path / name), "bench", {"flags": []}, REPO_ROOT,
+                         columns=BENCH_COLUMNS)
+    ingest(synthetic_bench_json(tmp_path / f"bench-{name}.json", **rates), writer)
+    return load_study(writer.folder)
+
+
 @pytest.fixture
 def bench_study(tmp_path: Path) -> Study:
-    (tmp_path / "results").mkdir(exist_ok=True)
-    writer = StudyWriter(check_study_output("bench", tmp_path / "results"), "bench", {"flags": []}, REPO_ROOT,
-                         columns=BENCH_COLUMNS)
-    ingest(synthetic_bench_json(tmp_path / "bench.json"), writer)
-    return load_study(writer.folder)
+    return synthetic_bench_study(tmp_path, "results")
 
 
 @pytest.fixture
 def bench_study_with_cache_rates(tmp_path: Path) -> Study:
     """The bench study with the cache triads, on a machine of 1 MiB private L2s and a 32 MiB L3."""
-    (tmp_path / "cache").mkdir(exist_ok=True)
-    writer = StudyWriter(check_study_output("bench", tmp_path / "cache"), "bench", {"flags": []}, REPO_ROOT,
-                         columns=BENCH_COLUMNS)
-    ingest(synthetic_bench_json(tmp_path / "bench-cache.json", cache_rates=True), writer)
-    study = load_study(writer.folder)
+    study = synthetic_bench_study(tmp_path, "cache", cache_rates=True)
     machine = dict(study.meta["machine"], caches=[
         {"level": "1", "type": "Data", "size": "48K", "shared_by": 1},
         {"level": "2", "type": "Unified", "size": "1024K", "shared_by": 1},
@@ -263,11 +264,7 @@ def bench_study_with_cache_rates(tmp_path: Path) -> Study:
 
 @pytest.fixture
 def bench_study_with_vector_rates(tmp_path: Path) -> Study:
-    (tmp_path / "vector").mkdir(exist_ok=True)
-    writer = StudyWriter(check_study_output("bench", tmp_path / "vector"), "bench", {"flags": []}, REPO_ROOT,
-                         columns=BENCH_COLUMNS)
-    ingest(synthetic_bench_json(tmp_path / "bench-vector.json", vector_rates=True), writer)
-    return load_study(writer.folder)
+    return synthetic_bench_study(tmp_path, "vector", vector_rates=True)
 
 
 def test_bench_ingests_triad_and_peak_rows(bench_study: Study) -> None:

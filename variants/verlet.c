@@ -329,7 +329,7 @@ static int scratch_room(verlet_scratch *sc, size_t needed, size_t bound)
         return 1;
     if (needed > bound)
         return 0;
-    size_t capacity = sc->capacity ? 2 * sc->capacity : 4096;
+    size_t capacity = sc->capacity ? 2 * sc->capacity : VERLET_SCRATCH_START;
     capacity = capacity < needed ? needed : capacity > bound ? bound : capacity;
     uint32_t *grown = realloc(sc->near, capacity * sizeof *grown);
     if (!grown)
